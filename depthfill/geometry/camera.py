@@ -1,0 +1,113 @@
+"""Pinhole camera geometry: rays, back-projection, and every change of intrinsics (resize, crop, flip).
+
+Every function that changes the image grid returns the new image *and* the new intrinsics together, so
+the two can never drift apart. Pixel centres sit at integer coordinates (OpenCV); resizing by s maps
+image coordinate x to s (x + 0.5) - 0.5.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .._checks import as_depth
+from ..errors import InputError
+from ..types import Intrinsics, as_intrinsics
+
+
+def pixel_rays(height: int, width: int, intrinsics) -> np.ndarray:
+    """(H, W, 3) float64 rays ((u - cx) / fx, (v - cy) / fy, 1) in the OpenCV frame; point = depth * ray."""
+    K = as_intrinsics(intrinsics)
+    u = (np.arange(width, dtype=np.float64) - K.cx) / K.fx
+    v = (np.arange(height, dtype=np.float64) - K.cy) / K.fy
+    rays = np.empty((height, width, 3))
+    rays[..., 0] = u[None, :]
+    rays[..., 1] = v[:, None]
+    rays[..., 2] = 1.0
+    return rays
+
+
+def backproject(depth, intrinsics) -> np.ndarray:
+    """Back-project (H, W) z-depth in metres to (H, W, 3) float32 OpenCV camera points (metres).
+    Missing pixels (depth 0) give (0, 0, 0)."""
+    d = as_depth(depth)
+    return (pixel_rays(*d.shape, intrinsics) * d[..., None]).astype(np.float32)
+
+
+def project(points: np.ndarray, intrinsics) -> np.ndarray:
+    """(N, 3) OpenCV camera points to (N, 2) pixel coordinates (u, v); points need z > 0."""
+    K = as_intrinsics(intrinsics)
+    p = np.asarray(points, dtype=np.float64)
+    z = p[:, 2]
+    return np.stack([K.fx * p[:, 0] / z + K.cx, K.fy * p[:, 1] / z + K.cy], axis=1)
+
+
+def scale_intrinsics(intrinsics, width: int, height: int) -> Intrinsics:
+    """Intrinsics of the same camera for an image resized to width x height (needs the source size)."""
+    K = as_intrinsics(intrinsics)
+    if not (K.width and K.height):
+        raise InputError("scale_intrinsics needs intrinsics with width and height stated")
+    sx, sy = width / K.width, height / K.height
+    return Intrinsics(K.fx * sx, K.fy * sy, sx * (K.cx + 0.5) - 0.5, sy * (K.cy + 0.5) - 0.5, width, height)
+
+
+_INTERP = {"nearest": 0, "bilinear": 1, "area": 3}
+
+
+def resize_with_intrinsics(image: np.ndarray, intrinsics, size: tuple[int, int], *,
+                           interpolation: str = "bilinear") -> tuple[np.ndarray, Intrinsics]:
+    """Resize an (H, W[, C]) image to ``size`` = (width, height) and rescale the intrinsics to match.
+
+    Args:
+        image: (H, W) or (H, W, C) array.
+        intrinsics: for the input image (its size is taken from the image).
+        size: (width, height) of the output in pixels.
+        interpolation: "nearest" (use for depth with holes and for labels), "bilinear" or "area".
+
+    Returns:
+        (resized image, new Intrinsics with width/height set).
+    """
+    import cv2
+
+    image = np.asarray(image)
+    if image.ndim not in (2, 3):
+        raise InputError(f"image must be (H, W) or (H, W, C), got shape {image.shape}")
+    if interpolation not in _INTERP:
+        raise InputError(f"interpolation must be one of {sorted(_INTERP)}, got {interpolation!r}")
+    w, h = int(size[0]), int(size[1])
+    if w <= 0 or h <= 0:
+        raise InputError(f"size must be positive (width, height), got {size}")
+    K = as_intrinsics(intrinsics).with_size(image.shape[1], image.shape[0])
+    newK = scale_intrinsics(K, w, h)
+    if (w, h) == (image.shape[1], image.shape[0]):
+        return image.copy(), newK
+    flag = {"nearest": cv2.INTER_NEAREST_EXACT, "bilinear": cv2.INTER_LINEAR, "area": cv2.INTER_AREA}[interpolation]
+    src = image
+    if image.dtype == bool or image.dtype == np.int64:
+        src = image.astype(np.uint8 if image.dtype == bool else np.float64)
+    if src.ndim == 3 and src.shape[2] > 4:
+        out = np.stack([cv2.resize(src[..., c], (w, h), interpolation=flag) for c in range(src.shape[2])], -1)
+    else:
+        out = cv2.resize(src, (w, h), interpolation=flag)
+        if src.ndim == 3 and out.ndim == 2:
+            out = out[..., None]
+    return out.astype(image.dtype), newK
+
+
+def crop_with_intrinsics(image: np.ndarray, intrinsics, box: tuple[int, int, int, int]
+                         ) -> tuple[np.ndarray, Intrinsics]:
+    """Crop ``box`` = (left, top, width, height) pixels; the principal point shifts by (left, top)."""
+    image = np.asarray(image)
+    x0, y0, w, h = (int(b) for b in box)
+    if x0 < 0 or y0 < 0 or w <= 0 or h <= 0 or x0 + w > image.shape[1] or y0 + h > image.shape[0]:
+        raise InputError(f"crop box {box} does not fit an image of {image.shape[1]}x{image.shape[0]}")
+    K = as_intrinsics(intrinsics)
+    return image[y0:y0 + h, x0:x0 + w].copy(), Intrinsics(K.fx, K.fy, K.cx - x0, K.cy - y0, w, h)
+
+
+def flip_with_intrinsics(image: np.ndarray, intrinsics) -> tuple[np.ndarray, Intrinsics]:
+    """Mirror left-right: column u -> W - 1 - u, so cx -> W - 1 - cx.
+
+    Normals in a flipped image must have their x component negated (see depthfill.geometry.normals)."""
+    image = np.asarray(image)
+    K = as_intrinsics(intrinsics)
+    W = image.shape[1]
+    return image[:, ::-1].copy(), Intrinsics(K.fx, K.fy, W - 1 - K.cx, K.cy, W, image.shape[0])

@@ -1,0 +1,47 @@
+"""Color images: always (H, W, 3) uint8 RGB in memory (the color order is fixed here, once)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+
+def read_color(path) -> np.ndarray:
+    """Read JPG/PNG/PPM/... as (H, W, 3) uint8 RGB. Grey images are replicated; alpha is dropped;
+    16-bit color is scaled to 8 bits."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            im.load()
+            if im.mode in ("I;16", "I;16B", "I;16L", "I"):
+                arr = (np.array(im).astype(np.float64) / 257.0).round().clip(0, 255).astype(np.uint8)
+                return np.repeat(arr[..., None], 3, axis=2)
+            return np.array(im.convert("RGB"))
+    except InputError:
+        raise
+    except Exception as exc:
+        raise InputError(f"{path}: unreadable or truncated color image ({exc})") from None
+
+
+def write_color(path, rgb: np.ndarray) -> None:
+    """Write (H, W, 3) uint8 RGB (atomically)."""
+    from PIL import Image
+
+    path = Path(path)
+    rgb = np.asarray(rgb)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise InputError(f"color must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix}")
+    try:
+        Image.fromarray(rgb).save(tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()

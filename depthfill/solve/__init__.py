@@ -1,0 +1,8 @@
+"""The global depth optimisation (no torch here): assemble -> solve (x, info) -> solve_depth."""
+from .api import solve_depth
+from .assemble import OFFSETS8, DepthSystem, assemble_system, grid_pattern
+from .backends import BACKENDS, available_backends, clear_caches, solve_spd
+from .weights import occlusion_weight_from_probabilities
+
+__all__ = ["solve_depth", "assemble_system", "grid_pattern", "DepthSystem", "OFFSETS8", "solve_spd",
+           "BACKENDS", "available_backends", "clear_caches", "occlusion_weight_from_probabilities"]

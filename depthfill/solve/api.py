@@ -1,0 +1,71 @@
+"""One-call depth solve: assemble the depth2depth energy, solve it, return depth and a SolverInfo."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .._checks import as_depth
+from ..errors import InputError
+from ..types import SolverInfo
+from .assemble import assemble_system
+from .backends import solve_spd
+
+VARIANTS = ("normals", "smooth", "derivatives", "normals+derivatives")
+
+
+def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None, *,
+                data_weight: float = 1000.0, smoothness_weight: float = 0.001, tangent_weight: float = 1.0,
+                derivative_weight: float = 1.0, depth_derivatives=None, scale_tangent_by_fx: bool = True,
+                backend: str = "auto", reuse_symbolic: bool = True) -> tuple[np.ndarray, SolverInfo]:
+    """Complete a depth map by the paper's global optimisation (depth2depth).
+
+    Args:
+        raw_depth: (H, W) float metres, 0 = missing. At least one pixel must be observed.
+        normals: (H, W, 3) unit surface normals in the OpenCV camera frame (x right, y down, z forward;
+            camera-facing normals have n_z < 0). None = no tangent term (the "Smooth" baseline, or the
+            "DD" representation together with ``depth_derivatives``).
+        occlusion_weight: (H, W) in [0, 1] multiplying each pixel's tangent residuals, typically
+            (1 - P_occlusion)^3; None = 1 (no boundary weighting).
+        intrinsics: Intrinsics or (fx, fy, cx, cy) in pixels for this image size (needed with normals).
+        data_weight, smoothness_weight, tangent_weight: lambda_D, lambda_S, lambda_N (residual weights,
+            squared in the energy; defaults are the paper's 1000, 0.001, 1).
+        derivative_weight: weight of the depth-derivative residuals.
+        depth_derivatives: optional (H, W, 8) predicted D(p) - D(p + o_k) in metres for the offsets
+            ``depthfill.solve.OFFSETS8``; NaN = unknown.
+        scale_tangent_by_fx: multiply tangent residuals by fx (depth2depth's default).
+        backend: "auto", "cholmod", "superlu" or "spsolve" (see depthfill.solve.backends).
+        reuse_symbolic: cache the symbolic factorisation per image size (the pattern is fixed).
+
+    Returns:
+        (depth, info): (H, W) float32 metres for every pixel, and a SolverInfo.
+
+    Notes:
+        Unknowns are ordered row-major (index = v * W + u); see depthfill.solve.assemble for the exact
+        residuals. Regions cut off by zero occlusion weights and without observed depth are constrained
+        only by the tiny smoothness term and may drift; depthfill.complete bounds them.
+    """
+    t0 = time.perf_counter()
+    d0 = as_depth(raw_depth, name="raw_depth")
+    if not np.any(d0 > 0):
+        what = "with a normal term present " if normals is not None else ""
+        raise InputError("raw_depth has no observed pixel (all zeros): " + what +
+                         "the system is singular, because the energy only fixes depth up to scale; give at least "
+                         "one observed depth (an anchor) or use the depth-estimation mode")
+    if data_weight <= 0:
+        raise InputError("data_weight must be > 0: without a data term the system is singular")
+    system = assemble_system(d0, normals, occlusion_weight, intrinsics, data_weight=data_weight,
+                             smoothness_weight=smoothness_weight, tangent_weight=tangent_weight,
+                             scale_tangent_by_fx=scale_tangent_by_fx, depth_derivatives=depth_derivatives,
+                             derivative_weight=derivative_weight)
+    t1 = time.perf_counter()
+    x, sinfo = solve_spd(system.A, system.b, backend=backend,
+                         pattern_key=system.pattern.key if reuse_symbolic else None)
+    t2 = time.perf_counter()
+    bnorm = float(np.linalg.norm(system.b))
+    residual = float(np.linalg.norm(system.A @ x - system.b)) / max(bnorm, 1e-300)
+    info = SolverInfo(backend=sinfo["backend"], n_unknowns=int(x.size), n_observed=system.n_observed,
+                      n_tangent=system.n_tangent, assemble_s=t1 - t0, factor_s=sinfo["factor_s"],
+                      solve_s=sinfo["solve_s"], total_s=time.perf_counter() - t0, residual=residual,
+                      energy=system.energy(x), symbolic_reused=sinfo["symbolic_reused"])
+    return x.reshape(d0.shape).astype(np.float32), info

@@ -1,0 +1,124 @@
+"""Typed, frozen records shared across depthfill.
+
+Conventions
+-----------
+- Depth is in metres, (H, W) float32, 0 = missing.
+- Pixel (row v, column u) has its centre at image coordinate (u, v): the OpenCV convention, so a point
+  (X, Y, Z) in the OpenCV camera frame (x right, y down, z forward) projects to
+  ``u = fx X / Z + cx``, ``v = fy Y / Z + cy``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import InputError
+
+
+@dataclasses.dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics in pixels (OpenCV convention, pixel centres at integer coordinates).
+
+    Attributes:
+        fx, fy: focal lengths, pixels.
+        cx, cy: principal point, pixels (column, row).
+        width, height: image size in pixels the intrinsics belong to; 0 = not stated.
+    """
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int = 0
+    height: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("fx", "fy", "cx", "cy"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(float(value)):
+                raise InputError(f"intrinsics: {name} must be a finite number, got {value!r}")
+        if self.fx <= 0 or self.fy <= 0:
+            raise InputError(f"intrinsics: focal lengths must be positive, got fx={self.fx}, fy={self.fy}")
+        if self.width < 0 or self.height < 0:
+            raise InputError(f"intrinsics: negative image size {self.width}x{self.height}")
+
+    @property
+    def K(self) -> np.ndarray:
+        """(3, 3) float64 camera matrix."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @classmethod
+    def from_matrix(cls, K: Any, width: int = 0, height: int = 0) -> "Intrinsics":
+        """Build from a (3, 3) camera matrix."""
+        K = np.asarray(K, dtype=np.float64)
+        if K.shape != (3, 3):
+            raise InputError(f"intrinsics: camera matrix must be 3x3, got shape {K.shape}")
+        return cls(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), int(width), int(height))
+
+    def with_size(self, width: int, height: int) -> "Intrinsics":
+        """The same intrinsics, with the image size stated (no rescaling)."""
+        return dataclasses.replace(self, width=int(width), height=int(height))
+
+    def check_image(self, shape: tuple[int, ...], *, name: str = "image") -> None:
+        """Raise InputError if the stated size disagrees with an image of ``shape`` (H, W, ...)."""
+        h, w = int(shape[0]), int(shape[1])
+        if (self.width and self.width != w) or (self.height and self.height != h):
+            raise InputError(
+                f"{name} is {w}x{h} but the intrinsics are for {self.width}x{self.height}; "
+                "rescale them with depthfill.geometry.resize_with_intrinsics")
+
+    def principal_point_inside(self, width: int, height: int) -> bool:
+        """True when (cx, cy) lies inside a width x height image."""
+        return -0.5 <= self.cx <= width - 0.5 and -0.5 <= self.cy <= height - 0.5
+
+
+def as_intrinsics(value: Any, *, name: str = "intrinsics") -> Intrinsics:
+    """Coerce an Intrinsics, a (3, 3) matrix, a (fx, fy, cx, cy) sequence or a mapping to Intrinsics."""
+    if isinstance(value, Intrinsics):
+        return value
+    if isinstance(value, Mapping):
+        try:
+            return Intrinsics(float(value["fx"]), float(value["fy"]), float(value["cx"]), float(value["cy"]),
+                              int(value.get("width", 0)), int(value.get("height", 0)))
+        except KeyError as exc:
+            raise InputError(f"{name}: mapping lacks key {exc}") from None
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape == (3, 3):
+        return Intrinsics.from_matrix(arr)
+    if arr.shape == (4,):
+        return Intrinsics(*map(float, arr))
+    raise InputError(f"{name}: expected Intrinsics, a 3x3 matrix or (fx, fy, cx, cy), got shape {arr.shape}")
+
+
+@dataclasses.dataclass(frozen=True)
+class SolverInfo:
+    """What a depth solve did.
+
+    Attributes:
+        backend: name of the linear solver used ("cholmod", "superlu", "spsolve", ...).
+        n_unknowns: number of depth unknowns (pixels).
+        n_observed: pixels with a data term.
+        n_tangent: tangent (normal) residuals in the energy.
+        assemble_s, factor_s, solve_s, total_s: wall times in seconds.
+        residual: relative residual ||A x - b|| / ||b|| of the normal equations.
+        energy: value of the energy sum r^2 at the solution (metres^2 times squared weights).
+        symbolic_reused: True when a cached symbolic factorisation was used.
+    """
+
+    backend: str
+    n_unknowns: int
+    n_observed: int
+    n_tangent: int
+    assemble_s: float
+    factor_s: float
+    solve_s: float
+    total_s: float
+    residual: float
+    energy: float
+    symbolic_reused: bool = False
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
