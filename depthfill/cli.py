@@ -1,0 +1,51 @@
+"""The `depthfill` command line: argparse at the edge, library calls only.
+
+Each subcommand lives in depthfill/commands/<name>.py and provides ``register(subparsers)``, which adds
+its parser and sets ``func`` (called with the parsed namespace, returning an exit status).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from . import __version__
+from .errors import InputError, SolverError
+
+#: Subcommand modules, in help order. A module that is not installed yet is skipped.
+COMMANDS = ("complete", "depth2depth", "demo", "make_dataset", "train", "benchmark")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="depthfill", description="Complete the holes of RGB-D depth images.")
+    parser.add_argument("--version", action="version", version=f"depthfill {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"depthfill.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"depthfill.commands.{name}":
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except (InputError, SolverError) as exc:
+        print(f"depthfill {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
