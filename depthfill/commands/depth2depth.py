@@ -1,0 +1,143 @@
+"""`depthfill depth2depth`: a drop-in for the original release's solver binary, with its file formats.
+
+    depthfill depth2depth IN.png OUT.png -xres W -yres H -fx FX -fy FY -cx CX -cy CY \
+        -inertia_weight 1000 -smoothness_weight 0.001 -tangent_weight 1 \
+        -input_normals N.h5 -input_tangent_weight W.png
+
+Like the original: depth PNGs hold 4000 x metres; the input depth is resampled to -xres/-yres with its
+nearest-neighbour rule, the tangent-weight image (1000 x W) bilinearly; normals must match the resolution;
+rows are read bottom-up, so its -cy is OpenCV's H - 1 - cy; the output is clamped to [0, 65535] and
+truncated. Unlike the original it exits with status 0 on success (the original always exits 255), and
+-inertia_weight defaults to 1000 (the original's 0 pins one random pixel instead of the raw depth).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+
+def d2d_nearest_resample(image: np.ndarray, width: int, height: int) -> np.ndarray:
+    """depth2depth's ResampleImage: source index int(i * scale + 0.5), clamped (rows bottom-up)."""
+    H, W = image.shape
+    if (W, H) == (width, height):
+        return image
+    ix = np.minimum((np.arange(width) * (W / width) + 0.5).astype(int), W - 1)
+    # rows are indexed bottom-up in the original: j counts from the bottom row
+    j = np.arange(height)
+    iy_up = np.minimum((j * (H / height) + 0.5).astype(int), H - 1)
+    rows = (H - 1 - iy_up)[::-1]
+    return image[rows][:, ix]
+
+
+def d2d_bilinear_resample(image: np.ndarray, width: int, height: int) -> np.ndarray:
+    """R2Grid::Resample: bilinear, grid coordinates scaled by (old - 1) / (new - 1) style sampling."""
+    H, W = image.shape
+    if (W, H) == (width, height):
+        return image
+    import cv2
+
+    return cv2.resize(image.astype(np.float32), (width, height), interpolation=cv2.INTER_LINEAR)
+
+
+def _d2d_derivatives(path: str, width: int, height: int) -> np.ndarray:
+    """The original's 8-channel -input_derivatives HDF5 in depthfill's OFFSETS8 convention (H, W, 8)."""
+    import h5py
+
+    from ..solve import OFFSETS8
+
+    with h5py.File(path, "r") as f:
+        data = np.asarray(f["result"], dtype=np.float64)
+    if data.shape != (8, height, width):
+        raise InputError(f"{path}: derivatives must be (8, {height}, {width}), got {data.shape}")
+    # depth2depth's direction i has (sx, sy) with y up; in image rows that is (dv, du) = (-sy, sx).
+    d2d_dirs = [(-1, 1), (0, 1), (1, 1), (-1, 0), (1, 0), (-1, -1), (0, -1), (1, -1)]
+    out = np.full((height, width, 8), np.nan)
+    for i, (sx, sy) in enumerate(d2d_dirs):
+        k = OFFSETS8.index((-sy, sx))
+        g = data[i].copy()
+        g[(g < -20) | (g > 20)] = np.nan
+        g[:, -1] = np.nan  # the original's loop stops one column short
+        out[..., k] = g
+    return out
+
+
+def run(args) -> int:
+    from ..io import read_depth, read_normals_h5, read_occlusion_weight, write_depth
+    from ..solve import solve_depth
+    from ..types import Intrinsics
+
+    t0 = time.perf_counter()
+    out_path = Path(args.output)
+    in_paths = [Path(p) for p in (args.input, args.input_normals, args.input_tangent_weight,
+                                  args.input_derivatives) if p]
+    if any(out_path.resolve() == p.resolve() for p in in_paths):
+        raise InputError(f"output {out_path} is also an input; refusing to overwrite an input")
+    if out_path.suffix.lower() != ".png":
+        raise InputError(f"output must be a .png (depth x {args.png_depth_scale:g}), got {out_path.name}")
+    raw = read_depth(args.input, scale=args.png_depth_scale)
+    W = args.xres or raw.shape[1]
+    H = args.yres or raw.shape[0]
+    raw = d2d_nearest_resample(raw, W, H)
+    if args.fx is None or args.fy is None:
+        if args.input_normals:
+            raise InputError("-fx and -fy are required with -input_normals")
+    fx = args.fx or 1.0
+    fy = args.fy or 1.0
+    cx = 0.5 * W if args.cx is None else args.cx
+    cy_up = 0.5 * H if args.cy is None else args.cy
+    K = Intrinsics(fx, fy, cx, H - 1 - cy_up, W, H)
+    normals = weight = dd = None
+    if args.input_normals:
+        normals = read_normals_h5(args.input_normals)
+        if normals.shape[:2] != (H, W):
+            raise InputError(f"{args.input_normals}: normals are {normals.shape[1]}x{normals.shape[0]} but the "
+                             f"solve runs at {W}x{H} (-xres/-yres): normals must match the resolution exactly")
+    if args.input_tangent_weight:
+        weight = np.clip(d2d_bilinear_resample(read_occlusion_weight(args.input_tangent_weight), W, H), 0, 1)
+    if args.input_derivatives:
+        dd = _d2d_derivatives(args.input_derivatives, W, H)
+    depth, info = solve_depth(raw, normals, weight, K, data_weight=args.inertia_weight,
+                              smoothness_weight=args.smoothness_weight, tangent_weight=args.tangent_weight,
+                              derivative_weight=args.derivative_weight, depth_derivatives=dd,
+                              backend=args.solver)
+    # the original truncates depth * scale to an integer after clamping to [0, 65535]
+    q = np.floor(np.clip(depth.astype(np.float64) * args.png_depth_scale, 0, 65535))
+    write_depth(out_path, q / args.png_depth_scale, scale=args.png_depth_scale)
+    if args.v:
+        record = info.to_dict()
+        record["wall_s"] = time.perf_counter() - t0
+        print(json.dumps(record, indent=2))
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("depth2depth", help="drop-in for the original depth2depth solver binary",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                       prefix_chars="-")
+    p.add_argument("input", help="raw depth PNG (uint16, 4000 x metres, 0 = missing)")
+    p.add_argument("output", help="completed depth PNG (same encoding)")
+    for name in ("xres", "yres"):
+        p.add_argument(f"-{name}", type=int, default=0, help="solve resolution (default: the input's)")
+    for name in ("fx", "fy", "cx", "cy"):
+        p.add_argument(f"-{name}", type=float, default=None,
+                       help="intrinsics in depth2depth's convention (cy counted from the bottom row)")
+    p.add_argument("-inertia_weight", type=float, default=1000.0, help="data weight lambda_D (default 1000)")
+    p.add_argument("-smoothness_weight", type=float, default=0.001, help="lambda_S (default 0.001)")
+    p.add_argument("-tangent_weight", type=float, default=1.0, help="lambda_N (default 1)")
+    p.add_argument("-derivative_weight", type=float, default=1.0, help="depth-derivative weight (default 1)")
+    p.add_argument("-input_normals", help="normals HDF5 (dataset 'result', (3, H, W), network channel order)")
+    p.add_argument("-input_tangent_weight", help="occlusion weight PNG (uint16, 1000 x W)")
+    p.add_argument("-input_derivatives", "-input_duv", dest="input_derivatives",
+                   help="8-channel depth-derivative HDF5 (the DD representation)")
+    p.add_argument("-png_depth_scale", type=float, default=4000.0, help="PNG units per metre (default 4000)")
+    p.add_argument("-solver", default="auto", choices=("auto", "cholmod", "superlu", "spsolve"),
+                   help="linear solver (default auto: CHOLMOD if installed, else SuperLU)")
+    p.add_argument("-v", action="store_true", help="print the solver record as JSON")
+    p.set_defaults(func=run)

@@ -1,0 +1,104 @@
+"""Camera geometry: intrinsics changes keep projections consistent; normals of planes; frames."""
+import numpy as np
+import pytest
+
+from depthfill import Intrinsics
+from depthfill.geometry import (angular_error_deg, backproject, crop_with_intrinsics, d2d_channels_to_opencv,
+                                flip_with_intrinsics, normals_from_depth, opencv_to_d2d_channels,
+                                opencv_to_opengl, pixel_rays, project, resize_with_intrinsics)
+from tests.conftest import shared_data
+
+
+def plane_depth(H, W, K, n, dist):
+    """z-depth of the plane n . X = -dist (n camera-facing, unit)."""
+    rays = pixel_rays(H, W, K)
+    return dist / -(rays @ n)
+
+
+def test_tilted_plane_yields_constant_normals():
+    K = Intrinsics(40.0, 42.0, 15.3, 11.8, 32, 24)
+    n = np.array([0.3, -0.4, -0.8])
+    n /= np.linalg.norm(n)
+    d = plane_depth(24, 32, K, n, 2.0)
+    est = normals_from_depth(d, K)
+    np.testing.assert_allclose(est, np.broadcast_to(n, est.shape), atol=1e-5)
+
+
+def test_normals_skip_missing_and_jumps():
+    K = Intrinsics(20.0, 20.0, 8.0, 6.0, 16, 12)
+    d = np.full((12, 16), 2.0)
+    d[:, 8:] = 3.0  # a step: an occlusion, not a surface
+    d[0, 0] = 0
+    est = normals_from_depth(d, K)
+    assert np.all(est[0, 0] == 0)
+    # both sides are fronto-parallel planes: normal (0, 0, -1) right up to the step
+    np.testing.assert_allclose(est[5, 7], [0, 0, -1], atol=1e-6)
+    np.testing.assert_allclose(est[5, 8], [0, 0, -1], atol=1e-6)
+
+
+def test_backproject_project_round_trip():
+    K = Intrinsics(50.0, 48.0, 20.5, 14.5, 40, 30)
+    d = np.random.default_rng(0).uniform(1, 3, (30, 40))
+    P = backproject(d, K).reshape(-1, 3)
+    uv = project(P, K)
+    vv, uu = np.mgrid[0:30, 0:40]
+    np.testing.assert_allclose(uv, np.stack([uu.ravel(), vv.ravel()], 1), atol=1e-4)
+
+
+@pytest.mark.parametrize("size", [(80, 60), (20, 15), (64, 48)])
+def test_resize_keeps_projection_consistent(size):
+    """A 3D point's image position scales with the half-pixel convention: x' + 0.5 = s (x + 0.5)."""
+    K = Intrinsics(50.0, 50.0, 19.5, 14.5, 40, 30)
+    img = np.zeros((30, 40), np.float32)
+    img2, K2 = resize_with_intrinsics(img, K, size)
+    assert img2.shape == (size[1], size[0]) and (K2.width, K2.height) == size
+    X = np.array([[0.3, -0.2, 2.0]])
+    u, v = project(X, K)[0]
+    u2, v2 = project(X, K2)[0]
+    sx, sy = size[0] / 40, size[1] / 30
+    assert u2 == pytest.approx(sx * (u + 0.5) - 0.5) and v2 == pytest.approx(sy * (v + 0.5) - 0.5)
+
+
+def test_resize_nearest_keeps_zero_holes_and_values():
+    d = np.zeros((4, 4), np.float32)
+    d[:2, :2] = 1.5
+    out, _ = resize_with_intrinsics(d, Intrinsics(4, 4, 1.5, 1.5, 4, 4), (8, 8), interpolation="nearest")
+    assert set(np.unique(out)) == {0.0, 1.5} and (out == 1.5).sum() == 16
+
+
+def test_crop_and_flip():
+    K = Intrinsics(10.0, 10.0, 4.0, 3.0, 9, 7)
+    img = np.arange(63).reshape(7, 9)
+    c, Kc = crop_with_intrinsics(img, K, (2, 1, 5, 4))
+    assert c[0, 0] == img[1, 2] and (Kc.cx, Kc.cy, Kc.width, Kc.height) == (2.0, 2.0, 5, 4)
+    f, Kf = flip_with_intrinsics(img, K)
+    assert f[0, 0] == img[0, 8] and Kf.cx == 4.0
+    X = np.array([[0.2, 0.1, 1.0]])
+    u, v = project(X, K)[0]
+    uf, vf = project(X * [-1, 1, 1], Kf)[0]  # mirrored scene point lands on the mirrored pixel
+    assert uf == pytest.approx(8 - u) and vf == pytest.approx(v)
+
+
+def test_frame_conversions_are_inverse():
+    n = np.random.default_rng(4).normal(size=(3, 4, 3))
+    np.testing.assert_array_equal(d2d_channels_to_opencv(opencv_to_d2d_channels(n)), n)
+    np.testing.assert_array_equal(opencv_to_opengl(opencv_to_opengl(n)), n)
+
+
+def test_d2d_normals_convention_on_the_reference_frame():
+    """Normals from the original's own output depth agree with its input normals read in our frame."""
+    from depthfill.io import read_depth, read_normals_h5
+
+    ref = shared_data("depth2depth-reference")
+    d = read_depth(ref / "expected-output-depth.png", scale=4000)
+    n = read_normals_h5(ref / "normals.h5")
+    K = Intrinsics(185.0, 185.0, 128.0, 143 - 72.0, 256, 144)
+    err = angular_error_deg(n, normals_from_depth(d, K))
+    assert np.nanmedian(err) < 15  # with a wrong axis flip this is ~90-180 degrees
+
+
+def test_angular_error():
+    a = np.array([[1.0, 0, 0], [0, 0, 0]])
+    b = np.array([[0.0, 1, 0], [1, 0, 0]])
+    e = angular_error_deg(a, b)
+    assert e[0] == pytest.approx(90) and np.isnan(e[1])

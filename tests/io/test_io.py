@@ -1,0 +1,144 @@
+"""File formats: depth scales, float formats, normals (HDF5 / PNG), boundaries, weights, intrinsics."""
+import json
+
+import numpy as np
+import pytest
+
+from depthfill import InputError, Intrinsics
+from depthfill.io import (decode_normals_png, encode_normals_png, parse_intrinsics, read_boundary_labels,
+                          read_color, read_depth, read_intrinsics_json, read_intrinsics_txt, read_normals_h5,
+                          read_normals_png, read_occlusion_weight, write_boundary_labels, write_color,
+                          write_depth, write_intrinsics_json, write_normals_h5, write_normals_png,
+                          write_occlusion_weight)
+from tests.conftest import shared_data
+
+
+@pytest.mark.parametrize("scale", [1000.0, 4000.0, 5000.0])
+def test_png_depth_round_trip_at_scale(tmp_path, scale):
+    d = np.array([[0.0, 1.0, 2.5], [0.001, 3.2, 0.0]], np.float32)
+    write_depth(tmp_path / "d.png", d, scale=scale)
+    back = read_depth(tmp_path / "d.png", scale=scale)
+    assert back.dtype == np.float32
+    np.testing.assert_allclose(back, np.rint(d * scale) / scale, atol=1e-7)
+    assert (back == 0).sum() == 2
+
+
+@pytest.mark.parametrize("suffix", [".npy", ".pfm", ".exr"])
+def test_float_depth_round_trip(tmp_path, suffix):
+    if suffix == ".exr":
+        pytest.importorskip("OpenEXR")
+    d = np.random.default_rng(0).uniform(0, 5, (7, 9)).astype(np.float32)
+    d[2, 3] = 0
+    write_depth(tmp_path / f"d{suffix}", d)
+    np.testing.assert_array_equal(read_depth(tmp_path / f"d{suffix}"), d)
+
+
+def test_integer_depth_needs_scale_and_8bit_is_refused(tmp_path):
+    write_depth(tmp_path / "d.png", np.ones((3, 3)), scale=1000)
+    with pytest.raises(InputError, match="explicit scale"):
+        read_depth(tmp_path / "d.png")
+    from PIL import Image
+
+    Image.fromarray(np.full((3, 3), 7, np.uint8)).save(tmp_path / "v.png")
+    with pytest.raises(InputError, match="8-bit"):
+        read_depth(tmp_path / "v.png", scale=1000)
+
+
+def test_unreadable_and_missing_files(tmp_path):
+    (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\n garbage")
+    with pytest.raises(InputError, match="unreadable"):
+        read_depth(tmp_path / "bad.png", scale=1000)
+    with pytest.raises(InputError, match="no such file"):
+        read_depth(tmp_path / "none.png", scale=1000)
+    with pytest.raises(InputError, match="unknown depth format"):
+        (tmp_path / "x.bmpx").write_bytes(b"1")
+        read_depth(tmp_path / "x.bmpx", scale=1000)
+
+
+def test_sun_rgbd_bit_rotation(tmp_path):
+    from PIL import Image
+
+    mm = np.array([[1234, 0], [4000, 65535 >> 3]], np.uint16)
+    stored = ((mm << 3) | (mm >> 13)).astype(np.uint16)  # SUN RGB-D's rotation
+    Image.fromarray(stored).save(tmp_path / "s.png")
+    np.testing.assert_allclose(read_depth(tmp_path / "s.png", encoding="sun-rgbd"), mm / 1000.0, rtol=1e-6)
+
+
+def test_nyu_raw_disparity_little_endian(tmp_path):
+    raw = np.array([[2047, 700], [1000, 500]], "<u2")
+    (tmp_path / "n.pgm").write_bytes(b"P5\n2 2\n65535\n" + raw.tobytes())
+    d = read_depth(tmp_path / "n.pgm", encoding="nyu-raw")
+    expected = np.where(raw == 2047, 0, 351.3 / (1092.5 - raw.astype(float)))
+    np.testing.assert_allclose(d, expected, rtol=1e-6)
+
+
+def test_real_samples_decode_to_plausible_metres():
+    base = shared_data("rgbd-samples") / "other_formats"
+    tum = read_depth(base / "TUM_depth.png", scale=5000)
+    sun = read_depth(base / "SUN_depth.png", encoding="sun-rgbd")
+    nyu = read_depth(base / "NYU_depth.pgm", encoding="nyu-raw")
+    # medians from SOURCE.txt: TUM 2.415, SUN 2.723, NYU 3.268 m
+    for d, med in ((tum, 2.415), (sun, 2.723), (nyu, 3.268)):
+        assert abs(np.median(d[d > 0]) - med) < 0.01
+    assert read_color(base / "NYU_color.ppm").shape == (480, 640, 3)
+
+
+def test_normals_h5_round_trip_and_original_channel_order(tmp_path):
+    rng = np.random.default_rng(1)
+    n = rng.normal(size=(4, 5, 3)).astype(np.float32)
+    write_normals_h5(tmp_path / "n.h5", n)
+    np.testing.assert_array_equal(read_normals_h5(tmp_path / "n.h5"), n)
+    import h5py
+
+    with h5py.File(tmp_path / "n.h5") as f:  # channels (c0, c1, c2) with OpenCV n = (c0, -c2, c1)
+        c = f["result"][:]
+    np.testing.assert_array_equal(c[0], n[..., 0])
+    np.testing.assert_array_equal(c[2], -n[..., 1])
+    np.testing.assert_array_equal(c[1], n[..., 2])
+
+
+def test_normal_png_round_trip_and_invalid(tmp_path):
+    rng = np.random.default_rng(2)
+    n = rng.normal(size=(6, 7, 3))
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    n[0, 0] = 0
+    write_normals_png(tmp_path / "n.png", n)
+    back = read_normals_png(tmp_path / "n.png")
+    assert np.all(back[0, 0] == 0)
+    np.testing.assert_allclose(back[1:], n[1:], atol=5e-5)
+    q = encode_normals_png(n)
+    assert np.all(q[0, 0] == 0)
+    # on disk the paper's OpenGL frame: y and z flipped
+    np.testing.assert_allclose(q[1, 1] / 65535 * 2 - 1, n[1, 1] * [1, -1, -1], atol=5e-5)
+    np.testing.assert_allclose(decode_normals_png(q, frame="opencv"), n * [1, -1, -1] * (q.any(-1)[..., None]),
+                               atol=5e-5)
+
+
+def test_boundaries_and_weights(tmp_path):
+    labels = np.array([[0, 1], [2, 0]], np.uint8)
+    write_boundary_labels(tmp_path / "b.png", labels)
+    np.testing.assert_array_equal(read_boundary_labels(tmp_path / "b.png"), labels)
+    w = np.array([[0.0, 0.25], [0.999, 1.0]])
+    write_occlusion_weight(tmp_path / "w.png", w)
+    np.testing.assert_allclose(read_occlusion_weight(tmp_path / "w.png"), w, atol=5e-4)
+
+
+def test_color_round_trip(tmp_path):
+    rgb = np.random.default_rng(3).integers(0, 255, (5, 6, 3), dtype=np.uint8)
+    write_color(tmp_path / "c.png", rgb)
+    np.testing.assert_array_equal(read_color(tmp_path / "c.png"), rgb)
+
+
+def test_intrinsics_readers(tmp_path):
+    K = parse_intrinsics("585,585,320,240", width=640, height=480)
+    assert K == Intrinsics(585, 585, 320, 240, 640, 480)
+    write_intrinsics_json(tmp_path / "k.json", K)
+    data = json.loads((tmp_path / "k.json").read_text())
+    assert data["intrinsic_matrix"][6:8] == [320, 240]  # Open3D stores the matrix column-major
+    assert read_intrinsics_json(tmp_path / "k.json") == K
+    with pytest.raises(InputError, match="fx,fy,cx,cy"):
+        parse_intrinsics("1,2,3")
+    with pytest.raises(InputError, match="positive"):
+        parse_intrinsics("0,1,2,3")
+    kit = read_intrinsics_txt(shared_data("7scenes-redkitchen") / "camera-intrinsics.txt")
+    assert (kit.fx, kit.fy, kit.cx, kit.cy) == (585, 585, 320, 240)

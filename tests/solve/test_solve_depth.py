@@ -1,0 +1,166 @@
+"""solve_depth: exact recovery on a box room, the original's recorded output, backends, bad input."""
+import numpy as np
+import pytest
+
+from depthfill import InputError, Intrinsics, solve_depth
+from depthfill.geometry import pixel_rays
+from depthfill.io import read_depth, read_normals_h5, read_occlusion_weight
+from depthfill.solve import available_backends, solve_spd
+from tests.conftest import shared_data
+
+
+def box_room(H=48, W=64, *, f=50.0):
+    """Camera inside a convex room of 5 planes (left/right walls, floor, ceiling, back wall) that all face
+    the camera obliquely (n_z < 0; depth2depth skips normals with n_z >= 0): exact z-depth, normals and
+    plane ids per pixel, OpenCV frame."""
+    K = Intrinsics(f, f, (W - 1) / 2 + 0.3, (H - 1) / 2 - 0.2, W, H)
+    rays = pixel_rays(H, W, K)
+    # (camera-facing normal m, distance): plane m . X = -distance, the room is m . X >= -distance
+    planes = [((-0.98, 0.05, -0.2), 0.8), ((0.97, 0.0, -0.25), 0.7), ((0.05, -0.97, -0.22), 0.6),
+              ((0.0, 0.98, -0.18), 0.5), ((0.1, -0.05, -1.0), 2.0)]
+    best = np.full((H, W), np.inf)
+    ids = np.zeros((H, W), int)
+    normals = np.zeros((H, W, 3))
+    for i, (m, dist) in enumerate(planes):
+        m = np.asarray(m, float) / np.linalg.norm(m)
+        denom = -(rays @ m)
+        with np.errstate(divide="ignore"):
+            t = np.where(denom > 1e-9, dist / denom, np.inf)
+        closer = t < best
+        best[closer] = t[closer]
+        ids[closer] = i
+        normals[closer] = m
+    assert np.all(np.isfinite(best)) and len(np.unique(ids)) == 5
+    return best, normals, ids, K
+
+
+def blob_holes(H, W, fraction, seed):
+    """Large blob-shaped holes covering about ``fraction`` of the image."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:H, 0:W]
+    mask = np.zeros((H, W), bool)
+    while mask.mean() < fraction:
+        cy, cx, r = rng.uniform(0, H), rng.uniform(0, W), rng.uniform(3, 9)
+        mask |= (yy - cy) ** 2 + ((xx - cx) / 1.3) ** 2 < r * r
+    return mask
+
+
+def crease_weight(ids):
+    """W = 0 at pixels whose 4-neighbourhood touches another plane, 1 elsewhere."""
+    w = np.ones(ids.shape)
+    diff_h = ids[:, 1:] != ids[:, :-1]
+    diff_v = ids[1:, :] != ids[:-1, :]
+    w[:, 1:][diff_h] = 0
+    w[:, :-1][diff_h] = 0
+    w[1:, :][diff_v] = 0
+    w[:-1, :][diff_v] = 0
+    return w
+
+
+def isolated(ids, w):
+    """Pixels with no 4-neighbour on their own plane that has W > 0: per-pixel weights leave them tied
+    to nothing but the smoothness term, so no solver can recover them (they stay observed in the test)."""
+    H, W = ids.shape
+    out = np.ones((H, W), bool)
+    for dv, du in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+        q_ids = np.full((H + 2, W + 2), -1)
+        q_w = np.zeros((H + 2, W + 2))
+        q_ids[1:-1, 1:-1], q_w[1:-1, 1:-1] = ids, w
+        same = (q_ids[1 + dv:H + 1 + dv, 1 + du:W + 1 + du] == ids) & (q_w[1 + dv:H + 1 + dv, 1 + du:W + 1 + du] > 0)
+        out &= ~same
+    return out & (w == 0)
+
+
+@pytest.mark.parametrize("fraction,seed", [(0.4, 0), (0.6, 1)])
+def test_box_room_recovered_under_1mm(fraction, seed):
+    depth, normals, ids, K = box_room()
+    lonely = isolated(ids, crease_weight(ids))
+    assert lonely.sum() < 10
+    holes = blob_holes(*depth.shape, fraction, seed) & ~lonely
+    assert fraction <= holes.mean() <= fraction + 0.15
+    raw = np.where(holes, 0.0, depth)
+    out, info = solve_depth(raw, normals, crease_weight(ids), K)
+    err = np.abs(out - depth)[holes]
+    assert err.max() < 1e-3, f"max error on missing pixels {err.max() * 1e3:.3f} mm"
+    assert info.n_observed == int((~holes).sum()) and info.residual < 1e-8
+
+
+def test_without_normals_is_smoothness_only_and_exact_on_constant_depth():
+    raw = np.full((10, 12), 2.5)
+    raw[3:7, 4:9] = 0
+    out, info = solve_depth(raw)
+    np.testing.assert_allclose(out, 2.5, atol=1e-6)
+    assert info.n_tangent == 0
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_backends_agree(backend):
+    depth, normals, ids, K = box_room(24, 32, f=25.0)
+    raw = np.where(blob_holes(24, 32, 0.4, 3), 0.0, depth)
+    ref, _ = solve_depth(raw, normals, crease_weight(ids), K, backend="spsolve")
+    out, info = solve_depth(raw, normals, crease_weight(ids), K, backend=backend)
+    np.testing.assert_allclose(out, ref, atol=1e-6)
+    assert info.backend in ("cholmod", "superlu", "spsolve")
+
+
+def test_symbolic_analysis_is_reused_for_same_size():
+    if "cholmod" not in available_backends():
+        pytest.skip("scikit-sparse/CHOLMOD not installed")
+    depth, normals, ids, K = box_room(20, 30, f=20.0)
+    _, first = solve_depth(np.where(blob_holes(20, 30, 0.4, 5), 0, depth), normals, None, K, backend="cholmod")
+    _, second = solve_depth(np.where(blob_holes(20, 30, 0.5, 6), 0, depth), normals, None, K, backend="cholmod")
+    assert second.symbolic_reused
+
+
+def test_matches_original_depth2depth_output():
+    """The original binary's own output on a real frame (ClearGrasp's sample): the solver's oracle."""
+    ref = shared_data("depth2depth-reference")
+    raw = read_depth(ref / "input-depth.png", scale=4000)
+    expected = read_depth(ref / "expected-output-depth.png", scale=4000)
+    normals = read_normals_h5(ref / "normals.h5")
+    weight = read_occlusion_weight(ref / "occlusion-weight.png")
+    H, W = raw.shape
+    # depth2depth reads rows bottom-up: its -cy 72 is OpenCV cy = H - 1 - 72.
+    K = Intrinsics(185.0, 185.0, 128.0, H - 1 - 72.0, W, H)
+    out, _ = solve_depth(raw, normals, weight, K)
+    # the original writes floor(4000 * depth) into a uint16 PNG
+    out_q = np.floor(np.clip(out.astype(np.float64) * 4000, 0, 65535)) / 4000
+    err_mm = np.abs(out_q - expected) * 1000
+    assert np.median(err_mm) <= 0.5
+    assert np.percentile(err_mm, 99) <= 5.0
+
+
+def test_no_observed_pixel_is_a_clear_error():
+    depth, normals, ids, K = box_room(8, 10, f=8.0)
+    with pytest.raises(InputError, match="no observed pixel.*singular"):
+        solve_depth(np.zeros((8, 10)), normals, None, K)
+
+
+@pytest.mark.parametrize("bad,match", [
+    (lambda d, n: (d, n[:-1]), "shape mismatch"),
+    (lambda d, n: (np.where(d > 1.0, np.nan, d), n), "non-finite"),
+    (lambda d, n: (-d, n), "negative"),
+    (lambda d, n: ((d * 1000).astype(np.uint16), n), "float metres"),
+])
+def test_bad_input_is_named(bad, match):
+    depth, normals, ids, K = box_room(8, 10, f=8.0)
+    d, n = bad(depth, normals)
+    with pytest.raises(InputError, match=match):
+        solve_depth(d, n, None, K)
+
+
+def test_weight_out_of_range_and_intrinsics_size_mismatch():
+    depth, normals, ids, K = box_room(8, 10, f=8.0)
+    with pytest.raises(InputError, match=r"\[0, 1\]"):
+        solve_depth(depth, normals, np.full((8, 10), 2.0), K)
+    with pytest.raises(InputError, match="intrinsics are for"):
+        solve_depth(depth, normals, None, Intrinsics(8, 8, 5, 4, 20, 16))
+
+
+def test_solve_spd_returns_x_and_info():
+    import scipy.sparse as sp
+
+    A = sp.csc_matrix(np.array([[4.0, 1.0], [1.0, 3.0]]))
+    x, info = solve_spd(A, np.array([1.0, 2.0]), backend="superlu")
+    np.testing.assert_allclose(A @ x, [1.0, 2.0])
+    assert set(info) >= {"backend", "factor_s", "solve_s"}
