@@ -1,0 +1,84 @@
+"""`depthfill make-dataset`: training data from real sequences (fuse) or procedural scenes (synth)."""
+from __future__ import annotations
+
+import json
+
+from ..errors import InputError
+
+
+def _parse_size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--size must be WIDTHxHEIGHT (e.g. 320x240), got {text!r}") from None
+    if w <= 0 or h <= 0 or w > 8192 or h > 8192:
+        raise InputError(f"--size must be positive and at most 8192x8192, got {text!r}")
+    return w, h
+
+
+def _run_fuse(args) -> int:
+    from ..data.build_fused import build_fused_dataset, parse_frame_ranges
+    from ..data.sequences import read_sequence
+
+    size = _parse_size(args.size)
+    if args.voxel <= 0 or args.voxel > 0.2:
+        raise InputError(f"--voxel must be in (0, 0.2] metres, got {args.voxel}")
+    seq = read_sequence(args.sequence_dir)
+    frames = parse_frame_ranges(args.frames, len(seq))
+    val = parse_frame_ranges(args.val_frames, len(seq)) if args.val_frames else []
+    stats = build_fused_dataset(seq, args.out_dir, size=size, voxel_size=args.voxel, depth_max=args.depth_max,
+                                frames=frames, val_frames=val, progress=not args.quiet,
+                                save_mesh=not args.no_mesh)
+    print(json.dumps(stats, indent=1))
+    return 0
+
+
+def _run_synth(args) -> int:
+    from ..data.build_synth import build_synth_dataset
+    from ..data.sensor import SENSOR_PRESETS
+
+    size = _parse_size(args.size)
+    if args.scenes <= 0 or args.views_per_scene <= 0:
+        raise InputError("--scenes and --views-per-scene must be positive")
+    if args.sensor not in SENSOR_PRESETS:
+        raise InputError(f"--sensor must be one of {', '.join(sorted(SENSOR_PRESETS))}, got {args.sensor!r}")
+    if args.workers <= 0:
+        raise InputError(f"--workers must be positive, got {args.workers}")
+    if not 0 <= args.val_scenes < args.scenes:
+        raise InputError(f"--val-scenes must be in [0, --scenes), got {args.val_scenes}")
+    stats = build_synth_dataset(args.out_dir, n_scenes=args.scenes, views_per_scene=args.views_per_scene,
+                                seed=args.seed, size=size, sensor=args.sensor, workers=args.workers,
+                                val_scenes=args.val_scenes, progress=not args.quiet)
+    print(json.dumps(stats, indent=1))
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("make-dataset", help="build training data (fused real sequences or synthetic scenes)",
+                              description="Build a depth-completion dataset in depthfill's on-disk format.")
+    sub = p.add_subparsers(dest="mode", metavar="MODE")
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+    f = sub.add_parser("fuse", help="fuse a posed RGB-D sequence (7-Scenes / TUM layout) and render it back")
+    f.add_argument("sequence_dir", help="sequence folder (7-Scenes frame-NNNNNN.* files, or TUM rgb.txt/depth.txt)")
+    f.add_argument("out_dir", help="output dataset folder")
+    f.add_argument("--size", default="320x240", help="output WIDTHxHEIGHT (default 320x240)")
+    f.add_argument("--voxel", type=float, default=0.01, help="TSDF voxel size in metres (default 0.01)")
+    f.add_argument("--depth-max", type=float, default=4.0, help="fuse raw depth up to this many metres (default 4)")
+    f.add_argument("--frames", default=None, help="frames to use: 'all' (default), '0-499', '0:600:2', '1,5,9'")
+    f.add_argument("--val-frames", default=None, help="frames of the val split (default none), same syntax")
+    f.add_argument("--no-mesh", action="store_true", help="do not write mesh.ply")
+    f.add_argument("--quiet", action="store_true", help="no progress bars")
+    f.set_defaults(func=_run_fuse)
+
+    s = sub.add_parser("synth", help="render procedural indoor scenes with a simulated depth sensor")
+    s.add_argument("out_dir", help="output dataset folder")
+    s.add_argument("--scenes", type=int, required=True, help="number of scenes")
+    s.add_argument("--views-per-scene", type=int, required=True, help="camera views per scene")
+    s.add_argument("--seed", type=int, required=True, help="master random seed (same seed, same files)")
+    s.add_argument("--size", default="320x256", help="output WIDTHxHEIGHT (default 320x256)")
+    s.add_argument("--sensor", default="kinect-v1", help="sensor preset: kinect-v1 (default), realsense-d4xx, structure")
+    s.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    s.add_argument("--val-scenes", type=int, default=0, help="the last this many scenes form the val split (default 0)")
+    s.add_argument("--quiet", action="store_true", help="no progress bars")
+    s.set_defaults(func=_run_synth)

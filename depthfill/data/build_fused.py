@@ -1,0 +1,144 @@
+"""Build a dataset from a real posed RGB-D sequence, the paper's way: fuse all depth frames (TSDF, 4 m),
+extract a mesh, render it back into every view for completed depth D*, normals and boundary labels."""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry import resize_with_intrinsics, scale_intrinsics
+from .format import intrinsics_to_dict, make_mask, write_manifest, write_sample
+from .sequences import Sequence
+
+
+def parse_frame_ranges(text: str | None, n: int) -> list[int]:
+    """Frame indices from "0-499", "0-99,200-299", "0:600:2" (python slice) or "all"; checked against n."""
+    if text is None or text.strip() in ("", "all"):
+        return list(range(n))
+    out: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        try:
+            if ":" in part:
+                out.extend(range(n)[slice(*[int(x) if x else None for x in part.split(":")])])
+            elif "-" in part:
+                a, b = (int(x) for x in part.split("-"))
+                if b < a:
+                    raise ValueError
+                out.extend(range(a, b + 1))
+            else:
+                out.append(int(part))
+        except ValueError:
+            raise InputError(f"frame range {part!r}: expected A-B, A:B[:S] or an integer") from None
+    bad = [i for i in out if not 0 <= i < n]
+    if bad:
+        raise InputError(f"frame {bad[0]} is out of range: the sequence has {n} frames (0-{n - 1})")
+    return sorted(set(out))
+
+
+def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = (320, 240), voxel_size: float = 0.01,
+                        depth_max: float = 4.0, frames: list[int] | None = None, val_frames: list[int] | None = None,
+                        fuse_frames: list[int] | None = None, progress: bool = True, save_mesh: bool = True) -> dict:
+    """Fuse a sequence and write the rendered dataset.
+
+    Args:
+        sequence: from :func:`depthfill.data.sequences.read_sequence`.
+        out_dir: output dataset folder (created).
+        size: (width, height) of the output images, pixels.
+        voxel_size: TSDF voxel edge, metres.
+        depth_max: raw depth beyond this is not fused, metres (the paper: 4 m).
+        frames: indices of the frames to write (default all).
+        val_frames: indices that go to the "val" split (the others to "train").
+        fuse_frames: indices fused into the mesh (default: ``frames``).
+        save_mesh: also write ``mesh.ply``.
+
+    Returns:
+        the stats dict also stored in the manifest: fill fraction of raw-missing pixels, median |D* - raw|
+        on observed pixels (metres), mesh size, times (seconds).
+    """
+    from ..render.boundaries import boundary_labels
+    from ..render.fusion import TSDFFusion, write_mesh_ply
+    from ..render.raycast import MeshRaycaster
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    n = len(sequence)
+    frames = list(range(n)) if frames is None else list(frames)
+    fuse_idx = frames if fuse_frames is None else list(fuse_frames)
+    val = set(val_frames or [])
+    W, H = int(size[0]), int(size[1])
+    K0 = sequence.intrinsics
+    if not (K0.width and K0.height):
+        d0 = sequence.depth(0)
+        K0 = K0.with_size(d0.shape[1], d0.shape[0])
+    K = scale_intrinsics(K0, W, H)
+    tq = _tqdm(progress)
+
+    t0 = time.perf_counter()
+    fusion = TSDFFusion(voxel_size=voxel_size, depth_max=depth_max, block_count=40000)
+    for i in tq(fuse_idx, desc="fuse", unit="frame"):
+        fusion.integrate(sequence.depth(i), K0, sequence.frames[i].pose)
+    mesh = fusion.extract_mesh()
+    t_fuse = time.perf_counter() - t0
+    if len(mesh.triangles) == 0:
+        raise InputError(f"{sequence.root}: fusion produced an empty mesh (check poses and depth scale)")
+    if save_mesh:
+        write_mesh_ply(out / "mesh.ply", mesh)
+
+    t1 = time.perf_counter()
+    caster = MeshRaycaster(mesh.vertices, mesh.triangles, corner_normals=mesh.corner_normals())
+    samples = []
+    n_missing = n_filled = 0
+    abs_err = []
+    hole_frac = []
+    for i in tq(frames, desc="render", unit="view"):
+        fr = sequence.frames[i]
+        raw_full = sequence.depth(i)
+        raw, _ = resize_with_intrinsics(raw_full, K0, (W, H), interpolation="nearest")
+        color, _ = resize_with_intrinsics(sequence.color(i), K0, (W, H), interpolation="area")
+        view = caster.render(K, fr.pose)
+        depth, normals = view.depth, view.normals
+        labels = boundary_labels(depth, normals, K)
+        missing = raw == 0
+        n_missing += int(missing.sum())
+        n_filled += int((missing & (depth > 0)).sum())
+        obs = (raw > 0) & (depth > 0)
+        abs_err.append(np.abs(depth[obs] - raw[obs]).astype(np.float32))
+        hole_frac.append(float(missing.mean()))
+        name = fr.name
+        write_sample(out, name, color=color, raw=raw, depth=depth, normals=normals, boundary=labels)
+        samples.append({"name": name, "split": "val" if i in val else "train", "frame": i,
+                        "source_depth": str(fr.depth_path), "pose": np.round(fr.pose, 9).tolist(),
+                        "hole_fraction": round(hole_frac[-1], 5),
+                        "unobserved_fraction": round(float((make_mask(raw, depth) == 2).mean()), 5)})
+    t_render = time.perf_counter() - t1
+    err = np.concatenate(abs_err) if abs_err else np.zeros(0)
+    stats = {
+        "frames_written": len(frames), "frames_fused": len(fuse_idx),
+        "raw_missing_fraction_mean": float(np.mean(hole_frac)),
+        "fill_fraction_of_raw_missing": n_filled / max(n_missing, 1),
+        "median_abs_dstar_minus_raw_m": float(np.median(err)) if err.size else None,
+        "mean_abs_dstar_minus_raw_m": float(np.mean(err)) if err.size else None,
+        "p90_abs_dstar_minus_raw_m": float(np.percentile(err, 90)) if err.size else None,
+        "mesh_vertices": int(len(mesh.vertices)), "mesh_triangles": int(len(mesh.triangles)),
+        "fuse_seconds": round(t_fuse, 2), "render_seconds": round(t_render, 2),
+        "total_seconds": round(time.perf_counter() - t0, 2),
+    }
+    write_manifest(out, kind="fuse", intrinsics=K, samples=samples, seeds={},
+                   source={"sequence": str(sequence.root), "layout": sequence.layout,
+                           "native_intrinsics": intrinsics_to_dict(K0), "depth_scale": sequence.depth_scale},
+                   stats=stats, extra={"voxel_size": voxel_size, "depth_max": depth_max, "size": [W, H],
+                                       "trunc_voxels": fusion.trunc_voxels})
+    (out / "stats.json").write_text(json.dumps(stats, indent=1))
+    return stats
+
+
+def _tqdm(enabled: bool):
+    if not enabled:
+        return lambda it, **kw: it
+    from tqdm import tqdm
+
+    return lambda it, **kw: tqdm(it, **kw)

@@ -1,0 +1,187 @@
+"""The on-disk dataset format written by ``depthfill make-dataset`` and read by :mod:`depthfill.data.dataset`.
+
+Layout of a dataset folder::
+
+    manifest.json              format, generator version, intrinsics, splits, seeds, per-sample records
+    color/NAME.jpg|png         (H, W, 3) 8-bit RGB
+    raw/NAME.png               raw (sensor) depth, uint16, 4000 per metre, 0 = missing
+    depth/NAME.png             completed depth D* (rendered), uint16, 4000 per metre, 0 = no surface
+    normals/NAME.png           16-bit 3-channel PNG, [0, 65535] -> [-1, 1], paper's OpenGL camera frame
+                               (x right, y up, z toward the camera), all zero = invalid
+    boundary/NAME.png          uint8 0 none / 1 occlusion / 2 crease
+    mask/NAME.png              uint8 bit 0 = raw depth present, bit 1 = D* present; so 3 = observed,
+                               2 = unobserved (D* only: the pixels the network must fill), 1 = raw only
+
+In memory a sample is a dict of numpy arrays with units in the keys' documentation (:func:`read_sample`).
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..io import (read_boundary_labels, read_color, read_depth, read_normals_png, write_boundary_labels,
+                  write_color, write_depth, write_normals_png)
+from ..io.depth import read_raw_uint16
+from ..types import Intrinsics, as_intrinsics
+
+FORMAT_NAME = "depthfill-dataset"
+FORMAT_VERSION = 1
+#: Bumped whenever the generators change what they write for a given seed.
+GENERATOR_VERSION = "3.0"
+DEPTH_SCALE = 4000.0
+KINDS = ("color", "raw", "depth", "normals", "boundary", "mask")
+MASK_RAW, MASK_DSTAR = 1, 2
+
+
+def sample_paths(root, name: str, *, color_ext: str = "jpg") -> dict[str, Path]:
+    """Paths of the files of sample ``name`` under dataset folder ``root``."""
+    root = Path(root)
+    return {k: root / k / f"{name}.{color_ext if k == 'color' else 'png'}" for k in KINDS}
+
+
+def make_mask(raw: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """(H, W) uint8 mask code from raw depth and D* (both metres, 0 = missing): bit 0 raw, bit 1 D*."""
+    return ((np.asarray(raw) > 0).astype(np.uint8) * MASK_RAW) | ((np.asarray(depth) > 0).astype(np.uint8) * MASK_DSTAR)
+
+
+def write_sample(root, name: str, *, color: np.ndarray, raw: np.ndarray, depth: np.ndarray, normals: np.ndarray,
+                 boundary: np.ndarray, color_ext: str = "jpg", jpeg_quality: int = 95) -> None:
+    """Write one sample.
+
+    Args:
+        root: dataset folder (sub-folders are created).
+        name: file stem, unique in the dataset.
+        color: (H, W, 3) uint8 RGB.
+        raw: (H, W) float metres, 0 = missing (sensor depth).
+        depth: (H, W) float metres, 0 = missing (completed depth D*).
+        normals: (H, W, 3) float unit normals, OpenCV camera frame, 0 = invalid.
+        boundary: (H, W) uint8 labels 0/1/2.
+        color_ext: "jpg" (quality ``jpeg_quality``) or "png".
+    """
+    H, W = np.asarray(depth).shape
+    for key, arr in (("color", color), ("raw", raw), ("normals", normals), ("boundary", boundary)):
+        if np.asarray(arr).shape[:2] != (H, W):
+            raise InputError(f"sample {name}: {key} is {np.asarray(arr).shape[:2]} but depth is {(H, W)}")
+    paths = sample_paths(root, name, color_ext=color_ext)
+    for p in paths.values():
+        p.parent.mkdir(parents=True, exist_ok=True)
+    if color_ext == "jpg":
+        import cv2
+
+        tmp = paths["color"].with_name(f".{paths['color'].name}.tmp{os.getpid()}.jpg")
+        ok = cv2.imwrite(str(tmp), np.ascontiguousarray(np.asarray(color)[..., ::-1]),
+                         [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)])
+        if not ok:
+            raise InputError(f"{paths['color']}: could not write JPEG")
+        os.replace(tmp, paths["color"])
+    else:
+        write_color(paths["color"], np.asarray(color))
+    write_depth(paths["raw"], np.asarray(raw, np.float32), scale=DEPTH_SCALE)
+    write_depth(paths["depth"], np.asarray(depth, np.float32), scale=DEPTH_SCALE)
+    write_normals_png(paths["normals"], np.asarray(normals, np.float32), frame="opengl")
+    write_boundary_labels(paths["boundary"], np.asarray(boundary, np.uint8))
+    _write_uint8_png(paths["mask"], make_mask(raw, depth))
+
+
+def _write_uint8_png(path: Path, image: np.ndarray) -> None:
+    import cv2
+
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}.png")
+    try:
+        if not cv2.imwrite(str(tmp), np.ascontiguousarray(image, dtype=np.uint8)):
+            raise InputError(f"{path}: could not write PNG")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def read_sample(root, name: str, *, color_ext: str = "jpg") -> dict[str, np.ndarray]:
+    """Read one sample as numpy arrays.
+
+    Returns a dict with
+        color: (H, W, 3) uint8 RGB;
+        depth_raw: (H, W) float32 metres, 0 = missing;
+        depth: (H, W) float32 metres, completed depth D*, 0 = none;
+        normals: (H, W, 3) float32 unit normals, OpenCV camera frame, 0 = invalid;
+        boundary: (H, W) uint8 0/1/2;
+        observed: (H, W) bool, raw and D* both present;
+        unobserved: (H, W) bool, D* present, raw missing.
+    """
+    paths = sample_paths(root, name, color_ext=color_ext)
+    missing = [str(p) for p in paths.values() if not p.is_file()]
+    if missing:
+        raise InputError(f"sample {name}: missing files {', '.join(missing)}")
+    mask = read_raw_uint16(paths["mask"]).astype(np.uint8)
+    return {
+        "color": read_color(paths["color"]),
+        "depth_raw": read_depth(paths["raw"], scale=DEPTH_SCALE),
+        "depth": read_depth(paths["depth"], scale=DEPTH_SCALE),
+        "normals": read_normals_png(paths["normals"], frame="opengl"),
+        "boundary": read_boundary_labels(paths["boundary"]),
+        "observed": mask == (MASK_RAW | MASK_DSTAR),
+        "unobserved": mask == MASK_DSTAR,
+    }
+
+
+def intrinsics_to_dict(K: Intrinsics) -> dict:
+    return {"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy, "width": K.width, "height": K.height}
+
+
+def write_manifest(root, *, kind: str, intrinsics: Intrinsics, samples: list[dict], seeds: dict | None = None,
+                   color_ext: str = "jpg", source: dict | None = None, stats: dict | None = None,
+                   extra: dict | None = None) -> Path:
+    """Write ``manifest.json``.
+
+    Args:
+        kind: "fuse" (rendered reconstruction) or "synth" (procedural scenes).
+        intrinsics: of every sample (with width and height), OpenCV convention.
+        samples: one dict per sample with at least "name" and "split" ("train" / "val" / "test"); other keys
+            (pose, scene, seed) are stored as given.
+        seeds: the random seeds used.
+        source, stats, extra: free-form records (source sequence, measured numbers, options).
+    """
+    from .. import __version__
+
+    K = as_intrinsics(intrinsics)
+    names = [s["name"] for s in samples]
+    if len(set(names)) != len(names):
+        raise InputError("manifest: sample names are not unique")
+    splits: dict[str, list[str]] = {}
+    for s in samples:
+        splits.setdefault(s["split"], []).append(s["name"])
+    manifest = {
+        "format": FORMAT_NAME, "format_version": FORMAT_VERSION, "kind": kind,
+        "generator": f"depthfill {__version__} make-dataset {kind}", "generator_version": GENERATOR_VERSION,
+        "depth_scale": DEPTH_SCALE, "normals_frame": "opengl", "normals_encoding": "uint16 [0,65535] -> [-1,1], 0 = invalid",
+        "boundary_labels": {"0": "none", "1": "occlusion", "2": "crease"},
+        "mask_bits": {"1": "raw depth present", "2": "completed depth present"},
+        "color_ext": color_ext, "intrinsics": intrinsics_to_dict(K), "seeds": seeds or {},
+        "splits": {k: len(v) for k, v in splits.items()}, "source": source or {}, "stats": stats or {},
+        "options": extra or {}, "samples": samples,
+    }
+    path = Path(root) / "manifest.json"
+    tmp = path.with_name(f".manifest.json.tmp{os.getpid()}")
+    tmp.write_text(json.dumps(manifest, indent=1, sort_keys=False))
+    os.replace(tmp, path)
+    return path
+
+
+def read_manifest(root) -> dict:
+    """Read and check ``manifest.json`` of a dataset folder."""
+    path = Path(root) / "manifest.json"
+    if not path.is_file():
+        raise InputError(f"{root}: no manifest.json (not a depthfill dataset folder)")
+    try:
+        m = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: invalid JSON ({exc})") from None
+    if m.get("format") != FORMAT_NAME:
+        raise InputError(f"{path}: format is {m.get('format')!r}, expected {FORMAT_NAME!r}")
+    if int(m.get("format_version", 0)) > FORMAT_VERSION:
+        raise InputError(f"{path}: format_version {m['format_version']} is newer than this reader ({FORMAT_VERSION})")
+    return m

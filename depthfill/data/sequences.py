@@ -1,0 +1,178 @@
+"""Readers for posed RGB-D sequences on disk: the 7-Scenes layout and the TUM RGB-D layout.
+
+A sequence is a list of :class:`Frame` (paths + camera-to-world pose) and the depth camera's intrinsics.
+Nothing is decoded until :meth:`Sequence.depth` / :meth:`Sequence.color` are called.
+"""
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..io import read_color, read_depth, read_intrinsics_txt
+from ..io.intrinsics import CAMERA_PRESETS
+from ..types import Intrinsics
+
+
+@dataclasses.dataclass(frozen=True)
+class Frame:
+    """One posed RGB-D frame.
+
+    Attributes:
+        index: position in the sequence (0-based).
+        name: a stable name for output files ("frame-000123" or the TUM depth timestamp).
+        color_path, depth_path: files.
+        pose: (4, 4) float64 camera-to-world, metres, OpenCV camera frame (x right, y down, z forward).
+    """
+
+    index: int
+    name: str
+    color_path: Path
+    depth_path: Path
+    pose: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class Sequence:
+    """A posed RGB-D sequence.
+
+    Attributes:
+        root: the sequence folder.
+        layout: "7scenes" or "tum".
+        frames: the frames in order.
+        intrinsics: depth camera Intrinsics at the native depth resolution.
+        depth_scale: stored depth units per metre (1000 for 7-Scenes, 5000 for TUM).
+    """
+
+    root: Path
+    layout: str
+    frames: tuple
+    intrinsics: Intrinsics
+    depth_scale: float
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def depth(self, i: int) -> np.ndarray:
+        """(H, W) float32 metres, 0 = missing (7-Scenes' 65535 'invalid' is mapped to 0)."""
+        d = read_depth(self.frames[i].depth_path, scale=self.depth_scale)
+        if self.layout == "7scenes":
+            d[d >= 65535 / self.depth_scale - 1e-6] = 0
+        return d
+
+    def color(self, i: int) -> np.ndarray:
+        """(H, W, 3) uint8 RGB."""
+        return read_color(self.frames[i].color_path)
+
+
+def _read_pose_txt(path: Path) -> np.ndarray:
+    try:
+        T = np.loadtxt(path, dtype=np.float64)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: unreadable pose ({exc})") from None
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise InputError(f"{path}: a pose must be a finite 4x4 matrix, got shape {T.shape}")
+    return T
+
+
+def read_7scenes(root, *, intrinsics: Intrinsics | None = None) -> Sequence:
+    """A 7-Scenes folder: ``frame-NNNNNN.color.png|jpg``, ``.depth.png`` (uint16 mm), ``.pose.txt``
+    (4x4 camera-to-world, metres); intrinsics from ``camera-intrinsics.txt`` if present, else
+    fx = fy = 585, cx = 320, cy = 240 at 640x480 (the dataset's published values)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise InputError(f"{root}: not a directory")
+    pat = re.compile(r"^(frame-\d+)\.depth\.png$")
+    frames = []
+    for p in sorted(root.iterdir()):
+        m = pat.match(p.name)
+        if not m:
+            continue
+        stem = m.group(1)
+        color = next((root / f"{stem}.color.{ext}" for ext in ("png", "jpg") if (root / f"{stem}.color.{ext}").is_file()),
+                     None)
+        pose = root / f"{stem}.pose.txt"
+        if color is None or not pose.is_file():
+            raise InputError(f"{root}: frame {stem} lacks its color image or pose.txt")
+        frames.append((stem, color, p, _read_pose_txt(pose)))
+    if not frames:
+        raise InputError(f"{root}: no frame-NNNNNN.depth.png files (not a 7-Scenes sequence folder)")
+    if intrinsics is None:
+        txt = root / "camera-intrinsics.txt"
+        intrinsics = (read_intrinsics_txt(txt, width=640, height=480) if txt.is_file()
+                      else CAMERA_PRESETS["kinect-v1"])
+    return Sequence(root=root, layout="7scenes",
+                    frames=tuple(Frame(i, s, c, d, T) for i, (s, c, d, T) in enumerate(frames)),
+                    intrinsics=intrinsics, depth_scale=1000.0)
+
+
+def _read_tum_list(path: Path) -> list[tuple[float, list[str]]]:
+    rows = []
+    for line in path.read_text().splitlines():
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        parts = line.split()
+        rows.append((float(parts[0]), parts[1:]))
+    return rows
+
+
+def quaternion_pose(t, q_xyzw) -> np.ndarray:
+    """(4, 4) pose from a translation and a unit quaternion (x, y, z, w), TUM's order."""
+    x, y, z, w = np.asarray(q_xyzw, np.float64) / np.linalg.norm(q_xyzw)
+    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = t
+    return T
+
+
+def read_tum(root, *, intrinsics: Intrinsics | None = None, max_dt: float = 0.02) -> Sequence:
+    """A TUM RGB-D folder: ``rgb.txt``, ``depth.txt``, ``groundtruth.txt`` (timestamp tx ty tz qx qy qz qw).
+
+    Each depth frame is matched to the nearest color image and the nearest ground-truth pose, both within
+    ``max_dt`` seconds; unmatched depth frames are skipped. Depth is uint16 at 5000 per metre. Intrinsics
+    default to the TUM/PrimeSense 525 / 319.5 / 239.5 at 640x480."""
+    root = Path(root)
+    need = [root / n for n in ("rgb.txt", "depth.txt", "groundtruth.txt")]
+    missing = [p.name for p in need if not p.is_file()]
+    if missing:
+        raise InputError(f"{root}: not a TUM sequence folder (missing {', '.join(missing)})")
+    rgb = _read_tum_list(need[0])
+    dep = _read_tum_list(need[1])
+    gt = _read_tum_list(need[2])
+    if not (rgb and dep and gt):
+        raise InputError(f"{root}: empty rgb.txt, depth.txt or groundtruth.txt")
+    rgb_t = np.array([r[0] for r in rgb])
+    gt_t = np.array([g[0] for g in gt])
+    frames = []
+    for ts, (dpath, *_rest) in dep:
+        i = int(np.argmin(np.abs(rgb_t - ts)))
+        j = int(np.argmin(np.abs(gt_t - ts)))
+        if abs(rgb_t[i] - ts) > max_dt or abs(gt_t[j] - ts) > max_dt:
+            continue
+        vals = [float(v) for v in gt[j][1][:7]]
+        frames.append(Frame(len(frames), f"{ts:.6f}", root / rgb[i][1][0], root / dpath,
+                            quaternion_pose(vals[:3], vals[3:7])))
+    if not frames:
+        raise InputError(f"{root}: no depth frame has a color image and a pose within {max_dt} s")
+    return Sequence(root=root, layout="tum", frames=tuple(frames),
+                    intrinsics=intrinsics or CAMERA_PRESETS["tum"], depth_scale=5000.0)
+
+
+def read_sequence(root, *, intrinsics: Intrinsics | None = None) -> Sequence:
+    """Detect the layout of ``root`` (7-Scenes or TUM) and read it."""
+    root = Path(root)
+    if not root.is_dir():
+        raise InputError(f"{root}: not a directory")
+    if (root / "depth.txt").is_file():
+        return read_tum(root, intrinsics=intrinsics)
+    if any(root.glob("frame-*.depth.png")):
+        return read_7scenes(root, intrinsics=intrinsics)
+    raise InputError(f"{root}: unknown sequence layout: expected 7-Scenes frame-NNNNNN.depth.png files "
+                     "or a TUM folder with rgb.txt/depth.txt/groundtruth.txt")
