@@ -106,6 +106,7 @@ class SolverInfo:
         residual: relative residual ||A x - b|| / ||b|| of the normal equations.
         energy: value of the energy sum r^2 at the solution (metres^2 times squared weights).
         symbolic_reused: True when a cached symbolic factorisation was used.
+        iterations: conjugate-gradient iterations (the "schur" backend; 0 for direct solves).
     """
 
     backend: str
@@ -119,6 +120,7 @@ class SolverInfo:
     residual: float
     energy: float
     symbolic_reused: bool = False
+    iterations: int = 0
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

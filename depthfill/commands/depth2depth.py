@@ -137,7 +137,7 @@ def register(sub) -> None:
     p.add_argument("-input_derivatives", "-input_duv", dest="input_derivatives",
                    help="8-channel depth-derivative HDF5 (the DD representation)")
     p.add_argument("-png_depth_scale", type=float, default=4000.0, help="PNG units per metre (default 4000)")
-    p.add_argument("-solver", default="auto", choices=("auto", "cholmod", "superlu", "spsolve"),
-                   help="linear solver (default auto: CHOLMOD if installed, else SuperLU)")
+    p.add_argument("-solver", default="auto", choices=("auto", "schur", "cholmod", "superlu", "spsolve"),
+                   help="linear solver (default auto; see depthfill.solve.backends)")
     p.add_argument("-v", action="store_true", help="print the solver record as JSON")
     p.set_defaults(func=run)

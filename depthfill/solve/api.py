@@ -17,7 +17,7 @@ VARIANTS = ("normals", "smooth", "derivatives", "normals+derivatives")
 def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None, *,
                 data_weight: float = 1000.0, smoothness_weight: float = 0.001, tangent_weight: float = 1.0,
                 derivative_weight: float = 1.0, depth_derivatives=None, scale_tangent_by_fx: bool = True,
-                backend: str = "auto", reuse_symbolic: bool = True) -> tuple[np.ndarray, SolverInfo]:
+                backend: str = "auto", reuse_symbolic: bool = True, rtol: float = 1e-8) -> tuple[np.ndarray, SolverInfo]:
     """Complete a depth map by the paper's global optimisation (depth2depth).
 
     Args:
@@ -34,8 +34,11 @@ def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None,
         depth_derivatives: optional (H, W, 8) predicted D(p) - D(p + o_k) in metres for the offsets
             ``depthfill.solve.OFFSETS8``; NaN = unknown.
         scale_tangent_by_fx: multiply tangent residuals by fx (depth2depth's default).
-        backend: "auto", "cholmod", "superlu" or "spsolve" (see depthfill.solve.backends).
-        reuse_symbolic: cache the symbolic factorisation per image size (the pattern is fixed).
+        backend: "auto", "schur", "cholmod", "superlu" or "spsolve" (see depthfill.solve.backends).
+            "auto" uses "schur" (direct elimination of the missing pixels + CG on the observed ones, exact to
+            ``rtol``) when under 70% of the pixels are missing, else a direct Cholesky of the whole system.
+        reuse_symbolic: cache the symbolic factorisation per image size for the direct backends.
+        rtol: CG tolerance of the "schur" backend (1e-8: differences to a direct solve below 1e-4 mm).
 
     Returns:
         (depth, info): (H, W) float32 metres for every pixel, and a SolverInfo.
@@ -60,12 +63,14 @@ def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None,
                              derivative_weight=derivative_weight)
     t1 = time.perf_counter()
     x, sinfo = solve_spd(system.A, system.b, backend=backend,
-                         pattern_key=system.pattern.key if reuse_symbolic else None)
+                         pattern_key=system.pattern.key if reuse_symbolic else None,
+                         split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol)
     t2 = time.perf_counter()
     bnorm = float(np.linalg.norm(system.b))
     residual = float(np.linalg.norm(system.A @ x - system.b)) / max(bnorm, 1e-300)
     info = SolverInfo(backend=sinfo["backend"], n_unknowns=int(x.size), n_observed=system.n_observed,
                       n_tangent=system.n_tangent, assemble_s=t1 - t0, factor_s=sinfo["factor_s"],
                       solve_s=sinfo["solve_s"], total_s=time.perf_counter() - t0, residual=residual,
-                      energy=system.energy(x), symbolic_reused=sinfo["symbolic_reused"])
+                      energy=system.energy(x), symbolic_reused=sinfo["symbolic_reused"],
+                      iterations=int(sinfo.get("iterations", 0)))
     return x.reshape(d0.shape).astype(np.float32), info

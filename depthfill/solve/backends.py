@@ -5,7 +5,10 @@
 - "superlu": scipy's SuperLU in symmetric mode (MMD on A^T + A, diagonal pivoting): pure pip fallback,
   with the column permutation cached per pattern.
 - "spsolve": plain ``scipy.sparse.linalg.spsolve`` (the reference the benchmark compares against).
-- "auto": cholmod when scikit-sparse imports, else superlu.
+- "schur": the missing pixels eliminated by sparse Cholesky (CHOLMOD, else SuperLU), conjugate gradients on
+  the observed pixels' Schur complement (depthfill.solve.schur); needs ``split`` (the missing pixels).
+- "auto": "schur" when ``split`` is given and holds under 70% of the unknowns, else cholmod when
+  scikit-sparse imports, else superlu; if the Schur path fails it falls back to the direct solve.
 """
 from __future__ import annotations
 
@@ -19,7 +22,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import InputError, SolverError
 
-BACKENDS = ("auto", "cholmod", "superlu", "spsolve")
+BACKENDS = ("auto", "schur", "cholmod", "superlu", "spsolve")
 
 try:  # optional fast path
     with warnings.catch_warnings():
@@ -56,10 +59,12 @@ def available_backends() -> list[str]:
     return [b for b in BACKENDS if b != "cholmod" or HAVE_CHOLMOD]
 
 
-def resolve_backend(name: str) -> str:
+def resolve_backend(name: str, split_fraction: float | None = None) -> str:
     if name not in BACKENDS:
         raise InputError(f"solver backend must be one of {BACKENDS}, got {name!r}")
     if name == "auto":
+        if split_fraction is not None and split_fraction < 0.7:
+            return "schur"
         return "cholmod" if HAVE_CHOLMOD else "superlu"
     if name == "cholmod" and not HAVE_CHOLMOD:
         raise InputError("backend 'cholmod' needs scikit-sparse (and SuiteSparse); use 'superlu' or 'auto'")
@@ -73,7 +78,8 @@ def clear_caches() -> None:
 
 
 def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern_key=None,
-              ordering: str = "metis") -> tuple[np.ndarray, dict]:
+              ordering: str = "metis", split: np.ndarray | None = None, x0: np.ndarray | None = None,
+              rtol: float = 1e-8) -> tuple[np.ndarray, dict]:
     """Solve A x = b for symmetric positive-definite sparse A.
 
     Args:
@@ -83,12 +89,27 @@ def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern
         pattern_key: hashable identifying A's sparsity pattern; when given, the symbolic analysis is cached
             under it and reused. Only pass it when the pattern is truly identical.
         ordering: CHOLMOD fill-reducing ordering ("metis", "amd", "nesdis", "default").
+        split: (n,) bool, the unknowns the "schur" backend eliminates directly (the missing pixels).
+        x0: initial guess for the "schur" backend's CG (e.g. the raw depth).
+        rtol: the "schur" backend's CG tolerance (relative residual of the Schur system).
 
     Returns:
         (x, info) with info = {"backend", "factor_s", "solve_s", "symbolic_reused"}.
     """
-    name = resolve_backend(backend)
+    frac = None if split is None else float(np.mean(split))
+    name = resolve_backend(backend, frac)
     b = np.asarray(b, dtype=np.float64)
+    if name == "schur":
+        if split is None:
+            raise InputError("backend 'schur' needs split= (the unknowns to eliminate directly)")
+        from .schur import schur_cg_solve
+
+        try:
+            return schur_cg_solve(A, b, split, x0=x0, rtol=rtol)
+        except SolverError:
+            if backend != "auto":
+                raise
+            name = resolve_backend("auto")  # fall back to the direct solve of the whole system
     reused = False
     t0 = time.perf_counter()
     if name == "cholmod":

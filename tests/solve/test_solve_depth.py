@@ -100,7 +100,7 @@ def test_backends_agree(backend):
     ref, _ = solve_depth(raw, normals, crease_weight(ids), K, backend="spsolve")
     out, info = solve_depth(raw, normals, crease_weight(ids), K, backend=backend)
     np.testing.assert_allclose(out, ref, atol=1e-6)
-    assert info.backend in ("cholmod", "superlu", "spsolve")
+    assert info.backend in ("schur", "cholmod", "superlu", "spsolve")
 
 
 def test_symbolic_analysis_is_reused_for_same_size():
@@ -164,3 +164,44 @@ def test_solve_spd_returns_x_and_info():
     x, info = solve_spd(A, np.array([1.0, 2.0]), backend="superlu")
     np.testing.assert_allclose(A @ x, [1.0, 2.0])
     assert set(info) >= {"backend", "factor_s", "solve_s"}
+
+
+def test_schur_matches_direct_solve_on_real_frame():
+    """The fast path (holes eliminated directly, CG on the observed pixels) equals a direct solve."""
+    ref = shared_data("depth2depth-reference")
+    raw = read_depth(ref / "input-depth.png", scale=4000)
+    normals = read_normals_h5(ref / "normals.h5")
+    weight = read_occlusion_weight(ref / "occlusion-weight.png")
+    K = Intrinsics(185.0, 185.0, 128.0, 71.0, 256, 144)
+    direct, _ = solve_depth(raw, normals, weight, K, backend="superlu")
+    fast, info = solve_depth(raw, normals, weight, K, backend="schur")
+    assert np.abs(fast - direct).max() < 1e-6  # metres
+    assert 0 < info.iterations < 30 and info.backend == "schur"
+
+
+def test_schur_without_holes_and_with_superlu_block(monkeypatch):
+    from depthfill.solve import backends
+
+    depth, normals, ids, K = box_room(24, 32, f=25.0)
+    full, info = solve_depth(depth, normals, crease_weight(ids), K, backend="schur")
+    np.testing.assert_allclose(full, depth, atol=1e-6)  # nothing missing: the raw depth is the answer
+    raw = np.where(blob_holes(24, 32, 0.5, 4), 0.0, depth)
+    ref, _ = solve_depth(raw, normals, crease_weight(ids), K, backend="spsolve")
+    monkeypatch.setattr(backends, "HAVE_CHOLMOD", False)
+    out, info = solve_depth(raw, normals, crease_weight(ids), K, backend="schur")
+    np.testing.assert_allclose(out, ref, atol=1e-6)
+
+
+def test_schur_callback_sees_decreasing_residuals():
+    from depthfill.solve.assemble import assemble_system
+    from depthfill.solve.schur import schur_cg_solve
+
+    depth, normals, ids, K = box_room(24, 32, f=25.0)
+    noisy = depth + np.random.default_rng(0).normal(scale=0.01, size=depth.shape)  # so that CG has work
+    raw = np.where(blob_holes(24, 32, 0.4, 2), 0.0, noisy)
+    S = assemble_system(raw, normals, crease_weight(ids), K)
+    seen = []
+    x, info = schur_cg_solve(S.A, S.b, raw.ravel() == 0, x0=raw.ravel(), rtol=1e-10, callback=seen.append)
+    assert info["iterations"] >= 1 and len(seen) == info["iterations"]
+    assert seen[-1] < 1e-6 * info["residuals"][0]
+    np.testing.assert_allclose(S.A @ x, S.b, rtol=0, atol=1e-6 * np.abs(S.b).max())

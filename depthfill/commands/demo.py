@@ -1,0 +1,65 @@
+"""`depthfill demo`: run the main job on the bundled sample and write pictures and a JSON record.
+
+Currently: the global optimisation on the bundled depth2depth reference frame (ClearGrasp's sample with the
+original's normals and occlusion weights), compared with the original binary's recorded output.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+SAMPLES = Path(__file__).resolve().parents[1] / "assets" / "samples"
+
+
+def run_d2d_reference(out: Path) -> dict:
+    from ..io import read_depth, read_normals_h5, read_occlusion_weight, write_color, write_depth
+    from ..solve import solve_depth
+    from ..types import Intrinsics
+    from ..viz import colorize_depth, colorize_error, colorize_normals, colour_bar, panel
+
+    src = SAMPLES / "d2d-reference"
+    raw = read_depth(src / "input-depth.png", scale=4000)
+    expected = read_depth(src / "expected-output-depth.png", scale=4000)
+    normals = read_normals_h5(src / "normals.h5")
+    weight = read_occlusion_weight(src / "occlusion-weight.png")
+    H, W = raw.shape
+    K = Intrinsics(185.0, 185.0, 128.0, H - 1 - 72.0, W, H)
+    depth, info = solve_depth(raw, normals, weight, K)
+    _, info = solve_depth(raw, normals, weight, K)  # second call: the symbolic analysis is reused
+    q = np.floor(np.clip(depth.astype(np.float64) * 4000, 0, 65535)) / 4000
+    err = np.abs(q - expected)
+    write_depth(out / "d2d-reference.completed.png", q, scale=4000)
+    vmin, vmax = float(expected.min()), float(expected.max())
+    pic = panel([colorize_depth(raw, vmin=vmin, vmax=vmax), colorize_normals(normals),
+                 (np.clip(weight, 0, 1) * 255).astype(np.uint8), colorize_depth(q, vmin=vmin, vmax=vmax),
+                 colorize_error(err, vmax=0.005)],
+                ["raw depth", "normals (input)", "occlusion weight", "completed (depthfill)",
+                 "|ours - original| (0-5 mm)"], bar=colour_bar(H, vmin, vmax))
+    write_color(out / "d2d-reference.panel.png", pic)
+    record = {"sample": "d2d-reference", "size": [W, H], "hole_fraction": float((raw == 0).mean()),
+              "vs_original_mm": {"median": float(np.median(err) * 1e3), "p99": float(np.percentile(err, 99) * 1e3),
+                                 "max": float(err.max() * 1e3)},
+              "solver": info.to_dict()}
+    (out / "d2d-reference.json").write_text(json.dumps(record, indent=2))
+    return record
+
+
+def run(args) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rec = run_d2d_reference(out)
+    e = rec["vs_original_mm"]
+    print(f"[demo] depth2depth reference frame {rec['size'][0]}x{rec['size'][1]}, "
+          f"{100 * rec['hole_fraction']:.1f}% missing: solved in {rec['solver']['total_s'] * 1e3:.1f} ms "
+          f"({rec['solver']['backend']}); vs the original binary: median {e['median']:.2f} mm, "
+          f"p99 {e['p99']:.2f} mm")
+    print(f"[demo] wrote {out}/d2d-reference.panel.png, .completed.png, .json")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("demo", help="run the main job on the bundled sample")
+    p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    p.set_defaults(func=run)

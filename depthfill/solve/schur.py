@@ -1,0 +1,145 @@
+"""The fast exact solver: eliminate the missing pixels with a sparse Cholesky, then conjugate gradients on
+the observed pixels' Schur complement.
+
+Why it is fast: with the paper's weights an observed pixel carries a data weight of lambda_D^2 = 1e6 on its
+diagonal, so the observed block A_OO is strongly diagonal and the Schur complement
+S = A_OO - A_OH A_HH^-1 A_HO is well conditioned: Jacobi-preconditioned CG converges in a handful of
+iterations. The expensive direct factorisation is needed only for A_HH, the block of the missing pixels,
+whose graph is the union of the holes: typically a few times smaller than the full grid and broken into
+blobs, so its factor has far less fill than the full grid's. The answer is the same minimiser as a direct
+solve of the full system, up to the CG tolerance (< 1e-4 mm at the default).
+
+Notes:
+    Unknowns keep the row-major order of depthfill.solve.assemble. ``split`` marks the pixels to eliminate
+    directly (normally D0 == 0). The hole block's fill-reducing ordering (AMD) is recomputed per image
+    because the holes change; it costs a few milliseconds.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import SolverError
+
+
+def _split_blocks(A: sp.csr_matrix, hole: np.ndarray):
+    hi = np.flatnonzero(hole)
+    oi = np.flatnonzero(~hole)
+    n = A.shape[0]
+    # one pass over the CSR entries: block id of row and column, new local indices
+    local = np.empty(n, np.int64)
+    local[hi] = np.arange(hi.size)
+    local[oi] = np.arange(oi.size)
+    rows = np.repeat(np.arange(n), np.diff(A.indptr))
+    cols = A.indices
+    rh = hole[rows]
+    ch = hole[cols]
+    data = A.data
+
+    def block(mr, mc, shape, fmt):
+        m = mr & mc
+        M = sp.coo_matrix((data[m], (local[rows[m]], local[cols[m]])), shape=shape)
+        return M.tocsc() if fmt == "csc" else M.tocsr()
+
+    Ahh = block(rh, ch, (hi.size, hi.size), "csc")
+    Aho = block(rh, ~ch, (hi.size, oi.size), "csr")
+    Aoo = block(~rh, ~ch, (oi.size, oi.size), "csr")
+    return hi, oi, Ahh, Aho, Aoo
+
+
+def _factorize_block(Ahh: sp.csc_matrix):
+    """Sparse Cholesky of the missing pixels' block: CHOLMOD (AMD, simplicial) or SuperLU as fallback."""
+    from .backends import HAVE_CHOLMOD
+
+    if HAVE_CHOLMOD:
+        from sksparse import cholmod
+
+        try:
+            factor = cholmod.analyze(Ahh, mode="simplicial", ordering_method="amd")
+            factor.cholesky_inplace(Ahh)
+        except cholmod.CholmodNotPositiveDefiniteError as exc:
+            raise SolverError(f"the missing pixels' block is not positive definite ({exc})") from None
+        return factor.solve_A, "cholmod"
+    import scipy.sparse.linalg as spla
+
+    try:
+        lu = spla.splu(Ahh, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+    except RuntimeError as exc:
+        raise SolverError(f"the missing pixels' block is singular ({exc})") from None
+    return lu.solve, "superlu"
+
+
+def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None = None, rtol: float = 1e-8,
+                   maxiter: int = 500, callback=None) -> tuple[np.ndarray, dict]:
+    """Solve SPD A x = b by direct elimination of the ``split`` unknowns and PCG on the rest.
+
+    Args:
+        A: (n, n) symmetric positive-definite sparse matrix.
+        b: (n,) right-hand side.
+        split: (n,) bool, True for unknowns eliminated directly (the missing pixels).
+        x0: initial guess for all unknowns (only the other unknowns' part is used), e.g. the raw depth.
+        rtol: relative residual ||r|| / ||rhs|| of the Schur system at which CG stops.
+        maxiter: CG iteration limit; reaching it raises SolverError.
+        callback: called with the residual norm after every iteration (pyamg style).
+
+    Returns:
+        (x, info) with info = {"backend": "schur", "factor_s", "solve_s", "iterations", "residuals"}.
+    """
+    t0 = time.perf_counter()
+    A = sp.csr_matrix(A)
+    b = np.asarray(b, dtype=np.float64)
+    hole = np.asarray(split, dtype=bool).ravel()
+    hi, oi, Ahh, Aho, Aoo = _split_blocks(A, hole)
+    Aoh = Aho.T.tocsr()
+    if hi.size:
+        solve_h, factorizer = _factorize_block(Ahh)
+    else:
+        factorizer = "none"
+
+        def solve_h(r):
+            return r
+    t1 = time.perf_counter()
+    bh, bo = b[hi], b[oi]
+    yh = solve_h(bh)
+    rhs = bo - Aoh @ yh if hi.size else bo.copy()
+    diag = Aoo.diagonal()
+    if np.any(diag <= 0):
+        raise SolverError("an observed pixel has no positive diagonal: the system is singular")
+    inv_d = 1.0 / diag
+
+    def S(p):
+        return Aoo @ p - Aoh @ solve_h(Aho @ p) if hi.size else Aoo @ p
+
+    xo = np.zeros(oi.size) if x0 is None else np.asarray(x0, dtype=np.float64).ravel()[oi].copy()
+    r = rhs - S(xo)
+    z = inv_d * r
+    p = z.copy()
+    rz = r @ z
+    bnorm = max(np.linalg.norm(rhs), 1e-300)
+    residuals = [float(np.linalg.norm(r))]
+    it = 0
+    while residuals[-1] > rtol * bnorm:
+        if it >= maxiter:
+            raise SolverError(f"Schur-complement CG did not converge in {maxiter} iterations "
+                              f"(relative residual {residuals[-1] / bnorm:.2e})")
+        Sp = S(p)
+        alpha = rz / (p @ Sp)
+        xo += alpha * p
+        r -= alpha * Sp
+        z = inv_d * r
+        rz_new = r @ z
+        p = z + (rz_new / rz) * p
+        rz = rz_new
+        it += 1
+        residuals.append(float(np.linalg.norm(r)))
+        if callback is not None:
+            callback(residuals[-1])
+    x = np.empty(A.shape[0])
+    x[oi] = xo
+    if hi.size:
+        x[hi] = solve_h(bh - Aho @ xo)
+    t2 = time.perf_counter()
+    return x, {"backend": "schur", "block_factorizer": factorizer, "factor_s": t1 - t0, "solve_s": t2 - t1, "iterations": it,
+               "residuals": residuals, "symbolic_reused": False}

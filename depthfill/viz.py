@@ -1,0 +1,77 @@
+"""Pictures: colour-mapped depth with a colour bar, normals as RGB, side-by-side panels (numpy + OpenCV)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def colorize_depth(depth: np.ndarray, *, vmin: float | None = None, vmax: float | None = None) -> np.ndarray:
+    """(H, W) metres -> (H, W, 3) uint8 RGB (turbo colour map); missing (0) pixels are black."""
+    import cv2
+
+    d = np.asarray(depth, dtype=np.float64)
+    valid = d > 0
+    if vmin is None or vmax is None:
+        vals = d[valid]
+        lo, hi = (np.percentile(vals, [1, 99]) if vals.size else (0.0, 1.0))
+        vmin = lo if vmin is None else vmin
+        vmax = hi if vmax is None else vmax
+    t = np.clip((d - vmin) / max(vmax - vmin, 1e-9), 0, 1)
+    rgb = cv2.applyColorMap((t * 255).astype(np.uint8), cv2.COLORMAP_TURBO)[..., ::-1].copy()
+    rgb[~valid] = 0
+    return rgb
+
+
+def colorize_normals(normals: np.ndarray) -> np.ndarray:
+    """(H, W, 3) OpenCV-frame normals -> uint8 RGB with the usual (x, -y, -z) -> (R, G, B) mapping."""
+    n = np.asarray(normals, dtype=np.float64) * np.array([1.0, -1.0, -1.0])
+    rgb = ((n + 1) * 0.5 * 255).clip(0, 255).astype(np.uint8)
+    rgb[~np.any(np.asarray(normals) != 0, axis=-1)] = 0
+    return rgb
+
+
+def colorize_error(err: np.ndarray, *, vmax: float) -> np.ndarray:
+    """(H, W) absolute error (metres) -> uint8 RGB, 0 = black ... vmax = white-hot (NaN = grey)."""
+    import cv2
+
+    e = np.nan_to_num(np.asarray(err, dtype=np.float64), nan=-1)
+    t = np.clip(e / max(vmax, 1e-12), 0, 1)
+    rgb = cv2.applyColorMap((t * 255).astype(np.uint8), cv2.COLORMAP_INFERNO)[..., ::-1].copy()
+    rgb[e < 0] = 96
+    return rgb
+
+
+def colour_bar(height: int, vmin: float, vmax: float, *, width: int = 60, unit: str = "m") -> np.ndarray:
+    """A vertical turbo colour bar with tick labels, (height, width, 3) uint8."""
+    import cv2
+
+    t = np.linspace(1, 0, height)[:, None]
+    bar = cv2.applyColorMap((np.repeat(t, 14, 1) * 255).astype(np.uint8), cv2.COLORMAP_TURBO)[..., ::-1]
+    out = np.full((height, width, 3), 255, np.uint8)
+    out[:, :14] = bar
+    for frac in (0.0, 0.5, 1.0):
+        y = int(round((1 - frac) * (height - 1)))
+        y_text = min(max(y + 4, 10), height - 3)
+        cv2.putText(out, f"{vmin + frac * (vmax - vmin):.2f}{unit}", (16, y_text), cv2.FONT_HERSHEY_SIMPLEX,
+                    0.33, (0, 0, 0), 1, cv2.LINE_AA)
+    return out
+
+
+def panel(images: list[np.ndarray], titles: list[str], *, bar: np.ndarray | None = None) -> np.ndarray:
+    """Side-by-side (H, W, 3) uint8 images with a title strip above each; optional colour bar at the end."""
+    import cv2
+
+    H = max(im.shape[0] for im in images)
+    tiles = []
+    for im, title in zip(images, titles):
+        if im.ndim == 2:
+            im = np.repeat(im[..., None], 3, 2)
+        if im.shape[0] != H:
+            im = cv2.resize(im, (int(im.shape[1] * H / im.shape[0]), H), interpolation=cv2.INTER_NEAREST)
+        strip = np.full((22, im.shape[1], 3), 255, np.uint8)
+        cv2.putText(strip, title, (4, 15), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        tiles.append(np.concatenate([strip, im], 0))
+        tiles.append(np.full((H + 22, 4, 3), 255, np.uint8))
+    if bar is not None:
+        bar = cv2.resize(bar, (bar.shape[1], H), interpolation=cv2.INTER_NEAREST)
+        tiles.append(np.concatenate([np.full((22, bar.shape[1], 3), 255, np.uint8), bar], 0))
+    return np.concatenate(tiles, 1)
