@@ -1,0 +1,71 @@
+"""Network input encodings and the network's working size (numpy in, numpy out; no training code)."""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..errors import InputError
+from .config import ModelConfig
+
+
+def check_color(color, *, name: str = "color") -> np.ndarray:
+    """Check an (H, W, 3) uint8 RGB image."""
+    arr = np.asarray(color)
+    if arr.ndim != 3 or arr.shape[2] != 3 or arr.dtype != np.uint8:
+        raise InputError(f"{name} must be an (H, W, 3) uint8 RGB image, got shape {arr.shape} dtype {arr.dtype}")
+    return arr
+
+
+def encode_input(color, depth=None, *, inputs: str = "color") -> np.ndarray:
+    """The network input for one image.
+
+    Args:
+        color: (H, W, 3) uint8 RGB (needed for inputs "color" and "both").
+        depth: (H, W) float metres, 0 = missing (needed for inputs "depth" and "both").
+        inputs: "color" -> RGB in [0, 1] minus 0.5 (3 ch, no std scaling, as the original);
+            "depth" -> (depth in metres, valid mask) (2 ch); "both" -> color then depth (5 ch).
+
+    Returns:
+        (C, H, W) float32.
+    """
+    chans = []
+    if inputs in ("color", "both"):
+        if color is None:
+            raise InputError(f"color is required for a network with inputs={inputs!r}")
+        c = check_color(color)
+        chans.append(np.moveaxis(c.astype(np.float32) / 255.0 - 0.5, 2, 0))
+    if inputs in ("depth", "both"):
+        if depth is None:
+            raise InputError(f"depth is required for a network with inputs={inputs!r}")
+        d = np.asarray(depth, dtype=np.float32)
+        if d.ndim != 2:
+            raise InputError(f"depth must be (H, W) metres, got shape {d.shape}")
+        if chans and d.shape != chans[0].shape[1:]:
+            raise InputError(f"depth is {d.shape} but color is {chans[0].shape[1:]}")
+        chans.append(np.stack([d, (d > 0).astype(np.float32)]))
+    if not chans:
+        raise InputError(f"unknown inputs {inputs!r}")
+    return np.ascontiguousarray(np.concatenate(chans, 0))
+
+
+def native_size(height: int, width: int, config: ModelConfig) -> tuple[int, int]:
+    """(height, width) the network runs at for an input image of height x width: width =
+    config.native_width, height scaled to keep the aspect ratio and rounded to a multiple of 2**levels."""
+    m = config.multiple
+    w = config.native_width
+    h = max(m, int(round(height * w / width / m)) * m)
+    return h, w
+
+
+def resize_color(color: np.ndarray, size_hw: tuple[int, int]) -> np.ndarray:
+    """Bilinear resize of an (H, W, 3) uint8 image to size_hw = (height, width)."""
+    if color.shape[:2] == tuple(size_hw):
+        return color
+    return cv2.resize(color, (size_hw[1], size_hw[0]), interpolation=cv2.INTER_LINEAR)
+
+
+def resize_depth(depth: np.ndarray, size_hw: tuple[int, int]) -> np.ndarray:
+    """Nearest-neighbour resize of an (H, W) depth map (holes stay holes)."""
+    if depth.shape[:2] == tuple(size_hw):
+        return depth
+    return cv2.resize(depth, (size_hw[1], size_hw[0]), interpolation=cv2.INTER_NEAREST)

@@ -1,0 +1,123 @@
+"""Run a trained network on one image: resize to the network's size, predict, resize back."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from ..errors import InputError
+from .checkpoint import load_model
+from .config import ModelConfig
+from .encoding import check_color, encode_input, native_size, resize_color, resize_depth
+
+#: The default checkpoint shipped with the package (see docs/model.md for how it was trained).
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "assets" / "models" / "compact.pt"
+
+
+def bf16_supported(device: str | torch.device = "cpu") -> bool:
+    """True when bf16 autocast is fast here (CPU with oneDNN bf16 support, or a CUDA device with bf16)."""
+    device = torch.device(device)
+    if device.type == "cpu":
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    if device.type == "cuda":
+        return torch.cuda.is_bf16_supported()
+    return False
+
+
+class Predictor:
+    """Normals and boundary probabilities for color (and optionally depth) images.
+
+    Args:
+        model: a network from depthfill.model.build_model / load_model.
+        config: its ModelConfig.
+        device: where to run ("cpu", "cuda", ...); the caller decides.
+        precision: "bf16" (autocast), "fp32", or "auto" = bf16 where supported on the device, else fp32
+            (with channels_last memory on the CPU).
+    """
+
+    def __init__(self, model: torch.nn.Module, config: ModelConfig, *, device: str | torch.device = "cpu",
+                 precision: str = "auto", meta: dict | None = None) -> None:
+        if precision not in ("auto", "bf16", "fp32"):
+            raise InputError(f"precision must be 'auto', 'bf16' or 'fp32', got {precision!r}")
+        self.device = torch.device(device)
+        self.config = config
+        self.meta = dict(meta or {})
+        self.bf16 = bf16_supported(self.device) if precision == "auto" else precision == "bf16"
+        self.model = model.to(self.device).eval().to(memory_format=torch.channels_last)
+
+    @classmethod
+    def load(cls, path=None, device: str | torch.device = "cpu", *, precision: str = "auto") -> "Predictor":
+        """Load a checkpoint; ``path=None`` loads the default model bundled in depthfill/assets/models."""
+        if path is None:
+            path = DEFAULT_CHECKPOINT
+            if not path.is_file():
+                raise InputError(f"the default model {path} is not installed; train one (depthfill train) "
+                                 "and pass its path")
+        model, config, meta = load_model(path, device=device)
+        return cls(model, config, device=device, precision=precision, meta=meta)
+
+    @property
+    def precision(self) -> str:
+        return "bf16" if self.bf16 else "fp32"
+
+    @torch.no_grad()
+    def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Raw network outputs for a (B, C, h, w) batch already at a valid size (multiples of 16)."""
+        x = x.to(self.device).contiguous(memory_format=torch.channels_last)
+        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bf16):
+            return self.model(x)
+
+    def predict(self, color, depth=None) -> dict[str, np.ndarray]:
+        """Predict for one image.
+
+        Args:
+            color: (H, W, 3) uint8 RGB.
+            depth: (H, W) float32 metres, 0 = missing; required only for networks with depth input.
+
+        Returns:
+            dict with, for the network's heads:
+            ``normals``: (H, W, 3) float32 unit normals, OpenCV camera frame (x right, y down, z forward).
+            ``boundary_probs``: (H, W, 3) float32 probabilities (none, occlusion, crease), summing to 1.
+            ``depth``: (H, W) float32 metres. ``derivatives``: (H, W, 8) float32 D(p) - D(p + o_k) in metres
+            per input pixel (rescaled from the network's pixel size).
+        """
+        needs_color = self.config.inputs in ("color", "both")
+        if needs_color:
+            color = check_color(color)
+            H, W = color.shape[:2]
+        else:
+            if depth is None:
+                raise InputError("this network needs depth input")
+            H, W = np.asarray(depth).shape[:2]
+        if depth is not None:
+            depth = np.asarray(depth, dtype=np.float32)
+            if depth.shape != (H, W):
+                raise InputError(f"depth is {depth.shape} but color is {(H, W)}")
+        h, w = native_size(H, W, self.config)
+        c = resize_color(color, (h, w)) if needs_color else None
+        d = resize_depth(depth, (h, w)) if depth is not None and self.config.inputs != "color" else None
+        x = torch.from_numpy(encode_input(c, d, inputs=self.config.inputs))[None]
+        out = self.forward(x)
+        result: dict[str, np.ndarray] = {}
+        for name, y in out.items():
+            y = y[0].float()
+            if name == "boundaries":
+                y = torch.softmax(y, dim=0)
+            arr = np.ascontiguousarray(y.permute(1, 2, 0).cpu().numpy(), dtype=np.float32)
+            if (h, w) != (H, W):
+                arr = cv2.resize(arr, (W, H), interpolation=cv2.INTER_LINEAR)
+                if arr.ndim == 2:
+                    arr = arr[..., None]
+            if name == "normals":
+                arr /= np.maximum(np.linalg.norm(arr, axis=2, keepdims=True), 1e-6)
+                result["normals"] = arr
+            elif name == "boundaries":
+                arr /= np.maximum(arr.sum(axis=2, keepdims=True), 1e-6)
+                result["boundary_probs"] = arr
+            elif name == "depth":
+                result["depth"] = arr[..., 0]
+            else:  # derivatives: metres per network pixel step -> per input pixel step
+                result["derivatives"] = arr * np.float32(w / W)
+        return result

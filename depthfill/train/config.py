@@ -1,0 +1,95 @@
+"""Training configuration: YAML files with ``base:`` inheritance, merged over built-in defaults.
+
+``base:`` is a path or a list of paths relative to the file that names them; later bases and then the file
+itself override earlier ones, key by key for mappings (lists and scalars are replaced). Relative data and
+checkpoint paths inside a config are resolved against the current directory (run from the repository root).
+"""
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import yaml
+
+from ..errors import InputError
+
+#: Every key a training config may set, with its default (configs/train/base.yaml mirrors this).
+DEFAULTS: dict = {
+    "name": "run",
+    "seed": 0,
+    "model": {"arch": "compact", "inputs": "color", "outputs": ["normals", "boundaries"], "width": 16,
+              "levels": 4, "native_width": 320},
+    "init_from": None,           # checkpoint whose weights start the run (fine-tuning); heads that differ are new
+    "data": {
+        "train": [],             # list of sources: {kind: dataset, path, split} or {kind: toy, n, seed, height, width}
+        "val": [],
+        "normal_target": "rendered",   # "rendered" (dataset normals) or "raw" (normals of the raw depth)
+        "size": None,            # [height, width] to resize frames to at load (multiples of 16); None = as stored
+        "crop": None,            # [height, width] random training crop; None = whole frames
+        "flip": True,            # random left-right flips (normal x negated)
+        "color_jitter": 0.2,     # brightness/contrast/saturation jitter amplitude; 0 = off
+        "cache": True,           # keep decoded training frames in memory
+        "val_max_frames": None,  # validate on at most this many frames (evenly spaced)
+    },
+    "loss": {"weights": {"normals": 1.0, "boundaries": 1.0, "depth": 1.0, "derivatives": 1.0},
+             "class_weights": [1.0, 100.0, 100.0], "pixels": "both"},
+    "optim": {"name": "rmsprop", "lr": 1.0e-3, "alpha": 0.99, "eps": 1.0e-8, "momentum": 0.0,
+              "weight_decay": 0.0, "decay_every": 100000, "decay_factor": 0.2, "warmup": 0},
+    "train": {"iterations": 1000, "batch_size": 4, "precision": "auto", "threads": 2, "log_every": 10,
+              "val_every": 500, "ckpt_every": 500, "progress": True, "tensorboard": False},
+    "out": None,                 # output folder; None = runs/train/<name>
+}
+
+
+def deep_merge(base: dict, over: dict) -> dict:
+    """A copy of ``base`` with ``over`` merged in (mappings recursively, everything else replaced)."""
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def _read_yaml(path: Path, seen: tuple) -> dict:
+    if path in seen:
+        raise InputError(f"config {path}: circular base: chain {[str(p) for p in seen]}")
+    if not path.is_file():
+        raise InputError(f"config {path} does not exist")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise InputError(f"config {path} is not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise InputError(f"config {path} must be a mapping at top level")
+    bases = data.pop("base", None) or []
+    if isinstance(bases, str):
+        bases = [bases]
+    merged: dict = {}
+    for b in bases:
+        merged = deep_merge(merged, _read_yaml((path.parent / b).resolve(), seen + (path,)))
+    return deep_merge(merged, data)
+
+
+def _check_keys(cfg: dict, ref: dict, where: str) -> None:
+    for k, v in cfg.items():
+        if k not in ref:
+            raise InputError(f"unknown config key {where}{k!r}")
+        if isinstance(ref[k], dict) and k not in ("weights",) and isinstance(v, dict):
+            _check_keys(v, ref[k], f"{where}{k}.")
+
+
+def load_config(path, overrides: dict | None = None) -> dict:
+    """Read a training config file (following ``base:``), merge it over DEFAULTS and check its keys."""
+    cfg = _read_yaml(Path(path).resolve(), ())
+    if overrides:
+        cfg = deep_merge(cfg, overrides)
+    _check_keys(cfg, DEFAULTS, "")
+    return deep_merge(DEFAULTS, cfg)
+
+
+def config_from_dict(d: dict) -> dict:
+    """DEFAULTS merged with a dict (for library use and tests)."""
+    _check_keys(d, DEFAULTS, "")
+    return deep_merge(DEFAULTS, d)

@@ -1,0 +1,270 @@
+"""The training loop: RMSprop (as the original), step decay, bf16 autocast on the CPU, CSV logs, periodic
+validation, checkpoints and exact resume.
+
+Output folder (``out``, default runs/train/<name>)::
+
+    config.yaml   the resolved config          train.csv  step, lr, losses, images/s, elapsed
+    val.csv       validation metrics per step  last.pt    training state (model fp32 + optimizer), for --resume
+    best.pt       fp16 model with the best validation median angle (all pixels)
+    model.pt      fp16 model at the end        summary.json  iterations, wall time, final metrics
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import random
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from ..errors import InputError
+from ..model import ModelConfig, Predictor, bf16_supported, build_model, save_model
+from ..model.checkpoint import read_checkpoint
+from ..solve import OFFSETS8
+from .data import BatchSampler, FramePool, open_source
+from .evaluate import evaluate_predictor
+from .losses import MultiTaskLoss
+
+TRAIN_FORMAT = "depthfill-train-1"
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed % 2 ** 32)
+    torch.manual_seed(seed)
+
+
+def make_optimizer(params, o: dict) -> torch.optim.Optimizer:
+    name = o["name"].lower()
+    if name == "rmsprop":
+        return torch.optim.RMSprop(params, lr=o["lr"], alpha=o["alpha"], eps=o["eps"], momentum=o["momentum"],
+                                   weight_decay=o["weight_decay"])
+    if name == "adam":
+        return torch.optim.Adam(params, lr=o["lr"], eps=o["eps"], weight_decay=o["weight_decay"])
+    raise InputError(f"optim.name must be rmsprop or adam, got {o['name']!r}")
+
+
+def lr_factor(step: int, o: dict) -> float:
+    """lr multiplier at ``step``: linear warm-up over ``warmup`` steps, then x decay_factor every decay_every."""
+    f = o["decay_factor"] ** (step // max(1, int(o["decay_every"])))
+    if o.get("warmup"):
+        f *= min(1.0, (step + 1) / o["warmup"])
+    return f
+
+
+def init_from_checkpoint(model: torch.nn.Module, path) -> list[str]:
+    """Copy every weight of the checkpoint whose name and shape match; returns the names left as initialised."""
+    state = read_checkpoint(path)["state_dict"]
+    own = model.state_dict()
+    loaded = {k: v.to(own[k].dtype) for k, v in state.items() if k in own and own[k].shape == v.shape}
+    own.update(loaded)
+    model.load_state_dict(own)
+    return sorted(set(own) - set(loaded))
+
+
+class _CSV:
+    def __init__(self, path: Path, *, keep_until: int | None = None) -> None:
+        self.path, self.fields = path, None
+        if keep_until is not None and path.is_file():  # resume: drop rows written after the checkpoint
+            with open(path) as fh:
+                rows = list(csv.DictReader(fh))
+            rows = [r for r in rows if int(r["step"]) <= keep_until]
+            if rows:
+                self.fields = list(rows[0].keys())
+                with open(path, "w", newline="") as fh:
+                    w = csv.DictWriter(fh, self.fields)
+                    w.writeheader()
+                    w.writerows(rows)
+            else:
+                path.unlink()
+        elif path.is_file():
+            path.unlink()
+
+    def write(self, row: dict) -> None:
+        new = self.fields is None
+        if new:
+            self.fields = list(row.keys())
+        with open(self.path, "a", newline="") as fh:
+            w = csv.DictWriter(fh, self.fields, extrasaction="ignore")
+            if new:
+                w.writeheader()
+            w.writerow(row)
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}_"))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def validate(model: torch.nn.Module, mconfig: ModelConfig, frames, *, bf16: bool, max_frames=None) -> dict:
+    """Metrics of the model on validation frames, through the same Predictor as inference."""
+    was_training = model.training
+    pred = Predictor(model, mconfig, precision="bf16" if bf16 else "fp32")
+    res = evaluate_predictor(pred, frames, max_frames=max_frames)
+    model.train(was_training)
+    return res
+
+
+def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False) -> dict:
+    """Train a network as ``cfg`` (a dict from depthfill.train.config.load_config) says.
+
+    Args:
+        cfg: full config (defaults merged).
+        out: output folder (overrides cfg["out"]; default runs/train/<name>).
+        resume: continue from out/last.pt (exactly: same batches, optimizer state, lr).
+        quiet: no progress bar.
+
+    Returns:
+        the summary dict also written to out/summary.json.
+    """
+    t_start = time.perf_counter()
+    out = Path(out or cfg.get("out") or Path("runs/train") / cfg["name"])
+    out.mkdir(parents=True, exist_ok=True)
+    tc, oc, dc, lc = cfg["train"], cfg["optim"], cfg["data"], cfg["loss"]
+    torch.set_num_threads(int(tc["threads"]))
+    seed_everything(int(cfg["seed"]))
+    mconfig = ModelConfig.from_dict(cfg["model"])
+    model = build_model(mconfig)
+    missing = []
+    if cfg.get("init_from") and not resume:
+        missing = init_from_checkpoint(model, cfg["init_from"])
+    model = model.to(memory_format=torch.channels_last).train()
+    opt = make_optimizer(model.parameters(), oc)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: lr_factor(s, oc))
+    bf16 = bf16_supported("cpu") if tc["precision"] == "auto" else tc["precision"] == "bf16"
+
+    step, best, elapsed0 = 0, math.inf, 0.0
+    if resume:
+        ck_path = out / "last.pt"
+        if not ck_path.is_file():
+            raise InputError(f"--resume: {ck_path} does not exist")
+        ck = torch.load(ck_path, map_location="cpu", weights_only=False)
+        model.load_state_dict(ck["state_dict"])
+        opt.load_state_dict(ck["optimizer"])
+        sched.load_state_dict(ck["scheduler"])
+        step, best, elapsed0 = int(ck["step"]), float(ck.get("best", math.inf)), float(ck.get("elapsed", 0.0))
+        torch.set_rng_state(ck["torch_rng"])
+    (out / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+
+    if not dc["train"]:
+        raise InputError("config data.train lists no source")
+    size = tuple(dc["size"]) if dc["size"] else None
+    crop = tuple(dc["crop"]) if dc["crop"] else None
+    for s in (size, crop):
+        if s and (s[0] % mconfig.multiple or s[1] % mconfig.multiple):
+            raise InputError(f"data size/crop {s} must be multiples of {mconfig.multiple}")
+    pool = FramePool([open_source(s) for s in dc["train"]], size=size, normal_target=dc["normal_target"],
+                     cache=dc["cache"])
+    val_frames = []
+    for s in dc["val"]:
+        src = open_source(s)
+        val_frames += [src[i] for i in range(len(src))]
+    sampler = BatchSampler(pool, batch_size=tc["batch_size"], seed=int(cfg["seed"]), inputs=mconfig.inputs,
+                           flip=dc["flip"], color_jitter=dc["color_jitter"], crop=crop)
+    loss_fn = MultiTaskLoss(lc["weights"], class_weights=lc["class_weights"], pixel_set=lc["pixels"],
+                            offsets=OFFSETS8)
+    train_log = _CSV(out / "train.csv", keep_until=step if resume else None)
+    val_log = _CSV(out / "val.csv", keep_until=step if resume else None)
+    tb = None
+    if tc.get("tensorboard"):
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+            tb = SummaryWriter(str(out / "tb"))
+        except ImportError:
+            tb = None
+
+    def save_training_state(path: Path) -> None:
+        tmp = path.with_suffix(".tmp")
+        torch.save({"format": TRAIN_FORMAT, "config": mconfig.to_dict(), "state_dict": model.state_dict(),
+                    "optimizer": opt.state_dict(), "scheduler": sched.state_dict(), "step": step, "best": best,
+                    "elapsed": elapsed0 + time.perf_counter() - t_start, "torch_rng": torch.get_rng_state(),
+                    "train_config": cfg}, tmp)
+        os.replace(tmp, path)
+
+    def run_validation() -> dict | None:
+        nonlocal best
+        if not val_frames:
+            return None
+        t0 = time.perf_counter()
+        res = validate(model, mconfig, val_frames, bf16=bf16, max_frames=dc["val_max_frames"])
+        row = {"step": step, **_flatten({"normals": res["normals"], "boundaries": res["boundaries"]}),
+               "val_s": round(time.perf_counter() - t0, 2)}
+        val_log.write(row)
+        if tb:
+            for k, v in row.items():
+                if k != "step" and isinstance(v, (int, float)):
+                    tb.add_scalar(f"val/{k}", v, step)
+        med = res["normals"]["all"]["median"]
+        if "normals" in mconfig.outputs and med < best:
+            best = med
+            save_model(out / "best.pt", model, mconfig, meta={"step": step, "val_median_all": med,
+                                                               "val_median_holes": res["normals"]["holes"]["median"]})
+        return res
+
+    bar = None
+    if tc["progress"] and not quiet:
+        from tqdm import tqdm
+        bar = tqdm(total=tc["iterations"], initial=step, desc=cfg["name"], dynamic_ncols=True)
+    sums, count, t_log = {}, 0, time.perf_counter()
+    last_val = None
+    while step < tc["iterations"]:
+        batch = sampler.batch(step)
+        x = batch["input"].contiguous(memory_format=torch.channels_last)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            outputs = model(x)
+        total, parts = loss_fn(outputs, batch)
+        if not torch.isfinite(total):
+            raise FloatingPointError(f"loss is {total.item()} at step {step}; lower optim.lr")
+        opt.zero_grad(set_to_none=True)
+        total.backward()
+        opt.step()
+        sched.step()
+        step += 1
+        for k, v in {"loss": total, **parts}.items():
+            sums[k] = sums.get(k, 0.0) + float(v.detach())
+        count += 1
+        if bar:
+            bar.update(1)
+            bar.set_postfix(loss=f"{total.item():.4f}")
+        if step % tc["log_every"] == 0 or step == tc["iterations"]:
+            now = time.perf_counter()
+            row = {"step": step, "lr": opt.param_groups[0]["lr"],
+                   **{k: round(v / count, 6) for k, v in sums.items()},
+                   "images_per_s": round(count * tc["batch_size"] / max(now - t_log, 1e-9), 3),
+                   "elapsed_s": round(elapsed0 + now - t_start, 1)}
+            train_log.write(row)
+            if tb:
+                for k, v in row.items():
+                    if k != "step":
+                        tb.add_scalar(f"train/{k}", v, step)
+            sums, count, t_log = {}, 0, time.perf_counter()
+        if step % tc["val_every"] == 0 or step == tc["iterations"]:
+            last_val = run_validation()
+            if last_val and bar:
+                n = last_val["normals"]
+                bar.write(f"step {step}: val median {n['all']['median']:.2f} deg all, "
+                          f"{n['holes']['median']:.2f} deg in holes")
+            t_log = time.perf_counter()
+        if step % tc["ckpt_every"] == 0 or step == tc["iterations"]:
+            save_training_state(out / "last.pt")
+    if bar:
+        bar.close()
+    wall = elapsed0 + time.perf_counter() - t_start
+    save_model(out / "model.pt", model, mconfig, meta={"step": step, "name": cfg["name"], "wall_s": round(wall, 1)})
+    summary = {"name": cfg["name"], "iterations": step, "wall_s": round(wall, 1), "precision": "bf16" if bf16 else "fp32",
+               "train_frames": len(pool), "val_frames": len(val_frames), "init_missing": missing,
+               "best_val_median_all": best, "final_val": last_val}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    if tb:
+        tb.close()
+    return summary

@@ -1,0 +1,94 @@
+"""Validation metrics (pure numpy): normal angle statistics and boundary precision/recall.
+
+All pixels of all frames are pooled (no per-image averaging), as the original evaluation."""
+from __future__ import annotations
+
+import numpy as np
+
+THRESHOLDS_DEG = (11.25, 22.5, 30.0)
+
+
+def angles_deg(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """(..., 3) normal fields to per-pixel angles in degrees (NaN where either vector is zero)."""
+    a = np.asarray(pred, np.float64)
+    b = np.asarray(target, np.float64)
+    na, nb = np.linalg.norm(a, axis=-1), np.linalg.norm(b, axis=-1)
+    cos = (a * b).sum(-1) / np.maximum(na * nb, 1e-30)
+    ang = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    return np.where((na > 0) & (nb > 0), ang, np.nan)
+
+
+def normal_stats(angles: np.ndarray) -> dict:
+    """Mean / median angle (degrees) and % of pixels under 11.25, 22.5, 30 degrees over finite angles."""
+    a = np.asarray(angles, np.float64).ravel()
+    a = a[np.isfinite(a)]
+    if a.size == 0:
+        return {"mean": float("nan"), "median": float("nan"), "a11": float("nan"), "a22": float("nan"),
+                "a30": float("nan"), "n": 0}
+    return {"mean": float(a.mean()), "median": float(np.median(a)),
+            "a11": float(100 * (a < 11.25).mean()), "a22": float(100 * (a < 22.5).mean()),
+            "a30": float(100 * (a < 30.0).mean()), "n": int(a.size)}
+
+
+class NormalAccumulator:
+    """Collects angles over frames for two pixel sets: all valid target pixels, and inside raw holes."""
+
+    def __init__(self) -> None:
+        self._all: list[np.ndarray] = []
+        self._holes: list[np.ndarray] = []
+
+    def add(self, pred: np.ndarray, target: np.ndarray, raw_depth: np.ndarray, valid: np.ndarray | None = None) -> None:
+        """pred, target: (H, W, 3); raw_depth: (H, W) metres, 0 = hole; valid: (H, W) bool (default: target
+        non-zero)."""
+        ang = angles_deg(pred, target)
+        if valid is not None:
+            ang = np.where(valid, ang, np.nan)
+        self._all.append(ang[np.isfinite(ang)].astype(np.float32))
+        h = ang[(np.asarray(raw_depth) <= 0) & np.isfinite(ang)]
+        self._holes.append(h.astype(np.float32))
+
+    def result(self) -> dict:
+        cat = lambda xs: np.concatenate(xs) if xs else np.zeros(0, np.float32)  # noqa: E731
+        return {"all": normal_stats(cat(self._all)), "holes": normal_stats(cat(self._holes))}
+
+
+class BoundaryAccumulator:
+    """Pixel-exact precision / recall of the argmax class for occlusion (1) and crease (2)."""
+
+    def __init__(self) -> None:
+        self.tp = np.zeros(3, np.int64)
+        self.npred = np.zeros(3, np.int64)
+        self.ngt = np.zeros(3, np.int64)
+
+    def add(self, probs_or_pred: np.ndarray, labels: np.ndarray, valid: np.ndarray) -> None:
+        """probs_or_pred: (H, W, 3) probabilities or (H, W) predicted labels; labels (H, W); valid (H, W) bool."""
+        p = np.asarray(probs_or_pred)
+        pred = p.argmax(-1) if p.ndim == 3 else p
+        labels = np.asarray(labels)
+        v = np.asarray(valid, bool)
+        for c in (1, 2):
+            pc, gc = (pred == c) & v, (labels == c) & v
+            self.tp[c] += int((pc & gc).sum())
+            self.npred[c] += int(pc.sum())
+            self.ngt[c] += int(gc.sum())
+
+    def result(self) -> dict:
+        out = {}
+        for c, name in ((1, "occlusion"), (2, "crease")):
+            out[name] = {"precision": float(self.tp[c] / self.npred[c]) if self.npred[c] else float("nan"),
+                         "recall": float(self.tp[c] / self.ngt[c]) if self.ngt[c] else float("nan")}
+        return out
+
+
+def depth_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray) -> dict:
+    """The original's pooled depth metrics over mask: Rel = median |D-G|/G, rmedse = sqrt(median (D-G)^2),
+    true RMSE and MAE, delta_1.25 (%)."""
+    d, g = np.asarray(pred, np.float64)[mask], np.asarray(gt, np.float64)[mask]
+    if d.size == 0:
+        return {"rel": float("nan"), "rmedse": float("nan"), "rmse": float("nan"), "mae": float("nan"),
+                "d125": float("nan"), "n": 0}
+    e = d - g
+    ratio = np.maximum(d / g, g / np.maximum(d, 1e-9))
+    return {"rel": float(np.median(np.abs(e) / g)), "rmedse": float(np.sqrt(np.median(e ** 2))),
+            "rmse": float(np.sqrt(np.mean(e ** 2))), "mae": float(np.mean(np.abs(e))),
+            "d125": float(100 * np.mean(ratio < 1.25)), "n": int(d.size)}
