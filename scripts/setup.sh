@@ -15,7 +15,6 @@ if ! have_suitesparse; then
   fi
 fi
 [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
-"$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null 2>&1 || true
 # torch comes from the local CPU wheel; pin it so pip never pulls a CUDA build.
 "$VENV/bin/python" -m pip install -q "torch==2.13.0"
 "$VENV/bin/python" -m pip install -q -e ".[exr,test]"

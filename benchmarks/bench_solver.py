@@ -1,0 +1,97 @@
+"""Solver speed: depthfill's solve against scipy.sparse.linalg.spsolve on the same systems, side by side.
+
+The systems come from the bundled depth2depth reference frame (real holes: 41.9% missing, the original's
+normals and occlusion weights) resampled to 320x256, 640x480 and 1280x720 (intrinsics rescaled with it).
+Methods run interleaved, round-robin, so machine noise hits them alike; medians are reported.
+
+    .venv/bin/python benchmarks/bench_solver.py [--repeats 5] [--out benchmarks/results]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from depthfill.geometry import resize_with_intrinsics
+from depthfill.io import read_depth, read_normals_h5, read_occlusion_weight
+from depthfill.solve import assemble_system, available_backends, solve_spd
+from depthfill.types import Intrinsics
+
+SAMPLE = Path(__file__).resolve().parents[1] / "depthfill" / "assets" / "samples" / "d2d-reference"
+SIZES = ((320, 256), (640, 480), (1280, 720))
+
+
+def inputs_at(size):
+    """(raw depth, normals, occlusion weight, intrinsics) of the reference frame resampled to ``size``."""
+    raw = read_depth(SAMPLE / "input-depth.png", scale=4000)
+    normals = read_normals_h5(SAMPLE / "normals.h5")
+    weight = read_occlusion_weight(SAMPLE / "occlusion-weight.png")
+    K = Intrinsics(185.0, 185.0, 128.0, 71.0, 256, 144)
+    d, K2 = resize_with_intrinsics(raw, K, size, interpolation="nearest")
+    n, _ = resize_with_intrinsics(normals, K, size)
+    n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
+    w, _ = resize_with_intrinsics(weight, K, size)
+    return d, n, np.clip(w, 0, 1), K2
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--sizes", default="320x256,640x480,1280x720")
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
+    args = ap.parse_args()
+    sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
+    methods = ["spsolve"] + [m for m in ("schur", "cholmod", "superlu") if m in available_backends()]
+    rows = []
+    for size in sizes:
+        d, n, w, K = inputs_at(size)
+        asm = []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            S = assemble_system(d, n, w, K)
+            asm.append(time.perf_counter() - t0)
+        hole = (d == 0).ravel()
+        times = {m: [] for m in methods}
+        answers = {}
+        for rep in range(args.repeats):
+            for m in methods:
+                t0 = time.perf_counter()
+                if m == "spsolve":
+                    x = spla.spsolve(S.A, S.b)
+                else:
+                    x, _ = solve_spd(S.A, S.b, backend=m, pattern_key=S.pattern.key, split=hole, x0=d.ravel())
+                times[m].append(time.perf_counter() - t0)
+                answers[m] = x
+        med = {m: float(np.median(v)) for m, v in times.items()}
+        row = {"size": f"{size[0]}x{size[1]}", "unknowns": int(d.size), "missing": float(hole.mean()),
+               "assemble_s": float(np.median(asm)),
+               "median_s": med, "speedup_vs_spsolve": {m: med["spsolve"] / med[m] for m in methods},
+               "max_abs_diff_vs_spsolve_mm": {m: float(np.abs(answers[m] - answers["spsolve"]).max() * 1e3)
+                                              for m in methods}}
+        rows.append(row)
+        print(json.dumps(row))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {"machine": platform.processor() or platform.machine(), "repeats": args.repeats,
+            "note": "medians of interleaved runs; the solve columns exclude assembly (the same system "
+                    "for every method); cells: median (speed-up vs spsolve, max |x - x_spsolve|)"}
+    (out / "solver.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+    lines = ["| size | missing | assembly | spsolve | " + " | ".join(m for m in methods if m != "spsolve") + " |",
+             "|---|---|---|---|" + "---|" * (len(methods) - 1)]
+    for r in rows:
+        cells = [f"{r['median_s'][m] * 1e3:.0f} ms ({r['speedup_vs_spsolve'][m]:.1f}x, "
+                 f"Δ{r['max_abs_diff_vs_spsolve_mm'][m]:.1e} mm)" for m in methods if m != "spsolve"]
+        lines.append(f"| {r['size']} | {100 * r['missing']:.0f}% | {r['assemble_s'] * 1e3:.0f} ms | "
+                     f"{r['median_s']['spsolve'] * 1e3:.0f} ms | "
+                     + " | ".join(cells) + " |")
+    (out / "solver.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
