@@ -15,7 +15,7 @@ def fill_smooth(color, raw_depth, intrinsics=None, *, data_weight: float = 1000.
         raw_depth: (H, W) float metres, 0 = missing; at least one observed pixel.
         intrinsics: ignored (the smoothness term does not use the camera).
         data_weight, smoothness_weight: lambda_D, lambda_S of depth2depth (defaults: the paper's 1000, 0.001).
-        backend: sparse solver of depthfill.solve.solve_spd.
+        backend: solver back-end of depthfill.solve.solve_depth ("auto" lets it choose).
 
     Returns:
         (H, W) float32 metres at every pixel. Observed pixels move by ~ (lambda_S / lambda_D)^2 relative.
