@@ -1,0 +1,72 @@
+"""Inference time of the normal/boundary networks: median ms per 320x256 image, batch size 1.
+
+Usage (from the repository root):
+    .venv/bin/python benchmarks/bench_model.py [--checkpoint PATH] [--arch compact paper] [--repeats 20]
+        [--threads 2] [--json OUT]
+
+Times the network forward alone (input already 320x256) and Predictor.predict end to end (uint8 in,
+resized numpy out, here for a 320x256 image so no resizing) in fp32 (channels_last) and bf16 autocast where
+the CPU supports it. Without --checkpoint the bundled default model is used for compact if present,
+else random weights (time does not depend on the weights).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from depthfill.model import DEFAULT_CHECKPOINT, ModelConfig, Predictor, bf16_supported, build_model, count_parameters
+
+
+def _median_ms(fn, repeats: int, warmup: int = 3) -> float:
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return 1000 * statistics.median(times)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--checkpoint", default=None, help="checkpoint to time (default: bundled compact, if any)")
+    ap.add_argument("--arch", nargs="+", default=["compact"], help="architectures (default: compact)")
+    ap.add_argument("--repeats", type=int, default=20, help="timed runs (default 20)")
+    ap.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    ap.add_argument("--json", default=None, help="also write results to this file")
+    a = ap.parse_args(argv)
+    torch.set_num_threads(a.threads)
+    color = np.random.default_rng(0).integers(0, 256, (256, 320, 3), dtype=np.uint8)
+    precisions = ["fp32"] + (["bf16"] if bf16_supported() else [])
+    rows = []
+    for arch in a.arch:
+        path = a.checkpoint if a.checkpoint else (DEFAULT_CHECKPOINT if arch == "compact" and DEFAULT_CHECKPOINT.is_file() else None)
+        for prec in precisions:
+            if path:
+                pred = Predictor.load(path, precision=prec)
+            else:
+                cfg = ModelConfig(arch=arch)
+                pred = Predictor(build_model(cfg), cfg, precision=prec)
+            x = torch.randn(1, pred.config.in_channels, 256, 320)
+            net = _median_ms(lambda: pred.forward(x), a.repeats)
+            full = _median_ms(lambda: pred.predict(color), a.repeats)
+            row = {"arch": pred.config.arch, "params": count_parameters(pred.model), "precision": prec,
+                   "batch": 1, "size": "320x256", "threads": a.threads, "network_ms": round(net, 1),
+                   "predict_ms": round(full, 1), "checkpoint": str(path) if path else None}
+            rows.append(row)
+            print(f"{row['arch']:8s} {row['params'] / 1e6:5.1f}M  {prec}  network {net:7.1f} ms  "
+                  f"predict {full:7.1f} ms  (median of {a.repeats}, batch 1, 320x256, {a.threads} threads)")
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump(rows, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

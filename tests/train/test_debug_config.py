@@ -1,0 +1,31 @@
+"""configs/train/debug.yaml end to end through the CLI, then --resume to more iterations."""
+import csv
+import json
+
+from depthfill.cli import main
+from depthfill.model import Predictor
+
+
+def test_debug_config_end_to_end_and_resume(tmp_path):
+    out = tmp_path / "debug"
+    assert main(["train", "configs/train/debug.yaml", "--out", str(out), "--quiet"]) == 0
+    for name in ("config.yaml", "train.csv", "val.csv", "last.pt", "best.pt", "model.pt", "summary.json"):
+        assert (out / name).is_file(), name
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["iterations"] == 30
+    n = summary["final_val"]["normals"]
+    assert n["all"]["n"] > 0 and 0 <= n["all"]["median"] <= 180
+    assert main(["train", "configs/train/debug.yaml", "--out", str(out), "--quiet", "--resume",
+                 "--iterations", "35"]) == 0
+    with open(out / "train.csv") as fh:
+        steps = [int(r["step"]) for r in csv.DictReader(fh)]
+    assert steps == sorted(set(steps)) and steps[-1] == 35
+    pred = Predictor.load(out / "model.pt")
+    assert pred.predict(__import__("numpy").zeros((64, 80, 3), "uint8"))["normals"].shape == (64, 80, 3)
+
+
+def test_bad_config_is_an_input_error(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("base: missing.yaml\n")
+    assert main(["train", str(bad), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "does not exist" in capsys.readouterr().err
