@@ -16,11 +16,11 @@ NONE, OCCLUSION, CREASE = 0, 1, 2
 
 def _plane_prediction(P: np.ndarray, n: np.ndarray, ray: np.ndarray) -> np.ndarray:
     """Depth at which ``ray`` meets the plane through P with normal n (inf where parallel or no normal)."""
-    num = np.sum(n * P, axis=-1)
-    den = np.sum(n * ray, axis=-1)
+    num = np.einsum("...i,...i->...", n, P)
+    den = np.einsum("...i,...i->...", n, ray)
     with np.errstate(divide="ignore", invalid="ignore"):
         d = num / den
-    ok = (np.abs(den) > 1e-3) & np.any(n != 0, axis=-1)
+    ok = np.abs(den) > 1e-3  # also false where there is no normal
     return np.where(ok & (d > 0), d, np.inf)
 
 
@@ -45,16 +45,17 @@ def boundary_labels(depth, normals, intrinsics, *, jump_rel: float = 0.03, jump_
     Notes:
         Pairs are the horizontal (u, u+1) and vertical (v, v+1) neighbours.
     """
-    d = as_depth(depth)
+    d = as_depth(depth).astype(np.float32)
     H, W = d.shape
-    n = as_normals(normals, (H, W))
-    rays = pixel_rays(H, W, intrinsics)
+    n = as_normals(normals, (H, W)).astype(np.float32)
+    rays = pixel_rays(H, W, intrinsics).astype(np.float32)
     P = rays * d[..., None]
     valid = d > 0
     labels = np.zeros((H, W), np.uint8)
     occ = np.zeros((H, W), bool)
     cre = np.zeros((H, W), bool)
     cos_t = np.cos(np.radians(crease_deg))
+    hasn = np.einsum("...i,...i->...", n, n) > 0.25
     for axis in (0, 1):
         a = (slice(None, -1), slice(None)) if axis == 0 else (slice(None), slice(None, -1))
         b = (slice(1, None), slice(None)) if axis == 0 else (slice(None), slice(1, None))
@@ -66,8 +67,8 @@ def boundary_labels(depth, normals, intrinsics, *, jump_rel: float = 0.03, jump_
         pred_a = _plane_prediction(P[b], n[b], rays[a])
         explained = (np.abs(pred_b - db) <= tol) | (np.abs(pred_a - da) <= tol)
         jump = both & big & ~explained
-        cos = np.sum(n[a] * n[b], axis=-1)
-        has_n = np.any(n[a] != 0, axis=-1) & np.any(n[b] != 0, axis=-1)
+        cos = np.einsum("...i,...i->...", n[a], n[b])
+        has_n = hasn[a] & hasn[b]
         crease = both & ~jump & has_n & (cos < cos_t)
         occ[a] |= jump
         occ[b] |= jump

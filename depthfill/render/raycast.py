@@ -97,6 +97,8 @@ class MeshRaycaster:
             if cn.shape != (len(F), 3, 3):
                 raise InputError(f"corner_normals must be ({len(F)}, 3, 3), got shape {cn.shape}")
             self.corner_normals = cn
+            # only triangles whose corner normals differ need interpolation (spheres, cylinder sides, TSDF)
+            self._smooth = np.any(np.abs(cn - cn[:, :1]) > 1e-6, axis=(1, 2))
         self._scene = o3d.t.geometry.RaycastingScene()
         self._scene.add_triangles(o3d.core.Tensor(V), o3d.core.Tensor(F))
 
@@ -129,16 +131,17 @@ class MeshRaycaster:
         tri = hits["triangle_ids"]
         ok = tri >= 0
         n = np.zeros((len(tri), 3), np.float32)
-        if self.corner_normals is None:
-            n[ok] = hits["face_normals"][ok]
-        else:
-            uv = hits["uvs"][ok]
-            cn = self.corner_normals[tri[ok]]
-            w = np.stack([1.0 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]], axis=1)[..., None]
-            m = (cn * w).sum(axis=1)
-            norm = np.linalg.norm(m, axis=1, keepdims=True)
-            face = hits["face_normals"][ok]
-            n[ok] = np.where(norm > 1e-6, m / np.maximum(norm, 1e-12), face)
+        n[ok] = hits["face_normals"][ok]
+        if self.corner_normals is not None:
+            sm = np.flatnonzero(ok)
+            sm = sm[self._smooth[tri[sm]]]
+            if len(sm):
+                uv = hits["uvs"][sm]
+                cn = self.corner_normals[tri[sm]]
+                m = (cn[:, 0] * (1.0 - uv[:, 0] - uv[:, 1])[:, None] + cn[:, 1] * uv[:, 0:1]
+                     + cn[:, 2] * uv[:, 1:2])
+                norm = np.sqrt(np.einsum("ij,ij->i", m, m))[:, None]
+                n[sm] = np.where(norm > 1e-6, m / np.maximum(norm, 1e-12), n[sm])
         return n
 
     def render(self, intrinsics, cam_to_world, *, width: int | None = None, height: int | None = None,
@@ -162,21 +165,21 @@ class MeshRaycaster:
             raise InputError("render: image size unknown; pass width/height or intrinsics with the size stated")
         T = check_pose(cam_to_world)
         R, t = T[:3, :3], T[:3, 3]
-        rays_cam = pixel_rays(H, W, K).reshape(-1, 3)
-        dirs = rays_cam @ R.T
+        rays_cam = pixel_rays(H, W, K).reshape(-1, 3).astype(np.float32)
+        dirs = rays_cam @ R.T.astype(np.float32)
         hits = self.cast(np.broadcast_to(t, dirs.shape), dirs)
         th = hits["t_hit"]
         tri = hits["triangle_ids"]
         ok = np.isfinite(th) & (tri >= 0) & (th <= max_depth) & (th > 0)
         depth = np.where(ok, th, 0.0).astype(np.float32)
         n_world = self.hit_normals(hits)
-        n_cam = n_world @ R  # R^T n, row-wise
-        facing = np.sum(n_cam * rays_cam, axis=1)
+        n_cam = n_world @ R.astype(np.float32)  # R^T n, row-wise
+        facing = np.einsum("ij,ij->i", n_cam, rays_cam)
         n_cam[facing > 0] *= -1
         n_cam[~ok] = 0
         tri = np.where(ok, tri, -1)
         obj = np.where(ok, self.object_ids[np.maximum(tri, 0)], -1)
-        pts = np.where(ok[:, None], t[None, :] + dirs * th[:, None], 0.0)
+        pts = np.where(ok[:, None], t.astype(np.float32)[None, :] + dirs * th[:, None], np.float32(0))
         return RenderedView(depth=depth.reshape(H, W), normals=n_cam.astype(np.float32).reshape(H, W, 3),
                             triangle_ids=tri.reshape(H, W), object_ids=obj.reshape(H, W),
                             points=pts.astype(np.float32).reshape(H, W, 3), intrinsics=K.with_size(W, H))

@@ -288,6 +288,8 @@ def generate_room(rng: np.random.Generator, *, n_objects: tuple[int, int] = (10,
     wall_mat = _random_material(rng, kind="wall")
     backdrop = mb.new_object(Material(tuple(rng.uniform(0.6, 1.0, 3)), tuple(rng.uniform(0.3, 0.8, 3)), TEX_NOISE,
                                       2.0, 0.0, 1.0, 0.5, False, True), "outdoor")
+    dist = float(rng.uniform(6.0, 15.0))
+    mb.add(*box_mesh((W + 2 * dist, D + 2 * dist, Hh + 2 * dist), center=(W / 2, D / 2, Hh / 2), inward=True), backdrop)
     door_spans = []
     for k, (o, along, nrm, L) in enumerate(walls):
         wm = wall_mat if rng.random() < 0.75 else _random_material(rng, kind="wall")
@@ -307,11 +309,7 @@ def generate_room(rng: np.random.Generator, *, n_objects: tuple[int, int] = (10,
         _wall_with_openings(mb, w, o, along, (0, 0, 1), nrm, L, Hh, openings)
         o, along, nrm = (np.asarray(a, float) for a in (o, along, nrm))
         for x0, x1, z0, z1 in openings:
-            # outdoor backdrop several metres behind the window, and a window frame
-            dist = float(rng.uniform(6.0, 15.0))
-            ctr = o + along * (x0 + x1) / 2 - nrm * dist + np.array([0, 0, (z0 + z1) / 2])
-            span = along * (x1 - x0 + 2 * dist) + np.array([0, 0, 1.0]) * 0  # wide enough for oblique views
-            mb.add(*quad_mesh(ctr - span / 2 - [0, 0, dist], span, [0, 0, 2 * dist], nrm), backdrop)
+            # a window frame (the outdoor backdrop box around the room is seen through the opening)
             frame = mb.new_object(_random_material(rng), "window frame")
             t = 0.05
             for (a0, a1, b0, b1) in ((x0 - t, x1 + t, z0 - t, z0), (x0 - t, x1 + t, z1, z1 + t),

@@ -1,0 +1,158 @@
+"""Build a synthetic dataset: procedural rooms, shaded color, exact depth / normals / boundaries, and raw depth
+from the sensor model. Deterministic for a seed (each scene has its own seed derived from the master seed and
+the scene index, so the output does not depend on the number of workers)."""
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..types import Intrinsics
+from .format import make_mask, write_manifest, write_sample
+
+#: Horizontal field of view of the synthetic camera follows the Kinect v1 (fx = 585 at 640 px wide).
+KINECT_FX_PER_WIDTH = 585.0 / 640.0
+
+
+def synth_intrinsics(width: int, height: int) -> Intrinsics:
+    """Intrinsics of the synthetic camera at width x height: fx = fy = 585/640 * width, centred."""
+    f = KINECT_FX_PER_WIDTH * width
+    return Intrinsics(f, f, (width - 1) / 2.0, (height - 1) / 2.0, width, height)
+
+
+def scene_seed(seed: int, scene_index: int) -> np.random.SeedSequence:
+    """The seed sequence of scene ``scene_index`` under master ``seed``."""
+    return np.random.SeedSequence([int(seed), int(scene_index)])
+
+
+@dataclasses.dataclass(frozen=True)
+class SynthView:
+    """One synthetic view in memory (units as in depthfill.data.format.write_sample)."""
+
+    color: np.ndarray
+    raw: np.ndarray
+    depth: np.ndarray
+    normals: np.ndarray
+    boundary: np.ndarray
+    object_ids: np.ndarray
+    pose: np.ndarray
+
+
+def render_scene_views(seed: int, scene_index: int, *, views: int, size: tuple[int, int] = (320, 256),
+                       sensor: str = "kinect-v1"):
+    """Generate scene ``scene_index`` and render ``views`` views of it.
+
+    Returns:
+        (scene, list of SynthView).
+    """
+    from ..render.boundaries import boundary_labels
+    from ..render.raycast import MeshRaycaster
+    from ..render.scene import generate_room, sample_camera_poses
+    from ..render.shade import material_table, shade_view
+    from .sensor import simulate_raw_depth
+
+    ss = scene_seed(seed, scene_index)
+    s_scene, s_cam, s_view = ss.spawn(3)
+    scene = generate_room(np.random.default_rng(s_scene), seed=int(ss.generate_state(1)[0]))
+    caster = MeshRaycaster(scene.vertices, scene.triangles, object_ids=scene.object_ids,
+                           corner_normals=scene.corner_normals)
+    K = synth_intrinsics(*size)
+    poses = sample_camera_poses(scene, np.random.default_rng(s_cam), views, caster=caster, intrinsics=K)
+    mats = material_table(scene)
+    out = []
+    for T, sv in zip(poses, s_view.spawn(views)):
+        rng = np.random.default_rng(sv)
+        v = caster.render(K, T)
+        color = shade_view(scene, caster, v, T, rng=rng, mats=mats)
+        obj = np.maximum(v.object_ids, 0)
+        raw = simulate_raw_depth(v.depth, K, sensor=sensor, rng=rng, normals=v.normals,
+                                 ir_albedo=mats["ir_albedo"][obj], specular=mats["specular"][obj],
+                                 transparent=mats["transparent"][obj] & (v.object_ids >= 0),
+                                 object_ids=v.object_ids)
+        labels = boundary_labels(v.depth, v.normals, K)
+        out.append(SynthView(color=color, raw=raw, depth=v.depth, normals=v.normals, boundary=labels,
+                             object_ids=v.object_ids, pose=T))
+    return scene, out
+
+
+def _work(job):
+    out_dir, seed, scene_index, views, size, sensor, split = job
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    scene, vs = render_scene_views(seed, scene_index, views=views, size=size, sensor=sensor)
+    records = []
+    for k, v in enumerate(vs):
+        name = f"s{scene_index:05d}_v{k:03d}"
+        write_sample(out_dir, name, color=v.color, raw=v.raw, depth=v.depth, normals=v.normals,
+                     boundary=v.boundary, color_ext="png")
+        records.append({"name": name, "split": split, "scene": scene_index, "view": k,
+                        "pose": np.round(v.pose, 9).tolist(),
+                        "hole_fraction": round(float((v.raw == 0).mean()), 5),
+                        "unobserved_fraction": round(float((make_mask(v.raw, v.depth) == 2).mean()), 5)})
+    return scene_index, records, len(scene.triangles), len(scene.materials)
+
+
+def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: int, size: tuple[int, int] = (320, 256),
+                        sensor: str = "kinect-v1", workers: int = 2, val_scenes: int = 0,
+                        progress: bool = True) -> dict:
+    """Write ``n_scenes * views_per_scene`` synthetic samples and the manifest.
+
+    Args:
+        out_dir: dataset folder (created).
+        n_scenes, views_per_scene: how many.
+        seed: master seed; scene i uses ``SeedSequence([seed, i])``.
+        size: (width, height) pixels.
+        sensor: sensor preset name for the raw depth.
+        workers: processes (scenes are distributed; the output does not depend on this).
+        val_scenes: the last ``val_scenes`` scenes form the "val" split.
+
+    Returns:
+        stats: views, seconds, views per second, mean hole fraction.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    size = (int(size[0]), int(size[1]))
+    jobs = [(str(out), int(seed), i, int(views_per_scene), size, sensor,
+             "val" if i >= n_scenes - val_scenes else "train") for i in range(n_scenes)]
+    t0 = time.perf_counter()
+    results = {}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_scenes * views_per_scene, desc="synth", unit="view")
+    if workers > 1:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(workers) as pool:
+            for idx, rec, nt, no in pool.imap_unordered(_work, jobs):
+                results[idx] = (rec, nt, no)
+                if bar:
+                    bar.update(len(rec))
+    else:
+        for job in jobs:
+            idx, rec, nt, no = _work(job)
+            results[idx] = (rec, nt, no)
+            if bar:
+                bar.update(len(rec))
+    if bar:
+        bar.close()
+    seconds = time.perf_counter() - t0
+    samples = [r for i in range(n_scenes) for r in results[i][0]]
+    holes = [r["hole_fraction"] for r in samples]
+    stats = {"views": len(samples), "scenes": n_scenes, "seconds": round(seconds, 2),
+             "views_per_second": round(len(samples) / max(seconds, 1e-9), 2),
+             "hole_fraction_mean": float(np.mean(holes)), "hole_fraction_p10_p50_p90":
+                 [float(x) for x in np.percentile(holes, [10, 50, 90])],
+             "triangles_per_scene_mean": float(np.mean([results[i][1] for i in range(n_scenes)])),
+             "objects_per_scene_mean": float(np.mean([results[i][2] for i in range(n_scenes)]))}
+    write_manifest(out, kind="synth", intrinsics=synth_intrinsics(*size), samples=samples,
+                   seeds={"master": int(seed), "scene_seed": "numpy SeedSequence([master, scene_index])"},
+                   color_ext="png", source={"generator": "depthfill.render.scene.generate_room", "sensor": sensor},
+                   stats={k: v for k, v in stats.items() if k not in ("seconds", "views_per_second")},
+                   extra={"size": list(size), "views_per_scene": views_per_scene, "val_scenes": val_scenes})
+    return stats

@@ -1,0 +1,293 @@
+"""A depth-sensor model: raw depth (with holes, noise and quantisation) from exact rendered depth.
+
+Failure modes (each can be switched off with its parameter): range limits (near / far, with a soft far
+fall-off), grazing incidence, weak infrared return (dark surfaces, far, oblique: one signal-to-threshold
+test), specular and transparent surfaces, the projector's (or second camera's) shadow beside occluding
+edges, thin structures, dropout at depth edges, clustered random dropout; then depth noise growing with
+distance (in the disparity domain, partly spatially correlated), disparity sub-pixel quantisation and
+millimetre quantisation. Numpy + OpenCV only.
+
+Side of the shadow: with the projector at ``+baseline`` metres along the camera's x axis (to the right
+in the image), a point is shadowed when a nearer surface to its right covers it in the projector's view,
+so the shadow band lies on the LEFT of foreground objects, ``fx * baseline * (1/z_fg - 1/z_bg)`` pixels
+wide. 7-Scenes' Kinect frames show it there: the background pixels 1-4 px left of a foreground object are
+missing 23% of the time, right of it 15% (measured on the rendered 7-Scenes set), so kinect-v1 has
+``baseline > 0``.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .._checks import as_depth
+from ..errors import InputError
+from ..geometry import normals_from_depth, pixel_rays
+from ..types import as_intrinsics
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorModel:
+    """Parameters of a simulated active depth sensor. Lengths in metres, angles in degrees, pixel sizes at
+    the sensor's native resolution (``native_width``; scaled to the image being simulated).
+
+    Attributes:
+        name: preset name.
+        min_depth, max_depth: nothing is measured nearer / farther.
+        far_falloff: depth is lost with a probability rising linearly from 0 at ``max_depth - far_falloff``
+            to 1 at ``max_depth`` (in spatially correlated patches).
+        baseline: projector (or second camera) offset along the camera's +x axis; its sign sets the side of
+            the shadow (see the module notes). 0 disables shadows.
+        grazing_deg, grazing_width_deg: dropout probability 1/2 at incidence ``grazing_deg`` (between the
+            viewing ray and the normal), a logistic of width ``grazing_width_deg``.
+        signal_threshold: a pixel is lost when ``ir_albedo * cos(incidence) / (z / 1 m)^2`` falls below this
+            (times a log-normal patch factor ``exp(signal_jitter * g)``): dark, far and oblique surfaces.
+        signal_jitter: spread of that threshold (patches).
+        specular_dropout: probability of losing a pixel of a fully glossy material (specular = 1), falling
+            linearly to 0 at specular = 0.2.
+        transparent_dropout: probability of losing a transparent pixel.
+        thin_px: structures thinner than about 2 * thin_px + 1 native pixels (nearer than both sides) drop out
+            with probability ``thin_prob``.
+        edge_px, edge_prob: pixels within ``edge_px`` native pixels of a depth discontinuity drop out with
+            probability ``edge_prob``.
+        blob_fraction: fraction of pixels lost in random clustered patches; blob_px their size.
+        speckle: fraction of isolated single-pixel dropouts.
+        noise_a, noise_b, noise_z0: axial noise std ``noise_a + noise_b (z - noise_z0)^2`` (metres).
+        noise_correlated: share of the noise that is spatially smooth (low-frequency wobble).
+        focal_native: focal length at the native resolution (pixels), for disparity quantisation.
+        disparity_step: disparity quantum in native pixels (Kinect v1: 1/8); 0 disables.
+        depth_unit: final quantisation (metres); 0 disables.
+        native_width: native image width in pixels.
+    """
+
+    name: str
+    min_depth: float = 0.5
+    max_depth: float = 6.0
+    far_falloff: float = 2.0
+    baseline: float = 0.075
+    grazing_deg: float = 80.0
+    grazing_width_deg: float = 3.0
+    signal_threshold: float = 0.004
+    signal_jitter: float = 0.5
+    specular_dropout: float = 0.35
+    transparent_dropout: float = 0.9
+    thin_px: int = 2
+    thin_prob: float = 0.7
+    edge_px: int = 2
+    edge_prob: float = 0.4
+    blob_fraction: float = 0.012
+    blob_px: float = 24.0
+    speckle: float = 0.003
+    noise_a: float = 0.0012
+    noise_b: float = 0.0019
+    noise_z0: float = 0.4
+    noise_correlated: float = 0.5
+    focal_native: float = 580.0
+    disparity_step: float = 0.125
+    depth_unit: float = 0.001
+    native_width: int = 640
+
+
+SENSOR_PRESETS: dict[str, SensorModel] = {
+    # Kinect v1 / PrimeSense structured light (7-Scenes, NYU, TUM): Nguyen et al. 2012 axial noise,
+    # 1/8-pixel disparity steps, 7.5 cm baseline, shadow on the left.
+    "kinect-v1": SensorModel(name="kinect-v1"),
+    # Occipital Structure (PrimeSense-like, shorter range).
+    "structure": SensorModel(name="structure", min_depth=0.4, max_depth=3.8, far_falloff=1.0, baseline=0.065,
+                             signal_threshold=0.014, focal_native=570.0, noise_a=0.0015, noise_b=0.0022),
+    # RealSense D4xx active stereo: nearer range, longer reach, more noise, fewer dark-surface holes (passive
+    # texture still matches), left-camera occlusion band (the second imager is to the right).
+    "realsense-d4xx": SensorModel(name="realsense-d4xx", min_depth=0.28, max_depth=6.0, far_falloff=2.5,
+                                  baseline=0.05, grazing_deg=75.0, signal_threshold=0.006, specular_dropout=0.5,
+                                  thin_px=1, edge_px=2, edge_prob=0.5, blob_fraction=0.04, speckle=0.01,
+                                  noise_a=0.001, noise_b=0.004, noise_z0=0.0, noise_correlated=0.4,
+                                  focal_native=615.0, disparity_step=0.08, native_width=640),
+}
+
+
+def sensor_preset(name: str) -> SensorModel:
+    """The preset called ``name`` (kinect-v1, realsense-d4xx, structure)."""
+    try:
+        return SENSOR_PRESETS[name]
+    except KeyError:
+        raise InputError(f"unknown sensor {name!r}; known: {', '.join(sorted(SENSOR_PRESETS))}") from None
+
+
+def smooth_field(shape: tuple[int, int], scale_px: float, rng: np.random.Generator) -> np.ndarray:
+    """(H, W) float32 spatially smooth standard-normal field with correlation length ~``scale_px`` pixels."""
+    import cv2
+
+    H, W = shape
+    h = max(2, int(np.ceil(H / max(scale_px, 1.0))) + 1)
+    w = max(2, int(np.ceil(W / max(scale_px, 1.0))) + 1)
+    g = rng.standard_normal((h, w)).astype(np.float32)
+    f = cv2.resize(g, (W, H), interpolation=cv2.INTER_CUBIC)
+    sd = float(f.std())
+    return (f - f.mean()) / (sd if sd > 1e-6 else 1.0)
+
+
+def _uniform_field(shape, scale_px, rng) -> np.ndarray:
+    from scipy.special import ndtr
+
+    return ndtr(smooth_field(shape, scale_px, rng)).astype(np.float32)
+
+
+def projector_shadow(depth: np.ndarray, fx: float, baseline: float) -> np.ndarray:
+    """(H, W) bool: pixels the projector at ``baseline`` metres along camera +x cannot see.
+
+    Args:
+        depth: (H, W) metres, 0 = none (ignored: treated as infinitely far, so it shadows nothing).
+        fx: focal length of this image in pixels.
+        baseline: signed projector offset along +x, metres (0: no shadow).
+
+    Notes:
+        In rectified coordinates a point at column u and depth z appears in the projector at
+        ``u_p = u - fx * baseline / z``. For baseline > 0 a pixel is occluded from the projector when some
+        pixel to its right on the same row has a smaller ``u_p`` (the visibility order is violated); the
+        mirror image for baseline < 0.
+    """
+    d = np.asarray(depth, np.float64)
+    if baseline == 0:
+        return np.zeros(d.shape, bool)
+    with np.errstate(divide="ignore"):
+        up = np.where(d > 0, np.arange(d.shape[1])[None, :] - fx * baseline / np.where(d > 0, d, 1.0), np.inf)
+    if baseline < 0:
+        up = -up[:, ::-1]  # mirror: now the same test as baseline > 0
+    # min over pixels strictly to the right
+    rmin = np.minimum.accumulate(up[:, ::-1], axis=1)[:, ::-1]
+    right = np.concatenate([rmin[:, 1:], np.full((d.shape[0], 1), np.inf)], axis=1)
+    shadow = (up > right + 1e-9) & np.isfinite(up)
+    if baseline < 0:
+        shadow = shadow[:, ::-1]
+    return shadow & (d > 0)
+
+
+def _depth_edges(d: np.ndarray, rel: float = 0.05) -> np.ndarray:
+    e = np.zeros(d.shape, bool)
+    for axis in (0, 1):
+        a = [slice(None)] * 2
+        b = [slice(None)] * 2
+        a[axis] = slice(None, -1)
+        b[axis] = slice(1, None)
+        da, db = d[tuple(a)], d[tuple(b)]
+        j = (np.abs(da - db) > rel * np.minimum(da, db) + 0.01) & (da > 0) & (db > 0)
+        e[tuple(a)] |= j
+        e[tuple(b)] |= j
+    return e
+
+
+def _thin(d: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
+    """Pixels whose object spans fewer than ~2k+1 pixels across, in front of both sides (rows or columns)."""
+    H, W = d.shape
+    out = np.zeros((H, W), bool)
+    if k <= 0:
+        return out
+    pad_l = np.pad(labels, k, mode="edge")
+    pad_d = np.pad(d, k, mode="edge")
+    c = (slice(k, k + H), slice(k, k + W))
+    for dy, dx in ((0, k), (k, 0)):
+        s1 = (slice(k - dy, k - dy + H), slice(k - dx, k - dx + W))
+        s2 = (slice(k + dy, k + dy + H), slice(k + dx, k + dx + W))
+        l1, l2 = pad_l[s1], pad_l[s2]
+        d1, d2 = pad_d[s1], pad_d[s2]
+        lc = pad_l[c]
+        out |= (l1 != lc) & (l2 != lc) & (d1 > d + 0.03) & (d2 > d + 0.03)
+    return out & (d > 0)
+
+
+def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect-v1", rng: np.random.Generator,
+                       normals=None, ir_albedo=None, specular=None, transparent=None, object_ids=None,
+                       return_reasons: bool = False):
+    """Simulate what a depth sensor measures of a scene whose exact depth is ``depth``.
+
+    Args:
+        depth: (H, W) float metres, exact z-depth, 0 = no surface.
+        intrinsics: of the image (its fx scales the pixel sizes from the sensor's native resolution).
+        sensor: a SensorModel or a preset name.
+        rng: numpy Generator (all randomness; same seed, same output).
+        normals: (H, W, 3) camera-frame unit normals (OpenCV); default: estimated from ``depth``.
+        ir_albedo: (H, W) infrared reflectance in [0, 1]; default 0.6 everywhere.
+        specular: (H, W) specular reflectance in [0, 1]; default 0.
+        transparent: (H, W) bool; default none.
+        object_ids: (H, W) int labels for the thin-structure test; default: that test is skipped.
+        return_reasons: also return a dict of (H, W) bool masks, one per failure mode (a pixel may be in
+            several).
+
+    Returns:
+        raw: (H, W) float32 metres, 0 = missing; and the reasons dict when asked.
+    """
+    S = sensor_preset(sensor) if isinstance(sensor, str) else sensor
+    d = as_depth(depth)
+    H, W = d.shape
+    K = as_intrinsics(intrinsics)
+    px = W / float(S.native_width)  # image pixels per native pixel
+    valid = d > 0
+    if normals is None:
+        normals = normals_from_depth(d, K)
+    n = np.asarray(normals, np.float64)
+    if n.shape != (H, W, 3):
+        raise InputError(f"normals must be ({H}, {W}, 3), got {n.shape}")
+    rays = pixel_rays(H, W, K)
+    rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
+    cos_inc = np.clip(-np.sum(n * rays, axis=-1), 0.0, 1.0)
+    cos_inc = np.where(np.any(n != 0, axis=-1), cos_inc, 1.0)
+    alb = np.full((H, W), 0.6) if ir_albedo is None else np.asarray(ir_albedo, np.float64)
+    spec = np.zeros((H, W)) if specular is None else np.asarray(specular, np.float64)
+    trans = np.zeros((H, W), bool) if transparent is None else np.asarray(transparent, bool)
+    for nm, a in (("ir_albedo", alb), ("specular", spec), ("transparent", trans)):
+        if a.shape != (H, W):
+            raise InputError(f"{nm} must be ({H}, {W}), got {a.shape}")
+
+    reasons: dict[str, np.ndarray] = {}
+    blob = max(S.blob_px * px, 2.0)
+    reasons["range"] = valid & ((d < S.min_depth) | (d > S.max_depth))
+    if S.far_falloff > 0:
+        p_far = np.clip((d - (S.max_depth - S.far_falloff)) / S.far_falloff, 0, 1)
+        reasons["range"] |= valid & (_uniform_field((H, W), blob, rng) < p_far)
+    inc = np.degrees(np.arccos(cos_inc))
+    p_graze = 1.0 / (1.0 + np.exp(-(inc - S.grazing_deg) / max(S.grazing_width_deg, 1e-3)))
+    reasons["grazing"] = valid & (rng.random((H, W)) < p_graze)
+    signal = alb * cos_inc / np.maximum(d, 1e-3) ** 2
+    thr = S.signal_threshold * np.exp(S.signal_jitter * smooth_field((H, W), blob, rng))
+    reasons["dark"] = valid & (signal < thr)
+    # only clearly glossy materials (specular > 0.2) lose the pattern
+    p_spec = S.specular_dropout * np.clip((spec - 0.2) / 0.8, 0, 1)
+    reasons["specular"] = valid & (_uniform_field((H, W), blob * 0.5, rng) < p_spec)
+    reasons["transparent"] = valid & trans & (rng.random((H, W)) < S.transparent_dropout)
+    reasons["shadow"] = projector_shadow(d, K.fx, S.baseline)
+    if object_ids is not None and S.thin_px > 0:
+        k = max(1, int(round(S.thin_px * px)))
+        reasons["thin"] = _thin(d, np.asarray(object_ids), k) & (rng.random((H, W)) < S.thin_prob)
+    else:
+        reasons["thin"] = np.zeros((H, W), bool)
+    if S.edge_px > 0 and S.edge_prob > 0:
+        import cv2
+
+        e = _depth_edges(d).astype(np.uint8)
+        r = max(1, int(round(S.edge_px * px)))
+        e = cv2.dilate(e, np.ones((2 * r - 1, 2 * r - 1), np.uint8)) > 0 if r > 1 else e > 0
+        reasons["edge"] = valid & e & (rng.random((H, W)) < S.edge_prob)
+    else:
+        reasons["edge"] = np.zeros((H, W), bool)
+    reasons["random"] = valid & ((_uniform_field((H, W), blob, rng) < S.blob_fraction)
+                                 | (rng.random((H, W)) < S.speckle))
+    lost = np.zeros((H, W), bool)
+    for m in reasons.values():
+        lost |= m
+
+    # noise in the disparity domain: z -> f b / z -> + noise -> quantise -> back
+    sigma = S.noise_a + S.noise_b * (d - S.noise_z0) ** 2
+    g = (np.sqrt(S.noise_correlated) * smooth_field((H, W), blob, rng)
+         + np.sqrt(1 - S.noise_correlated) * rng.standard_normal((H, W)))
+    z = d + sigma * g
+    fb = S.focal_native * abs(S.baseline) if S.baseline else S.focal_native * 0.075
+    if S.disparity_step > 0:
+        disp = fb / np.maximum(z, 1e-3)
+        disp = np.round(disp / S.disparity_step) * S.disparity_step
+        z = fb / np.maximum(disp, 1e-6)
+    if S.depth_unit > 0:
+        z = np.round(z / S.depth_unit) * S.depth_unit
+    raw = np.where(valid & ~lost & (z > 0), z, 0.0).astype(np.float32)
+    if return_reasons:
+        return raw, reasons
+    return raw
