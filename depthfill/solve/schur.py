@@ -3,7 +3,8 @@ the observed pixels' Schur complement.
 
 Why it is fast: with the paper's weights an observed pixel carries a data weight of lambda_D^2 = 1e6 on its
 diagonal, so the observed block A_OO is strongly diagonal and the Schur complement
-S = A_OO - A_OH A_HH^-1 A_HO is well conditioned: Jacobi-preconditioned CG converges in a handful of
+S = A_OO - A_OH A_HH^-1 A_HO is well conditioned: CG preconditioned by one symmetric Gauss-Seidel sweep
+of A_OO converges in a handful of
 iterations. The expensive direct factorisation is needed only for A_HH, the block of the missing pixels,
 whose graph is the union of the holes: typically a few times smaller than the full grid and broken into
 blobs, so its factor has far less fill than the full grid's. The answer is the same minimiser as a direct
@@ -25,28 +26,11 @@ from ..errors import SolverError
 
 
 def _split_blocks(A: sp.csr_matrix, hole: np.ndarray):
+    """Index lists and the blocks A_HH (CSC), A_HO, A_OO (CSR) of a CSR matrix split by ``hole``."""
     hi = np.flatnonzero(hole)
     oi = np.flatnonzero(~hole)
-    n = A.shape[0]
-    # one pass over the CSR entries: block id of row and column, new local indices
-    local = np.empty(n, np.int64)
-    local[hi] = np.arange(hi.size)
-    local[oi] = np.arange(oi.size)
-    rows = np.repeat(np.arange(n), np.diff(A.indptr))
-    cols = A.indices
-    rh = hole[rows]
-    ch = hole[cols]
-    data = A.data
-
-    def block(mr, mc, shape, fmt):
-        m = mr & mc
-        M = sp.coo_matrix((data[m], (local[rows[m]], local[cols[m]])), shape=shape)
-        return M.tocsc() if fmt == "csc" else M.tocsr()
-
-    Ahh = block(rh, ch, (hi.size, hi.size), "csc")
-    Aho = block(rh, ~ch, (hi.size, oi.size), "csr")
-    Aoo = block(~rh, ~ch, (oi.size, oi.size), "csr")
-    return hi, oi, Ahh, Aho, Aoo
+    Ah = A[hi]
+    return hi, oi, Ah[:, hi].tocsc(), Ah[:, oi], A[oi][:, oi]
 
 
 def _factorize_block(Ahh: sp.csc_matrix):
@@ -71,8 +55,31 @@ def _factorize_block(Ahh: sp.csc_matrix):
     return lu.solve, "superlu"
 
 
+def _preconditioner(Aoo: sp.csr_matrix, kind: str):
+    """M^-1 for the Schur system from the observed block: "sgs" (one symmetric Gauss-Seidel sweep of A_OO,
+    pyamg's compiled kernel; about halves the iterations) or "jacobi" (its diagonal)."""
+    diag = Aoo.diagonal()
+    if np.any(diag <= 0):
+        raise SolverError("an observed pixel has no positive diagonal: the system is singular")
+    if kind == "sgs":
+        try:
+            from pyamg.relaxation.relaxation import gauss_seidel
+        except ImportError:
+            kind = "jacobi"
+        else:
+            def sgs(r):
+                z = np.zeros_like(r)
+                gauss_seidel(Aoo, z, r, iterations=1, sweep="symmetric")
+                return z
+            return sgs, "sgs"
+    if kind != "jacobi":
+        raise ValueError(f"preconditioner must be 'sgs' or 'jacobi', got {kind!r}")
+    inv_d = 1.0 / diag
+    return (lambda r: inv_d * r), "jacobi"
+
+
 def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None = None, rtol: float = 1e-8,
-                   maxiter: int = 500, callback=None) -> tuple[np.ndarray, dict]:
+                   maxiter: int = 500, callback=None, preconditioner: str = "sgs") -> tuple[np.ndarray, dict]:
     """Solve SPD A x = b by direct elimination of the ``split`` unknowns and PCG on the rest.
 
     Args:
@@ -83,6 +90,8 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
         rtol: relative residual ||r|| / ||rhs|| of the Schur system at which CG stops.
         maxiter: CG iteration limit; reaching it raises SolverError.
         callback: called with the residual norm after every iteration (pyamg style).
+        preconditioner: "sgs" (symmetric Gauss-Seidel on the observed block; falls back to "jacobi" when pyamg
+            is not installed) or "jacobi".
 
     Returns:
         (x, info) with info = {"backend": "schur", "factor_s", "solve_s", "iterations", "residuals"}.
@@ -104,17 +113,14 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     bh, bo = b[hi], b[oi]
     yh = solve_h(bh)
     rhs = bo - Aoh @ yh if hi.size else bo.copy()
-    diag = Aoo.diagonal()
-    if np.any(diag <= 0):
-        raise SolverError("an observed pixel has no positive diagonal: the system is singular")
-    inv_d = 1.0 / diag
+    prec, prec_name = _preconditioner(Aoo, preconditioner)
 
     def S(p):
         return Aoo @ p - Aoh @ solve_h(Aho @ p) if hi.size else Aoo @ p
 
     xo = np.zeros(oi.size) if x0 is None else np.asarray(x0, dtype=np.float64).ravel()[oi].copy()
     r = rhs - S(xo)
-    z = inv_d * r
+    z = prec(r)
     p = z.copy()
     rz = r @ z
     bnorm = max(np.linalg.norm(rhs), 1e-300)
@@ -128,7 +134,7 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
         alpha = rz / (p @ Sp)
         xo += alpha * p
         r -= alpha * Sp
-        z = inv_d * r
+        z = prec(r)
         rz_new = r @ z
         p = z + (rz_new / rz) * p
         rz = rz_new
@@ -141,5 +147,5 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     if hi.size:
         x[hi] = solve_h(bh - Aho @ xo)
     t2 = time.perf_counter()
-    return x, {"backend": "schur", "block_factorizer": factorizer, "factor_s": t1 - t0, "solve_s": t2 - t1, "iterations": it,
+    return x, {"backend": "schur", "block_factorizer": factorizer, "preconditioner": prec_name, "factor_s": t1 - t0, "solve_s": t2 - t1, "iterations": it,
                "residuals": residuals, "symbolic_reused": False}

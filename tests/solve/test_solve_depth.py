@@ -205,3 +205,18 @@ def test_schur_callback_sees_decreasing_residuals():
     assert info["iterations"] >= 1 and len(seen) == info["iterations"]
     assert seen[-1] < 1e-3 * info["residuals"][0]
     np.testing.assert_allclose(S.A @ x, S.b, rtol=0, atol=1e-6 * np.abs(S.b).max())
+
+
+@pytest.mark.parametrize("preconditioner", ["sgs", "jacobi"])
+def test_schur_preconditioners_agree(preconditioner):
+    from depthfill.solve.assemble import assemble_system
+    from depthfill.solve.schur import schur_cg_solve
+
+    depth, normals, ids, K = box_room(24, 32, f=25.0)
+    noisy = depth + np.random.default_rng(1).normal(scale=0.01, size=depth.shape)
+    raw = np.where(blob_holes(24, 32, 0.4, 7), 0.0, noisy)
+    S = assemble_system(raw, normals, crease_weight(ids), K)
+    ref, _ = solve_depth(raw, normals, crease_weight(ids), K, backend="spsolve")
+    x, info = schur_cg_solve(S.A, S.b, raw.ravel() == 0, x0=raw.ravel(), preconditioner=preconditioner)
+    assert info["preconditioner"] == preconditioner
+    np.testing.assert_allclose(x.reshape(raw.shape), ref, atol=1e-6)

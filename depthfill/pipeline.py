@@ -1,0 +1,268 @@
+"""color + raw depth -> network (normals, boundaries) -> occlusion weights -> global solve -> Completion.
+
+The inference path: imports depthfill.model (never depthfill.train) and only when the network is needed.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time
+
+import numpy as np
+
+from ._checks import as_depth
+from .errors import InputError
+from .geometry import resize_with_intrinsics
+from .solve import occlusion_weight_from_probabilities, solve_depth
+from .types import Intrinsics, SolverInfo, as_intrinsics
+
+METHODS_NETWORK = ("ours",)
+
+
+@dataclasses.dataclass(frozen=True)
+class Completion:
+    """A completed depth map and what produced it.
+
+    Attributes:
+        depth: (H, W) float32 metres at every pixel (H, W = the output resolution).
+        intrinsics: Intrinsics of the output resolution.
+        method: "ours" or a baseline name.
+        normals: (H, W, 3) float32 predicted unit normals, OpenCV frame; None for baselines.
+        boundary_probs: (H, W, 3) float32 (none, occlusion, crease) probabilities; None for baselines.
+        weight: (H, W) float32 occlusion weight used in the solve (1 = full tangent weight); None if unused.
+        confidence: (H, W) float32 in [0, 1]: 1 on observed pixels, decaying with the distance to the nearest
+            observed pixel inside holes, 0 where the solve is underconstrained. A heuristic, not a probability.
+        underconstrained: (H, W) bool: missing pixels in regions that occlusion boundaries cut off from every
+            observed depth; their depth comes from the smoothness fallback and is unreliable.
+        n_clamped: pixels whose solved depth fell outside the bounds and was clamped.
+        timings: seconds per stage ("network", "solve", "total", ...).
+        solver: the SolverInfo of the main solve (None for baselines without a solve record).
+    """
+
+    depth: np.ndarray
+    intrinsics: Intrinsics
+    method: str
+    normals: np.ndarray | None = None
+    boundary_probs: np.ndarray | None = None
+    weight: np.ndarray | None = None
+    confidence: np.ndarray | None = None
+    underconstrained: np.ndarray | None = None
+    n_clamped: int = 0
+    timings: dict = dataclasses.field(default_factory=dict)
+    solver: SolverInfo | None = None
+
+    def record(self) -> dict:
+        """JSON-serialisable summary (no arrays)."""
+        return {"method": self.method, "size": [int(self.depth.shape[1]), int(self.depth.shape[0])],
+                "intrinsics": dataclasses.asdict(self.intrinsics),
+                "underconstrained_pixels": int(self.underconstrained.sum()) if self.underconstrained is not None else 0,
+                "clamped_pixels": int(self.n_clamped), "timings_s": dict(self.timings),
+                "solver": self.solver.to_dict() if self.solver is not None else None}
+
+
+@functools.lru_cache(maxsize=4)
+def _default_predictor(path, device: str):
+    from .model.predictor import Predictor
+
+    return Predictor.load(path, device=device)
+
+
+def load_predictor(path=None, *, device: str = "cpu"):
+    """The network (cached per path): ``path=None`` = the default model bundled with the package."""
+    return _default_predictor(None if path is None else str(path), device)
+
+
+def _check_color(color) -> np.ndarray:
+    c = np.asarray(color)
+    if c.ndim != 3 or c.shape[2] != 3:
+        raise InputError(f"color must be (H, W, 3) RGB, got shape {c.shape}")
+    if c.dtype != np.uint8:
+        raise InputError(f"color must be uint8 RGB, got dtype {c.dtype}")
+    return c
+
+
+def underconstrained_regions(raw_depth: np.ndarray, normals: np.ndarray | None, weight: np.ndarray | None, *,
+                             threshold: float = 0.05) -> np.ndarray:
+    """(H, W) bool: missing pixels whose region is cut off from every observed pixel.
+
+    Two 4-neighbours are tied when either has a camera-facing normal with occlusion weight > ``threshold``
+    (a tangent residual links them). Components of tied pixels without an observed pixel are held only by
+    the tiny smoothness term and can drift by metres.
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    H, W = raw_depth.shape
+    if normals is None:
+        return np.zeros((H, W), bool)
+    strong = normals[..., 2] < 0
+    if weight is not None:
+        strong &= weight > threshold
+    idx = np.arange(H * W).reshape(H, W)
+    rows, cols = [], []
+    for a, b, sa, sb in ((idx[:, :-1], idx[:, 1:], strong[:, :-1], strong[:, 1:]),
+                         (idx[:-1, :], idx[1:, :], strong[:-1, :], strong[1:, :])):
+        m = sa | sb
+        rows.append(a[m])
+        cols.append(b[m])
+    rows = np.concatenate(rows)
+    cols = np.concatenate(cols)
+    G = sp.coo_matrix((np.ones(rows.size, np.int8), (rows, cols)), shape=(H * W, H * W))
+    _, label = connected_components(G, directed=False)
+    obs = (raw_depth > 0).ravel()
+    anchored = np.zeros(label.max() + 1, bool)
+    anchored[label[obs]] = True
+    return (~anchored[label]).reshape(H, W) & (raw_depth == 0)
+
+
+def confidence_map(raw_depth: np.ndarray, underconstrained: np.ndarray, *, scale_px: float | None = None
+                   ) -> np.ndarray:
+    """(H, W) float32: 1 on observed pixels, exp(-distance / scale) in holes, 0 where underconstrained.
+
+    ``scale_px`` defaults to 5% of the image diagonal."""
+    import cv2
+
+    H, W = raw_depth.shape
+    scale = scale_px or 0.05 * float(np.hypot(H, W))
+    missing = (raw_depth == 0).astype(np.uint8)
+    if missing.all():
+        dist = np.full((H, W), np.inf, np.float32)
+    else:
+        dist = cv2.distanceTransform(missing, cv2.DIST_L2, 3)
+    conf = np.exp(-dist / scale).astype(np.float32)
+    conf[underconstrained] = 0
+    return conf
+
+
+def complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=None,
+             output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
+             preserve_observed: bool = False, max_range: float | None = None, anchor_depth: float | None = None,
+             bound_margin: float = 0.5, data_weight: float = 1000.0, smoothness_weight: float = 0.001,
+             tangent_weight: float = 1.0, backend: str = "auto", method_options: dict | None = None) -> Completion:
+    """Complete the missing pixels of one RGB-D frame.
+
+    Args:
+        color: (H, W, 3) uint8 RGB, registered to the depth.
+        raw_depth: (H, W) float metres, 0 = missing (any sparsity: a few hundred LiDAR-like points work).
+        intrinsics: Intrinsics or (fx, fy, cx, cy) of the (H, W) images, pixels.
+        method: "ours" (network + solve) or a baseline name of depthfill.baselines.BASELINES.
+        predictor: a depthfill.model.Predictor; None loads the bundled default model.
+        output_size: (width, height) of the solve and the output; default the input size. Inputs are
+            resampled (depth nearest, normals/weights bilinear) and the intrinsics rescaled with them.
+        occlusion_weighting: use W = (1 - P_occlusion)^3 (the paper); False = B = 1 (ablation).
+        preserve_observed: copy observed depths to the output exactly (the solve moves them slightly).
+        max_range: metres; raw depth beyond it is treated as missing and the output is clamped to it.
+        anchor_depth: metres; with no observed pixel, pin the centre pixel to this depth (the paper's
+            depth-estimation setting uses 3 m). Without it an image with no observed depth is an error.
+        bound_margin: the solved depth is clamped to [min_obs * (1 - m), max_obs * (1 + m)] of the observed
+            range (m = bound_margin); None disables the bound.
+        data_weight, smoothness_weight, tangent_weight: the solve's lambda_D, lambda_S, lambda_N.
+        backend: linear solver (see depthfill.solve_depth).
+        method_options: extra keyword arguments for a baseline.
+
+    Returns:
+        Completion (depth at every pixel plus normals, boundaries, weights, confidence, timings).
+    """
+    t0 = time.perf_counter()
+    color = _check_color(color)
+    raw = as_depth(raw_depth, name="raw_depth").astype(np.float32)
+    if color.shape[:2] != raw.shape:
+        raise InputError(f"color is {color.shape[1]}x{color.shape[0]} but depth is {raw.shape[1]}x{raw.shape[0]}: "
+                         "they must be registered at the same size (the CLI's --resize resamples the depth)")
+    H, W = raw.shape
+    K = as_intrinsics(intrinsics)
+    K.check_image((H, W), name="depth")
+    K = K.with_size(W, H)
+    if not K.principal_point_inside(W, H):
+        raise InputError(f"the principal point ({K.cx:g}, {K.cy:g}) lies outside the {W}x{H} image: "
+                         "wrong intrinsics (or intrinsics of another resolution)")
+    if max_range is not None:
+        if max_range <= 0:
+            raise InputError(f"max_range must be > 0, got {max_range}")
+        raw = np.where(raw > max_range, 0, raw).astype(np.float32)
+    if not np.any(raw > 0):
+        if anchor_depth is None:
+            raise InputError("the depth has no observed pixel: give anchor_depth (CLI --anchor-depth, e.g. 3.0) "
+                             "to solve up to scale from the predicted normals (the depth-estimation mode)")
+        if anchor_depth <= 0:
+            raise InputError(f"anchor_depth must be > 0, got {anchor_depth}")
+        raw = raw.copy()
+        raw[H // 2, W // 2] = anchor_depth
+    timings: dict[str, float] = {}
+    if method not in METHODS_NETWORK:
+        from .baselines import get_baseline
+
+        fill = get_baseline(method)
+        t = time.perf_counter()
+        depth = fill(color, raw, K, **(method_options or {}))
+        timings["solve"] = time.perf_counter() - t
+        out_K = K
+        if output_size is not None and tuple(output_size) != (W, H):
+            depth, out_K = resize_with_intrinsics(depth, K, output_size, interpolation="bilinear")
+            raw_o, _ = resize_with_intrinsics(raw, K, output_size, interpolation="nearest")
+        else:
+            raw_o = raw
+        if preserve_observed:
+            depth = np.where(raw_o > 0, raw_o, depth)
+        if max_range is not None:
+            depth = np.minimum(depth, max_range)
+        timings["total"] = time.perf_counter() - t0
+        none = np.zeros(depth.shape, bool)
+        return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method=method,
+                          confidence=confidence_map(raw_o, none), underconstrained=none, timings=timings)
+
+    # network stage (at its native size inside the predictor; outputs at the input size)
+    t = time.perf_counter()
+    if predictor is None:
+        predictor = load_predictor()
+    pred = predictor.predict(color, raw)
+    if "normals" not in pred:
+        raise InputError("the network has no normal head; method 'ours' needs normals")
+    normals = pred["normals"]
+    probs = pred.get("boundary_probs")
+    timings["network"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    weight = occlusion_weight_from_probabilities(probs) if (occlusion_weighting and probs is not None) else None
+    out_K = K
+    raw_s, normals_s, weight_s = raw, normals, weight
+    if output_size is not None and tuple(output_size) != (W, H):
+        raw_s, out_K = resize_with_intrinsics(raw, K, output_size, interpolation="nearest")
+        normals_s, _ = resize_with_intrinsics(normals, K, output_size, interpolation="bilinear")
+        normals_s = normals_s / np.maximum(np.linalg.norm(normals_s, axis=-1, keepdims=True), 1e-6)
+        if weight is not None:
+            weight_s = np.clip(resize_with_intrinsics(weight, K, output_size, interpolation="bilinear")[0], 0, 1)
+    timings["resample"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    depth, info = solve_depth(raw_s, normals_s, weight_s, out_K, data_weight=data_weight,
+                              smoothness_weight=smoothness_weight, tangent_weight=tangent_weight, backend=backend)
+    timings["solve"] = time.perf_counter() - t
+
+    # no drift: regions cut off from all observed depth get the smoothness-only fill, then everything is bounded
+    t = time.perf_counter()
+    under = underconstrained_regions(raw_s, normals_s, weight_s)
+    if under.any():
+        smooth, _ = solve_depth(raw_s, None, None, out_K, data_weight=data_weight,
+                                smoothness_weight=max(smoothness_weight, 1e-3), backend=backend)
+        depth = np.where(under, smooth, depth)
+    obs = raw_s[raw_s > 0]
+    lo, hi = 0.0, np.inf
+    if bound_margin is not None:
+        lo = float(obs.min()) * max(0.0, 1.0 - bound_margin)
+        hi = float(obs.max()) * (1.0 + bound_margin)
+    if max_range is not None:
+        hi = min(hi, max_range)
+    n_clamped = int(np.count_nonzero((depth < lo) | (depth > hi)))
+    depth = np.clip(depth, lo, hi)
+    if preserve_observed:
+        depth = np.where(raw_s > 0, raw_s, depth)
+    confidence = confidence_map(raw_s, under)
+    timings["checks"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - t0
+    if output_size is not None and tuple(output_size) != (W, H):
+        normals, probs = normals_s, (None if probs is None else
+                                     resize_with_intrinsics(probs, K, output_size, interpolation="bilinear")[0])
+    return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method="ours", normals=normals,
+                      boundary_probs=probs, weight=weight_s, confidence=confidence, underconstrained=under,
+                      n_clamped=n_clamped, timings=timings, solver=info)
