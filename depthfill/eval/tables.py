@@ -1,0 +1,225 @@
+"""Summary tables of a benchmark (markdown + CSV) and comparisons with the paper's published numbers.
+
+Input: the summary dicts written by :func:`depthfill.eval.runner.score` (one per method). Columns:
+the paper's protocol (Rel, "RMSE" = root-median squared error, delta at evalDepth.m's thresholds) and the
+later protocol (true RMSE, MAE, mean Rel), per pixel subset.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Sequence
+
+from ..errors import InputError
+from .metrics import SUBSETS
+
+DELTA_KEYS = ("delta_1.05", "delta_1.1", "delta_1.25", "delta_1.5625", "delta_1.9531")
+DELTA_HEADS = ("δ1.05", "δ1.10", "δ1.25", "δ1.25²", "δ1.25³")
+PAPER_KEYS = ("rel", "rmse_median") + DELTA_KEYS
+LATER_KEYS = ("rmse", "mae", "rel_mean")
+
+# The paper's numbers (Matterport3D test set, unobserved pixels; ../shared/design/PAPER.md):
+# rel, "RMSE" (root-median, metres), then the five deltas in percent (None = not published).
+_NAN7 = (None,) * 5
+PAPER_TABLES: dict[str, dict] = {
+    "table3": {
+        "title": "Table 3: comparison with baseline methods (Matterport3D test, unobserved pixels)",
+        "rows": [
+            ("Ours", ("ours", True), (0.089, 0.116, 40.63, 51.21, 65.35, 76.64, 82.98)),
+            ("Smooth", ("smooth", None), (0.151, 0.187, 32.80, 42.71, 57.61, 72.29, 80.15)),
+            ("Bilateral", ("bilateral", None), (0.118, 0.152, 34.39, 46.50, 61.92, 75.26, 81.84)),
+            ("Fast bilateral solver", ("fast_bilateral", None), (0.127, 0.154, 33.65, 45.08, 60.36, 74.52, 81.79)),
+            ("TGV", ("tgv", None), (0.103, 0.146, 37.40, 48.75, 62.97, 75.00, 81.71)),
+            ("Garcia", ("garcia", None), (0.115, 0.144, 36.78, 47.13, 61.48, 74.89, 81.67)),
+            ("PDE (not in the paper's table)", ("pde", None), (None, None) + _NAN7),
+            ("FCN depth→depth", ("fcn", None), (0.167, 0.241, 16.43, 31.13, 57.62, 75.63, 84.01)),
+        ],
+    },
+    "table2": {
+        "title": "Table 2 (representation N): without vs with boundary weighting (Matterport3D test, "
+                 "unobserved pixels)",
+        "rows": [
+            ("N, no boundary weighting", ("ours", False), (0.110, 0.161) + _NAN7),
+            ("N, with boundary weighting", ("ours", True), (0.089, 0.116) + _NAN7),
+        ],
+    },
+}
+
+
+def _key(summary: dict):
+    m = summary["method"]
+    if m.get("keep") is not None:
+        return None
+    if m["base"] == "ours":
+        opts = m.get("options", {})
+        if set(opts) - {"occlusion_weighting", "checkpoint", "device"}:
+            return None
+        return ("ours", bool(opts.get("occlusion_weighting", True)))
+    return (m["base"], None) if not m.get("options") else None
+
+
+def _num(v, digits: int) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    return f"{v:.{digits}f}"
+
+
+def _paper_cells(pooled: dict) -> list[str]:
+    return ([_num(pooled.get("rel"), 3), _num(pooled.get("rmse_median"), 3)] +
+            [_num(pooled.get(k), 2) for k in DELTA_KEYS])
+
+
+def _seconds(summary: dict) -> str:
+    s = summary.get("seconds", {}).get("mean")
+    return _num(s, 2)
+
+
+def summary_markdown(summaries: Sequence[dict]) -> str:
+    """Markdown tables: per subset, the paper's protocol and the later protocol, one row per method."""
+    if not summaries:
+        raise InputError("no summaries to tabulate")
+    first = summaries[0]
+    lines = [f"# Benchmark: {Path(first['dataset']).name} [{first['split']}], {first['n_frames']} frames", "",
+             first.get("protocol", ""), ""]
+    for subset in ("unobserved", "observed", "all"):
+        if not all(subset in s["pooled"] for s in summaries):
+            continue
+        lines += [f"## {subset} pixels — paper protocol (pooled medians; RMSE = root-median)", "",
+                  "| method | Rel | RMSE (median) | " + " | ".join(DELTA_HEADS) + " | s/frame |",
+                  "|---|" + "---|" * (3 + len(DELTA_HEADS))]
+        for s in summaries:
+            lines.append(f"| {s['method']['label']} | " + " | ".join(_paper_cells(s["pooled"][subset])) +
+                         f" | {_seconds(s)} |")
+        lines += ["", f"## {subset} pixels — later protocol (pooled means)", "",
+                  "| method | RMSE (m) | MAE (m) | mean Rel | pixels |", "|---|---|---|---|---|"]
+        for s in summaries:
+            p = s["pooled"][subset]
+            lines.append(f"| {s['method']['label']} | {_num(p['rmse'], 3)} | {_num(p['mae'], 3)} | "
+                         f"{_num(p['rel_mean'], 3)} | {p['n_pixels']} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def summary_rows(summaries: Sequence[dict]) -> tuple[list[str], list[list]]:
+    """(header, rows) of the combined CSV: one row per method and subset."""
+    from .runner import per_frame_columns
+
+    metric_cols = per_frame_columns()[2:-1]
+    header = ["method", "spec", "subset"] + metric_cols + ["n_frames", "seconds_mean"]
+    rows = []
+    for s in summaries:
+        for subset in SUBSETS:
+            if subset not in s["pooled"]:
+                continue
+            p = s["pooled"][subset]
+            rows.append([s["method"]["label"], s["method"]["spec"], subset] + [p.get(c) for c in metric_cols] +
+                        [s["n_frames"], s.get("seconds", {}).get("mean")])
+    return header, rows
+
+
+def write_csv(path, header, rows) -> Path:
+    path = Path(path)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for r in rows:
+            w.writerow(["" if v is None else v for v in r])
+    return path
+
+
+def write_summary_tables(out, summaries: Sequence[dict]) -> list[Path]:
+    """Write OUT/summary.md and OUT/summary.csv; return their paths."""
+    out = Path(out)
+    md = out / "summary.md"
+    md.write_text(summary_markdown(summaries))
+    header, rows = summary_rows(summaries)
+    return [md, write_csv(out / "summary.csv", header, rows)]
+
+
+def _pairwise_agreement(ours: dict[str, float], paper: dict[str, float]) -> tuple[int, int]:
+    names = [n for n in ours if n in paper]
+    agree = total = 0
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            if paper[a] == paper[b]:
+                continue
+            total += 1
+            agree += (ours[a] - ours[b]) * (paper[a] - paper[b]) > 0
+    return agree, total
+
+
+def paper_comparison(paper: str, summaries: Sequence[dict], *, subset: str = "unobserved") -> dict:
+    """Match our summaries to the rows of one of the paper's tables.
+
+    Returns {"title", "rows": [(paper_name, our_label or None, paper_values, our_values or None)],
+    "order": {"rel": ..., "rmse_median": ...} with the orderings and their pairwise agreement}.
+    """
+    if paper not in PAPER_TABLES:
+        raise InputError(f"paper table must be one of {', '.join(PAPER_TABLES)}, got {paper!r}")
+    table = PAPER_TABLES[paper]
+    by_key = {}
+    for s in summaries:
+        k = _key(s)
+        if k is not None and k not in by_key:
+            by_key[k] = s
+    rows = []
+    for name, key, values in table["rows"]:
+        s = by_key.get(key)
+        ours = None
+        if s is not None:
+            p = s["pooled"][subset]
+            ours = tuple(p.get(k) for k in PAPER_KEYS)
+        rows.append((name, s["method"]["label"] if s else None, values, ours))
+    order = {}
+    for i, metric in enumerate(("rel", "rmse_median")):
+        ours_v = {r[0]: r[3][i] for r in rows if r[3] is not None and r[3][i] is not None}
+        paper_v = {r[0]: r[2][i] for r in rows if r[2][i] is not None}
+        common = [n for n in ours_v if n in paper_v]
+        agree, total = _pairwise_agreement({n: ours_v[n] for n in common}, paper_v)
+        order[metric] = {"ours": sorted(ours_v, key=ours_v.get), "paper": sorted(common, key=paper_v.get),
+                         "pairs_agree": agree, "pairs": total}
+    return {"title": table["title"], "rows": rows, "order": order, "subset": subset}
+
+
+def paper_comparison_markdown(paper: str, summaries: Sequence[dict], *, subset: str = "unobserved") -> str:
+    """A markdown table: for each row of the paper's table, the paper's numbers and ours beside them."""
+    cmp = paper_comparison(paper, summaries, subset=subset)
+    first = summaries[0]
+    lines = [f"### {cmp['title']} — paper vs depthfill on {Path(first['dataset']).name} "
+             f"[{first['split']}], {first['n_frames']} frames, {subset} pixels", "",
+             "Paper protocol (pooled; RMSE = root-median squared error, metres; δ in %). "
+             "The datasets differ (Matterport3D vs ours), so compare orderings, not values.", "",
+             "| method | source | Rel | RMSE | " + " | ".join(DELTA_HEADS) + " |",
+             "|---|---|" + "---|" * (2 + len(DELTA_HEADS))]
+    for name, label, pv, ov in cmp["rows"]:
+        lines.append(f"| {name} | paper | " + " | ".join(
+            [_num(pv[0], 3), _num(pv[1], 3)] + [_num(v, 2) for v in pv[2:]]) + " |")
+        if ov is None:
+            lines.append(f"| {name} | depthfill | " + " | ".join(["not run"] + ["—"] * (1 + len(DELTA_HEADS))) +
+                         " |")
+        else:
+            lines.append(f"| {name} | depthfill (`{label}`) | " + " | ".join(
+                [_num(ov[0], 3), _num(ov[1], 3)] + [_num(v, 2) for v in ov[2:]]) + " |")
+    lines.append("")
+    for metric, o in cmp["order"].items():
+        head = "Rel" if metric == "rel" else "RMSE (median)"
+        lines.append(f"- Ordering by {head}, best first — depthfill: {' < '.join(o['ours']) or '—'}; "
+                     f"paper (same methods): {' < '.join(o['paper']) or '—'}; pairs ordered alike: "
+                     f"{o['pairs_agree']} of {o['pairs']}.")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def write_paper_comparison(path, paper: str, summaries: Sequence[dict], *, subset: str = "unobserved") -> Path:
+    """Write the comparison markdown and a CSV beside it (same stem); return the markdown path."""
+    path = Path(path)
+    path.write_text(paper_comparison_markdown(paper, summaries, subset=subset))
+    cmp = paper_comparison(paper, summaries, subset=subset)
+    header = ["paper_method", "source", "label"] + list(PAPER_KEYS)
+    rows = []
+    for name, label, pv, ov in cmp["rows"]:
+        rows.append([name, "paper", ""] + list(pv))
+        rows.append([name, "depthfill", label or ""] + (list(ov) if ov else [None] * len(PAPER_KEYS)))
+    write_csv(path.with_suffix(".csv"), header, rows)
+    return path

@@ -1,0 +1,239 @@
+"""The benchmark runner: predict -> save -> score on a tiny dataset written with depthfill.data.format."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from depthfill.cli import main
+from depthfill.data.format import write_manifest, write_sample
+from depthfill.errors import InputError
+from depthfill.eval import runner, tables
+from depthfill.types import Intrinsics
+
+H, W = 16, 32
+K = Intrinsics(30.0, 30.0, 15.5, 7.5, W, H)
+
+
+def _write_dataset(root, n_val: int = 2):
+    """Frames: val frame i has D* = 1 + i m (a constant plane); raw = D* with a hole of 4 * (i + 1) pixels;
+    one pixel without D* per frame. A train frame is written too (it must not be evaluated)."""
+    samples = []
+    for i, split in enumerate(["val"] * n_val + ["train"]):
+        gt = np.full((H, W), 1.0 + i, np.float32)
+        gt[0, 0] = 0  # no ground truth here
+        raw = gt.copy()
+        raw[6:8, 10:10 + 2 * (i + 1)] = 0  # 4 (i + 1) unobserved pixels
+        normals = np.zeros((H, W, 3), np.float32)
+        normals[..., 2] = -1
+        color = np.full((H, W, 3), 100 + 40 * i, np.uint8)
+        name = f"f{i:03d}"
+        write_sample(root, name, color=color, raw=raw, depth=gt, normals=normals,
+                     boundary=np.zeros((H, W), np.uint8), color_ext="png")
+        samples.append({"name": name, "split": split})
+    write_manifest(root, kind="synth", intrinsics=K, samples=samples, color_ext="png")
+    return root
+
+
+@pytest.fixture
+def dataset(tmp_path):
+    return _write_dataset(tmp_path / "data")
+
+
+def _hand_method(color, raw, intrinsics):
+    """Observed pixels exact, holes 0.5 m too far (values exact in binary and at 4000 per metre)."""
+    d = raw.astype(np.float32).copy()
+    hole = raw == 0
+    d[hole] = float(np.max(raw)) + 0.5
+    return d
+
+
+def test_spec_parsing_and_labels():
+    s = runner.MethodSpec.parse("ours:occlusion_weighting=false")
+    assert (s.base, dict(s.options), s.keep) == ("ours", {"occlusion_weighting": False}, None)
+    assert s.label == "ours_occlusion_weighting-false"
+    assert runner.MethodSpec.parse(s.spec) == s
+    k = runner.MethodSpec.parse("smooth:keep=200:seed=3:smoothness_weight=0.01")
+    assert (k.keep, k.seed, dict(k.options)) == (200, 3, {"smoothness_weight": 0.01})
+    assert k.label == "smooth_smoothness_weight-0.01_keep-200_seed-3"
+    assert runner.MethodSpec.parse("pde:keep=all").keep is None
+    with pytest.raises(InputError, match="valid methods: ours, smooth"):
+        runner.MethodSpec.parse("nope")
+    with pytest.raises(InputError, match="key=value"):
+        runner.MethodSpec.parse("pde:method")
+    with pytest.raises(InputError, match="keep"):
+        runner.MethodSpec.parse("pde:keep=0")
+
+
+def test_pooled_metrics_equal_hand_computation(dataset, tmp_path):
+    out = tmp_path / "bench"
+    rep = runner.predict(dataset, "smooth", out, loaded=_hand_method, progress=False)
+    assert (rep.predicted, rep.skipped) == (2, 0)
+    s = runner.score(dataset, out, "smooth")
+    # unobserved: frame 0 has 4 pixels G=1, D=1.5 (rel .5); frame 1 has 8 pixels G=2, D=2.5 (rel .25)
+    u = s["pooled"]["unobserved"]
+    assert u["n_pixels"] == 12
+    assert u["rel"] == 0.25                  # pooled median; a mean of per-frame medians would be 0.375
+    assert u["rmse_median"] == 0.5 and u["rmse"] == 0.5 and u["mae"] == 0.5
+    assert math.isclose(u["rel_mean"], (4 * 0.5 + 8 * 0.25) / 12)
+    # ratios 1.5 and 1.25: 1.25 is not < 1.25
+    assert [u[f"delta_{t:g}"] for t in (1.05, 1.1, 1.25, 1.5625, 1.9531)] == [0, 0, 0, 100, 100]
+    o = s["pooled"]["observed"]
+    assert o["n_pixels"] == 2 * (H * W - 1) - 12 and o["rel"] == 0 and o["rmse"] == 0
+    assert s["pooled"]["all"]["n_pixels"] == 2 * (H * W - 1)
+    assert s["n_frames"] == 2 and s["seconds"]["frames_timed"] == 2
+
+
+def test_per_frame_csv_columns_and_values(dataset, tmp_path):
+    out = tmp_path / "bench"
+    runner.predict(dataset, "smooth", out, loaded=_hand_method, progress=False)
+    runner.score(dataset, out, "smooth")
+    with open(out / "smooth" / "per_frame.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0]) == runner.per_frame_columns()
+    assert list(rows[0])[:5] == ["frame", "subset", "n_pixels", "rel", "rmse_median"]
+    assert {"rmse", "mae", "rel_mean", "seconds", "delta_1.05", "delta_1.9531"} <= set(rows[0])
+    assert [(r["frame"], r["subset"]) for r in rows] == [
+        (f, s) for f in ("f000", "f001") for s in ("all", "observed", "unobserved")]
+    un = {r["frame"]: r for r in rows if r["subset"] == "unobserved"}
+    assert float(un["f000"]["rel"]) == 0.5 and float(un["f001"]["rel"]) == 0.25
+    assert int(un["f000"]["n_pixels"]) == 4 and int(un["f001"]["n_pixels"]) == 8
+    assert float(un["f000"]["seconds"]) >= 0
+
+
+def test_predict_resumes_and_refuses_other_settings(dataset, tmp_path):
+    out = tmp_path / "bench"
+    calls = []
+
+    def counting(color, raw, k):
+        calls.append(1)
+        return _hand_method(color, raw, k)
+
+    runner.predict(dataset, "smooth", out, frames=1, loaded=counting, progress=False)
+    assert len(calls) == 1
+    rep = runner.predict(dataset, "smooth", out, loaded=counting, progress=False)   # resume: only f001 is new
+    assert (rep.predicted, rep.skipped, len(calls)) == (1, 1, 2)
+    rep = runner.predict(dataset, "smooth", out, loaded=counting, progress=False)
+    assert (rep.predicted, rep.skipped, len(calls)) == (0, 2, 2)
+    (out / "smooth" / "pred" / "f000.png").unlink()
+    rep = runner.predict(dataset, "smooth", out, loaded=counting, progress=False)
+    assert (rep.predicted, rep.skipped) == (1, 1)
+    rep = runner.predict(dataset, "smooth", out, loaded=counting, progress=False, overwrite=True)
+    assert rep.predicted == 2
+    with pytest.raises(InputError, match="other settings"):
+        runner.predict(dataset, "smooth", out, fmt="npy", loaded=counting, progress=False)
+    (out / "smooth" / "pred" / "f001.png").unlink()
+    with pytest.raises(InputError, match="1 of 2 frames have no prediction"):
+        runner.score(dataset, out, "smooth")
+
+
+def test_png_round_trip_is_the_originals_format(dataset, tmp_path):
+    out = tmp_path / "bench"
+    runner.predict(dataset, "pde", out, progress=False)
+    from PIL import Image
+
+    q = np.array(Image.open(out / "pde" / "pred" / "f000.png"))
+    assert q.dtype == np.uint16 and q.shape == (H, W)
+    assert abs(int(q[7, 11]) - 4000) <= 1          # a constant 1 m plane, filled by pde: 4000 units
+    s = runner.score(dataset, out, "pde")
+    assert s["pooled"]["unobserved"]["rmse"] < 1e-3
+    assert json.loads((out / "pde" / "method.json").read_text())["depth_scale"] == 4000.0
+
+
+def test_sparsify_is_deterministic_and_keeps_n():
+    rng = np.random.default_rng(0)
+    raw = rng.uniform(1, 2, (20, 30)).astype(np.float32)
+    raw[:5] = 0
+    a = runner.sparsify_raw(raw, 37, name="x", seed=0)
+    assert np.count_nonzero(a) == 37 and np.all((a == 0) | (a == raw))
+    np.testing.assert_array_equal(a, runner.sparsify_raw(raw, 37, name="x", seed=0))
+    assert not np.array_equal(a, runner.sparsify_raw(raw, 37, name="y", seed=0))
+    assert runner.sparsify_raw(raw, 10 ** 6, name="x") is not None
+    np.testing.assert_array_equal(runner.sparsify_raw(raw, None, name="x"), raw)
+
+
+def test_sparse_runs_score_on_sensor_subsets(dataset, tmp_path):
+    out = tmp_path / "bench"
+    specs = runner.expand_sparse(["pde"], runner.parse_counts("20,all"))
+    assert [s.label for s in specs] == ["pde_keep-20", "pde"]
+    res = runner.run_benchmark(dataset, specs, out, progress=False, plots=False, log=None)
+    s20, sall = res["summaries"]["pde_keep-20"], res["summaries"]["pde"]
+    assert s20["input_pixels_mean"] == 20
+    # subsets come from the dataset's raw mask, not the sparsified input: same pixel counts
+    for sub in ("observed", "unobserved"):
+        assert s20["pooled"][sub]["n_pixels"] == sall["pooled"][sub]["n_pixels"]
+
+
+def test_ours_runs_through_the_pipeline(dataset, tmp_path):
+    torch = pytest.importorskip("torch")
+    from depthfill.model import ModelConfig, Predictor, build_model
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(native_width=32, width=4)
+    predictor = Predictor(build_model(cfg), cfg, precision="fp32")
+    out = tmp_path / "bench"
+    for spec in ("ours", "ours:occlusion_weighting=false"):
+        rep = runner.predict(dataset, spec, out, predictor=predictor, progress=False)
+        assert rep.predicted == 2
+        s = runner.score(dataset, out, spec)
+        assert s["pooled"]["unobserved"]["n_pixels"] == 12
+    assert (out / "ours_occlusion_weighting-false" / "summary.json").is_file()
+
+
+def test_paper_comparison_table(dataset, tmp_path):
+    out = tmp_path / "bench"
+    res = runner.run_benchmark(dataset, ["smooth", "pde"], out, progress=False, plots=False, log=None,
+                               paper="table3")
+    md = (out / "paper_table3.md").read_text()
+    assert "| Smooth | paper | 0.151 | 0.187 |" in md
+    assert "| TGV | depthfill | not run |" in md
+    cmp = tables.paper_comparison("table3", list(res["summaries"].values()))
+    assert cmp["order"]["rel"]["pairs"] == 0       # only smooth has a paper row among these two
+    with open(out / "paper_table3.csv", newline="") as f:
+        assert next(csv.reader(f))[:4] == ["paper_method", "source", "label", "rel"]
+
+
+def test_benchmark_cli_end_to_end(dataset, tmp_path, capsys):
+    out = tmp_path / "bench"
+    args = ["benchmark", "--dataset", str(dataset), "--methods", "smooth,pde", "--out", str(out), "--quiet"]
+    assert main(args + ["--step", "predict"]) == 0
+    assert sorted(p.name for p in (out / "smooth" / "pred").iterdir()) == ["f000.png", "f001.png"]
+    assert not (out / "summary.md").exists()
+    assert main(args + ["--step", "score", "--panels", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "smooth" in text and "Rel" in text
+    md = (out / "summary.md").read_text()
+    assert "unobserved pixels — paper protocol" in md and "later protocol" in md and "| pde |" in md
+    with open(out / "summary.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["method"], r["subset"]) for r in rows][:3] == [("smooth", "all"), ("smooth", "observed"),
+                                                             ("smooth", "unobserved")]
+    assert (out / "panels" / "f000.png").is_file()
+    runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in runs] == ["predict", "score"] and runs[0]["frames"] == 2
+
+
+def test_benchmark_cli_plots(dataset, tmp_path):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "bench"
+    assert main(["benchmark", "--dataset", str(dataset), "--methods", "pde", "--out", str(out), "--quiet",
+                 "--sparse", "20,all"]) == 0
+    assert (out / "plots" / "methods.png").is_file() and (out / "plots" / "sparse_rel.png").is_file()
+
+
+def test_benchmark_cli_bad_input(dataset, tmp_path, capsys):
+    out = tmp_path / "bench"
+    assert main(["benchmark", "--dataset", str(dataset), "--methods", "smooth,fcnn", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "unknown method 'fcnn'" in err and "smooth, bilateral, fast_bilateral, tgv, garcia, pde" in err
+    assert not out.exists()                                  # nothing ran
+    assert main(["benchmark", "--dataset", str(dataset), "--split", "test", "--methods", "pde",
+                 "--out", str(out)]) == 2
+    assert "no frames in split 'test'" in capsys.readouterr().err
+    assert main(["benchmark", "--dataset", str(tmp_path / "none"), "--methods", "pde", "--out", str(out)]) == 2
+    assert "manifest.json" in capsys.readouterr().err
+    assert main(["benchmark", "--dataset", str(dataset), "--methods", "pde", "--out", str(out),
+                 "--sparse", "0"]) == 2
