@@ -23,11 +23,13 @@ def _run_fuse(args) -> int:
     size = _parse_size(args.size)
     if args.voxel <= 0 or args.voxel > 0.2:
         raise InputError(f"--voxel must be in (0, 0.2] metres, got {args.voxel}")
+    if args.min_frames < 1:
+        raise InputError(f"--min-frames must be at least 1, got {args.min_frames}")
     seq = read_sequence(args.sequence_dir)
     frames = parse_frame_ranges(args.frames, len(seq))
     val = parse_frame_ranges(args.val_frames, len(seq)) if args.val_frames else []
     stats = build_fused_dataset(seq, args.out_dir, size=size, voxel_size=args.voxel, depth_max=args.depth_max,
-                                frames=frames, val_frames=val, progress=not args.quiet,
+                                frames=frames, val_frames=val, min_frames=args.min_frames, progress=not args.quiet,
                                 save_mesh=not args.no_mesh)
     print(json.dumps(stats, indent=1))
     return 0
@@ -67,6 +69,8 @@ def register(subparsers) -> None:
     f.add_argument("--depth-max", type=float, default=4.0, help="fuse raw depth up to this many metres (default 4)")
     f.add_argument("--frames", default=None, help="frames to use: 'all' (default), '0-499', '0:600:2', '1,5,9'")
     f.add_argument("--val-frames", default=None, help="frames of the val split (default none), same syntax")
+    f.add_argument("--min-frames", type=int, default=2,
+                   help="keep surface seen in at least this many frames (default 2)")
     f.add_argument("--no-mesh", action="store_true", help="do not write mesh.ply")
     f.add_argument("--quiet", action="store_true", help="no progress bars")
     f.set_defaults(func=_run_fuse)

@@ -41,7 +41,8 @@ def parse_frame_ranges(text: str | None, n: int) -> list[int]:
 
 def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = (320, 240), voxel_size: float = 0.01,
                         depth_max: float = 4.0, frames: list[int] | None = None, val_frames: list[int] | None = None,
-                        fuse_frames: list[int] | None = None, progress: bool = True, save_mesh: bool = True) -> dict:
+                        fuse_frames: list[int] | None = None, min_frames: int = 2, progress: bool = True,
+                        save_mesh: bool = True) -> dict:
     """Fuse a sequence and write the rendered dataset.
 
     Args:
@@ -53,6 +54,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
         frames: indices of the frames to write (default all).
         val_frames: indices that go to the "val" split (the others to "train").
         fuse_frames: indices fused into the mesh (default: ``frames``).
+        min_frames: keep only surface seen in at least this many frames (2 drops single-frame outliers).
         save_mesh: also write ``mesh.ply``.
 
     Returns:
@@ -81,7 +83,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     fusion = TSDFFusion(voxel_size=voxel_size, depth_max=depth_max, block_count=40000)
     for i in tq(fuse_idx, desc="fuse", unit="frame"):
         fusion.integrate(sequence.depth(i), K0, sequence.frames[i].pose)
-    mesh = fusion.extract_mesh()
+    mesh = fusion.extract_mesh(min_frames=min_frames)
     t_fuse = time.perf_counter() - t0
     if len(mesh.triangles) == 0:
         raise InputError(f"{sequence.root}: fusion produced an empty mesh (check poses and depth scale)")
@@ -131,7 +133,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
                    source={"sequence": str(sequence.root), "layout": sequence.layout,
                            "native_intrinsics": intrinsics_to_dict(K0), "depth_scale": sequence.depth_scale},
                    stats=stats, extra={"voxel_size": voxel_size, "depth_max": depth_max, "size": [W, H],
-                                       "trunc_voxels": fusion.trunc_voxels})
+                                       "trunc_voxels": fusion.trunc_voxels, "min_frames": min_frames})
     (out / "stats.json").write_text(json.dumps(stats, indent=1))
     return stats
 

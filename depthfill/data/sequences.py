@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..geometry import scale_intrinsics
 from ..io import read_color, read_depth, read_intrinsics_txt
 from ..io.intrinsics import CAMERA_PRESETS
 from ..types import Intrinsics
@@ -81,7 +82,8 @@ def _read_pose_txt(path: Path) -> np.ndarray:
 def read_7scenes(root, *, intrinsics: Intrinsics | None = None) -> Sequence:
     """A 7-Scenes folder: ``frame-NNNNNN.color.png|jpg``, ``.depth.png`` (uint16 mm), ``.pose.txt``
     (4x4 camera-to-world, metres); intrinsics from ``camera-intrinsics.txt`` if present, else
-    fx = fy = 585, cx = 320, cy = 240 at 640x480 (the dataset's published values)."""
+    fx = fy = 585, cx = 320, cy = 240 at 640x480 (the dataset's published values) scaled to the depth size.
+    The image size is taken from the first depth image."""
     root = Path(root)
     if not root.is_dir():
         raise InputError(f"{root}: not a directory")
@@ -100,10 +102,15 @@ def read_7scenes(root, *, intrinsics: Intrinsics | None = None) -> Sequence:
         frames.append((stem, color, p, _read_pose_txt(pose)))
     if not frames:
         raise InputError(f"{root}: no frame-NNNNNN.depth.png files (not a 7-Scenes sequence folder)")
+    from PIL import Image
+
+    with Image.open(frames[0][2]) as im:
+        width, height = im.size
     if intrinsics is None:
         txt = root / "camera-intrinsics.txt"
-        intrinsics = (read_intrinsics_txt(txt, width=640, height=480) if txt.is_file()
-                      else CAMERA_PRESETS["kinect-v1"])
+        intrinsics = (read_intrinsics_txt(txt) if txt.is_file()
+                      else scale_intrinsics(CAMERA_PRESETS["kinect-v1"], width, height))
+    intrinsics = intrinsics.with_size(width, height)
     return Sequence(root=root, layout="7scenes",
                     frames=tuple(Frame(i, s, c, d, T) for i, (s, c, d, T) in enumerate(frames)),
                     intrinsics=intrinsics, depth_scale=1000.0)

@@ -101,12 +101,21 @@ class TSDFFusion:
         self.n_frames += 1
         self.seconds += time.perf_counter() - t0
 
-    def extract_mesh(self, *, weight_threshold: float = 1.0) -> FusedMesh:
-        """Marching cubes on the fused TSDF (voxels with weight below ``weight_threshold`` are ignored)."""
+    def extract_mesh(self, *, min_frames: int = 1) -> FusedMesh:
+        """Marching cubes on the fused TSDF, keeping voxels observed in at least ``min_frames`` frames
+        (Open3D keeps weights strictly above its threshold, so the threshold passed is ``min_frames - 0.5``).
+        An empty volume gives a mesh with no triangles."""
         if self.n_frames == 0:
             raise InputError("no frames were integrated: nothing to extract")
         t0 = time.perf_counter()
-        mesh = self._vbg.extract_triangle_mesh(weight_threshold=float(weight_threshold))
+        try:
+            mesh = self._vbg.extract_triangle_mesh(weight_threshold=float(min_frames) - 0.5)
+        except RuntimeError as exc:  # Open3D raises on an empty surface
+            if "shape {0}" not in str(exc):
+                raise
+            self.seconds += time.perf_counter() - t0
+            return FusedMesh(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.int64), np.zeros((0, 3), np.float32),
+                             self.n_frames, self.voxel_size, self.seconds)
         V = mesh.vertex.positions.numpy().astype(np.float32)
         F = mesh.triangle.indices.numpy().astype(np.int64) if "indices" in mesh.triangle else np.zeros((0, 3), np.int64)
         if "normals" in mesh.vertex:
@@ -120,7 +129,7 @@ class TSDFFusion:
 
 
 def fuse_frames(frames: Iterable[tuple[np.ndarray, object, np.ndarray]], *, voxel_size: float = 0.01,
-                depth_max: float = 4.0, trunc_voxels: float = 8.0, progress: bool = False,
+                depth_max: float = 4.0, trunc_voxels: float = 8.0, min_frames: int = 1, progress: bool = False,
                 total: int | None = None) -> FusedMesh:
     """Fuse (depth (H, W) metres, intrinsics, cam_to_world (4, 4)) triples into a mesh. See TSDFFusion."""
     fusion = TSDFFusion(voxel_size=voxel_size, depth_max=depth_max, trunc_voxels=trunc_voxels)
@@ -131,7 +140,7 @@ def fuse_frames(frames: Iterable[tuple[np.ndarray, object, np.ndarray]], *, voxe
         it = tqdm(frames, total=total, desc="fuse", unit="frame")
     for depth, K, pose in it:
         fusion.integrate(depth, K, pose)
-    return fusion.extract_mesh()
+    return fusion.extract_mesh(min_frames=min_frames)
 
 
 def write_mesh_ply(path, mesh: FusedMesh) -> None:

@@ -1,0 +1,140 @@
+"""Sequence readers, and `depthfill make-dataset` end to end on tiny inputs."""
+from __future__ import annotations
+
+import hashlib
+import json
+
+import numpy as np
+import pytest
+
+from depthfill.cli import main
+from depthfill.data.build_fused import parse_frame_ranges
+from depthfill.data.sequences import quaternion_pose, read_sequence
+from depthfill.errors import InputError
+from depthfill.io import write_color, write_depth
+from tests.conftest import shared_data
+
+
+def test_parse_frame_ranges():
+    assert parse_frame_ranges("0-3,7", 10) == [0, 1, 2, 3, 7]
+    assert parse_frame_ranges("0:10:4", 10) == [0, 4, 8]
+    assert parse_frame_ranges(None, 3) == [0, 1, 2]
+    with pytest.raises(InputError, match="out of range"):
+        parse_frame_ranges("5-12", 10)
+    with pytest.raises(InputError, match="expected"):
+        parse_frame_ranges("a-b", 10)
+
+
+def test_quaternion_pose():
+    T = quaternion_pose([1, 2, 3], [0, 0, np.sin(np.pi / 4), np.cos(np.pi / 4)])  # 90 degrees about z
+    np.testing.assert_allclose(T[:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-12)
+    np.testing.assert_allclose(T[:3, 3], [1, 2, 3])
+
+
+def test_tum_layout(tmp_path):
+    d = np.full((4, 5), 1.5, np.float32)
+    (tmp_path / "depth").mkdir()
+    (tmp_path / "rgb").mkdir()
+    for i, ts in enumerate((1.00, 1.10)):
+        write_depth(tmp_path / "depth" / f"{ts:.6f}.png", d, scale=5000)
+        write_color(tmp_path / "rgb" / f"{ts + 0.005:.6f}.png", np.zeros((4, 5, 3), np.uint8))
+    (tmp_path / "depth.txt").write_text("# depth\n1.000000 depth/1.000000.png\n1.100000 depth/1.100000.png\n"
+                                        "5.0 depth/missing.png\n")
+    (tmp_path / "rgb.txt").write_text("1.005000 rgb/1.005000.png\n1.105000 rgb/1.105000.png\n")
+    (tmp_path / "groundtruth.txt").write_text("# t tx ty tz qx qy qz qw\n1.001 0 0 0 0 0 0 1\n1.101 1 0 0 0 0 0 1\n")
+    seq = read_sequence(tmp_path)
+    assert seq.layout == "tum" and len(seq) == 2  # the third depth frame has no pose nearby
+    np.testing.assert_allclose(seq.depth(0), 1.5)
+    np.testing.assert_allclose(seq.frames[1].pose[:3, 3], [1, 0, 0])
+    assert seq.intrinsics.fx == 525.0
+
+
+def test_unknown_layout(tmp_path):
+    with pytest.raises(InputError, match="unknown sequence layout"):
+        read_sequence(tmp_path)
+
+
+@pytest.mark.data
+def test_7scenes_reader():
+    seq = read_sequence(shared_data("7scenes-redkitchen"))
+    assert seq.layout == "7scenes" and len(seq) == 600
+    assert seq.intrinsics.fx == 585.0 and seq.intrinsics.width == 640
+    d = seq.depth(0)
+    assert d.shape == (480, 640) and 0.04 < np.mean(d == 0) < 0.27  # the issue's 4-27% holes per frame
+    T = seq.frames[0].pose
+    np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-3)  # stored to ~1e-4
+
+
+def _fake_7scenes(root):
+    """Three views of a box in a room, written in the 7-Scenes layout (depth = exact render, mm)."""
+    pytest.importorskip("open3d")
+    from depthfill.render.raycast import MeshRaycaster, look_at
+    from depthfill.render.scene import box_mesh
+    from depthfill.types import Intrinsics
+
+    Vr, Fr, Nr = box_mesh((3.0, 3.0, 2.5), center=(0, 0, 1.25), inward=True)
+    Vb, Fb, Nb = box_mesh((0.6, 0.8, 1.0), center=(0.2, 0.1, 0.5))
+    c = MeshRaycaster(np.vstack([Vr, Vb]), np.vstack([Fr, Fb + len(Vr)]))
+    K = Intrinsics(96.0, 96.0, 63.5, 47.5, 128, 96)
+    root.mkdir()
+    (root / "camera-intrinsics.txt").write_text("96 0 63.5\n0 96 47.5\n0 0 1\n")
+    for i, eye in enumerate(([1.2, -1.1, 1.4], [1.3, 0.9, 1.5], [-0.6, -1.3, 1.2])):
+        T = look_at(eye, [0.2, 0.1, 0.5])
+        d = c.render(K, T).depth
+        d[:, :8] = 0  # a raw hole to be filled
+        write_depth(root / f"frame-{i:06d}.depth.png", d, scale=1000)
+        write_color(root / f"frame-{i:06d}.color.png", np.full((96, 128, 3), 100, np.uint8))
+        np.savetxt(root / f"frame-{i:06d}.pose.txt", T)
+
+
+def test_make_dataset_fuse_end_to_end(tmp_path):
+    seq = tmp_path / "seq"
+    _fake_7scenes(seq)
+    out = tmp_path / "out"
+    rc = main(["make-dataset", "fuse", str(seq), str(out), "--size", "64x48", "--voxel", "0.02",
+               "--val-frames", "2", "--min-frames", "1", "--quiet"])
+    assert rc == 0
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["splits"] == {"train": 2, "val": 1} and m["intrinsics"]["width"] == 64
+    assert m["intrinsics"]["cx"] == pytest.approx(31.5)  # 0.5 * (63.5 + 0.5) - 0.5
+    st = m["stats"]
+    assert st["median_abs_dstar_minus_raw_m"] < 0.01  # nearest-neighbour raw resize costs a little
+    assert st["fill_fraction_of_raw_missing"] > 0.9  # the cut-off columns are seen by the other views
+    assert (out / "mesh.ply").is_file()
+    from depthfill.data.dataset import DepthCompletionDataset
+
+    item = DepthCompletionDataset(out, "val", as_tensors=False)[0]
+    assert item["unobserved"].sum() > 0 and item["boundary"].max() >= 1
+
+
+def test_make_dataset_bad_input(tmp_path, capsys):
+    assert main(["make-dataset", "fuse", str(tmp_path / "nope"), str(tmp_path / "o")]) == 2
+    assert "not a directory" in capsys.readouterr().err
+    assert main(["make-dataset", "synth", str(tmp_path / "o"), "--scenes", "1", "--views-per-scene", "1",
+                 "--seed", "0", "--size", "320by256"]) == 2
+    assert "WIDTHxHEIGHT" in capsys.readouterr().err
+    assert main(["make-dataset", "synth", str(tmp_path / "o"), "--scenes", "1", "--views-per-scene", "1",
+                 "--seed", "0", "--sensor", "kinect-v9"]) == 2
+    assert "--sensor" in capsys.readouterr().err
+
+
+def _digest(root):
+    h = hashlib.sha256()
+    for p in sorted(root.rglob("*")):
+        if p.is_file():
+            h.update(p.relative_to(root).as_posix().encode())
+            h.update(p.read_bytes())
+    return h.hexdigest()
+
+
+def test_make_dataset_synth_is_deterministic(tmp_path):
+    pytest.importorskip("open3d")
+    args = ["--scenes", "2", "--views-per-scene", "2", "--seed", "11", "--size", "64x48", "--val-scenes", "1",
+            "--quiet"]
+    assert main(["make-dataset", "synth", str(tmp_path / "a"), "--workers", "1", *args]) == 0
+    assert main(["make-dataset", "synth", str(tmp_path / "b"), "--workers", "2", *args]) == 0
+    assert _digest(tmp_path / "a") == _digest(tmp_path / "b")  # same seed, same bytes, whatever the workers
+    m = json.loads((tmp_path / "a" / "manifest.json").read_text())
+    assert m["splits"] == {"train": 2, "val": 2} and m["seeds"]["master"] == 11
+    assert main(["make-dataset", "synth", str(tmp_path / "c"), "--workers", "1", *args[:5], "12", *args[6:]]) == 0
+    assert _digest(tmp_path / "a") != _digest(tmp_path / "c")
