@@ -14,7 +14,8 @@ to mix predictions made with other settings in one folder. ``score`` reads only 
 the dataset; it never runs a method.
 
 Methods are named by a *spec*: ``BASE`` or ``BASE:key=value:key=value``, where BASE is ``ours`` (the full
-method, :func:`depthfill.pipeline.complete`) or a baseline of :mod:`depthfill.baselines`, and the keys are
+method, :func:`depthfill.pipeline.complete`), a baseline of :mod:`depthfill.baselines`, or ``oracle`` (our
+pipeline fed the dataset's true normals and boundaries: an upper bound, not a result), and the keys are
 keyword options of that method (``ours:occlusion_weighting=false`` is the no-boundary-weighting ablation).
 Two keys belong to the runner: ``keep=N`` feeds the method only N random raw pixels of each frame (the
 sparse-depth experiment; the pixels are drawn from the frame's name and ``seed``, so every method gets the
@@ -46,6 +47,10 @@ DEPTH_SCALE = 4000.0
 FORMATS = ("png", "npy")
 RUNNER_KEYS = ("keep", "seed")
 OURS = "ours"
+ORACLE = "oracle"
+"""Our pipeline fed the dataset's *true* normals and boundary labels instead of the network's: an upper bound
+of the method (what a perfect network would give), not a result of it. The true normals come from the same
+mesh as the ground-truth depth, so this row says nothing about how good the trained network is."""
 
 PROTOCOL_NOTE = (
     "Paper protocol (evalDepth.m): pixels pooled over all frames; rel = median |D-G|/G; rmse_median = "
@@ -60,7 +65,7 @@ def method_names() -> tuple[str, ...]:
     """The method bases a spec may name: "ours" and the baselines."""
     from ..baselines import BASELINES
 
-    return (OURS, *BASELINES)
+    return (OURS, *BASELINES, ORACLE)
 
 
 def _parse_value(text: str):
@@ -167,7 +172,21 @@ def as_spec(method) -> MethodSpec:
 
 
 Method = Callable[[np.ndarray, np.ndarray, object], np.ndarray]
-"""A loaded method: (color (H, W, 3) uint8, raw (H, W) float32 m, intrinsics) -> (H, W) float32 metres."""
+"""A loaded method: (color (H, W, 3) uint8, raw (H, W) float32 m, intrinsics) -> (H, W) float32 metres.
+A callable with ``wants_sample = True`` is called with ``sample=`` (the dataset sample dict) as well."""
+
+
+class _OraclePredictor:
+    """Stands in for the network: returns the current sample's true normals and one-hot boundary labels."""
+
+    def __init__(self):
+        self.sample = None
+
+    def predict(self, color, depth=None):
+        normals = np.asarray(self.sample["normals"], np.float32)
+        labels = np.asarray(self.sample["boundary"])
+        probs = np.stack([labels == k for k in (0, 1, 2)], axis=-1).astype(np.float32)
+        return {"normals": normals, "boundary_probs": probs}
 
 
 def load_method(method, *, predictor=None) -> Method:
@@ -190,6 +209,17 @@ def load_method(method, *, predictor=None) -> Method:
             return complete(color, raw, intrinsics, method=OURS, predictor=predictor, **options).depth
 
         return run_ours
+    if spec.base == ORACLE:
+        from ..pipeline import complete
+
+        oracle = _OraclePredictor()
+
+        def run_oracle(color, raw, intrinsics, *, sample):
+            oracle.sample = sample
+            return complete(color, raw, intrinsics, method=OURS, predictor=oracle, **options).depth
+
+        run_oracle.wants_sample = True
+        return run_oracle
     from ..baselines import get_baseline
 
     fill = get_baseline(spec.base)
@@ -383,7 +413,10 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
             raw = sparsify_raw(sample["depth_raw"], spec.keep, name=name, seed=spec.seed)
             t0 = time.perf_counter()
             try:
-                depth = fn(sample["color"], raw, ds.intrinsics)
+                if getattr(fn, "wants_sample", False):
+                    depth = fn(sample["color"], raw, ds.intrinsics, sample=sample)
+                else:
+                    depth = fn(sample["color"], raw, ds.intrinsics)
             except InputError as exc:
                 raise InputError(f"{spec.label} on frame {name}: {exc}") from None
             dt = time.perf_counter() - t0

@@ -27,6 +27,8 @@ PAPER_TABLES: dict[str, dict] = {
         "title": "Table 3: comparison with baseline methods (Matterport3D test, unobserved pixels)",
         "rows": [
             ("Ours", ("ours", True), (0.089, 0.116, 40.63, 51.21, 65.35, 76.64, 82.98)),
+            ("Ours with true normals + boundaries (oracle upper bound, not in the paper)", ("oracle", True),
+             (None, None) + _NAN7),
             ("Smooth", ("smooth", None), (0.151, 0.187, 32.80, 42.71, 57.61, 72.29, 80.15)),
             ("Bilateral", ("bilateral", None), (0.118, 0.152, 34.39, 46.50, 61.92, 75.26, 81.84)),
             ("Fast bilateral solver", ("fast_bilateral", None), (0.127, 0.154, 33.65, 45.08, 60.36, 74.52, 81.79)),
@@ -42,6 +44,8 @@ PAPER_TABLES: dict[str, dict] = {
         "rows": [
             ("N, no boundary weighting", ("ours", False), (0.110, 0.161) + _NAN7),
             ("N, with boundary weighting", ("ours", True), (0.089, 0.116) + _NAN7),
+            ("oracle N, no boundary weighting (true normals; not in the paper)", ("oracle", False), (None, None) + _NAN7),
+            ("oracle N, with true-boundary weighting (not in the paper)", ("oracle", True), (None, None) + _NAN7),
         ],
     },
 }
@@ -51,11 +55,11 @@ def _key(summary: dict):
     m = summary["method"]
     if m.get("keep") is not None:
         return None
-    if m["base"] == "ours":
+    if m["base"] in ("ours", "oracle"):
         opts = m.get("options", {})
         if set(opts) - {"occlusion_weighting", "checkpoint", "device"}:
             return None
-        return ("ours", bool(opts.get("occlusion_weighting", True)))
+        return (m["base"], bool(opts.get("occlusion_weighting", True)))
     return (m["base"], None) if not m.get("options") else None
 
 

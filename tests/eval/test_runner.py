@@ -183,6 +183,14 @@ def test_ours_runs_through_the_pipeline(dataset, tmp_path):
     assert (out / "ours_occlusion_weighting-false" / "summary.json").is_file()
 
 
+def test_oracle_fills_a_plane_from_true_normals(dataset, tmp_path):
+    out = tmp_path / "bench"
+    runner.predict(dataset, "oracle", out, progress=False)
+    s = runner.score(dataset, out, "oracle")
+    assert s["pooled"]["unobserved"]["rmse"] < 1e-3      # a fronto-parallel plane, normals (0, 0, -1)
+    assert runner.MethodSpec.parse("oracle:occlusion_weighting=false").label == "oracle_occlusion_weighting-false"
+
+
 def test_paper_comparison_table(dataset, tmp_path):
     out = tmp_path / "bench"
     res = runner.run_benchmark(dataset, ["smooth", "pde"], out, progress=False, plots=False, log=None,
