@@ -14,10 +14,22 @@ if ! have_suitesparse; then
     echo "[setup] no SuiteSparse and no root/apt: the solver will use scipy's SuperLU fallback"
   fi
 fi
+have_libusb() { ldconfig -p 2>/dev/null | grep -q "libusb-1.0.so.0"; }
+if ! have_libusb; then
+  if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
+    echo "[setup] installing libusb-1.0-0 (Open3D needs it to import, for make-dataset)"
+    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libusb-1.0-0 >/dev/null) \
+      || echo "[setup] apt-get failed: make-dataset (Open3D) will not import"
+  else
+    echo "[setup] no libusb-1.0 and no root/apt: make-dataset (Open3D) will not import"
+  fi
+fi
 [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
 # torch comes from the local CPU wheel; pin it so pip never pulls a CUDA build.
 "$VENV/bin/python" -m pip install -q "torch==2.13.0"
 "$VENV/bin/python" -m pip install -q -e ".[exr,test]"
+"$VENV/bin/python" -m pip install -q "open3d==0.20.0" \
+  || echo "[setup] open3d failed to install: make-dataset and the render tests are unavailable"
 if have_suitesparse; then
   "$VENV/bin/python" -m pip install -q "scikit-sparse==0.4.16" \
     || echo "[setup] scikit-sparse failed to build: using the SuperLU fallback"
