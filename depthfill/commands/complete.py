@@ -1,0 +1,354 @@
+"""`depthfill complete`: complete one RGB-D frame or every frame of a folder.
+
+    depthfill complete --color C.png --depth D.png --camera kinect-v1 -o OUT.png [--panel P.png] [--ply X.ply]
+    depthfill complete --input SEQUENCE_DIR --out OUT_DIR [--layout auto] [--workers 2]
+
+The completed depth is written in the input's format and scale unless --out-scale says otherwise. Nothing
+is written when anything fails, and no input is ever overwritten.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+FLOAT_FORMATS = (".exr", ".pfm", ".npy")
+
+
+def _parse_size(text: str | None):
+    if not text:
+        return None
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise InputError(f"size must be WIDTHxHEIGHT, got {text!r}") from None
+    if w < 16 or h < 16:
+        raise InputError(f"size must be at least 16x16, got {text}")
+    return w, h
+
+
+def _depth_scale(arg: str, path: Path, default: float) -> float | None:
+    if path.suffix.lower() in FLOAT_FORMATS:
+        return None
+    if arg == "auto":
+        return default
+    try:
+        v = float(arg)
+    except ValueError:
+        raise InputError(f"--depth-scale must be a number or 'auto', got {arg!r}") from None
+    if v <= 0:
+        raise InputError(f"--depth-scale must be positive, got {v}")
+    return v
+
+
+def _intrinsics(args, width: int, height: int, default=None):
+    from ..geometry import scale_intrinsics
+    from ..io import camera_preset, parse_intrinsics, read_intrinsics_json
+
+    given = [a for a in (args.intrinsics, args.intrinsics_json, args.camera) if a]
+    if len(given) > 1:
+        raise InputError("give only one of --intrinsics, --intrinsics-json, --camera")
+    if args.intrinsics:
+        K = parse_intrinsics(args.intrinsics, width=width, height=height)
+    elif args.intrinsics_json:
+        K = read_intrinsics_json(args.intrinsics_json)
+    elif args.camera:
+        K = camera_preset(args.camera)
+    elif default is not None:
+        K = default
+    else:
+        raise InputError("intrinsics needed: --intrinsics fx,fy,cx,cy, --intrinsics-json K.json or --camera NAME")
+    if K.width and K.height and (K.width, K.height) != (width, height):
+        if abs(K.width / K.height - width / height) > 0.02:
+            raise InputError(f"intrinsics are for {K.width}x{K.height} but the images are {width}x{height} "
+                             "(another aspect ratio): give intrinsics for this resolution")
+        K = scale_intrinsics(K, width, height)
+    return K.with_size(width, height)
+
+
+def _read_frame(color_path: Path, depth_path: Path, scale: float | None, invalid: int | None, resize: bool):
+    """Read one frame; 16-bit PNG depth equal to ``invalid`` (65535 by default: Kinect/7-Scenes) is missing."""
+    from ..io import read_color, read_depth
+    from ..io.depth import read_raw_uint16
+
+    color = read_color(color_path)
+    invalid = 65535 if invalid is None else invalid
+    if depth_path.suffix.lower() == ".png" and scale is not None:
+        raw = read_raw_uint16(depth_path)
+        if raw.dtype == np.uint8:
+            raise InputError(f"{depth_path}: 8-bit image; depth needs 16 bits (an 8-bit file is usually a "
+                             "visualisation)")
+        depth = (np.where(raw == invalid, 0, raw).astype(np.float64) / scale).astype(np.float32)
+    else:
+        depth = read_depth(depth_path, scale=scale)
+    if color.shape[:2] != depth.shape:
+        if not resize:
+            raise InputError(f"{color_path.name} is {color.shape[1]}x{color.shape[0]} but {depth_path.name} is "
+                             f"{depth.shape[1]}x{depth.shape[0]}: pass --resize to resample the color to the "
+                             "depth's size (the depth's intrinsics are kept)")
+        import cv2
+
+        color = cv2.resize(color, (depth.shape[1], depth.shape[0]), interpolation=cv2.INTER_AREA)
+    return color, depth
+
+
+def _options(args) -> dict:
+    return dict(method=args.method, output_size=_parse_size(args.output_size),
+                occlusion_weighting=not args.no_occlusion_weight, preserve_observed=args.preserve_observed,
+                max_range=args.max_range, anchor_depth=args.anchor_depth)
+
+
+def _outputs_for(base: Path, args, single: bool) -> dict[str, Path]:
+    """Output paths; in single mode they come from the flags, in folder mode from --save."""
+    if single:
+        named = {"depth": args.output, "normals": args.normals, "boundaries": args.boundaries,
+                 "weight": args.weight, "confidence": args.confidence, "panel": args.panel, "ply": args.ply,
+                 "json": args.json}
+        return {k: Path(v) for k, v in named.items() if v}
+    stem = base
+    out = {"depth": stem.with_name(stem.name + ".depth" + args.out_ext)}
+    suffixes = {"normals": ".normals.png", "boundaries": ".boundaries.png", "weight": ".weight.png",
+                "confidence": ".confidence.png", "panel": ".panel.png", "ply": ".ply", "json": ".json"}
+    for k in args.save:
+        out[k] = stem.with_name(stem.name + suffixes[k])
+    return out
+
+
+def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: float | None) -> None:
+    from ..geometry import backproject
+    from ..io import write_color, write_depth, write_normals_png, write_occlusion_weight
+    from ..io.depth import write_uint16_png
+    from ..io.ply import write_ply
+    from ..viz import colorize_depth, colorize_normals, colour_bar, panel
+
+    written = []
+    try:
+        for key, path in paths.items():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            if key == "depth":
+                scale = depth_scale if path.suffix.lower() not in FLOAT_FORMATS else 1.0
+                write_depth(path, result.depth, scale=scale or 1000.0)
+            elif key == "normals":
+                if result.normals is None:
+                    raise InputError(f"--normals: method {result.method!r} predicts no normals")
+                write_normals_png(path, result.normals)
+            elif key == "boundaries":
+                if result.boundary_probs is None:
+                    raise InputError(f"--boundaries: method {result.method!r} predicts no boundaries")
+                q = np.clip(np.rint(result.boundary_probs * 65535), 0, 65535).astype(np.uint16)
+                write_uint16_png(path, q)
+            elif key == "weight":
+                if result.weight is None:
+                    raise InputError(f"--weight: method {result.method!r} used no occlusion weight")
+                write_occlusion_weight(path, result.weight)
+            elif key == "confidence":
+                write_uint16_png(path, np.clip(np.rint(result.confidence * 65535), 0, 65535).astype(np.uint16))
+            elif key == "panel":
+                import cv2
+
+                H, W = result.depth.shape
+                c = color if color.shape[:2] == (H, W) else cv2.resize(color, (W, H), interpolation=cv2.INTER_AREA)
+                r = raw if raw.shape == (H, W) else cv2.resize(raw, (W, H), interpolation=cv2.INTER_NEAREST)
+                vals = result.depth[np.isfinite(result.depth)]
+                vmin, vmax = (float(v) for v in np.percentile(vals, [1, 99]))
+                tiles = [c, colorize_depth(r, vmin=vmin, vmax=vmax), colorize_depth(result.depth, vmin=vmin, vmax=vmax)]
+                titles = ["color", f"raw ({100 * (r == 0).mean():.0f}% missing)", f"completed ({result.method})"]
+                if result.normals is not None:
+                    tiles.append(colorize_normals(result.normals))
+                    titles.append("predicted normals")
+                write_color(path, panel(tiles, titles, bar=colour_bar(H, vmin, vmax)))
+            elif key == "ply":
+                import cv2
+
+                H, W = result.depth.shape
+                c = color if color.shape[:2] == (H, W) else cv2.resize(color, (W, H), interpolation=cv2.INTER_AREA)
+                pts = backproject(result.depth, result.intrinsics).reshape(-1, 3)
+                ok = result.depth.reshape(-1) > 0
+                write_ply(path, pts[ok], c.reshape(-1, 3)[ok])
+            elif key == "json":
+                rec = result.record()
+                rec["hole_fraction"] = float((raw == 0).mean())
+                tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+                tmp.write_text(json.dumps(rec, indent=2))
+                os.replace(tmp, path)
+            written.append(path)
+    except BaseException:
+        for p in written:  # no partial output
+            p.unlink(missing_ok=True)
+        raise
+
+
+def _check_no_overwrite(outputs: dict[str, Path], inputs: list[Path]) -> None:
+    ins = {p.resolve() for p in inputs}
+    for key, p in outputs.items():
+        if p.resolve() in ins:
+            raise InputError(f"output {p} is also an input: refusing to overwrite an input")
+    if len({p.resolve() for p in outputs.values()}) != len(outputs):
+        raise InputError("two outputs share one path")
+
+
+def run_single(args) -> int:
+    from ..pipeline import complete, load_predictor
+
+    color_path, depth_path = Path(args.color), Path(args.depth)
+    if not args.output:
+        raise InputError("-o/--output is required with --color/--depth")
+    outputs = _outputs_for(Path(args.output), args, single=True)
+    _check_no_overwrite(outputs, [color_path, depth_path])
+    scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
+    color, raw = _read_frame(color_path, depth_path, scale, None, args.resize)
+    K = _intrinsics(args, raw.shape[1], raw.shape[0])
+    predictor = load_predictor(args.model) if args.method == "ours" else None
+    result = complete(color, raw, K, predictor=predictor, **_options(args))
+    out_scale = args.out_scale or scale
+    _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
+    t = result.timings
+    print(f"[complete] {depth_path.name}: {100 * (raw == 0).mean():.1f}% missing -> {outputs['depth']} "
+          f"({result.depth.shape[1]}x{result.depth.shape[0]}, {t.get('total', 0) * 1e3:.0f} ms"
+          + (f"; network {t['network'] * 1e3:.0f} ms, solve {t['solve'] * 1e3:.0f} ms" if "network" in t else "")
+          + (f"; {int(result.underconstrained.sum())} underconstrained pixels" if result.underconstrained is not None
+             and result.underconstrained.any() else "") + ")")
+    return 0
+
+
+_WORKER: dict = {}
+
+
+def _init_worker(model, threads):
+    import torch
+
+    torch.set_num_threads(threads)
+    from ..pipeline import load_predictor
+
+    _WORKER["predictor"] = load_predictor(model) if model != "__none__" else None
+
+
+def _do_frame(job):
+    from ..pipeline import complete
+
+    name, color_path, depth_path, scale, invalid, K, options, outputs, resize, out_scale = job
+    try:
+        color, raw = _read_frame(color_path, depth_path, scale, invalid, resize)
+        result = complete(color, raw, K.with_size(0, 0) if (K.width, K.height) != raw.shape[::-1] else K,
+                          predictor=_WORKER.get("predictor"), **options)
+        _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
+        return name, None, result.timings.get("total", 0.0)
+    except InputError as exc:
+        return name, str(exc), 0.0
+
+
+def run_folder(args) -> int:
+    from tqdm import tqdm
+
+    from ..io.layouts import detect_layout
+
+    root, out_dir = Path(args.input), Path(args.out)
+    if out_dir.resolve() == root.resolve():
+        raise InputError("--out must differ from --input (inputs are never overwritten)")
+    layout = detect_layout(root, args.layout)
+    frames = list(layout.frames)[: args.limit or None]
+    first_color, first_raw = _read_frame(frames[0].color, frames[0].depth,
+                                         _depth_scale(args.depth_scale, frames[0].depth, layout.depth_scale),
+                                         layout.invalid_value, args.resize)
+    K = _intrinsics(args, first_raw.shape[1], first_raw.shape[0], layout.intrinsics)
+    options = _options(args)
+    jobs, skipped = [], 0
+    for fr in frames:
+        outputs = _outputs_for(out_dir / fr.name, args, single=False)
+        if not args.overwrite and all(p.exists() for p in outputs.values()):
+            skipped += 1
+            continue
+        scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
+        jobs.append((fr.name, fr.color, fr.depth, scale, layout.invalid_value, K, options, outputs, args.resize,
+                     args.out_scale or scale))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
+          f"{len(jobs)} to do, {args.workers} worker(s)")
+    failures = []
+    model = args.model if args.method == "ours" else "__none__"
+    if args.workers <= 1:
+        _init_worker(model, max(1, os.cpu_count() or 1))
+        results = map(_do_frame, jobs)
+        for name, err, _ in tqdm(results, total=len(jobs), unit="frame"):
+            if err:
+                failures.append((name, err))
+    else:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(args.workers, initializer=_init_worker, initargs=(model, 1)) as pool:
+            for name, err, _ in tqdm(pool.imap(_do_frame, jobs), total=len(jobs), unit="frame"):
+                if err:
+                    failures.append((name, err))
+    for name, err in failures:
+        print(f"[complete] {name}: error: {err}", file=sys.stderr)
+    print(f"[complete] wrote {len(jobs) - len(failures)} frame(s) to {out_dir}"
+          + (f"; {len(failures)} failed" if failures else ""))
+    return 1 if failures else 0
+
+
+def run(args) -> int:
+    if args.input:
+        if args.color or args.depth:
+            raise InputError("use either --input DIR or --color/--depth, not both")
+        if not args.out:
+            raise InputError("--out DIR is required with --input")
+        return run_folder(args)
+    if not (args.color and args.depth):
+        raise InputError("give --color and --depth (one frame) or --input DIR (a folder)")
+    return run_single(args)
+
+
+def register(sub) -> None:
+    from ..baselines import BASELINES
+    from ..io.intrinsics import CAMERA_PRESETS
+    from ..io.layouts import LAYOUTS
+
+    p = sub.add_parser("complete", help="complete the depth of one RGB-D frame or a folder of frames",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    src = p.add_argument_group("input")
+    src.add_argument("--color", help="color image (registered to the depth)")
+    src.add_argument("--depth", help="raw depth image (16-bit PNG, EXR, PFM or NPY; 0 = missing)")
+    src.add_argument("--input", help="a folder: TUM, 7-Scenes, ScanNet, Open3D/Redwood or NAME_color/NAME_depth pairs")
+    src.add_argument("--layout", default="auto", choices=LAYOUTS, help="folder layout (default: auto-detect)")
+    src.add_argument("--depth-scale", default="auto",
+                     help="PNG units per metre: 1000, 4000, 5000 or auto (default: the layout's, else 1000; "
+                          "EXR/PFM/NPY hold metres)")
+    src.add_argument("--intrinsics", help="fx,fy,cx,cy in pixels of the depth image")
+    src.add_argument("--intrinsics-json", help="Open3D PinholeCameraIntrinsic JSON")
+    src.add_argument("--camera", choices=sorted(CAMERA_PRESETS), help="a sensor's factory intrinsics")
+    src.add_argument("--resize", action="store_true", help="resample color to the depth's size when they differ")
+    out = p.add_argument_group("output")
+    out.add_argument("-o", "--output", help="completed depth (one frame); same format/scale as the input")
+    out.add_argument("--out", help="output folder (--input mode)")
+    out.add_argument("--out-scale", type=float, default=None, help="PNG units per metre of the output (default: input's)")
+    out.add_argument("--out-ext", default=".png", choices=(".png", ".exr", ".pfm", ".npy"),
+                     help="depth format in --input mode (default .png)")
+    for name, what in (("normals", "predicted normals, 16-bit PNG"), ("boundaries", "boundary probabilities, 16-bit PNG"),
+                       ("weight", "occlusion weight PNG (1000 x W)"), ("confidence", "confidence map, 16-bit PNG"),
+                       ("panel", "side-by-side picture: color | raw | completed | normals"),
+                       ("ply", "coloured point cloud of the completed depth"),
+                       ("json", "record: time per stage, hole fraction, solver info")):
+        out.add_argument(f"--{name}", metavar="PATH", help=f"write {what}")
+    out.add_argument("--save", default="", type=lambda s: [x for x in s.split(",") if x],
+                     help="--input mode: extra outputs per frame, comma-separated from "
+                          "normals,boundaries,weight,confidence,panel,ply,json")
+    out.add_argument("--overwrite", action="store_true", help="--input mode: redo frames whose outputs exist")
+    m = p.add_argument_group("method")
+    m.add_argument("--method", default="ours", choices=("ours",) + tuple(BASELINES),
+                   help="ours (network + global solve, default) or a baseline")
+    m.add_argument("--model", help="network checkpoint (default: the bundled model)")
+    m.add_argument("--output-size", help="WIDTHxHEIGHT of the solve/output (default: the input's)")
+    m.add_argument("--preserve-observed", action="store_true", help="keep observed depth exactly")
+    m.add_argument("--max-range", type=float, help="metres: farther raw depth is dropped, output clamped")
+    m.add_argument("--anchor-depth", type=float, help="metres: for depth with no observed pixel, pin the centre")
+    m.add_argument("--no-occlusion-weight", action="store_true", help="B = 1 (no boundary weighting)")
+    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes in --input mode")
+    p.add_argument("--limit", type=int, default=0, help="--input mode: only the first N frames")
+    p.set_defaults(func=run)

@@ -1,0 +1,135 @@
+"""depthfill.complete: the pipeline with a stand-in network (exact normals/boundaries), no-drift guard."""
+import numpy as np
+import pytest
+
+from depthfill import InputError, Intrinsics
+from depthfill.pipeline import complete, underconstrained_regions
+from tests.solve.test_solve_depth import blob_holes, box_room, crease_weight
+
+
+class ExactNetwork:
+    """Predicts given normals and boundary probabilities (what a perfect network would)."""
+
+    def __init__(self, normals, p_occlusion):
+        self.normals = normals.astype(np.float32)
+        self.p = p_occlusion.astype(np.float32)
+        self.calls = 0
+
+    def predict(self, color, depth=None):
+        self.calls += 1
+        probs = np.stack([1 - self.p, self.p, np.zeros_like(self.p)], -1)
+        return {"normals": self.normals, "boundary_probs": probs}
+
+
+def room_with_floating_panel(H=48, W=64):
+    """The box room plus a fronto-parallel panel in front of the back wall: the panel is entirely missing
+    in the raw depth and its outline is an occlusion boundary, so nothing observed ties it down."""
+    depth, normals, ids, K = box_room(H, W)
+    panel = np.zeros((H, W), bool)
+    panel[18:30, 24:40] = True
+    depth = depth.copy()
+    depth[panel] = 1.0
+    normals = normals.copy()
+    normals[panel] = (0, 0, -1)
+    ids = ids.copy()
+    ids[panel] = 9
+    p_occ = 1 - crease_weight(ids)  # boundaries at creases and around the panel
+    return depth, normals, ids, K, panel, p_occ
+
+
+def test_complete_with_exact_network_recovers_room():
+    depth, normals, ids, K = box_room()
+    holes = blob_holes(*depth.shape, 0.3, 11)
+    from tests.solve.test_solve_depth import isolated
+
+    holes &= ~isolated(ids, crease_weight(ids))
+    raw = np.where(holes, 0.0, depth).astype(np.float32)
+    net = ExactNetwork(normals, 1 - crease_weight(ids))
+    color = np.zeros(depth.shape + (3,), np.uint8)
+    # W = (1 - P)^3 with P in {0, 1} is exactly the crease weight of the solver tests
+    res = complete(color, raw, K, predictor=net)
+    assert np.abs(res.depth - depth)[holes].max() < 1e-3
+    assert res.method == "ours" and net.calls == 1 and not res.underconstrained.any()
+    assert set(res.timings) >= {"network", "solve", "total"} and res.confidence[~holes].min() == 1
+    rec = res.record()
+    assert rec["underconstrained_pixels"] == 0 and rec["solver"]["backend"] in ("schur", "cholmod", "superlu")
+
+
+def test_enclosed_region_is_flagged_bounded_and_does_not_drift():
+    depth, normals, ids, K, panel, p_occ = room_with_floating_panel()
+    raw = np.where(panel, 0.0, depth).astype(np.float32)
+    under = underconstrained_regions(raw, normals, (1 - p_occ) ** 3)
+    # the panel's interior is cut off (its outline pixels have W = 0 but touch observed neighbours' tangents)
+    assert under[20:28, 26:38].all() and not under[~panel].any()
+    res = complete(np.zeros(depth.shape + (3,), np.uint8), raw, K, predictor=ExactNetwork(normals, p_occ))
+    assert res.underconstrained[20:28, 26:38].all()
+    assert np.all(res.confidence[res.underconstrained] == 0)
+    obs = raw[raw > 0]
+    assert res.depth.min() >= 0.5 * obs.min() - 1e-6 and res.depth.max() <= 1.5 * obs.max() + 1e-6
+    # the fallback (smoothness fill) stays within the surrounding depths instead of drifting
+    assert np.abs(res.depth[panel] - np.median(depth[~panel])).max() < 1.5
+
+
+def test_options_preserve_observed_max_range_output_size():
+    depth, normals, ids, K = box_room()
+    rng = np.random.default_rng(0)
+    raw = np.where(blob_holes(*depth.shape, 0.3, 2), 0.0, depth + rng.normal(scale=0.005, size=depth.shape))
+    raw = raw.astype(np.float32)
+    net = ExactNetwork(normals, 1 - crease_weight(ids))
+    color = np.zeros(depth.shape + (3,), np.uint8)
+    res = complete(color, raw, K, predictor=net, preserve_observed=True)
+    np.testing.assert_array_equal(res.depth[raw > 0], raw[raw > 0])
+    res = complete(color, raw, K, predictor=net, max_range=1.5)
+    assert res.depth.max() <= 1.5
+    res = complete(color, raw, K, predictor=net, output_size=(128, 96))
+    assert res.depth.shape == (96, 128) and res.intrinsics.width == 128
+    assert res.intrinsics.fx == pytest.approx(2 * K.fx)
+
+
+def test_sparse_lidar_like_input():
+    depth, normals, ids, K = box_room()
+    rng = np.random.default_rng(3)
+    keep = rng.random(depth.shape) < 300 / depth.size
+    raw = np.where(keep, depth, 0.0).astype(np.float32)
+    res = complete(np.zeros(depth.shape + (3,), np.uint8), raw, K,
+                   predictor=ExactNetwork(normals, 1 - crease_weight(ids)))
+    rel = np.abs(res.depth - depth) / depth
+    assert np.median(rel[~keep]) < 0.01
+
+
+def test_baseline_method_and_depth_estimation_mode():
+    depth, normals, ids, K = box_room(24, 32, f=25.0)
+    raw = np.where(blob_holes(24, 32, 0.3, 1), 0.0, depth).astype(np.float32)
+    res = complete(np.zeros((24, 32, 3), np.uint8), raw, K, method="smooth")
+    assert res.method == "smooth" and res.normals is None and np.all(res.depth > 0)
+    with pytest.raises(InputError, match="anchor"):
+        complete(np.zeros((24, 32, 3), np.uint8), np.zeros((24, 32), np.float32), K, method="smooth")
+    res = complete(np.zeros((24, 32, 3), np.uint8), np.zeros((24, 32), np.float32), K,
+                   predictor=ExactNetwork(normals, 1 - crease_weight(ids)), anchor_depth=3.0)
+    assert res.depth[12, 16] == pytest.approx(3.0, abs=1e-3)
+
+
+@pytest.mark.parametrize("case,match", [
+    ("size", "must be registered at the same size"),
+    ("uint16", "float metres"),
+    ("nan", "non-finite"),
+    ("pp", "principal point"),
+    ("color", "uint8"),
+])
+def test_bad_input(case, match):
+    depth, normals, ids, K = box_room(24, 32, f=25.0)
+    color = np.zeros((24, 32, 3), np.uint8)
+    raw = depth.astype(np.float32)
+    if case == "size":
+        color = np.zeros((20, 32, 3), np.uint8)
+    if case == "uint16":
+        raw = (depth * 1000).astype(np.uint16)
+    if case == "nan":
+        raw = raw.copy()
+        raw[0, 0] = np.nan
+    if case == "pp":
+        K = Intrinsics(25.0, 25.0, 80.0, 12.0)
+    if case == "color":
+        color = color.astype(np.float32)
+    with pytest.raises(InputError, match=match):
+        complete(color, raw, K, method="smooth")
