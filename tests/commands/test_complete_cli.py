@@ -1,0 +1,140 @@
+"""`depthfill complete`: one frame and folders, every output, bad input exits non-zero without output."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from depthfill.cli import main
+from depthfill.io import read_depth, write_color, write_depth
+
+
+@pytest.fixture
+def frame(tmp_path):
+    rng = np.random.default_rng(0)
+    H, W = 48, 64
+    yy, xx = np.mgrid[0:H, 0:W]
+    depth = (1.5 + 0.01 * xx + 0.005 * yy).astype(np.float32)
+    raw = depth.copy()
+    raw[10:25, 20:40] = 0
+    color = rng.integers(0, 255, (H, W, 3), dtype=np.uint8)
+    write_color(tmp_path / "c.png", color)
+    write_depth(tmp_path / "d.png", raw, scale=1000)
+    return tmp_path, depth
+
+
+@pytest.fixture(scope="module")
+def tiny_model(tmp_path_factory):
+    torch = pytest.importorskip("torch")
+    from depthfill.model.checkpoint import save_model
+    from depthfill.model.config import ModelConfig
+    from depthfill.model.nets import build_model
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(arch="compact", width=4, levels=2, native_width=32)
+    return save_model(tmp_path_factory.mktemp("m") / "tiny.pt", build_model(cfg), cfg)
+
+
+def test_single_frame_all_outputs(frame, tiny_model):
+    d, _ = frame
+    rc = main(["complete", "--color", str(d / "c.png"), "--depth", str(d / "d.png"), "--intrinsics", "60,60,31.5,23.5",
+               "-o", str(d / "out.png"), "--model", str(tiny_model), "--normals", str(d / "n.png"),
+               "--boundaries", str(d / "b.png"), "--weight", str(d / "w.png"), "--confidence", str(d / "conf.png"),
+               "--panel", str(d / "panel.png"), "--ply", str(d / "x.ply"), "--json", str(d / "r.json")])
+    assert rc == 0
+    out = read_depth(d / "out.png", scale=1000)
+    assert out.shape == (48, 64) and np.all(out > 0)
+    for name in ("n.png", "b.png", "w.png", "conf.png", "panel.png", "x.ply", "r.json"):
+        assert (d / name).stat().st_size > 0
+    rec = json.loads((d / "r.json").read_text())
+    assert rec["method"] == "ours" and {"network", "solve", "total"} <= set(rec["timings_s"])
+    assert rec["hole_fraction"] == pytest.approx(15 * 20 / (48 * 64))
+    from depthfill.io.ply import read_ply
+
+    pts, cols = read_ply(d / "x.ply")
+    assert pts.shape == (48 * 64, 3) and cols.dtype == np.uint8
+
+
+def test_baseline_method_keeps_scale_and_exact_plane(frame):
+    d, depth = frame
+    write_depth(d / "d5.png", read_depth(d / "d.png", scale=1000), scale=5000)
+    rc = main(["complete", "--color", str(d / "c.png"), "--depth", str(d / "d5.png"), "--depth-scale", "5000",
+               "--camera", "tum", "-o", str(d / "o5.png"), "--method", "smooth"])
+    assert rc == 0  # the TUM preset (640x480) is rescaled to the 64x48 image
+    out = read_depth(d / "o5.png", scale=5000)
+    assert np.abs(out - depth).max() < 0.01
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "depthfill.cli", "complete", *map(str, args)],
+                          capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("case,match", [
+    ("size", "--resize"),
+    ("eight_bit", "8-bit"),
+    ("empty", "--anchor-depth"),
+    ("pp", "principal point"),
+    ("same", "also an input"),
+    ("truncated", "unreadable"),
+    ("no_intrinsics", "intrinsics needed"),
+])
+def test_bad_input_exits_nonzero_without_output(frame, case, match):
+    d, _ = frame
+    depth, color, out = d / "d.png", d / "c.png", d / "out.png"
+    K = ["--intrinsics", "60,60,31.5,23.5"]
+    if case == "size":
+        write_color(color, np.zeros((40, 64, 3), np.uint8))
+    elif case == "eight_bit":
+        from PIL import Image
+
+        Image.fromarray(np.full((48, 64), 9, np.uint8)).save(depth)
+    elif case == "empty":
+        write_depth(depth, np.zeros((48, 64)), scale=1000)
+    elif case == "pp":
+        K = ["--intrinsics", "60,60,200,23.5"]
+    elif case == "same":
+        out = depth
+    elif case == "truncated":
+        depth.write_bytes(depth.read_bytes()[:60])
+    elif case == "no_intrinsics":
+        K = []
+    before = depth.read_bytes()
+    r = _run("--color", color, "--depth", depth, *K, "-o", out, "--method", "smooth", "--panel", d / "p.png")
+    assert r.returncode != 0 and match in r.stderr, r.stderr
+    assert depth.read_bytes() == before  # inputs never touched
+    if case != "same":
+        assert not out.exists() and not (d / "p.png").exists()
+
+
+def test_folder_mode_pairs_resumable(frame):
+    d, _ = frame
+    seq = d / "seq"
+    seq.mkdir()
+    for i in range(3):
+        (seq / f"f{i}_color.png").write_bytes((d / "c.png").read_bytes())
+        (seq / f"f{i}_depth.png").write_bytes((d / "d.png").read_bytes())
+    args = ["complete", "--input", str(seq), "--out", str(d / "res"), "--intrinsics", "60,60,31.5,23.5",
+            "--method", "pde", "--save", "panel,json", "--workers", "1"]
+    assert main(args) == 0
+    outs = sorted(p.name for p in (d / "res").iterdir())
+    assert outs == sorted([f"f{i}.{k}" for i in range(3) for k in ("depth.png", "panel.png", "json")])
+    mtime = (d / "res" / "f0.depth.png").stat().st_mtime_ns
+    assert main(args) == 0  # resumed: nothing redone
+    assert (d / "res" / "f0.depth.png").stat().st_mtime_ns == mtime
+
+
+def test_folder_mode_7scenes_layout_on_real_frames(tmp_path):
+    from tests.conftest import shared_data
+
+    src = shared_data("7scenes-redkitchen")
+    seq = tmp_path / "seq"
+    seq.mkdir()
+    for name in ("frame-000000", "frame-000001"):
+        for suffix in (".color.jpg", ".depth.png", ".pose.txt"):
+            (seq / f"{name}{suffix}").write_bytes((src / f"{name}{suffix}").read_bytes())
+    assert main(["complete", "--input", str(seq), "--out", str(tmp_path / "o"), "--method", "smooth",
+                 "--output-size", "160x120", "--workers", "1"]) == 0
+    out = read_depth(tmp_path / "o" / "frame-000000.depth.png", scale=1000)
+    assert out.shape == (120, 160) and np.all(out > 0)
