@@ -104,19 +104,24 @@ def _options(args) -> dict:
                 max_range=args.max_range, anchor_depth=args.anchor_depth)
 
 
-def _outputs_for(base: Path, args, single: bool) -> dict[str, Path]:
-    """Output paths; in single mode they come from the flags, in folder mode from --save."""
-    if single:
-        named = {"depth": args.output, "normals": args.normals, "boundaries": args.boundaries,
-                 "weight": args.weight, "confidence": args.confidence, "panel": args.panel, "ply": args.ply,
-                 "json": args.json}
-        return {k: Path(v) for k, v in named.items() if v}
-    stem = base
-    out = {"depth": stem.with_name(stem.name + ".depth" + args.out_ext)}
-    suffixes = {"normals": ".normals.png", "boundaries": ".boundaries.png", "weight": ".weight.png",
-                "confidence": ".confidence.png", "panel": ".panel.png", "ply": ".ply", "json": ".json"}
-    for k in args.save:
-        out[k] = stem.with_name(stem.name + suffixes[k])
+def _single_outputs(args) -> dict[str, Path]:
+    """Output paths of one frame, from the flags."""
+    named = {"depth": args.output, "normals": args.normals, "boundaries": args.boundaries, "weight": args.weight,
+             "confidence": args.confidence, "panel": args.panel, "ply": args.ply, "json": args.json}
+    return {k: Path(v) for k, v in named.items() if v}
+
+
+SAVE_SUFFIXES = {"normals": ".normals.png", "boundaries": ".boundaries.png", "weight": ".weight.png",
+                 "confidence": ".confidence.png", "panel": ".panel.png", "ply": ".ply", "json": ".json"}
+
+
+def frame_outputs(base: Path, save=(), out_ext: str = ".png") -> dict[str, Path]:
+    """Output paths of one frame of a folder: BASE.depth.EXT plus BASE.<suffix> for each name in ``save``."""
+    bad = [k for k in save if k not in SAVE_SUFFIXES]
+    if bad:
+        raise InputError(f"--save: unknown output(s) {bad}; choose from {', '.join(SAVE_SUFFIXES)}")
+    out = {"depth": base.with_name(base.name + ".depth" + out_ext)}
+    out.update({k: base.with_name(base.name + SAVE_SUFFIXES[k]) for k in save})
     return out
 
 
@@ -199,7 +204,7 @@ def run_single(args) -> int:
     color_path, depth_path = Path(args.color), Path(args.depth)
     if not args.output:
         raise InputError("-o/--output is required with --color/--depth")
-    outputs = _outputs_for(Path(args.output), args, single=True)
+    outputs = _single_outputs(args)
     _check_no_overwrite(outputs, [color_path, depth_path])
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
     color, raw = _read_frame(color_path, depth_path, scale, None, args.resize)
@@ -260,7 +265,7 @@ def run_folder(args) -> int:
     options = _options(args)
     jobs, skipped = [], 0
     for fr in frames:
-        outputs = _outputs_for(out_dir / fr.name, args, single=False)
+        outputs = frame_outputs(out_dir / fr.name, args.save, args.out_ext)
         if not args.overwrite and all(p.exists() for p in outputs.values()):
             skipped += 1
             continue

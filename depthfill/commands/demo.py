@@ -1,7 +1,9 @@
-"""`depthfill demo`: run the main job on the bundled sample and write pictures and a JSON record.
+"""`depthfill demo`: run the main job on the bundled samples and write pictures, point clouds and records.
 
-Currently: the global optimisation on the bundled depth2depth reference frame (ClearGrasp's sample with the
-original's normals and occlusion weights), compared with the original binary's recorded output.
+1. `depthfill complete` on a bundled 7-Scenes Kinect frame and a TUM frame (network + global solve; the
+   Smooth baseline when no trained model is installed): completed depth, panel, PLY, JSON per frame.
+2. The global optimisation on the bundled depth2depth reference frame (ClearGrasp's sample with the
+   original's normals and occlusion weights), compared with the original binary's recorded output.
 """
 from __future__ import annotations
 
@@ -46,9 +48,44 @@ def run_d2d_reference(out: Path) -> dict:
     return record
 
 
+FRAMES = (("7scenes", "color.jpg", "depth.png", 1000.0, "kinect-v1"),
+          ("tum", "color.png", "depth.png", 5000.0, "tum"))
+
+
+def run_frames(out: Path, *, method: str | None = None) -> list[dict]:
+    from ..io import camera_preset
+    from ..model.predictor import DEFAULT_CHECKPOINT
+    from ..pipeline import complete
+    from .complete import _read_frame, _write_outputs, frame_outputs
+
+    if method is None:
+        method = "ours" if DEFAULT_CHECKPOINT.is_file() else "smooth"
+        if method == "smooth":
+            print(f"[demo] no trained model at {DEFAULT_CHECKPOINT}: using the Smooth baseline instead")
+    records = []
+    for name, color_file, depth_file, scale, camera in FRAMES:
+        src = SAMPLES / name
+        color, raw = _read_frame(src / color_file, src / depth_file, scale, 65535, False)
+        K = camera_preset(camera)
+        result = complete(color, raw, K, method=method)
+        result = complete(color, raw, K, method=method)  # timed again, warm (model loaded, caches filled)
+        paths = frame_outputs(out / name, ("panel", "ply", "json"))
+        _write_outputs(paths, result, color, raw, depth_scale=scale)
+        rec = result.record()
+        rec.update(frame=name, hole_fraction=float((raw == 0).mean()))
+        records.append(rec)
+        t = rec["timings_s"]
+        print(f"[demo] {name}: {raw.shape[1]}x{raw.shape[0]}, {100 * rec['hole_fraction']:.1f}% missing, "
+              f"method {method}: {t['total'] * 1e3:.0f} ms"
+              + (f" (network {t['network'] * 1e3:.0f} ms, solve {t['solve'] * 1e3:.0f} ms)" if "network" in t else "")
+              + f" -> {paths['depth'].name}, {paths['panel'].name}, {paths['ply'].name}")
+    return records
+
+
 def run(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    run_frames(out, method=args.method)
     rec = run_d2d_reference(out)
     e = rec["vs_original_mm"]
     print(f"[demo] depth2depth reference frame {rec['size'][0]}x{rec['size'][1]}, "
@@ -62,4 +99,5 @@ def run(args) -> int:
 def register(sub) -> None:
     p = sub.add_parser("demo", help="run the main job on the bundled sample")
     p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    p.add_argument("--method", default=None, help="completion method (default: ours if a model is installed)")
     p.set_defaults(func=run)
