@@ -5,7 +5,8 @@ Layout of a benchmark folder ``OUT``::
     OUT/METHOD/method.json      what made the predictions (method, options, dataset, split, file format)
     OUT/METHOD/pred/NAME.png    one prediction per frame: uint16 PNG, 4000 per metre (the original's format),
                                 or NAME.npy (float32 metres) with ``fmt="npy"``
-    OUT/METHOD/timings.csv      seconds spent by the method on each frame (appended as frames are predicted)
+    OUT/METHOD/timings.csv      wall and CPU seconds of the method on each frame, input pixels (appended as
+                                frames are predicted; CPU time is the robust number on a shared machine)
     OUT/METHOD/per_frame.csv    the score step: one row per frame and pixel subset
     OUT/METHOD/summary.json     the score step: metrics pooled over all frames (both protocols), timing
 
@@ -346,7 +347,7 @@ class PredictReport:
     Attributes:
         label: the method's folder name.
         predicted: frames predicted now; skipped: frames whose prediction already existed.
-        seconds: time spent in the method on the frames predicted now (s).
+        seconds: wall time spent in the method on the frames predicted now (s).
     """
 
     label: str
@@ -405,13 +406,13 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
     with open(timings, "a", newline="") as tf:
         writer = csv.writer(tf)
         if new_file:
-            writer.writerow(["frame", "seconds", "input_pixels"])
+            writer.writerow(["frame", "seconds", "input_pixels", "cpu_seconds"])
         bar = tqdm(todo, desc=f"predict {spec.label}", unit="frame", disable=not progress, dynamic_ncols=True,
                    initial=skipped, total=len(ds))
         for name in bar:
             sample = ds.read(name)
             raw = sparsify_raw(sample["depth_raw"], spec.keep, name=name, seed=spec.seed)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             try:
                 if getattr(fn, "wants_sample", False):
                     depth = fn(sample["color"], raw, ds.intrinsics, sample=sample)
@@ -419,7 +420,7 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
                     depth = fn(sample["color"], raw, ds.intrinsics)
             except InputError as exc:
                 raise InputError(f"{spec.label} on frame {name}: {exc}") from None
-            dt = time.perf_counter() - t0
+            dt, cpu = time.perf_counter() - t0, time.process_time() - c0
             depth = np.asarray(depth, dtype=np.float32)
             if depth.shape != raw.shape:
                 raise InputError(f"{spec.label} on frame {name}: returned shape {depth.shape}, expected "
@@ -428,7 +429,7 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
                 raise InputError(f"{spec.label} on frame {name}: returned {int((~np.isfinite(depth)).sum())} "
                                  "non-finite depths")
             write_depth(pred_dir / f"{name}.{fmt}", depth, scale=DEPTH_SCALE)
-            writer.writerow([name, f"{dt:.6f}", int(np.count_nonzero(raw))])
+            writer.writerow([name, f"{dt:.6f}", int(np.count_nonzero(raw)), f"{cpu:.6f}"])
             tf.flush()
             total += dt
         bar.close()
@@ -436,15 +437,17 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
 
 
 # --------------------------------------------------------------------------------------------- score
-def read_timings(mdir: Path) -> dict[str, tuple[float, int]]:
-    """{frame: (seconds, input pixels)} from timings.csv (the last entry wins for a frame predicted twice)."""
+def read_timings(mdir: Path) -> dict[str, tuple[float, int, float]]:
+    """{frame: (wall seconds, input pixels, CPU seconds)} from timings.csv (the last entry wins for a frame
+    predicted twice; CPU seconds are NaN in files written before they were recorded)."""
     path = Path(mdir) / "timings.csv"
     out: dict[str, tuple[float, int]] = {}
     if path.is_file():
         with open(path, newline="") as f:
             for row in csv.DictReader(f):
                 try:
-                    out[row["frame"]] = (float(row["seconds"]), int(row["input_pixels"]))
+                    out[row["frame"]] = (float(row["seconds"]), int(row["input_pixels"]),
+                                         float(row.get("cpu_seconds") or "nan"))
                 except (KeyError, TypeError, ValueError):
                     continue
     return out
@@ -512,6 +515,8 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
     tmp.replace(mdir / "per_frame.csv")
     secs = np.array([timings[n][0] for n in ds.names if n in timings], dtype=np.float64)
     pix = np.array([timings[n][1] for n in ds.names if n in timings], dtype=np.float64)
+    cpu = np.array([timings[n][2] for n in ds.names if n in timings], dtype=np.float64)
+    cpu = cpu[np.isfinite(cpu)]
     summary = {
         "method": spec.to_dict(),
         "dataset": str(ds.root),
@@ -522,7 +527,9 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
         "seconds": {"frames_timed": int(secs.size),
                     "mean": float(secs.mean()) if secs.size else None,
                     "median": float(np.median(secs)) if secs.size else None,
-                    "total": float(secs.sum()) if secs.size else None},
+                    "total": float(secs.sum()) if secs.size else None,
+                    "cpu_mean": float(cpu.mean()) if cpu.size else None,
+                    "cpu_median": float(np.median(cpu)) if cpu.size else None},
         "input_pixels_mean": float(pix.mean()) if pix.size else None,
         "protocol": PROTOCOL_NOTE,
     }

@@ -75,8 +75,9 @@ def _paper_cells(pooled: dict) -> list[str]:
 
 
 def _seconds(summary: dict) -> str:
-    s = summary.get("seconds", {}).get("mean")
-    return _num(s, 2)
+    """Median wall and CPU seconds per frame of the predict step."""
+    t = summary.get("seconds", {})
+    return f"{_num(t.get('median'), 2)} | {_num(t.get('cpu_median'), 2)}"
 
 
 def summary_markdown(summaries: Sequence[dict]) -> str:
@@ -90,8 +91,8 @@ def summary_markdown(summaries: Sequence[dict]) -> str:
         if not all(subset in s["pooled"] for s in summaries):
             continue
         lines += [f"## {subset} pixels — paper protocol (pooled medians; RMSE = root-median)", "",
-                  "| method | Rel | RMSE (median) | " + " | ".join(DELTA_HEADS) + " | s/frame |",
-                  "|---|" + "---|" * (3 + len(DELTA_HEADS))]
+                  "| method | Rel | RMSE (median) | " + " | ".join(DELTA_HEADS) + " | s/frame (wall) | CPU s/frame |",
+                  "|---|" + "---|" * (4 + len(DELTA_HEADS))]
         for s in summaries:
             lines.append(f"| {s['method']['label']} | " + " | ".join(_paper_cells(s["pooled"][subset])) +
                          f" | {_seconds(s)} |")
@@ -110,7 +111,7 @@ def summary_rows(summaries: Sequence[dict]) -> tuple[list[str], list[list]]:
     from .runner import per_frame_columns
 
     metric_cols = per_frame_columns()[2:-1]
-    header = ["method", "spec", "subset"] + metric_cols + ["n_frames", "seconds_mean"]
+    header = ["method", "spec", "subset"] + metric_cols + ["n_frames", "seconds_median", "cpu_seconds_median"]
     rows = []
     for s in summaries:
         for subset in SUBSETS:
@@ -118,7 +119,7 @@ def summary_rows(summaries: Sequence[dict]) -> tuple[list[str], list[list]]:
                 continue
             p = s["pooled"][subset]
             rows.append([s["method"]["label"], s["method"]["spec"], subset] + [p.get(c) for c in metric_cols] +
-                        [s["n_frames"], s.get("seconds", {}).get("mean")])
+                        [s["n_frames"], s.get("seconds", {}).get("median"), s.get("seconds", {}).get("cpu_median")])
     return header, rows
 
 

@@ -84,7 +84,7 @@ def test_pooled_metrics_equal_hand_computation(dataset, tmp_path):
     o = s["pooled"]["observed"]
     assert o["n_pixels"] == 2 * (H * W - 1) - 12 and o["rel"] == 0 and o["rmse"] == 0
     assert s["pooled"]["all"]["n_pixels"] == 2 * (H * W - 1)
-    assert s["n_frames"] == 2 and s["seconds"]["frames_timed"] == 2
+    assert s["n_frames"] == 2 and s["seconds"]["frames_timed"] == 2 and s["seconds"]["cpu_median"] >= 0
 
 
 def test_per_frame_csv_columns_and_values(dataset, tmp_path):
