@@ -27,7 +27,7 @@ fi
 [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
 # torch comes from the local CPU wheel; pin it so pip never pulls a CUDA build.
 "$VENV/bin/python" -m pip install -q "torch==2.13.0"
-"$VENV/bin/python" -m pip install -q -e ".[exr,test]"
+"$VENV/bin/python" -m pip install -q -e ".[exr,test,bench]"
 "$VENV/bin/python" -m pip install -q "open3d==0.20.0" \
   || echo "[setup] open3d failed to install: make-dataset and the render tests are unavailable"
 if have_suitesparse; then
