@@ -33,7 +33,7 @@ class Completion:
         confidence: (H, W) float32 in [0, 1]: 1 on observed pixels, decaying with the distance to the nearest
             observed pixel inside holes, 0 where the solve is underconstrained. A heuristic, not a probability.
         underconstrained: (H, W) bool: missing pixels in regions that occlusion boundaries cut off from every
-            observed depth; their depth comes from the smoothness fallback and is unreliable.
+            observed depth; their depth is a harmonic fill from the pixels around them and is unreliable.
         n_clamped: pixels whose solved depth fell outside the bounds and was clamped.
         timings: seconds per stage ("network", "solve", "total", ...).
         solver: the SolverInfo of the main solve (None for baselines without a solve record).
@@ -113,6 +113,42 @@ def underconstrained_regions(raw_depth: np.ndarray, normals: np.ndarray | None, 
     anchored = np.zeros(label.max() + 1, bool)
     anchored[label[obs]] = True
     return (~anchored[label]).reshape(H, W) & (raw_depth == 0)
+
+
+def harmonic_fill(depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Replace ``mask`` pixels of (H, W) ``depth`` by the harmonic (Laplace) interpolation of the depths around
+    them: the smoothest surface that meets the unmasked neighbours. Cost grows with mask.sum() only."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    H, W = depth.shape
+    idx = -np.ones((H, W), np.int64)
+    vs, us = np.nonzero(mask)
+    n = vs.size
+    if n == 0:
+        return depth
+    idx[vs, us] = np.arange(n)
+    rows, cols, vals = [], [], []
+    b = np.zeros(n)
+    deg = np.zeros(n)
+    for dv, du in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+        qv, qu = vs + dv, us + du
+        inside = (qv >= 0) & (qv < H) & (qu >= 0) & (qu < W)
+        p = np.flatnonzero(inside)
+        q_idx = idx[qv[p], qu[p]]
+        deg[p] += 1
+        unknown = q_idx >= 0
+        rows.append(p[unknown])
+        cols.append(q_idx[unknown])
+        vals.append(-np.ones(unknown.sum()))
+        np.add.at(b, p[~unknown], depth[qv[p[~unknown]], qu[p[~unknown]]])
+    rows = np.concatenate(rows + [np.arange(n)])
+    cols = np.concatenate(cols + [np.arange(n)])
+    vals = np.concatenate(vals + [deg])
+    L = sp.csc_matrix((vals, (rows, cols)), shape=(n, n))
+    out = depth.copy()
+    out[vs, us] = spla.splu(L).solve(b)
+    return out
 
 
 def confidence_map(raw_depth: np.ndarray, underconstrained: np.ndarray, *, scale_px: float | None = None
@@ -239,13 +275,12 @@ def complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=No
                               smoothness_weight=smoothness_weight, tangent_weight=tangent_weight, backend=backend)
     timings["solve"] = time.perf_counter() - t
 
-    # no drift: regions cut off from all observed depth get the smoothness-only fill, then everything is bounded
+    # no drift: regions cut off from all observed depth are refilled harmonically from the depth around
+    # them (the solve only knows them up to scale), then everything is bounded
     t = time.perf_counter()
     under = underconstrained_regions(raw_s, normals_s, weight_s)
     if under.any():
-        smooth, _ = solve_depth(raw_s, None, None, out_K, data_weight=data_weight,
-                                smoothness_weight=max(smoothness_weight, 1e-3), backend=backend)
-        depth = np.where(under, smooth, depth)
+        depth = harmonic_fill(depth, under)
     obs = raw_s[raw_s > 0]
     lo, hi = 0.0, np.inf
     if bound_margin is not None:

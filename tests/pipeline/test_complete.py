@@ -133,3 +133,16 @@ def test_bad_input(case, match):
         color = color.astype(np.float32)
     with pytest.raises(InputError, match=match):
         complete(color, raw, K, method="smooth")
+
+
+def test_harmonic_fill_is_exact_on_a_ramp_and_touches_only_the_mask():
+    from depthfill.pipeline import harmonic_fill
+
+    yy, xx = np.mgrid[0:20, 0:30]
+    ramp = 1.0 + 0.02 * xx + 0.01 * yy
+    mask = np.zeros((20, 30), bool)
+    mask[5:12, 8:20] = True
+    broken = np.where(mask, 7.0, ramp)
+    out = harmonic_fill(broken, mask)
+    np.testing.assert_allclose(out, ramp, atol=1e-10)  # a linear function is harmonic
+    np.testing.assert_array_equal(out[~mask], broken[~mask])
