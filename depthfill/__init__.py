@@ -1,10 +1,14 @@
 """depthfill: complete the missing pixels of RGB-D depth (Zhang & Funkhouser, CVPR 2018).
 
-Stable API: solve_depth, Intrinsics, SolverInfo, InputError; io, geometry and solve sub-packages.
+Stable API: complete / Completion (the whole pipeline), solve_depth (the global optimisation), Intrinsics,
+SolverInfo, InputError, SolverError; sub-packages io, geometry, solve, baselines, eval, model, data.
+Importing depthfill does not import torch; the network is loaded on first use.
 """
 from .errors import InputError, SolverError
+from .pipeline import Completion, complete
 from .solve import solve_depth
 from .types import Intrinsics, SolverInfo, as_intrinsics
 
 __version__ = "0.1.0"
-__all__ = ["solve_depth", "Intrinsics", "SolverInfo", "as_intrinsics", "InputError", "SolverError", "__version__"]
+__all__ = ["complete", "Completion", "solve_depth", "Intrinsics", "SolverInfo", "as_intrinsics", "InputError",
+           "SolverError", "__version__"]
