@@ -4,10 +4,9 @@ the observed pixels' Schur complement.
 Why it is fast: with the paper's weights an observed pixel carries a data weight of lambda_D^2 = 1e6 on its
 diagonal, so the observed block A_OO is strongly diagonal and the Schur complement
 S = A_OO - A_OH A_HH^-1 A_HO is well conditioned: CG preconditioned by one symmetric Gauss-Seidel sweep
-of A_OO converges in a handful of
-iterations. The expensive direct factorisation is needed only for A_HH, the block of the missing pixels,
-whose graph is the union of the holes: typically a few times smaller than the full grid and broken into
-blobs, so its factor has far less fill than the full grid's. The answer is the same minimiser as a direct
+of A_OO converges in a handful of iterations. The expensive direct factorisation is needed only for A_HH,
+the block of the missing pixels, whose graph is the union of the holes: typically a few times smaller than
+the full grid and broken into blobs, so its factor has far less fill than the full grid's. The answer is the same minimiser as a direct
 solve of the full system, up to the CG tolerance (< 1e-4 mm at the default).
 
 Notes:
