@@ -220,3 +220,46 @@ def test_schur_preconditioners_agree(preconditioner):
     x, info = schur_cg_solve(S.A, S.b, raw.ravel() == 0, x0=raw.ravel(), preconditioner=preconditioner)
     assert info["preconditioner"] == preconditioner
     np.testing.assert_allclose(x.reshape(raw.shape), ref, atol=1e-6)
+
+
+def exact_derivatives(depth):
+    """g_k(p) = D(p) - D(p + o_k) for the 8 offsets; NaN where p + o_k leaves the image."""
+    from depthfill.solve import OFFSETS8
+
+    H, W = depth.shape
+    pad = np.pad(depth, 1, constant_values=np.nan)
+    return np.stack([depth - pad[1 + dv:H + 1 + dv, 1 + du:W + 1 + du] for dv, du in OFFSETS8], -1)
+
+
+@pytest.mark.parametrize("with_normals", [False, True])
+def test_depth_derivative_variant_recovers_depth(with_normals):
+    """The "DD" (and "N+DD") representation: exact derivatives + a few observed pixels give the depth."""
+    depth, normals, ids, K = box_room(24, 32, f=25.0)
+    raw = np.zeros_like(depth)
+    raw[::8, ::8] = depth[::8, ::8]  # 12 observed pixels
+    out, info = solve_depth(raw, normals if with_normals else None, crease_weight(ids) if with_normals else None,
+                            K, depth_derivatives=exact_derivatives(depth))
+    np.testing.assert_allclose(out, depth, atol=1e-4)
+
+
+def test_depth2depth_cli_reads_derivatives_in_the_originals_convention(tmp_path):
+    """-input_derivatives: 8 channels (8, H, W), direction i = (sx, sy) with y up, D(p) - D(p + s)."""
+    import h5py
+
+    from depthfill.cli import main
+    from depthfill.io import write_depth
+
+    depth, normals, ids, K = box_room(24, 32, f=25.0)
+    H, W = depth.shape
+    d2d_dirs = [(-1, 1), (0, 1), (1, 1), (-1, 0), (1, 0), (-1, -1), (0, -1), (1, -1)]
+    pad = np.pad(depth, 1, constant_values=np.nan)
+    chans = [depth - pad[1 - sy:H + 1 - sy, 1 + sx:W + 1 + sx] for sx, sy in d2d_dirs]  # y up: row - sy
+    with h5py.File(tmp_path / "dd.h5", "w") as f:
+        f.create_dataset("result", data=np.nan_to_num(np.stack(chans), nan=100.0).astype(np.float32))
+    raw = np.zeros_like(depth)
+    raw[::6, ::6] = depth[::6, ::6]
+    write_depth(tmp_path / "in.png", raw, scale=4000)
+    assert main(["depth2depth", str(tmp_path / "in.png"), str(tmp_path / "out.png"), "-fx", "25", "-fy", "25",
+                 "-input_derivatives", str(tmp_path / "dd.h5")]) == 0
+    out = read_depth(tmp_path / "out.png", scale=4000)
+    assert np.abs(out - depth).max() < 1e-3
