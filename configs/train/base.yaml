@@ -23,6 +23,7 @@ loss:
   weights: {normals: 1.0, boundaries: 1.0, depth: 1.0, derivatives: 1.0}
   class_weights: [1.0, 100.0, 100.0]   # none, occlusion, crease (the original's)
   pixels: both           # observed | unobserved | both
+  unobserved_weight: 1.0 # normal-loss weight of unobserved (raw-hole) pixels relative to observed ones
 optim:
   name: rmsprop          # rmsprop (the original) | adam
   lr: 1.0e-3

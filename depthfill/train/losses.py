@@ -34,12 +34,17 @@ def _masked_mean(values: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return (values * m).sum() / m.sum().clamp_min(1.0)
 
 
-def cosine_normal_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """Mean of 1 - cos(angle) between (B, 3, H, W) predicted and target normals over mask (B, H, W).
+def cosine_normal_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor,
+                       weight: torch.Tensor | None = None) -> torch.Tensor:
+    """Mean of 1 - cos(angle) between (B, 3, H, W) predicted and target normals over mask (B, H, W),
+    optionally weighted per pixel by ``weight`` (B, H, W).
 
     The cosine embedding loss of the original (target label 1). ``pred`` need not be unit length."""
     cos = F.cosine_similarity(pred.float(), target.float(), dim=1, eps=1e-6)
-    return _masked_mean(1.0 - cos, mask)
+    if weight is None:
+        return _masked_mean(1.0 - cos, mask)
+    w = weight.float() * mask.float()
+    return ((1.0 - cos) * w).sum() / w.sum().clamp_min(1e-6)
 
 
 def boundary_loss(logits: torch.Tensor, labels: torch.Tensor, mask: torch.Tensor,
@@ -97,6 +102,8 @@ class MultiTaskLoss(nn.Module):
         class_weights: boundary cross-entropy class weights (none, occlusion, crease).
         pixel_set: pixels of the normal / depth / derivative losses ("observed", "unobserved", "both");
             the boundary loss uses every pixel with a valid target.
+        unobserved_weight: weight of unobserved pixels (target present, raw depth missing) relative to
+            observed ones in the normal loss (1 = the original's plain mean).
 
     forward(outputs, batch) takes the network's output dict and a batch dict with ``normals`` (B, 3, H, W),
     ``target_valid`` (B, H, W) bool, ``raw_depth`` (B, H, W), ``boundaries`` (B, H, W), ``depth`` (B, H, W)
@@ -104,8 +111,9 @@ class MultiTaskLoss(nn.Module):
     """
 
     def __init__(self, weights: dict, *, class_weights=(1.0, 100.0, 100.0), pixel_set: str = "both",
-                 offsets=None) -> None:
+                 offsets=None, unobserved_weight: float = 1.0) -> None:
         super().__init__()
+        self.unobserved_weight = float(unobserved_weight)
         self.weights = {k: float(v) for k, v in weights.items()}
         self.class_weights = tuple(float(c) for c in class_weights)
         self.pixel_set = pixel_set
@@ -118,7 +126,10 @@ class MultiTaskLoss(nn.Module):
         parts = {}
         if "normals" in outputs:
             nmask = mask & batch["normal_valid"] if "normal_valid" in batch else mask
-            parts["normals"] = cosine_normal_loss(outputs["normals"], batch["normals"], nmask)
+            w = None
+            if self.unobserved_weight != 1.0:
+                w = 1.0 + (self.unobserved_weight - 1.0) * (batch["raw_depth"] <= 0).float()
+            parts["normals"] = cosine_normal_loss(outputs["normals"], batch["normals"], nmask, w)
         if "boundaries" in outputs:
             parts["boundaries"] = boundary_loss(outputs["boundaries"], batch["boundaries"], valid, self.class_weights)
         if "depth" in outputs:
