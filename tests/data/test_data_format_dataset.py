@@ -139,3 +139,29 @@ def test_manifest_errors(tmp_path):
         read_manifest(tmp_path)
     with pytest.raises(InputError, match="not unique"):
         write_manifest(tmp_path, kind="synth", intrinsics=K, samples=[{"name": "a", "split": "t"}] * 2)
+
+
+def test_release_file_list_reader(tmp_path, rng):
+    """A fake Matterport3D tree in the release's layout (three 16-bit normal PNGs, depth 4000/m)."""
+    from depthfill.data.release import ReleaseFileListDataset
+    from depthfill.io import encode_normals_png, write_color, write_depth, write_uint16_png
+
+    s, _ = tilted_plane_sample(rng)
+    scene = tmp_path / "17DRP5sb8fy"
+    for sub in ("undistorted_color_images", "undistorted_depth_images", "mesh_images"):
+        (scene / sub).mkdir(parents=True)
+    write_color(scene / "undistorted_color_images" / "abc_i1_2.jpg", s["color"])
+    write_depth(scene / "undistorted_depth_images" / "abc_d1_2.png", s["raw"], scale=4000)
+    write_depth(scene / "mesh_images" / "abc_d1_2_mesh_depth.png", s["depth"], scale=4000)
+    q = encode_normals_png(s["normals"], frame="opengl")
+    for k, c in enumerate("xyz"):
+        write_uint16_png(scene / "mesh_images" / f"abc_d1_2_mesh_n{c}.png", np.ascontiguousarray(q[..., k]))
+    (tmp_path / "list.txt").write_text("# color images\n17DRP5sb8fy/undistorted_color_images/abc_i1_2.jpg\n")
+    ds = ReleaseFileListDataset(tmp_path, tmp_path / "list.txt", intrinsics=K, size=None)
+    item = ds[0]
+    np.testing.assert_allclose(item["depth"], s["depth"], atol=1.5e-4)
+    np.testing.assert_allclose(item["normals"], s["normals"], atol=1e-4)
+    assert item["unobserved"].sum() == 45 and not item["boundary"].any()  # a plane has no boundaries
+    with pytest.raises(InputError, match="do not apply"):
+        (tmp_path / "bad.txt").write_text("x/y.jpg\n")
+        ReleaseFileListDataset(tmp_path, tmp_path / "bad.txt").paths(0)
