@@ -41,7 +41,8 @@ def plot_methods(path, summaries: Sequence[dict], *, subset: str = "unobserved")
     fig, axes = plt.subplots(1, 3, figsize=(4 + 1.3 * len(labels), 3.6))
     for ax, (key, title) in zip(axes, panels):
         vals = [s["pooled"][subset][key] for s in summaries]
-        colors = ["#d62728" if s["method"]["base"] == "ours" else "#1f77b4" for s in summaries]
+        palette = {"ours": "#d62728", "oracle": "#ff7f0e"}
+        colors = [palette.get(s["method"]["base"], "#1f77b4") for s in summaries]
         ax.bar(range(len(vals)), vals, color=colors)
         ax.set_xticks(range(len(vals)), labels, rotation=45, ha="right", fontsize=8)
         ax.set_title(title, fontsize=10)

@@ -298,6 +298,15 @@ class BenchmarkSet:
 
         return read_sample(self.root, name, color_ext=self.color_ext)
 
+    def read_truth(self, name: str) -> dict[str, np.ndarray]:
+        """Only what scoring needs: {"depth": D* (H, W) float32 m, "depth_raw": (H, W) float32 m}."""
+        from ..data.format import DEPTH_SCALE as DATA_SCALE, sample_paths
+        from ..io import read_depth
+
+        paths = sample_paths(self.root, name, color_ext=self.color_ext)
+        return {"depth": read_depth(paths["depth"], scale=DATA_SCALE),
+                "depth_raw": read_depth(paths["raw"], scale=DATA_SCALE)}
+
     def __len__(self) -> int:
         return len(self.names)
 
@@ -501,7 +510,7 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
     cols = per_frame_columns(acc.thresholds)
     rows = []
     for name in ds.names:
-        sample = ds.read(name)
+        sample = ds.read_truth(name)
         frame = acc.add(_load_prediction(paths[name]), sample["depth"], sample["depth_raw"], name=name)
         for subset in SUBSETS:
             d = frame[subset].to_dict()

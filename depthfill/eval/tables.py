@@ -174,12 +174,13 @@ def paper_comparison(paper: str, summaries: Sequence[dict], *, subset: str = "un
         ours = None
         if s is not None:
             p = s["pooled"][subset]
-            ours = tuple(p.get(k) for k in PAPER_KEYS)
+            ours = tuple(p.get(k) for k in PAPER_KEYS + LATER_KEYS)
         rows.append((name, s["method"]["label"] if s else None, values, ours))
     order = {}
-    for i, metric in enumerate(("rel", "rmse_median")):
-        ours_v = {r[0]: r[3][i] for r in rows if r[3] is not None and r[3][i] is not None}
-        paper_v = {r[0]: r[2][i] for r in rows if r[2][i] is not None}
+    for metric, i in (("rel", 0), ("rmse_median", 1), ("rmse", len(PAPER_KEYS))):
+        # named by our labels (short); the paper's value is looked up through the row
+        ours_v = {r[1]: r[3][i] for r in rows if r[3] is not None and r[3][i] is not None}
+        paper_v = {r[1]: r[2][i] for r in rows if r[1] is not None and i < len(r[2]) and r[2][i] is not None}
         common = [n for n in ours_v if n in paper_v]
         agree, total = _pairwise_agreement({n: ours_v[n] for n in common}, paper_v)
         order[metric] = {"ours": sorted(ours_v, key=ours_v.get), "paper": sorted(common, key=paper_v.get),
@@ -193,25 +194,31 @@ def paper_comparison_markdown(paper: str, summaries: Sequence[dict], *, subset: 
     first = summaries[0]
     lines = [f"### {cmp['title']} — paper vs depthfill on {Path(first['dataset']).name} "
              f"[{first['split']}], {first['n_frames']} frames, {subset} pixels", "",
-             "Paper protocol (pooled; RMSE = root-median squared error, metres; δ in %). "
+             "Paper protocol (pooled; RMSE = root-median squared error, metres; δ in %), then the later "
+             "protocol's true RMSE and MAE (metres) and mean Rel, which the paper does not report. "
              "The datasets differ (Matterport3D vs ours), so compare orderings, not values.", "",
-             "| method | source | Rel | RMSE | " + " | ".join(DELTA_HEADS) + " |",
-             "|---|---|" + "---|" * (2 + len(DELTA_HEADS))]
+             "| method | source | Rel | RMSE | " + " | ".join(DELTA_HEADS) + " | true RMSE | MAE | mean Rel |",
+             "|---|---|" + "---|" * (5 + len(DELTA_HEADS))]
     for name, label, pv, ov in cmp["rows"]:
         lines.append(f"| {name} | paper | " + " | ".join(
-            [_num(pv[0], 3), _num(pv[1], 3)] + [_num(v, 2) for v in pv[2:]]) + " |")
+            [_num(pv[0], 3), _num(pv[1], 3)] + [_num(v, 2) for v in pv[2:]] + ["—"] * 3) + " |")
         if ov is None:
-            lines.append(f"| {name} | depthfill | " + " | ".join(["not run"] + ["—"] * (1 + len(DELTA_HEADS))) +
+            lines.append(f"| {name} | depthfill | " + " | ".join(["not run"] + ["—"] * (4 + len(DELTA_HEADS))) +
                          " |")
         else:
             lines.append(f"| {name} | depthfill (`{label}`) | " + " | ".join(
-                [_num(ov[0], 3), _num(ov[1], 3)] + [_num(v, 2) for v in ov[2:]]) + " |")
+                [_num(ov[0], 3), _num(ov[1], 3)] + [_num(v, 2) for v in ov[2:7]] +
+                [_num(v, 3) for v in ov[7:]]) + " |")
     lines.append("")
     for metric, o in cmp["order"].items():
-        head = "Rel" if metric == "rel" else "RMSE (median)"
-        lines.append(f"- Ordering by {head}, best first — depthfill: {' < '.join(o['ours']) or '—'}; "
-                     f"paper (same methods): {' < '.join(o['paper']) or '—'}; pairs ordered alike: "
-                     f"{o['pairs_agree']} of {o['pairs']}.")
+        head = {"rel": "Rel", "rmse_median": "RMSE (root-median)", "rmse": "true RMSE"}[metric]
+        line = f"- Ordering by {head}, best first — depthfill: {' < '.join(o['ours']) or '—'}"
+        if o["paper"]:
+            line += (f"; paper (same methods): {' < '.join(o['paper'])}; pairs ordered alike: "
+                     f"{o['pairs_agree']} of {o['pairs']}")
+        else:
+            line += " (the paper does not report it)"
+        lines.append(line + ".")
     lines.append("")
     return "\n".join(lines)
 
@@ -221,10 +228,11 @@ def write_paper_comparison(path, paper: str, summaries: Sequence[dict], *, subse
     path = Path(path)
     path.write_text(paper_comparison_markdown(paper, summaries, subset=subset))
     cmp = paper_comparison(paper, summaries, subset=subset)
-    header = ["paper_method", "source", "label"] + list(PAPER_KEYS)
+    header = ["paper_method", "source", "label"] + list(PAPER_KEYS + LATER_KEYS)
     rows = []
     for name, label, pv, ov in cmp["rows"]:
-        rows.append([name, "paper", ""] + list(pv))
-        rows.append([name, "depthfill", label or ""] + (list(ov) if ov else [None] * len(PAPER_KEYS)))
+        rows.append([name, "paper", ""] + list(pv) + [None] * len(LATER_KEYS))
+        rows.append([name, "depthfill", label or ""] +
+                    (list(ov) if ov else [None] * len(PAPER_KEYS + LATER_KEYS)))
     write_csv(path.with_suffix(".csv"), header, rows)
     return path
