@@ -91,3 +91,15 @@ def test_multitask_loss_combines_heads():
     assert parts["depth"].item() == 0 and parts["derivatives"].item() == 0
     assert total.item() == pytest.approx(0.5 * parts["boundaries"].item(), rel=1e-6)
     assert math.isfinite(total.item())
+
+
+def test_unobserved_weight_emphasises_holes():
+    B, H, W = 1, 1, 2
+    target = _normals([0, 0, -1], H, W)
+    pred = target.clone()
+    pred[0, :, 0, 1] = torch.tensor([1.0, 0, 0])  # wrong (loss 1) at the hole pixel only
+    batch = {"normals": target, "target_valid": torch.ones(B, H, W, dtype=torch.bool),
+             "raw_depth": torch.tensor([[[1.0, 0.0]]])}
+    plain = MultiTaskLoss({"normals": 1.0})({"normals": pred}, batch)[0].item()
+    heavy = MultiTaskLoss({"normals": 1.0}, unobserved_weight=3.0)({"normals": pred}, batch)[0].item()
+    assert plain == pytest.approx(0.5) and heavy == pytest.approx(0.75)
