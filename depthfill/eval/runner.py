@@ -231,6 +231,21 @@ def load_method(method, *, predictor=None) -> Method:
     return run_baseline
 
 
+def check_available(method) -> None:
+    """Fail early (InputError) when a method cannot run here: "ours" without its network file."""
+    spec = as_spec(method)
+    if spec.base != OURS:
+        return
+    from ..model.predictor import DEFAULT_CHECKPOINT
+
+    checkpoint = dict(spec.options).get("checkpoint")
+    path = Path(checkpoint) if checkpoint else DEFAULT_CHECKPOINT
+    if not path.is_file():
+        raise InputError(f"method {spec.label!r} needs its network {path}, which does not exist"
+                         + ("" if checkpoint else " (the default model is not installed yet); pass "
+                            "ours:checkpoint=PATH"))
+
+
 def sparsify_raw(raw: np.ndarray, keep: int | None, *, name: str, seed: int = 0) -> np.ndarray:
     """Keep ``keep`` random observed pixels of ``raw`` (all of them when there are fewer, or keep=None).
 
@@ -594,6 +609,9 @@ def run_benchmark(dataset, methods: Sequence, out, *, split: str = "val", frames
     labels = [s.label for s in specs]
     if len(set(labels)) != len(labels):
         raise InputError(f"methods repeat: {', '.join(labels)}")
+    if step in ("predict", "all"):
+        for spec in specs:
+            check_available(spec)
     say = log or (lambda _msg: None)
     t0 = time.perf_counter()
     ds = _as_set(dataset, split, frames)

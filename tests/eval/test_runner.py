@@ -245,3 +245,8 @@ def test_benchmark_cli_bad_input(dataset, tmp_path, capsys):
     assert "manifest.json" in capsys.readouterr().err
     assert main(["benchmark", "--dataset", str(dataset), "--methods", "pde", "--out", str(out),
                  "--sparse", "0"]) == 2
+    # a missing network fails before any method runs
+    assert main(["benchmark", "--dataset", str(dataset), "--methods", f"pde,ours:checkpoint={tmp_path}/no.pt",
+                 "--out", str(out)]) == 2
+    assert "no.pt, which does not exist" in capsys.readouterr().err
+    assert not (out / "pde").exists()
