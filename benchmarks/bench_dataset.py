@@ -39,7 +39,8 @@ def bench_synth(scenes: int, views: int, workers: int, size: tuple[int, int]) ->
 
 
 def bench_stages(views: int, size: tuple[int, int]) -> dict:
-    """Median seconds per view of each stage, one process."""
+    """Median milliseconds per view of each stage, one process: wall time and CPU time (all threads; on a
+    shared, busy machine the CPU time is the better estimate of what an idle core would take)."""
     from depthfill.data.build_synth import scene_seed, synth_intrinsics
     from depthfill.data.format import write_sample
     from depthfill.data.sensor import simulate_raw_depth
@@ -49,41 +50,49 @@ def bench_stages(views: int, size: tuple[int, int]) -> dict:
     from depthfill.render.shade import material_table, shade_view
 
     t = {k: [] for k in ("scene+bvh", "poses", "raycast", "shade", "boundaries", "sensor", "write")}
+    cpu = {k: [] for k in t}
+    clock = time.perf_counter
+    pclock = time.process_time
     K = synth_intrinsics(*size)
     with tempfile.TemporaryDirectory() as tmp:
         for s in range(3):
             a, b, c = scene_seed(5, s).spawn(3)
-            t0 = time.perf_counter()
+            t0, c0 = clock(), pclock()
             scene = generate_room(np.random.default_rng(a))
             caster = MeshRaycaster(scene.vertices, scene.triangles, object_ids=scene.object_ids,
                                    corner_normals=scene.corner_normals)
             mats = material_table(scene)
-            t["scene+bvh"].append((time.perf_counter() - t0) / views)
-            t0 = time.perf_counter()
+            t["scene+bvh"].append((clock() - t0) / views)
+            cpu["scene+bvh"].append((pclock() - c0) / views)
+            t0, c0 = clock(), pclock()
             poses = sample_camera_poses(scene, np.random.default_rng(b), views, caster=caster, intrinsics=K)
-            t["poses"].append((time.perf_counter() - t0) / views)
+            t["poses"].append((clock() - t0) / views)
+            cpu["poses"].append((pclock() - c0) / views)
             for k, T in enumerate(poses):
                 rng = np.random.default_rng(k)
-                t0 = time.perf_counter()
+                marks = [(clock(), pclock())]
                 v = caster.render(K, T)
-                t1 = time.perf_counter()
+                marks.append((clock(), pclock()))
                 color = shade_view(scene, caster, v, T, rng=rng, mats=mats)
-                t2 = time.perf_counter()
+                marks.append((clock(), pclock()))
                 lab = boundary_labels(v.depth, v.normals, K)
-                t3 = time.perf_counter()
+                marks.append((clock(), pclock()))
                 obj = np.maximum(v.object_ids, 0)
                 raw = simulate_raw_depth(v.depth, K, rng=rng, normals=v.normals, ir_albedo=mats["ir_albedo"][obj],
                                          specular=mats["specular"][obj], transparent=mats["transparent"][obj],
                                          object_ids=v.object_ids)
-                t4 = time.perf_counter()
+                marks.append((clock(), pclock()))
                 write_sample(tmp, f"v{s}_{k}", color=color, raw=raw, depth=v.depth, normals=v.normals, boundary=lab,
                              color_ext="png")
-                t5 = time.perf_counter()
-                for key, dt in zip(("raycast", "shade", "boundaries", "sensor", "write"),
-                                   (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)):
-                    t[key].append(dt)
-    out = {k: round(float(np.median(v)) * 1000, 1) for k, v in t.items()}
-    out["total_ms_per_view"] = round(sum(out.values()), 1)
+                marks.append((clock(), pclock()))
+                for j, key in enumerate(("raycast", "shade", "boundaries", "sensor", "write")):
+                    t[key].append(marks[j + 1][0] - marks[j][0])
+                    cpu[key].append(marks[j + 1][1] - marks[j][1])
+    out = {"wall_ms": {k: round(float(np.median(v)) * 1000, 1) for k, v in t.items()},
+           "cpu_ms": {k: round(float(np.median(v)) * 1000, 1) for k, v in cpu.items()}}
+    for d in (out["wall_ms"], out["cpu_ms"]):
+        d["total"] = round(sum(d.values()), 1)
+    out["views_per_s_on_2_idle_cores_from_cpu_time"] = round(2000.0 / out["cpu_ms"]["total"], 1)
     return out
 
 

@@ -50,7 +50,7 @@ def _run_synth(args) -> int:
         raise InputError(f"--val-scenes must be in [0, --scenes), got {args.val_scenes}")
     stats = build_synth_dataset(args.out_dir, n_scenes=args.scenes, views_per_scene=args.views_per_scene,
                                 seed=args.seed, size=size, sensor=args.sensor, workers=args.workers,
-                                val_scenes=args.val_scenes, progress=not args.quiet)
+                                val_scenes=args.val_scenes, resume=args.resume, progress=not args.quiet)
     print(json.dumps(stats, indent=1))
     return 0
 
@@ -84,5 +84,7 @@ def register(subparsers) -> None:
     s.add_argument("--sensor", default="kinect-v1", help="sensor preset: kinect-v1 (default), realsense-d4xx, structure")
     s.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     s.add_argument("--val-scenes", type=int, default=0, help="the last this many scenes form the val split (default 0)")
+    s.add_argument("--resume", action="store_true",
+                   help="keep the scenes already complete in OUT_DIR (an interrupted run with the same arguments)")
     s.add_argument("--quiet", action="store_true", help="no progress bars")
     s.set_defaults(func=_run_synth)

@@ -77,11 +77,48 @@ def render_scene_views(seed: int, scene_index: int, *, views: int, size: tuple[i
     return scene, out
 
 
+def _scene_done(out_dir, scene_index: int, views: int) -> bool:
+    from .format import sample_paths
+
+    return all(p.is_file() for k in range(views)
+               for p in sample_paths(out_dir, f"s{scene_index:05d}_v{k:03d}", color_ext="png").values())
+
+
+def _records_from_disk(out_dir, seed, scene_index, views, size, split):
+    """Manifest records of a scene already on disk (resume): poses are re-derived (cheap), fractions re-read."""
+    from ..io import read_depth
+    from ..render.raycast import MeshRaycaster
+    from ..render.scene import generate_room, sample_camera_poses
+    from .format import DEPTH_SCALE, sample_paths
+
+    ss = scene_seed(seed, scene_index)
+    s_scene, s_cam, _ = ss.spawn(3)
+    scene = generate_room(np.random.default_rng(s_scene), seed=int(ss.generate_state(1)[0]))
+    caster = MeshRaycaster(scene.vertices, scene.triangles, object_ids=scene.object_ids,
+                           corner_normals=scene.corner_normals)
+    poses = sample_camera_poses(scene, np.random.default_rng(s_cam), views, caster=caster,
+                                intrinsics=synth_intrinsics(*size))
+    records = []
+    for k, T in enumerate(poses):
+        name = f"s{scene_index:05d}_v{k:03d}"
+        p = sample_paths(out_dir, name, color_ext="png")
+        raw = read_depth(p["raw"], scale=DEPTH_SCALE)
+        depth = read_depth(p["depth"], scale=DEPTH_SCALE)
+        records.append({"name": name, "split": split, "scene": scene_index, "view": k,
+                        "pose": np.round(T, 9).tolist(),
+                        "hole_fraction": round(float((raw == 0).mean()), 5),
+                        "unobserved_fraction": round(float((make_mask(raw, depth) == 2).mean()), 5)})
+    return scene_index, records, len(scene.triangles), len(scene.materials)
+
+
 def _work(job):
-    out_dir, seed, scene_index, views, size, sensor, split = job
+    out_dir, seed, scene_index, views, size, sensor, split = job[:7]
+    resume = len(job) > 7 and job[7]
     import os
 
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    if resume and _scene_done(out_dir, scene_index, views):
+        return _records_from_disk(out_dir, seed, scene_index, views, size, split)
     scene, vs = render_scene_views(seed, scene_index, views=views, size=size, sensor=sensor)
     records = []
     for k, v in enumerate(vs):
@@ -97,7 +134,7 @@ def _work(job):
 
 def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: int, size: tuple[int, int] = (320, 256),
                         sensor: str = "kinect-v1", workers: int = 2, val_scenes: int = 0,
-                        progress: bool = True) -> dict:
+                        resume: bool = False, progress: bool = True) -> dict:
     """Write ``n_scenes * views_per_scene`` synthetic samples and the manifest.
 
     Args:
@@ -108,6 +145,8 @@ def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: i
         sensor: sensor preset name for the raw depth.
         workers: processes (scenes are distributed; the output does not depend on this).
         val_scenes: the last ``val_scenes`` scenes form the "val" split.
+        resume: keep scenes whose files are all on disk (from an interrupted run with the same arguments) and
+            render only the others; the result is byte-identical to an uninterrupted run.
 
     Returns:
         stats: views, seconds, views per second, mean hole fraction.
@@ -116,7 +155,7 @@ def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: i
     out.mkdir(parents=True, exist_ok=True)
     size = (int(size[0]), int(size[1]))
     jobs = [(str(out), int(seed), i, int(views_per_scene), size, sensor,
-             "val" if i >= n_scenes - val_scenes else "train") for i in range(n_scenes)]
+             "val" if i >= n_scenes - val_scenes else "train", bool(resume)) for i in range(n_scenes)]
     t0 = time.perf_counter()
     results = {}
     bar = None

@@ -138,3 +138,9 @@ def test_make_dataset_synth_is_deterministic(tmp_path):
     assert m["splits"] == {"train": 2, "val": 2} and m["seeds"]["master"] == 11
     assert main(["make-dataset", "synth", str(tmp_path / "c"), "--workers", "1", *args[:5], "12", *args[6:]]) == 0
     assert _digest(tmp_path / "a") != _digest(tmp_path / "c")
+    # an interrupted run (one scene's files lost, no manifest) resumed gives the same bytes
+    for p in (tmp_path / "b").rglob("s00001_*"):
+        p.unlink()
+    (tmp_path / "b" / "manifest.json").unlink()
+    assert main(["make-dataset", "synth", str(tmp_path / "b"), "--workers", "1", "--resume", *args]) == 0
+    assert _digest(tmp_path / "a") == _digest(tmp_path / "b")
