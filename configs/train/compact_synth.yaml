@@ -10,5 +10,5 @@ data:
   size: [128, 160]
   color_jitter: 0.3
   val_max_frames: 100
-optim: {lr: 1.0e-3, decay_every: 2500, decay_factor: 0.3, warmup: 100}
-train: {iterations: 3500, batch_size: 16, val_every: 500, ckpt_every: 250, log_every: 25}
+optim: {lr: 1.0e-3, decay_every: 2000, decay_factor: 0.3, warmup: 100}
+train: {iterations: 3000, batch_size: 16, val_every: 500, ckpt_every: 250, log_every: 25}
