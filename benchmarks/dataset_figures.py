@@ -78,6 +78,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(REPO / "docs/img"))
     ap.add_argument("--synth-name", default="s00003_v002")
     ap.add_argument("--fused-name", default="frame-000250")
+    ap.add_argument("--step", type=int, default=1, help="simulate holes on every STEP-th fused frame")
     args = ap.parse_args(argv)
     import matplotlib
 
@@ -105,6 +106,8 @@ def main(argv=None) -> int:
     real, sim, names = [], [], [r["name"] for r in mf["samples"]]
     pick = None
     for i, name in enumerate(names):
+        if i % args.step and name != args.fused_name:
+            continue
         x = read_sample(fused, name, color_ext=mf["color_ext"])
         have = x["depth"] > 0
         if have.mean() < 0.5:
@@ -138,20 +141,16 @@ def main(argv=None) -> int:
         res["size_real_vs_sim"] = save_png(out / "sensor_real_vs_sim.png", np.vstack([panel, syn]))
 
     # hole-fraction histogram: real 7-Scenes frames (native 640x480) vs synthetic views
-    seq = Path(args.sequence)
-    real_native = []
-    if seq.is_dir():
-        for p in sorted(seq.glob("frame-*.depth.png")):
-            d = read_depth(p, scale=1000)
-            real_native.append(float(np.mean((d == 0) | (d >= 65.535))))
+    # real per-frame fractions: from the fused dataset's manifest (raw resized to 320x240 by nearest neighbour)
+    real_native = [r["hole_fraction"] for r in mf["samples"]]
     synth_h = [r["hole_fraction"] for r in ms["samples"]]
     others = {}
     sp = Path(args.samples) / "other_formats"
     if sp.is_dir():
         others["TUM"] = float(np.mean(read_depth(sp / "TUM_depth.png", scale=5000) == 0))
         others["SUN RGB-D"] = float(np.mean(read_depth(sp / "SUN_depth.png", encoding="sun-rgbd") == 0))
-    res["7scenes_native_hole_mean"] = float(np.mean(real_native)) if real_native else None
-    res["7scenes_native_hole_p5_p50_p95"] = [float(v) for v in np.percentile(real_native, [5, 50, 95])] if real_native else None
+    res["7scenes_hole_mean"] = float(np.mean(real_native)) if real_native else None
+    res["7scenes_hole_p5_p50_p95"] = [float(v) for v in np.percentile(real_native, [5, 50, 95])] if real_native else None
     res["synth_hole_mean"] = float(np.mean(synth_h))
     res["synth_hole_p5_p50_p95"] = [float(v) for v in np.percentile(synth_h, [5, 50, 95])]
     res["single_frames"] = others
@@ -160,7 +159,7 @@ def main(argv=None) -> int:
     if real_native:
         ax.hist(real_native, bins=bins, density=True, alpha=0.6, label=f"7-Scenes raw (600 frames), mean {np.mean(real_native):.1%}")
     ax.hist(sim, bins=bins, density=True, histtype="step", lw=1.5,
-            label=f"kinect-v1 model on 7-Scenes D*, mean {np.mean(sim):.1%}")
+            label=f"kinect-v1 model on 7-Scenes D* ({len(sim)} frames), mean {np.mean(sim):.1%}")
     ax.hist(synth_h, bins=bins, density=True, alpha=0.45, label=f"synthetic kinect-v1 ({len(synth_h)} views), mean {np.mean(synth_h):.1%}")
     for k, (nm, v) in enumerate(others.items()):
         ax.axvline(v, color=f"C{k + 3}", ls="--", label=f"{nm} sample frame {v:.1%}")
