@@ -77,7 +77,25 @@ def clear_caches() -> None:
     _SUPERLU_PERM_CACHE.clear()
 
 
-def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern_key=None,
+def _one_blas_thread():
+    """Limit BLAS (numpy's and SuiteSparse's OpenBLAS) to one thread during a solve: on 2 cores its spinning
+    worker threads slowed the CG loop and the network that runs next more than they sped CHOLMOD up."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def solve_spd(A: sp.csc_matrix, b: np.ndarray, **kwargs) -> tuple[np.ndarray, dict]:
+    """Solve A x = b for symmetric positive-definite sparse A (see _solve_spd for the arguments)."""
+    with _one_blas_thread():
+        return _solve_spd(A, b, **kwargs)
+
+
+def _solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern_key=None,
               ordering: str = "metis", split: np.ndarray | None = None, x0: np.ndarray | None = None,
               rtol: float = 1e-8) -> tuple[np.ndarray, dict]:
     """Solve A x = b for symmetric positive-definite sparse A.
