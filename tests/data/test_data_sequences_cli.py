@@ -81,7 +81,8 @@ def _fake_7scenes(root):
     for i, eye in enumerate(([1.2, -1.1, 1.4], [1.3, 0.9, 1.5], [-0.6, -1.3, 1.2])):
         T = look_at(eye, [0.2, 0.1, 0.5])
         d = c.render(K, T).depth
-        d[:, :8] = 0  # a raw hole to be filled
+        if i == 0:
+            d[40:56, 56:72] = 0  # a raw hole on the box, which the other two views see
         write_depth(root / f"frame-{i:06d}.depth.png", d, scale=1000)
         write_color(root / f"frame-{i:06d}.color.png", np.full((96, 128, 3), 100, np.uint8))
         np.savetxt(root / f"frame-{i:06d}.pose.txt", T)
@@ -91,20 +92,20 @@ def test_make_dataset_fuse_end_to_end(tmp_path):
     seq = tmp_path / "seq"
     _fake_7scenes(seq)
     out = tmp_path / "out"
-    rc = main(["make-dataset", "fuse", str(seq), str(out), "--size", "64x48", "--voxel", "0.02",
+    rc = main(["make-dataset", "fuse", str(seq), str(out), "--size", "128x96", "--voxel", "0.02",
                "--val-frames", "2", "--min-frames", "1", "--quiet"])
     assert rc == 0
     m = json.loads((out / "manifest.json").read_text())
-    assert m["splits"] == {"train": 2, "val": 1} and m["intrinsics"]["width"] == 64
-    assert m["intrinsics"]["cx"] == pytest.approx(31.5)  # 0.5 * (63.5 + 0.5) - 0.5
+    assert m["splits"] == {"train": 2, "val": 1} and m["intrinsics"]["width"] == 128
+    assert m["intrinsics"]["cx"] == pytest.approx(63.5)
     st = m["stats"]
-    assert st["median_abs_dstar_minus_raw_m"] < 0.01  # nearest-neighbour raw resize costs a little
-    assert st["fill_fraction_of_raw_missing"] > 0.9  # the cut-off columns are seen by the other views
+    assert st["median_abs_dstar_minus_raw_m"] < 0.005  # 2 cm voxels
+    assert st["fill_fraction_of_raw_missing"] > 0.9  # the hole in frame 0 is seen by the other views
     assert (out / "mesh.ply").is_file()
     from depthfill.data.dataset import DepthCompletionDataset
 
-    item = DepthCompletionDataset(out, "val", as_tensors=False)[0]
-    assert item["unobserved"].sum() > 0 and item["boundary"].max() >= 1
+    item = DepthCompletionDataset(out, "train", as_tensors=False)[0]  # frame 0
+    assert item["unobserved"].sum() > 200 and item["boundary"].max() >= 1
 
 
 def test_make_dataset_bad_input(tmp_path, capsys):
