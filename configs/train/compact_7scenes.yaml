@@ -8,5 +8,5 @@ data:
   val: [{kind: dataset, path: runs/data/7scenes, split: val}]       # frames 500-599
   color_jitter: 0.3
 loss: {unobserved_weight: 3.0}   # emphasise raw-hole pixels, where completion needs the normals
-optim: {lr: 5.0e-4, decay_every: 1200, decay_factor: 0.3, warmup: 50}
-train: {iterations: 1800, batch_size: 8, val_every: 300, ckpt_every: 150, log_every: 25}
+optim: {lr: 5.0e-4, decay_every: 1000, decay_factor: 0.3, warmup: 50}
+train: {iterations: 1500, batch_size: 8, val_every: 300, ckpt_every: 150, log_every: 25}

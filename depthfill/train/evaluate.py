@@ -5,7 +5,7 @@ the predicted occlusion weights.
 Command line (from the repository root)::
 
     python -m depthfill.train.evaluate CHECKPOINT --data runs/data/7scenes --split val [--train-split train]
-        [--solve] [--max-frames N] [--json OUT.json]
+        [--solve] [--holes] [--max-frames N] [--json OUT.json]
 """
 from __future__ import annotations
 
@@ -99,6 +99,30 @@ def evaluate_solve(predictor, frames, *, max_frames: int | None = None, power: f
     return res
 
 
+def hole_breakdown(predictor, frames, *, boundary_px: float = 4.0, border_px: int = 8,
+                   max_frames: int | None = None) -> dict:
+    """Normal metrics inside raw holes, split by where the hole pixel lies: within ``boundary_px`` of a
+    ground-truth boundary label (occlusion or crease), in the ``border_px`` image border, or elsewhere."""
+    import cv2
+
+    from .metrics import angles_deg, normal_stats
+
+    parts: dict[str, list] = {"near_boundary": [], "image_border": [], "elsewhere": []}
+    for i in _subset(frames, max_frames):
+        f = frames[i]
+        ang = angles_deg(predictor.predict(f["color"], f["raw_depth"])["normals"], f["normals"])
+        hole = (np.asarray(f["raw_depth"]) <= 0) & np.isfinite(ang)
+        edge = (np.asarray(f["boundaries"]) > 0).astype(np.uint8)
+        near = cv2.distanceTransform(1 - edge, cv2.DIST_L2, 3) <= boundary_px
+        H, W = hole.shape
+        yy, xx = np.mgrid[0:H, 0:W]
+        border = np.minimum(np.minimum(xx, W - 1 - xx), np.minimum(yy, H - 1 - yy)) < border_px
+        parts["near_boundary"].append(ang[hole & near])
+        parts["image_border"].append(ang[hole & ~near & border])
+        parts["elsewhere"].append(ang[hole & ~near & ~border])
+    return {k: normal_stats(np.concatenate(v) if v else np.zeros(0)) for k, v in parts.items()}
+
+
 def format_normals(res: dict) -> str:
     """One line per pixel set: mean / median / % under thresholds."""
     lines = []
@@ -120,6 +144,7 @@ def main(argv=None) -> int:
     ap.add_argument("--train-split", default="train", help="split for the mean-normal baseline (default train)")
     ap.add_argument("--max-frames", type=int, default=None, help="evaluate at most N frames (default all)")
     ap.add_argument("--solve", action="store_true", help="also run the depth solve with and without boundaries")
+    ap.add_argument("--holes", action="store_true", help="also split the hole error by distance to boundaries")
     ap.add_argument("--precision", default="auto", help="auto, bf16 or fp32 (default auto)")
     ap.add_argument("--json", default=None, help="write all results to this JSON file")
     a = ap.parse_args(argv)
@@ -139,6 +164,10 @@ def main(argv=None) -> int:
             u = v["unobserved"]
             print(f"solve {k}: unobserved Rel {u['rel']:.4f} RMedSE {u['rmedse']:.4f} RMSE {u['rmse']:.4f} "
                   f"MAE {u['mae']:.4f} d1.25 {u['d125']:.1f}%")
+    if a.holes:
+        res["holes_breakdown"] = hole_breakdown(pred, val, max_frames=a.max_frames)
+        for k, v in res["holes_breakdown"].items():
+            print(f"holes {k}: median {v['median']:.2f} mean {v['mean']:.2f} (n={v['n']})")
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(res, fh, indent=1)
