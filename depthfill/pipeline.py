@@ -170,7 +170,14 @@ def confidence_map(raw_depth: np.ndarray, underconstrained: np.ndarray, *, scale
     return conf
 
 
-def complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=None,
+def complete(color, raw_depth, intrinsics, **options) -> Completion:
+    from .solve.backends import _one_blas_thread
+
+    with _one_blas_thread():
+        return _complete(color, raw_depth, intrinsics, **options)
+
+
+def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=None,
              output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
              preserve_observed: bool = False, max_range: float | None = None, anchor_depth: float | None = None,
              bound_margin: float = 0.5, data_weight: float = 1000.0, smoothness_weight: float = 0.001,
@@ -301,3 +308,10 @@ def complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=No
     return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method="ours", normals=normals,
                       boundary_probs=probs, weight=weight_s, confidence=confidence, underconstrained=under,
                       n_clamped=n_clamped, timings=timings, solver=info)
+
+
+complete.__doc__ = (_complete.__doc__ or "") + """
+    Notes:
+        BLAS runs single-threaded inside: on 2 cores OpenBLAS's idle-spinning worker threads made the network
+        call that follows a solve 3-4x slower (35 -> 120 ms at 320x256).
+"""
