@@ -240,8 +240,10 @@ def _do_frame(job):
     name, color_path, depth_path, scale, invalid, K, options, outputs, resize, out_scale = job
     try:
         color, raw = _read_frame(color_path, depth_path, scale, invalid, resize)
-        result = complete(color, raw, K.with_size(0, 0) if (K.width, K.height) != raw.shape[::-1] else K,
-                          predictor=_WORKER.get("predictor"), **options)
+        if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
+            raise InputError(f"{depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame (and "
+                             f"its intrinsics) is {K.width}x{K.height}: complete differently sized frames separately")
+        result = complete(color, raw, K, predictor=_WORKER.get("predictor"), **options)
         _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
         return name, None, result.timings.get("total", 0.0)
     except InputError as exc:
