@@ -75,18 +75,10 @@ def _intrinsics(args, width: int, height: int, default=None):
 def _read_frame(color_path: Path, depth_path: Path, scale: float | None, invalid: int | None, resize: bool):
     """Read one frame; 16-bit PNG depth equal to ``invalid`` (65535 by default: Kinect/7-Scenes) is missing."""
     from ..io import read_color, read_depth
-    from ..io.depth import read_raw_uint16
 
     color = read_color(color_path)
     invalid = 65535 if invalid is None else invalid
-    if depth_path.suffix.lower() == ".png" and scale is not None:
-        raw = read_raw_uint16(depth_path)
-        if raw.dtype == np.uint8:
-            raise InputError(f"{depth_path}: 8-bit image; depth needs 16 bits (an 8-bit file is usually a "
-                             "visualisation)")
-        depth = (np.where(raw == invalid, 0, raw).astype(np.float64) / scale).astype(np.float32)
-    else:
-        depth = read_depth(depth_path, scale=scale)
+    depth = read_depth(depth_path, scale=scale, invalid_value=invalid)
     if color.shape[:2] != depth.shape:
         if not resize:
             raise InputError(f"{color_path.name} is {color.shape[1]}x{color.shape[0]} but {depth_path.name} is "

@@ -59,10 +59,8 @@ class Sequence:
 
     def depth(self, i: int) -> np.ndarray:
         """(H, W) float32 metres, 0 = missing (7-Scenes' 65535 'invalid' is mapped to 0)."""
-        d = read_depth(self.frames[i].depth_path, scale=self.depth_scale)
-        if self.layout == "7scenes":
-            d[d >= 65535 / self.depth_scale - 1e-6] = 0
-        return d
+        return read_depth(self.frames[i].depth_path, scale=self.depth_scale,
+                          invalid_value=65535 if self.layout == "7scenes" else None)
 
     def color(self, i: int) -> np.ndarray:
         """(H, W, 3) uint8 RGB."""

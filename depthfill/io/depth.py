@@ -121,7 +121,8 @@ def _read_nyu_pgm(path) -> np.ndarray:
     return np.frombuffer(raw, dtype="<u2", offset=offset).reshape(h, w)
 
 
-def read_depth(path, *, scale: float | None = None, encoding: str = "linear") -> np.ndarray:
+def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
+               invalid_value: int | None = None) -> np.ndarray:
     """Read a depth image as (H, W) float32 metres, 0 = missing.
 
     Args:
@@ -129,6 +130,7 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear") ->
         scale: stored units per metre for integer files (1000 = mm, 4000 = the paper, 5000 = TUM).
             Required for integer formats with the linear encoding: a guessed scale silently corrupts depth.
         encoding: "linear" (value / scale), "sun-rgbd" (bit-rotated mm) or "nyu-raw" (Kinect disparity).
+        invalid_value: a stored integer value that also means 'missing' (Kinect / 7-Scenes write 65535).
 
     Returns:
         (H, W) float32 depth in metres; missing, NaN, inf and negative values become 0.
@@ -173,6 +175,8 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear") ->
                          "4000 for the paper's files, 5000 for TUM)")
     if scale <= 0:
         raise InputError(f"depth scale must be positive, got {scale}")
+    if invalid_value is not None:
+        raw = np.where(raw == invalid_value, 0, raw)
     return (raw.astype(np.float64) / float(scale)).astype(np.float32)
 
 

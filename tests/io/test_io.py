@@ -142,3 +142,12 @@ def test_intrinsics_readers(tmp_path):
         parse_intrinsics("0,1,2,3")
     kit = read_intrinsics_txt(shared_data("7scenes-redkitchen") / "camera-intrinsics.txt")
     assert (kit.fx, kit.fy, kit.cx, kit.cy) == (585, 585, 320, 240)
+
+
+def test_invalid_value_is_missing(tmp_path):
+    from PIL import Image
+
+    Image.fromarray(np.array([[65535, 1500], [0, 2000]], np.uint16)).save(tmp_path / "k.png")
+    np.testing.assert_array_equal(read_depth(tmp_path / "k.png", scale=1000, invalid_value=65535),
+                                  np.array([[0, 1.5], [0, 2.0]], np.float32))
+    assert read_depth(tmp_path / "k.png", scale=1000)[0, 0] == np.float32(65.535)
