@@ -18,24 +18,20 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from depthfill.geometry import resize_with_intrinsics
-from depthfill.io import read_depth, read_normals_h5, read_occlusion_weight
 from depthfill.solve import assemble_system, available_backends, solve_spd
-from depthfill.types import Intrinsics
+from depthfill.samples import load_d2d_reference
 
-SAMPLE = Path(__file__).resolve().parents[1] / "depthfill" / "assets" / "samples" / "d2d-reference"
 SIZES = ((320, 256), (640, 480), (1280, 720))
 
 
 def inputs_at(size):
     """(raw depth, normals, occlusion weight, intrinsics) of the reference frame resampled to ``size``."""
-    raw = read_depth(SAMPLE / "input-depth.png", scale=4000)
-    normals = read_normals_h5(SAMPLE / "normals.h5")
-    weight = read_occlusion_weight(SAMPLE / "occlusion-weight.png")
-    K = Intrinsics(185.0, 185.0, 128.0, 71.0, 256, 144)
-    d, K2 = resize_with_intrinsics(raw, K, size, interpolation="nearest")
-    n, _ = resize_with_intrinsics(normals, K, size)
+    ref = load_d2d_reference()
+    K = ref["intrinsics"]
+    d, K2 = resize_with_intrinsics(ref["raw"], K, size, interpolation="nearest")
+    n, _ = resize_with_intrinsics(ref["normals"], K, size)
     n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
-    w, _ = resize_with_intrinsics(weight, K, size)
+    w, _ = resize_with_intrinsics(ref["weight"], K, size)
     return d, n, np.clip(w, 0, 1), K2
 
 

@@ -12,25 +12,21 @@ from pathlib import Path
 
 import numpy as np
 
-SAMPLES = Path(__file__).resolve().parents[1] / "assets" / "samples"
+from ..samples import SAMPLES
 
 
 def run_d2d_reference(out: Path) -> dict:
-    from ..io import read_depth, read_normals_h5, read_occlusion_weight, write_color, write_depth
+    from ..io import write_color, write_depth
+    from ..samples import load_d2d_reference, quantize_like_depth2depth
     from ..solve import solve_depth
-    from ..types import Intrinsics
     from ..viz import colorize_depth, colorize_error, colorize_normals, colour_bar, panel
 
-    src = SAMPLES / "d2d-reference"
-    raw = read_depth(src / "input-depth.png", scale=4000)
-    expected = read_depth(src / "expected-output-depth.png", scale=4000)
-    normals = read_normals_h5(src / "normals.h5")
-    weight = read_occlusion_weight(src / "occlusion-weight.png")
+    ref = load_d2d_reference()
+    raw, expected, normals, weight, K = (ref[k] for k in ("raw", "expected", "normals", "weight", "intrinsics"))
     H, W = raw.shape
-    K = Intrinsics(185.0, 185.0, 128.0, H - 1 - 72.0, W, H)
     depth, info = solve_depth(raw, normals, weight, K)
     _, info = solve_depth(raw, normals, weight, K)  # second call: the symbolic analysis is reused
-    q = np.floor(np.clip(depth.astype(np.float64) * 4000, 0, 65535)) / 4000
+    q = quantize_like_depth2depth(depth)
     err = np.abs(q - expected)
     write_depth(out / "d2d-reference.completed.png", q, scale=4000)
     vmin, vmax = float(expected.min()), float(expected.max())

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -70,6 +69,7 @@ def _d2d_derivatives(path: str, width: int, height: int) -> np.ndarray:
 
 def run(args) -> int:
     from ..io import read_depth, read_normals_h5, read_occlusion_weight, write_depth
+    from ..samples import quantize_like_depth2depth
     from ..solve import solve_depth
     from ..types import Intrinsics
 
@@ -108,8 +108,7 @@ def run(args) -> int:
                               derivative_weight=args.derivative_weight, depth_derivatives=dd,
                               backend=args.solver)
     # the original truncates depth * scale to an integer after clamping to [0, 65535]
-    q = np.floor(np.clip(depth.astype(np.float64) * args.png_depth_scale, 0, 65535))
-    write_depth(out_path, q / args.png_depth_scale, scale=args.png_depth_scale)
+    write_depth(out_path, quantize_like_depth2depth(depth, args.png_depth_scale), scale=args.png_depth_scale)
     if args.v:
         record = info.to_dict()
         record["wall_s"] = time.perf_counter() - t0

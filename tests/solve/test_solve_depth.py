@@ -4,7 +4,7 @@ import pytest
 
 from depthfill import InputError, Intrinsics, solve_depth
 from depthfill.geometry import pixel_rays
-from depthfill.io import read_depth, read_normals_h5, read_occlusion_weight
+from depthfill.io import read_depth
 from depthfill.solve import available_backends, solve_spd
 from tests.conftest import shared_data
 
@@ -114,18 +114,14 @@ def test_symbolic_analysis_is_reused_for_same_size():
 
 def test_matches_original_depth2depth_output():
     """The original binary's own output on a real frame (ClearGrasp's sample): the solver's oracle."""
-    ref = shared_data("depth2depth-reference")
-    raw = read_depth(ref / "input-depth.png", scale=4000)
-    expected = read_depth(ref / "expected-output-depth.png", scale=4000)
-    normals = read_normals_h5(ref / "normals.h5")
-    weight = read_occlusion_weight(ref / "occlusion-weight.png")
-    H, W = raw.shape
+    from depthfill.samples import load_d2d_reference, quantize_like_depth2depth
+
+    ref = load_d2d_reference(shared_data("depth2depth-reference"))
     # depth2depth reads rows bottom-up: its -cy 72 is OpenCV cy = H - 1 - 72.
-    K = Intrinsics(185.0, 185.0, 128.0, H - 1 - 72.0, W, H)
-    out, _ = solve_depth(raw, normals, weight, K)
+    assert ref["intrinsics"].cy == ref["raw"].shape[0] - 1 - 72
+    out, _ = solve_depth(ref["raw"], ref["normals"], ref["weight"], ref["intrinsics"])
     # the original writes floor(4000 * depth) into a uint16 PNG
-    out_q = np.floor(np.clip(out.astype(np.float64) * 4000, 0, 65535)) / 4000
-    err_mm = np.abs(out_q - expected) * 1000
+    err_mm = np.abs(quantize_like_depth2depth(out) - ref["expected"]) * 1000
     assert np.median(err_mm) <= 0.5
     assert np.percentile(err_mm, 99) <= 5.0
 
@@ -168,13 +164,12 @@ def test_solve_spd_returns_x_and_info():
 
 def test_schur_matches_direct_solve_on_real_frame():
     """The fast path (holes eliminated directly, CG on the observed pixels) equals a direct solve."""
-    ref = shared_data("depth2depth-reference")
-    raw = read_depth(ref / "input-depth.png", scale=4000)
-    normals = read_normals_h5(ref / "normals.h5")
-    weight = read_occlusion_weight(ref / "occlusion-weight.png")
-    K = Intrinsics(185.0, 185.0, 128.0, 71.0, 256, 144)
-    direct, _ = solve_depth(raw, normals, weight, K, backend="superlu")
-    fast, info = solve_depth(raw, normals, weight, K, backend="schur")
+    from depthfill.samples import load_d2d_reference
+
+    ref = load_d2d_reference(shared_data("depth2depth-reference"))
+    args = (ref["raw"], ref["normals"], ref["weight"], ref["intrinsics"])
+    direct, _ = solve_depth(*args, backend="superlu")
+    fast, info = solve_depth(*args, backend="schur")
     assert np.abs(fast - direct).max() < 1e-6  # metres
     assert 0 < info.iterations < 30 and info.backend == "schur"
 
