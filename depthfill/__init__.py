@@ -1,14 +1,16 @@
 """depthfill: complete the missing pixels of RGB-D depth (Zhang & Funkhouser, CVPR 2018).
 
-Stable API: complete / Completion (the whole pipeline), solve_depth (the global optimisation), Intrinsics,
+Stable API: complete / Completion (the whole pipeline), solve_depth (the global optimisation), register_depth /
+load_rig / Rig (depth into the color camera of an unregistered sensor), Intrinsics,
 SolverInfo, InputError, SolverError; sub-packages io, geometry, solve, baselines, eval, model, data.
 Importing depthfill does not import torch; the network is loaded on first use.
 """
 from .errors import InputError, SolverError
 from .pipeline import Completion, complete
+from .geometry.register import Rig, load_rig, register_depth
 from .solve import solve_depth
 from .types import Intrinsics, SolverInfo, as_intrinsics
 
 __version__ = "0.1.0"
-__all__ = ["complete", "Completion", "solve_depth", "Intrinsics", "SolverInfo", "as_intrinsics", "InputError",
+__all__ = ["complete", "Completion", "solve_depth", "register_depth", "load_rig", "Rig", "Intrinsics", "SolverInfo", "as_intrinsics", "InputError",
            "SolverError", "__version__"]

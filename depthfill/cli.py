@@ -13,7 +13,7 @@ from . import __version__
 from .errors import InputError, SolverError
 
 #: Subcommand modules, in help order. A module that is not installed yet is skipped.
-COMMANDS = ("complete", "depth2depth", "demo", "make_dataset", "train", "benchmark")
+COMMANDS = ("complete", "depth2depth", "demo", "make_dataset", "calibrate_rig", "train", "benchmark")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -185,7 +185,8 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
     """Complete the missing pixels of one RGB-D frame.
 
     Args:
-        color: (H, W, 3) uint8 RGB, registered to the depth.
+        color: (H, W, 3) uint8 RGB, registered to the depth (for an unregistered sensor, register the depth
+            into the color camera first: :func:`depthfill.register_depth`, and pass the rig's color intrinsics).
         raw_depth: (H, W) float metres, 0 = missing (any sparsity: a few hundred LiDAR-like points work).
         intrinsics: Intrinsics or (fx, fy, cx, cy) of the (H, W) images, pixels.
         method: "ours" (network + solve) or a baseline name of depthfill.baselines.BASELINES.
@@ -196,7 +197,8 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         preserve_observed: copy observed depths to the output exactly (the solve moves them slightly).
         max_range: metres; raw depth beyond it is treated as missing and the output is clamped to it.
         anchor_depth: metres; with no observed pixel, pin the centre pixel to this depth (the paper's
-            depth-estimation setting uses 3 m). Without it an image with no observed depth is an error.
+            depth-estimation setting uses 3 m). Without it an image with no observed depth is an error. The
+            range bound (``bound_margin``) is off in this mode.
         bound_margin: the solved depth is clamped to [min_obs * (1 - m), max_obs * (1 + m)] of the observed
             range (m = bound_margin); None disables the bound.
         data_weight, smoothness_weight, tangent_weight: the solve's lambda_D, lambda_S, lambda_N.
@@ -231,6 +233,7 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
             raise InputError(f"anchor_depth must be > 0, got {anchor_depth}")
         raw = raw.copy()
         raw[H // 2, W // 2] = anchor_depth
+        bound_margin = None  # one anchor pixel says nothing about the scene's depth range
     timings: dict[str, float] = {}
     if method not in METHODS_NETWORK:
         from .baselines import get_baseline

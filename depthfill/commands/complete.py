@@ -51,10 +51,14 @@ def _intrinsics(args, width: int, height: int, default=None):
     from ..geometry import scale_intrinsics
     from ..io import camera_preset, parse_intrinsics, read_intrinsics_json
 
-    given = [a for a in (args.intrinsics, args.intrinsics_json, args.camera) if a]
+    given = [a for a in (args.intrinsics, args.intrinsics_json, args.camera, getattr(args, "rig", None)) if a]
     if len(given) > 1:
-        raise InputError("give only one of --intrinsics, --intrinsics-json, --camera")
-    if args.intrinsics:
+        raise InputError("give only one of --intrinsics, --intrinsics-json, --camera, --rig")
+    if getattr(args, "rig", None):
+        from ..geometry.register import load_rig
+
+        K = load_rig(args.rig).color  # the depth is registered into the color camera
+    elif args.intrinsics:
         K = parse_intrinsics(args.intrinsics, width=width, height=height)
     elif args.intrinsics_json:
         K = read_intrinsics_json(args.intrinsics_json)
@@ -72,13 +76,27 @@ def _intrinsics(args, width: int, height: int, default=None):
     return K.with_size(width, height)
 
 
-def _read_frame(color_path: Path, depth_path: Path, scale: float | None, invalid: int | None, resize: bool):
-    """Read one frame; 16-bit PNG depth equal to ``invalid`` (65535 by default: Kinect/7-Scenes) is missing."""
+def _read_frame(color_path: Path, depth_path: Path, scale: float | None, invalid: int | None, resize: bool,
+                rig=None):
+    """Read one frame; 16-bit PNG depth equal to ``invalid`` (65535 by default: Kinect/7-Scenes) is missing.
+    With ``rig`` (a preset name or JSON path) the depth is registered into the color camera first."""
     from ..io import read_color, read_depth
 
     color = read_color(color_path)
     invalid = 65535 if invalid is None else invalid
     depth = read_depth(depth_path, scale=scale, invalid_value=invalid)
+    if rig is not None:
+        from ..geometry.register import load_rig, register_depth
+
+        rig = load_rig(rig)
+        if (depth.shape[1], depth.shape[0]) != (rig.depth.width, rig.depth.height):
+            raise InputError(f"{depth_path.name} is {depth.shape[1]}x{depth.shape[0]} but the rig's depth camera "
+                             f"is {rig.depth.width}x{rig.depth.height}")
+        h, w = color.shape[:2]
+        if abs(w / h - rig.color.width / rig.color.height) > 0.02:
+            raise InputError(f"{color_path.name} is {w}x{h}, another aspect ratio than the rig's color camera "
+                             f"({rig.color.width}x{rig.color.height})")
+        depth = register_depth(depth, rig, size=(w, h))
     if color.shape[:2] != depth.shape:
         if not resize:
             raise InputError(f"{color_path.name} is {color.shape[1]}x{color.shape[0]} but {depth_path.name} is "
@@ -199,7 +217,7 @@ def run_single(args) -> int:
     outputs = _single_outputs(args)
     _check_no_overwrite(outputs, [color_path, depth_path])
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
-    color, raw = _read_frame(color_path, depth_path, scale, None, args.resize)
+    color, raw = _read_frame(color_path, depth_path, scale, None, args.resize, args.rig)
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
     predictor = load_predictor(args.model) if args.method == "ours" else None
     result = complete(color, raw, K, predictor=predictor, **_options(args))
@@ -229,9 +247,9 @@ def _init_worker(model, threads):
 def _do_frame(job):
     from ..pipeline import complete
 
-    name, color_path, depth_path, scale, invalid, K, options, outputs, resize, out_scale = job
+    name, color_path, depth_path, scale, invalid, K, options, outputs, resize, out_scale, rig = job
     try:
-        color, raw = _read_frame(color_path, depth_path, scale, invalid, resize)
+        color, raw = _read_frame(color_path, depth_path, scale, invalid, resize, rig)
         if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
             raise InputError(f"{depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame (and "
                              f"its intrinsics) is {K.width}x{K.height}: complete differently sized frames separately")
@@ -254,8 +272,11 @@ def run_folder(args) -> int:
     frames = list(layout.frames)[: args.limit or None]
     first_color, first_raw = _read_frame(frames[0].color, frames[0].depth,
                                          _depth_scale(args.depth_scale, frames[0].depth, layout.depth_scale),
-                                         layout.invalid_value, args.resize)
+                                         layout.invalid_value, args.resize, args.rig)
     K = _intrinsics(args, first_raw.shape[1], first_raw.shape[0], layout.intrinsics)
+    if layout.layout == "7scenes" and not args.rig:
+        print("[complete] note: 7-Scenes color and depth images are not registered (up to ~30 px apart at the "
+              "border); pass --rig 7scenes to register the depth into the color camera", file=sys.stderr)
     options = _options(args)
     jobs, skipped = [], 0
     for fr in frames:
@@ -265,7 +286,7 @@ def run_folder(args) -> int:
             continue
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
         jobs.append((fr.name, fr.color, fr.depth, scale, layout.invalid_value, K, options, outputs, args.resize,
-                     args.out_scale or scale))
+                     args.out_scale or scale, args.rig))
     out_dir.mkdir(parents=True, exist_ok=True)
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
@@ -322,6 +343,9 @@ def register(sub) -> None:
     src.add_argument("--intrinsics", help="fx,fy,cx,cy in pixels of the depth image")
     src.add_argument("--intrinsics-json", help="Open3D PinholeCameraIntrinsic JSON")
     src.add_argument("--camera", choices=sorted(CAMERA_PRESETS), help="a sensor's factory intrinsics")
+    src.add_argument("--rig", help="for sensors whose color and depth are not registered: a bundled rig (7scenes) or "
+                                   "a rig JSON from `depthfill calibrate-rig`; the depth is registered into the "
+                                   "color camera and everything is output in the color camera's frame")
     src.add_argument("--resize", action="store_true", help="resample color to the depth's size when they differ")
     out = p.add_argument_group("output")
     out.add_argument("-o", "--output", help="completed depth (one frame); same format/scale as the input")

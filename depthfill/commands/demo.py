@@ -44,11 +44,14 @@ def run_d2d_reference(out: Path) -> dict:
     return record
 
 
-FRAMES = (("7scenes", "color.jpg", "depth.png", 1000.0, "kinect-v1"),
-          ("tum", "color.png", "depth.png", 5000.0, "tum"))
+#: (folder, color file, depth file, depth units per metre, camera preset, rig). 7-Scenes color and depth are not
+#: registered: its depth is registered into the color camera with the bundled rig first.
+FRAMES = (("7scenes", "color.jpg", "depth.png", 1000.0, None, "7scenes"),
+          ("tum", "color.png", "depth.png", 5000.0, "tum", None))
 
 
 def run_frames(out: Path, *, method: str | None = None) -> list[dict]:
+    from ..geometry.register import load_rig
     from ..io import camera_preset
     from ..model.predictor import DEFAULT_CHECKPOINT
     from ..pipeline import complete
@@ -59,10 +62,10 @@ def run_frames(out: Path, *, method: str | None = None) -> list[dict]:
         if method == "smooth":
             print(f"[demo] no trained model at {DEFAULT_CHECKPOINT}: using the Smooth baseline instead")
     records = []
-    for name, color_file, depth_file, scale, camera in FRAMES:
+    for name, color_file, depth_file, scale, camera, rig in FRAMES:
         src = SAMPLES / name
-        color, raw = _read_frame(src / color_file, src / depth_file, scale, 65535, False)
-        K = camera_preset(camera)
+        color, raw = _read_frame(src / color_file, src / depth_file, scale, 65535, False, rig)
+        K = load_rig(rig).color if rig else camera_preset(camera)
         result = complete(color, raw, K, method=method)
         result = complete(color, raw, K, method=method)  # timed again, warm (model loaded, caches filled)
         paths = frame_outputs(out / name, ("panel", "ply", "json"))

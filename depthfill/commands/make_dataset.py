@@ -30,7 +30,7 @@ def _run_fuse(args) -> int:
     val = parse_frame_ranges(args.val_frames, len(seq)) if args.val_frames else []
     stats = build_fused_dataset(seq, args.out_dir, size=size, voxel_size=args.voxel, depth_max=args.depth_max,
                                 frames=frames, val_frames=val, min_frames=args.min_frames, progress=not args.quiet,
-                                save_mesh=not args.no_mesh)
+                                save_mesh=not args.no_mesh, rig=args.rig)
     print(json.dumps(stats, indent=1))
     return 0
 
@@ -72,6 +72,9 @@ def register(subparsers) -> None:
     f.add_argument("--min-frames", type=int, default=2,
                    help="keep surface seen in at least this many frames (default 2)")
     f.add_argument("--no-mesh", action="store_true", help="do not write mesh.ply")
+    f.add_argument("--rig", default=None,
+                   help="color/depth rig for unregistered sequences: a bundled name (7scenes) or a rig JSON from "
+                        "`depthfill calibrate-rig`; outputs are then rendered in the color camera's frame")
     f.add_argument("--quiet", action="store_true", help="no progress bars")
     f.set_defaults(func=_run_fuse)
 

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry import resize_with_intrinsics, scale_intrinsics
+from ..geometry.register import register_depth
 from .format import intrinsics_to_dict, make_mask, write_manifest, write_sample
 from .sequences import Sequence
 
@@ -42,7 +43,7 @@ def parse_frame_ranges(text: str | None, n: int) -> list[int]:
 def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = (320, 240), voxel_size: float = 0.01,
                         depth_max: float = 4.0, frames: list[int] | None = None, val_frames: list[int] | None = None,
                         fuse_frames: list[int] | None = None, min_frames: int = 2, progress: bool = True,
-                        save_mesh: bool = True) -> dict:
+                        save_mesh: bool = True, rig=None) -> dict:
     """Fuse a sequence and write the rendered dataset.
 
     Args:
@@ -56,6 +57,11 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
         fuse_frames: indices fused into the mesh (default: ``frames``).
         min_frames: keep only surface seen in at least this many frames (2 drops single-frame outliers).
         save_mesh: also write ``mesh.ply``.
+        rig: a :class:`depthfill.geometry.register.Rig` (or preset name / JSON path) for sequences whose color
+            and depth images are not registered (7-Scenes: ``"7scenes"``). Fusion uses the depth camera; the
+            views are then rendered from the *color* camera (its intrinsics and pose), and the raw depth is
+            registered into the color camera (:func:`register_depth`), so that every output image is
+            pixel-aligned with the color image. Default: the sequence is taken as registered.
 
     Returns:
         the stats dict also stored in the manifest: fill fraction of raw-missing pixels, median |D* - raw|
@@ -76,7 +82,14 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     if not (K0.width and K0.height):
         d0 = sequence.depth(0)
         K0 = K0.with_size(d0.shape[1], d0.shape[0])
-    K = scale_intrinsics(K0, W, H)
+    if rig is not None:
+        from ..geometry.register import load_rig
+
+        rig = load_rig(rig)
+        if (rig.depth.width, rig.depth.height) != (K0.width, K0.height) or not np.allclose(
+                rig.depth.K, K0.K, atol=1e-6):
+            raise InputError(f"rig {rig.name!r}: its depth camera {rig.depth} is not the sequence's {K0}")
+    K = scale_intrinsics(rig.color if rig is not None else K0, W, H)
     tq = _tqdm(progress)
 
     t0 = time.perf_counter()
@@ -99,9 +112,18 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     for i in tq(frames, desc="render", unit="view"):
         fr = sequence.frames[i]
         raw_full = sequence.depth(i)
-        raw, _ = resize_with_intrinsics(raw_full, K0, (W, H), interpolation="nearest")
-        color, _ = resize_with_intrinsics(sequence.color(i), K0, (W, H), interpolation="area")
-        view = caster.render(K, fr.pose)
+        pose = fr.pose
+        if rig is not None:
+            raw_full = register_depth(raw_full, rig)
+            pose = rig.color_pose(fr.pose)
+            Kc = rig.color
+        else:
+            Kc = K0
+        raw, _ = resize_with_intrinsics(raw_full, Kc, (W, H), interpolation="nearest")
+        color_full = sequence.color(i)
+        Kc.check_image(color_full.shape, name=f"color of frame {i}")
+        color, _ = resize_with_intrinsics(color_full, Kc, (W, H), interpolation="area")
+        view = caster.render(K, pose)
         depth, normals = view.depth, view.normals
         labels = boundary_labels(depth, normals, K)
         missing = raw == 0
@@ -113,7 +135,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
         name = fr.name
         write_sample(out, name, color=color, raw=raw, depth=depth, normals=normals, boundary=labels)
         samples.append({"name": name, "split": "val" if i in val else "train", "frame": i,
-                        "source_depth": str(fr.depth_path), "pose": np.round(fr.pose, 9).tolist(),
+                        "source_depth": str(fr.depth_path), "pose": np.round(pose, 9).tolist(),
                         "hole_fraction": round(hole_frac[-1], 5),
                         "unobserved_fraction": round(float((make_mask(raw, depth) == 2).mean()), 5)})
     t_render = time.perf_counter() - t1
@@ -131,7 +153,8 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     }
     write_manifest(out, kind="fuse", intrinsics=K, samples=samples, seeds={},
                    source={"sequence": str(sequence.root), "layout": sequence.layout,
-                           "native_intrinsics": intrinsics_to_dict(K0), "depth_scale": sequence.depth_scale},
+                           "native_intrinsics": intrinsics_to_dict(K0), "depth_scale": sequence.depth_scale,
+                           "rig": rig.to_dict() if rig is not None else None},
                    stats=stats, extra={"voxel_size": voxel_size, "depth_max": depth_max, "size": [W, H],
                                        "trunc_voxels": fusion.trunc_voxels, "min_frames": min_frames})
     (out / "stats.json").write_text(json.dumps(stats, indent=1))

@@ -138,3 +138,40 @@ def test_folder_mode_7scenes_layout_on_real_frames(tmp_path):
                  "--output-size", "160x120", "--workers", "1"]) == 0
     out = read_depth(tmp_path / "o" / "frame-000000.depth.png", scale=1000)
     assert out.shape == (120, 160) and np.all(out > 0)
+
+
+def test_single_frame_with_a_rig_is_completed_in_the_color_camera(tmp_path):
+    """An unregistered pair: 64x48 depth camera, a color camera with another focal length and a 5 cm baseline.
+    A wall at 2 m comes out at 2 m over the whole color image (outside the depth camera's view as well)."""
+    from depthfill.geometry.register import Rig, write_rig_json
+    from depthfill.types import Intrinsics
+
+    T = np.eye(4)
+    T[0, 3] = -0.05
+    write_rig_json(tmp_path / "rig.json", Rig(Intrinsics(60.0, 60.0, 31.5, 23.5, 64, 48),
+                                              Intrinsics(50.0, 50.0, 31.5, 23.5, 64, 48), T, "t"))
+    write_depth(tmp_path / "d.png", np.full((48, 64), 2.0, np.float32), scale=1000)
+    write_color(tmp_path / "c.png", np.full((48, 64, 3), 128, np.uint8))
+    assert main(["complete", "--color", str(tmp_path / "c.png"), "--depth", str(tmp_path / "d.png"),
+                 "--rig", str(tmp_path / "rig.json"), "-o", str(tmp_path / "o.png"), "--method", "smooth",
+                 "--json", str(tmp_path / "r.json")]) == 0
+    out = read_depth(tmp_path / "o.png", scale=1000)
+    assert out.shape == (48, 64) and np.abs(out - 2.0).max() < 0.005
+    rec = json.loads((tmp_path / "r.json").read_text())
+    assert rec["hole_fraction"] > 0.1  # the color camera's wider view has no raw depth at its border
+    # a rig and intrinsics together are ambiguous
+    assert main(["complete", "--color", str(tmp_path / "c.png"), "--depth", str(tmp_path / "d.png"),
+                 "--rig", str(tmp_path / "rig.json"), "--camera", "tum", "-o", str(tmp_path / "o2.png"),
+                 "--method", "smooth"]) == 2
+    assert not (tmp_path / "o2.png").exists()
+
+
+def test_calibrate_rig_on_real_7scenes_frames(tmp_path):
+    from depthfill.geometry.register import read_rig_json
+    from tests.conftest import shared_data
+
+    src = shared_data("7scenes-redkitchen")
+    assert main(["calibrate-rig", str(src), "-o", str(tmp_path / "rig.json"), "--frames", "0:600:60",
+                 "--quiet"]) == 0
+    rig = read_rig_json(tmp_path / "rig.json")
+    assert 515 < rig.color.fx < 535 and 0.02 < -rig.color_from_depth[0, 3] < 0.03

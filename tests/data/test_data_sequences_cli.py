@@ -145,3 +145,40 @@ def test_make_dataset_synth_is_deterministic(tmp_path):
     (tmp_path / "b" / "manifest.json").unlink()
     assert main(["make-dataset", "synth", str(tmp_path / "b"), "--workers", "1", "--resume", *args]) == 0
     assert _digest(tmp_path / "a") == _digest(tmp_path / "b")
+
+
+def test_make_dataset_fuse_with_a_rig_renders_in_the_color_camera(tmp_path):
+    """An unregistered sensor: outputs are in the color camera (its intrinsics and pose), and the raw depth
+    registered into it agrees with the rendering there."""
+    from depthfill.data.dataset import DepthCompletionDataset
+    from depthfill.geometry.register import Rig, write_rig_json
+    from depthfill.render.raycast import MeshRaycaster, look_at
+    from depthfill.render.scene import box_mesh
+    from depthfill.types import Intrinsics
+
+    seq = tmp_path / "seq"
+    _fake_7scenes(seq)
+    T = np.eye(4)
+    T[0, 3] = -0.05
+    Kd = Intrinsics(96.0, 96.0, 63.5, 47.5, 128, 96)
+    Kc = Intrinsics(86.0, 87.0, 64.0, 47.0, 128, 96)
+    write_rig_json(tmp_path / "rig.json", Rig(Kd, Kc, T, "test"))
+    out = tmp_path / "out"
+    assert main(["make-dataset", "fuse", str(seq), str(out), "--size", "128x96", "--voxel", "0.02",
+                 "--min-frames", "1", "--quiet", "--rig", str(tmp_path / "rig.json")]) == 0
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["intrinsics"]["fx"] == pytest.approx(86.0) and m["source"]["rig"]["name"] == "test"
+    item = DepthCompletionDataset(out, "train", as_tensors=False)[1]
+    # the exact scene seen from the color camera of frame 1
+    Vr, Fr, _ = box_mesh((3.0, 3.0, 2.5), center=(0, 0, 1.25), inward=True)
+    Vb, Fb, _ = box_mesh((0.6, 0.8, 1.0), center=(0.2, 0.1, 0.5))
+    caster = MeshRaycaster(np.vstack([Vr, Vb]), np.vstack([Fr, Fb + len(Vr)]))
+    pose_c = look_at([1.3, 0.9, 1.5], [0.2, 0.1, 0.5]) @ np.linalg.inv(T)
+    exact = caster.render(Kc, pose_c).depth
+    dstar, raw = item["depth"][..., 0] if item["depth"].ndim == 3 else item["depth"], item["depth_raw"]
+    raw = raw[..., 0] if raw.ndim == 3 else raw
+    both = (dstar > 0) & (exact > 0)
+    assert np.median(np.abs(dstar[both] - exact[both])) < 0.01
+    obs = (raw > 0) & (exact > 0)
+    assert obs.mean() > 0.5 and np.median(np.abs(raw[obs] - exact[obs])) < 0.005
+    assert np.any(raw == 0)  # the color camera sees more than the depth camera: a border without raw depth

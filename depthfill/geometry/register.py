@@ -1,0 +1,303 @@
+"""Depth-to-color registration: a two-camera rig, warping depth into the color camera, and estimating the rig.
+
+Many RGB-D recordings store the depth camera's image and the color camera's image as they came off the
+sensor: two cameras with different intrinsics, a few centimetres apart. 7-Scenes is one (Kinect v1: depth
+fx = 585, color fx ≈ 525, baseline ≈ 2.5 cm): pixel (u, v) of the depth image is *not* pixel (u, v) of the
+color image; near the image border the two disagree by up to ~30 px at 640x480. A network that reads color
+must then be trained and evaluated in the color camera's frame, with the depth registered into it.
+
+Conventions: OpenCV camera frames (x right, y down, z forward), metres, depth is z-depth (H, W) float32
+with 0 = missing. ``color_from_depth`` is the (4, 4) rigid transform taking a point in the depth camera's
+frame to the color camera's frame.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .._checks import as_depth
+from ..errors import InputError
+from ..types import Intrinsics, as_intrinsics
+from .camera import backproject, scale_intrinsics
+
+
+def _rigid(T, *, name: str = "color_from_depth") -> np.ndarray:
+    T = np.asarray(T, dtype=np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise InputError(f"{name} must be a finite 4x4 matrix, got shape {T.shape}")
+    R = T[:3, :3]
+    if not np.allclose(R @ R.T, np.eye(3), atol=1e-5) or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
+        raise InputError(f"{name} is not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)")
+    return T
+
+
+def rotation_z(angle: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle`` radians about the optical (z) axis."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@dataclasses.dataclass(frozen=True)
+class Rig:
+    """A depth camera and a color camera rigidly mounted together.
+
+    Attributes:
+        depth: intrinsics of the depth camera, with its image size stated.
+        color: intrinsics of the color camera, with its image size stated.
+        color_from_depth: (4, 4) float64 rigid transform, depth-camera frame -> color-camera frame, metres.
+        name: a label for records (e.g. "7scenes").
+    """
+
+    depth: Intrinsics
+    color: Intrinsics
+    color_from_depth: np.ndarray
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        for side in ("depth", "color"):
+            K = as_intrinsics(getattr(self, side), name=f"rig {side} intrinsics")
+            if not (K.width and K.height):
+                raise InputError(f"rig {side} intrinsics must state the image size")
+            object.__setattr__(self, side, K)
+        object.__setattr__(self, "color_from_depth", _rigid(self.color_from_depth))
+
+    @property
+    def is_identity(self) -> bool:
+        """True when depth pixel (u, v) already is color pixel (u, v) (a registered sensor)."""
+        return self.depth == self.color and np.allclose(self.color_from_depth, np.eye(4))
+
+    def color_pose(self, depth_cam_to_world: np.ndarray) -> np.ndarray:
+        """The color camera's camera-to-world pose, given the depth camera's (both (4, 4), metres)."""
+        return np.asarray(depth_cam_to_world, np.float64) @ np.linalg.inv(self.color_from_depth)
+
+    def to_dict(self) -> dict:
+        def k(K: Intrinsics) -> dict:
+            return {"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy, "width": K.width, "height": K.height}
+        return {"name": self.name, "depth": k(self.depth), "color": k(self.color),
+                "color_from_depth": np.round(self.color_from_depth, 9).tolist()}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Rig":
+        try:
+            return cls(Intrinsics(**data["depth"]), Intrinsics(**data["color"]),
+                       np.asarray(data["color_from_depth"], np.float64), str(data.get("name", "")))
+        except (KeyError, TypeError) as exc:
+            raise InputError(f"not a rig record (needs depth, color, color_from_depth): {exc}") from None
+
+
+def identity_rig(intrinsics) -> Rig:
+    """The rig of a registered sensor: the same camera for depth and color."""
+    K = as_intrinsics(intrinsics)
+    return Rig(K, K, np.eye(4), "registered")
+
+
+def read_rig_json(path) -> Rig:
+    """Read a rig written by :func:`write_rig_json` (or ``depthfill calibrate-rig``)."""
+    path = Path(path)
+    try:
+        return Rig.from_dict(json.loads(path.read_text()))
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not a JSON rig file ({exc})") from None
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+
+
+def write_rig_json(path, rig: Rig, *, extra: dict | None = None) -> None:
+    data = rig.to_dict()
+    if extra:
+        data.update(extra)
+    Path(path).write_text(json.dumps(data, indent=1))
+
+
+def _color_intrinsics_for(rig: Rig, size) -> Intrinsics:
+    if size is None:
+        return rig.color
+    w, h = int(size[0]), int(size[1])
+    return rig.color if (w, h) == (rig.color.width, rig.color.height) else scale_intrinsics(rig.color, w, h)
+
+
+def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None) -> np.ndarray:
+    """Warp a depth image of the rig's depth camera into its color camera (forward warp with a z-buffer).
+
+    Each observed depth pixel is back-projected, moved into the color camera and splatted to the nearest
+    color pixel; where several land on one pixel the nearest surface wins. Color pixels that no depth pixel
+    reaches (outside the depth camera's view, behind foreground edges: parallax shadows, or between
+    samples) stay missing: nothing is invented.
+
+    Args:
+        depth: (H_d, W_d) float32 metres, 0 = missing, at the rig's depth image size.
+        rig: the :class:`Rig`.
+        size: (width, height) of the output grid; default the rig's color image size. The color
+            intrinsics are rescaled with :func:`scale_intrinsics`.
+
+    Returns:
+        (H_c, W_c) float32 z-depth in the color camera's frame, metres, 0 = missing.
+    """
+    d = as_depth(depth)
+    rig.depth.check_image(d.shape, name="depth")
+    Kc = _color_intrinsics_for(rig, size)
+    W, H = Kc.width, Kc.height
+    if rig.is_identity and (W, H) == (d.shape[1], d.shape[0]):
+        return d.copy()
+    v, u = np.nonzero(d > 0)
+    pts = backproject(d, rig.depth)[v, u].astype(np.float64)
+    T = rig.color_from_depth
+    pc = pts @ T[:3, :3].T + T[:3, 3]
+    z = pc[:, 2]
+    front = z > 1e-6
+    pc, z = pc[front], z[front]
+    uc = np.rint(Kc.fx * pc[:, 0] / z + Kc.cx).astype(np.int64)
+    vc = np.rint(Kc.fy * pc[:, 1] / z + Kc.cy).astype(np.int64)
+    inside = (uc >= 0) & (uc < W) & (vc >= 0) & (vc < H)
+    idx, z = vc[inside] * W + uc[inside], z[inside]
+    out = np.full(H * W, np.inf)
+    np.minimum.at(out, idx, z)
+    out[~np.isfinite(out)] = 0.0
+    return out.reshape(H, W).astype(np.float32)
+
+
+# ------------------------------------------------------------------------------------------ estimation
+_PARAMS = ("fx", "fy", "cx", "cy", "tx", "ty", "rz")
+
+
+def _depth_edges(d: np.ndarray, *, rel_jump: float = 0.05):
+    """Pixels on the near side of depth discontinuities: (u, v, z) float arrays."""
+    us, vs, zs = [], [], []
+    for axis in (1, 0):
+        a = d[:, :-1] if axis == 1 else d[:-1]
+        b = d[:, 1:] if axis == 1 else d[1:]
+        m = (a > 0) & (b > 0) & (np.abs(a - b) > rel_jump * np.minimum(a, b))
+        v, u = np.nonzero(m)
+        near_second = b[v, u] < a[v, u]
+        if axis == 1:
+            u = u + near_second
+        else:
+            v = v + near_second
+        us.append(u)
+        vs.append(v)
+        zs.append(np.minimum(a[m], b[m]))
+    return (np.concatenate(us).astype(np.float64), np.concatenate(vs).astype(np.float64),
+            np.concatenate(zs).astype(np.float64))
+
+
+def _edge_strength(color: np.ndarray) -> np.ndarray:
+    import cv2
+
+    g = np.asarray(color)
+    if g.ndim == 3:
+        g = cv2.cvtColor(np.ascontiguousarray(g[..., :3]), cv2.COLOR_RGB2GRAY)
+    g = cv2.GaussianBlur(g.astype(np.float32), (0, 0), 1.0)
+    mag = np.hypot(cv2.Sobel(g, cv2.CV_32F, 1, 0), cv2.Sobel(g, cv2.CV_32F, 0, 1))
+    return mag / max(float(mag.mean()), 1e-6)
+
+
+def _rig_from_params(p, depth_K: Intrinsics, color_size, name: str) -> Rig:
+    fx, fy, cx, cy, tx, ty, rz = (float(x) for x in p)
+    T = np.eye(4)
+    T[:3, :3] = rotation_z(rz)
+    T[:3, 3] = (tx, ty, 0.0)
+    return Rig(depth_K, Intrinsics(fx, fy, cx, cy, int(color_size[0]), int(color_size[1])), T, name)
+
+
+def edge_alignment_score(rig: Rig, frames) -> float:
+    """Mean color-gradient strength (relative to each image's mean) at the color pixels where the depth
+    discontinuities of ``frames`` land through ``rig``; higher is better aligned. ``frames``: iterable of
+    (color (H_c, W_c[, 3]) uint8, depth (H_d, W_d) float32 metres)."""
+    return -_objective_from(list(_prepare(frames)), rig)
+
+
+def _prepare(frames):
+    for color, depth in frames:
+        u, v, z = _depth_edges(as_depth(depth))
+        yield _edge_strength(color), u, v, z
+
+
+def _objective_from(prepared, rig: Rig) -> float:
+    from scipy.ndimage import map_coordinates
+
+    Kd, Kc, T = rig.depth, rig.color, rig.color_from_depth
+    total, count = 0.0, 0
+    for g, u, v, z in prepared:
+        p = np.stack([(u - Kd.cx) / Kd.fx * z, (v - Kd.cy) / Kd.fy * z, z], 1) @ T[:3, :3].T + T[:3, 3]
+        uc = Kc.fx * p[:, 0] / p[:, 2] + Kc.cx
+        vc = Kc.fy * p[:, 1] / p[:, 2] + Kc.cy
+        val = map_coordinates(g, [vc, uc], order=1, mode="constant", cval=np.nan)
+        ok = np.isfinite(val)
+        total += float(val[ok].sum())
+        count += int(ok.sum())
+    return -total / max(count, 1)
+
+
+def estimate_rig(frames, depth_intrinsics, *, color_size: tuple[int, int], initial: Rig | None = None,
+                 name: str = "estimated") -> tuple[Rig, dict]:
+    """Estimate the color camera of a depth/color pair from the data: its intrinsics (fx, fy, cx, cy), an
+    x/y baseline and a roll about the optical axis, by maximising the alignment of depth discontinuities
+    with color edges (every occluding contour is a color edge; the reverse need not hold).
+
+    Args:
+        frames: iterable of (color (H_c, W_c, 3) uint8, depth (H_d, W_d) float32 metres, 0 = missing); a
+            few tens of frames from different viewpoints.
+        depth_intrinsics: the depth camera's intrinsics (with its image size).
+        color_size: (width, height) of the color images, pixels.
+        initial: starting rig; default the depth intrinsics rescaled to the color size, no baseline.
+        name: stored in the returned rig.
+
+    Returns:
+        (rig, info) with info = {"score_initial", "score", "score_identity", "iterations"} (the edge
+        alignment score of :func:`edge_alignment_score`, higher is better).
+    """
+    from scipy.optimize import minimize
+
+    Kd = as_intrinsics(depth_intrinsics)
+    if not (Kd.width and Kd.height):
+        raise InputError("estimate_rig needs depth intrinsics with the image size stated")
+    prepared = list(_prepare(frames))
+    if not prepared:
+        raise InputError("estimate_rig needs at least one (color, depth) frame")
+    W, H = int(color_size[0]), int(color_size[1])
+    base = initial if initial is not None else Rig(Kd, scale_intrinsics(Kd, W, H), np.eye(4), name)
+    T0 = base.color_from_depth
+    p0 = np.array([base.color.fx, base.color.fy, base.color.cx, base.color.cy, T0[0, 3], T0[1, 3],
+                   np.arctan2(T0[1, 0], T0[0, 0])])
+    # Powell on scaled parameters: 1 unit = 1 px (intrinsics), 1 cm (baseline), 0.01 rad (roll).
+    scale = np.array([1.0, 1.0, 1.0, 1.0, 0.01, 0.01, 0.01])
+
+    def f(q):
+        return _objective_from(prepared, _rig_from_params(p0 + q * scale, Kd, (W, H), name))
+
+    res = minimize(f, np.zeros(7), method="Powell", options={"xtol": 1e-2, "ftol": 1e-5, "maxiter": 4000})
+    rig = _rig_from_params(p0 + res.x * scale, Kd, (W, H), name)
+    ident = Rig(Kd, scale_intrinsics(Kd, W, H), np.eye(4))
+    info = {"score_initial": -f(np.zeros(7)), "score": -float(res.fun),
+            "score_identity": -_objective_from(prepared, ident), "iterations": int(res.nit),
+            "frames": len(prepared)}
+    return rig, info
+
+
+# ---------------------------------------------------------------------------------------------- presets
+def _preset_dir() -> Path:
+    return Path(__file__).resolve().parent.parent / "assets" / "rigs"
+
+
+def rig_presets() -> tuple[str, ...]:
+    """Names of the bundled rigs (depthfill/assets/rigs/NAME.json)."""
+    return tuple(sorted(p.stem for p in _preset_dir().glob("*.json")))
+
+
+def load_rig(spec) -> Rig:
+    """A :class:`Rig` from a bundled preset name (see :func:`rig_presets`), a JSON path, or a Rig."""
+    if isinstance(spec, Rig):
+        return spec
+    text = str(spec)
+    preset = _preset_dir() / f"{text}.json"
+    if "/" not in text and not text.endswith(".json"):
+        if not preset.is_file():
+            raise InputError(f"unknown rig {text!r}; bundled rigs: {', '.join(rig_presets()) or 'none'} "
+                             "(or give a rig JSON written by `depthfill calibrate-rig`)")
+        return read_rig_json(preset)
+    return read_rig_json(text)
