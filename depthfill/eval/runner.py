@@ -5,25 +5,49 @@ Layout of a benchmark folder ``OUT``::
     OUT/METHOD/method.json      what made the predictions (method, options, dataset, split, file format)
     OUT/METHOD/pred/NAME.png    one prediction per frame: uint16 PNG, 4000 per metre (the original's format),
                                 or NAME.npy (float32 metres) with ``fmt="npy"``
+    OUT/METHOD/normals/NAME.png the method's normals, when it predicts them (ours, net: with a normal head):
+                                16-bit PNG of depthfill.io.write_normals_png (the dataset's format)
     OUT/METHOD/timings.csv      wall and CPU seconds of the method on each frame, input pixels (appended as
                                 frames are predicted; CPU time is the robust number on a shared machine)
     OUT/METHOD/per_frame.csv    the score step: one row per frame and pixel subset
-    OUT/METHOD/summary.json     the score step: metrics pooled over all frames (both protocols), timing
+    OUT/METHOD/summary.json     the score step: metrics pooled over all frames (both protocols), timing,
+                                normal metrics when normals were saved
+    OUT/METHOD/normals_per_frame.csv  the score step: normal metrics per frame and pixel subset
+    OUT/METHOD/estimation.csv   the score step of the depth-estimation setting: the alignment pixel and scale
 
 ``predict`` skips frames whose prediction file exists (resumable; files are written atomically), and refuses
 to mix predictions made with other settings in one folder. ``score`` reads only the saved predictions and
 the dataset; it never runs a method.
 
-Methods are named by a *spec*: ``BASE`` or ``BASE:key=value:key=value``, where BASE is ``ours`` (the full
-method, :func:`depthfill.pipeline.complete`), a baseline of :mod:`depthfill.baselines`, or ``oracle`` (our
-pipeline fed the dataset's true normals and boundaries: an upper bound, not a result), and the keys are
-keyword options of that method (``ours:occlusion_weighting=false`` is the no-boundary-weighting ablation).
-Two keys belong to the runner: ``keep=N`` feeds the method only N random raw pixels of each frame (the
-sparse-depth experiment; the pixels are drawn from the frame's name and ``seed``, so every method gets the
-same ones) and ``seed=S``. Values ``true``/``false`` become booleans, numbers become int/float.
+Methods are named by a *spec*: ``BASE`` or ``BASE:key=value:key=value``, where BASE is
 
-Scoring uses the dataset's raw depth for the subsets, also for ``keep=N``: "observed" / "unobserved" are the
-pixels the *sensor* saw / missed, so the evaluated pixel sets are the same for every N.
+- ``ours``: the full method, :func:`depthfill.pipeline.complete` (``checkpoint=PATH``, default the bundled
+  network); ``ours:occlusion_weighting=false`` is the no-boundary-weighting ablation;
+- a baseline of :mod:`depthfill.baselines` (smooth, bilateral, fast_bilateral, tgv, garcia, pde);
+- ``net``: any depthfill checkpoint, ``net:ckpt=PATH``, completed according to its inputs and heads
+  (:mod:`depthfill.eval.networks`: normals -> the solve, derivatives -> the solve with derivatives, depth ->
+  used directly); options ``representation=auto|N|DD|N+DD|D``, ``occlusion_weighting=false``,
+  ``boundary_ckpt=PATH`` (boundary weights from another network), ``device=``, and the solve's options;
+- ``fcn``: the FCN depth->depth baseline, a ``net`` with depth input and a depth head (``ckpt=``, default
+  ``runs/train/fcn_depth/model.pt``, trained by ``depthfill train configs/train/ablation/fcn_depth.yaml``);
+- ``oracle``: our pipeline fed the dataset's true normals and boundaries: an upper bound, not a result;
+
+and the other keys are keyword options of that method. Four keys belong to the runner: ``keep=N`` feeds the
+method only N random raw pixels of each frame (the sparse-depth experiment; the pixels are drawn from the
+frame's name and ``seed``, so every method gets the same ones), ``seed=S``, ``name=LABEL`` (the folder and
+table name, in place of the one made from the options, e.g. for long checkpoint paths) and
+``estimation=true``, the paper's depth-estimation setting (Table 4): the method gets no raw depth; methods
+that solve (ours, net with normals or derivatives, oracle) fix the centre pixel at 3 m
+(``anchor_depth=3.0``, and no bound on the observed range, ``bound_margin=None``, unless the spec sets
+them), baselines get that single pixel as their raw depth, a color->depth network is used as is; at the
+score step every prediction is scaled to match the truth at one random pixel of the frame (drawn from the
+frame's name and ``seed``, so the same pixel for every method). Values ``true``/``false`` become booleans,
+numbers become int/float.
+
+Scoring uses the dataset's raw depth for the subsets, also for ``keep=N`` and ``estimation``: "observed" /
+"unobserved" are the pixels the *sensor* saw / missed, so the evaluated pixel sets are the same for every
+method and setting. Normal metrics (mean / median angle, % under 11.25 / 22.5 / 30 degrees) are scored
+against the dataset's normals on the same subsets, for methods that saved normals.
 """
 from __future__ import annotations
 
@@ -40,14 +64,23 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..errors import InputError
-from .metrics import ORIGINAL_DELTA_THRESHOLDS, SUBSETS, DepthMetricsAccumulator
+from .metrics import (NORMAL_THRESHOLDS_DEG, ORIGINAL_DELTA_THRESHOLDS, SUBSETS, DepthMetricsAccumulator,
+                      NormalMetricsAccumulator, subset_mask)
+from .networks import MethodOutput
 
 DEPTH_SCALE = 4000.0
 """Stored units per metre of the prediction PNGs (the original's files)."""
 
 FORMATS = ("png", "npy")
-RUNNER_KEYS = ("keep", "seed")
+RUNNER_KEYS = ("keep", "seed", "name", "estimation")
 OURS = "ours"
+NET = "net"
+FCN = "fcn"
+FCN_CHECKPOINT = Path("runs/train/fcn_depth/model.pt")
+"""Default network of the ``fcn`` baseline (relative to the current directory, the repository root)."""
+FCN_TRAIN_COMMAND = "depthfill train configs/train/ablation/fcn_depth.yaml"
+ESTIMATION_ANCHOR_M = 3.0
+"""Depth (m) at which the depth-estimation setting fixes the centre pixel in the solve (the paper's 3 m)."""
 ORACLE = "oracle"
 """Our pipeline fed the dataset's *true* normals and boundary labels instead of the network's: an upper bound
 of the method (what a perfect network would give), not a result of it. The true normals come from the same
@@ -63,10 +96,10 @@ PROTOCOL_NOTE = (
 
 # --------------------------------------------------------------------------------------------- methods
 def method_names() -> tuple[str, ...]:
-    """The method bases a spec may name: "ours" and the baselines."""
+    """The method bases a spec may name: "ours", the baselines, "fcn", "net" and "oracle"."""
     from ..baselines import BASELINES
 
-    return (OURS, *BASELINES, ORACLE)
+    return (OURS, *BASELINES, FCN, NET, ORACLE)
 
 
 def _parse_value(text: str):
@@ -96,16 +129,20 @@ class MethodSpec:
     """A method with its options and input transform, as named on the command line.
 
     Attributes:
-        base: "ours" or a baseline name (see :func:`method_names`).
+        base: "ours", a baseline, "fcn", "net" or "oracle" (see :func:`method_names`).
         options: keyword options passed to the method (sorted tuple of (key, value) pairs).
         keep: feed only this many random raw pixels per frame (None = all raw pixels).
-        seed: seed of the ``keep`` draw.
+        seed: seed of the ``keep`` draw and of the estimation setting's alignment pixel.
+        name: folder / table name replacing the one made from base and options (None = made from them).
+        estimation: the depth-estimation setting (no raw depth in, scale-aligned at one pixel for scoring).
     """
 
     base: str
     options: tuple[tuple[str, object], ...] = ()
     keep: int | None = None
     seed: int = 0
+    name: str | None = None
+    estimation: bool = False
 
     @classmethod
     def parse(cls, spec: str) -> "MethodSpec":
@@ -119,7 +156,7 @@ class MethodSpec:
             raise InputError(f"unknown method {base!r}; valid methods: {', '.join(valid)} "
                              "(options as METHOD:key=value, e.g. ours:occlusion_weighting=false)")
         options: dict[str, object] = {}
-        keep, seed = None, 0
+        keep, seed, name, estimation = None, 0, None, False
         for part in parts[1:]:
             if "=" not in part:
                 raise InputError(f"method spec {spec!r}: option {part!r} is not key=value")
@@ -139,18 +176,35 @@ class MethodSpec:
                 if not isinstance(value, int) or isinstance(value, bool):
                     raise InputError(f"method spec {spec!r}: seed must be an integer")
                 seed = value
+            elif key == "name":
+                name = text.strip()
+                if not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
+                    raise InputError(f"method spec {spec!r}: name must use only letters, digits and _ . + -")
+            elif key == "estimation":
+                if not isinstance(value, bool):
+                    raise InputError(f"method spec {spec!r}: estimation must be true or false")
+                estimation = value
             else:
                 options[key] = value
-        return cls(base, tuple(sorted(options.items())), keep, seed)
+        if base in (NET,) and "ckpt" not in options:
+            raise InputError(f"method spec {spec!r}: net needs its checkpoint, net:ckpt=PATH")
+        return cls(base, tuple(sorted(options.items())), keep, seed, name, estimation)
+
+    @property
+    def _seeded(self) -> bool:
+        return bool(self.seed) and (self.keep is not None or self.estimation)
 
     @property
     def label(self) -> str:
-        """Folder name and table row name: ``base`` then ``_key-value`` for each option."""
-        parts = [self.base] + [f"{k}-{_format_value(v)}" for k, v in self.options]
+        """Folder name and table row name: ``name`` or ``base`` then ``_key-value`` for each option, then
+        ``_keep-N``, ``_estimation`` and ``_seed-S`` where they apply."""
+        parts = [self.name] if self.name else [self.base] + [f"{k}-{_format_value(v)}" for k, v in self.options]
         if self.keep is not None:
             parts.append(f"keep-{self.keep}")
-            if self.seed:
-                parts.append(f"seed-{self.seed}")
+        if self.estimation:
+            parts.append("estimation")
+        if self._seeded:
+            parts.append(f"seed-{self.seed}")
         return re.sub(r"[^A-Za-z0-9_.+-]", "_", "_".join(parts))
 
     @property
@@ -159,23 +213,33 @@ class MethodSpec:
         parts = [self.base] + [f"{k}={_format_value(v)}" for k, v in self.options]
         if self.keep is not None:
             parts.append(f"keep={self.keep}")
-            if self.seed:
-                parts.append(f"seed={self.seed}")
+        if self.estimation:
+            parts.append("estimation=true")
+        if self._seeded:
+            parts.append(f"seed={self.seed}")
+        if self.name:
+            parts.append(f"name={self.name}")
         return ":".join(parts)
 
     def to_dict(self) -> dict:
-        return {"spec": self.spec, "label": self.label, "base": self.base, "options": dict(self.options),
-                "keep": self.keep, "seed": self.seed}
+        d = {"spec": self.spec, "label": self.label, "base": self.base, "options": dict(self.options),
+             "keep": self.keep, "seed": self.seed}
+        # only when set: records written before these keys existed stay equal (resume keeps working)
+        if self.name:
+            d["name"] = self.name
+        if self.estimation:
+            d["estimation"] = True
+        return d
 
 
 def as_spec(method) -> MethodSpec:
     return method if isinstance(method, MethodSpec) else MethodSpec.parse(method)
 
 
-Method = Callable[[np.ndarray, np.ndarray, object], np.ndarray]
-"""A loaded method: (color (H, W, 3) uint8, raw (H, W) float32 m, intrinsics) -> (H, W) float32 metres.
-A callable with ``wants_sample = True`` is called with ``sample=`` (the dataset sample dict) as well."""
-
+Method = Callable[[np.ndarray, np.ndarray, object], "np.ndarray | MethodOutput"]
+"""A loaded method: (color (H, W, 3) uint8, raw (H, W) float32 m, intrinsics) -> (H, W) float32 metres, or a
+:class:`depthfill.eval.networks.MethodOutput` (depth and normals). A callable with ``wants_sample = True`` is
+called with ``sample=`` (the dataset sample dict) as well."""
 
 class _OraclePredictor:
     """Stands in for the network: returns the current sample's true normals and one-hot boundary labels."""
@@ -190,11 +254,67 @@ class _OraclePredictor:
         return {"normals": normals, "boundary_probs": probs}
 
 
+def _estimation_defaults(options: dict) -> dict:
+    """The solve's options in the depth-estimation setting: the 3 m centre anchor and no bound on the range
+    of the (single, made-up) observed depth; the spec's own values win."""
+    out = {"anchor_depth": ESTIMATION_ANCHOR_M, "bound_margin": None}
+    out.update(options)
+    return out
+
+
+def _network_checkpoint(spec: MethodSpec) -> Path:
+    opts = dict(spec.options)
+    if spec.base == FCN:
+        return Path(str(opts.get("ckpt", FCN_CHECKPOINT)))
+    return Path(str(opts["ckpt"]))
+
+
+def load_network_method(spec, *, predictor=None):
+    """The :class:`~depthfill.eval.networks.NetworkMethod` of a ``net:`` or ``fcn`` spec (``predictor``
+    replaces the checkpoint's network, for tests). "fcn" must read depth only and have a depth head."""
+    from ..model import Predictor
+    from .networks import NetworkMethod, check_network
+
+    spec = as_spec(spec)
+    options = dict(spec.options)
+    path = _network_checkpoint(spec)
+    for key in ("ckpt",):
+        options.pop(key, None)
+    device = str(options.pop("device", "cpu"))
+    boundary_ckpt = options.pop("boundary_ckpt", None)
+    if predictor is None:
+        predictor = Predictor.load(path, device=device)
+    boundary_predictor = None
+    if boundary_ckpt is not None:
+        boundary_predictor = Predictor.load(str(boundary_ckpt), device=device)
+        check_network(boundary_predictor.config, outputs=("boundaries",), what="boundary_ckpt",
+                      path=boundary_ckpt)
+    if spec.base == FCN:
+        check_network(predictor.config, inputs=("depth",), outputs=("depth",), what="the fcn network",
+                      path=path)
+        options.setdefault("representation", "D")
+        if options["representation"] != "D":
+            raise InputError("fcn is the depth->depth network used directly: representation must be D")
+    if spec.estimation:
+        options = _estimation_defaults(options)
+    representation = options.pop("representation", "auto")
+    occlusion_weighting = options.pop("occlusion_weighting", True)
+    if representation == "D" or (representation == "auto" and not
+                                 ({"normals", "derivatives"} & set(predictor.config.outputs))):
+        options.pop("anchor_depth", None)      # the direct depth is used as is: no solve, no anchor
+        options.pop("bound_margin", None)
+    anchor = options.pop("anchor_depth", None)
+    return NetworkMethod(predictor, representation=representation, occlusion_weighting=occlusion_weighting,
+                         boundary_predictor=boundary_predictor, anchor_depth=anchor, **options)
+
+
 def load_method(method, *, predictor=None) -> Method:
-    """Make the callable of a spec; "ours" loads its network once here (``predictor`` overrides that).
+    """Make the callable of a spec; "ours", "net" and "fcn" load their network once here (``predictor``
+    overrides that).
 
     Options of "ours" go to :func:`depthfill.pipeline.complete`, except ``checkpoint=PATH`` (the network to
-    load, default: the bundled model) and ``device=...``.
+    load, default: the bundled model) and ``device=...``. In the estimation setting every method gets an
+    empty raw depth from :func:`predict`; see the module docstring for what each method does with it.
     """
     spec = as_spec(method)
     options = dict(spec.options)
@@ -205,15 +325,22 @@ def load_method(method, *, predictor=None) -> Method:
         device = options.pop("device", "cpu")
         if predictor is None:
             predictor = load_predictor(checkpoint, device=str(device))
+        if spec.estimation:
+            options = _estimation_defaults(options)
 
         def run_ours(color, raw, intrinsics):
-            return complete(color, raw, intrinsics, method=OURS, predictor=predictor, **options).depth
+            c = complete(color, raw, intrinsics, method=OURS, predictor=predictor, **options)
+            return MethodOutput(c.depth, c.normals)
 
         return run_ours
+    if spec.base in (NET, FCN):
+        return load_network_method(spec, predictor=predictor)
     if spec.base == ORACLE:
         from ..pipeline import complete
 
         oracle = _OraclePredictor()
+        if spec.estimation:
+            options = _estimation_defaults(options)
 
         def run_oracle(color, raw, intrinsics, *, sample):
             oracle.sample = sample
@@ -222,28 +349,59 @@ def load_method(method, *, predictor=None) -> Method:
         run_oracle.wants_sample = True
         return run_oracle
     from ..baselines import get_baseline
+    from .networks import anchored
 
     fill = get_baseline(spec.base)
+    anchor = ESTIMATION_ANCHOR_M if spec.estimation else None
 
     def run_baseline(color, raw, intrinsics):
+        if anchor is not None:
+            raw = anchored(raw, anchor)
         return fill(color, raw, intrinsics, **options)
 
     return run_baseline
 
 
 def check_available(method) -> None:
-    """Fail early (InputError) when a method cannot run here: "ours" without its network file."""
+    """Fail early (InputError) when a method cannot run here: "ours", "net" or "fcn" without its network
+    file (the message of "fcn" names the command that trains it), or a network without the heads the
+    method needs."""
     spec = as_spec(method)
-    if spec.base != OURS:
-        return
-    from ..model.predictor import DEFAULT_CHECKPOINT
+    if spec.base == OURS:
+        from ..model.predictor import DEFAULT_CHECKPOINT
 
-    checkpoint = dict(spec.options).get("checkpoint")
-    path = Path(checkpoint) if checkpoint else DEFAULT_CHECKPOINT
+        checkpoint = dict(spec.options).get("checkpoint")
+        path = Path(checkpoint) if checkpoint else DEFAULT_CHECKPOINT
+        if not path.is_file():
+            raise InputError(f"method {spec.label!r} needs its network {path}, which does not exist"
+                             + ("" if checkpoint else " (the default model is not installed yet); pass "
+                                "ours:checkpoint=PATH"))
+        return
+    if spec.base not in (NET, FCN):
+        return
+    from ..model import ModelConfig
+    from ..model.checkpoint import read_checkpoint
+    from .networks import check_network, resolve_representation
+
+    opts = dict(spec.options)
+    path = _network_checkpoint(spec)
     if not path.is_file():
-        raise InputError(f"method {spec.label!r} needs its network {path}, which does not exist"
-                         + ("" if checkpoint else " (the default model is not installed yet); pass "
-                            "ours:checkpoint=PATH"))
+        if spec.base == FCN:
+            raise InputError(f"method {spec.label!r} needs the FCN depth->depth network {path}, which does not "
+                             f"exist: train it with `{FCN_TRAIN_COMMAND}` (writes {FCN_CHECKPOINT}), or pass "
+                             "fcn:ckpt=PATH")
+        raise InputError(f"method {spec.label!r} needs its network {path}, which does not exist")
+    config = ModelConfig.from_dict(read_checkpoint(path)["config"])
+    if spec.base == FCN:
+        check_network(config, inputs=("depth",), outputs=("depth",), what="the fcn network", path=path)
+    else:
+        resolve_representation(config.outputs, str(opts.get("representation", "auto")))
+    if opts.get("boundary_ckpt") is not None:
+        bpath = Path(str(opts["boundary_ckpt"]))
+        if not bpath.is_file():
+            raise InputError(f"method {spec.label!r} needs its boundary network {bpath}, which does not exist")
+        check_network(ModelConfig.from_dict(read_checkpoint(bpath)["config"]), outputs=("boundaries",),
+                      what="boundary_ckpt", path=bpath)
 
 
 def sparsify_raw(raw: np.ndarray, keep: int | None, *, name: str, seed: int = 0) -> np.ndarray:
@@ -313,14 +471,20 @@ class BenchmarkSet:
 
         return read_sample(self.root, name, color_ext=self.color_ext)
 
-    def read_truth(self, name: str) -> dict[str, np.ndarray]:
-        """Only what scoring needs: {"depth": D* (H, W) float32 m, "depth_raw": (H, W) float32 m}."""
+    def read_truth(self, name: str, *, normals: bool = False) -> dict[str, np.ndarray]:
+        """Only what scoring needs: {"depth": D* (H, W) float32 m, "depth_raw": (H, W) float32 m} and, with
+        ``normals``, "normals": (H, W, 3) float32 OpenCV frame, 0 = invalid."""
         from ..data.format import DEPTH_SCALE as DATA_SCALE, sample_paths
         from ..io import read_depth
 
         paths = sample_paths(self.root, name, color_ext=self.color_ext)
-        return {"depth": read_depth(paths["depth"], scale=DATA_SCALE),
-                "depth_raw": read_depth(paths["raw"], scale=DATA_SCALE)}
+        out = {"depth": read_depth(paths["depth"], scale=DATA_SCALE),
+               "depth_raw": read_depth(paths["raw"], scale=DATA_SCALE)}
+        if normals:
+            from ..io import read_normals_png
+
+            out["normals"] = read_normals_png(paths["normals"], frame="opengl")
+        return out
 
     def __len__(self) -> int:
         return len(self.names)
@@ -435,23 +599,38 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
                    initial=skipped, total=len(ds))
         for name in bar:
             sample = ds.read(name)
-            raw = sparsify_raw(sample["depth_raw"], spec.keep, name=name, seed=spec.seed)
+            if spec.estimation:
+                raw = np.zeros_like(np.asarray(sample["depth_raw"], np.float32))
+            else:
+                raw = sparsify_raw(sample["depth_raw"], spec.keep, name=name, seed=spec.seed)
             t0, c0 = time.perf_counter(), time.process_time()
             try:
                 if getattr(fn, "wants_sample", False):
-                    depth = fn(sample["color"], raw, ds.intrinsics, sample=sample)
+                    result = fn(sample["color"], raw, ds.intrinsics, sample=sample)
                 else:
-                    depth = fn(sample["color"], raw, ds.intrinsics)
+                    result = fn(sample["color"], raw, ds.intrinsics)
             except InputError as exc:
                 raise InputError(f"{spec.label} on frame {name}: {exc}") from None
             dt, cpu = time.perf_counter() - t0, time.process_time() - c0
-            depth = np.asarray(depth, dtype=np.float32)
+            normals = None
+            if isinstance(result, MethodOutput):
+                result, normals = result.depth, result.normals
+            depth = np.asarray(result, dtype=np.float32)
             if depth.shape != raw.shape:
                 raise InputError(f"{spec.label} on frame {name}: returned shape {depth.shape}, expected "
                                  f"{raw.shape}")
             if not np.all(np.isfinite(depth)):
                 raise InputError(f"{spec.label} on frame {name}: returned {int((~np.isfinite(depth)).sum())} "
                                  "non-finite depths")
+            if normals is not None:   # before the depth file: a saved depth marks the frame as done
+                from ..io import write_normals_png
+
+                normals = np.asarray(normals, np.float32)
+                if normals.shape != raw.shape + (3,):
+                    raise InputError(f"{spec.label} on frame {name}: returned normals of shape {normals.shape}, "
+                                     f"expected {raw.shape + (3,)}")
+                (mdir / "normals").mkdir(exist_ok=True)
+                write_normals_png(mdir / "normals" / f"{name}.png", np.nan_to_num(normals))
             write_depth(pred_dir / f"{name}.{fmt}", depth, scale=DEPTH_SCALE)
             writer.writerow([name, f"{dt:.6f}", int(np.count_nonzero(raw)), f"{cpu:.6f}"])
             tf.flush()
@@ -493,16 +672,58 @@ def _fmt(v) -> str:
     return str(v)
 
 
+def alignment_pixel(gt: np.ndarray, *, name: str, seed: int = 0) -> tuple[int, int] | None:
+    """The depth-estimation setting's alignment pixel of a frame: (row, column) of one random pixel with
+    ground truth (gt > 0), drawn from the frame's name and ``seed`` (the same for every method); None when
+    the frame has no ground truth."""
+    gt = np.asarray(gt)
+    idx = np.flatnonzero(gt > 0)
+    if idx.size == 0:
+        return None
+    # a stream of its own (the trailing 1): not the pixels sparsify_raw draws for keep=N
+    rng = np.random.default_rng([int(seed), zlib.crc32(name.encode("utf-8")), 1])
+    v, u = divmod(int(idx[rng.integers(idx.size)]), gt.shape[1])
+    return v, u
+
+
+def alignment_scale(pred: np.ndarray, gt: np.ndarray, pixel) -> float:
+    """gt / pred at ``pixel``: the factor that makes the prediction match the truth there (NaN when the
+    prediction is not positive there, or there is no pixel)."""
+    if pixel is None:
+        return float("nan")
+    d = float(pred[pixel])
+    return float(gt[pixel]) / d if d > 0 else float("nan")
+
+
+def normal_columns(thresholds=NORMAL_THRESHOLDS_DEG) -> list[str]:
+    """Columns of normals_per_frame.csv: frame, subset, n_pixels, mean_deg, median_deg, within_T..."""
+    return ["frame", "subset", "n_pixels", "mean_deg", "median_deg"] + [f"within_{t:g}" for t in thresholds]
+
+
+def _write_rows(path: Path, header, rows) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for r in rows:
+            w.writerow([_fmt(v) for v in r])
+    tmp.replace(path)
+
+
 def score(dataset, out, method, *, split: str = "val", frames: int | None = None) -> dict:
     """Score the saved predictions of a method; write per_frame.csv and summary.json in OUT/LABEL/.
 
-    Reads only OUT/LABEL/pred/ and the dataset (ground truth = the dataset's completed depth, subsets from its
-    raw depth). Every frame of the split (or the first ``frames``) must have a prediction.
+    Reads only OUT/LABEL/pred/ (and OUT/LABEL/normals/ when the method saved normals) and the dataset (ground
+    truth = the dataset's completed depth and normals, subsets from its raw depth). Every frame of the split
+    (or the first ``frames``) must have a prediction. In the estimation setting each prediction is first
+    multiplied by :func:`alignment_scale` at the frame's :func:`alignment_pixel` (frames where that fails,
+    a prediction <= 0 there, are scored unscaled and counted in ``estimation.frames_unaligned``).
 
     Returns:
         The summary dict (also written to OUT/LABEL/summary.json): "pooled" = {subset: metrics dict} of both
-        protocols, "seconds" = method time per frame (mean / median / total, from the predict step),
-        "n_frames", "method", "dataset", "split", "protocol".
+        protocols, "normals" = {subset: normal metrics} (when normals were saved), "estimation" (the
+        alignment, in that setting), "seconds" = method time per frame (mean / median / total, from the
+        predict step), "n_frames", "method", "dataset", "split", "protocol".
     """
     spec = as_spec(method)
     ds = _as_set(dataset, split, frames)
@@ -520,23 +741,47 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
     if missing:
         raise InputError(f"{mdir}: {len(missing)} of {len(ds)} frames have no prediction (first: {missing[0]}); "
                          "run the predict step first")
+    normal_dir = mdir / "normals"
+    with_normals = normal_dir.is_dir() and any(normal_dir.iterdir())
+    if with_normals:
+        lacking = [n for n in ds.names if not (normal_dir / f"{n}.png").is_file()]
+        if lacking:
+            raise InputError(f"{normal_dir}: {len(lacking)} of {len(ds)} frames have no normals (first: "
+                             f"{lacking[0]}); predict them again with overwrite")
     timings = read_timings(mdir)
     acc = DepthMetricsAccumulator()
+    nacc = {s: NormalMetricsAccumulator() for s in SUBSETS}
     cols = per_frame_columns(acc.thresholds)
-    rows = []
+    rows, normal_rows, est_rows = [], [], []
     for name in ds.names:
-        sample = ds.read_truth(name)
-        frame = acc.add(_load_prediction(paths[name]), sample["depth"], sample["depth_raw"], name=name)
+        sample = ds.read_truth(name, normals=with_normals)
+        pred = _load_prediction(paths[name])
+        if spec.estimation:
+            pixel = alignment_pixel(sample["depth"], name=name, seed=spec.seed)
+            scale = alignment_scale(pred, sample["depth"], pixel)
+            est_rows.append([name, *(pixel if pixel is not None else ("", "")),
+                             float(sample["depth"][pixel]) if pixel is not None else float("nan"),
+                             float(pred[pixel]) if pixel is not None else float("nan"), scale])
+            if math.isfinite(scale):
+                pred = pred * np.float32(scale)
+        frame = acc.add(pred, sample["depth"], sample["depth_raw"], name=name)
         for subset in SUBSETS:
             d = frame[subset].to_dict()
             rows.append([name, subset] + [d[c] for c in cols[2:-1]] + [timings.get(name, (float("nan"),))[0]])
-    tmp = mdir / ".per_frame.csv.tmp"
-    with open(tmp, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(cols)
-        for r in rows:
-            w.writerow([_fmt(v) for v in r])
-    tmp.replace(mdir / "per_frame.csv")
+        if with_normals:
+            from ..io import read_normals_png
+
+            pn = read_normals_png(normal_dir / f"{name}.png")
+            for subset in SUBSETS:
+                m = subset_mask(sample["depth"], sample["depth_raw"], subset=subset)
+                d = nacc[subset].add(pn, sample["normals"], m, name=name).to_dict()
+                normal_rows.append([name, subset] + [d[c] for c in normal_columns()[2:]])
+    _write_rows(mdir / "per_frame.csv", cols, rows)
+    if with_normals:
+        _write_rows(mdir / "normals_per_frame.csv", normal_columns(), normal_rows)
+    if spec.estimation:
+        _write_rows(mdir / "estimation.csv", ["frame", "pixel_row", "pixel_col", "truth_m", "pred_m", "scale"],
+                    est_rows)
     secs = np.array([timings[n][0] for n in ds.names if n in timings], dtype=np.float64)
     pix = np.array([timings[n][1] for n in ds.names if n in timings], dtype=np.float64)
     cpu = np.array([timings[n][2] for n in ds.names if n in timings], dtype=np.float64)
@@ -557,6 +802,18 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
         "input_pixels_mean": float(pix.mean()) if pix.size else None,
         "protocol": PROTOCOL_NOTE,
     }
+    if with_normals:
+        summary["normals"] = {s: nacc[s].result().to_dict() for s in SUBSETS}
+    if spec.estimation:
+        scales = np.array([r[-1] for r in est_rows], np.float64)
+        ok = scales[np.isfinite(scales)]
+        summary["estimation"] = {
+            "anchor_depth_m": ESTIMATION_ANCHOR_M, "pixel_seed": spec.seed,
+            "frames_unaligned": int(scales.size - ok.size),
+            "scale_median": float(np.median(ok)) if ok.size else None,
+            "note": "no raw depth in; each prediction scaled by truth / prediction at one random pixel with "
+                    "ground truth per frame (the same pixel for every method with this seed); subsets from "
+                    "the sensor's raw depth"}
     tmp = mdir / ".summary.json.tmp"
     tmp.write_text(json.dumps(summary, indent=1, allow_nan=True))
     tmp.replace(mdir / "summary.json")

@@ -2,7 +2,14 @@
 
 Input: the summary dicts written by :func:`depthfill.eval.runner.score` (one per method). Columns:
 the paper's protocol (Rel, "RMSE" = root-median squared error, delta at evalDepth.m's thresholds) and the
-later protocol (true RMSE, MAE, mean Rel), per pixel subset.
+later protocol (true RMSE, MAE, mean Rel), per pixel subset; normal metrics (mean / median angle, % under
+11.25 / 22.5 / 30 degrees) for the methods that predict normals.
+
+A row of a paper table is matched to a summary by a key: ``("label", LABEL)`` matches the method whose
+folder / table name is LABEL (``net:ckpt=...:name=LABEL``); ``(BASE, OCCLUSION_WEIGHTING)`` matches "ours" /
+"oracle" with at most checkpoint / device / occlusion_weighting options, ``(BASE, None)`` a baseline with
+default options, and ``("estimation", ...)`` the same in the depth-estimation setting. A row may list
+several keys; the first one present wins.
 """
 from __future__ import annotations
 
@@ -18,6 +25,8 @@ DELTA_KEYS = ("delta_1.05", "delta_1.1", "delta_1.25", "delta_1.5625", "delta_1.
 DELTA_HEADS = ("δ1.05", "δ1.10", "δ1.25", "δ1.25²", "δ1.25³")
 PAPER_KEYS = ("rel", "rmse_median") + DELTA_KEYS
 LATER_KEYS = ("rmse", "mae", "rel_mean")
+NORMAL_KEYS = ("mean_deg", "median_deg", "within_11.25", "within_22.5", "within_30")
+NORMAL_HEADS = ("mean°", "median°", "<11.25°", "<22.5°", "<30°")
 
 # The paper's numbers (Matterport3D test set, unobserved pixels; ../shared/design/PAPER.md):
 # rel, "RMSE" (root-median, metres), then the five deltas in percent (None = not published).
@@ -46,21 +55,65 @@ PAPER_TABLES: dict[str, dict] = {
             ("N, with boundary weighting", ("ours", True), (0.089, 0.116) + _NAN7),
             ("oracle N, no boundary weighting (true normals; not in the paper)", ("oracle", False), (None, None) + _NAN7),
             ("oracle N, with true-boundary weighting (not in the paper)", ("oracle", True), (None, None) + _NAN7),
+            ("DD, no boundary weighting", ("label", "DD_noB"), (0.123, 0.176) + _NAN7),
+            ("N+DD, no boundary weighting", ("label", "N+DD_noB"), (0.112, 0.163) + _NAN7),
+            ("DD, with boundary weighting", ("label", "DD_B"), (0.100, 0.131) + _NAN7),
+            ("N+DD, with boundary weighting", ("label", "N+DD_B"), (0.092, 0.122) + _NAN7),
+            ("D (direct depth from color)", ("label", "D"), (0.167, 0.241, 16.43, 31.13, 57.62, 75.63, 84.01)),
+        ],
+    },
+    "table1": {
+        "title": "Table 1: network input, normals + boundaries -> solve (Matterport3D test, unobserved pixels)",
+        "rows": [
+            ("input depth", ("label", "input_depth"), (0.107, 0.165, 38.89, 48.54, 61.12, 73.57, 80.98)),
+            ("input both (color + depth)", ("label", "input_both"), (0.090, 0.124, 40.13, 51.26, 64.84, 76.46, 83.05)),
+            ("input color", ("label", "input_color"), (0.089, 0.116, 40.63, 51.21, 65.35, 76.64, 82.98),
+             (31.13, 17.28, 37.7, 58.3, 67.1)),
+        ],
+        "normals": True,
+    },
+    "table4": {
+        "title": "Table 4: depth estimation from color (no input depth; one pixel fixed at 3 m in the solve, "
+                 "outputs scaled to the truth at one random pixel; Matterport3D test)",
+        "subsets": ("observed", "unobserved"),
+        "rows": [
+            ("Ours (normals + boundaries -> solve)", [("label", "N_B_estimation"), ("estimation", "ours", True)],
+             {"observed": (0.130, None) + _NAN7, "unobserved": (0.283, None) + _NAN7}),
+            ("Laina et al. 2016 (not run here)", ("label", "laina_estimation"),
+             {"observed": (0.190, None) + _NAN7, "unobserved": (0.384, None) + _NAN7}),
+            ("Chakrabarti et al. 2016 (not run here)", ("label", "chakrabarti_estimation"),
+             {"observed": (0.161, None) + _NAN7, "unobserved": (0.352, None) + _NAN7}),
+            ("Direct color -> depth network (representation D; not in the paper's table)",
+             ("label", "D_estimation"), (None, None) + _NAN7),
         ],
     },
 }
 
 
-def _key(summary: dict):
+def _keys(summary: dict) -> list:
+    """The paper-table keys a summary answers to (module docstring)."""
     m = summary["method"]
+    keys = [("label", m["label"])]
     if m.get("keep") is not None:
-        return None
+        return keys
+    pre = ("estimation",) if m.get("estimation") else ()
+    opts = m.get("options", {})
     if m["base"] in ("ours", "oracle"):
-        opts = m.get("options", {})
-        if set(opts) - {"occlusion_weighting", "checkpoint", "device"}:
-            return None
-        return (m["base"], bool(opts.get("occlusion_weighting", True)))
-    return (m["base"], None) if not m.get("options") else None
+        if not set(opts) - {"occlusion_weighting", "checkpoint", "device"}:
+            keys.append(pre + (m["base"], bool(opts.get("occlusion_weighting", True))))
+    elif not opts or (m["base"] == "fcn" and not set(opts) - {"ckpt", "device"}):
+        keys.append(pre + (m["base"], None))
+    return keys
+
+
+def _row_keys(key) -> list:
+    return list(key) if isinstance(key, list) else [key]
+
+
+def _row_values(values, subset: str) -> tuple:
+    if isinstance(values, dict):
+        return tuple(values.get(subset, (None, None) + _NAN7))
+    return tuple(values)
 
 
 def _num(v, digits: int) -> str:
@@ -80,8 +133,15 @@ def _seconds(summary: dict) -> str:
     return f"{_num(t.get('median'), 2)} | {_num(t.get('cpu_median'), 2)}"
 
 
+def _normal_cells(n: dict | None) -> list[str]:
+    if n is None:
+        return ["—"] * len(NORMAL_KEYS)
+    return [_num(n.get("mean_deg"), 2), _num(n.get("median_deg"), 2)] + [_num(n.get(k), 1) for k in NORMAL_KEYS[2:]]
+
+
 def summary_markdown(summaries: Sequence[dict]) -> str:
-    """Markdown tables: per subset, the paper's protocol and the later protocol, one row per method."""
+    """Markdown tables: per subset, the paper's protocol and the later protocol, one row per method; then the
+    normal metrics of the methods that saved normals."""
     if not summaries:
         raise InputError("no summaries to tabulate")
     first = summaries[0]
@@ -103,6 +163,26 @@ def summary_markdown(summaries: Sequence[dict]) -> str:
             lines.append(f"| {s['method']['label']} | {_num(p['rmse'], 3)} | {_num(p['mae'], 3)} | "
                          f"{_num(p['rel_mean'], 3)} | {p['n_pixels']} |")
         lines.append("")
+    with_normals = [s for s in summaries if s.get("normals")]
+    if with_normals:
+        lines += ["## Surface normals (angle to the dataset's normals, pooled pixels)", "",
+                  "| method | subset | " + " | ".join(NORMAL_HEADS) + " | pixels |",
+                  "|---|---|" + "---|" * (len(NORMAL_HEADS) + 1)]
+        for s in with_normals:
+            for subset in ("unobserved", "observed", "all"):
+                n = s["normals"].get(subset)
+                if n is not None:
+                    lines.append(f"| {s['method']['label']} | {subset} | " + " | ".join(_normal_cells(n)) +
+                                 f" | {n['n_pixels']} |")
+        lines.append("")
+    est = [s for s in summaries if s.get("estimation")]
+    if est:
+        lines += ["Depth-estimation setting: " + est[0]["estimation"]["note"] + ".", "",
+                  "| method | median scale | frames not aligned |", "|---|---|---|"]
+        for s in est:
+            e = s["estimation"]
+            lines.append(f"| {s['method']['label']} | {_num(e.get('scale_median'), 3)} | {e['frames_unaligned']} |")
+        lines.append("")
     return "\n".join(lines)
 
 
@@ -111,15 +191,18 @@ def summary_rows(summaries: Sequence[dict]) -> tuple[list[str], list[list]]:
     from .runner import per_frame_columns
 
     metric_cols = per_frame_columns()[2:-1]
-    header = ["method", "spec", "subset"] + metric_cols + ["n_frames", "seconds_median", "cpu_seconds_median"]
+    header = (["method", "spec", "subset"] + metric_cols + ["n_frames", "seconds_median", "cpu_seconds_median"] +
+              ["normal_n_pixels"] + [f"normal_{k}" for k in NORMAL_KEYS])
     rows = []
     for s in summaries:
         for subset in SUBSETS:
             if subset not in s["pooled"]:
                 continue
             p = s["pooled"][subset]
+            n = (s.get("normals") or {}).get(subset) or {}
             rows.append([s["method"]["label"], s["method"]["spec"], subset] + [p.get(c) for c in metric_cols] +
-                        [s["n_frames"], s.get("seconds", {}).get("median"), s.get("seconds", {}).get("cpu_median")])
+                        [s["n_frames"], s.get("seconds", {}).get("median"), s.get("seconds", {}).get("cpu_median")] +
+                        [n.get("n_pixels")] + [n.get(k) for k in NORMAL_KEYS])
     return header, rows
 
 
@@ -158,6 +241,7 @@ def paper_comparison(paper: str, summaries: Sequence[dict], *, subset: str = "un
     """Match our summaries to the rows of one of the paper's tables.
 
     Returns {"title", "rows": [(paper_name, our_label or None, paper_values, our_values or None)],
+    "normals": [(paper_name, our_label or None, paper normal values or None, our normal values or None)],
     "order": {"rel": ..., "rmse_median": ...} with the orderings and their pairwise agreement}.
     """
     if paper not in PAPER_TABLES:
@@ -165,17 +249,20 @@ def paper_comparison(paper: str, summaries: Sequence[dict], *, subset: str = "un
     table = PAPER_TABLES[paper]
     by_key = {}
     for s in summaries:
-        k = _key(s)
-        if k is not None and k not in by_key:
-            by_key[k] = s
-    rows = []
-    for name, key, values in table["rows"]:
-        s = by_key.get(key)
+        for k in _keys(s):
+            by_key.setdefault(k, s)
+    rows, normal_rows = [], []
+    for row in table["rows"]:
+        name, key, values = row[:3]
+        s = next((by_key[k] for k in _row_keys(key) if k in by_key), None)
         ours = None
         if s is not None:
             p = s["pooled"][subset]
             ours = tuple(p.get(k) for k in PAPER_KEYS + LATER_KEYS)
-        rows.append((name, s["method"]["label"] if s else None, values, ours))
+        rows.append((name, s["method"]["label"] if s else None, _row_values(values, subset), ours))
+        n = ((s or {}).get("normals") or {}).get(subset)
+        normal_rows.append((name, s["method"]["label"] if s else None, row[3] if len(row) > 3 else None,
+                            tuple(n.get(k) for k in NORMAL_KEYS) if n else None))
     order = {}
     for metric, i in (("rel", 0), ("rmse_median", 1), ("rmse", len(PAPER_KEYS))):
         # named by our labels (short); the paper's value is looked up through the row
@@ -185,7 +272,8 @@ def paper_comparison(paper: str, summaries: Sequence[dict], *, subset: str = "un
         agree, total = _pairwise_agreement({n: ours_v[n] for n in common}, paper_v)
         order[metric] = {"ours": sorted(ours_v, key=ours_v.get), "paper": sorted(common, key=paper_v.get),
                          "pairs_agree": agree, "pairs": total}
-    return {"title": table["title"], "rows": rows, "order": order, "subset": subset}
+    return {"title": table["title"], "rows": rows, "order": order, "subset": subset,
+            "normals": normal_rows if table.get("normals") else []}
 
 
 def paper_comparison_markdown(paper: str, summaries: Sequence[dict], *, subset: str = "unobserved") -> str:
@@ -220,19 +308,42 @@ def paper_comparison_markdown(paper: str, summaries: Sequence[dict], *, subset: 
             line += " (the paper does not report it)"
         lines.append(line + ".")
     lines.append("")
+    if cmp["normals"]:
+        lines += [f"Surface normals ({subset} pixels for depthfill; the paper's numbers are its color-input "
+                  "normal estimation):", "",
+                  "| method | source | " + " | ".join(NORMAL_HEADS) + " |", "|---|---|" + "---|" * len(NORMAL_HEADS)]
+        for name, label, pv, ov in cmp["normals"]:
+            lines.append(f"| {name} | paper | " + " | ".join(_num(v, 2) for v in (pv or (None,) * 5)) + " |")
+            lines.append(f"| {name} | depthfill" + (f" (`{label}`)" if label else "") + " | " +
+                         (" | ".join(_num(v, 2) for v in ov) if ov else " | ".join(["not run"] + ["—"] * 4)) + " |")
+        lines.append("")
     return "\n".join(lines)
 
 
-def write_paper_comparison(path, paper: str, summaries: Sequence[dict], *, subset: str = "unobserved") -> Path:
-    """Write the comparison markdown and a CSV beside it (same stem); return the markdown path."""
+def paper_subsets(paper: str) -> tuple[str, ...]:
+    """The pixel subsets a paper table reports (unobserved for all but Table 4: observed and unobserved)."""
+    return tuple(PAPER_TABLES[paper].get("subsets", ("unobserved",)))
+
+
+def write_paper_comparison(path, paper: str, summaries: Sequence[dict], *, subset: str | None = None) -> Path:
+    """Write the comparison markdown (one section per subset of the table, or only ``subset``) and a CSV
+    beside it (same stem); return the markdown path."""
     path = Path(path)
-    path.write_text(paper_comparison_markdown(paper, summaries, subset=subset))
-    cmp = paper_comparison(paper, summaries, subset=subset)
-    header = ["paper_method", "source", "label"] + list(PAPER_KEYS + LATER_KEYS)
+    subsets = paper_subsets(paper) if subset is None else (subset,)
+    path.write_text("\n".join(paper_comparison_markdown(paper, summaries, subset=s) for s in subsets))
+    header = (["paper_method", "source", "label"] + list(PAPER_KEYS + LATER_KEYS) +
+              [f"normal_{k}" for k in NORMAL_KEYS] + ["subset"])
     rows = []
-    for name, label, pv, ov in cmp["rows"]:
-        rows.append([name, "paper", ""] + list(pv) + [None] * len(LATER_KEYS))
-        rows.append([name, "depthfill", label or ""] +
-                    (list(ov) if ov else [None] * len(PAPER_KEYS + LATER_KEYS)))
+    nn = [None] * len(NORMAL_KEYS)
+    for s in subsets:
+        cmp = paper_comparison(paper, summaries, subset=s)
+        normals = {r[0]: r for r in cmp["normals"]}
+        for name, label, pv, ov in cmp["rows"]:
+            nr = normals.get(name)
+            rows.append([name, "paper", ""] + list(pv) + [None] * len(LATER_KEYS) +
+                        (list(nr[2]) if nr and nr[2] else nn) + [s])
+            rows.append([name, "depthfill", label or ""] +
+                        (list(ov) if ov else [None] * len(PAPER_KEYS + LATER_KEYS)) +
+                        (list(nr[3]) if nr and nr[3] else nn) + [s])
     write_csv(path.with_suffix(".csv"), header, rows)
     return path

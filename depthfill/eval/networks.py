@@ -1,0 +1,230 @@
+"""Network-based methods of the benchmark: any depthfill checkpoint, completed according to its heads.
+
+A checkpoint's :class:`depthfill.model.ModelConfig` says what the network reads (``inputs``: color, depth or
+both) and what it predicts (``outputs``). The *representation* (the paper's Table 2) says how a prediction
+becomes depth:
+
+- ``N``: predicted normals -> the global solve of :func:`depthfill.pipeline.complete` (the paper's method);
+- ``DD``: predicted depth derivatives -> the solve with ``depth_derivatives=`` and no tangent term;
+- ``N+DD``: both terms in one solve;
+- ``D``: the network's depth head, used directly (no solve; the FCN depth->depth baseline is this with a
+  depth-input network).
+
+``auto`` picks N+DD when the network has normal and derivative heads, else N, else DD, else D. The occlusion
+weight W = (1 - P_occlusion)^3 comes from the network's boundary head (or from a second network,
+``boundary_predictor``); without one, or with ``occlusion_weighting=False``, B = 1.
+
+Every method returns a :class:`MethodOutput` (depth, and normals when the network predicts them). The raw
+depth given to the method is passed to the network when it reads depth.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..errors import InputError
+
+REPRESENTATIONS = ("auto", "N", "DD", "N+DD", "D")
+
+#: Derivative residuals starting at a pixel whose occlusion weight is below this are dropped when the
+#: derivative terms are boundary-weighted (see :class:`NetworkMethod`).
+DD_WEIGHT_THRESHOLD = 0.5
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodOutput:
+    """What a benchmark method returns for one frame.
+
+    Attributes:
+        depth: (H, W) float32 metres at every pixel.
+        normals: (H, W, 3) float32 unit normals, OpenCV camera frame, or None when the method predicts none.
+    """
+
+    depth: np.ndarray
+    normals: np.ndarray | None = None
+
+
+def resolve_representation(outputs, requested: str = "auto") -> str:
+    """The representation for a network with heads ``outputs`` (see the module docstring).
+
+    Raises InputError when the requested representation needs a head the network does not have."""
+    outputs = set(outputs)
+    if requested not in REPRESENTATIONS:
+        raise InputError(f"representation must be one of {', '.join(REPRESENTATIONS)}, got {requested!r}")
+    if requested == "auto":
+        if {"normals", "derivatives"} <= outputs:
+            return "N+DD"
+        if "normals" in outputs:
+            return "N"
+        if "derivatives" in outputs:
+            return "DD"
+        if "depth" in outputs:
+            return "D"
+        raise InputError(f"the network predicts {sorted(outputs)}: none of normals, derivatives or depth, so "
+                         "it cannot complete depth")
+    need = {"N": {"normals"}, "DD": {"derivatives"}, "N+DD": {"normals", "derivatives"}, "D": {"depth"}}[requested]
+    if not need <= outputs:
+        raise InputError(f"representation {requested} needs the head(s) {sorted(need - outputs)}, but the network "
+                         f"predicts only {sorted(outputs)}")
+    return requested
+
+
+class _Heads:
+    """A predictor whose boundary probabilities optionally come from a second network."""
+
+    def __init__(self, predictor, boundary_predictor=None):
+        self.predictor, self.boundary_predictor = predictor, boundary_predictor
+
+    @property
+    def outputs(self) -> set[str]:
+        out = set(self.predictor.config.outputs)
+        if self.boundary_predictor is not None:
+            out.add("boundaries")
+        return out
+
+    def predict(self, color, depth=None) -> dict:
+        pred = dict(self.predictor.predict(color, depth))
+        if self.boundary_predictor is not None:
+            pred["boundary_probs"] = self.boundary_predictor.predict(color, depth)["boundary_probs"]
+        return pred
+
+
+def anchored(raw: np.ndarray, anchor_depth: float | None) -> np.ndarray:
+    """``raw`` itself when it has an observed pixel; else zeros with the centre pixel (H // 2, W // 2) at
+    ``anchor_depth`` metres, as depthfill.pipeline.complete does (InputError without an anchor)."""
+    raw = np.asarray(raw, np.float32)
+    if np.any(raw > 0):
+        return raw
+    if anchor_depth is None:
+        raise InputError("the depth has no observed pixel: give anchor_depth (the depth-estimation setting "
+                         "uses 3.0 m)")
+    if not anchor_depth > 0:
+        raise InputError(f"anchor_depth must be > 0, got {anchor_depth}")
+    out = np.zeros_like(raw)
+    out[raw.shape[0] // 2, raw.shape[1] // 2] = anchor_depth
+    return out
+
+
+_COMPLETE_OPTIONS = ("preserve_observed", "max_range", "bound_margin", "data_weight", "smoothness_weight",
+                     "tangent_weight", "backend")
+_DD_OPTIONS = _COMPLETE_OPTIONS + ("derivative_weight", "dd_weight_threshold")
+
+
+class NetworkMethod:
+    """A benchmark method made of a trained network: ``method(color, raw, intrinsics) -> MethodOutput``.
+
+    Args:
+        predictor: a depthfill.model.Predictor (its config says inputs and heads).
+        representation: "auto", "N", "DD", "N+DD" or "D" (module docstring).
+        occlusion_weighting: weight the normal (and derivative) terms by W = (1 - P_occlusion)^3 from the
+            boundary head; False = B = 1. Ignored (B = 1) when no network predicts boundaries.
+        boundary_predictor: optional second Predictor whose boundary head gives the weights.
+        anchor_depth: metres; a frame without observed depth gets its centre pixel fixed at this depth (the
+            depth-estimation setting, 3 m). Not used by representation D.
+        **options: solve options: preserve_observed, max_range, bound_margin, data_weight, smoothness_weight,
+            tangent_weight, backend (as depthfill.pipeline.complete); for DD and N+DD also derivative_weight
+            and dd_weight_threshold. For D only preserve_observed and max_range.
+
+    Notes:
+        N goes through :func:`depthfill.pipeline.complete` unchanged. DD and N+DD call
+        :func:`depthfill.solve.solve_depth` with ``depth_derivatives=`` and then apply complete()'s checks
+        (harmonic refill of regions the normals cut off from all observed depth, the bound on the observed
+        range, preserve_observed), because complete() does not take derivatives. The solver weights derivative
+        residuals uniformly; with boundary weighting, the derivatives starting at pixels with W <
+        ``dd_weight_threshold`` (default 0.5, i.e. P_occlusion > 0.21) are dropped instead: a hard version of
+        the paper's weighting.
+    """
+
+    def __init__(self, predictor, *, representation: str = "auto", occlusion_weighting: bool = True,
+                 boundary_predictor=None, anchor_depth: float | None = None, **options):
+        self.heads = _Heads(predictor, boundary_predictor)
+        self.config = predictor.config
+        self.representation = resolve_representation(self.heads.outputs, representation)
+        allowed = {"N": _COMPLETE_OPTIONS, "DD": _DD_OPTIONS, "N+DD": _DD_OPTIONS,
+                   "D": ("preserve_observed", "max_range")}[self.representation]
+        bad = sorted(set(options) - set(allowed))
+        if bad:
+            raise InputError(f"option(s) {', '.join(bad)} do not apply to representation {self.representation} "
+                             f"(valid: {', '.join(allowed)})")
+        self.occlusion_weighting = bool(occlusion_weighting) and "boundaries" in self.heads.outputs
+        self.anchor_depth = anchor_depth
+        self.options = options
+
+    @property
+    def predicts_normals(self) -> bool:
+        return "normals" in self.heads.outputs
+
+    def __call__(self, color, raw, intrinsics) -> MethodOutput:
+        if self.representation == "N":
+            from ..pipeline import complete
+
+            c = complete(color, raw, intrinsics, method="ours", predictor=self.heads,
+                         occlusion_weighting=self.occlusion_weighting, anchor_depth=self.anchor_depth,
+                         **self.options)
+            return MethodOutput(c.depth, c.normals)
+        raw = np.asarray(raw, np.float32)
+        if self.representation == "D":
+            return self._direct(color, raw)
+        from ..solve.backends import _one_blas_thread
+
+        with _one_blas_thread():
+            return self._solve_derivatives(color, raw, intrinsics)
+
+    def _direct(self, color, raw) -> MethodOutput:
+        pred = self.heads.predict(color, raw)
+        depth = np.maximum(np.asarray(pred["depth"], np.float32), 0.0)
+        if self.options.get("preserve_observed"):
+            depth = np.where(raw > 0, raw, depth)
+        if self.options.get("max_range") is not None:
+            depth = np.minimum(depth, float(self.options["max_range"]))
+        return MethodOutput(depth.astype(np.float32), pred.get("normals"))
+
+    def _solve_derivatives(self, color, raw, intrinsics) -> MethodOutput:
+        from ..pipeline import harmonic_fill, underconstrained_regions
+        from ..solve import occlusion_weight_from_probabilities, solve_depth
+        from ..types import as_intrinsics
+
+        o = dict(self.options)
+        max_range = o.pop("max_range", None)
+        if max_range is not None:
+            raw = np.where(raw > max_range, 0, raw).astype(np.float32)
+        solve_raw = anchored(raw, self.anchor_depth)
+        K = as_intrinsics(intrinsics).with_size(raw.shape[1], raw.shape[0])
+        pred = self.heads.predict(color, solve_raw)
+        normals = pred["normals"] if self.representation == "N+DD" else None
+        weight = None
+        if self.occlusion_weighting and pred.get("boundary_probs") is not None:
+            weight = occlusion_weight_from_probabilities(pred["boundary_probs"])
+        derivs = np.array(pred["derivatives"], np.float64)
+        if weight is not None:
+            derivs[weight < float(o.pop("dd_weight_threshold", DD_WEIGHT_THRESHOLD))] = np.nan
+        else:
+            o.pop("dd_weight_threshold", None)
+        bound_margin = o.pop("bound_margin", 0.5)
+        preserve = o.pop("preserve_observed", False)
+        depth, _ = solve_depth(solve_raw, normals, weight, K, depth_derivatives=derivs, **o)
+        under = underconstrained_regions(solve_raw, normals, weight)
+        if under.any():
+            depth = harmonic_fill(depth, under)
+        obs = solve_raw[solve_raw > 0]
+        lo, hi = 0.0, np.inf
+        if bound_margin is not None:
+            lo = float(obs.min()) * max(0.0, 1.0 - bound_margin)
+            hi = float(obs.max()) * (1.0 + bound_margin)
+        if max_range is not None:
+            hi = min(hi, max_range)
+        depth = np.clip(depth, lo, hi)
+        if preserve:
+            depth = np.where(solve_raw > 0, solve_raw, depth)
+        return MethodOutput(depth.astype(np.float32), normals)
+
+
+def check_network(config, *, inputs=None, outputs=None, what: str = "network", path=None) -> None:
+    """InputError unless a ModelConfig reads one of ``inputs`` and has all heads of ``outputs``."""
+    where = f" ({path})" if path else ""
+    if inputs is not None and config.inputs not in inputs:
+        raise InputError(f"{what}{where} must read {' or '.join(inputs)} input, but it reads {config.inputs}")
+    missing = sorted(set(outputs or ()) - set(config.outputs))
+    if missing:
+        raise InputError(f"{what}{where} needs the head(s) {missing}, but it predicts {list(config.outputs)}")
