@@ -41,7 +41,7 @@ def bench_synth(scenes: int, views: int, workers: int, size: tuple[int, int]) ->
 def bench_stages(views: int, size: tuple[int, int]) -> dict:
     """Median milliseconds per view of each stage, one process: wall time and CPU time (all threads; on a
     shared, busy machine the CPU time is the better estimate of what an idle core would take)."""
-    from depthfill.data.build_synth import scene_seed, synth_intrinsics
+    from depthfill.data.build_synth import PNG_COMPRESSION, RAYCAST_THREADS, scene_seed, synth_intrinsics
     from depthfill.data.format import write_sample
     from depthfill.data.sensor import simulate_raw_depth
     from depthfill.render.boundaries import boundary_labels
@@ -60,7 +60,7 @@ def bench_stages(views: int, size: tuple[int, int]) -> dict:
             t0, c0 = clock(), pclock()
             scene = generate_room(np.random.default_rng(a))
             caster = MeshRaycaster(scene.vertices, scene.triangles, object_ids=scene.object_ids,
-                                   corner_normals=scene.corner_normals)
+                                   corner_normals=scene.corner_normals, nthreads=RAYCAST_THREADS)
             mats = material_table(scene)
             t["scene+bvh"].append((clock() - t0) / views)
             cpu["scene+bvh"].append((pclock() - c0) / views)
@@ -83,7 +83,7 @@ def bench_stages(views: int, size: tuple[int, int]) -> dict:
                                          object_ids=v.object_ids)
                 marks.append((clock(), pclock()))
                 write_sample(tmp, f"v{s}_{k}", color=color, raw=raw, depth=v.depth, normals=v.normals, boundary=lab,
-                             color_ext="png")
+                             color_ext="png", png_compression=PNG_COMPRESSION)
                 marks.append((clock(), pclock()))
                 for j, key in enumerate(("raycast", "shade", "boundaries", "sensor", "write")):
                     t[key].append(marks[j + 1][0] - marks[j][0])

@@ -12,6 +12,11 @@ import numpy as np
 from ..types import Intrinsics
 from .format import make_mask, write_manifest, write_sample
 
+#: zlib level of the PNGs the synthetic builder writes (OpenCV; 1 is ~5x faster than Pillow's 6, files ~10% bigger).
+PNG_COMPRESSION = 1
+#: Embree threads per ray-casting call: the builder runs one process per core, so 1.
+RAYCAST_THREADS = 1
+
 #: Horizontal field of view of the synthetic camera follows the Kinect v1 (fx = 585 at 640 px wide).
 KINECT_FX_PER_WIDTH = 585.0 / 640.0
 
@@ -57,7 +62,7 @@ def render_scene_views(seed: int, scene_index: int, *, views: int, size: tuple[i
     s_scene, s_cam, s_view = ss.spawn(3)
     scene = generate_room(np.random.default_rng(s_scene), seed=int(ss.generate_state(1)[0]))
     caster = MeshRaycaster(scene.vertices, scene.triangles, object_ids=scene.object_ids,
-                           corner_normals=scene.corner_normals)
+                           corner_normals=scene.corner_normals, nthreads=RAYCAST_THREADS)
     K = synth_intrinsics(*size)
     poses = sample_camera_poses(scene, np.random.default_rng(s_cam), views, caster=caster, intrinsics=K)
     mats = material_table(scene)
@@ -95,7 +100,7 @@ def _records_from_disk(out_dir, seed, scene_index, views, size, split):
     s_scene, s_cam, _ = ss.spawn(3)
     scene = generate_room(np.random.default_rng(s_scene), seed=int(ss.generate_state(1)[0]))
     caster = MeshRaycaster(scene.vertices, scene.triangles, object_ids=scene.object_ids,
-                           corner_normals=scene.corner_normals)
+                           corner_normals=scene.corner_normals, nthreads=RAYCAST_THREADS)
     poses = sample_camera_poses(scene, np.random.default_rng(s_cam), views, caster=caster,
                                 intrinsics=synth_intrinsics(*size))
     records = []
@@ -124,7 +129,7 @@ def _work(job):
     for k, v in enumerate(vs):
         name = f"s{scene_index:05d}_v{k:03d}"
         write_sample(out_dir, name, color=v.color, raw=v.raw, depth=v.depth, normals=v.normals,
-                     boundary=v.boundary, color_ext="png")
+                     boundary=v.boundary, color_ext="png", png_compression=PNG_COMPRESSION)
         records.append({"name": name, "split": split, "scene": scene_index, "view": k,
                         "pose": np.round(v.pose, 9).tolist(),
                         "hole_fraction": round(float((v.raw == 0).mean()), 5),

@@ -31,7 +31,7 @@ from ..types import Intrinsics, as_intrinsics
 FORMAT_NAME = "depthfill-dataset"
 FORMAT_VERSION = 1
 #: Bumped whenever the generators change what they write for a given seed.
-GENERATOR_VERSION = "3.0"
+GENERATOR_VERSION = "3.1"
 DEPTH_SCALE = 4000.0
 KINDS = ("color", "raw", "depth", "normals", "boundary", "mask")
 MASK_RAW, MASK_DSTAR = 1, 2
@@ -49,7 +49,8 @@ def make_mask(raw: np.ndarray, depth: np.ndarray) -> np.ndarray:
 
 
 def write_sample(root, name: str, *, color: np.ndarray, raw: np.ndarray, depth: np.ndarray, normals: np.ndarray,
-                 boundary: np.ndarray, color_ext: str = "jpg", jpeg_quality: int = 95) -> None:
+                 boundary: np.ndarray, color_ext: str = "jpg", jpeg_quality: int = 95,
+                 png_compression: int | None = None) -> None:
     """Write one sample.
 
     Args:
@@ -61,11 +62,17 @@ def write_sample(root, name: str, *, color: np.ndarray, raw: np.ndarray, depth: 
         normals: (H, W, 3) float unit normals, OpenCV camera frame, 0 = invalid.
         boundary: (H, W) uint8 labels 0/1/2.
         color_ext: "jpg" (quality ``jpeg_quality``) or "png".
+        png_compression: None: the PNGs are written by depthfill.io's writers (Pillow's zlib level 6 for color,
+            depth and boundaries). 0-9: OpenCV with that zlib level (run-length strategy for the noisy color,
+            raw depth, labels and mask; the default filtered strategy for the smooth D*). The pixels are the
+            same either way (PNG is lossless); level 1 writes ~5x faster and ~10% bigger files than level 6.
     """
     H, W = np.asarray(depth).shape
     for key, arr in (("color", color), ("raw", raw), ("normals", normals), ("boundary", boundary)):
         if np.asarray(arr).shape[:2] != (H, W):
             raise InputError(f"sample {name}: {key} is {np.asarray(arr).shape[:2]} but depth is {(H, W)}")
+    if png_compression is not None and not 0 <= int(png_compression) <= 9:
+        raise InputError(f"png_compression must be 0-9 or None, got {png_compression}")
     paths = sample_paths(root, name, color_ext=color_ext)
     for p in paths.values():
         p.parent.mkdir(parents=True, exist_ok=True)
@@ -78,21 +85,51 @@ def write_sample(root, name: str, *, color: np.ndarray, raw: np.ndarray, depth: 
         if not ok:
             raise InputError(f"{paths['color']}: could not write JPEG")
         os.replace(tmp, paths["color"])
-    else:
+    elif png_compression is None:
         write_color(paths["color"], np.asarray(color))
-    write_depth(paths["raw"], np.asarray(raw, np.float32), scale=DEPTH_SCALE)
-    write_depth(paths["depth"], np.asarray(depth, np.float32), scale=DEPTH_SCALE)
+    else:
+        rgb = np.asarray(color)
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+            raise InputError(f"color must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
+        _write_png(paths["color"], rgb[..., ::-1], level=png_compression, rle=True)
+    if png_compression is None:
+        write_depth(paths["raw"], np.asarray(raw, np.float32), scale=DEPTH_SCALE)
+        write_depth(paths["depth"], np.asarray(depth, np.float32), scale=DEPTH_SCALE)
+    else:
+        _write_png(paths["raw"], _depth_uint16(raw), level=png_compression, rle=True)
+        _write_png(paths["depth"], _depth_uint16(depth), level=png_compression, rle=False)
     write_normals_png(paths["normals"], np.asarray(normals, np.float32), frame="opengl")
-    write_boundary_labels(paths["boundary"], np.asarray(boundary, np.uint8))
-    _write_uint8_png(paths["mask"], make_mask(raw, depth))
+    if png_compression is None:
+        write_boundary_labels(paths["boundary"], np.asarray(boundary, np.uint8))
+    else:
+        labels = np.asarray(boundary)
+        if labels.ndim != 2 or labels.max(initial=0) > 2:
+            raise InputError("boundary labels must be (H, W) in {0, 1, 2}")
+        _write_png(paths["boundary"], labels.astype(np.uint8), level=png_compression, rle=True)
+    _write_png(paths["mask"], make_mask(raw, depth), level=png_compression, rle=True)
 
 
-def _write_uint8_png(path: Path, image: np.ndarray) -> None:
+def _depth_uint16(depth) -> np.ndarray:
+    """Metres -> uint16 at DEPTH_SCALE, rounded and clipped exactly as depthfill.io.write_depth does."""
+    d = np.asarray(depth)
+    if d.ndim != 2:
+        raise InputError(f"depth must be (H, W), got shape {d.shape}")
+    return np.clip(np.rint(np.nan_to_num(d.astype(np.float64)) * DEPTH_SCALE), 0, 65535).astype(np.uint16)
+
+
+def _write_png(path: Path, image: np.ndarray, *, level: int | None = None, rle: bool = False) -> None:
+    """Write a uint8/uint16 (H, W) or (H, W, 3) array (already in OpenCV's BGR order) as PNG, atomically.
+    ``level`` None: OpenCV's default settings."""
     import cv2
 
+    params = []
+    if level is not None:
+        params = [cv2.IMWRITE_PNG_COMPRESSION, int(level)]
+        if rle:
+            params += [cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}.png")
     try:
-        if not cv2.imwrite(str(tmp), np.ascontiguousarray(image, dtype=np.uint8)):
+        if not cv2.imwrite(str(tmp), np.ascontiguousarray(image), params):
             raise InputError(f"{path}: could not write PNG")
         os.replace(tmp, path)
     finally:

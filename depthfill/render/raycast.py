@@ -69,9 +69,11 @@ class MeshRaycaster:
         object_ids: optional (T,) int object id per triangle (default: all 0).
         corner_normals: optional (T, 3, 3) float normals at each triangle corner (world frame); the hit normal
             interpolates them barycentrically (smooth shading of spheres, TSDF meshes). Default: face normals.
+        nthreads: threads Embree may use per call (0 = all cores). Processes that already run one per core
+            (the dataset builders) pass 1: the extra threads only add scheduling cost there.
     """
 
-    def __init__(self, vertices, triangles, *, object_ids=None, corner_normals=None):
+    def __init__(self, vertices, triangles, *, object_ids=None, corner_normals=None, nthreads: int = 0):
         o3d = _o3d()
         V = np.ascontiguousarray(vertices, dtype=np.float32)
         F = np.ascontiguousarray(triangles, dtype=np.uint32)
@@ -99,6 +101,7 @@ class MeshRaycaster:
             self.corner_normals = cn
             # only triangles whose corner normals differ need interpolation (spheres, cylinder sides, TSDF)
             self._smooth = np.any(np.abs(cn - cn[:, :1]) > 1e-6, axis=(1, 2))
+        self.nthreads = int(nthreads)
         self._scene = o3d.t.geometry.RaycastingScene()
         self._scene.add_triangles(o3d.core.Tensor(V), o3d.core.Tensor(F))
 
@@ -112,7 +115,7 @@ class MeshRaycaster:
         o3d = _o3d()
         rays = np.concatenate([np.asarray(origins, np.float32).reshape(-1, 3),
                                np.asarray(directions, np.float32).reshape(-1, 3)], axis=1)
-        out = self._scene.cast_rays(o3d.core.Tensor(np.ascontiguousarray(rays)))
+        out = self._scene.cast_rays(o3d.core.Tensor(np.ascontiguousarray(rays)), nthreads=self.nthreads)
         prim = out["primitive_ids"].numpy().astype(np.int64)
         prim[prim == int(INVALID_ID)] = -1
         return {"t_hit": out["t_hit"].numpy(), "triangle_ids": prim, "uvs": out["primitive_uvs"].numpy(),
@@ -120,10 +123,19 @@ class MeshRaycaster:
 
     def occluded(self, origins: np.ndarray, directions: np.ndarray, *, tfar: float = 1.0) -> np.ndarray:
         """(N,) bool: does any triangle lie on the segment origin + t direction, 0 < t < tfar?"""
-        o3d = _o3d()
         rays = np.concatenate([np.asarray(origins, np.float32).reshape(-1, 3),
                                np.asarray(directions, np.float32).reshape(-1, 3)], axis=1)
-        occ = self._scene.test_occlusions(o3d.core.Tensor(np.ascontiguousarray(rays)), tnear=0.0, tfar=float(tfar))
+        return self.occluded_rays(rays, tfar=tfar)
+
+    def occluded_rays(self, rays: np.ndarray, *, tfar: float = 1.0) -> np.ndarray:
+        """:meth:`occluded` for rays already packed as an (N, 6) float32 array (ox oy oz dx dy dz): no copy."""
+        o3d = _o3d()
+        rays = np.ascontiguousarray(rays, dtype=np.float32)
+        if rays.ndim != 2 or rays.shape[1] != 6:
+            raise InputError(f"rays must be (N, 6), got shape {rays.shape}")
+        if len(rays) == 0:
+            return np.zeros(0, bool)
+        occ = self._scene.test_occlusions(o3d.core.Tensor(rays), tnear=0.0, tfar=float(tfar), nthreads=self.nthreads)
         return occ.numpy().astype(bool)
 
     def hit_normals(self, hits: dict) -> np.ndarray:

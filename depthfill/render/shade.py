@@ -1,5 +1,6 @@
 """A numpy shader for procedural scenes: procedural solid textures, Lambert + Blinn-Phong specular from point
-lights with cast shadows (shadow rays), ambient light, auto-exposure, gamma, sensor noise."""
+lights with cast shadows (shadow rays), ambient light, auto-exposure, gamma, sensor noise. float32 throughout;
+the shadow rays of all lights go to Embree in one call."""
 from __future__ import annotations
 
 import numpy as np
@@ -24,40 +25,59 @@ def material_table(scene: Scene) -> dict[str, np.ndarray]:
     }
 
 
-def _hash_noise(p: np.ndarray, obj: np.ndarray) -> np.ndarray:
-    """Cheap smooth 3D pseudo-noise in [0, 1] (sum of sines with object-dependent phases)."""
-    ph = (obj.astype(np.float32) * 1.618) % 6.283
-    n = (np.sin(p[:, 0] * 1.7 + ph) * np.sin(p[:, 1] * 2.3 - ph) * np.sin(p[:, 2] * 1.9 + 2 * ph)
-         + 0.5 * np.sin(p[:, 0] * 5.1 + p[:, 1] * 3.7 + ph) * np.sin(p[:, 2] * 4.3 - p[:, 0] * 2.1)
-         + 0.25 * np.sin(p[:, 1] * 11.3 + p[:, 2] * 9.1 - ph) * np.sin(p[:, 0] * 13.7))
+def _hash_noise(x: np.ndarray, y: np.ndarray, z: np.ndarray, obj: np.ndarray) -> np.ndarray:
+    """Cheap smooth 3D pseudo-noise in [0, 1] (sum of sines with object-dependent phases) at points (x, y, z),
+    each (N,) float32."""
+    ph = (obj.astype(np.float32) * np.float32(1.618)) % np.float32(6.283)
+    n = (np.sin(x * 1.7 + ph) * np.sin(y * 2.3 - ph) * np.sin(z * 1.9 + 2 * ph)
+         + 0.5 * np.sin(x * 5.1 + y * 3.7 + ph) * np.sin(z * 4.3 - x * 2.1)
+         + 0.25 * np.sin(y * 11.3 + z * 9.1 - ph) * np.sin(x * 13.7))
     return np.clip(0.5 + n / 3.5, 0.0, 1.0)
 
 
-def texture_albedo(points: np.ndarray, obj: np.ndarray, mats: dict) -> np.ndarray:
-    """(N, 3) albedo of (N, 3) world points on objects ``obj`` (N,) from the procedural textures."""
-    a1 = mats["albedo"][obj]
-    a2 = mats["albedo2"][obj]
+def _texture_weight(x, y, z, obj: np.ndarray, mats: dict) -> np.ndarray:
+    """(N,) float32 in [0, 1]: how much of ``albedo2`` the procedural texture puts at world points (x, y, z)."""
     tex = mats["texture"][obj]
-    s = np.maximum(mats["scale"][obj], 1e-3)[:, None]
-    q = points / s
+    inv_s = 1.0 / np.maximum(mats["scale"][obj], np.float32(1e-3))
     w = np.zeros(len(obj), np.float32)
-    m = tex == TEX_STRIPES
-    if m.any():
-        w[m] = (np.floor(q[m, 0] + q[m, 1] + q[m, 2]) % 2).astype(np.float32)
-    m = tex == TEX_CHECKER
-    if m.any():
-        w[m] = ((np.floor(q[m, 0]) + np.floor(q[m, 1]) + np.floor(q[m, 2])) % 2).astype(np.float32)
-    m = tex == TEX_NOISE
-    if m.any():
-        w[m] = _hash_noise(q[m] * 2.0, obj[m])
-    m = tex == TEX_PLANKS
-    if m.any():
-        plank = np.floor(q[m, 1] * 2.0)
-        grain = 0.5 + 0.5 * np.sin(q[m, 0] * 12.0 + plank * 3.1 + 4 * np.sin(q[m, 1] * 2.0))
-        seam = ((q[m, 1] * 2.0) % 1.0) < 0.04
-        w[m] = np.where(seam, 1.0, 0.6 * grain * ((plank % 3) / 3.0 + 0.3))
-    w = np.clip(w, 0, 1)[:, None]
-    return a1 * (1 - w) + a2 * w
+    for kind in (TEX_STRIPES, TEX_CHECKER, TEX_NOISE, TEX_PLANKS):
+        m = np.flatnonzero(tex == kind)
+        if not len(m):
+            continue
+        qx, qy, qz = x[m] * inv_s[m], y[m] * inv_s[m], z[m] * inv_s[m]
+        if kind == TEX_STRIPES:
+            w[m] = np.floor(qx + qy + qz) % 2
+        elif kind == TEX_CHECKER:
+            w[m] = (np.floor(qx) + np.floor(qy) + np.floor(qz)) % 2
+        elif kind == TEX_NOISE:
+            w[m] = _hash_noise(qx * 2, qy * 2, qz * 2, obj[m])
+        else:  # planks
+            plank = np.floor(qy * 2.0)
+            grain = 0.5 + 0.5 * np.sin(qx * 12.0 + plank * 3.1 + 4 * np.sin(qy * 2.0))
+            seam = ((qy * 2.0) % 1.0) < 0.04
+            w[m] = np.where(seam, np.float32(1.0), 0.6 * grain * ((plank % 3) / 3.0 + 0.3))
+    return np.clip(w, 0, 1, out=w)
+
+
+def texture_albedo(points: np.ndarray, obj: np.ndarray, mats: dict) -> np.ndarray:
+    """(N, 3) float32 albedo of (N, 3) world points (metres) on objects ``obj`` (N,) from the procedural
+    textures."""
+    P = np.asarray(points, np.float32)
+    w = _texture_weight(P[:, 0], P[:, 1], P[:, 2], obj, mats)[:, None]
+    a1 = mats["albedo"][obj]
+    return a1 + (mats["albedo2"][obj] - a1) * w
+
+
+def _gamma_u8(linear: np.ndarray, noise: np.ndarray | None) -> np.ndarray:
+    """uint8 of ``255 * clip(clip(linear, 0, 1) ** (1 / 2.2) + noise, 0, 1)``, rounded (float32, in place)."""
+    g = np.clip(linear, 0, 1, out=linear)
+    np.power(g, np.float32(1 / 2.2), out=g)
+    if noise is not None:
+        g += noise
+        np.clip(g, 0, 1, out=g)
+    g *= np.float32(255)
+    g += np.float32(0.5)
+    return g.astype(np.uint8)
 
 
 def shade_view(scene: Scene, caster: MeshRaycaster, view: RenderedView, cam_to_world: np.ndarray, *,
@@ -71,58 +91,100 @@ def shade_view(scene: Scene, caster: MeshRaycaster, view: RenderedView, cam_to_w
         view: the RenderedView to shade (world points, camera-frame normals, object ids).
         cam_to_world: (4, 4) pose the view was rendered from.
         rng: for the sensor noise of the color image and the exposure jitter.
+        mats: :func:`material_table` of the scene (computed when not given).
         ambient: ambient light as a fraction of the mean light intensity.
-        shadows: cast shadow rays (one per light per pixel).
+        shadows: cast shadow rays (one per light and lit pixel; all lights in one Embree call).
         noise_std: std of additive Gaussian noise on the 8-bit image, in [0, 1] units.
 
     Returns:
         (H, W, 3) uint8 sRGB-like image (gamma 2.2, auto-exposed).
+
+    Notes:
+        Radiance of a pixel with albedo a, specular weight ks, world normal n and view direction v, from
+        lights l of intensity c_l at distance r_l in direction l_l, visible (v_l = 1) or shadowed (0)::
+
+            a * (ambient * mean(c) + (1 - ks) * sum_l v_l max(n.l_l, 0) / r_l^2 c_l)
+              + ks * sum_l v_l (n.h_l)^shininess / r_l^2 c_l,      h_l = normalise(l_l + v)
+
+        Computed in float32 on one contiguous array per coordinate (x, y, z) of the visible pixels.
     """
     mats = mats or material_table(scene)
     H, W = view.depth.shape
-    ok = (view.depth > 0).reshape(-1)
-    idx = np.flatnonzero(ok)
-    P = view.points.reshape(-1, 3)[idx]
+    idx = np.flatnonzero(view.depth.reshape(-1) > 0)
+    N = len(idx)
     obj = view.object_ids.reshape(-1)[idx]
-    R = np.asarray(cam_to_world, np.float32)[:3, :3]
-    eye = np.asarray(cam_to_world, np.float32)[:3, 3]
-    n = view.normals.reshape(-1, 3)[idx] @ R.T  # world frame, facing the camera
-    albedo = texture_albedo(P, obj, mats).astype(np.float32)
-    V = eye - P
-    V /= np.maximum(np.sqrt(np.einsum("ij,ij->i", V, V)), 1e-9)[:, None]
-    mean_I = float(np.mean(scene.light_colors))
-    rad = albedo * np.float32(ambient * mean_I)
+    T = np.asarray(cam_to_world, np.float32)
+    R, eye = T[:3, :3], T[:3, 3]
+    Pt = np.ascontiguousarray(view.points.reshape(-1, 3)[idx].T)  # (3, N) world points
+    nt = R @ view.normals.reshape(-1, 3)[idx].T  # (3, N) world normals, facing the camera
+    px, py, pz = Pt
+    nx, ny, nz = nt
+    a1 = mats["albedo"][obj].T
+    albedo = a1 + (mats["albedo2"][obj].T - a1) * _texture_weight(px, py, pz, obj, mats)  # (3, N)
+    lights = np.asarray(scene.lights, np.float32).reshape(-1, 3)
+    colors = np.asarray(scene.light_colors, np.float32).reshape(-1, 3)
+    L = len(lights)
+    mean_I = float(np.mean(scene.light_colors)) if L else 0.0
     ks = mats["specular"][obj]
-    shin = mats["shininess"][obj]
-    glossy = np.flatnonzero(ks > 0.03)
-    origin = P + n * np.float32(2e-3)
-    for Lp, Lc in zip(scene.lights.astype(np.float32), scene.light_colors.astype(np.float32)):
-        Ld = Lp - P
-        dist2 = np.maximum(np.einsum("ij,ij->i", Ld, Ld), 1e-4)
-        Ldir = Ld / np.sqrt(dist2)[:, None]
-        ndl = np.einsum("ij,ij->i", n, Ldir)
-        lit = ndl > 0
-        if shadows and lit.any():
-            li = np.flatnonzero(lit)
-            occ = caster.occluded(origin[li], Lp - origin[li], tfar=0.999)
-            lit[li[occ]] = False
-        w = np.where(lit, np.maximum(ndl, 0) / dist2, 0).astype(np.float32)
-        rad += albedo * ((1 - ks) * w)[:, None] * Lc
-        if len(glossy):
-            g = glossy[lit[glossy]]
-            Hv = Ldir[g] + V[g]
-            Hv /= np.maximum(np.sqrt(np.einsum("ij,ij->i", Hv, Hv)), 1e-9)[:, None]
-            sp = np.power(np.clip(np.einsum("ij,ij->i", n[g], Hv), 0, 1), shin[g])
-            rad[g] += (ks[g] * sp / dist2[g])[:, None] * Lc
+    # per light: cosine n.l and 1/r of every pixel
+    cosl = np.empty((L, N), np.float32)
+    inv_r = np.empty((L, N), np.float32)
+    for k, (lx, ly, lz) in enumerate(lights):
+        dx, dy, dz = lx - px, ly - py, lz - pz
+        r = dx * dx
+        r += dy * dy
+        r += dz * dz
+        np.maximum(r, np.float32(1e-4), out=r)
+        np.sqrt(r, out=r)
+        np.divide(np.float32(1), r, out=inv_r[k])
+        c = nx * dx
+        c += ny * dy
+        c += nz * dz
+        np.multiply(c, inv_r[k], out=cosl[k])
     em = mats["emissive"][obj]
-    rad[em] = albedo[em] * 1.5 * max(mean_I, 1e-3)
+    lit = (cosl > 0) & ~em  # (L, N); emissive surfaces are not shaded
+    if shadows and L and N:
+        # one shadow ray per lit (light, pixel) pair, light-major (coherent), from just above the surface
+        pair = np.flatnonzero(lit)
+        k_of = pair // N
+        i_of = pair - k_of * N
+        rays = np.empty((len(pair), 6), np.float32)
+        o = np.ascontiguousarray((Pt + nt * np.float32(2e-3)).T)  # (N, 3)
+        rays[:, :3] = o[i_of]
+        np.subtract(lights[k_of], rays[:, :3], out=rays[:, 3:])
+        occ = caster.occluded_rays(rays, tfar=0.999)
+        lit.reshape(-1)[pair[occ]] = False
+    inv_r2 = inv_r * inv_r
+    wdiff = np.where(lit, cosl * inv_r2, np.float32(0))  # (L, N)
+    irr = colors.T @ wdiff  # (3, N)
+    irr *= 1 - ks
+    irr += np.float32(ambient * mean_I)
+    rad = albedo * irr  # (3, N)
+    glossy = np.flatnonzero((ks > 0.03) & lit.any(axis=0))
+    if len(glossy):
+        gx, gy, gz = Pt[:, glossy]
+        mx, my, mz = nt[:, glossy]
+        vx, vy, vz = eye[0] - gx, eye[1] - gy, eye[2] - gz
+        inv_v = 1.0 / np.maximum(np.sqrt(vx * vx + vy * vy + vz * vz), np.float32(1e-9))
+        vx *= inv_v
+        vy *= inv_v
+        vz *= inv_v
+        shin = mats["shininess"][obj[glossy]]
+        spec = np.zeros((L, len(glossy)), np.float32)
+        for k, (lx, ly, lz) in enumerate(lights):
+            ir = inv_r[k, glossy]
+            hx, hy, hz = (lx - gx) * ir + vx, (ly - gy) * ir + vy, (lz - gz) * ir + vz
+            ndh = (mx * hx + my * hy + mz * hz) / np.maximum(np.sqrt(hx * hx + hy * hy + hz * hz), np.float32(1e-9))
+            np.clip(ndh, 0, 1, out=ndh)
+            spec[k] = np.where(lit[k, glossy], np.power(ndh, shin) * (ir * ir), np.float32(0))
+        rad[:, glossy] += (colors.T @ spec) * ks[glossy]
+    rad[:, em] = albedo[:, em] * np.float32(1.5 * max(mean_I, 1e-3))
     tr = mats["transparent"][obj]
-    rad[tr] = rad[tr] * 0.5 + 0.35 * mean_I  # glass: washed out, bright
-    img = np.zeros((H * W, 3), np.float32)
-    img[idx] = rad
+    rad[:, tr] = rad[:, tr] * np.float32(0.5) + np.float32(0.35 * mean_I)  # glass: washed out, bright
     # auto-exposure: put the 90th percentile of luminance near 0.8 (with a little jitter)
-    lum = img[idx].mean(axis=1) if len(idx) else np.ones(1)
-    scale = 0.8 / max(float(np.percentile(lum, 90)), 1e-6) * float(rng.uniform(0.8, 1.15))
-    img = np.clip(img * scale, 0, 1) ** (1 / 2.2)
-    img += rng.normal(0, noise_std, img.shape).astype(np.float32)
-    return (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8).reshape(H, W, 3)
+    p90 = float(np.percentile(rad.sum(axis=0) / 3, 90)) if N else 1.0
+    scale = 0.8 / max(p90, 1e-6) * float(rng.uniform(0.8, 1.15))
+    img = np.zeros((H * W, 3), np.float32)
+    img[idx] = rad.T * np.float32(scale)
+    noise = rng.standard_normal((H * W, 3), dtype=np.float32) * np.float32(noise_std) if noise_std > 0 else None
+    return _gamma_u8(img, noise).reshape(H, W, 3)

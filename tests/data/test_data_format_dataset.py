@@ -165,3 +165,19 @@ def test_release_file_list_reader(tmp_path, rng):
     with pytest.raises(InputError, match="do not apply"):
         (tmp_path / "bad.txt").write_text("x/y.jpg\n")
         ReleaseFileListDataset(tmp_path, tmp_path / "bad.txt").paths(0)
+
+
+@pytest.mark.parametrize("level", [0, 1, 6])
+def test_fast_png_writer_stores_the_same_pixels(tmp_path, rng, level):
+    """write_sample(png_compression=...) (OpenCV, the synthetic builder's writer) stores exactly what the
+    default io writers store: same decoded arrays, bit for bit."""
+    s, _ = tilted_plane_sample(rng)
+    s["raw"][0, 0] = 20.0  # beyond 65535 / 4000 m: clipped the same way
+    write_sample(tmp_path / "pil", "a", color_ext="png", **s)
+    write_sample(tmp_path / "cv", "a", color_ext="png", png_compression=level, **s)
+    a = read_sample(tmp_path / "pil", "a", color_ext="png")
+    b = read_sample(tmp_path / "cv", "a", color_ext="png")
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    with pytest.raises(InputError, match="png_compression"):
+        write_sample(tmp_path / "bad", "a", color_ext="png", png_compression=12, **s)
