@@ -16,6 +16,18 @@ def _parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _parse_crop(text: str | None):
+    if text is None or text == "rig":
+        return text
+    try:
+        box = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        box = ()
+    if len(box) != 4:
+        raise InputError(f"--crop must be LEFT,TOP,WIDTH,HEIGHT in pixels or 'rig', got {text!r}")
+    return box
+
+
 def _run_fuse(args) -> int:
     from ..data.build_fused import build_fused_dataset, parse_frame_ranges
     from ..data.sequences import read_sequence
@@ -30,7 +42,7 @@ def _run_fuse(args) -> int:
     val = parse_frame_ranges(args.val_frames, len(seq)) if args.val_frames else []
     stats = build_fused_dataset(seq, args.out_dir, size=size, voxel_size=args.voxel, depth_max=args.depth_max,
                                 frames=frames, val_frames=val, min_frames=args.min_frames, progress=not args.quiet,
-                                save_mesh=not args.no_mesh, rig=args.rig)
+                                save_mesh=not args.no_mesh, rig=args.rig, crop=_parse_crop(args.crop))
     print(json.dumps(stats, indent=1))
     return 0
 
@@ -75,6 +87,9 @@ def register(subparsers) -> None:
     f.add_argument("--rig", default=None,
                    help="color/depth rig for unregistered sequences: a bundled name (7scenes) or a rig JSON from "
                         "`depthfill calibrate-rig`; outputs are then rendered in the color camera's frame")
+    f.add_argument("--crop", default=None,
+                   help="LEFT,TOP,WIDTH,HEIGHT box of the native (color) image to keep before resizing, or 'rig' "
+                        "for the rig's common view (the part the depth camera sees)")
     f.add_argument("--quiet", action="store_true", help="no progress bars")
     f.set_defaults(func=_run_fuse)
 

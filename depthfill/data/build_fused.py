@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import resize_with_intrinsics, scale_intrinsics
+from ..geometry import crop_with_intrinsics, resize_with_intrinsics, scale_intrinsics
 from ..geometry.register import register_depth
 from .format import intrinsics_to_dict, make_mask, write_manifest, write_sample
 from .sequences import Sequence
@@ -43,7 +43,7 @@ def parse_frame_ranges(text: str | None, n: int) -> list[int]:
 def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = (320, 240), voxel_size: float = 0.01,
                         depth_max: float = 4.0, frames: list[int] | None = None, val_frames: list[int] | None = None,
                         fuse_frames: list[int] | None = None, min_frames: int = 2, progress: bool = True,
-                        save_mesh: bool = True, rig=None) -> dict:
+                        save_mesh: bool = True, rig=None, crop=None) -> dict:
     """Fuse a sequence and write the rendered dataset.
 
     Args:
@@ -62,6 +62,8 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
             views are then rendered from the *color* camera (its intrinsics and pose), and the raw depth is
             registered into the color camera (:func:`register_depth`), so that every output image is
             pixel-aligned with the color image. Default: the sequence is taken as registered.
+        crop: (left, top, width, height) box of the (color) camera's native image kept before resizing to
+            ``size``, or "rig" for the rig's ``common_view`` (the part the depth camera sees); default none.
 
     Returns:
         the stats dict also stored in the manifest: fill fraction of raw-missing pixels, median |D* - raw|
@@ -89,7 +91,15 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
         if (rig.depth.width, rig.depth.height) != (K0.width, K0.height) or not np.allclose(
                 rig.depth.K, K0.K, atol=1e-6):
             raise InputError(f"rig {rig.name!r}: its depth camera {rig.depth} is not the sequence's {K0}")
-    K = scale_intrinsics(rig.color if rig is not None else K0, W, H)
+    K_native = rig.color if rig is not None else K0
+    if crop is not None:
+        if isinstance(crop, str):
+            if crop != "rig" or rig is None or rig.common_view is None:
+                raise InputError("crop='rig' needs a rig with a common_view box; otherwise give left,top,width,height")
+            crop = rig.common_view
+        crop = tuple(int(c) for c in crop)
+        _, K_native = crop_with_intrinsics(np.zeros((K_native.height, K_native.width), np.uint8), K_native, crop)
+    K = scale_intrinsics(K_native, W, H)
     tq = _tqdm(progress)
 
     t0 = time.perf_counter()
@@ -119,9 +129,12 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
             Kc = rig.color
         else:
             Kc = K0
-        raw, _ = resize_with_intrinsics(raw_full, Kc, (W, H), interpolation="nearest")
         color_full = sequence.color(i)
         Kc.check_image(color_full.shape, name=f"color of frame {i}")
+        if crop is not None:
+            raw_full, _ = crop_with_intrinsics(raw_full, Kc, crop)
+            color_full, Kc = crop_with_intrinsics(color_full, Kc, crop)
+        raw, _ = resize_with_intrinsics(raw_full, Kc, (W, H), interpolation="nearest")
         color, _ = resize_with_intrinsics(color_full, Kc, (W, H), interpolation="area")
         view = caster.render(K, pose)
         depth, normals = view.depth, view.normals
@@ -156,6 +169,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
                            "native_intrinsics": intrinsics_to_dict(K0), "depth_scale": sequence.depth_scale,
                            "rig": rig.to_dict() if rig is not None else None},
                    stats=stats, extra={"voxel_size": voxel_size, "depth_max": depth_max, "size": [W, H],
+                                       "crop": list(crop) if crop is not None else None,
                                        "trunc_voxels": fusion.trunc_voxels, "min_frames": min_frames})
     (out / "stats.json").write_text(json.dumps(stats, indent=1))
     return stats

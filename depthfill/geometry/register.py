@@ -49,12 +49,15 @@ class Rig:
         color: intrinsics of the color camera, with its image size stated.
         color_from_depth: (4, 4) float64 rigid transform, depth-camera frame -> color-camera frame, metres.
         name: a label for records (e.g. "7scenes").
+        common_view: optional (left, top, width, height) box of the color image, pixels, that the depth camera
+            sees at every depth from 1 m on (the crop ``make-dataset fuse --crop rig`` uses); None = not stated.
     """
 
     depth: Intrinsics
     color: Intrinsics
     color_from_depth: np.ndarray
     name: str = ""
+    common_view: tuple | None = None
 
     def __post_init__(self) -> None:
         for side in ("depth", "color"):
@@ -63,6 +66,13 @@ class Rig:
                 raise InputError(f"rig {side} intrinsics must state the image size")
             object.__setattr__(self, side, K)
         object.__setattr__(self, "color_from_depth", _rigid(self.color_from_depth))
+        if self.common_view is not None:
+            box = tuple(int(b) for b in self.common_view)
+            x0, y0, w, h = box if len(box) == 4 else (-1, -1, 0, 0)
+            if x0 < 0 or y0 < 0 or w <= 0 or h <= 0 or x0 + w > self.color.width or y0 + h > self.color.height:
+                raise InputError(f"rig common_view {self.common_view} is not a box inside the "
+                                 f"{self.color.width}x{self.color.height} color image")
+            object.__setattr__(self, "common_view", box)
 
     @property
     def is_identity(self) -> bool:
@@ -77,13 +87,15 @@ class Rig:
         def k(K: Intrinsics) -> dict:
             return {"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy, "width": K.width, "height": K.height}
         return {"name": self.name, "depth": k(self.depth), "color": k(self.color),
-                "color_from_depth": np.round(self.color_from_depth, 9).tolist()}
+                "color_from_depth": np.round(self.color_from_depth, 9).tolist(),
+                "common_view": list(self.common_view) if self.common_view is not None else None}
 
     @classmethod
     def from_dict(cls, data: dict) -> "Rig":
         try:
             return cls(Intrinsics(**data["depth"]), Intrinsics(**data["color"]),
-                       np.asarray(data["color_from_depth"], np.float64), str(data.get("name", "")))
+                       np.asarray(data["color_from_depth"], np.float64), str(data.get("name", "")),
+                       data.get("common_view"))
         except (KeyError, TypeError) as exc:
             raise InputError(f"not a rig record (needs depth, color, color_from_depth): {exc}") from None
 
@@ -159,6 +171,33 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None) -> n
     np.minimum.at(out, idx, z)
     out[~np.isfinite(out)] = 0.0
     return out.reshape(H, W).astype(np.float32)
+
+
+def in_depth_view(depth, rig: Rig, *, size: tuple[int, int] | None = None) -> np.ndarray:
+    """Which color pixels the depth camera could see: the pixel's 3D point (from ``depth``, in the color
+    camera) projects inside the depth image, in front of it.
+
+    Args:
+        depth: (H_c, W_c) float32 z-depth in the color camera, metres (e.g. the completed depth), 0 = unknown.
+        rig: the :class:`Rig`.
+        size: (width, height) of ``depth`` when it is not the rig's color image size.
+
+    Returns:
+        (H_c, W_c) bool; False where ``depth`` is 0. Raw holes outside this mask are not sensor failures
+        but the edge of the depth camera's narrower view.
+    """
+    d = as_depth(depth)
+    Kc = _color_intrinsics_for(rig, size if size is not None else (d.shape[1], d.shape[0]))
+    Kc.check_image(d.shape, name="depth")
+    pts = backproject(d, Kc).reshape(-1, 3).astype(np.float64)
+    Tinv = np.linalg.inv(rig.color_from_depth)
+    p = pts @ Tinv[:3, :3].T + Tinv[:3, 3]
+    Kd = rig.depth
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = Kd.fx * p[:, 0] / p[:, 2] + Kd.cx
+        v = Kd.fy * p[:, 1] / p[:, 2] + Kd.cy
+    ok = (p[:, 2] > 1e-6) & (u >= -0.5) & (u < Kd.width - 0.5) & (v >= -0.5) & (v < Kd.height - 0.5)
+    return (ok & (d.reshape(-1) > 0)).reshape(d.shape)
 
 
 # ------------------------------------------------------------------------------------------ estimation

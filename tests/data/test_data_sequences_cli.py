@@ -165,20 +165,22 @@ def test_make_dataset_fuse_with_a_rig_renders_in_the_color_camera(tmp_path):
     write_rig_json(tmp_path / "rig.json", Rig(Kd, Kc, T, "test"))
     out = tmp_path / "out"
     assert main(["make-dataset", "fuse", str(seq), str(out), "--size", "128x96", "--voxel", "0.02",
-                 "--min-frames", "1", "--quiet", "--rig", str(tmp_path / "rig.json")]) == 0
+                 "--min-frames", "1", "--quiet", "--rig", str(tmp_path / "rig.json"), "--crop", "8,6,112,84"]) == 0
     m = json.loads((out / "manifest.json").read_text())
-    assert m["intrinsics"]["fx"] == pytest.approx(86.0) and m["source"]["rig"]["name"] == "test"
+    # crop (8, 6, 112, 84) of the color camera, then resized to 128x96: x 8/7, principal point moved with it
+    assert m["intrinsics"]["fx"] == pytest.approx(86.0 * 128 / 112) and m["source"]["rig"]["name"] == "test"
+    assert m["intrinsics"]["cx"] == pytest.approx((64.0 - 8 + 0.5) * 128 / 112 - 0.5) and m["options"]["crop"] == [8, 6, 112, 84]
     item = DepthCompletionDataset(out, "train", as_tensors=False)[1]
     # the exact scene seen from the color camera of frame 1
     Vr, Fr, _ = box_mesh((3.0, 3.0, 2.5), center=(0, 0, 1.25), inward=True)
     Vb, Fb, _ = box_mesh((0.6, 0.8, 1.0), center=(0.2, 0.1, 0.5))
     caster = MeshRaycaster(np.vstack([Vr, Vb]), np.vstack([Fr, Fb + len(Vr)]))
     pose_c = look_at([1.3, 0.9, 1.5], [0.2, 0.1, 0.5]) @ np.linalg.inv(T)
-    exact = caster.render(Kc, pose_c).depth
+    exact = caster.render(Intrinsics(**m["intrinsics"]), pose_c).depth
     dstar, raw = item["depth"][..., 0] if item["depth"].ndim == 3 else item["depth"], item["depth_raw"]
     raw = raw[..., 0] if raw.ndim == 3 else raw
     both = (dstar > 0) & (exact > 0)
     assert np.median(np.abs(dstar[both] - exact[both])) < 0.01
     obs = (raw > 0) & (exact > 0)
-    assert obs.mean() > 0.5 and np.median(np.abs(raw[obs] - exact[obs])) < 0.005
-    assert np.any(raw == 0)  # the color camera sees more than the depth camera: a border without raw depth
+    assert obs.mean() > 0.5 and np.median(np.abs(raw[obs] - exact[obs])) < 0.01  # nearest-resampled x 8/7
+    assert np.any(raw == 0)  # the parallax shadow beside the box: the color camera sees what the depth camera cannot

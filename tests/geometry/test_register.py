@@ -138,3 +138,17 @@ def test_estimate_rig_recovers_a_known_rig_from_synthetic_views():
     a, b = register_depth(d, rig), register_depth(d, true)
     both = (a > 0) & (b > 0)
     assert np.mean(np.abs(a[both] - b[both]) < 1e-3) > 0.97
+
+
+def test_in_depth_view_marks_the_border_the_depth_camera_cannot_see():
+    from depthfill.geometry.register import in_depth_view
+
+    wide = Intrinsics(50.0, 50.0, 31.5, 23.5, 64, 48)  # the color camera sees more than the depth camera
+    rig = Rig(K, wide, np.eye(4))
+    view = in_depth_view(np.full((48, 64), 2.0, np.float32), rig)
+    # color column u sees depth column 31.5 + (u - 31.5) * 100 / 50: inside for u in [16, 47]; rows 12-35
+    assert view[12:36, 16:48].all() and view.sum() == 24 * 32
+    # where the registered raw depth exists, the depth camera saw the pixel
+    reg = register_depth(np.full((48, 64), 2.0, np.float32), rig)
+    assert view[reg > 0].all()
+    assert not in_depth_view(np.zeros((48, 64), np.float32), rig).any()
