@@ -3,10 +3,16 @@
 ``base:`` is a path or a list of paths relative to the file that names them; later bases and then the file
 itself override earlier ones, key by key for mappings (lists and scalars are replaced). Relative data and
 checkpoint paths inside a config are resolved against the current directory (run from the repository root).
+
+String values may name environment variables, ``${VAR}`` or ``${VAR:-default}`` (the shell's syntax), so one
+config can point at another dataset without an edit: the ablation configs read their data from
+``${DEPTHFILL_DATA:-runs/data/7scenes}``. The resolved values are what a run records in its config.yaml.
 """
 from __future__ import annotations
 
 import copy
+import os
+import re
 from pathlib import Path
 
 import yaml
@@ -81,13 +87,41 @@ def _check_keys(cfg: dict, ref: dict, where: str) -> None:
             _check_keys(v, ref[k], f"{where}{k}.")
 
 
-def load_config(path, overrides: dict | None = None) -> dict:
-    """Read a training config file (following ``base:``), merge it over DEFAULTS and check its keys."""
+_ENV = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)(:-([^}]*))?\}")
+
+
+def expand_env(value, environ=None):
+    """``value`` with ``${VAR}`` / ``${VAR:-default}`` replaced in every string (recursively through mappings
+    and lists). A variable that is unset (or empty, as in the shell's ``:-``) takes its default; without a
+    default that is an InputError naming it."""
+    env = os.environ if environ is None else environ
+    if isinstance(value, dict):
+        return {k: expand_env(v, env) for k, v in value.items()}
+    if isinstance(value, list):
+        return [expand_env(v, env) for v in value]
+    if not isinstance(value, str):
+        return value
+
+    def sub(m: re.Match) -> str:
+        got = env.get(m.group(1))
+        if got:
+            return got
+        if m.group(2) is None:
+            raise InputError(f"config value {value!r}: environment variable {m.group(1)} is not set "
+                             f"(set it, or write ${{{m.group(1)}:-default}})")
+        return m.group(3)
+
+    return _ENV.sub(sub, value)
+
+
+def load_config(path, overrides: dict | None = None, *, environ=None) -> dict:
+    """Read a training config file (following ``base:``), merge it over DEFAULTS, expand ``${VAR:-default}``
+    from ``environ`` (default os.environ) and check its keys."""
     cfg = _read_yaml(Path(path).resolve(), ())
     if overrides:
         cfg = deep_merge(cfg, overrides)
     _check_keys(cfg, DEFAULTS, "")
-    return deep_merge(DEFAULTS, cfg)
+    return expand_env(deep_merge(DEFAULTS, cfg), environ)
 
 
 def config_from_dict(d: dict) -> dict:

@@ -29,8 +29,10 @@ def _subset(frames, max_frames):
 def evaluate_predictor(predictor, frames, *, max_frames: int | None = None) -> dict:
     """Normal metrics ({all, holes}: mean, median, a11, a22, a30 in degrees / %) and boundary
     precision/recall of ``predictor`` over ``frames`` (dicts of depthfill.train.data), at the frames' size.
-    'holes' = pixels with a target normal where the raw depth is missing."""
+    'holes' = pixels with a target normal where the raw depth is missing. A network with a depth head also
+    gets "depth": {all, holes} pooled depth metrics of its direct depth against the frames' depth."""
     normals, bounds = NormalAccumulator(), BoundaryAccumulator()
+    depth_parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     t = []
     for i in _subset(frames, max_frames):
         f = frames[i]
@@ -42,8 +44,15 @@ def evaluate_predictor(predictor, frames, *, max_frames: int | None = None) -> d
             normals.add(out["normals"], target, f["raw_depth"])
         if "boundary_probs" in out:
             bounds.add(out["boundary_probs"], f["boundaries"], f["depth"] > 0)
+        if "depth" in out:
+            gt = np.asarray(f["depth"], np.float32)
+            m = gt > 0
+            depth_parts.append((np.maximum(out["depth"], 0)[m], gt[m], (np.asarray(f["raw_depth"]) <= 0)[m]))
     res = {"normals": normals.result(), "boundaries": bounds.result(), "frames": len(t),
            "ms_per_frame": 1000 * float(np.median(t)) if t else float("nan")}
+    if depth_parts:
+        p, g, h = (np.concatenate(x) for x in zip(*depth_parts))
+        res["depth"] = {"all": depth_metrics(p, g, np.ones_like(h)), "holes": depth_metrics(p, g, h)}
     return res
 
 

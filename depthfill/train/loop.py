@@ -197,7 +197,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False) -> 
             return None
         t0 = time.perf_counter()
         res = validate(model, mconfig, val_frames, bf16=bf16, max_frames=dc["val_max_frames"])
-        row = {"step": step, **_flatten({"normals": res["normals"], "boundaries": res["boundaries"]}),
+        row = {"step": step, **_flatten({k: res[k] for k in ("normals", "boundaries", "depth") if k in res}),
                "val_s": round(time.perf_counter() - t0, 2)}
         val_log.write(row)
         if tb:
