@@ -31,7 +31,7 @@ from ..types import Intrinsics, as_intrinsics
 FORMAT_NAME = "depthfill-dataset"
 FORMAT_VERSION = 1
 #: Bumped whenever the generators change what they write for a given seed.
-GENERATOR_VERSION = "3.1"
+GENERATOR_VERSION = "3.2"
 DEPTH_SCALE = 4000.0
 KINDS = ("color", "raw", "depth", "normals", "boundary", "mask")
 MASK_RAW, MASK_DSTAR = 1, 2

@@ -38,8 +38,13 @@ class SensorModel:
             to 1 at ``max_depth`` (in spatially correlated patches).
         baseline: projector (or second camera) offset along the camera's +x axis; its sign sets the side of
             the shadow (see the module notes). 0 disables shadows.
+        shadow_prob: probability that a pixel in the projector's shadow is lost, drawn in stretches of
+            ``edge_segment_px`` (1: the exact geometric shadow).
+        shadow_min_px: shadow runs (along the image row) narrower than this many native pixels are filled in:
+            the block matcher's window bridges them (0: none are).
         grazing_deg, grazing_width_deg: dropout probability 1/2 at incidence ``grazing_deg`` (between the
-            viewing ray and the normal), a logistic of width ``grazing_width_deg``.
+            viewing ray and the normal), a logistic of width ``grazing_width_deg``; drawn in patches of
+            ``grazing_patch_px`` native pixels (0: independently per pixel).
         signal_threshold: a pixel is lost when ``ir_albedo * cos(incidence) / (z / 1 m)^2`` falls below this
             (times a log-normal patch factor ``exp(signal_jitter * g)``): dark, far and oblique surfaces.
         signal_jitter: spread of that threshold (patches).
@@ -50,8 +55,14 @@ class SensorModel:
             with probability ``thin_prob``.
         edge_px, edge_prob: pixels within ``edge_px`` native pixels of a depth discontinuity drop out with
             probability ``edge_prob``.
-        blob_fraction: fraction of pixels lost in random clustered patches; blob_px their size.
+        edge_segment_px: correlation length (native pixels) of the edge and shadow dropout: > 0 loses whole
+            stretches of an edge band (thin holes elongated along occluding edges, as real structured-light
+            sensors show); 0 decides every pixel independently (dotted outlines).
+        blob_fraction: fraction of pixels lost in random clustered patches; blob_px their size; blob_detail the
+            weight of a second octave (blob_px / 3) that makes their outlines irregular (0: smooth, round).
         speckle: fraction of isolated single-pixel dropouts.
+        min_hole_px: holes (8-connected, all causes together) smaller than this area in native pixels are
+            measured after all (0: keep every hole); applied before the noise.
         noise_a, noise_b, noise_z0: axial noise std ``noise_a + noise_b (z - noise_z0)^2`` (metres).
         noise_correlated: share of the noise that is spatially smooth (low-frequency wobble).
         focal_native: focal length at the native resolution (pixels), for disparity quantisation.
@@ -65,8 +76,11 @@ class SensorModel:
     max_depth: float = 6.0
     far_falloff: float = 2.0
     baseline: float = 0.075
+    shadow_prob: float = 1.0
+    shadow_min_px: float = 0.0
     grazing_deg: float = 80.0
     grazing_width_deg: float = 3.0
+    grazing_patch_px: float = 0.0
     signal_threshold: float = 0.004
     signal_jitter: float = 0.5
     specular_dropout: float = 0.35
@@ -75,9 +89,12 @@ class SensorModel:
     thin_prob: float = 0.7
     edge_px: int = 2
     edge_prob: float = 0.4
+    edge_segment_px: float = 0.0
     blob_fraction: float = 0.012
     blob_px: float = 24.0
+    blob_detail: float = 0.0
     speckle: float = 0.003
+    min_hole_px: float = 0.0
     noise_a: float = 0.0012
     noise_b: float = 0.0019
     noise_z0: float = 0.4
@@ -91,7 +108,12 @@ class SensorModel:
 SENSOR_PRESETS: dict[str, SensorModel] = {
     # Kinect v1 / PrimeSense structured light (7-Scenes, NYU, TUM): Nguyen et al. 2012 axial noise,
     # 1/8-pixel disparity steps, 7.5 cm baseline, shadow on the left.
-    "kinect-v1": SensorModel(name="kinect-v1"),
+    # Calibrated on 7-Scenes (see docs/dataset.md): holes come as thin stretches along occluding edges and the
+    # shadow (not dotted outlines), soft grazing loss in patches, irregular patches, almost no tiny holes.
+    "kinect-v1": SensorModel(name="kinect-v1", shadow_prob=0.5, shadow_min_px=2.0, grazing_deg=84.0,
+                             grazing_width_deg=6.0, grazing_patch_px=16.0, signal_threshold=0.007, edge_px=3,
+                             edge_prob=0.2, edge_segment_px=24.0, blob_fraction=0.03, blob_px=48.0, blob_detail=0.5,
+                             speckle=0.0003, min_hole_px=16.0),
     # Occipital Structure (PrimeSense-like, shorter range).
     "structure": SensorModel(name="structure", min_depth=0.4, max_depth=3.8, far_falloff=1.0, baseline=0.065,
                              signal_threshold=0.014, focal_native=570.0, noise_a=0.0015, noise_b=0.0022),
@@ -195,6 +217,19 @@ def _thin(d: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
     return out & (d > 0)
 
 
+def _row_run_lengths(mask: np.ndarray) -> np.ndarray:
+    """(H, W) int: for each True pixel the length of its run of True pixels along the row; 0 elsewhere."""
+    H, W = mask.shape
+    m = np.zeros((H, W + 1), bool)
+    m[:, :W] = mask
+    flat = m.reshape(-1)
+    starts = flat & ~np.concatenate([[False], flat[:-1]])
+    run = np.cumsum(starts) * flat
+    lengths = np.bincount(run)
+    lengths[0] = 0
+    return lengths[run].reshape(H, W + 1)[:, :W]
+
+
 def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect-v1", rng: np.random.Generator,
                        normals=None, ir_albedo=None, specular=None, transparent=None, object_ids=None,
                        return_reasons: bool = False):
@@ -217,26 +252,29 @@ def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect
         raw: (H, W) float32 metres, 0 = missing; and the reasons dict when asked.
     """
     S = sensor_preset(sensor) if isinstance(sensor, str) else sensor
-    d = as_depth(depth)
+    d = as_depth(depth).astype(np.float32, copy=False)
     H, W = d.shape
     K = as_intrinsics(intrinsics)
     px = W / float(S.native_width)  # image pixels per native pixel
     valid = d > 0
     if normals is None:
         normals = normals_from_depth(d, K)
-    n = np.asarray(normals, np.float64)
+    n = np.asarray(normals, np.float32)
     if n.shape != (H, W, 3):
         raise InputError(f"normals must be ({H}, {W}, 3), got {n.shape}")
-    rays = pixel_rays(H, W, K)
-    rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
-    cos_inc = np.clip(-np.sum(n * rays, axis=-1), 0.0, 1.0)
-    cos_inc = np.where(np.any(n != 0, axis=-1), cos_inc, 1.0)
-    alb = np.full((H, W), 0.6) if ir_albedo is None else np.asarray(ir_albedo, np.float64)
-    spec = np.zeros((H, W)) if specular is None else np.asarray(specular, np.float64)
+    rays = pixel_rays(H, W, K).astype(np.float32)
+    rays /= np.sqrt(np.einsum("...i,...i->...", rays, rays))[..., None]
+    cos_inc = np.clip(-np.einsum("...i,...i->...", n, rays), 0.0, 1.0)
+    cos_inc = np.where(np.any(n != 0, axis=-1), cos_inc, np.float32(1.0))
+    alb = np.full((H, W), 0.6, np.float32) if ir_albedo is None else np.asarray(ir_albedo, np.float32)
+    spec = np.zeros((H, W), np.float32) if specular is None else np.asarray(specular, np.float32)
     trans = np.zeros((H, W), bool) if transparent is None else np.asarray(transparent, bool)
-    for nm, a in (("ir_albedo", alb), ("specular", spec), ("transparent", trans)):
-        if a.shape != (H, W):
-            raise InputError(f"{nm} must be ({H}, {W}), got {a.shape}")
+    for nm, arr in (("ir_albedo", alb), ("specular", spec), ("transparent", trans)):
+        if arr.shape != (H, W):
+            raise InputError(f"{nm} must be ({H}, {W}), got {arr.shape}")
+
+    def coin(p) -> np.ndarray:  # independent per-pixel draws
+        return rng.random((H, W), dtype=np.float32) < p
 
     reasons: dict[str, np.ndarray] = {}
     blob = max(S.blob_px * px, 2.0)
@@ -244,20 +282,31 @@ def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect
     if S.far_falloff > 0:
         p_far = np.clip((d - (S.max_depth - S.far_falloff)) / S.far_falloff, 0, 1)
         reasons["range"] |= valid & (_uniform_field((H, W), blob, rng) < p_far)
+    # logistic in the incidence angle (degrees)
     inc = np.degrees(np.arccos(cos_inc))
-    p_graze = 1.0 / (1.0 + np.exp(-(inc - S.grazing_deg) / max(S.grazing_width_deg, 1e-3)))
-    reasons["grazing"] = valid & (rng.random((H, W)) < p_graze)
-    signal = alb * cos_inc / np.maximum(d, 1e-3) ** 2
-    thr = S.signal_threshold * np.exp(S.signal_jitter * smooth_field((H, W), blob, rng))
+    z = np.clip((inc - np.float32(S.grazing_deg)) / np.float32(max(S.grazing_width_deg, 1e-3)), -60, 60)
+    p_graze = 1.0 / (1.0 + np.exp(-z))
+    if S.grazing_patch_px > 0:  # in small patches (grazing surfaces lose depth in streaks, not in dots)
+        reasons["grazing"] = valid & (_uniform_field((H, W), S.grazing_patch_px * px, rng) < p_graze)
+    else:
+        reasons["grazing"] = valid & coin(p_graze)
+    signal = alb * cos_inc / np.maximum(d, np.float32(1e-3)) ** 2
+    thr = np.float32(S.signal_threshold) * np.exp(np.float32(S.signal_jitter) * smooth_field((H, W), blob, rng))
     reasons["dark"] = valid & (signal < thr)
     # only clearly glossy materials (specular > 0.2) lose the pattern
     p_spec = S.specular_dropout * np.clip((spec - 0.2) / 0.8, 0, 1)
     reasons["specular"] = valid & (_uniform_field((H, W), blob * 0.5, rng) < p_spec)
-    reasons["transparent"] = valid & trans & (rng.random((H, W)) < S.transparent_dropout)
-    reasons["shadow"] = projector_shadow(d, K.fx, S.baseline)
+    reasons["transparent"] = valid & trans & coin(S.transparent_dropout)
+    seg = _uniform_field((H, W), S.edge_segment_px * px, rng) if S.edge_segment_px > 0 else None
+    shadow = projector_shadow(d, K.fx, S.baseline)
+    if S.shadow_min_px > 0 and shadow.any():
+        shadow &= _row_run_lengths(shadow) >= S.shadow_min_px * px
+    if S.shadow_prob < 1:
+        shadow &= (seg if seg is not None else rng.random((H, W), dtype=np.float32)) < S.shadow_prob
+    reasons["shadow"] = shadow
     if object_ids is not None and S.thin_px > 0:
         k = max(1, int(round(S.thin_px * px)))
-        reasons["thin"] = _thin(d, np.asarray(object_ids), k) & (rng.random((H, W)) < S.thin_prob)
+        reasons["thin"] = _thin(d, np.asarray(object_ids), k) & coin(S.thin_prob)
     else:
         reasons["thin"] = np.zeros((H, W), bool)
     if S.edge_px > 0 and S.edge_prob > 0:
@@ -266,20 +315,39 @@ def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect
         e = _depth_edges(d).astype(np.uint8)
         r = max(1, int(round(S.edge_px * px)))
         e = cv2.dilate(e, np.ones((2 * r - 1, 2 * r - 1), np.uint8)) > 0 if r > 1 else e > 0
-        reasons["edge"] = valid & e & (rng.random((H, W)) < S.edge_prob)
+        # stretches of the band (the same smooth field as the shadow's: a stretch that fails, fails for both)
+        drop = seg < S.edge_prob if seg is not None else coin(S.edge_prob)
+        reasons["edge"] = valid & e & drop
     else:
         reasons["edge"] = np.zeros((H, W), bool)
-    reasons["random"] = valid & ((_uniform_field((H, W), blob, rng) < S.blob_fraction)
-                                 | (rng.random((H, W)) < S.speckle))
+    if S.blob_fraction > 0:
+        # irregular patches: a field of two octaves (blob_px and blob_px / 3) below its blob_fraction quantile
+        f = smooth_field((H, W), blob, rng) + np.float32(S.blob_detail) * smooth_field((H, W), blob / 3, rng)
+        patches = f < np.quantile(f, S.blob_fraction)
+    else:
+        patches = np.zeros((H, W), bool)
+    reasons["random"] = valid & (patches | coin(S.speckle))
     lost = np.zeros((H, W), bool)
     for m in reasons.values():
         lost |= m
+    if S.min_hole_px > 0 and lost.any():
+        # the matcher's window and the firmware's filtering leave almost no tiny holes: measure those again
+        import cv2
 
-    # noise in the disparity domain: z -> f b / z -> + noise -> quantise -> back
-    sigma = S.noise_a + S.noise_b * (d - S.noise_z0) ** 2
-    g = (np.sqrt(S.noise_correlated) * smooth_field((H, W), blob, rng)
-         + np.sqrt(1 - S.noise_correlated) * rng.standard_normal((H, W)))
-    z = d + sigma * g
+        nlab, lab, st, _ = cv2.connectedComponentsWithStats(lost.astype(np.uint8), connectivity=8)
+        small = st[:, cv2.CC_STAT_AREA] < S.min_hole_px * px * px
+        small[0] = False
+        refill = small[lab]
+        lost &= ~refill
+        for m in reasons.values():
+            m &= ~refill
+
+    # noise in the disparity domain: z -> f b / z -> + noise -> quantise -> back (float64: 1/8-px steps at 6 m
+    # are 4 cm, but rounding z / 1 mm needs more than float32's 7 digits near the step edges)
+    sigma = S.noise_a + S.noise_b * (d - np.float32(S.noise_z0)) ** 2
+    g = (np.float32(np.sqrt(S.noise_correlated)) * smooth_field((H, W), blob, rng)
+         + np.float32(np.sqrt(1 - S.noise_correlated)) * rng.standard_normal((H, W), dtype=np.float32))
+    z = d.astype(np.float64) + sigma * g
     fb = S.focal_native * abs(S.baseline) if S.baseline else S.focal_native * 0.075
     if S.disparity_step > 0:
         disp = fb / np.maximum(z, 1e-3)

@@ -133,3 +133,66 @@ def test_bad_input():
         simulate_raw_depth(step_scene(), K, sensor="kinect-v9", rng=np.random.default_rng(0))
     with pytest.raises(InputError, match="ir_albedo"):
         simulate_raw_depth(step_scene(), K, rng=np.random.default_rng(0), ir_albedo=np.ones((3, 3)))
+
+
+def _runs(mask_1d: np.ndarray) -> list[int]:
+    """Lengths of the runs of True in a 1-D bool array."""
+    m = np.r_[False, mask_1d, False].astype(int)
+    starts, ends = np.flatnonzero(np.diff(m) == 1), np.flatnonzero(np.diff(m) == -1)
+    return list(ends - starts)
+
+
+def test_edge_dropout_in_stretches_along_the_edge():
+    """edge_segment_px > 0 drops whole stretches of an edge band (long runs down a vertical edge); 0 drops
+    pixels independently (runs of ~1-2)."""
+    d = np.full((400, 60), 2.0, np.float32)
+    d[:, 30:] = 1.0  # a vertical occluding edge between columns 29 and 30
+    base = dataclasses.replace(CLEAN, edge_px=1, edge_prob=0.5)
+    iid = simulate_raw_depth(d, K, sensor=base, rng=np.random.default_rng(1)) == 0
+    seg = simulate_raw_depth(d, K, sensor=dataclasses.replace(base, edge_segment_px=20.0),
+                             rng=np.random.default_rng(1)) == 0
+    assert not iid[:, :29].any() and not iid[:, 31:].any()  # only the two edge columns
+    assert 0.3 < iid[:, 29].mean() < 0.7 and 0.2 < seg[:, 29].mean() < 0.8
+    assert np.mean(_runs(iid[:, 29])) < 3 and np.mean(_runs(seg[:, 29])) > 8
+    # both sides of the edge fail together in a stretch
+    assert np.mean(seg[:, 29] == seg[:, 30]) > 0.95
+
+
+@pytest.mark.parametrize("min_px, lost", [(3.0, True), (4.0, False)])
+def test_narrow_shadows_are_filled(min_px, lost):
+    """The step's shadow is 3 px wide (columns 17-19): kept at shadow_min_px = 3, filled at 4."""
+    S = dataclasses.replace(CLEAN, baseline=0.075, shadow_min_px=min_px)
+    raw = simulate_raw_depth(step_scene(), K, sensor=S, rng=np.random.default_rng(0))
+    assert np.all(raw[10:30, 17:20] == 0) == lost and np.all(raw[10:30, 17:20] > 0) == (not lost)
+    assert np.all(raw[:, 20:] > 0) and np.all(raw[:, :17] > 0)
+
+
+def test_tiny_holes_are_measured_after_all():
+    d = np.full((40, 60), 2.0, np.float32)
+    S = dataclasses.replace(CLEAN, speckle=0.05)
+    many = simulate_raw_depth(d, K, sensor=S, rng=np.random.default_rng(0)) == 0
+    few = simulate_raw_depth(d, K, sensor=dataclasses.replace(S, min_hole_px=3.0), rng=np.random.default_rng(0)) == 0
+    assert many.mean() > 0.03
+    import cv2
+
+    n, _, st, _ = cv2.connectedComponentsWithStats(few.astype(np.uint8), connectivity=8)
+    assert np.all(st[1:, cv2.CC_STAT_AREA] >= 3) and few.sum() < many.sum() and not (few & ~many).any()
+
+
+def test_kinect_preset_holes_are_few_and_not_speckle():
+    """Calibration regression (docs/dataset.md): on a room corner with a box at 320x240, kinect-v1 leaves under
+    3% of its hole pixels in components of <= 3 pixels (7-Scenes' real holes: 0.7%; the previous preset: 12%)."""
+    import cv2
+
+    Kq = Intrinsics(292.5, 292.5, 159.5, 119.5, 320, 240)
+    u = (np.arange(320) - Kq.cx) / Kq.fx
+    d = np.tile((3.0 / (1 + 0.4 * np.abs(u))).astype(np.float32), (240, 1))  # two walls meeting ahead
+    d[80:200, 100:180] = 1.4  # a box in front
+    shares = []
+    for seed in range(4):
+        hole = simulate_raw_depth(d, Kq, sensor="kinect-v1", rng=np.random.default_rng(seed)) == 0
+        n, lab, st, _ = cv2.connectedComponentsWithStats(hole.astype(np.uint8), connectivity=8)
+        small = st[1:, cv2.CC_STAT_AREA] <= 3
+        shares.append(st[1:, cv2.CC_STAT_AREA][small].sum() / max(hole.sum(), 1))
+        assert 0.005 < hole.mean() < 0.4
+    assert np.mean(shares) < 0.03, shares
