@@ -30,8 +30,10 @@ def run(args) -> int:
     for label, s in result["summaries"].items():
         p = s["pooled"].get("unobserved") or s["pooled"]["all"]
         subset = "unobserved" if "unobserved" in s["pooled"] else "all"
+        normals = (s.get("normals") or {}).get(subset)
         print(f"{label:<32} {subset}: Rel {p['rel']:.4f}  RMSE(median) {p['rmse_median']:.4f} m  "
-              f"true RMSE {p['rmse']:.4f} m  MAE {p['mae']:.4f} m  ({s['n_frames']} frames)")
+              f"true RMSE {p['rmse']:.4f} m  MAE {p['mae']:.4f} m  ({s['n_frames']} frames)"
+              + (f"  normals: median {normals['median_deg']:.1f} deg" if normals else ""))
     if result["files"]:
         print(f"[benchmark] wrote {args.out}/summary.md, summary.csv and per-method per_frame.csv / summary.json")
     print(f"[benchmark] {args.step}: {result['wall_s']:.1f} s wall")
@@ -52,7 +54,10 @@ def register(subparsers) -> None:
     p.add_argument("--split", default="val", help="split to evaluate (default val)")
     p.add_argument("--methods", required=True,
                    help=f"comma-separated method specs, METHOD[:key=value]...; METHOD one of "
-                        f"{', '.join(method_names())} (e.g. ours,ours:occlusion_weighting=false,smooth)")
+                        f"{', '.join(method_names())} (e.g. ours,ours:occlusion_weighting=false,smooth; "
+                        "net:ckpt=PATH[:representation=auto|N|DD|N+DD|D][:occlusion_weighting=false] any "
+                        "checkpoint; fcn[:ckpt=PATH] the FCN depth->depth baseline; runner keys keep=N, seed=S, "
+                        "name=LABEL, estimation=true (the depth-estimation setting of Table 4))")
     p.add_argument("--out", required=True, help="benchmark folder (one sub-folder per method)")
     p.add_argument("--frames", type=int, default=None, help="only the first N frames of the split (default all)")
     p.add_argument("--step", choices=STEPS, default="all", help="predict, score, or all (default all)")

@@ -77,8 +77,10 @@ PAPER_TABLES: dict[str, dict] = {
                  "outputs scaled to the truth at one random pixel; Matterport3D test)",
         "subsets": ("observed", "unobserved"),
         "rows": [
-            ("Ours (normals + boundaries -> solve)", [("label", "N_B_estimation"), ("estimation", "ours", True)],
+            ("Ours (normals + boundaries -> solve)", [("estimation", "ours", True), ("label", "ours_estimation")],
              {"observed": (0.130, None) + _NAN7, "unobserved": (0.283, None) + _NAN7}),
+            ("Ours, ablation network N_B (the schedule of the D row; not in the paper)",
+             ("label", "N_B_estimation"), (None, None) + _NAN7),
             ("Laina et al. 2016 (not run here)", ("label", "laina_estimation"),
              {"observed": (0.190, None) + _NAN7, "unobserved": (0.384, None) + _NAN7}),
             ("Chakrabarti et al. 2016 (not run here)", ("label", "chakrabarti_estimation"),
