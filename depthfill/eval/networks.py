@@ -27,10 +27,6 @@ from ..errors import InputError
 
 REPRESENTATIONS = ("auto", "N", "DD", "N+DD", "D")
 
-#: Derivative residuals starting at a pixel whose occlusion weight is below this are dropped when the
-#: derivative terms are boundary-weighted (see :class:`NetworkMethod`).
-DD_WEIGHT_THRESHOLD = 0.5
-
 
 @dataclasses.dataclass(frozen=True)
 class MethodOutput:
@@ -108,7 +104,7 @@ def anchored(raw: np.ndarray, anchor_depth: float | None) -> np.ndarray:
 
 _COMPLETE_OPTIONS = ("preserve_observed", "max_range", "bound_margin", "data_weight", "smoothness_weight",
                      "tangent_weight", "backend")
-_DD_OPTIONS = _COMPLETE_OPTIONS + ("derivative_weight", "dd_weight_threshold")
+_DD_OPTIONS = _COMPLETE_OPTIONS + ("derivative_weight",)
 
 
 class NetworkMethod:
@@ -123,17 +119,16 @@ class NetworkMethod:
         anchor_depth: metres; a frame without observed depth gets its centre pixel fixed at this depth (the
             depth-estimation setting, 3 m). Not used by representation D.
         **options: solve options: preserve_observed, max_range, bound_margin, data_weight, smoothness_weight,
-            tangent_weight, backend (as depthfill.pipeline.complete); for DD and N+DD also derivative_weight
-            and dd_weight_threshold. For D only preserve_observed and max_range.
+            tangent_weight, backend (as depthfill.pipeline.complete); for DD and N+DD also derivative_weight.
+            For D only preserve_observed and max_range.
 
     Notes:
         N goes through :func:`depthfill.pipeline.complete` unchanged. DD and N+DD call
         :func:`depthfill.solve.solve_depth` with ``depth_derivatives=`` and then apply complete()'s checks
         (harmonic refill of regions the normals cut off from all observed depth, the bound on the observed
-        range, preserve_observed), because complete() does not take derivatives. The solver weights derivative
-        residuals uniformly; with boundary weighting, the derivatives starting at pixels with W <
-        ``dd_weight_threshold`` (default 0.5, i.e. P_occlusion > 0.21) are dropped instead: a hard version of
-        the paper's weighting.
+        range, preserve_observed), because complete() does not take derivatives. With boundary weighting the
+        derivative residuals of each pixel are multiplied by its W, as the normal residuals are
+        (``solve_depth(derivative_pixel_weight=W)``).
     """
 
     def __init__(self, predictor, *, representation: str = "auto", occlusion_weighting: bool = True,
@@ -197,13 +192,10 @@ class NetworkMethod:
         if self.occlusion_weighting and pred.get("boundary_probs") is not None:
             weight = occlusion_weight_from_probabilities(pred["boundary_probs"])
         derivs = np.array(pred["derivatives"], np.float64)
-        if weight is not None:
-            derivs[weight < float(o.pop("dd_weight_threshold", DD_WEIGHT_THRESHOLD))] = np.nan
-        else:
-            o.pop("dd_weight_threshold", None)
         bound_margin = o.pop("bound_margin", 0.5)
         preserve = o.pop("preserve_observed", False)
-        depth, _ = solve_depth(solve_raw, normals, weight, K, depth_derivatives=derivs, **o)
+        depth, _ = solve_depth(solve_raw, normals, weight, K, depth_derivatives=derivs,
+                               derivative_pixel_weight=weight, **o)
         under = underconstrained_regions(solve_raw, normals, weight)
         if under.any():
             depth = harmonic_fill(depth, under)

@@ -16,8 +16,8 @@ VARIANTS = ("normals", "smooth", "derivatives", "normals+derivatives")
 
 def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None, *,
                 data_weight: float = 1000.0, smoothness_weight: float = 0.001, tangent_weight: float = 1.0,
-                derivative_weight: float = 1.0, depth_derivatives=None, scale_tangent_by_fx: bool = True,
-                backend: str = "auto", reuse_symbolic: bool = True, rtol: float = 1e-8) -> tuple[np.ndarray, SolverInfo]:
+                derivative_weight: float = 1.0, depth_derivatives=None, derivative_pixel_weight=None,
+                scale_tangent_by_fx: bool = True, backend: str = "auto", reuse_symbolic: bool = True, rtol: float = 1e-8) -> tuple[np.ndarray, SolverInfo]:
     """Complete a depth map by the paper's global optimisation (depth2depth).
 
     Args:
@@ -33,6 +33,8 @@ def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None,
         derivative_weight: weight of the depth-derivative residuals.
         depth_derivatives: optional (H, W, 8) predicted D(p) - D(p + o_k) in metres for the offsets
             ``depthfill.solve.OFFSETS8``; NaN = unknown.
+        derivative_pixel_weight: optional (H, W) in [0, 1] multiplying the derivative residuals of each pixel
+            (pass the occlusion weight for the paper's "DD / N+DD with boundaries"); None = 1.
         scale_tangent_by_fx: multiply tangent residuals by fx (depth2depth's default).
         backend: "auto", "schur", "cholmod", "superlu" or "spsolve" (see depthfill.solve.backends).
             "auto" uses "schur" (direct elimination of the missing pixels + CG on the observed ones, exact to
@@ -60,7 +62,7 @@ def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None,
     system = assemble_system(d0, normals, occlusion_weight, intrinsics, data_weight=data_weight,
                              smoothness_weight=smoothness_weight, tangent_weight=tangent_weight,
                              scale_tangent_by_fx=scale_tangent_by_fx, depth_derivatives=depth_derivatives,
-                             derivative_weight=derivative_weight)
+                             derivative_weight=derivative_weight, derivative_pixel_weight=derivative_pixel_weight)
     t1 = time.perf_counter()
     x, sinfo = solve_spd(system.A, system.b, backend=backend,
                          pattern_key=system.pattern.key if reuse_symbolic else None,

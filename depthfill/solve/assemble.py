@@ -140,7 +140,7 @@ def assemble_system(raw_depth, normals=None, occlusion_weight=None, intrinsics=N
                     data_weight: float = 1000.0, smoothness_weight: float = 0.001,
                     tangent_weight: float = 1.0, scale_tangent_by_fx: bool = True,
                     depth_derivatives=None, derivative_weight: float = 1.0,
-                    data_mask=None) -> DepthSystem:
+                    data_mask=None, derivative_pixel_weight=None) -> DepthSystem:
     """Assemble the depth2depth energy as normal equations (see the module Notes for the terms).
 
     Args:
@@ -155,6 +155,8 @@ def assemble_system(raw_depth, normals=None, occlusion_weight=None, intrinsics=N
         scale_tangent_by_fx: multiply tangent residuals by fx as depth2depth does.
         depth_derivatives: optional (H, W, 8) g_k(p) = D(p) - D(p + OFFSETS8[k]) in metres, NaN = unknown.
         data_mask: optional (H, W) bool restricting which observed pixels get a data term.
+        derivative_pixel_weight: optional (H, W) in [0, 1] multiplying the derivative residuals that start at
+            each pixel (the occlusion weight, for the "DD with boundaries" variant); None = 1 everywhere.
 
     Returns:
         DepthSystem.
@@ -172,6 +174,12 @@ def assemble_system(raw_depth, normals=None, occlusion_weight=None, intrinsics=N
         dd = np.asarray(depth_derivatives, dtype=np.float64)
         if dd.shape != (H, W, 8):
             raise InputError(f"depth_derivatives must be (H, W, 8) = {(H, W, 8)}, got {dd.shape}")
+    dpw2 = None
+    if derivative_pixel_weight is not None:
+        dpw = np.asarray(derivative_pixel_weight, dtype=np.float64)
+        if dpw.shape != (H, W) or not np.all(np.isfinite(dpw)) or dpw.min() < 0:
+            raise InputError(f"derivative_pixel_weight must be (H, W) = {(H, W)} finite and >= 0")
+        dpw2 = dpw ** 2
     pattern = grid_pattern(H, W, diagonals=dd is not None and derivative_weight > 0)
     diag = np.zeros((H, W))
     edge = {e: np.zeros((H - e[0], W - abs(e[1]))) for e in pattern.edges}
@@ -251,6 +259,8 @@ def assemble_system(raw_depth, normals=None, occlusion_weight=None, intrinsics=N
             ok = np.isfinite(gp)
             gz = np.where(ok, gp, 0.0)
             cw = np.where(ok, wdd2, 0.0)
+            if dpw2 is not None:  # the residual's own pixel: p when sign > 0, else q
+                cw = cw * (dpw2[src_p] if sign > 0 else dpw2[src_q])
             diag[src_p] += cw
             diag[src_q] += cw
             edge[fam] -= cw

@@ -172,7 +172,7 @@ def test_dd_solve_recovers_a_quadratic_and_boundaries_drop_derivatives():
     assert out.normals is None
     np.testing.assert_allclose(out.depth, D, atol=1e-4)     # exact derivatives: the quadratic, not a Laplace fill
     assert np.abs(fill_smooth(None, raw) - D)[3:9, 3:9].max() > 0.01   # which the smooth fill does not recover
-    # P(occlusion) = 1 everywhere: W = 0 < threshold drops every derivative -> the smooth solve
+    # P(occlusion) = 1 everywhere: W = 0 weights every derivative residual to zero -> the smooth solve
     probs = np.zeros((n, n, 3), np.float32)
     probs[..., 1] = 1
     weighted = networks.NetworkMethod(_FakePredictor({"derivatives": g.astype(np.float32), "boundary_probs": probs}))

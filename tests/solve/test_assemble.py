@@ -6,7 +6,7 @@ import scipy.sparse as sp
 from depthfill.solve.assemble import OFFSETS8, assemble_system, grid_pattern
 
 
-def reference_residual_rows(d0, normals, weight, K, *, wd, ws, wn, dd=None, wdd=1.0):
+def reference_residual_rows(d0, normals, weight, K, *, wd, ws, wn, dd=None, wdd=1.0, ddw=None):
     """Loop over pixels like depth2depth.cpp (in the OpenCV frame): one row of (A, b) per residual."""
     H, W = d0.shape
     fx, fy, cx, cy = K
@@ -51,12 +51,13 @@ def reference_residual_rows(d0, normals, weight, K, *, wd, ws, wn, dd=None, wdd=
                 for k, (dv, du) in enumerate(OFFSETS8):
                     qv, qu = v + dv, u + du
                     g = dd[v, u, k]
+                    w = wdd * (1.0 if ddw is None else ddw[v, u])
                     if 0 <= qv < H and 0 <= qu < W and np.isfinite(g):
-                        row([(v * W + u, wdd), (qv * W + qu, -wdd)], wdd * g)
+                        row([(v * W + u, w), (qv * W + qu, -w)], w * g)
     return np.array(rows), np.array(rhs)
 
 
-@pytest.mark.parametrize("with_dd", [False, True])
+@pytest.mark.parametrize("with_dd", [False, True, "weighted"])
 def test_vectorised_matches_loop_reference_8x6(with_dd):
     rng = np.random.default_rng(7)
     H, W = 6, 8
@@ -67,14 +68,17 @@ def test_vectorised_matches_loop_reference_8x6(with_dd):
     n /= np.linalg.norm(n, axis=-1, keepdims=True)  # about half face away and are skipped
     weight = rng.uniform(0, 1, (H, W))
     weight[0, 0] = 0
-    dd = None
+    dd = ddw = None
     if with_dd:
         dd = rng.normal(scale=0.05, size=(H, W, 8))
         dd[rng.random((H, W, 8)) < 0.3] = np.nan
+    if with_dd == "weighted":
+        ddw = rng.uniform(0, 1, (H, W))
+        ddw[2, 3] = 0
     wd, ws, wn = 1000.0, 0.001, 1.0
     S = assemble_system(d0, n, weight, K, data_weight=wd, smoothness_weight=ws, tangent_weight=wn,
-                        depth_derivatives=dd, derivative_weight=0.7)
-    R, r = reference_residual_rows(d0, n, weight, K, wd=wd, ws=ws, wn=wn, dd=dd, wdd=0.7)
+                        depth_derivatives=dd, derivative_weight=0.7, derivative_pixel_weight=ddw)
+    R, r = reference_residual_rows(d0, n, weight, K, wd=wd, ws=ws, wn=wn, dd=dd, wdd=0.7, ddw=ddw)
     AtA = R.T @ R
     Atb = R.T @ r
     dense = S.A.toarray()
