@@ -8,6 +8,9 @@
    boundaries, sensor model, all PNGs written) at 320x256 with 2 processes. Goal: >= 10 views/s on 2 cores.
    A per-stage breakdown (single process) follows.
 2. Fusion + rendering of the 600 7-Scenes frames at 320x240 (1 cm voxels, 4 m). Goal: < 5 minutes.
+3. ``--sensor-calibration DIR``: hole statistics of the real 7-Scenes raw depth against the kinect-v1 model
+   applied to the same frames' D* (a fused dataset, ``--fused``), and of synthetic rooms; writes
+   sensor_calibration_histogram.png and sensor_calibration_real_vs_sim.png to DIR.
 
 The machines are shared: run it when nothing else is busy, and compare numbers from the same machine only.
 """
@@ -109,6 +112,129 @@ def bench_fuse(sequence: Path) -> dict:
     return stats
 
 
+def _depth_edges(d: np.ndarray) -> np.ndarray:
+    from depthfill.data.sensor import _depth_edges as edges
+
+    return edges(d)
+
+
+def hole_stats(d: np.ndarray, hole: np.ndarray) -> dict:
+    """Hole statistics within D* (d > 0): fraction, share near (<= 3 px) occluding edges, rate far from them,
+    share of hole pixels in components of <= 4 px (speckle), components per 1000 pixels, and the area-weighted
+    elongation (sqrt of the eigenvalue ratio of the second moments) of components of >= 12 px."""
+    import cv2
+
+    have = d > 0
+    h = (hole & have).astype(np.uint8)
+    e = _depth_edges(d).astype(np.uint8)
+    near = cv2.distanceTransform(1 - e, cv2.DIST_L2, 3) <= 3
+    n, lab, st, _ = cv2.connectedComponentsWithStats(h, connectivity=8)
+    area = st[:, cv2.CC_STAT_AREA].astype(np.float64)
+    yy, xx = np.nonzero(h)
+    lb = lab[yy, xx]
+    m = [np.bincount(lb, w, n) for w in (xx, yy, xx * xx, yy * yy, xx * yy)]
+    a = np.maximum(area, 1)
+    cxx = m[2] / a - (m[0] / a) ** 2 + 1 / 12
+    cyy = m[3] / a - (m[1] / a) ** 2 + 1 / 12
+    cxy = m[4] / a - m[0] * m[1] / a ** 2
+    tr, det = cxx + cyy, cxx * cyy - cxy ** 2
+    disc = np.sqrt(np.maximum(tr * tr / 4 - det, 0))
+    elong = np.sqrt((tr / 2 + disc) / np.maximum(tr / 2 - disc, 1e-6))
+    big = (np.arange(n) > 0) & (area >= 12)
+    tot = max(int(h.sum()), 1)
+    return {"frac": h.sum() / max(have.sum(), 1), "near_edge_share": (h.astype(bool) & near).sum() / tot,
+            "p_hole_far_from_edge": (h.astype(bool) & ~near).sum() / max((have & ~near).sum(), 1),
+            "speckle_share": float(area[1:][area[1:] <= 4].sum() / tot),
+            "components_per_1k_px": (n - 1) / max(have.sum(), 1) * 1000,
+            "elongation": float(np.sum(np.minimum(elong[big], 20) * area[big]) / area[big].sum()) if big.any() else np.nan}
+
+
+def _mean_stats(rows: list[dict]) -> dict:
+    out = {k: round(float(np.nanmean([r[k] for r in rows])), 4) for k in rows[0]}
+    out["frac_p5_p50_p95"] = [round(float(v), 4) for v in np.percentile([r["frac"] for r in rows], [5, 50, 95])]
+    return out
+
+
+def bench_sensor_calibration(fused: Path, out_dir: Path, *, step: int = 10, sensor: str = "kinect-v1",
+                             synth_scenes: int = 16, synth_views: int = 3) -> dict:
+    """Real 7-Scenes holes vs the sensor model on the same D* (IR albedo guessed from color brightness) and on
+    synthetic rooms (seed 99). Writes the two figures; returns the statistics."""
+    import cv2
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from depthfill.data.build_synth import render_scene_views
+    from depthfill.data.format import read_manifest, read_sample
+    from depthfill.data.sensor import simulate_raw_depth
+    from depthfill.types import as_intrinsics
+
+    mf = read_manifest(fused)
+    K = as_intrinsics(mf["intrinsics"])
+    real, sim, tiles = [], [], []
+
+    def holes_vis(have, hole):
+        c = np.full(hole.shape + (3,), 255, np.uint8)
+        c[~have] = (120, 120, 200)
+        c[hole & have] = 0
+        return c
+
+    for i, r in enumerate(mf["samples"]):
+        if i % step:
+            continue
+        x = read_sample(fused, r["name"], color_ext=mf["color_ext"])
+        have = x["depth"] > 0
+        if have.mean() < 0.5:
+            continue
+        lum = x["color"].astype(np.float32).mean(axis=2) / 255.0
+        raw = simulate_raw_depth(x["depth"], K, sensor=sensor, rng=np.random.default_rng([7, i]),
+                                 normals=x["normals"], ir_albedo=0.15 + 0.85 * lum)
+        real.append(hole_stats(x["depth"], x["depth_raw"] == 0))
+        sim.append(hole_stats(x["depth"], raw == 0))
+        if i in (50, 250, 420):
+            tiles.append(np.hstack([x["color"], holes_vis(have, x["depth_raw"] == 0), holes_vis(have, raw == 0)]))
+    synth_full, synth_rows = [], []
+    for s in range(synth_scenes):
+        _, views = render_scene_views(99, s, views=synth_views, size=(320, 256), sensor=sensor)
+        for v in views:
+            synth_full.append(float((v.raw == 0).mean()))
+            synth_rows.append(hole_stats(v.depth, v.raw == 0))
+            if s == 3 and len(tiles) < 4:
+                h = tiles[0].shape[0]
+                syn = np.hstack([v.color, holes_vis(v.depth > 0, v.raw == 0)])
+                syn = cv2.resize(syn, (int(syn.shape[1] * h / syn.shape[0]), h), interpolation=cv2.INTER_NEAREST)
+                tiles.append(np.pad(syn, ((0, 0), (0, tiles[0].shape[1] - syn.shape[1]), (0, 0)), constant_values=255))
+    res = {"7scenes_real": _mean_stats(real), "7scenes_model": _mean_stats(sim), "synth_within_dstar": _mean_stats(synth_rows),
+           "frames": len(real), "corr_real_model": round(float(np.corrcoef([r["frac"] for r in real],
+                                                                           [r["frac"] for r in sim])[0, 1]), 3),
+           "synth_views": len(synth_full), "synth_full_frame_mean": round(float(np.mean(synth_full)), 4),
+           "synth_full_frame_p5_p50_p95": [round(float(v), 4) for v in np.percentile(synth_full, [5, 50, 95])],
+           "synth_full_frame_over_50pct": round(float(np.mean(np.array(synth_full) > 0.5)), 3)}
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    from PIL import Image
+
+    Image.fromarray(np.vstack(tiles)).quantize(colors=128).save(out_dir / "sensor_calibration_real_vs_sim.png", optimize=True)
+    fig, ax = plt.subplots(figsize=(6.4, 3.4), dpi=100)
+    bins = np.linspace(0, 0.6, 31)
+    rf, sf = [r["frac"] for r in real], [r["frac"] for r in sim]
+    ax.hist(rf, bins=bins, density=True, alpha=0.6, label=f"7-Scenes real raw ({len(rf)} frames), mean {np.mean(rf):.1%}")
+    ax.hist(sf, bins=bins, density=True, histtype="step", lw=1.5,
+            label=f"{sensor} model on the same D*, mean {np.mean(sf):.1%}")
+    ax.hist(synth_full, bins=bins, density=True, alpha=0.45,
+            label=f"synthetic rooms, {sensor} ({len(synth_full)} views), mean {np.mean(synth_full):.1%}")
+    for k, (nm, v) in enumerate((("TUM", 0.192), ("SUN RGB-D", 0.182))):
+        ax.axvline(v, color=f"C{k + 3}", ls="--", label=f"{nm} sample frame {v:.1%}")
+    ax.set_xlabel("fraction of pixels without depth (7-Scenes: within D*)")
+    ax.set_ylabel("density")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out_dir / "sensor_calibration_histogram.png")
+    plt.close(fig)
+    return res
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenes", type=int, default=20)
@@ -119,6 +245,10 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-fuse", action="store_true")
     ap.add_argument("--skip-synth", action="store_true")
     ap.add_argument("--json", default=None, help="also write the results here")
+    ap.add_argument("--sensor-calibration", default=None, metavar="DIR",
+                    help="also compare real and simulated holes; figures go to DIR (e.g. docs/img)")
+    ap.add_argument("--fused", default=str(REPO / "runs" / "data" / "7scenes"),
+                    help="fused 7-Scenes dataset for --sensor-calibration")
     args = ap.parse_args(argv)
     size = tuple(int(x) for x in args.size.split("x"))
     res = {"cpu_count": os.cpu_count(), "load_average_before": os.getloadavg()}
@@ -133,6 +263,9 @@ def main(argv=None) -> int:
             print("fuse:", res["fuse_7scenes"], flush=True)
         else:
             print(f"skipping fusion: no sequence at {args.sequence}", file=sys.stderr)
+    if args.sensor_calibration:
+        res["sensor_calibration"] = bench_sensor_calibration(Path(args.fused), Path(args.sensor_calibration))
+        print("sensor calibration:", json.dumps(res["sensor_calibration"]), flush=True)
     res["load_average_after"] = os.getloadavg()
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=1))

@@ -58,8 +58,12 @@ class SensorModel:
         edge_segment_px: correlation length (native pixels) of the edge and shadow dropout: > 0 loses whole
             stretches of an edge band (thin holes elongated along occluding edges, as real structured-light
             sensors show); 0 decides every pixel independently (dotted outlines).
+        edge_foreground_only: the edge dropout hits only the near side of a discontinuity (the far side has
+            the shadow on one side and measures fine on the other in real Kinect frames).
         blob_fraction: fraction of pixels lost in random clustered patches; blob_px their size; blob_detail the
-            weight of a second octave (blob_px / 3) that makes their outlines irregular (0: smooth, round).
+            weight of a second octave (blob_px / 3) that makes their outlines irregular (0: smooth, round);
+            blob_aspect their elongation along the image rows (structured light matches along rows: half of
+            the area of 7-Scenes' larger holes lies in components within 15 degrees of horizontal).
         speckle: fraction of isolated single-pixel dropouts.
         min_hole_px: holes (8-connected, all causes together) smaller than this area in native pixels are
             measured after all (0: keep every hole); applied before the noise.
@@ -90,9 +94,11 @@ class SensorModel:
     edge_px: int = 2
     edge_prob: float = 0.4
     edge_segment_px: float = 0.0
+    edge_foreground_only: bool = False
     blob_fraction: float = 0.012
     blob_px: float = 24.0
     blob_detail: float = 0.0
+    blob_aspect: float = 1.0
     speckle: float = 0.003
     min_hole_px: float = 0.0
     noise_a: float = 0.0012
@@ -108,12 +114,13 @@ class SensorModel:
 SENSOR_PRESETS: dict[str, SensorModel] = {
     # Kinect v1 / PrimeSense structured light (7-Scenes, NYU, TUM): Nguyen et al. 2012 axial noise,
     # 1/8-pixel disparity steps, 7.5 cm baseline, shadow on the left.
-    # Calibrated on 7-Scenes (see docs/dataset.md): holes come as thin stretches along occluding edges and the
-    # shadow (not dotted outlines), soft grazing loss in patches, irregular patches, almost no tiny holes.
-    "kinect-v1": SensorModel(name="kinect-v1", shadow_prob=0.5, shadow_min_px=2.0, grazing_deg=84.0,
-                             grazing_width_deg=6.0, grazing_patch_px=16.0, signal_threshold=0.007, edge_px=3,
-                             edge_prob=0.2, edge_segment_px=24.0, blob_fraction=0.03, blob_px=48.0, blob_detail=0.5,
-                             speckle=0.0003, min_hole_px=16.0),
+    # Calibrated on 7-Scenes (see docs/dataset.md): holes come as thin stretches along occluding edges (their near
+    # side) and the shadow (not dotted outlines), soft grazing loss in patches, irregular patches elongated along
+    # the rows, almost no tiny holes.
+    "kinect-v1": SensorModel(name="kinect-v1", shadow_prob=0.35, shadow_min_px=2.0, grazing_deg=84.0,
+                             grazing_width_deg=6.0, grazing_patch_px=16.0, signal_threshold=0.005, edge_px=3,
+                             edge_prob=0.15, edge_segment_px=24.0, edge_foreground_only=True, blob_fraction=0.045,
+                             blob_px=48.0, blob_detail=0.5, blob_aspect=6.0, speckle=0.0003, min_hole_px=16.0),
     # Occipital Structure (PrimeSense-like, shorter range).
     "structure": SensorModel(name="structure", min_depth=0.4, max_depth=3.8, far_falloff=1.0, baseline=0.065,
                              signal_threshold=0.014, focal_native=570.0, noise_a=0.0015, noise_b=0.0022),
@@ -135,13 +142,17 @@ def sensor_preset(name: str) -> SensorModel:
         raise InputError(f"unknown sensor {name!r}; known: {', '.join(sorted(SENSOR_PRESETS))}") from None
 
 
-def smooth_field(shape: tuple[int, int], scale_px: float, rng: np.random.Generator) -> np.ndarray:
-    """(H, W) float32 spatially smooth standard-normal field with correlation length ~``scale_px`` pixels."""
+def smooth_field(shape: tuple[int, int], scale_px: float, rng: np.random.Generator, *,
+                 aspect: float = 1.0) -> np.ndarray:
+    """(H, W) float32 spatially smooth standard-normal field with correlation length ~``scale_px`` pixels
+    (``scale_px * sqrt(aspect)`` along rows and ``scale_px / sqrt(aspect)`` along columns)."""
     import cv2
 
     H, W = shape
-    h = max(2, int(np.ceil(H / max(scale_px, 1.0))) + 1)
-    w = max(2, int(np.ceil(W / max(scale_px, 1.0))) + 1)
+    sx = max(scale_px * np.sqrt(aspect), 1.0)
+    sy = max(scale_px / np.sqrt(aspect), 1.0)
+    h = max(2, int(np.ceil(H / sy)) + 1)
+    w = max(2, int(np.ceil(W / sx)) + 1)
     g = rng.standard_normal((h, w)).astype(np.float32)
     f = cv2.resize(g, (W, H), interpolation=cv2.INTER_CUBIC)
     sd = float(f.std())
@@ -314,7 +325,12 @@ def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect
 
         e = _depth_edges(d).astype(np.uint8)
         r = max(1, int(round(S.edge_px * px)))
-        e = cv2.dilate(e, np.ones((2 * r - 1, 2 * r - 1), np.uint8)) > 0 if r > 1 else e > 0
+        win = np.ones((2 * r + 1, 2 * r + 1), np.uint8)
+        e = cv2.dilate(e, win[1:-1, 1:-1]) > 0 if r > 1 else e > 0
+        if S.edge_foreground_only:
+            # keep the near side: pixels about as near as the nearest surface within r pixels
+            far_as = np.where(valid, d, np.float32(1e6))  # missing depth never counts as the near side
+            e &= d <= cv2.erode(far_as, win) * np.float32(1.05) + np.float32(0.01)
         # stretches of the band (the same smooth field as the shadow's: a stretch that fails, fails for both)
         drop = seg < S.edge_prob if seg is not None else coin(S.edge_prob)
         reasons["edge"] = valid & e & drop
@@ -322,7 +338,8 @@ def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect
         reasons["edge"] = np.zeros((H, W), bool)
     if S.blob_fraction > 0:
         # irregular patches: a field of two octaves (blob_px and blob_px / 3) below its blob_fraction quantile
-        f = smooth_field((H, W), blob, rng) + np.float32(S.blob_detail) * smooth_field((H, W), blob / 3, rng)
+        f = (smooth_field((H, W), blob, rng, aspect=S.blob_aspect)
+             + np.float32(S.blob_detail) * smooth_field((H, W), blob / 3, rng, aspect=S.blob_aspect))
         patches = f < np.quantile(f, S.blob_fraction)
     else:
         patches = np.zeros((H, W), bool)

@@ -196,3 +196,31 @@ def test_kinect_preset_holes_are_few_and_not_speckle():
         shares.append(st[1:, cv2.CC_STAT_AREA][small].sum() / max(hole.sum(), 1))
         assert 0.005 < hole.mean() < 0.4
     assert np.mean(shares) < 0.03, shares
+
+
+def test_edge_dropout_on_the_near_side_only():
+    d = step_scene()  # square at 1 m (columns 20-29) on a wall at 2 m
+    S = dataclasses.replace(CLEAN, edge_px=2, edge_prob=1.0)
+    both = simulate_raw_depth(d, K, sensor=S, rng=np.random.default_rng(0)) == 0
+    near = simulate_raw_depth(d, K, sensor=dataclasses.replace(S, edge_foreground_only=True),
+                              rng=np.random.default_rng(0)) == 0
+    assert both[20, 18:20].all() and both[20, 30:32].all() and both[20, 20:22].all()
+    assert not near[:, :20].any() and not near[:, 30:].any()  # nothing on the wall
+    assert near[20, 20:22].all() and near[20, 28:30].all()  # the square's rim is lost
+
+
+def test_random_patches_elongated_along_rows():
+    """blob_aspect > 1 stretches the random patches horizontally: their bounding boxes are wider than tall."""
+    import cv2
+
+    d = np.full((240, 320), 2.0, np.float32)
+    Kw = Intrinsics(292.5, 292.5, 159.5, 119.5, 320, 240)
+    ratio = {}
+    for aspect in (1.0, 6.0):
+        S = dataclasses.replace(CLEAN, blob_fraction=0.08, blob_px=48.0, blob_aspect=aspect, native_width=640)
+        hole = (simulate_raw_depth(d, Kw, sensor=S, rng=np.random.default_rng(3)) == 0).astype(np.uint8)
+        n, lab, st, _ = cv2.connectedComponentsWithStats(hole, connectivity=8)
+        big = st[1:][st[1:, cv2.CC_STAT_AREA] >= 20]
+        ratio[aspect] = float(np.median(big[:, cv2.CC_STAT_WIDTH] / big[:, cv2.CC_STAT_HEIGHT]))
+        assert 0.04 < hole.mean() < 0.12  # the fraction is the asked-for one either way
+    assert ratio[1.0] < 1.6 and ratio[6.0] > 2.5, ratio
