@@ -7,4 +7,4 @@ data:
   val: [{kind: dataset, path: runs/data/7scenes-reg, split: val}]       # frames 500-599
   color_jitter: 0.3
 optim: {lr: 1.0e-3, decay_every: 1200, decay_factor: 0.3, warmup: 100}
-train: {iterations: 2000, batch_size: 8, val_every: 500, ckpt_every: 250, log_every: 25}
+train: {iterations: 1500, batch_size: 8, val_every: 500, ckpt_every: 250, log_every: 25, threads: 1}
