@@ -14,8 +14,8 @@
 #           hand-written pages (e.g. table3_7scenes.md) are never overwritten.
 #   SPLIT [val]  FRAMES [all; sparse: 30]  ITERS [the configs'; e.g. 3 for a smoke test]  PY [.venv/bin/python]
 #   OURS_CKPT  network of the "ours" rows [the bundled depthfill/assets/models/compact.pt]
-#   SYNTH_CKPT / FINETUNED_CKPT  the cross-dataset pair of `supp` [runs/train/compact_synth/model.pt /
-#           runs/train/compact_7scenes/model.pt; trained with configs/train/compact_*.yaml when missing]
+#   SYNTH_CKPT  the synthetic-only network of `supp` [runs/train/compact_synth/model.pt, trained with
+#           configs/train/compact_synth.yaml when missing]; FINETUNED_CKPT  an extra fine-tuned row [none]
 # Every step resumes: trained networks (TRAIN/<config>/model.pt) and saved predictions are reused. To re-score
 # only: rerun with STEP=score. A network is trained on DATASET's train split with DEPTHFILL_DATA=DATASET
 # (configs/train/ablation/base.yaml reads it), so the ablation networks of two datasets never mix.
@@ -140,10 +140,11 @@ if run supp; then
   for c in color_nb color_nb_target_raw color_nb_pixels_observed color_nb_pixels_unobserved; do train "$ABL/$c.yaml"; done
   m="$(net color_nb name=target_rendered_pixels_both),$(net color_nb_target_raw name=target_raw)"
   m+=",$(net color_nb_pixels_observed name=pixels_observed),$(net color_nb_pixels_unobserved name=pixels_unobserved)"
+  # cross-dataset: synthetic only (compact_synth, 160x128) / 7-Scenes only (color_nb) / synthetic then 7-Scenes
   synth=${SYNTH_CKPT:-runs/train/compact_synth/model.pt}
-  fine=${FINETUNED_CKPT:-runs/train/compact_7scenes/model.pt}
   [[ -n ${SYNTH_CKPT:-} ]] || train configs/train/compact_synth.yaml "$(dirname "$synth")"
-  [[ -n ${FINETUNED_CKPT:-} ]] || train configs/train/compact_7scenes.yaml "$(dirname "$fine")"
-  m+=",ours:checkpoint=$synth:name=synthetic_only,ours:checkpoint=$fine:name=finetuned"
+  train "$ABL/color_nb_from_synth.yaml"
+  m+=",ours:checkpoint=$synth:name=synthetic_only,$(net color_nb_from_synth name=synth_then_7scenes)"
+  if [[ -n ${FINETUNED_CKPT:-} ]]; then m+=",ours:checkpoint=$FINETUNED_CKPT:name=finetuned"; fi
   bench supp - "$m"
 fi

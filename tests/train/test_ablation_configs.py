@@ -22,6 +22,7 @@ EXPECTED = {  # config: (inputs, outputs, normal_target, loss pixels)
     "color_nb_target_raw": ("color", ["normals", "boundaries"], "raw", "both"),
     "color_nb_pixels_observed": ("color", ["normals", "boundaries"], "rendered", "observed"),
     "color_nb_pixels_unobserved": ("color", ["normals", "boundaries"], "rendered", "unobserved"),
+    "color_nb_from_synth": ("color", ["normals", "boundaries"], "rendered", "both"),
 }
 
 
@@ -37,7 +38,8 @@ def test_ablation_config_contents(name):
     assert (cfg["data"]["normal_target"], cfg["loss"]["pixels"]) == (target, pixels)
     # half resolution, the same schedule for all
     assert cfg["data"]["size"] == [128, 160] and cfg["model"]["native_width"] == 160
-    assert (cfg["train"]["iterations"], cfg["train"]["batch_size"]) == (1500, 8)
+    assert (cfg["train"]["iterations"], cfg["train"]["batch_size"]) == (600, 8)
+    assert cfg["init_from"] == ("runs/train/compact_synth/model.pt" if name == "color_nb_from_synth" else None)
     assert [s["path"] for s in cfg["data"]["train"] + cfg["data"]["val"]] == ["runs/data/7scenes"] * 2
     assert cfg["name"] == ("fcn_depth" if name == "fcn_depth" else f"ablation_{name}")
 
@@ -57,7 +59,8 @@ def test_ablation_config_trains_two_steps(name, tmp_path):
     cfg = load_config(ABLATION / f"{name}.yaml", {
         "data": {"train": [toy], "val": [dict(toy, seed=9)], "size": None},
         "model": {"native_width": 80, "width": 4},
-        "train": {"iterations": 2, "batch_size": 2, "val_every": 2, "ckpt_every": 2, "progress": False}},
+        "train": {"iterations": 2, "batch_size": 2, "val_every": 2, "ckpt_every": 2, "progress": False},
+        "init_from": None},  # (color_nb_from_synth starts from a trained network that a fresh checkout lacks)
         environ={})
     summary = train(cfg, out=tmp_path / name, quiet=True)
     assert summary["iterations"] == 2 and (tmp_path / name / "model.pt").is_file()
