@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -17,6 +18,9 @@ from .solve import occlusion_weight_from_probabilities, solve_depth
 from .types import Intrinsics, SolverInfo, as_intrinsics
 
 METHODS_NETWORK = ("ours",)
+#: The FCN depth->depth baseline: a network that reads raw depth and outputs completed depth directly.
+METHOD_FCN = "fcn"
+FCN_CHECKPOINT = Path(__file__).resolve().parent / "assets" / "models" / "fcn_depth.pt"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -170,6 +174,34 @@ def confidence_map(raw_depth: np.ndarray, underconstrained: np.ndarray, *, scale
     return conf
 
 
+def _complete_fcn(color, raw, K, *, predictor, output_size, preserve_observed, max_range, t0) -> Completion:
+    """The FCN depth->depth baseline: the network's depth, used directly (no solve)."""
+    t = time.perf_counter()
+    if predictor is None:
+        if not FCN_CHECKPOINT.is_file():
+            raise InputError(f"method 'fcn' needs its network {FCN_CHECKPOINT} (or --model PATH): train one with "
+                             "`depthfill train configs/train/ablation/fcn_depth.yaml`")
+        predictor = load_predictor(FCN_CHECKPOINT)
+    cfg = predictor.config
+    if "depth" not in cfg.outputs or cfg.inputs == "color":
+        raise InputError(f"method 'fcn' needs a network that reads depth and has a depth head; this one reads "
+                         f"{cfg.inputs!r} and predicts {', '.join(cfg.outputs)}")
+    depth = np.maximum(predictor.predict(color, raw)["depth"], 0).astype(np.float32)
+    timings = {"network": time.perf_counter() - t}
+    out_K, raw_o = K, raw
+    if output_size is not None and tuple(output_size) != (raw.shape[1], raw.shape[0]):
+        depth, out_K = resize_with_intrinsics(depth, K, output_size, interpolation="bilinear")
+        raw_o, _ = resize_with_intrinsics(raw, K, output_size, interpolation="nearest")
+    if preserve_observed:
+        depth = np.where(raw_o > 0, raw_o, depth)
+    if max_range is not None:
+        depth = np.minimum(depth, max_range)
+    timings["total"] = time.perf_counter() - t0
+    none = np.zeros(depth.shape, bool)
+    return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method=METHOD_FCN,
+                      confidence=confidence_map(raw_o, none), underconstrained=none, timings=timings)
+
+
 def complete(color, raw_depth, intrinsics, **options) -> Completion:
     from .solve.backends import _one_blas_thread
 
@@ -189,8 +221,10 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
             into the color camera first: :func:`depthfill.register_depth`, and pass the rig's color intrinsics).
         raw_depth: (H, W) float metres, 0 = missing (any sparsity: a few hundred LiDAR-like points work).
         intrinsics: Intrinsics or (fx, fy, cx, cy) of the (H, W) images, pixels.
-        method: "ours" (network + solve) or a baseline name of depthfill.baselines.BASELINES.
-        predictor: a depthfill.model.Predictor; None loads the bundled default model.
+        method: "ours" (network + solve), "fcn" (the FCN depth->depth baseline: a network's depth used
+            directly) or a baseline name of depthfill.baselines.BASELINES.
+        predictor: a depthfill.model.Predictor; None loads the bundled default model (for "fcn": the bundled
+            depth->depth network).
         output_size: (width, height) of the solve and the output; default the input size. Inputs are
             resampled (depth nearest, normals/weights bilinear) and the intrinsics rescaled with them.
         occlusion_weighting: use W = (1 - P_occlusion)^3 (the paper); False = B = 1 (ablation).
@@ -235,6 +269,9 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         raw[H // 2, W // 2] = anchor_depth
         bound_margin = None  # one anchor pixel says nothing about the scene's depth range
     timings: dict[str, float] = {}
+    if method == METHOD_FCN:
+        return _complete_fcn(color, raw, K, predictor=predictor, output_size=output_size,
+                             preserve_observed=preserve_observed, max_range=max_range, t0=t0)
     if method not in METHODS_NETWORK:
         from .baselines import get_baseline
 

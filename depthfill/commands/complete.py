@@ -219,14 +219,15 @@ def run_single(args) -> int:
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
     color, raw = _read_frame(color_path, depth_path, scale, None, args.resize, args.rig)
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
-    predictor = load_predictor(args.model) if args.method == "ours" else None
+    predictor = load_predictor(args.model) if args.method == "ours" or (args.method == "fcn" and args.model) else None
     result = complete(color, raw, K, predictor=predictor, **_options(args))
     out_scale = args.out_scale or scale
     _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
     t = result.timings
     print(f"[complete] {depth_path.name}: {100 * (raw == 0).mean():.1f}% missing -> {outputs['depth']} "
           f"({result.depth.shape[1]}x{result.depth.shape[0]}, {t.get('total', 0) * 1e3:.0f} ms"
-          + (f"; network {t['network'] * 1e3:.0f} ms, solve {t['solve'] * 1e3:.0f} ms" if "network" in t else "")
+          + (f"; network {t['network'] * 1e3:.0f} ms" if "network" in t else "")
+          + (f", solve {t['solve'] * 1e3:.0f} ms" if "network" in t and "solve" in t else "")
           + (f"; {int(result.underconstrained.sum())} underconstrained pixels" if result.underconstrained is not None
              and result.underconstrained.any() else "") + ")")
     return 0
@@ -291,7 +292,7 @@ def run_folder(args) -> int:
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
     failures = []
-    model = args.model if args.method == "ours" else "__none__"
+    model = args.model if args.method == "ours" or (args.method == "fcn" and args.model) else "__none__"
     if args.workers <= 1:
         _init_worker(model, max(1, os.cpu_count() or 1))
         results = map(_do_frame, jobs)
@@ -364,8 +365,8 @@ def register(sub) -> None:
                           "normals,boundaries,weight,confidence,panel,ply,json")
     out.add_argument("--overwrite", action="store_true", help="--input mode: redo frames whose outputs exist")
     m = p.add_argument_group("method")
-    m.add_argument("--method", default="ours", choices=("ours",) + tuple(BASELINES),
-                   help="ours (network + global solve, default) or a baseline")
+    m.add_argument("--method", default="ours", choices=("ours",) + tuple(BASELINES) + ("fcn",),
+                   help="ours (network + global solve, default), a baseline, or fcn (depth->depth network)")
     m.add_argument("--model", help="network checkpoint (default: the bundled model)")
     m.add_argument("--output-size", help="WIDTHxHEIGHT of the solve/output (default: the input's)")
     m.add_argument("--preserve-observed", action="store_true", help="keep observed depth exactly")

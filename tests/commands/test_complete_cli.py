@@ -175,3 +175,32 @@ def test_calibrate_rig_on_real_7scenes_frames(tmp_path):
                  "--quiet"]) == 0
     rig = read_rig_json(tmp_path / "rig.json")
     assert 515 < rig.color.fx < 535 and 0.02 < -rig.color_from_depth[0, 3] < 0.03
+
+
+def test_fcn_method_uses_the_networks_depth(frame, tmp_path):
+    """--method fcn: a depth->depth network's output is the completion (a tiny untrained one here: only
+    shapes, the no-solve path and the wrong-network error are checked)."""
+    torch = pytest.importorskip("torch")
+    from depthfill.model.checkpoint import save_model
+    from depthfill.model.config import ModelConfig
+    from depthfill.model.nets import build_model
+
+    d, _ = frame
+    torch.manual_seed(0)
+    cfg = ModelConfig(arch="compact", width=4, levels=2, native_width=32, inputs="depth", outputs=("depth",))
+    fcn = save_model(tmp_path / "fcn.pt", build_model(cfg), cfg)
+    assert main(["complete", "--color", str(d / "c.png"), "--depth", str(d / "d.png"), "--intrinsics",
+                 "60,60,31.5,23.5", "-o", str(d / "f.png"), "--method", "fcn", "--model", str(fcn),
+                 "--preserve-observed", "--json", str(d / "f.json")]) == 0
+    out = read_depth(d / "f.png", scale=1000)
+    raw = read_depth(d / "d.png", scale=1000)
+    assert out.shape == (48, 64)
+    np.testing.assert_allclose(out[raw > 0], raw[raw > 0], atol=1e-3)
+    rec = json.loads((d / "f.json").read_text())
+    assert rec["method"] == "fcn" and "solve" not in rec["timings_s"]
+    color_net = save_model(tmp_path / "c.pt", build_model(ModelConfig(arch="compact", width=4, levels=2,
+                                                                      native_width=32)), ModelConfig(
+        arch="compact", width=4, levels=2, native_width=32))
+    assert main(["complete", "--color", str(d / "c.png"), "--depth", str(d / "d.png"), "--intrinsics",
+                 "60,60,31.5,23.5", "-o", str(d / "g.png"), "--method", "fcn", "--model", str(color_net)]) == 2
+    assert not (d / "g.png").exists()
