@@ -51,8 +51,8 @@ PAPER_TABLES: dict[str, dict] = {
         "title": "Table 2 (representation N): without vs with boundary weighting (Matterport3D test, "
                  "unobserved pixels)",
         "rows": [
-            ("N, no boundary weighting", ("ours", False), (0.110, 0.161) + _NAN7),
-            ("N, with boundary weighting", ("ours", True), (0.089, 0.116) + _NAN7),
+            ("N, no boundary weighting", [("label", "N_noB"), ("ours", False)], (0.110, 0.161) + _NAN7),
+            ("N, with boundary weighting", [("label", "N_B"), ("ours", True)], (0.089, 0.116) + _NAN7),
             ("oracle N, no boundary weighting (true normals; not in the paper)", ("oracle", False), (None, None) + _NAN7),
             ("oracle N, with true-boundary weighting (not in the paper)", ("oracle", True), (None, None) + _NAN7),
             ("DD, no boundary weighting", ("label", "DD_noB"), (0.123, 0.176) + _NAN7),
