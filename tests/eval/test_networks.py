@@ -189,7 +189,8 @@ def test_n_plus_dd_on_a_plane(dataset, tmp_path):
                                                     "boundaries": (10.0, -10.0, -10.0)})
     out = tmp_path / "bench"
     res = runner.run_benchmark(dataset, [f"net:ckpt={ckpt}:name=N+DD_B",
-                                         f"net:ckpt={ckpt}:representation=DD:name=DD_B"], out,
+                                         f"net:ckpt={ckpt}:representation=DD:name=DD_B",
+                                         f"net:ckpt={ckpt}:representation=N:name=N_B"], out,
                                progress=False, plots=False, log=None, paper="table2")
     for label in ("N+DD_B", "DD_B"):
         assert res["summaries"][label]["pooled"]["unobserved"]["rmse"] < 1e-3
@@ -197,6 +198,7 @@ def test_n_plus_dd_on_a_plane(dataset, tmp_path):
     md = (out / "paper_table2.md").read_text()
     assert "| N+DD, with boundary weighting | depthfill (`N+DD_B`) |" in md
     assert "| DD, no boundary weighting | depthfill | not run |" in md
+    assert "| N, with boundary weighting | depthfill (`N_B`) |" in md  # an N network by its label
 
 
 def test_alignment_pixel_is_deterministic_and_has_truth():
