@@ -155,6 +155,35 @@ def harmonic_fill(depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return out
 
 
+def refill_and_bound(depth: np.ndarray, raw_depth: np.ndarray, normals, weight, *, bound_margin: float | None = 0.5,
+                     max_range: float | None = None) -> tuple[np.ndarray, np.ndarray, int]:
+    """The no-drift step after a solve: regions cut off from all observed depth (see
+    :func:`underconstrained_regions`) are refilled harmonically from the depth around them, then the whole
+    map is clamped to [min_obs (1 - m), max_obs (1 + m)] (m = ``bound_margin``; None = no bound) and to
+    ``max_range``.
+
+    Args:
+        depth: (H, W) float metres, the solve's output.
+        raw_depth: (H, W) float metres, 0 = missing (what the solve was given).
+        normals, weight: the (H, W, 3) normals and (H, W) occlusion weight the solve used (None allowed).
+
+    Returns:
+        (depth (H, W) float, underconstrained (H, W) bool, number of clamped pixels).
+    """
+    under = underconstrained_regions(raw_depth, normals, weight)
+    if under.any():
+        depth = harmonic_fill(depth, under)
+    obs = raw_depth[raw_depth > 0]
+    lo, hi = 0.0, np.inf
+    if bound_margin is not None:
+        lo = float(obs.min()) * max(0.0, 1.0 - bound_margin)
+        hi = float(obs.max()) * (1.0 + bound_margin)
+    if max_range is not None:
+        hi = min(hi, max_range)
+    n_clamped = int(np.count_nonzero((depth < lo) | (depth > hi)))
+    return np.clip(depth, lo, hi), under, n_clamped
+
+
 def confidence_map(raw_depth: np.ndarray, underconstrained: np.ndarray, *, scale_px: float | None = None
                    ) -> np.ndarray:
     """(H, W) float32: 1 on observed pixels, exp(-distance / scale) in holes, 0 where underconstrained.
@@ -188,6 +217,14 @@ def _complete_fcn(color, raw, K, *, predictor, output_size, preserve_observed, m
                          f"{cfg.inputs!r} and predicts {', '.join(cfg.outputs)}")
     depth = np.maximum(predictor.predict(color, raw)["depth"], 0).astype(np.float32)
     timings = {"network": time.perf_counter() - t}
+    return _direct_completion(depth, raw, K, method=METHOD_FCN, output_size=output_size,
+                              preserve_observed=preserve_observed, max_range=max_range, timings=timings, t0=t0)
+
+
+def _direct_completion(depth, raw, K, *, method, output_size, preserve_observed, max_range, timings, t0
+                       ) -> Completion:
+    """The Completion of a method that outputs depth without our solve (baselines, FCN): resampled to
+    ``output_size``, observed depth copied back on request, clamped to ``max_range``."""
     out_K, raw_o = K, raw
     if output_size is not None and tuple(output_size) != (raw.shape[1], raw.shape[0]):
         depth, out_K = resize_with_intrinsics(depth, K, output_size, interpolation="bilinear")
@@ -198,7 +235,7 @@ def _complete_fcn(color, raw, K, *, predictor, output_size, preserve_observed, m
         depth = np.minimum(depth, max_range)
     timings["total"] = time.perf_counter() - t0
     none = np.zeros(depth.shape, bool)
-    return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method=METHOD_FCN,
+    return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method=method,
                       confidence=confidence_map(raw_o, none), underconstrained=none, timings=timings)
 
 
@@ -279,20 +316,8 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         t = time.perf_counter()
         depth = fill(color, raw, K, **(method_options or {}))
         timings["solve"] = time.perf_counter() - t
-        out_K = K
-        if output_size is not None and tuple(output_size) != (W, H):
-            depth, out_K = resize_with_intrinsics(depth, K, output_size, interpolation="bilinear")
-            raw_o, _ = resize_with_intrinsics(raw, K, output_size, interpolation="nearest")
-        else:
-            raw_o = raw
-        if preserve_observed:
-            depth = np.where(raw_o > 0, raw_o, depth)
-        if max_range is not None:
-            depth = np.minimum(depth, max_range)
-        timings["total"] = time.perf_counter() - t0
-        none = np.zeros(depth.shape, bool)
-        return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method=method,
-                          confidence=confidence_map(raw_o, none), underconstrained=none, timings=timings)
+        return _direct_completion(depth, raw, K, method=method, output_size=output_size,
+                                  preserve_observed=preserve_observed, max_range=max_range, timings=timings, t0=t0)
 
     # network stage (at its native size inside the predictor; outputs at the input size)
     t = time.perf_counter()
@@ -325,18 +350,8 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
     # no drift: regions cut off from all observed depth are refilled harmonically from the depth around
     # them (the solve only knows them up to scale), then everything is bounded
     t = time.perf_counter()
-    under = underconstrained_regions(raw_s, normals_s, weight_s)
-    if under.any():
-        depth = harmonic_fill(depth, under)
-    obs = raw_s[raw_s > 0]
-    lo, hi = 0.0, np.inf
-    if bound_margin is not None:
-        lo = float(obs.min()) * max(0.0, 1.0 - bound_margin)
-        hi = float(obs.max()) * (1.0 + bound_margin)
-    if max_range is not None:
-        hi = min(hi, max_range)
-    n_clamped = int(np.count_nonzero((depth < lo) | (depth > hi)))
-    depth = np.clip(depth, lo, hi)
+    depth, under, n_clamped = refill_and_bound(depth, raw_s, normals_s, weight_s, bound_margin=bound_margin,
+                                               max_range=max_range)
     if preserve_observed:
         depth = np.where(raw_s > 0, raw_s, depth)
     confidence = confidence_map(raw_s, under)

@@ -124,9 +124,10 @@ class NetworkMethod:
 
     Notes:
         N goes through :func:`depthfill.pipeline.complete` unchanged. DD and N+DD call
-        :func:`depthfill.solve.solve_depth` with ``depth_derivatives=`` and then apply complete()'s checks
-        (harmonic refill of regions the normals cut off from all observed depth, the bound on the observed
-        range, preserve_observed), because complete() does not take derivatives. With boundary weighting the
+        :func:`depthfill.solve.solve_depth` with ``depth_derivatives=`` and then complete()'s no-drift step,
+        :func:`depthfill.pipeline.refill_and_bound` (harmonic refill of regions the normals cut off from all
+        observed depth, the bound on the observed range), and preserve_observed, because complete() does not
+        take derivatives. With boundary weighting the
         derivative residuals of each pixel are multiplied by its W, as the normal residuals are
         (``solve_depth(derivative_pixel_weight=W)``).
     """
@@ -176,7 +177,7 @@ class NetworkMethod:
         return MethodOutput(depth.astype(np.float32), pred.get("normals"))
 
     def _solve_derivatives(self, color, raw, intrinsics) -> MethodOutput:
-        from ..pipeline import harmonic_fill, underconstrained_regions
+        from ..pipeline import refill_and_bound
         from ..solve import occlusion_weight_from_probabilities, solve_depth
         from ..types import as_intrinsics
 
@@ -196,17 +197,8 @@ class NetworkMethod:
         preserve = o.pop("preserve_observed", False)
         depth, _ = solve_depth(solve_raw, normals, weight, K, depth_derivatives=derivs,
                                derivative_pixel_weight=weight, **o)
-        under = underconstrained_regions(solve_raw, normals, weight)
-        if under.any():
-            depth = harmonic_fill(depth, under)
-        obs = solve_raw[solve_raw > 0]
-        lo, hi = 0.0, np.inf
-        if bound_margin is not None:
-            lo = float(obs.min()) * max(0.0, 1.0 - bound_margin)
-            hi = float(obs.max()) * (1.0 + bound_margin)
-        if max_range is not None:
-            hi = min(hi, max_range)
-        depth = np.clip(depth, lo, hi)
+        depth, _, _ = refill_and_bound(depth, solve_raw, normals, weight, bound_margin=bound_margin,
+                                       max_range=max_range)
         if preserve:
             depth = np.where(solve_raw > 0, solve_raw, depth)
         return MethodOutput(depth.astype(np.float32), normals)
