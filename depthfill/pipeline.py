@@ -155,6 +155,29 @@ def harmonic_fill(depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return out
 
 
+def anchored(raw_depth: np.ndarray, anchor_depth: float | None) -> np.ndarray:
+    """The depth-estimation mode's input: ``raw_depth`` itself when it has an observed pixel; else zeros with
+    the centre pixel (H // 2, W // 2) at ``anchor_depth`` metres (the paper uses 3 m).
+
+    Args:
+        raw_depth: (H, W) float metres, 0 = missing.
+        anchor_depth: metres, > 0; None is an InputError for a depth map without an observed pixel.
+
+    Returns:
+        (H, W) float32 metres."""
+    raw = np.asarray(raw_depth, np.float32)
+    if np.any(raw > 0):
+        return raw
+    if anchor_depth is None:
+        raise InputError("the depth has no observed pixel: give anchor_depth (CLI --anchor-depth, e.g. 3.0) "
+                         "to solve up to scale from the predicted normals (the depth-estimation mode)")
+    if not anchor_depth > 0:
+        raise InputError(f"anchor_depth must be > 0, got {anchor_depth}")
+    out = np.zeros_like(raw)
+    out[raw.shape[0] // 2, raw.shape[1] // 2] = anchor_depth
+    return out
+
+
 def refill_and_bound(depth: np.ndarray, raw_depth: np.ndarray, normals, weight, *, bound_margin: float | None = 0.5,
                      max_range: float | None = None) -> tuple[np.ndarray, np.ndarray, int]:
     """The no-drift step after a solve: regions cut off from all observed depth (see
@@ -297,13 +320,7 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
             raise InputError(f"max_range must be > 0, got {max_range}")
         raw = np.where(raw > max_range, 0, raw).astype(np.float32)
     if not np.any(raw > 0):
-        if anchor_depth is None:
-            raise InputError("the depth has no observed pixel: give anchor_depth (CLI --anchor-depth, e.g. 3.0) "
-                             "to solve up to scale from the predicted normals (the depth-estimation mode)")
-        if anchor_depth <= 0:
-            raise InputError(f"anchor_depth must be > 0, got {anchor_depth}")
-        raw = raw.copy()
-        raw[H // 2, W // 2] = anchor_depth
+        raw = anchored(raw, anchor_depth)
         bound_margin = None  # one anchor pixel says nothing about the scene's depth range
     timings: dict[str, float] = {}
     if method == METHOD_FCN:

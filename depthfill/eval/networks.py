@@ -86,22 +86,6 @@ class _Heads:
         return pred
 
 
-def anchored(raw: np.ndarray, anchor_depth: float | None) -> np.ndarray:
-    """``raw`` itself when it has an observed pixel; else zeros with the centre pixel (H // 2, W // 2) at
-    ``anchor_depth`` metres, as depthfill.pipeline.complete does (InputError without an anchor)."""
-    raw = np.asarray(raw, np.float32)
-    if np.any(raw > 0):
-        return raw
-    if anchor_depth is None:
-        raise InputError("the depth has no observed pixel: give anchor_depth (the depth-estimation setting "
-                         "uses 3.0 m)")
-    if not anchor_depth > 0:
-        raise InputError(f"anchor_depth must be > 0, got {anchor_depth}")
-    out = np.zeros_like(raw)
-    out[raw.shape[0] // 2, raw.shape[1] // 2] = anchor_depth
-    return out
-
-
 _COMPLETE_OPTIONS = ("preserve_observed", "max_range", "bound_margin", "data_weight", "smoothness_weight",
                      "tangent_weight", "backend")
 _DD_OPTIONS = _COMPLETE_OPTIONS + ("derivative_weight",)
@@ -177,7 +161,7 @@ class NetworkMethod:
         return MethodOutput(depth.astype(np.float32), pred.get("normals"))
 
     def _solve_derivatives(self, color, raw, intrinsics) -> MethodOutput:
-        from ..pipeline import refill_and_bound
+        from ..pipeline import anchored, refill_and_bound
         from ..solve import occlusion_weight_from_probabilities, solve_depth
         from ..types import as_intrinsics
 

@@ -349,7 +349,7 @@ def load_method(method, *, predictor=None) -> Method:
         run_oracle.wants_sample = True
         return run_oracle
     from ..baselines import get_baseline
-    from .networks import anchored
+    from ..pipeline import anchored
 
     fill = get_baseline(spec.base)
     anchor = ESTIMATION_ANCHOR_M if spec.estimation else None
