@@ -76,10 +76,19 @@ def _intrinsics(args, width: int, height: int, default=None):
     return K.with_size(width, height)
 
 
+def _rig(args):
+    """The --rig as a Rig (None without one)."""
+    if not getattr(args, "rig", None):
+        return None
+    from ..geometry.register import load_rig
+
+    return load_rig(args.rig)
+
+
 def _read_frame(color_path: Path, depth_path: Path, scale: float | None, invalid: int | None, resize: bool,
                 rig=None):
     """Read one frame; 16-bit PNG depth equal to ``invalid`` (65535 by default: Kinect/7-Scenes) is missing.
-    With ``rig`` (a preset name or JSON path) the depth is registered into the color camera first."""
+    With ``rig`` (a Rig, preset name or JSON path) the depth is registered into the color camera first."""
     from ..io import read_color, read_depth
 
     color = read_color(color_path)
@@ -217,7 +226,7 @@ def run_single(args) -> int:
     outputs = _single_outputs(args)
     _check_no_overwrite(outputs, [color_path, depth_path])
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
-    color, raw = _read_frame(color_path, depth_path, scale, None, args.resize, args.rig)
+    color, raw = _read_frame(color_path, depth_path, scale, None, args.resize, _rig(args))
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
     predictor = load_predictor(args.model) if args.method == "ours" or (args.method == "fcn" and args.model) else None
     result = complete(color, raw, K, predictor=predictor, **_options(args))
@@ -271,9 +280,10 @@ def run_folder(args) -> int:
         raise InputError("--out must differ from --input (inputs are never overwritten)")
     layout = detect_layout(root, args.layout)
     frames = list(layout.frames)[: args.limit or None]
+    rig = _rig(args)  # read once; the jobs carry the Rig itself
     first_color, first_raw = _read_frame(frames[0].color, frames[0].depth,
                                          _depth_scale(args.depth_scale, frames[0].depth, layout.depth_scale),
-                                         layout.invalid_value, args.resize, args.rig)
+                                         layout.invalid_value, args.resize, rig)
     K = _intrinsics(args, first_raw.shape[1], first_raw.shape[0], layout.intrinsics)
     if layout.layout == "7scenes" and not args.rig:
         print("[complete] note: 7-Scenes color and depth images are not registered (up to ~30 px apart at the "
@@ -287,7 +297,7 @@ def run_folder(args) -> int:
             continue
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
         jobs.append((fr.name, fr.color, fr.depth, scale, layout.invalid_value, K, options, outputs, args.resize,
-                     args.out_scale or scale, args.rig))
+                     args.out_scale or scale, rig))
     out_dir.mkdir(parents=True, exist_ok=True)
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")

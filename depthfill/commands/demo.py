@@ -64,8 +64,9 @@ def run_frames(out: Path, *, method: str | None = None) -> list[dict]:
     records = []
     for name, color_file, depth_file, scale, camera, rig in FRAMES:
         src = SAMPLES / name
+        rig = load_rig(rig) if rig else None
         color, raw = _read_frame(src / color_file, src / depth_file, scale, 65535, False, rig)
-        K = load_rig(rig).color if rig else camera_preset(camera)
+        K = rig.color if rig else camera_preset(camera)
         result = complete(color, raw, K, method=method)
         result = complete(color, raw, K, method=method)  # timed again, warm (model loaded, caches filled)
         paths = frame_outputs(out / name, ("panel", "ply", "json"))

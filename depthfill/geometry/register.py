@@ -311,10 +311,11 @@ def estimate_rig(frames, depth_intrinsics, *, color_size: tuple[int, int], initi
 
     res = minimize(f, np.zeros(7), method="Powell", options={"xtol": 1e-2, "ftol": 1e-5, "maxiter": 4000})
     rig = _rig_from_params(p0 + res.x * scale, Kd, (W, H), name)
-    ident = Rig(Kd, scale_intrinsics(Kd, W, H), np.eye(4))
-    info = {"score_initial": -f(np.zeros(7)), "score": -float(res.fun),
-            "score_identity": -_objective_from(prepared, ident), "iterations": int(res.nit),
-            "frames": len(prepared)}
+    score_initial = -f(np.zeros(7))
+    score_identity = score_initial if initial is None else -_objective_from(  # the default start is identity
+        prepared, Rig(Kd, scale_intrinsics(Kd, W, H), np.eye(4)))
+    info = {"score_initial": score_initial, "score": -float(res.fun), "score_identity": score_identity,
+            "iterations": int(res.nit), "frames": len(prepared)}
     return rig, info
 
 
