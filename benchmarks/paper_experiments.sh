@@ -13,9 +13,12 @@
 #           comparison), ..._auto_summary.csv (all metrics), DOCS/img/<experiment>_<dataset>_auto_*.png. The
 #           hand-written pages (e.g. table3_7scenes.md) are never overwritten.
 #   SPLIT [val]  FRAMES [all; sparse: 30]  ITERS [the configs'; e.g. 3 for a smoke test]  PY [.venv/bin/python]
+#   THREADS  torch threads of each training [the configs'; 1 when another job shares a 2-core machine]
 #   OURS_CKPT  network of the "ours" rows [the bundled depthfill/assets/models/compact.pt]
 #   SYNTH_CKPT  the synthetic-only network of `supp` [runs/train/compact_synth/model.pt, trained with
-#           configs/train/compact_synth.yaml when missing]; FINETUNED_CKPT  an extra fine-tuned row [none]
+#           configs/train/compact_synth.yaml when missing]; FINETUNED_CKPT  an extra fine-tuned row [none];
+#           CROSS_TRAIN  on a synthetic DATASET, the ablation networks of a real one for supp's cross-dataset
+#           rows [none]
 # Every step resumes: trained networks (TRAIN/<config>/model.pt) and saved predictions are reused. To re-score
 # only: rerun with STEP=score. A network is trained on DATASET's train split with DEPTHFILL_DATA=DATASET
 # (configs/train/ablation/base.yaml reads it), so the ablation networks of two datasets never mix.
@@ -53,7 +56,7 @@ train() {
   say "training $cfg -> $dir (log: $dir/train_cli.log)"
   mkdir -p "$dir"
   DEPTHFILL_DATA=$DATA "$PY" -m depthfill.cli train "$cfg" --out "$dir" --quiet "${resume[@]}" \
-    ${ITERS:+--iterations "$ITERS"} >> "$dir/train_cli.log"
+    ${ITERS:+--iterations "$ITERS"} ${THREADS:+--threads "$THREADS"} >> "$dir/train_cli.log"
 }
 net() { echo "net:ckpt=$TRAIN/$1/model.pt${2:+:$2}"; }   # net CONFIG_NAME [OPTIONS]
 
@@ -140,11 +143,28 @@ if run supp; then
   for c in color_nb color_nb_target_raw color_nb_pixels_observed color_nb_pixels_unobserved; do train "$ABL/$c.yaml"; done
   m="$(net color_nb name=target_rendered_pixels_both),$(net color_nb_target_raw name=target_raw)"
   m+=",$(net color_nb_pixels_observed name=pixels_observed),$(net color_nb_pixels_unobserved name=pixels_unobserved)"
-  # cross-dataset: synthetic only (compact_synth, 160x128) / 7-Scenes only (color_nb) / synthetic then 7-Scenes
+  # cross-dataset: synthetic only (compact_synth, 160x128) / real only (color_nb) / synthetic then real.
+  # On a real dataset the real-only row is color_nb above and synthetic-then-real is trained here; on a
+  # synthetic dataset both come from the ablation networks of a real dataset, CROSS_TRAIN (e.g.
+  # runs/train/ablation-7scenes-reg), and are scored on the synthetic split.
   synth=${SYNTH_CKPT:-runs/train/compact_synth/model.pt}
   [[ -n ${SYNTH_CKPT:-} ]] || train configs/train/compact_synth.yaml "$(dirname "$synth")"
-  train "$ABL/color_nb_from_synth.yaml"
-  m+=",ours:checkpoint=$synth:name=synthetic_only,$(net color_nb_from_synth name=synth_then_7scenes)"
+  m+=",ours:checkpoint=$synth:name=synthetic_only"
+  kind=$("$PY" -c 'import json, sys; print(json.load(open(sys.argv[1])).get("kind", ""))' "$DATA/manifest.json")
+  if [[ $kind == synth ]]; then
+    if [[ -n ${CROSS_TRAIN:-} ]]; then
+      for c in color_nb color_nb_from_synth; do
+        [[ -f $CROSS_TRAIN/$c/model.pt ]] || { echo "CROSS_TRAIN: $CROSS_TRAIN/$c/model.pt missing" >&2; exit 2; }
+      done
+      m+=",net:ckpt=$CROSS_TRAIN/color_nb/model.pt:name=real_only"
+      m+=",net:ckpt=$CROSS_TRAIN/color_nb_from_synth/model.pt:name=synth_then_real"
+    else
+      say "supp: synthetic dataset and no CROSS_TRAIN: cross-dataset rows other than synthetic_only skipped"
+    fi
+  else
+    train "$ABL/color_nb_from_synth.yaml"
+    m+=",$(net color_nb_from_synth name=synth_then_real)"
+  fi
   if [[ -n ${FINETUNED_CKPT:-} ]]; then m+=",ours:checkpoint=$FINETUNED_CKPT:name=finetuned"; fi
   bench supp - "$m"
 fi

@@ -16,7 +16,10 @@ def test_debug_config_end_to_end_and_resume(tmp_path):
     n = summary["final_val"]["normals"]
     assert n["all"]["n"] > 0 and 0 <= n["all"]["median"] <= 180
     assert main(["train", "configs/train/debug.yaml", "--out", str(out), "--quiet", "--resume",
-                 "--iterations", "35"]) == 0
+                 "--iterations", "35", "--threads", "1"]) == 0
+    assert json.loads((out / "summary.json").read_text())["iterations"] == 35
+    import yaml
+    assert yaml.safe_load((out / "config.yaml").read_text())["train"]["threads"] == 1
     with open(out / "train.csv") as fh:
         steps = [int(r["step"]) for r in csv.DictReader(fh)]
     assert steps == sorted(set(steps)) and steps[-1] == 35
@@ -29,3 +32,9 @@ def test_bad_config_is_an_input_error(tmp_path, capsys):
     bad.write_text("base: missing.yaml\n")
     assert main(["train", str(bad), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_bad_thread_count_is_an_input_error(tmp_path, capsys):
+    assert main(["train", "configs/train/debug.yaml", "--out", str(tmp_path / "o"), "--quiet",
+                 "--threads", "0"]) == 2
+    assert "--threads" in capsys.readouterr().err
