@@ -24,6 +24,7 @@ loss:
   class_weights: [1.0, 100.0, 100.0]   # none, occlusion, crease (the original's)
   pixels: both           # observed | unobserved | both
   unobserved_weight: 1.0 # normal-loss weight of unobserved (raw-hole) pixels relative to observed ones
+  normal_loss: cosine    # cosine (1 - cos, the original's) | angular (the angle in radians, an L1 on it)
 optim:
   name: rmsprop          # rmsprop (the original) | adam
   lr: 1.0e-3

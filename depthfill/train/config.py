@@ -39,7 +39,7 @@ DEFAULTS: dict = {
     },
     "loss": {"weights": {"normals": 1.0, "boundaries": 1.0, "depth": 1.0, "derivatives": 1.0},
              "class_weights": [1.0, 100.0, 100.0], "pixels": "both",
-             "unobserved_weight": 1.0},
+             "unobserved_weight": 1.0, "normal_loss": "cosine"},
     "optim": {"name": "rmsprop", "lr": 1.0e-3, "alpha": 0.99, "eps": 1.0e-8, "momentum": 0.0,
               "weight_decay": 0.0, "decay_every": 100000, "decay_factor": 0.2, "warmup": 0},
     "train": {"iterations": 1000, "batch_size": 4, "precision": "auto", "threads": 2, "log_every": 10,

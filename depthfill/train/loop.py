@@ -172,7 +172,8 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False) -> 
     sampler = BatchSampler(pool, batch_size=tc["batch_size"], seed=int(cfg["seed"]), inputs=mconfig.inputs,
                            flip=dc["flip"], color_jitter=dc["color_jitter"], crop=crop)
     loss_fn = MultiTaskLoss(lc["weights"], class_weights=lc["class_weights"], pixel_set=lc["pixels"],
-                            offsets=OFFSETS8, unobserved_weight=lc["unobserved_weight"])
+                            offsets=OFFSETS8, unobserved_weight=lc["unobserved_weight"],
+                            normal_loss=lc["normal_loss"])
     train_log = _CSV(out / "train.csv", keep_until=step if resume else None)
     val_log = _CSV(out / "val.csv", keep_until=step if resume else None)
     tb = None

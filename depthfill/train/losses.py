@@ -47,6 +47,26 @@ def cosine_normal_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Ten
     return ((1.0 - cos) * w).sum() / w.sum().clamp_min(1e-6)
 
 
+def angular_normal_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor,
+                        weight: torch.Tensor | None = None) -> torch.Tensor:
+    """Mean angle in radians between (B, 3, H, W) predicted and target normals over mask (B, H, W),
+    optionally weighted per pixel by ``weight`` (B, H, W).
+
+    An L1 loss on the angle: where a pixel's target is one of two surfaces (the two sides of an occluding
+    edge), its minimiser takes the likelier side, where 1 - cos takes their blend, which is far from both;
+    the median angle error, the metric, favours the former. The cosine is clamped to [-1 + 1e-6, 1 - 1e-6],
+    so the gradient is finite (and 0 for a pixel already within ~0.08 degrees)."""
+    cos = F.cosine_similarity(pred.float(), target.float(), dim=1, eps=1e-6)
+    angle = torch.acos(cos.clamp(-1.0 + 1e-6, 1.0 - 1e-6))
+    if weight is None:
+        return _masked_mean(angle, mask)
+    w = weight.float() * mask.float()
+    return (angle * w).sum() / w.sum().clamp_min(1e-6)
+
+
+NORMAL_LOSSES = {"cosine": cosine_normal_loss, "angular": angular_normal_loss}
+
+
 def boundary_loss(logits: torch.Tensor, labels: torch.Tensor, mask: torch.Tensor,
                   class_weights=(1.0, 100.0, 100.0)) -> torch.Tensor:
     """Weighted cross-entropy for (B, 3, H, W) logits against (B, H, W) int labels (0 none / 1 occlusion /
@@ -104,6 +124,7 @@ class MultiTaskLoss(nn.Module):
             the boundary loss uses every pixel with a valid target.
         unobserved_weight: weight of unobserved pixels (target present, raw depth missing) relative to
             observed ones in the normal loss (1 = the original's plain mean).
+        normal_loss: "cosine" (1 - cos, the original's) or "angular" (the angle in radians).
 
     forward(outputs, batch) takes the network's output dict and a batch dict with ``normals`` (B, 3, H, W),
     ``target_valid`` (B, H, W) bool, ``raw_depth`` (B, H, W), ``boundaries`` (B, H, W), ``depth`` (B, H, W)
@@ -111,8 +132,11 @@ class MultiTaskLoss(nn.Module):
     """
 
     def __init__(self, weights: dict, *, class_weights=(1.0, 100.0, 100.0), pixel_set: str = "both",
-                 offsets=None, unobserved_weight: float = 1.0) -> None:
+                 offsets=None, unobserved_weight: float = 1.0, normal_loss: str = "cosine") -> None:
         super().__init__()
+        if normal_loss not in NORMAL_LOSSES:
+            raise ValueError(f"normal_loss must be one of {tuple(NORMAL_LOSSES)}, got {normal_loss!r}")
+        self.normal_loss = NORMAL_LOSSES[normal_loss]
         self.unobserved_weight = float(unobserved_weight)
         self.weights = {k: float(v) for k, v in weights.items()}
         self.class_weights = tuple(float(c) for c in class_weights)
@@ -129,7 +153,7 @@ class MultiTaskLoss(nn.Module):
             w = None
             if self.unobserved_weight != 1.0:
                 w = 1.0 + (self.unobserved_weight - 1.0) * (batch["raw_depth"] <= 0).float()
-            parts["normals"] = cosine_normal_loss(outputs["normals"], batch["normals"], nmask, w)
+            parts["normals"] = self.normal_loss(outputs["normals"], batch["normals"], nmask, w)
         if "boundaries" in outputs:
             parts["boundaries"] = boundary_loss(outputs["boundaries"], batch["boundaries"], valid, self.class_weights)
         if "depth" in outputs:

@@ -23,6 +23,7 @@ EXPECTED = {  # config: (inputs, outputs, normal_target, loss pixels)
     "color_nb_pixels_observed": ("color", ["normals", "boundaries"], "rendered", "observed"),
     "color_nb_pixels_unobserved": ("color", ["normals", "boundaries"], "rendered", "unobserved"),
     "color_nb_from_synth": ("color", ["normals", "boundaries"], "rendered", "both"),
+    "paper_nb": ("color", ["normals", "boundaries"], "rendered", "both"),
 }
 
 
@@ -36,6 +37,7 @@ def test_ablation_config_contents(name):
     inputs, outputs, target, pixels = EXPECTED[name]
     assert (cfg["model"]["inputs"], cfg["model"]["outputs"]) == (inputs, outputs)
     assert (cfg["data"]["normal_target"], cfg["loss"]["pixels"]) == (target, pixels)
+    assert cfg["model"]["arch"] == ("paper" if name == "paper_nb" else "compact")
     # half resolution, the same schedule for all
     assert cfg["data"]["size"] == [128, 160] and cfg["model"]["native_width"] == 160
     assert (cfg["train"]["iterations"], cfg["train"]["batch_size"]) == (600, 8)

@@ -6,8 +6,8 @@ import torch
 import torch.nn.functional as F
 
 from depthfill.solve import OFFSETS8
-from depthfill.train.losses import (MultiTaskLoss, boundary_loss, cosine_normal_loss, depth_derivatives,
-                                    pixel_set_mask, smooth_l1_loss)
+from depthfill.train.losses import (MultiTaskLoss, angular_normal_loss, boundary_loss, cosine_normal_loss,
+                                    depth_derivatives, pixel_set_mask, smooth_l1_loss)
 
 
 def _normals(vec, h=2, w=3):
@@ -103,3 +103,47 @@ def test_unobserved_weight_emphasises_holes():
     plain = MultiTaskLoss({"normals": 1.0})({"normals": pred}, batch)[0].item()
     heavy = MultiTaskLoss({"normals": 1.0}, unobserved_weight=3.0)({"normals": pred}, batch)[0].item()
     assert plain == pytest.approx(0.5) and heavy == pytest.approx(0.75)
+
+
+def test_angular_loss_values():
+    m = torch.ones(1, 2, 3, dtype=torch.bool)
+    z = _normals([0, 0, -1])
+    assert angular_normal_loss(z, z, m).item() == pytest.approx(0.0, abs=2e-3)   # clamped at 1 - 1e-6
+    assert angular_normal_loss(_normals([1, 0, 0]) * 5, z, m).item() == pytest.approx(math.pi / 2, abs=1e-5)
+    assert angular_normal_loss(_normals([1, 0, -1]), z, m).item() == pytest.approx(math.pi / 4, abs=1e-5)
+    w = torch.ones(1, 2, 3)
+    w[0, 0] = 3.0   # first row weighted x3: right there, wrong (pi/2) on the second row
+    pred = z.clone()
+    pred[0, :, 1] = _normals([0, 1, 0])[0, :, 0]
+    assert angular_normal_loss(pred, z, m, w).item() == pytest.approx(math.pi / 2 * 1 / 4, abs=2e-3)
+    assert angular_normal_loss(pred, z, torch.zeros_like(m)).item() == 0.0
+
+
+@pytest.mark.parametrize("name, angle_to_likelier", [("cosine", math.degrees(math.atan2(0.3, 0.7))),
+                                                      ("angular", 0.0)])
+def test_two_sided_target_blend_or_commit(name, angle_to_likelier):
+    """A pixel whose target is A (70%) or B (30%, 90 degrees away): 1 - cos is minimised by the blend
+    (atan(0.3 / 0.7) = 23.2 degrees from A), the angle by A itself."""
+    torch.manual_seed(0)
+    a, b = _normals([0, 0, -1], 1, 1), _normals([1, 0, 0], 1, 1)
+    fn = {"cosine": cosine_normal_loss, "angular": angular_normal_loss}[name]
+    m = torch.ones(1, 1, 1, dtype=torch.bool)
+    p = torch.nn.Parameter(_normals([0.3, 0.2, -1], 1, 1))
+    opt = torch.optim.Adam([p], lr=0.01)
+    for _ in range(1500):
+        opt.zero_grad()
+        loss = 0.7 * fn(p, a, m) + 0.3 * fn(p, b, m)
+        loss.backward()
+        opt.step()
+    cos = F.cosine_similarity(p.detach(), a, dim=1).clamp(-1, 1).item()
+    assert math.degrees(math.acos(cos)) == pytest.approx(angle_to_likelier, abs=1.0)
+
+
+def test_normal_loss_choice():
+    batch = {"normals": _normals([0, 0, -1], 1, 2), "target_valid": torch.ones(1, 1, 2, dtype=torch.bool),
+             "raw_depth": torch.ones(1, 1, 2)}
+    pred = {"normals": _normals([1, 0, 0], 1, 2)}
+    assert MultiTaskLoss({"normals": 1.0}, normal_loss="angular")(pred, batch)[0].item() == pytest.approx(math.pi / 2)
+    assert MultiTaskLoss({"normals": 1.0})(pred, batch)[0].item() == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="normal_loss"):
+        MultiTaskLoss({"normals": 1.0}, normal_loss="l2")
