@@ -108,27 +108,32 @@ def evaluate_solve(predictor, frames, *, max_frames: int | None = None, power: f
     return res
 
 
-def hole_breakdown(predictor, frames, *, boundary_px: float = 4.0, border_px: int = 8,
+def hole_breakdown(predictor, frames, *, edge_px: float = 1.0, boundary_px: float = 4.0, border_px: int = 8,
                    max_frames: int | None = None) -> dict:
-    """Normal metrics inside raw holes, split by where the hole pixel lies: within ``boundary_px`` of a
-    ground-truth boundary label (occlusion or crease), in the ``border_px`` image border, or elsewhere."""
+    """Normal metrics inside raw holes, split by where the hole pixel lies: on a ground-truth boundary label
+    (occlusion or crease) or within ``edge_px`` of one ("on_edge": there the target is one side of an edge
+    or the other), within ``boundary_px`` ("near_boundary"), in the ``border_px`` image border, or elsewhere.
+    Distances in pixels (the L2 distance transform); each pixel counts in the first set that holds it."""
     import cv2
 
     from .metrics import angles_deg, normal_stats
 
-    parts: dict[str, list] = {"near_boundary": [], "image_border": [], "elsewhere": []}
+    parts: dict[str, list] = {"on_edge": [], "near_boundary": [], "image_border": [], "elsewhere": []}
     for i in _subset(frames, max_frames):
         f = frames[i]
         ang = angles_deg(predictor.predict(f["color"], f["raw_depth"])["normals"], f["normals"])
         hole = (np.asarray(f["raw_depth"]) <= 0) & np.isfinite(ang)
         edge = (np.asarray(f["boundaries"]) > 0).astype(np.uint8)
-        near = cv2.distanceTransform(1 - edge, cv2.DIST_L2, 3) <= boundary_px
+        dist = cv2.distanceTransform(1 - edge, cv2.DIST_L2, 3)
+        on, near = dist <= edge_px, (dist > edge_px) & (dist <= boundary_px)
         H, W = hole.shape
         yy, xx = np.mgrid[0:H, 0:W]
         border = np.minimum(np.minimum(xx, W - 1 - xx), np.minimum(yy, H - 1 - yy)) < border_px
+        rest = hole & ~on & ~near
+        parts["on_edge"].append(ang[hole & on])
         parts["near_boundary"].append(ang[hole & near])
-        parts["image_border"].append(ang[hole & ~near & border])
-        parts["elsewhere"].append(ang[hole & ~near & ~border])
+        parts["image_border"].append(ang[rest & border])
+        parts["elsewhere"].append(ang[rest & ~border])
     return {k: normal_stats(np.concatenate(v) if v else np.zeros(0)) for k, v in parts.items()}
 
 
