@@ -35,6 +35,8 @@ def _run_fuse(args) -> int:
     size = _parse_size(args.size)
     if args.voxel <= 0 or args.voxel > 0.2:
         raise InputError(f"--voxel must be in (0, 0.2] metres, got {args.voxel}")
+    if not 1 <= args.trunc <= 50:
+        raise InputError(f"--trunc must be in [1, 50] voxels, got {args.trunc}")
     if args.min_frames < 1:
         raise InputError(f"--min-frames must be at least 1, got {args.min_frames}")
     seq = read_sequence(args.sequence_dir)
@@ -42,7 +44,8 @@ def _run_fuse(args) -> int:
     val = parse_frame_ranges(args.val_frames, len(seq)) if args.val_frames else []
     stats = build_fused_dataset(seq, args.out_dir, size=size, voxel_size=args.voxel, depth_max=args.depth_max,
                                 frames=frames, val_frames=val, min_frames=args.min_frames, progress=not args.quiet,
-                                save_mesh=not args.no_mesh, rig=args.rig, crop=_parse_crop(args.crop))
+                                save_mesh=not args.no_mesh, rig=args.rig, crop=_parse_crop(args.crop),
+                                trunc_voxels=args.trunc)
     print(json.dumps(stats, indent=1))
     return 0
 
@@ -78,6 +81,8 @@ def register(subparsers) -> None:
     f.add_argument("out_dir", help="output dataset folder")
     f.add_argument("--size", default="320x240", help="output WIDTHxHEIGHT (default 320x240)")
     f.add_argument("--voxel", type=float, default=0.01, help="TSDF voxel size in metres (default 0.01)")
+    f.add_argument("--trunc", type=float, default=8.0,
+                   help="TSDF truncation in voxels (default 8); smaller bleeds less past occluding contours")
     f.add_argument("--depth-max", type=float, default=4.0, help="fuse raw depth up to this many metres (default 4)")
     f.add_argument("--frames", default=None, help="frames to use: 'all' (default), '0-499', '0:600:2', '1,5,9'")
     f.add_argument("--val-frames", default=None, help="frames of the val split (default none), same syntax")

@@ -43,7 +43,7 @@ def parse_frame_ranges(text: str | None, n: int) -> list[int]:
 def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = (320, 240), voxel_size: float = 0.01,
                         depth_max: float = 4.0, frames: list[int] | None = None, val_frames: list[int] | None = None,
                         fuse_frames: list[int] | None = None, min_frames: int = 2, progress: bool = True,
-                        save_mesh: bool = True, rig=None, crop=None) -> dict:
+                        save_mesh: bool = True, rig=None, crop=None, trunc_voxels: float = 8.0) -> dict:
     """Fuse a sequence and write the rendered dataset.
 
     Args:
@@ -51,6 +51,8 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
         out_dir: output dataset folder (created).
         size: (width, height) of the output images, pixels.
         voxel_size: TSDF voxel edge, metres.
+        trunc_voxels: TSDF truncation distance in voxels (default 8: 8 cm at 1 cm voxels). A smaller band
+            bleeds less past occluding contours (the silhouettes of near objects), a larger one fills more.
         depth_max: raw depth beyond this is not fused, metres (the paper: 4 m).
         frames: indices of the frames to write (default all).
         val_frames: indices that go to the "val" split (the others to "train").
@@ -103,7 +105,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     tq = _tqdm(progress)
 
     t0 = time.perf_counter()
-    fusion = TSDFFusion(voxel_size=voxel_size, depth_max=depth_max, block_count=40000)
+    fusion = TSDFFusion(voxel_size=voxel_size, depth_max=depth_max, trunc_voxels=trunc_voxels, block_count=40000)
     for i in tq(fuse_idx, desc="fuse", unit="frame"):
         fusion.integrate(sequence.depth(i), K0, sequence.frames[i].pose)
     mesh = fusion.extract_mesh(min_frames=min_frames)

@@ -93,9 +93,10 @@ def test_make_dataset_fuse_end_to_end(tmp_path):
     _fake_7scenes(seq)
     out = tmp_path / "out"
     rc = main(["make-dataset", "fuse", str(seq), str(out), "--size", "128x96", "--voxel", "0.02",
-               "--val-frames", "2", "--min-frames", "1", "--quiet"])
+               "--val-frames", "2", "--min-frames", "1", "--quiet", "--trunc", "6"])
     assert rc == 0
     m = json.loads((out / "manifest.json").read_text())
+    assert m["options"]["trunc_voxels"] == 6.0
     assert m["splits"] == {"train": 2, "val": 1} and m["intrinsics"]["width"] == 128
     assert m["intrinsics"]["cx"] == pytest.approx(63.5)
     st = m["stats"]
@@ -117,6 +118,9 @@ def test_make_dataset_bad_input(tmp_path, capsys):
     assert main(["make-dataset", "synth", str(tmp_path / "o"), "--scenes", "1", "--views-per-scene", "1",
                  "--seed", "0", "--sensor", "kinect-v9"]) == 2
     assert "--sensor" in capsys.readouterr().err
+    (tmp_path / "seq").mkdir()
+    assert main(["make-dataset", "fuse", str(tmp_path / "seq"), str(tmp_path / "o"), "--trunc", "0.5"]) == 2
+    assert "--trunc" in capsys.readouterr().err
 
 
 def _digest(root):
