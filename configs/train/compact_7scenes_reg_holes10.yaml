@@ -1,9 +1,9 @@
-# The shipped compact_7scenes_reg_long model fine-tuned with the raw-hole pixels weighted up in the normal loss
+# The shipped compact_7scenes_reg_long model fine-tuned with the raw-hole pixels weighted x10 in the normal loss
 # (loss.unobserved_weight): the hole normals are what the solve needs, and they are ~5% of the pixels.
 # Fresh RMSprop state, short warm-up, lr 3e-4 then x0.3 at 600.
 base: compact_7scenes_reg.yaml
-name: compact_7scenes_reg_holes
+name: compact_7scenes_reg_holes10
 init_from: runs/train/compact_7scenes_reg_long/model.pt
-loss: {unobserved_weight: 4.0}
+loss: {unobserved_weight: 10.0}
 optim: {lr: 3.0e-4, decay_every: 600, decay_factor: 0.3, warmup: 50}
 train: {iterations: 900, val_every: 300, ckpt_every: 150, threads: 1, progress: false}
