@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 BINS = (0, 1, 2, 3, 4, 6, 8, 12, 16, np.inf)   # distance bins [a, b) in pixels; [0, 1) = on a boundary label
+# or a 4-neighbour of one (OpenCV's 3x3 L2 mask puts those at 0.955)
 SHIFTS = (-2.0, -1.0, 0.0, 1.0, 2.0, 3.0)      # x shifts of the prediction in pixels (+ = to the right)
 
 
