@@ -34,6 +34,14 @@ def _masked_mean(values: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return (values * m).sum() / m.sum().clamp_min(1.0)
 
 
+def _weighted_mean(values: torch.Tensor, mask: torch.Tensor, weight: torch.Tensor | None) -> torch.Tensor:
+    """Mean of ``values`` over ``mask``, each pixel weighted by ``weight`` (None = all 1); 0 for an empty mask."""
+    if weight is None:
+        return _masked_mean(values, mask)
+    w = weight.float() * mask.float()
+    return (values * w).sum() / w.sum().clamp_min(1e-6)
+
+
 def cosine_normal_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor,
                        weight: torch.Tensor | None = None) -> torch.Tensor:
     """Mean of 1 - cos(angle) between (B, 3, H, W) predicted and target normals over mask (B, H, W),
@@ -41,10 +49,7 @@ def cosine_normal_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Ten
 
     The cosine embedding loss of the original (target label 1). ``pred`` need not be unit length."""
     cos = F.cosine_similarity(pred.float(), target.float(), dim=1, eps=1e-6)
-    if weight is None:
-        return _masked_mean(1.0 - cos, mask)
-    w = weight.float() * mask.float()
-    return ((1.0 - cos) * w).sum() / w.sum().clamp_min(1e-6)
+    return _weighted_mean(1.0 - cos, mask, weight)
 
 
 def angular_normal_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor,
@@ -57,11 +62,7 @@ def angular_normal_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Te
     the median angle error, the metric, favours the former. The cosine is clamped to [-1 + 1e-6, 1 - 1e-6],
     so the gradient is finite (and 0 for a pixel already within ~0.08 degrees)."""
     cos = F.cosine_similarity(pred.float(), target.float(), dim=1, eps=1e-6)
-    angle = torch.acos(cos.clamp(-1.0 + 1e-6, 1.0 - 1e-6))
-    if weight is None:
-        return _masked_mean(angle, mask)
-    w = weight.float() * mask.float()
-    return (angle * w).sum() / w.sum().clamp_min(1e-6)
+    return _weighted_mean(torch.acos(cos.clamp(-1.0 + 1e-6, 1.0 - 1e-6)), mask, weight)
 
 
 NORMAL_LOSSES = {"cosine": cosine_normal_loss, "angular": angular_normal_loss}
