@@ -45,7 +45,7 @@ def _run_fuse(args) -> int:
     stats = build_fused_dataset(seq, args.out_dir, size=size, voxel_size=args.voxel, depth_max=args.depth_max,
                                 frames=frames, val_frames=val, min_frames=args.min_frames, progress=not args.quiet,
                                 save_mesh=not args.no_mesh, rig=args.rig, crop=_parse_crop(args.crop),
-                                trunc_voxels=args.trunc)
+                                trunc_voxels=args.trunc, align_render=args.align_render)
     print(json.dumps(stats, indent=1))
     return 0
 
@@ -83,6 +83,9 @@ def register(subparsers) -> None:
     f.add_argument("--voxel", type=float, default=0.01, help="TSDF voxel size in metres (default 0.01)")
     f.add_argument("--trunc", type=float, default=8.0,
                    help="TSDF truncation in voxels (default 8); smaller bleeds less past occluding contours")
+    f.add_argument("--align-render", action="store_true",
+                   help="shift each frame's render (<= 3 px, a small camera rotation) so that its occluding contours "
+                        "line up with the frame's raw depth: corrects per-frame pose errors (default off)")
     f.add_argument("--depth-max", type=float, default=4.0, help="fuse raw depth up to this many metres (default 4)")
     f.add_argument("--frames", default=None, help="frames to use: 'all' (default), '0-499', '0:600:2', '1,5,9'")
     f.add_argument("--val-frames", default=None, help="frames of the val split (default none), same syntax")

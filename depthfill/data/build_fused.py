@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import crop_with_intrinsics, resize_with_intrinsics, scale_intrinsics
+from ..geometry import crop_with_intrinsics, resize_with_intrinsics, scale_intrinsics, shift_intrinsics
 from ..geometry.register import register_depth
 from .format import intrinsics_to_dict, make_mask, write_manifest, write_sample
 from .sequences import Sequence
@@ -40,10 +40,70 @@ def parse_frame_ranges(text: str | None, n: int) -> list[int]:
     return sorted(set(out))
 
 
+def _near_depth_edges(depth: np.ndarray, *, rel_jump: float = 0.05, radius: int = 2) -> np.ndarray:
+    """Valid pixels within ``radius`` px of a jump of more than ``rel_jump`` (relative) between neighbours."""
+    import cv2
+
+    e = np.zeros(depth.shape, bool)
+    for a, b, sa, sb in ((depth[:, :-1], depth[:, 1:], np.s_[:, :-1], np.s_[:, 1:]),
+                         (depth[:-1], depth[1:], np.s_[:-1], np.s_[1:])):
+        m = (a > 0) & (b > 0) & (np.abs(a - b) > rel_jump * np.minimum(a, b))
+        e[sa] |= m
+        e[sb] |= m
+    k = 2 * radius + 1
+    return (cv2.dilate(e.astype(np.uint8), np.ones((k, k), np.uint8)) > 0) & (depth > 0)
+
+
+def render_offset_to_raw(rendered: np.ndarray, raw: np.ndarray, *, max_shift: float = 3.0, step: float = 0.5,
+                         tolerance: float = 0.03) -> tuple[float, float, float, float]:
+    """The image shift (dx, dy) that best lines a rendered depth up with the raw depth of the same view.
+
+    Args:
+        rendered: (H, W) float32 metres, 0 = no surface (the mesh rendered with the frame's pose).
+        raw: (H, W) float32 metres, 0 = missing (the sensor's depth in the same camera).
+        max_shift, step: the shifts tried, pixels: every (dx, dy) on the grid -max_shift..max_shift.
+        tolerance: relative depth difference under which a pixel agrees.
+
+    Returns:
+        (dx, dy, agree_before, agree_after): the shift, in pixels (+x right, +y down), that maximises the
+        fraction of raw pixels near raw depth edges where the shifted render (bilinear, so that a half-pixel
+        misfit mixes the two sides of an edge and disagrees) agrees, and that fraction
+        before and after. Where the raw depth has no edges, (0, 0, nan, nan). Rendering with
+        ``shift_intrinsics(K, dx, dy)`` gives the shifted render (a small camera rotation: it corrects
+        pose errors of the frame, which show most at occluding contours).
+    """
+    import cv2
+
+    rendered = np.asarray(rendered, np.float32)
+    raw = np.asarray(raw, np.float32)
+    near = _near_depth_edges(raw)
+    if near.sum() < 50:
+        return 0.0, 0.0, float("nan"), float("nan")
+    H, W = raw.shape
+    ref = raw[near]
+
+    def agree(dx, dy):
+        d = rendered if dx == 0 and dy == 0 else cv2.warpAffine(
+            rendered, np.float32([[1, 0, dx], [0, 1, dy]]), (W, H), flags=cv2.INTER_LINEAR)
+        v = d[near]
+        return float(((v > 0) & (np.abs(v - ref) < tolerance * ref)).mean())
+
+    grid = np.arange(-max_shift, max_shift + 1e-9, step)
+    before = agree(0.0, 0.0)
+    best = (before, 0.0, 0.0)
+    for dy in grid:
+        for dx in grid:
+            a = agree(float(dx), float(dy))
+            if a > best[0] + 1e-12 or (a == best[0] and abs(dx) + abs(dy) < abs(best[1]) + abs(best[2])):
+                best = (a, float(dx), float(dy))
+    return best[1], best[2], before, best[0]
+
+
 def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = (320, 240), voxel_size: float = 0.01,
                         depth_max: float = 4.0, frames: list[int] | None = None, val_frames: list[int] | None = None,
                         fuse_frames: list[int] | None = None, min_frames: int = 2, progress: bool = True,
-                        save_mesh: bool = True, rig=None, crop=None, trunc_voxels: float = 8.0) -> dict:
+                        save_mesh: bool = True, rig=None, crop=None, trunc_voxels: float = 8.0,
+                        align_render: bool = False) -> dict:
     """Fuse a sequence and write the rendered dataset.
 
     Args:
@@ -53,6 +113,9 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
         voxel_size: TSDF voxel edge, metres.
         trunc_voxels: TSDF truncation distance in voxels (default 8: 8 cm at 1 cm voxels). A smaller band
             bleeds less past occluding contours (the silhouettes of near objects), a larger one fills more.
+        align_render: per frame, shift the render (a small camera rotation, :func:`render_offset_to_raw`)
+            so that its occluding contours line up with the frame's raw depth before writing D*, normals and
+            boundaries; corrects per-frame pose errors of the sequence. The shifts go to the manifest.
         depth_max: raw depth beyond this is not fused, metres (the paper: 4 m).
         frames: indices of the frames to write (default all).
         val_frames: indices that go to the "val" split (the others to "train").
@@ -121,6 +184,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     n_missing = n_filled = 0
     abs_err = []
     hole_frac = []
+    agreement: list[tuple[float, float]] = []
     for i in tq(frames, desc="render", unit="view"):
         fr = sequence.frames[i]
         raw_full = sequence.depth(i)
@@ -139,6 +203,13 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
         raw, _ = resize_with_intrinsics(raw_full, Kc, (W, H), interpolation="nearest")
         color, _ = resize_with_intrinsics(color_full, Kc, (W, H), interpolation="area")
         view = caster.render(K, pose)
+        shift = (0.0, 0.0)
+        if align_render:
+            dx, dy, a0, a1 = render_offset_to_raw(view.depth, raw)
+            if dx or dy:
+                view = caster.render(shift_intrinsics(K, dx, dy), pose)
+            shift = (dx, dy)
+            agreement.append((a0, a1))
         depth, normals = view.depth, view.normals
         labels = boundary_labels(depth, normals, K)
         missing = raw == 0
@@ -152,7 +223,8 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
         samples.append({"name": name, "split": "val" if i in val else "train", "frame": i,
                         "source_depth": str(fr.depth_path), "pose": np.round(pose, 9).tolist(),
                         "hole_fraction": round(hole_frac[-1], 5),
-                        "unobserved_fraction": round(float((make_mask(raw, depth) == 2).mean()), 5)})
+                        "unobserved_fraction": round(float((make_mask(raw, depth) == 2).mean()), 5),
+                        **({"render_shift_px": list(shift)} if align_render else {})})
     t_render = time.perf_counter() - t1
     err = np.concatenate(abs_err) if abs_err else np.zeros(0)
     stats = {
@@ -166,13 +238,20 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
         "fuse_seconds": round(t_fuse, 2), "render_seconds": round(t_render, 2),
         "total_seconds": round(time.perf_counter() - t0, 2),
     }
+    if align_render:
+        sh = np.array([smp["render_shift_px"] for smp in samples], np.float64).reshape(-1, 2)
+        ag = np.array(agreement, np.float64).reshape(-1, 2)
+        stats.update({"render_shift_px_median": np.median(sh, 0).tolist() if len(sh) else None,
+                      "render_shift_px_abs_max": float(np.abs(sh).max()) if len(sh) else None,
+                      "edge_agreement_before_after": np.nanmedian(ag, 0).tolist() if len(ag) else None})
     write_manifest(out, kind="fuse", intrinsics=K, samples=samples, seeds={},
                    source={"sequence": str(sequence.root), "layout": sequence.layout,
                            "native_intrinsics": intrinsics_to_dict(K0), "depth_scale": sequence.depth_scale,
                            "rig": rig.to_dict() if rig is not None else None},
                    stats=stats, extra={"voxel_size": voxel_size, "depth_max": depth_max, "size": [W, H],
                                        "crop": list(crop) if crop is not None else None,
-                                       "trunc_voxels": fusion.trunc_voxels, "min_frames": min_frames})
+                                       "trunc_voxels": fusion.trunc_voxels, "min_frames": min_frames,
+                                       "align_render": bool(align_render)})
     (out / "stats.json").write_text(json.dumps(stats, indent=1))
     return stats
 

@@ -111,3 +111,10 @@ def flip_with_intrinsics(image: np.ndarray, intrinsics) -> tuple[np.ndarray, Int
     K = as_intrinsics(intrinsics)
     W = image.shape[1]
     return image[:, ::-1].copy(), Intrinsics(K.fx, K.fy, W - 1 - K.cx, K.cy, W, image.shape[0])
+
+
+def shift_intrinsics(intrinsics, dx: float, dy: float) -> Intrinsics:
+    """The camera whose image is this camera's image moved by (dx, dy) pixels (+x right, +y down): the
+    principal point moves with it, cx + dx, cy + dy. For a render, the same as a small rotation of the camera."""
+    K = as_intrinsics(intrinsics)
+    return Intrinsics(K.fx, K.fy, K.cx + float(dx), K.cy + float(dy), K.width, K.height)

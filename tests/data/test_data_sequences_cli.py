@@ -188,3 +188,19 @@ def test_make_dataset_fuse_with_a_rig_renders_in_the_color_camera(tmp_path):
     obs = (raw > 0) & (exact > 0)
     assert obs.mean() > 0.5 and np.median(np.abs(raw[obs] - exact[obs])) < 0.01  # nearest-resampled x 8/7
     assert np.any(raw == 0)  # the parallax shadow beside the box: the color camera sees what the depth camera cannot
+
+
+def test_render_offset_to_raw_finds_a_known_shift():
+    from depthfill.data.build_fused import render_offset_to_raw
+
+    rendered = np.full((60, 80), 3.0, np.float32)
+    rendered[20:40, 25:50] = 1.5                       # a near box in front of a wall
+    raw = np.roll(np.roll(rendered, 2, axis=1), -1, axis=0)   # the sensor saw it 2 px right, 1 px up
+    raw[5:10, 5:10] = 0.0                              # and has a hole
+    dx, dy, before, after = render_offset_to_raw(rendered, raw)
+    assert (dx, dy) == (2.0, -1.0)
+    assert after == 1.0 and before < 0.8
+    assert render_offset_to_raw(rendered, raw, max_shift=1.0)[:2] != (2.0, -1.0)   # out of range
+    flat = np.full((60, 80), 2.0, np.float32)           # no depth edges: no evidence, no shift
+    dx, dy, before, after = render_offset_to_raw(flat, flat)
+    assert (dx, dy) == (0.0, 0.0) and np.isnan(before) and np.isnan(after)

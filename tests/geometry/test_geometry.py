@@ -4,6 +4,7 @@ import pytest
 
 from depthfill import Intrinsics
 from depthfill.geometry import (angular_error_deg, backproject, crop_with_intrinsics, d2d_channels_to_opencv,
+                                shift_intrinsics,
                                 flip_with_intrinsics, normals_from_depth, opencv_to_d2d_channels,
                                 opencv_to_opengl, pixel_rays, project, resize_with_intrinsics)
 from tests.conftest import shared_data
@@ -102,3 +103,11 @@ def test_angular_error():
     b = np.array([[0.0, 1, 0], [1, 0, 0]])
     e = angular_error_deg(a, b)
     assert e[0] == pytest.approx(90) and np.isnan(e[1])
+
+
+def test_shift_intrinsics_moves_every_projection():
+    K = Intrinsics(300.0, 310.0, 159.5, 119.5, 320, 240)
+    S = shift_intrinsics(K, 1.5, -2.0)
+    assert (S.fx, S.fy, S.cx, S.cy, S.width, S.height) == (300.0, 310.0, 161.0, 117.5, 320, 240)
+    pts = np.array([[0.3, -0.2, 2.0], [-1.0, 0.5, 3.5]])
+    np.testing.assert_allclose(project(pts, S) - project(pts, K), [[1.5, -2.0], [1.5, -2.0]], atol=1e-12)
