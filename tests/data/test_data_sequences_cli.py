@@ -204,3 +204,18 @@ def test_render_offset_to_raw_finds_a_known_shift():
     flat = np.full((60, 80), 2.0, np.float32)           # no depth edges: no evidence, no shift
     dx, dy, before, after = render_offset_to_raw(flat, flat)
     assert (dx, dy) == (0.0, 0.0) and np.isnan(before) and np.isnan(after)
+
+
+def test_make_dataset_fuse_align_render_keeps_exact_poses(tmp_path):
+    """With exact poses the render already matches the raw depth: --align-render must not move it."""
+    seq = tmp_path / "seq"
+    _fake_7scenes(seq)
+    out = tmp_path / "out"
+    assert main(["make-dataset", "fuse", str(seq), str(out), "--size", "128x96", "--voxel", "0.02",
+                 "--min-frames", "1", "--quiet", "--align-render"]) == 0
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["options"]["align_render"] is True
+    shifts = np.array([s["render_shift_px"] for s in m["samples"]])
+    assert shifts.shape == (3, 2) and np.abs(shifts).max() <= 0.5
+    before, after = m["stats"]["edge_agreement_before_after"]
+    assert after >= before
