@@ -1,4 +1,4 @@
-# The shipped compact_7scenes_reg_ft model fine-tuned on runs/data/7scenes-reg-al: the registered set rebuilt
+# Stage 2 of the shipped network: compact_7scenes_reg_ft (stage 1) fine-tuned on runs/data/7scenes-reg-al: the registered set rebuilt
 # with `make-dataset fuse --align-render` (each frame's render shifted <= 3 px so that its occluding contours
 # line up with that frame's raw depth). Same losses (angular, holes x10); 600 steps, lr 1e-4, x0.3 at 400.
 base: compact_7scenes_reg_ft.yaml

@@ -1,4 +1,4 @@
-# The shipped compact_7scenes_reg_long model fine-tuned with the angular normal loss (the angle itself, an L1
+# The session-2 model (compact_7scenes_reg_long) fine-tuned with the angular normal loss (the angle itself, an L1
 # on it) in place of 1 - cos: 60% of the raw-hole pixels of the val frames lie on an occluding edge, where the
 # target is one side or the other; 1 - cos is minimised by their blend, the angle by the likelier side.
 # Fresh RMSprop state, short warm-up, lr 3e-4 then x0.3 at 600 (as compact_7scenes_reg_holes.yaml).

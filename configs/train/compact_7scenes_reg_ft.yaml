@@ -1,4 +1,4 @@
-# The shipped compact_7scenes_reg_long model fine-tuned for the raw holes: angular normal loss and the
+# The session-2 model (compact_7scenes_reg_long) fine-tuned for the raw holes: angular normal loss and the
 # raw-hole pixels weighted x10 (each alone: docs/model.md). Fresh RMSprop state, short warm-up, lr 3e-4 then
 # x0.3 at 600. compact_7scenes_reg_ft_noflip.yaml is the same without horizontal flips.
 base: compact_7scenes_reg.yaml

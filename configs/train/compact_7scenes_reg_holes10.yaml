@@ -1,4 +1,4 @@
-# The shipped compact_7scenes_reg_long model fine-tuned with the raw-hole pixels weighted x10 in the normal loss
+# The session-2 model (compact_7scenes_reg_long) fine-tuned with the raw-hole pixels weighted x10 in the normal loss
 # (loss.unobserved_weight): the hole normals are what the solve needs, and they are ~5% of the pixels.
 # Fresh RMSprop state, short warm-up, lr 3e-4 then x0.3 at 600.
 base: compact_7scenes_reg.yaml
