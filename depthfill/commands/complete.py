@@ -85,6 +85,12 @@ def _rig(args):
     return load_rig(args.rig)
 
 
+def _loads_network(args) -> bool:
+    """Whether the command loads a network here: ours always (the bundled one without --model), fcn only for
+    a --model of its own (complete() loads the bundled FCN itself)."""
+    return args.method == "ours" or (args.method == "fcn" and bool(args.model))
+
+
 def _read_frame(color_path: Path, depth_path: Path, scale: float | None, invalid: int | None, resize: bool,
                 rig=None):
     """Read one frame; 16-bit PNG depth equal to ``invalid`` (65535 by default: Kinect/7-Scenes) is missing.
@@ -228,7 +234,7 @@ def run_single(args) -> int:
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
     color, raw = _read_frame(color_path, depth_path, scale, None, args.resize, _rig(args))
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
-    predictor = load_predictor(args.model) if args.method == "ours" or (args.method == "fcn" and args.model) else None
+    predictor = load_predictor(args.model) if _loads_network(args) else None
     result = complete(color, raw, K, predictor=predictor, **_options(args))
     out_scale = args.out_scale or scale
     _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
@@ -302,7 +308,7 @@ def run_folder(args) -> int:
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
     failures = []
-    model = args.model if args.method == "ours" or (args.method == "fcn" and args.model) else "__none__"
+    model = args.model if _loads_network(args) else "__none__"
     if args.workers <= 1:
         _init_worker(model, max(1, os.cpu_count() or 1))
         results = map(_do_frame, jobs)

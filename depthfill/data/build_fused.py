@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import crop_with_intrinsics, resize_with_intrinsics, scale_intrinsics, shift_intrinsics
+from ..geometry import (crop_with_intrinsics, depth_jump_mask, resize_with_intrinsics, scale_intrinsics,
+                        shift_intrinsics)
 from ..geometry.register import register_depth
 from .format import intrinsics_to_dict, make_mask, write_manifest, write_sample
 from .sequences import Sequence
@@ -44,14 +45,9 @@ def _near_depth_edges(depth: np.ndarray, *, rel_jump: float = 0.05, radius: int 
     """Valid pixels within ``radius`` px of a jump of more than ``rel_jump`` (relative) between neighbours."""
     import cv2
 
-    e = np.zeros(depth.shape, bool)
-    for a, b, sa, sb in ((depth[:, :-1], depth[:, 1:], np.s_[:, :-1], np.s_[:, 1:]),
-                         (depth[:-1], depth[1:], np.s_[:-1], np.s_[1:])):
-        m = (a > 0) & (b > 0) & (np.abs(a - b) > rel_jump * np.minimum(a, b))
-        e[sa] |= m
-        e[sb] |= m
     k = 2 * radius + 1
-    return (cv2.dilate(e.astype(np.uint8), np.ones((k, k), np.uint8)) > 0) & (depth > 0)
+    e = depth_jump_mask(depth, rel_jump=rel_jump).astype(np.uint8)
+    return (cv2.dilate(e, np.ones((k, k), np.uint8)) > 0) & (depth > 0)
 
 
 def render_offset_to_raw(rendered: np.ndarray, raw: np.ndarray, *, max_shift: float = 3.0, step: float = 0.5,
@@ -93,6 +89,8 @@ def render_offset_to_raw(rendered: np.ndarray, raw: np.ndarray, *, max_shift: fl
     best = (before, 0.0, 0.0)
     for dy in grid:
         for dx in grid:
+            if dx == 0 and dy == 0:
+                continue   # scored above
             a = agree(float(dx), float(dy))
             if a > best[0] + 1e-12 or (a == best[0] and abs(dx) + abs(dy) < abs(best[1]) + abs(best[2])):
                 best = (a, float(dx), float(dy))

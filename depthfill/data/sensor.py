@@ -196,17 +196,9 @@ def projector_shadow(depth: np.ndarray, fx: float, baseline: float) -> np.ndarra
 
 
 def _depth_edges(d: np.ndarray, rel: float = 0.05) -> np.ndarray:
-    e = np.zeros(d.shape, bool)
-    for axis in (0, 1):
-        a = [slice(None)] * 2
-        b = [slice(None)] * 2
-        a[axis] = slice(None, -1)
-        b[axis] = slice(1, None)
-        da, db = d[tuple(a)], d[tuple(b)]
-        j = (np.abs(da - db) > rel * np.minimum(da, db) + 0.01) & (da > 0) & (db > 0)
-        e[tuple(a)] |= j
-        e[tuple(b)] |= j
-    return e
+    from ..geometry import depth_jump_mask
+
+    return depth_jump_mask(d, rel_jump=rel, abs_jump=0.01)
 
 
 def _thin(d: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:

@@ -2,6 +2,6 @@
 from .camera import (backproject, crop_with_intrinsics, flip_with_intrinsics, pixel_rays, project,
                      resize_with_intrinsics, scale_intrinsics, shift_intrinsics)
 from .frames import (d2d_channels_to_opencv, opencv_to_d2d_channels, opencv_to_opengl, opengl_to_opencv)
-from .normals import angular_error_deg, normals_from_depth
+from .normals import angular_error_deg, depth_jump_mask, normals_from_depth
 
 __all__ = [name for name in dir() if not name.startswith("_")]

@@ -63,6 +63,25 @@ def normals_from_depth(depth, intrinsics, *, max_depth_jump: float = 0.05) -> np
     return n.astype(np.float32)
 
 
+def depth_jump_mask(depth, *, rel_jump: float = 0.05, abs_jump: float = 0.0) -> np.ndarray:
+    """(H, W) bool: pixels on either side of a depth discontinuity between 4-neighbours.
+
+    A jump is |d(p) - d(q)| > rel_jump * min(d(p), d(q)) + abs_jump between two valid (> 0) neighbours.
+
+    Args:
+        depth: (H, W) float metres, 0 = missing.
+        rel_jump: relative threshold; abs_jump: absolute threshold, metres, added to it.
+    """
+    d = np.asarray(depth)
+    e = np.zeros(d.shape, bool)
+    for sa, sb in ((np.s_[:-1, :], np.s_[1:, :]), (np.s_[:, :-1], np.s_[:, 1:])):
+        da, db = d[sa], d[sb]
+        j = (np.abs(da - db) > rel_jump * np.minimum(da, db) + abs_jump) & (da > 0) & (db > 0)
+        e[sa] |= j
+        e[sb] |= j
+    return e
+
+
 def angular_error_deg(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
     """Per-pixel angle in degrees between (..., 3) normal fields (NaN where either is zero)."""
     a = np.asarray(pred, dtype=np.float64)

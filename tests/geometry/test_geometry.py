@@ -4,7 +4,7 @@ import pytest
 
 from depthfill import Intrinsics
 from depthfill.geometry import (angular_error_deg, backproject, crop_with_intrinsics, d2d_channels_to_opencv,
-                                shift_intrinsics,
+                                depth_jump_mask, shift_intrinsics,
                                 flip_with_intrinsics, normals_from_depth, opencv_to_d2d_channels,
                                 opencv_to_opengl, pixel_rays, project, resize_with_intrinsics)
 from tests.conftest import shared_data
@@ -111,3 +111,15 @@ def test_shift_intrinsics_moves_every_projection():
     assert (S.fx, S.fy, S.cx, S.cy, S.width, S.height) == (300.0, 310.0, 161.0, 117.5, 320, 240)
     pts = np.array([[0.3, -0.2, 2.0], [-1.0, 0.5, 3.5]])
     np.testing.assert_allclose(project(pts, S) - project(pts, K), [[1.5, -2.0], [1.5, -2.0]], atol=1e-12)
+
+
+def test_depth_jump_mask_marks_both_sides_of_a_jump_only():
+    d = np.full((4, 5), 2.0)
+    d[:, 3:] = 1.0          # a 1 m step between columns 2 and 3
+    d[0, 0] = 0.0           # missing: no jump to its neighbours
+    d[3, 1] = 2.05          # 2.5%: under the 5% threshold
+    m = depth_jump_mask(d)
+    expected = np.zeros((4, 5), bool)
+    expected[:, 2:4] = True
+    np.testing.assert_array_equal(m, expected)
+    assert not depth_jump_mask(d, abs_jump=1.5).any()   # 0.05 * 1 + 1.5 > the 1 m step
