@@ -18,6 +18,8 @@ from .solve import occlusion_weight_from_probabilities, solve_depth
 from .types import Intrinsics, SolverInfo, as_intrinsics
 
 METHODS_NETWORK = ("ours",)
+#: Adam steps of scene adaptation for ``complete(adapt=True)`` (docs/model.md: its gain and cost).
+DEFAULT_ADAPT_STEPS = 20
 #: The FCN depth->depth baseline: a network that reads raw depth and outputs completed depth directly.
 METHOD_FCN = "fcn"
 FCN_CHECKPOINT = Path(__file__).resolve().parent / "assets" / "models" / "fcn_depth.pt"
@@ -273,7 +275,9 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
              output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
              preserve_observed: bool = False, max_range: float | None = None, anchor_depth: float | None = None,
              bound_margin: float = 0.5, data_weight: float = 1000.0, smoothness_weight: float = 0.001,
-             tangent_weight: float = 1.0, backend: str = "auto", method_options: dict | None = None) -> Completion:
+             tangent_weight: float = 1.0, backend: str = "auto", method_options: dict | None = None,
+             adapt: bool | int = False, adapt_lr: float = 3e-4, hole_tangent_scale: float = 1.0,
+             hole_reliability: bool = False) -> Completion:
     """Complete the missing pixels of one RGB-D frame.
 
     Args:
@@ -298,6 +302,14 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         data_weight, smoothness_weight, tangent_weight: the solve's lambda_D, lambda_S, lambda_N.
         backend: linear solver (see depthfill.solve_depth).
         method_options: extra keyword arguments for a baseline.
+        adapt: scene adaptation (depthfill.model.adapt): before predicting, fine-tune a copy of the network on
+            this frame's raw-depth normals for ``adapt`` Adam steps (True = 20; False/0 = off). The given or
+            default predictor itself is not modified. Costs ~0.1-0.2 s per step at 320x240 on 2 CPU cores.
+        adapt_lr: the adaptation's learning rate.
+        hole_tangent_scale: factor on the tangent term's weight at missing pixels (1 = the paper's energy).
+        hole_reliability: scale each hole's tangent weight by how well the predicted normals agree with the
+            raw depth's normals on its rim (depthfill.solve.hole_tangent_scale: 1 at <= 20 degrees, 0 at
+            >= 45): where the network is wrong around a hole, the solve leans on smoothness inside it.
 
     Returns:
         Completion (depth at every pixel plus normals, boundaries, weights, confidence, timings).
@@ -340,6 +352,13 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
     t = time.perf_counter()
     if predictor is None:
         predictor = load_predictor()
+    steps = DEFAULT_ADAPT_STEPS if adapt is True else int(adapt or 0)
+    if steps:
+        from .model.adapt import adapt_predictor
+
+        predictor, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr)
+        timings["adapt"] = time.perf_counter() - t
+        t = time.perf_counter()
     pred = predictor.predict(color, raw)
     if "normals" not in pred:
         raise InputError("the network has no normal head; method 'ours' needs normals")
@@ -349,23 +368,36 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
 
     t = time.perf_counter()
     weight = occlusion_weight_from_probabilities(probs) if (occlusion_weighting and probs is not None) else None
+    solve_weight = weight
+    if hole_reliability or hole_tangent_scale != 1.0:
+        from .geometry import normals_from_depth
+        from .solve import hole_tangent_scale as _hole_scale
+
+        scale = _hole_scale(raw, normals, normals_from_depth(raw, K) if hole_reliability else None,
+                            base=hole_tangent_scale, trust_deg=20.0 if hole_reliability else None)
+        solve_weight = scale if weight is None else weight * scale
     out_K = K
-    raw_s, normals_s, weight_s = raw, normals, weight
+    raw_s, normals_s, weight_s, solve_weight_s = raw, normals, weight, solve_weight
     if output_size is not None and tuple(output_size) != (W, H):
         raw_s, out_K = resize_with_intrinsics(raw, K, output_size, interpolation="nearest")
         normals_s, _ = resize_with_intrinsics(normals, K, output_size, interpolation="bilinear")
         normals_s = normals_s / np.maximum(np.linalg.norm(normals_s, axis=-1, keepdims=True), 1e-6)
         if weight is not None:
             weight_s = np.clip(resize_with_intrinsics(weight, K, output_size, interpolation="bilinear")[0], 0, 1)
+        if solve_weight is not None:
+            solve_weight_s = np.clip(resize_with_intrinsics(solve_weight, K, output_size,
+                                                            interpolation="bilinear")[0], 0, 1)
     timings["resample"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    depth, info = solve_depth(raw_s, normals_s, weight_s, out_K, data_weight=data_weight,
+    depth, info = solve_depth(raw_s, normals_s, solve_weight_s, out_K, data_weight=data_weight,
                               smoothness_weight=smoothness_weight, tangent_weight=tangent_weight, backend=backend)
     timings["solve"] = time.perf_counter() - t
 
     # no drift: regions cut off from all observed depth are refilled harmonically from the depth around
-    # them (the solve only knows them up to scale), then everything is bounded
+    # them (the solve only knows them up to scale), then everything is bounded. The occlusion weight alone
+    # decides what is cut off: a hole whose tangent term the reliability rule switched off is held by the
+    # smoothness term and its rim, as in the Smooth baseline, and is not underconstrained.
     t = time.perf_counter()
     depth, under, n_clamped = refill_and_bound(depth, raw_s, normals_s, weight_s, bound_margin=bound_margin,
                                                max_range=max_range)
@@ -378,7 +410,7 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         normals, probs = normals_s, (None if probs is None else
                                      resize_with_intrinsics(probs, K, output_size, interpolation="bilinear")[0])
     return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method="ours", normals=normals,
-                      boundary_probs=probs, weight=weight_s, confidence=confidence, underconstrained=under,
+                      boundary_probs=probs, weight=solve_weight_s, confidence=confidence, underconstrained=under,
                       n_clamped=n_clamped, timings=timings, solver=info)
 
 

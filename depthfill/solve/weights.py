@@ -14,3 +14,80 @@ def occlusion_weight_from_probabilities(probabilities, *, power: float = 3.0) ->
     if p.ndim != 3 or p.shape[2] != 3:
         raise InputError(f"boundary probabilities must be (H, W, 3), got {p.shape}")
     return np.clip(1.0 - p[..., 1], 0.0, 1.0).__pow__(power).astype(np.float32)
+
+
+def rim_agreement(raw_depth, predicted_normals, raw_normals, *, rim_px: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """How well the predicted normals agree with the raw depth's normals around each hole.
+
+    Args:
+        raw_depth: (H, W) float metres, 0 = missing.
+        predicted_normals: (H, W, 3) float unit normals (the network's).
+        raw_normals: (H, W, 3) float normals of the observed raw depth, 0 where undefined
+            (depthfill.geometry.normals_from_depth).
+        rim_px: observed pixels within this many pixels (chessboard distance) of a hole form its rim.
+
+    Returns:
+        (labels (H, W) int32: 0 on observed pixels, k = 1..n for the 8-connected holes; angles (n + 1,)
+        float64: the median angle in degrees between predicted and raw normals on hole k's rim, NaN for a
+        hole whose rim has no raw normal, angles[0] unused).
+    """
+    import cv2
+    import scipy.ndimage as ndi
+
+    raw = np.asarray(raw_depth)
+    if raw.ndim != 2:
+        raise InputError(f"raw_depth must be (H, W), got {raw.shape}")
+    missing = (raw <= 0).astype(np.uint8)
+    n, labels = cv2.connectedComponents(missing, connectivity=8)
+    labels = labels.astype(np.int32)
+    angles = np.full(n, np.nan)
+    if n <= 1:
+        return labels, angles
+    k = 2 * rim_px + 1
+    grown = ndi.grey_dilation(labels, size=(k, k))  # the (largest) hole label reaching each pixel
+    pn = np.asarray(predicted_normals, np.float64)
+    rn = np.asarray(raw_normals, np.float64)
+    ok = (missing == 0) & (grown > 0) & (np.abs(rn).sum(-1) > 0)
+    cos = np.clip(np.sum(pn[ok] * rn[ok], -1) / np.maximum(np.linalg.norm(pn[ok], axis=-1)
+                                                           * np.linalg.norm(rn[ok], axis=-1), 1e-12), -1, 1)
+    ang = np.degrees(np.arccos(cos))
+    lab = grown[ok]
+    if lab.size:
+        idx = np.unique(lab)
+        angles[idx] = ndi.median(ang, lab, idx)
+    return labels, angles
+
+
+def hole_tangent_scale(raw_depth, predicted_normals, raw_normals, *, base: float = 1.0, rim_px: int = 3,
+                       trust_deg: float | None = 20.0, distrust_deg: float = 45.0) -> np.ndarray:
+    """A reliability factor for the tangent term: inside each hole ``base`` times a factor from the hole's
+    rim agreement (:func:`rim_agreement`): 1 at or below ``trust_deg``, 0 at or above ``distrust_deg``,
+    linear between (NaN agreement, no rim normals: 1). Observed pixels next to a hole (8-neighbours) get
+    the hole's rim factor too (their tangent residuals reach into it); other observed pixels 1.
+    ``trust_deg=None`` skips the rim rule (``base`` on missing pixels alone).
+
+    Where the network's normals disagree with the raw depth around a hole, they are unlikely to be right
+    inside it: the solve then leans on the smoothness term there (a factor 0 leaves the hole to the
+    data and smoothness terms alone, as the Smooth baseline).
+
+    Returns:
+        (H, W) float32 in [0, base], to multiply the occlusion weight W with.
+    """
+    if not 0 <= base:
+        raise InputError(f"hole tangent scale base must be >= 0, got {base}")
+    raw = np.asarray(raw_depth)
+    scale = np.ones(raw.shape, np.float32)
+    missing = raw <= 0
+    if trust_deg is None:
+        scale[missing] = base
+        return scale
+    if not 0 <= trust_deg < distrust_deg:
+        raise InputError(f"need 0 <= trust_deg < distrust_deg, got {trust_deg}, {distrust_deg}")
+    labels, angles = rim_agreement(raw, predicted_normals, raw_normals, rim_px=rim_px)
+    f = np.clip((distrust_deg - angles) / (distrust_deg - trust_deg), 0.0, 1.0)
+    f = np.where(np.isnan(f), 1.0, f)
+    f[0] = 1.0
+    import scipy.ndimage as ndi
+
+    near = np.where(missing, labels, ndi.grey_dilation(labels, size=(3, 3)))
+    return (f[near] * np.where(missing, base, 1.0)).astype(np.float32)

@@ -1,0 +1,176 @@
+"""Scene adaptation: fine-tune the network for a few steps on one frame's own raw depth before predicting.
+
+A color-only network trained on a few rooms is weak in a room it never saw. The frame itself carries free
+supervision where the sensor saw something: the normals of the observed raw depth (and its occluding
+jumps). :func:`adapt_predictor` runs a few Adam steps of the whole network on those targets (BatchNorm
+statistics frozen), then the adapted network predicts the holes. Nothing here reads the completed depth or
+any ground truth.
+
+Arrays: color (H, W, 3) uint8 RGB; depth (H, W) float32 metres, 0 = missing; normals (H, W, 3) float32 unit
+vectors, OpenCV camera frame (x right, y down, z forward), 0 = no target.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import time
+
+import cv2
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from ..errors import InputError
+from ..geometry import depth_jump_mask, normals_from_depth, resize_with_intrinsics
+from ..types import as_intrinsics
+from .encoding import encode_input, native_size, resize_color
+
+
+@dataclasses.dataclass(frozen=True)
+class RawTargets:
+    """Self-supervision targets of one frame at the network's working size.
+
+    Attributes:
+        normals: (h, w, 3) float32 unit normals of the (median-filtered) raw depth; 0 where ``normal_mask`` is
+            False.
+        normal_mask: (h, w) bool: observed pixels at least ``hole_margin_px`` from a hole or a depth jump.
+        edges: (h, w) bool: pixels on either side of a raw depth jump (occlusion candidates).
+        edge_mask: (h, w) bool: pixels whose boundary label is trusted (edges, and observed pixels at least
+            ``hole_margin_px`` from holes and jumps, labelled "none").
+    """
+
+    normals: np.ndarray
+    normal_mask: np.ndarray
+    edges: np.ndarray
+    edge_mask: np.ndarray
+
+
+def raw_depth_targets(raw_depth, intrinsics, size_hw: tuple[int, int], *, median_px: int = 5,
+                      hole_margin_px: int = 3, rel_jump: float = 0.05) -> RawTargets:
+    """Normal and edge targets from the observed raw depth, at the network's size ``size_hw`` = (h, w).
+
+    Args:
+        raw_depth: (H, W) float32 metres, 0 = missing.
+        intrinsics: Intrinsics or (fx, fy, cx, cy) of the (H, W) depth.
+        size_hw: (h, w) of the network's working resolution (depth resized nearest, intrinsics scaled).
+        median_px: median filter (3 or 5) applied to the depth before differentiating (Kinect noise).
+        hole_margin_px: pixels closer than this to a hole or a depth jump get no normal target (the filter and
+            the differences mix surfaces there).
+        rel_jump: a jump is a relative depth change above this between 4-neighbours.
+    """
+    if median_px not in (1, 3, 5):
+        raise InputError(f"median_px must be 1, 3 or 5, got {median_px}")
+    d = np.asarray(raw_depth, np.float32)
+    K = as_intrinsics(intrinsics).with_size(d.shape[1], d.shape[0])
+    h, w = size_hw
+    d, K = resize_with_intrinsics(d, K, (w, h), interpolation="nearest")
+    d = np.ascontiguousarray(d, dtype=np.float32)
+    valid = d > 0
+    smooth = cv2.medianBlur(d, median_px) if median_px > 1 else d
+    smooth = np.where(valid, smooth, 0).astype(np.float32)
+    normals = normals_from_depth(smooth, K, max_depth_jump=rel_jump)
+    edges = depth_jump_mask(d, rel_jump=rel_jump)
+    k = 2 * hole_margin_px + 1
+    bad = cv2.dilate((~valid | edges).astype(np.uint8), np.ones((k, k), np.uint8)) > 0
+    normal_mask = valid & ~bad & (np.abs(normals).sum(-1) > 0)
+    normals = np.where(normal_mask[..., None], normals, 0).astype(np.float32)
+    edge_mask = edges | (valid & ~bad)
+    return RawTargets(normals=normals, normal_mask=normal_mask, edges=edges, edge_mask=edge_mask)
+
+
+@dataclasses.dataclass
+class AdaptInfo:
+    """What one adaptation did: ``losses`` per step (the total, before each step), ``seconds``, ``pixels``
+    (normal-target pixels used)."""
+
+    losses: list
+    seconds: float
+    pixels: int
+
+
+def _angular(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    cos = F.cosine_similarity(pred.float(), target, dim=1, eps=1e-6)
+    ang = torch.acos(cos.clamp(-1.0 + 1e-6, 1.0 - 1e-6))
+    m = mask.float()
+    return (ang * m).sum() / m.sum().clamp_min(1.0)
+
+
+def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20, lr: float = 3e-4,
+                    boundary_weight: float = 0.0, inplace: bool = False, optimizer: torch.optim.Optimizer | None = None,
+                    targets: RawTargets | None = None):
+    """Fine-tune ``predictor``'s network on one frame's raw-depth normals (and optionally edges).
+
+    Args:
+        predictor: a depthfill.model.Predictor with a normal head and color input.
+        color: (H, W, 3) uint8 RGB, registered to ``raw_depth``.
+        raw_depth: (H, W) float32 metres, 0 = missing.
+        intrinsics: Intrinsics or (fx, fy, cx, cy) of the (H, W) images.
+        steps: Adam steps (0 = no change). One step at 320x240 costs ~0.1-0.2 s on 2 CPU cores.
+        lr: Adam learning rate.
+        boundary_weight: weight of a cross-entropy term pushing the boundary head to "occlusion" on raw depth
+            jumps and "none" on confidently flat observed pixels (0 = off).
+        inplace: adapt ``predictor`` itself (for online adaptation along a sequence); default False works on
+            a deep copy and leaves the input model untouched.
+        optimizer: an Adam over the adapted model's parameters to continue (online use); None = a fresh one.
+        targets: precomputed :func:`raw_depth_targets` at the network's size (None = computed here).
+
+    Returns:
+        (adapted Predictor, AdaptInfo). BatchNorm layers keep their running statistics (the model runs in
+        eval mode); only weights move.
+    """
+    from .predictor import Predictor
+
+    if steps < 0:
+        raise InputError(f"adapt steps must be >= 0, got {steps}")
+    if not lr > 0:
+        raise InputError(f"adapt lr must be > 0, got {lr}")
+    cfg = predictor.config
+    if "normals" not in cfg.outputs or cfg.inputs != "color":
+        raise InputError("scene adaptation needs a color-input network with a normal head")
+    t0 = time.perf_counter()
+    color = np.asarray(color)
+    H, W = color.shape[:2]
+    h, w = native_size(H, W, cfg)
+    if targets is None:
+        targets = raw_depth_targets(raw_depth, intrinsics, (h, w))
+    if inplace:
+        model = predictor.model
+        adapted = predictor
+    else:
+        model = copy.deepcopy(predictor.model)
+        adapted = Predictor(model, cfg, device=predictor.device, precision=predictor.precision,
+                            meta=predictor.meta)
+    n_pix = int(targets.normal_mask.sum())
+    info = AdaptInfo(losses=[], seconds=0.0, pixels=n_pix)
+    if steps == 0 or n_pix == 0:
+        info.seconds = time.perf_counter() - t0
+        return adapted, info
+    dev = predictor.device
+    x = torch.from_numpy(encode_input(resize_color(color, (h, w)), inputs="color"))[None].to(dev)
+    x = x.contiguous(memory_format=torch.channels_last)
+    tn = torch.from_numpy(np.moveaxis(targets.normals, 2, 0))[None].to(dev)
+    tm = torch.from_numpy(targets.normal_mask)[None].to(dev)
+    use_edges = boundary_weight > 0 and "boundaries" in cfg.outputs
+    if use_edges:
+        lab = torch.from_numpy(targets.edges.astype(np.int64))[None].to(dev)
+        em = torch.from_numpy(targets.edge_mask)[None].to(dev).float()
+        cw = torch.tensor([1.0, 10.0, 1.0], device=dev)
+    model.eval()  # BatchNorm statistics stay as trained
+    if optimizer is None:
+        optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    adapted.adapt_optimizer = optimizer
+    with torch.enable_grad():
+        for _ in range(steps):
+            with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=predictor.bf16):
+                out = model(x)
+            loss = _angular(out["normals"], tn, tm)
+            if use_edges:
+                ce = F.cross_entropy(out["boundaries"].float(), lab, weight=cw, reduction="none")
+                loss = loss + boundary_weight * (ce * em).sum() / em.sum().clamp_min(1.0)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            info.losses.append(float(loss.detach()))
+    model.eval()
+    info.seconds = time.perf_counter() - t0
+    return adapted, info

@@ -1,0 +1,91 @@
+"""Scene adaptation (depthfill.model.adapt) on a tiny frame: a tilted plane seen by a random network."""
+import numpy as np
+import pytest
+import torch
+
+from depthfill.errors import InputError
+from depthfill.geometry import normals_from_depth
+from depthfill.model import ModelConfig, Predictor, build_model
+from depthfill.model.adapt import adapt_predictor, raw_depth_targets
+from depthfill.types import Intrinsics
+
+K = Intrinsics(fx=60.0, fy=60.0, cx=31.5, cy=23.5)
+
+
+def _frame(seed=0):
+    rng = np.random.default_rng(seed)
+    H, W = 48, 64
+    v, u = np.mgrid[0:H, 0:W].astype(np.float32)
+    # plane z = 1 + 0.01 u: its normal is tilted ~31 degrees about the y axis
+    depth = (1.5 + 0.01 * (u - 32)).astype(np.float32)
+    raw = depth.copy()
+    raw[10:25, 20:40] = 0  # a hole
+    color = rng.integers(0, 255, (H, W, 3), dtype=np.uint8)
+    return color, raw
+
+
+def _predictor(seed=0):
+    torch.manual_seed(seed)
+    cfg = ModelConfig(width=4, levels=2, native_width=64)
+    return Predictor(build_model(cfg), cfg, precision="fp32")
+
+
+def test_raw_targets_mask_holes_and_give_the_plane_normal():
+    color, raw = _frame()
+    t = raw_depth_targets(raw, K, (48, 64))
+    assert not t.normal_mask[7:28, 17:43].any()  # within 3 px of the hole: no target
+    assert t.normal_mask.sum() > 1500
+    expected = normals_from_depth(np.where(raw > 0, raw, 0), K)[t.normal_mask]
+    n = t.normals[t.normal_mask]
+    assert np.allclose(n, expected, atol=1e-4)
+    assert not t.edges.any()  # a plane has no depth jump
+
+
+def _observed_angle(pred, color, raw):
+    t = raw_depth_targets(raw, K, (48, 64))
+    n = pred.predict(color)["normals"][t.normal_mask]
+    cos = np.clip(np.sum(n * t.normals[t.normal_mask], -1), -1, 1)
+    return float(np.degrees(np.arccos(cos)).mean())
+
+
+def test_adaptation_lowers_the_loss_and_moves_observed_normals_to_the_raw_ones():
+    color, raw = _frame()
+    pred = _predictor()
+    before = {k: v.clone() for k, v in pred.model.state_dict().items()}
+    a0 = _observed_angle(pred, color, raw)
+    adapted, info = adapt_predictor(pred, color, raw, K, steps=30, lr=3e-3)
+    assert len(info.losses) == 30
+    assert info.losses[-1] < 0.5 * info.losses[0]
+    a1 = _observed_angle(adapted, color, raw)
+    assert a1 < 0.5 * a0
+    # the input predictor is untouched unless inplace
+    for k, v in pred.model.state_dict().items():
+        assert torch.equal(v, before[k]), k
+    assert _observed_angle(pred, color, raw) == pytest.approx(a0)
+
+
+def test_inplace_adaptation_changes_the_given_model_and_keeps_batchnorm_statistics():
+    color, raw = _frame()
+    pred = _predictor()
+    bn = {k: v.clone() for k, v in pred.model.state_dict().items() if "running" in k}
+    w0 = next(pred.model.parameters()).detach().clone()
+    adapted, _ = adapt_predictor(pred, color, raw, K, steps=3, lr=1e-3, inplace=True)
+    assert adapted is pred
+    assert not torch.equal(next(pred.model.parameters()).detach(), w0)
+    for k, v in pred.model.state_dict().items():
+        if k in bn:
+            assert torch.equal(v, bn[k]), k
+
+
+def test_zero_steps_and_bad_arguments():
+    color, raw = _frame()
+    pred = _predictor()
+    same, info = adapt_predictor(pred, color, raw, K, steps=0)
+    assert info.losses == []
+    with pytest.raises(InputError):
+        adapt_predictor(pred, color, raw, K, steps=-1)
+    with pytest.raises(InputError):
+        adapt_predictor(pred, color, raw, K, lr=0.0)
+    depth_net = ModelConfig(inputs="depth", width=4, levels=2, native_width=64)
+    with pytest.raises(InputError):
+        adapt_predictor(Predictor(build_model(depth_net), depth_net), color, raw, K)
