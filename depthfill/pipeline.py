@@ -302,9 +302,10 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         data_weight, smoothness_weight, tangent_weight: the solve's lambda_D, lambda_S, lambda_N.
         backend: linear solver (see depthfill.solve_depth).
         method_options: extra keyword arguments for a baseline.
-        adapt: scene adaptation (depthfill.model.adapt): before predicting, fine-tune a copy of the network on
-            this frame's raw-depth normals for ``adapt`` Adam steps (True = 20; False/0 = off). The given or
-            default predictor itself is not modified. Costs ~0.1-0.2 s per step at 320x240 on 2 CPU cores.
+        adapt: scene adaptation (depthfill.model.adapt): fine-tune a copy of the network on this frame's
+            raw-depth normals for ``adapt`` Adam steps (True = 20; False/0 = off) and take the normals from
+            the copy (the boundaries from the unadapted network). The given or default predictor is not
+            modified. Costs ~0.15-0.3 s per step at 320x240 on 2 CPU cores.
         adapt_lr: the adaptation's learning rate.
         hole_tangent_scale: factor on the tangent term's weight at missing pixels (1 = the paper's energy).
         hole_reliability: scale each hole's tangent weight by how well the predicted normals agree with the
@@ -353,13 +354,17 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
     if predictor is None:
         predictor = load_predictor()
     steps = DEFAULT_ADAPT_STEPS if adapt is True else int(adapt or 0)
+    if steps < 0:
+        raise InputError(f"adapt must be True/False or a number of steps >= 0, got {adapt!r}")
+    pred = predictor.predict(color, raw)
     if steps:
+        # the adapted copy gives the normals; the boundaries stay the unadapted network's (adapting on
+        # normals alone erodes the boundary head: occlusion recall 0.08 -> 0.01 on a held-out room)
         from .model.adapt import adapt_predictor
 
-        predictor, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr)
+        adapted, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr)
+        pred = dict(pred, normals=adapted.predict(color, raw)["normals"])
         timings["adapt"] = time.perf_counter() - t
-        t = time.perf_counter()
-    pred = predictor.predict(color, raw)
     if "normals" not in pred:
         raise InputError("the network has no normal head; method 'ours' needs normals")
     normals = pred["normals"]

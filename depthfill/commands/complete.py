@@ -126,7 +126,8 @@ def _read_frame(color_path: Path, depth_path: Path, scale: float | None, invalid
 def _options(args) -> dict:
     return dict(method=args.method, output_size=_parse_size(args.output_size),
                 occlusion_weighting=not args.no_occlusion_weight, preserve_observed=args.preserve_observed,
-                max_range=args.max_range, anchor_depth=args.anchor_depth)
+                max_range=args.max_range, anchor_depth=args.anchor_depth, adapt=args.adapt,
+                hole_tangent_scale=args.hole_tangent_scale, hole_reliability=args.hole_reliability)
 
 
 def _single_outputs(args) -> dict[str, Path]:
@@ -389,6 +390,13 @@ def register(sub) -> None:
     m.add_argument("--max-range", type=float, help="metres: farther raw depth is dropped, output clamped")
     m.add_argument("--anchor-depth", type=float, help="metres: for depth with no observed pixel, pin the centre")
     m.add_argument("--no-occlusion-weight", action="store_true", help="B = 1 (no boundary weighting)")
+    m.add_argument("--adapt", type=int, nargs="?", const=20, default=0, metavar="STEPS",
+                   help="scene adaptation: fine-tune the network on each frame's raw-depth normals first "
+                        "(STEPS Adam steps, default 20 when given; ~3-5 s per frame on 2 cores)")
+    m.add_argument("--hole-tangent-scale", type=float, default=1.0, metavar="S",
+                   help="factor on the tangent term inside holes (default 1, the paper's energy)")
+    m.add_argument("--hole-reliability", action="store_true",
+                   help="switch the tangent term off in holes whose rim normals disagree with the raw depth's")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes in --input mode")
     p.add_argument("--limit", type=int, default=0, help="--input mode: only the first N frames")
     p.set_defaults(func=run)

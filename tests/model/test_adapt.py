@@ -89,3 +89,20 @@ def test_zero_steps_and_bad_arguments():
     depth_net = ModelConfig(inputs="depth", width=4, levels=2, native_width=64)
     with pytest.raises(InputError):
         adapt_predictor(Predictor(build_model(depth_net), depth_net), color, raw, K)
+
+
+def test_complete_with_adapt_uses_adapted_normals_and_keeps_the_predictor():
+    from depthfill.pipeline import complete
+
+    color, raw = _frame()
+    pred = _predictor()
+    before = {k: v.clone() for k, v in pred.model.state_dict().items()}
+    plain = complete(color, raw, K, predictor=pred)
+    adapted = complete(color, raw, K, predictor=pred, adapt=5)
+    assert "adapt" in adapted.timings and "adapt" not in plain.timings
+    assert not np.allclose(plain.normals, adapted.normals)
+    assert np.array_equal(plain.boundary_probs, adapted.boundary_probs)  # boundaries: the unadapted net's
+    for k, v in pred.model.state_dict().items():
+        assert torch.equal(v, before[k]), k
+    with pytest.raises(InputError):
+        complete(color, raw, K, predictor=pred, adapt=-2)

@@ -1,0 +1,180 @@
+"""Score networks on a room they never saw: normals (all pixels / raw holes), boundaries, and completion of the
+unobserved pixels against Smooth and TGV, per room, with and without scene adaptation and the reliability rule.
+
+A dataset is one room built by `depthfill make-dataset fuse` (D* rendered from the room's fused mesh). Methods
+(comma-separated ``--methods``):
+
+    smooth, tgv                      the baselines
+    ours                             the network + the paper's solve
+    ours+rel                         ... with the reliability-weighted tangent term (hole_reliability=True)
+    ours+holeX                       ... with the tangent weight at missing pixels x X (e.g. ours+hole0.1)
+    ours+adaptK[+rel]                the network adapted to each frame for K Adam steps first (a fresh copy per frame)
+    ours+onlineK[+rel]               adapted online along the room's frames in order, K steps per frame
+    oracle                           the solve fed the true normals and boundaries (an upper bound)
+
+    .venv/bin/python benchmarks/heldout_rooms.py --model runs/train/rooms_holdout_fr1/model.pt \\
+        --data runs/data/tum-fr1-rpy --split train --every 6 --methods smooth,tgv,ours,ours+rel,ours+adapt20 \\
+        --out out/heldout/fr1.json
+
+Writes a JSON (pooled metrics per method, per-frame Rel) and prints a markdown table. The unobserved pixels are
+those with D* > 0 and raw depth 0 (the paper's protocol); Rel = median |D - D*| / D*, RMSE = the true RMSE.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from depthfill.model import Predictor
+from depthfill.model.adapt import adapt_predictor
+from depthfill.pipeline import complete
+from depthfill.train.data import DatasetFrames
+from depthfill.train.metrics import BoundaryAccumulator, NormalAccumulator, depth_metrics
+
+
+class Cached:
+    """A predictor stand-in that returns one stored prediction (so every solve variant reuses it)."""
+
+    def __init__(self, pred: dict) -> None:
+        self.pred = pred
+
+    def predict(self, color, depth=None) -> dict:
+        return self.pred
+
+
+def parse_method(name: str) -> dict:
+    parts = name.split("+")
+    spec = {"name": name, "base": parts[0], "adapt": 0, "online": 0, "rel": False, "hole": 1.0}
+    for p in parts[1:]:
+        if p == "rel":
+            spec["rel"] = True
+        elif p.startswith("adapt"):
+            spec["adapt"] = int(p[5:])
+        elif p.startswith("online"):
+            spec["online"] = int(p[6:])
+        elif p.startswith("hole"):
+            spec["hole"] = float(p[4:])
+        else:
+            raise SystemExit(f"unknown method part {p!r} in {name!r}")
+    if spec["base"] not in ("ours", "smooth", "tgv", "oracle"):
+        raise SystemExit(f"unknown method {spec['base']!r}")
+    return spec
+
+
+def network_key(spec: dict) -> str:
+    if spec["adapt"]:
+        return f"adapt{spec['adapt']}"
+    if spec["online"]:
+        return f"online{spec['online']}"
+    return "base"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model", required=True, help="checkpoint")
+    ap.add_argument("--data", required=True, help="dataset folder (one room)")
+    ap.add_argument("--split", default="train", help="split (default train: all frames of a held-out room)")
+    ap.add_argument("--every", type=int, default=1, help="every Nth frame (default 1)")
+    ap.add_argument("--methods", default="smooth,tgv,ours,ours+rel,ours+adapt20,ours+adapt20+rel")
+    ap.add_argument("--lr", type=float, default=3e-4, help="adaptation learning rate")
+    ap.add_argument("--adapted-boundaries", choices=("base", "adapted"), default="base",
+                    help="boundaries of an adapted network: the unadapted network's (default) or its own")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--out", default=None, help="JSON output (default: print only)")
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+
+    frames = DatasetFrames(args.data, args.split)
+    idx = list(range(0, len(frames), max(1, args.every)))
+    specs = [parse_method(m) for m in args.methods.split(",") if m]
+    base = Predictor.load(args.model)
+    nets = sorted({network_key(s) for s in specs if s["base"] == "ours"} | {"base"}, key=lambda k: k != "base")
+    online = {k: (copy.deepcopy(base), None) for k in nets if k.startswith("online")}
+    nacc = {k: NormalAccumulator() for k in nets}
+    bacc = {k: BoundaryAccumulator() for k in nets}
+    parts = {s["name"]: ([], [], []) for s in specs}
+    per_frame = {s["name"]: [] for s in specs}
+    net_seconds = {k: [] for k in nets}
+    t_start = time.perf_counter()
+    for j, i in enumerate(idx):
+        f = frames[i]
+        color, raw, gt, K = f["color"], np.asarray(f["raw_depth"], np.float32), f["depth"], f["intrinsics"]
+        if not np.any(raw > 0):
+            continue
+        preds = {}
+        for k in nets:
+            t = time.perf_counter()
+            if k == "base":
+                p = base
+            elif k.startswith("adapt"):
+                p, _ = adapt_predictor(base, color, raw, K, steps=int(k[5:]), lr=args.lr)
+            else:
+                p, opt = online[k]
+                p, _ = adapt_predictor(p, color, raw, K, steps=int(k[6:]), lr=args.lr, inplace=True, optimizer=opt)
+                online[k] = (p, p.adapt_optimizer)
+            preds[k] = p.predict(color, raw)
+            if k != "base" and args.adapted_boundaries == "base":
+                preds[k]["boundary_probs"] = preds["base"]["boundary_probs"]
+            net_seconds[k].append(time.perf_counter() - t)
+            nacc[k].add(preds[k]["normals"], np.asarray(f["normals"], np.float32), raw)
+            bacc[k].add(preds[k]["boundary_probs"], f["boundaries"], gt > 0)
+        m = gt > 0
+        for s in specs:
+            if s["base"] == "ours":
+                res = complete(color, raw, K, predictor=Cached(preds[network_key(s)]), hole_reliability=s["rel"],
+                               hole_tangent_scale=s["hole"])
+            elif s["base"] == "oracle":  # the solve fed the true normals and boundaries (an upper bound)
+                lab = np.asarray(f["boundaries"])
+                probs = np.stack([lab == 0, lab == 1, lab == 2], -1).astype(np.float32)
+                res = complete(color, raw, K, predictor=Cached({"normals": np.asarray(f["normals"], np.float32),
+                                                                "boundary_probs": probs}),
+                               hole_reliability=s["rel"], hole_tangent_scale=s["hole"])
+            else:
+                res = complete(color, raw, K, method=s["base"])
+            d = res.depth
+            p_, g_, u_ = parts[s["name"]]
+            p_.append(d[m])
+            g_.append(gt[m])
+            u_.append((raw == 0)[m])
+            um = m & (raw == 0)
+            per_frame[s["name"]].append(float(np.median(np.abs(d[um] - gt[um]) / gt[um])) if um.any() else None)
+        if (j + 1) % 10 == 0:
+            print(f"[{j + 1}/{len(idx)}] {time.perf_counter() - t_start:.0f} s", flush=True)
+
+    out = {"model": str(args.model), "data": str(args.data), "split": args.split, "frames": len(idx),
+           "every": args.every, "normals": {k: nacc[k].result() for k in nets},
+           "boundaries": {k: bacc[k].result() for k in nets},
+           "network_seconds_median": {k: float(np.median(v)) for k, v in net_seconds.items() if v},
+           "completion": {}, "per_frame_rel": per_frame}
+    for name, (p_, g_, u_) in parts.items():
+        p_, g_, u_ = np.concatenate(p_), np.concatenate(g_), np.concatenate(u_)
+        out["completion"][name] = depth_metrics(p_, g_, u_)
+    sm = per_frame.get("smooth")
+    print(f"\n{args.data} ({args.split}, {len(idx)} frames)\n")
+    for k in nets:
+        n = out["normals"][k]
+        b = out["boundaries"][k]["occlusion"]
+        print(f"normals [{k}]: all {n['all']['median']:.1f} deg, holes {n['holes']['median']:.1f} deg; "
+              f"occlusion P/R {b['precision']:.2f}/{b['recall']:.2f}; net {out['network_seconds_median'][k]:.2f} s")
+    print("\n| method | Rel | vs Smooth | RMSE | MAE | frames worse than Smooth |\n|---|---|---|---|---|---|")
+    ref = out["completion"].get("smooth", {}).get("rel")
+    for name, c in out["completion"].items():
+        worse = ""
+        if sm is not None and name != "smooth":
+            pairs = [(a, b) for a, b in zip(per_frame[name], sm) if a is not None and b is not None]
+            worse = f"{sum(a > b for a, b in pairs)} / {len(pairs)}"
+        vs = f"{100 * (c['rel'] / ref - 1):+.0f}%" if ref else ""
+        print(f"| {name} | {c['rel']:.4f} | {vs} | {c['rmse']:.3f} | {c['mae']:.3f} | {worse} |")
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
