@@ -219,3 +219,19 @@ def test_make_dataset_fuse_align_render_keeps_exact_poses(tmp_path):
     assert shifts.shape == (3, 2) and np.abs(shifts).max() <= 0.5
     before, after = m["stats"]["edge_agreement_before_after"]
     assert after >= before
+
+
+@pytest.mark.parametrize("name, n, K", [("tum-fr1-rpy", 358, (517.3, 516.5, 318.6, 255.3)),
+                                        ("tum-fr3-cabinet", 58, (535.4, 539.2, 320.1, 247.6))])
+def test_tum_rooms_in_the_frame_layout(name, n, K):
+    """The two TUM rooms ship in the 7-Scenes frame layout: millimetre depth registered to color, their own
+    camera-intrinsics.txt (not the 7-Scenes default), camera-to-world poses."""
+    seq = read_sequence(shared_data(name))
+    assert seq.layout == "7scenes" and len(seq) == n
+    assert (seq.intrinsics.fx, seq.intrinsics.fy, seq.intrinsics.cx, seq.intrinsics.cy) == pytest.approx(K)
+    d = seq.depth(0)
+    assert d.shape == (480, 640) and d.dtype == np.float32
+    assert 0.3 < np.median(d[d > 0]) < 4.0  # metres (mm / 1000), not TUM's 5000/m
+    assert seq.color(0).shape == (480, 640, 3)
+    T = seq.frames[0].pose
+    np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6)
