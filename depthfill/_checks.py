@@ -1,44 +1,147 @@
-"""Entry checks for public functions: one line per argument, messages that name the argument."""
+"""Entry checks for public functions: one line per argument, messages that name the argument.
+
+The depth rules, the same on every path (file readers, the CLI and the Python API):
+
+- depth is metres, 0 = missing; in float arrays NaN also means missing (it is turned into 0);
+- +inf / -inf and negative values are an InputError;
+- observed depth must lie in [MIN_DEPTH_M, MAX_DEPTH_M] (0.1 mm to 10 km): anything else is a unit mistake
+  (millimetres or micrometres given as metres, a metres file divided by a PNG scale, a 1e30 fill value).
+"""
 from __future__ import annotations
+
+import math
+import os
 
 import numpy as np
 
 from .errors import InputError
 
+#: Smallest and largest observed depth accepted, metres.
+MIN_DEPTH_M = 1e-4
+MAX_DEPTH_M = 1e4
+
+#: Peak memory of one completion per solved pixel, bytes (the network's input is fixed-size; the solve,
+#: its factorisation and the outputs grow with the pixels: 3840x2160 took 3.96 GB, i.e. ~480 B/pixel).
+BYTES_PER_PIXEL = 500
+
+
+def check_depth_values(arr: np.ndarray, *, name: str = "depth") -> np.ndarray:
+    """Apply the depth rules to a float array (any shape); returns a float array with NaN replaced by 0 (a new
+    array when there was NaN; the input is never modified)."""
+    nan = np.isnan(arr)
+    if nan.any():
+        arr = np.where(nan, 0, arr)
+    inf = np.isinf(arr)
+    if inf.any():
+        raise InputError(f"{name} has {int(inf.sum())} infinite values; mark missing depth with 0 (or NaN)")
+    neg = arr < 0
+    if neg.any():
+        raise InputError(f"{name} has {int(neg.sum())} negative values (min {float(arr.min()):g}); depth is "
+                         "metres >= 0, 0 = missing")
+    obs = arr[arr > 0]
+    if obs.size:
+        lo, hi = float(obs.min()), float(obs.max())
+        if hi > MAX_DEPTH_M:
+            raise InputError(f"{name} has {int((arr > MAX_DEPTH_M).sum())} values above {MAX_DEPTH_M:g} m (max "
+                             f"{hi:g}): wrong units (depth must be metres) or a fill value; mark missing with 0")
+        if lo < MIN_DEPTH_M:
+            raise InputError(f"{name} has {int(((arr > 0) & (arr < MIN_DEPTH_M)).sum())} values below "
+                             f"{MIN_DEPTH_M:g} m (min {lo:g}): wrong units (depth must be metres)")
+    return arr
+
 
 def as_depth(depth, *, name: str = "depth", allow_negative: bool = False) -> np.ndarray:
-    """Check a (H, W) depth map in metres (0 = missing); return it as float64.
+    """Check a (H, W) depth map in metres (0 or NaN = missing); return it as float64 with NaN -> 0.
 
-    NaN is not accepted as 'missing': it raises, because it usually marks a unit or decoding bug.
-    """
+    Raises InputError for integer dtypes (raw sensor units), infinite values, negative values and observed
+    depth outside [MIN_DEPTH_M, MAX_DEPTH_M]. ``allow_negative`` (predictions, differences): any finite value,
+    NaN included in the error."""
     arr = np.asarray(depth)
     if arr.ndim != 2:
         raise InputError(f"{name} must be a (H, W) array in metres, got shape {arr.shape}")
+    if arr.shape[0] < 1 or arr.shape[1] < 1:
+        raise InputError(f"{name} is empty (shape {arr.shape})")
     if not np.issubdtype(arr.dtype, np.floating):
         if np.issubdtype(arr.dtype, np.integer) or arr.dtype == bool:
             raise InputError(f"{name} must be float metres, got dtype {arr.dtype}: convert raw sensor units "
                              "with depthfill.io.read_depth(..., scale=) or divide by the depth scale")
         raise InputError(f"{name} has unsupported dtype {arr.dtype}")
     arr = arr.astype(np.float64, copy=False)
-    if not np.all(np.isfinite(arr)):
-        bad = int((~np.isfinite(arr)).sum())
-        raise InputError(f"{name} has {bad} non-finite values (NaN/inf); mark missing depth with 0")
-    if not allow_negative and np.any(arr < 0):
-        raise InputError(f"{name} has {int((arr < 0).sum())} negative values; depth is metres >= 0, 0 = missing")
-    return arr
+    if allow_negative:  # a prediction or a difference, not a sensor's depth: every value must be finite
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f"{name} has {int((~np.isfinite(arr)).sum())} non-finite values (NaN/inf)")
+        return arr
+    return check_depth_values(arr, name=name)
 
 
-def as_normals(normals, shape: tuple[int, int], *, name: str = "normals") -> np.ndarray:
-    """Check (H, W, 3) normals matching ``shape``; return float64. Zero vectors mean 'no normal'."""
+def check_number(value, name: str, *, low: float | None = None, high: float | None = None,
+                 low_open: bool = False, high_open: bool = False, allow_none: bool = False):
+    """A finite real number in [low, high] (``low_open``/``high_open``: exclude the end); returns it as float.
+    ``allow_none`` lets None through. InputError naming ``name`` otherwise."""
+    if value is None and allow_none:
+        return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{name} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(f"{name} must be a finite number, got {value!r}")
+    if low is not None and (v < low or (low_open and v == low)):
+        raise InputError(f"{name} must be {'>' if low_open else '>='} {low:g}, got {value!r}")
+    if high is not None and (v > high or (high_open and v == high)):
+        raise InputError(f"{name} must be {'<' if high_open else '<='} {high:g}, got {value!r}")
+    return v
+
+
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation (Linux MemAvailable; else total physical memory)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    try:  # pragma: no cover
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover
+        return 1 << 62
+
+
+def memory_needed(width: int, height: int) -> int:
+    """Approximate peak bytes of completing a ``width`` x ``height`` frame (BYTES_PER_PIXEL per pixel)."""
+    return int(BYTES_PER_PIXEL * int(width) * int(height))
+
+
+def check_fits_in_memory(width: int, height: int, *, what: str = "the solve") -> None:
+    """InputError, before anything is allocated, when a ``width`` x ``height`` completion would need more memory
+    than is available."""
+    need, have = memory_needed(width, height), available_memory()
+    if need > have:
+        raise InputError(f"{what} at {width}x{height} needs about {need / 2 ** 30:.1f} GiB of memory "
+                         f"(~{BYTES_PER_PIXEL} bytes per pixel) but only {have / 2 ** 30:.1f} GiB are available: "
+                         "use a smaller size (--output-size / -xres -yres)")
+
+
+def as_normals(normals, shape: tuple[int, int], *, name: str = "normals", tol: float = 0.01) -> np.ndarray:
+    """Check (H, W, 3) normals matching ``shape``; return float64. Zero vectors mean 'no normal'; every other
+    vector must have unit length within ``tol`` (an unnormalised normal scales its tangent residuals)."""
     arr = np.asarray(normals)
     if arr.ndim != 3 or arr.shape[2] != 3:
         raise InputError(f"{name} must be (H, W, 3), got shape {arr.shape}")
     if arr.shape[:2] != tuple(shape):
         raise InputError(f"{name} are {arr.shape[1]}x{arr.shape[0]} but depth is {shape[1]}x{shape[0]}: "
                          "shape mismatch between depth and normals")
+    if not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)):
+        raise InputError(f"{name} have unsupported dtype {arr.dtype}")
     arr = arr.astype(np.float64, copy=False)
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name} have {int((~np.isfinite(arr)).any(axis=2).sum())} pixels with NaN/inf")
+    norm = np.linalg.norm(arr, axis=2)
+    bad = (norm != 0) & (np.abs(norm - 1) > tol)
+    if bad.any():
+        raise InputError(f"{name} must be unit vectors (or 0 = no normal): {int(bad.sum())} pixels have length "
+                         f"outside 1 +- {tol:g} (range {float(norm[bad].min()):g} to {float(norm[bad].max()):g}); "
+                         "normalise them")
     return arr
 
 
@@ -49,6 +152,8 @@ def as_weight(weight, shape: tuple[int, int], *, name: str = "occlusion_weight")
         raise InputError(f"{name} must be (H, W), got shape {arr.shape}")
     if arr.shape != tuple(shape):
         raise InputError(f"{name} is {arr.shape[1]}x{arr.shape[0]} but depth is {shape[1]}x{shape[0]}")
+    if not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer) or arr.dtype == bool):
+        raise InputError(f"{name} has unsupported dtype {arr.dtype}")
     arr = arr.astype(np.float64, copy=False)
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name} has NaN/inf values")

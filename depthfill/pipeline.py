@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._checks import as_depth
+from ._checks import as_depth, check_fits_in_memory, check_number
 from .errors import InputError
 from .geometry import resize_with_intrinsics
 from .solve import occlusion_weight_from_probabilities, solve_depth
@@ -74,6 +74,37 @@ def _default_predictor(path, device: str):
 def load_predictor(path=None, *, device: str = "cpu"):
     """The network (cached per path): ``path=None`` = the default model bundled with the package."""
     return _default_predictor(None if path is None else str(path), device)
+
+
+def _check_options(*, method, output_size, max_range, anchor_depth, bound_margin, data_weight, smoothness_weight,
+                   tangent_weight, backend, method_options) -> None:
+    """complete()'s option checks, before anything is computed: InputError naming the option."""
+    from .baselines import BASELINES
+    from .solve.backends import BACKENDS
+
+    methods = METHODS_NETWORK + (METHOD_FCN,) + tuple(BASELINES)
+    if not isinstance(method, str) or method not in methods:
+        raise InputError(f"method must be one of {', '.join(methods)}, got {method!r}")
+    if output_size is not None:
+        try:
+            w, h = output_size
+            ok = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in (w, h))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise InputError(f"output_size must be (width, height) integers, got {output_size!r}")
+        if w < 16 or h < 16:
+            raise InputError(f"output_size must be at least 16x16, got {w}x{h}")
+    check_number(max_range, "max_range (metres)", low=0, low_open=True, allow_none=True)
+    check_number(anchor_depth, "anchor_depth (metres)", low=0, low_open=True, allow_none=True)
+    check_number(bound_margin, "bound_margin", low=0, allow_none=True)
+    check_number(data_weight, "data_weight", low=0, low_open=True)
+    check_number(smoothness_weight, "smoothness_weight", low=0)
+    check_number(tangent_weight, "tangent_weight", low=0)
+    if backend not in BACKENDS:
+        raise InputError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if method_options is not None and not isinstance(method_options, dict):
+        raise InputError(f"method_options must be a dict of keyword arguments, got {type(method_options).__name__}")
 
 
 def _check_color(color) -> np.ndarray:
@@ -303,12 +334,16 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         Completion (depth at every pixel plus normals, boundaries, weights, confidence, timings).
     """
     t0 = time.perf_counter()
+    _check_options(method=method, output_size=output_size, max_range=max_range, anchor_depth=anchor_depth,
+                   bound_margin=bound_margin, data_weight=data_weight, smoothness_weight=smoothness_weight,
+                   tangent_weight=tangent_weight, backend=backend, method_options=method_options)
     color = _check_color(color)
     raw = as_depth(raw_depth, name="raw_depth").astype(np.float32)
     if color.shape[:2] != raw.shape:
         raise InputError(f"color is {color.shape[1]}x{color.shape[0]} but depth is {raw.shape[1]}x{raw.shape[0]}: "
                          "they must be registered at the same size (the CLI's --resize resamples the depth)")
     H, W = raw.shape
+    check_fits_in_memory(*(output_size or (W, H)), what="completing the depth")
     K = as_intrinsics(intrinsics)
     K.check_image((H, W), name="depth")
     K = K.with_size(W, H)
@@ -316,8 +351,6 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         raise InputError(f"the principal point ({K.cx:g}, {K.cy:g}) lies outside the {W}x{H} image: "
                          "wrong intrinsics (or intrinsics of another resolution)")
     if max_range is not None:
-        if max_range <= 0:
-            raise InputError(f"max_range must be > 0, got {max_range}")
         raw = np.where(raw > max_range, 0, raw).astype(np.float32)
     if not np.any(raw > 0):
         raw = anchored(raw, anchor_depth)

@@ -53,7 +53,10 @@ class Intrinsics:
     @classmethod
     def from_matrix(cls, K: Any, width: int = 0, height: int = 0) -> "Intrinsics":
         """Build from a (3, 3) camera matrix."""
-        K = np.asarray(K, dtype=np.float64)
+        try:
+            K = np.asarray(K, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"intrinsics: camera matrix must be 3x3 numbers ({exc})") from None
         if K.shape != (3, 3):
             raise InputError(f"intrinsics: camera matrix must be 3x3, got shape {K.shape}")
         return cls(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), int(width), int(height))
@@ -85,12 +88,25 @@ def as_intrinsics(value: Any, *, name: str = "intrinsics") -> Intrinsics:
                               int(value.get("width", 0)), int(value.get("height", 0)))
         except KeyError as exc:
             raise InputError(f"{name}: mapping lacks key {exc}") from None
-    arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise InputError(f"{name}: mapping values must be numbers ({exc})") from None
+    expected = "expected depthfill.Intrinsics, a 3x3 camera matrix or (fx, fy, cx, cy) numbers"
+    if isinstance(value, (str, bytes)) or value is None:
+        raise InputError(f"{name}: {expected}, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError) as exc:
+        kind = type(value).__module__ + "." + type(value).__qualname__
+        hint = ""
+        if hasattr(value, "intrinsic_matrix"):  # e.g. open3d.camera.PinholeCameraIntrinsic
+            hint = (" (for an Open3D PinholeCameraIntrinsic pass "
+                    "depthfill.Intrinsics.from_matrix(o3d_K.intrinsic_matrix, o3d_K.width, o3d_K.height))")
+        raise InputError(f"{name}: {expected}, got {kind} ({exc}){hint}") from None
     if arr.shape == (3, 3):
         return Intrinsics.from_matrix(arr)
     if arr.shape == (4,):
         return Intrinsics(*map(float, arr))
-    raise InputError(f"{name}: expected Intrinsics, a 3x3 matrix or (fx, fy, cx, cy), got shape {arr.shape}")
+    raise InputError(f"{name}: {expected}, got shape {arr.shape}")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,7 +1,6 @@
 """Color images: always (H, W, 3) uint8 RGB in memory (the color order is fixed here, once)."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +12,8 @@ def read_color(path) -> np.ndarray:
     """Read JPG/PNG/PPM/... as (H, W, 3) uint8 RGB. Grey images are replicated; alpha is dropped;
     16-bit color is scaled to 8 bits."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not a color image file")
     if not path.is_file():
         raise InputError(f"{path}: no such file")
     from PIL import Image
@@ -38,10 +39,10 @@ def write_color(path, rgb: np.ndarray) -> None:
     rgb = np.asarray(rgb)
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
         raise InputError(f"color must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix}")
-    try:
-        Image.fromarray(rgb).save(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    from .atomic import temporary_output
+
+    with temporary_output(path) as tmp:
+        try:
+            Image.fromarray(rgb).save(tmp)
+        except (KeyError, ValueError) as exc:  # PIL: unknown extension
+            raise InputError(f"{path}: cannot write a color image in format {path.suffix!r} ({exc})") from None

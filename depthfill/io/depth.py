@@ -4,19 +4,24 @@ In memory depth is always (H, W) float32 metres with 0 = missing. On disk:
 
 - 16-bit PNG (and PGM/TIFF) store ``round(scale * metres)``; common scales are 1000 (mm: Kinect, 7-Scenes,
   SUN RGB-D, ScanNet), 4000 (the paper's files and depth2depth) and 5000 (TUM).
-- EXR, PFM and NPY store float metres directly.
+- EXR, PFM, float NPY and float (32-bit) TIFF store float metres directly; ``scale`` is not applied to them.
+- Integer NPY (and 32-bit integer TIFF) hold raw units like a 16-bit PNG and need ``scale``.
+
+Depth rules (the same as the Python API's, see depthfill._checks): NaN in a float file = missing (read as 0);
++-inf, negative values and observed depth outside [0.1 mm, 10 km] are an InputError.
 - ``encoding="sun-rgbd"``: SUN RGB-D's bit-rotated mm PNG, d = (v >> 3) | (v << 13).
 - ``encoding="nyu-raw"``: NYU Depth v2 raw Kinect disparity (PGM, little-endian, 2047 = invalid),
   metres = 351.3 / (1092.5 - v).
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from .._checks import check_depth_values, check_number
 from ..errors import InputError
+from .atomic import atomic_open, temporary_output
 
 FLOAT_SUFFIXES = (".exr", ".pfm", ".npy")
 INT_SUFFIXES = (".png", ".pgm", ".tif", ".tiff")
@@ -31,35 +36,56 @@ def _check_readable(path) -> Path:
     path = Path(path)
     if not path.exists():
         raise InputError(f"{path}: no such file")
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not a file")
     if not path.is_file():
-        raise InputError(f"{path}: not a file")
+        raise InputError(f"{path}: not a regular file")
     return path
 
 
 def read_pfm(path) -> np.ndarray:
-    """Read a single-channel PFM as (H, W) float32, top row first."""
+    """Read a PFM as (H, W) float32 ("Pf", one channel) or (H, W, 3) float32 ("PF"), top row first.
+
+    InputError for anything malformed: a bad magic, size line or scale line, a truncated or oversized body."""
     path = _check_readable(path)
     with open(path, "rb") as f:
-        header = f.readline().strip()
+        header = f.readline(16).strip()
         if header not in (b"Pf", b"PF"):
-            raise InputError(f"{path}: not a PFM file")
+            raise InputError(f"{path}: not a PFM file (first line must be 'Pf' or 'PF')")
         channels = 3 if header == b"PF" else 1
-        dims = f.readline().split()
-        scale = float(f.readline().strip())
-        w, h = int(dims[0]), int(dims[1])
-        dtype = "<f4" if scale < 0 else ">f4"
-        data = np.frombuffer(f.read(), dtype=dtype)
-    if data.size != w * h * channels:
-        raise InputError(f"{path}: truncated PFM ({data.size} values, expected {w * h * channels})")
+        dims_line, scale_line = f.readline(64), f.readline(64)
+        try:
+            dims = dims_line.decode("ascii").split()
+            if len(dims) != 2:
+                raise ValueError
+            w, h = int(dims[0]), int(dims[1])
+        except (ValueError, UnicodeDecodeError):
+            raise InputError(f"{path}: malformed PFM size line {dims_line[:40]!r} (expected 'WIDTH HEIGHT')") from None
+        try:
+            scale = float(scale_line.decode("ascii").strip())
+        except (ValueError, UnicodeDecodeError):
+            raise InputError(f"{path}: malformed PFM scale line {scale_line[:40]!r} (expected e.g. '-1.0')") from None
+        if w <= 0 or h <= 0:
+            raise InputError(f"{path}: PFM size {w}x{h} must be positive")
+        if not np.isfinite(scale) or scale == 0:
+            raise InputError(f"{path}: PFM scale must be a finite non-zero number (sign = byte order), got {scale}")
+        expected = w * h * channels
+        body = f.read(4 * expected + 1)
+    if len(body) != 4 * expected:
+        what = "truncated" if len(body) < 4 * expected else "oversized"
+        raise InputError(f"{path}: {what} PFM ({len(body) // 4} values after the header, expected {expected})")
+    data = np.frombuffer(body, dtype="<f4" if scale < 0 else ">f4")
     img = data.reshape(h, w, channels)[::-1]  # PFM stores the bottom row first
     return np.ascontiguousarray(img[..., 0] if channels == 1 else img, dtype=np.float32)
 
 
 def write_pfm(path, image: np.ndarray) -> None:
-    """Write (H, W) float32 as a little-endian single-channel PFM."""
+    """Write (H, W) float32 as a little-endian single-channel PFM (atomically)."""
     image = np.asarray(image, dtype="<f4")
+    if image.ndim != 2:
+        raise InputError(f"PFM image must be (H, W), got shape {image.shape}")
     h, w = image.shape
-    with open(path, "wb") as f:
+    with atomic_open(path, "wb") as f:
         f.write(b"Pf\n%d %d\n-1.0\n" % (w, h))
         f.write(np.ascontiguousarray(image[::-1]).tobytes())
 
@@ -88,8 +114,9 @@ def _write_exr(path, depth: np.ndarray) -> None:
     except ImportError:  # pragma: no cover
         raise InputError("writing EXR needs the 'openexr' package (pip install openexr)") from None
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    with OpenEXR.File(header, {"Z": np.ascontiguousarray(depth, dtype=np.float32)}) as f:
-        f.write(str(path))
+    with temporary_output(path) as tmp:
+        with OpenEXR.File(header, {"Z": np.ascontiguousarray(depth, dtype=np.float32)}) as f:
+            f.write(str(tmp))
 
 
 def read_raw_uint16(path) -> np.ndarray:
@@ -113,12 +140,44 @@ def _read_nyu_pgm(path) -> np.ndarray:
     parts = raw.split(maxsplit=4)
     if len(parts) < 5 or parts[0] != b"P5":
         raise InputError(f"{path}: not a binary PGM (P5)")
-    w, h, maxval = int(parts[1]), int(parts[2]), int(parts[3])
-    offset = len(raw) - w * h * (2 if maxval > 255 else 1)
+    try:
+        w, h, maxval = int(parts[1]), int(parts[2]), int(parts[3])
+    except ValueError:
+        raise InputError(f"{path}: malformed PGM header") from None
+    if w <= 0 or h <= 0 or not 0 < maxval < 65536:
+        raise InputError(f"{path}: malformed PGM header (size {w}x{h}, maxval {maxval})")
+    if maxval <= 255:
+        raise InputError(f"{path}: 8-bit PGM; NYU raw depth is 16-bit")
+    offset = len(raw) - w * h * 2
     if offset < 0:
         raise InputError(f"{path}: truncated PGM")
     # NYU's raw dumps are little-endian although PGM says big-endian.
     return np.frombuffer(raw, dtype="<u2", offset=offset).reshape(h, w)
+
+
+def _read_npy(path) -> np.ndarray:
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except Exception as exc:
+        raise InputError(f"{path}: unreadable NPY ({exc})") from None
+    if not isinstance(arr, np.ndarray):  # pragma: no cover - np.load of an .npz
+        raise InputError(f"{path}: not a single NPY array")
+    return arr
+
+
+def _integer_to_metres(path, raw: np.ndarray, scale, invalid_value) -> np.ndarray:
+    """Integer stored units -> float32 metres (value / scale), after the 8-bit / sign / scale checks."""
+    if raw.dtype.itemsize == 1:
+        raise InputError(f"{path}: 8-bit image; depth needs 16 bits (an 8-bit file is usually a visualisation)")
+    if scale is None:
+        raise InputError(f"{path}: integer depth needs an explicit scale (units per metre: 1000 for mm, "
+                         "4000 for the paper's files, 5000 for TUM; CLI: --depth-scale)")
+    scale = check_number(scale, "depth scale", low=0, low_open=True)
+    if np.issubdtype(raw.dtype, np.signedinteger) and raw.size and raw.min() < 0:
+        raise InputError(f"{path}: {int((raw < 0).sum())} negative depth values; depth is >= 0, 0 = missing")
+    if invalid_value is not None:
+        raw = np.where(raw == invalid_value, 0, raw)
+    return (raw.astype(np.float64) / scale).astype(np.float32)
 
 
 def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
@@ -126,14 +185,19 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
     """Read a depth image as (H, W) float32 metres, 0 = missing.
 
     Args:
-        path: .png/.pgm/.tif (integer, needs ``scale``), .exr/.pfm/.npy (float metres).
-        scale: stored units per metre for integer files (1000 = mm, 4000 = the paper, 5000 = TUM).
-            Required for integer formats with the linear encoding: a guessed scale silently corrupts depth.
+        path: .png/.pgm/.tif 16-bit or integer .npy (raw units, need ``scale``); .exr/.pfm, float .npy and float
+            .tif (float metres; ``scale`` is not applied).
+        scale: stored units per metre for integer data (1000 = mm, 4000 = the paper, 5000 = TUM), finite > 0.
+            Required for integer data with the linear encoding: a guessed scale silently corrupts depth.
         encoding: "linear" (value / scale), "sun-rgbd" (bit-rotated mm) or "nyu-raw" (Kinect disparity).
         invalid_value: a stored integer value that also means 'missing' (Kinect / 7-Scenes write 65535).
 
     Returns:
-        (H, W) float32 depth in metres; missing, NaN, inf and negative values become 0.
+        (H, W) float32 depth in metres; NaN in float files becomes 0 (missing).
+
+    Raises:
+        InputError: unreadable/truncated/malformed files, 8-bit images, a missing or non-positive scale,
+            +-inf or negative values, observed depth outside [0.1 mm, 10 km] (a unit mistake).
     """
     if encoding not in ENCODINGS:
         raise InputError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")
@@ -143,88 +207,94 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
         raw = _read_nyu_pgm(path).astype(np.float64)
         valid = (raw < 2047) & (raw < 1092.5)
         depth = np.where(valid, 351.3 / np.maximum(1092.5 - raw, 1e-6), 0.0)
-        return depth.astype(np.float32)
-    if suffix in FLOAT_SUFFIXES:
-        if suffix == ".npy":
-            try:
-                depth = np.load(path, allow_pickle=False)
-            except Exception as exc:
-                raise InputError(f"{path}: unreadable NPY ({exc})") from None
-        elif suffix == ".pfm":
-            depth = read_pfm(path)
-        else:
-            depth = _read_exr(path)
-        depth = np.asarray(depth, dtype=np.float32)
-        if depth.ndim != 2:
-            raise InputError(f"{path}: depth must be (H, W), got shape {depth.shape}")
-        if scale is not None and scale != 1:
-            depth = depth / np.float32(scale)
-        bad = ~np.isfinite(depth) | (depth < 0)
-        return np.where(bad, 0, depth).astype(np.float32)
-    if suffix not in INT_SUFFIXES:
+        return check_depth_values(depth.astype(np.float32), name=str(path))
+    if suffix == ".npy":
+        data = _read_npy(path)
+    elif suffix == ".pfm":
+        data = read_pfm(path)
+    elif suffix == ".exr":
+        data = _read_exr(path)
+    elif suffix in INT_SUFFIXES:
+        data = read_raw_uint16(path)
+    else:
         raise InputError(f"{path}: unknown depth format {suffix!r} (use .png, .pgm, .tif, .exr, .pfm or .npy)")
-    raw = read_raw_uint16(path)
-    if raw.dtype == np.uint8:
-        raise InputError(f"{path}: 8-bit image; depth needs 16 bits (an 8-bit file is usually a visualisation)")
+    if data.ndim != 2:
+        raise InputError(f"{path}: depth must be (H, W), got shape {data.shape}")
+    if data.size == 0:
+        raise InputError(f"{path}: empty depth image (shape {data.shape})")
+    if np.issubdtype(data.dtype, np.floating):  # float metres, whatever the container
+        if encoding != "linear":
+            raise InputError(f"{path}: encoding {encoding!r} is for integer files, this one holds floats")
+        return check_depth_values(data.astype(np.float32), name=str(path)).astype(np.float32)
+    if not np.issubdtype(data.dtype, np.integer):
+        raise InputError(f"{path}: unsupported depth dtype {data.dtype} (need float metres or integer units)")
     if encoding == "sun-rgbd":
-        v = raw.astype(np.uint16)
-        raw = ((v >> 3) | (v << 13)).astype(np.uint16)
+        if data.dtype != np.uint16:
+            raise InputError(f"{path}: SUN RGB-D depth is 16-bit, got {data.dtype}")
+        v = data.astype(np.uint16)
+        data = ((v >> 3) | (v << 13)).astype(np.uint16)
         scale = 1000.0 if scale is None else scale
-    if scale is None:
-        raise InputError(f"{path}: integer depth needs an explicit scale (units per metre: 1000 for mm, "
-                         "4000 for the paper's files, 5000 for TUM)")
-    if scale <= 0:
-        raise InputError(f"depth scale must be positive, got {scale}")
-    if invalid_value is not None:
-        raw = np.where(raw == invalid_value, 0, raw)
-    return (raw.astype(np.float64) / float(scale)).astype(np.float32)
+    depth = _integer_to_metres(path, data, scale, invalid_value)
+    return check_depth_values(depth, name=f"{path} (at scale {float(scale):g} per metre)").astype(np.float32)
 
 
-def write_depth(path, depth: np.ndarray, *, scale: float = 1000.0) -> None:
-    """Write (H, W) metres (0 = missing). PNG/TIFF store round(scale * m) clipped to [0, 65535];
-    EXR/PFM/NPY store float32 metres. Writes to a temporary file first: no partial output on failure."""
+def write_depth(path, depth: np.ndarray, *, scale: float = 1000.0, clip: bool = False) -> None:
+    """Write (H, W) metres (0 = missing), atomically (temporary file, fsync, rename): no partial output.
+
+    PNG/TIFF/PGM store round(scale * m) as uint16; EXR/PFM/NPY store float32 metres.
+
+    Args:
+        scale: units per metre of the integer formats, finite > 0.
+        clip: integer formats only. False (default): InputError when a depth does not fit (above 65535 /
+            scale metres, or positive but rounding to 0 = missing) or is negative/non-finite, naming the range
+            and the fix. True: clip to [0, 65535] (depth2depth's and the benchmark's files).
+    """
     path = Path(path)
     depth = np.asarray(depth)
     if depth.ndim != 2:
         raise InputError(f"depth must be (H, W), got shape {depth.shape}")
     suffix = _suffix(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{suffix}")
-    try:
-        if suffix in (".png", ".tif", ".tiff", ".pgm"):
-            from PIL import Image
-
-            q = np.clip(np.rint(np.nan_to_num(depth.astype(np.float64)) * scale), 0, 65535).astype(np.uint16)
-            Image.fromarray(q).save(tmp)
-        elif suffix == ".npy":
-            with open(tmp, "wb") as f:
-                np.save(f, depth.astype(np.float32))
-        elif suffix == ".pfm":
-            write_pfm(tmp, depth.astype(np.float32))
-        elif suffix == ".exr":
-            _write_exr(tmp, depth)
+    if suffix not in FLOAT_SUFFIXES + INT_SUFFIXES:
+        raise InputError(f"{path}: unknown depth format {suffix!r} (use .png, .pgm, .tif, .exr, .pfm or .npy)")
+    if suffix in INT_SUFFIXES:
+        scale = check_number(scale, "output depth scale", low=0, low_open=True)
+        d = depth.astype(np.float64)
+        if clip:
+            q = np.clip(np.rint(np.nan_to_num(d, nan=0.0, posinf=0.0, neginf=0.0) * scale), 0, 65535)
         else:
-            raise InputError(f"{path}: unknown depth format {suffix!r}")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+            if not np.all(np.isfinite(d)) or np.any(d < 0):
+                raise InputError(f"{path}: depth has non-finite or negative values")
+            q = np.rint(d * scale)
+            if np.any(q > 65535):
+                raise InputError(f"{path}: depth up to {float(d.max()):g} m does not fit a 16-bit file at "
+                                 f"{scale:g} units per metre (max {65535 / scale:g} m): use a smaller scale "
+                                 "(--out-scale) or a float format (.npy, .pfm, .exr)")
+            if np.any((q == 0) & (d > 0)):
+                raise InputError(f"{path}: depths down to {float(d[d > 0].min()):g} m round to 0 (= missing) at "
+                                 f"{scale:g} units per metre: use a larger scale (--out-scale) or a float format")
+        q = q.astype(np.uint16)
+        from PIL import Image
+
+        with temporary_output(path) as tmp:
+            Image.fromarray(q).save(tmp)
+    elif suffix == ".npy":
+        with atomic_open(path, "wb") as f:
+            np.save(f, depth.astype(np.float32))
+    elif suffix == ".pfm":
+        write_pfm(path, depth.astype(np.float32))
+    else:
+        _write_exr(path, depth)
 
 
 def write_uint16_png(path, image: np.ndarray) -> None:
     """Write a (H, W) or (H, W, 3) uint16 array as a 16-bit PNG, atomically."""
     import cv2
 
-    path = Path(path)
     image = np.asarray(image)
     if image.dtype != np.uint16:
         raise InputError(f"expected uint16, got {image.dtype}")
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}.png")
-    try:
-        if image.ndim == 3:
-            image = image[..., ::-1]  # cv2 writes BGR order
+    if image.ndim == 3:
+        image = image[..., ::-1]  # cv2 writes BGR order
+    with temporary_output(path) as tmp:
         if not cv2.imwrite(str(tmp), np.ascontiguousarray(image)):
             raise InputError(f"{path}: could not write PNG")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()

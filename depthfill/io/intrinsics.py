@@ -36,34 +36,65 @@ def parse_intrinsics(text: str, *, width: int = 0, height: int = 0) -> Intrinsic
 
 
 def read_intrinsics_json(path) -> Intrinsics:
-    """Open3D PinholeCameraIntrinsic JSON: {"width", "height", "intrinsic_matrix": 9 values, column-major}."""
+    """Open3D PinholeCameraIntrinsic JSON: {"width", "height", "intrinsic_matrix": 9 values, column-major}.
+
+    InputError for a missing file, a directory, invalid JSON, or JSON of another shape (a list, no
+    "intrinsic_matrix", not 9 numbers, non-integer or negative width/height)."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not an intrinsics JSON file")
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    what = ('not an Open3D intrinsics JSON (expected {"width": W, "height": H, "intrinsic_matrix": '
+            '[9 numbers, column-major]})')
     try:
         data = json.loads(path.read_text())
-        K = np.asarray(data["intrinsic_matrix"], dtype=np.float64).reshape(3, 3).T
-        return Intrinsics.from_matrix(K, int(data.get("width", 0)), int(data.get("height", 0)))
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except (KeyError, ValueError, json.JSONDecodeError) as exc:
-        raise InputError(f"{path}: not an Open3D intrinsics JSON ({exc})") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{path}: {what}: {exc}") from None
+    if not isinstance(data, dict) or "intrinsic_matrix" not in data:
+        raise InputError(f"{path}: {what}: got a JSON {type(data).__name__}"
+                         + (f" with keys {sorted(data)[:6]}" if isinstance(data, dict) else ""))
+    try:
+        K = np.asarray(data["intrinsic_matrix"], dtype=np.float64)
+        if K.size != 9:
+            raise ValueError(f"intrinsic_matrix has {K.size} values")
+        K = K.reshape(3, 3).T
+        w, h = data.get("width", 0), data.get("height", 0)
+        if isinstance(w, bool) or isinstance(h, bool) or int(w) != w or int(h) != h:
+            raise ValueError(f"width/height must be integers, got {w!r}, {h!r}")
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InputError(f"{path}: {what}: {exc}") from None
+    try:
+        return Intrinsics.from_matrix(K, int(w), int(h))
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
 
 
 def write_intrinsics_json(path, intrinsics: Intrinsics) -> None:
-    """Write Open3D PinholeCameraIntrinsic JSON (column-major matrix)."""
+    """Write Open3D PinholeCameraIntrinsic JSON (column-major matrix), atomically."""
+    from .atomic import write_text
+
     data = {"width": intrinsics.width, "height": intrinsics.height,
             "intrinsic_matrix": intrinsics.K.T.reshape(-1).tolist()}
-    Path(path).write_text(json.dumps(data, indent=2))
+    write_text(path, json.dumps(data, indent=2))
 
 
 def read_intrinsics_txt(path, *, width: int = 0, height: int = 0) -> Intrinsics:
     """A 3x3 matrix in a whitespace-separated text file (7-Scenes camera-intrinsics.txt style)."""
+    if Path(path).is_dir():
+        raise InputError(f"{path}: is a directory, not a matrix text file")
     try:
-        K = np.loadtxt(path)
+        K = np.loadtxt(path, ndmin=2)
     except OSError:
         raise InputError(f"{path}: no such file") from None
-    except ValueError as exc:
+    except (ValueError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: not a 3x3 matrix ({exc})") from None
-    return Intrinsics.from_matrix(K, width, height)
+    if K.shape == (4, 4):  # ScanNet writes 4x4 matrices
+        K = K[:3, :3]
+    try:
+        return Intrinsics.from_matrix(K, width, height)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
 
 
 def camera_preset(name: str) -> Intrinsics:

@@ -36,12 +36,25 @@ class FolderLayout:
 
 
 def _tum_list(path: Path) -> list[tuple[float, str]]:
+    """TUM's "timestamp path" lines; InputError naming the file and line for a malformed one."""
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: unreadable TUM list ({exc})") from None
     out = []
-    for line in path.read_text().splitlines():
+    for i, line in enumerate(text.splitlines(), 1):
         if line.startswith("#") or not line.strip():
             continue
-        ts, rel = line.split()[:2]
-        out.append((float(ts), rel))
+        parts = line.split()
+        try:
+            if len(parts) < 2:
+                raise ValueError
+            ts = float(parts[0])
+            if ts != ts or ts in (float("inf"), float("-inf")):
+                raise ValueError
+        except ValueError:
+            raise InputError(f"{path}:{i}: malformed line {line[:60]!r} (expected 'TIMESTAMP PATH')") from None
+        out.append((ts, parts[1]))
     return out
 
 
@@ -92,10 +105,7 @@ def _scannet(root: Path) -> FolderLayout:
     K = None
     f = root / "intrinsic" / "intrinsic_depth.txt"
     if f.is_file():
-        import numpy as np
-
-        M = np.loadtxt(f)[:3, :3]
-        K = Intrinsics.from_matrix(M, 640, 480)
+        K = read_intrinsics_txt(f, width=640, height=480)
     return FolderLayout("scannet", tuple(frames), 1000.0, K or CAMERA_PRESETS["scannet"])
 
 

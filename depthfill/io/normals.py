@@ -7,13 +7,13 @@ weight is (H, W) float32 in [0, 1].
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
 from ..geometry.frames import d2d_channels_to_opencv, from_opencv, opencv_to_d2d_channels, to_opencv
+from .atomic import temporary_output
 from .depth import read_raw_uint16, write_uint16_png
 
 BOUNDARY_NONE, BOUNDARY_OCCLUSION, BOUNDARY_CREASE = 0, 1, 2
@@ -25,6 +25,8 @@ def read_normals_h5(path, *, dataset: str = "result") -> np.ndarray:
     import h5py
 
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not an HDF5 file")
     if not path.is_file():
         raise InputError(f"{path}: no such file")
     try:
@@ -50,8 +52,9 @@ def write_normals_h5(path, normals: np.ndarray, *, dataset: str = "result") -> N
     normals = np.asarray(normals)
     if normals.ndim != 3 or normals.shape[2] != 3:
         raise InputError(f"normals must be (H, W, 3), got {normals.shape}")
-    with h5py.File(path, "w") as f:
-        f.create_dataset(dataset, data=opencv_to_d2d_channels(normals).astype(np.float32))
+    with temporary_output(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            f.create_dataset(dataset, data=opencv_to_d2d_channels(normals).astype(np.float32))
 
 
 def encode_normals_png(normals: np.ndarray, *, frame: str = "opengl") -> np.ndarray:
@@ -114,14 +117,8 @@ def write_boundary_labels(path, labels: np.ndarray) -> None:
     labels = np.asarray(labels)
     if labels.ndim != 2 or labels.max(initial=0) > 2:
         raise InputError("boundary labels must be (H, W) in {0, 1, 2}")
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}.png")
-    try:
-        Image.fromarray(labels.astype(np.uint8)).save(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with temporary_output(path) as tmp:
+        Image.fromarray(labels.astype(np.uint8)).save(tmp, format="PNG")
 
 
 def read_boundary_probabilities(path) -> np.ndarray:
@@ -134,8 +131,15 @@ def read_boundary_probabilities(path) -> np.ndarray:
 
 
 def read_occlusion_weight(path) -> np.ndarray:
-    """Occlusion-weight PNG (uint16, 1000 * W) as (H, W) float32 in [0, 1]."""
-    raw = read_raw_uint16(path).astype(np.float32)
+    """Occlusion-weight PNG (uint16, 1000 * W) as (H, W) float32 in [0, 1]; an 8-bit file is an InputError
+    (it cannot hold 1000 * W: usually a 0-255 visualisation)."""
+    raw = read_raw_uint16(path)
+    if raw.dtype.itemsize == 1:
+        raise InputError(f"{path}: 8-bit weight image; the occlusion weight is a 16-bit PNG of 1000 x W "
+                         "(an 8-bit file is usually a visualisation)")
+    if not np.issubdtype(raw.dtype, np.integer):
+        raise InputError(f"{path}: occlusion weight must be an integer (1000 x W) image, got {raw.dtype}")
+    raw = raw.astype(np.float32)
     return np.clip(raw / 1000.0, 0.0, 1.0)
 
 

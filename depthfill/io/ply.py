@@ -1,7 +1,6 @@
 """Coloured point clouds as binary PLY."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -27,16 +26,11 @@ def write_ply(path, points: np.ndarray, colors: np.ndarray | None = None) -> Non
     header = ["ply", "format binary_little_endian 1.0", f"element vertex {points.shape[0]}"]
     header += [f"property {'float' if t == '<f4' else 'uchar'} {n}" for n, t in fields]
     header += ["end_header"]
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            f.write(("\n".join(header) + "\n").encode("ascii"))
-            f.write(data.tobytes())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    from .atomic import atomic_open
+
+    with atomic_open(path, "wb") as f:
+        f.write(("\n".join(header) + "\n").encode("ascii"))
+        f.write(data.tobytes())
 
 
 def read_ply(path) -> tuple[np.ndarray, np.ndarray | None]:

@@ -5,8 +5,8 @@ import time
 
 import numpy as np
 
-from .._checks import as_depth
-from ..errors import InputError
+from .._checks import as_depth, check_fits_in_memory, check_number
+from ..errors import InputError, SolverError
 from ..types import SolverInfo
 from .assemble import assemble_system
 from .backends import solve_spd
@@ -40,7 +40,12 @@ def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None,
             "auto" uses "schur" (direct elimination of the missing pixels + CG on the observed ones, exact to
             ``rtol``) when under 70% of the pixels are missing, else a direct Cholesky of the whole system.
         reuse_symbolic: cache the symbolic factorisation per image size for the direct backends.
-        rtol: CG tolerance of the "schur" backend (1e-8: differences to a direct solve below 1e-4 mm).
+        rtol: CG tolerance of the "schur" backend, in (0, 1) (1e-8: differences to a direct solve below
+            1e-4 mm).
+
+    Raises:
+        InputError: bad arguments (shapes, NaN/inf, non-unit normals, weights out of range, a size that does
+            not fit in memory); SolverError: the solve produced non-finite depth.
 
     Returns:
         (depth, info): (H, W) float32 metres for every pixel, and a SolverInfo.
@@ -51,14 +56,18 @@ def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None,
         only by the tiny smoothness term and may drift; depthfill.complete bounds them.
     """
     t0 = time.perf_counter()
+    check_number(data_weight, "data_weight", low=0, low_open=True)
+    for value, name in ((smoothness_weight, "smoothness_weight"), (tangent_weight, "tangent_weight"),
+                        (derivative_weight, "derivative_weight")):
+        check_number(value, name, low=0)
+    check_number(rtol, "rtol", low=0, high=1, low_open=True, high_open=True)
     d0 = as_depth(raw_depth, name="raw_depth")
+    check_fits_in_memory(d0.shape[1], d0.shape[0], what="the solve")
     if not np.any(d0 > 0):
         what = "with a normal term present " if normals is not None else ""
         raise InputError("raw_depth has no observed pixel (all zeros): " + what +
                          "the system is singular, because the energy only fixes depth up to scale; give at least "
                          "one observed depth (an anchor) or use the depth-estimation mode")
-    if data_weight <= 0:
-        raise InputError("data_weight must be > 0: without a data term the system is singular")
     system = assemble_system(d0, normals, occlusion_weight, intrinsics, data_weight=data_weight,
                              smoothness_weight=smoothness_weight, tangent_weight=tangent_weight,
                              scale_tangent_by_fx=scale_tangent_by_fx, depth_derivatives=depth_derivatives,
@@ -68,6 +77,9 @@ def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None,
                          pattern_key=system.pattern.key if reuse_symbolic else None,
                          split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol)
     t2 = time.perf_counter()
+    if not np.all(np.isfinite(x)):
+        raise SolverError(f"the {sinfo['backend']} solve returned {int((~np.isfinite(x)).sum())} non-finite "
+                          "depths (a singular or badly scaled system); try backend='spsolve'")
     bnorm = float(np.linalg.norm(system.b))
     residual = float(np.linalg.norm(system.A @ x - system.b)) / max(bnorm, 1e-300)
     info = SolverInfo(backend=sinfo["backend"], n_unknowns=int(x.size), n_observed=system.n_observed,

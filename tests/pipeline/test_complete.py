@@ -112,7 +112,7 @@ def test_baseline_method_and_depth_estimation_mode():
 @pytest.mark.parametrize("case,match", [
     ("size", "must be registered at the same size"),
     ("uint16", "float metres"),
-    ("nan", "non-finite"),
+    ("inf", "infinite"),  # NaN = missing: tests/reliability
     ("pp", "principal point"),
     ("color", "uint8"),
 ])
@@ -124,9 +124,9 @@ def test_bad_input(case, match):
         color = np.zeros((20, 32, 3), np.uint8)
     if case == "uint16":
         raw = (depth * 1000).astype(np.uint16)
-    if case == "nan":
+    if case == "inf":
         raw = raw.copy()
-        raw[0, 0] = np.nan
+        raw[0, 0] = np.inf
     if case == "pp":
         K = Intrinsics(25.0, 25.0, 80.0, 12.0)
     if case == "color":

@@ -134,7 +134,7 @@ def test_no_observed_pixel_is_a_clear_error():
 
 @pytest.mark.parametrize("bad,match", [
     (lambda d, n: (d, n[:-1]), "shape mismatch"),
-    (lambda d, n: (np.where(d > 1.0, np.nan, d), n), "non-finite"),
+    (lambda d, n: (np.where(d > 1.0, np.inf, d), n), "infinite"),  # NaN = missing (tests/reliability)
     (lambda d, n: (-d, n), "negative"),
     (lambda d, n: ((d * 1000).astype(np.uint16), n), "float metres"),
 ])
