@@ -19,6 +19,11 @@ import numpy as np
 from ..errors import InputError
 
 FLOAT_FORMATS = (".exr", ".pfm", ".npy")
+DEPTH_FORMATS = (".png", ".tif", ".tiff", ".pgm") + FLOAT_FORMATS
+#: File suffixes accepted for each single-frame output (checked before anything is computed).
+OUTPUT_SUFFIXES = {"depth": DEPTH_FORMATS, "normals": (".png",), "boundaries": (".png",), "weight": (".png",),
+                   "confidence": (".png",), "panel": (".png", ".jpg", ".jpeg"), "ply": (".ply",),
+                   "json": (".json",)}
 
 
 def _parse_size(text: str | None):
@@ -27,24 +32,40 @@ def _parse_size(text: str | None):
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise InputError(f"size must be WIDTHxHEIGHT, got {text!r}") from None
+        raise InputError(f"--output-size must be WIDTHxHEIGHT, got {text!r}") from None
     if w < 16 or h < 16:
-        raise InputError(f"size must be at least 16x16, got {text}")
+        raise InputError(f"--output-size must be at least 16x16, got {text}")
+    from .._checks import check_fits_in_memory
+
+    check_fits_in_memory(w, h, what=f"--output-size {text}")
     return w, h
 
 
-def _depth_scale(arg: str, path: Path, default: float) -> float | None:
-    if path.suffix.lower() in FLOAT_FORMATS:
-        return None
+def _depth_scale(arg: str, path: Path, default: float) -> float:
+    """Units per metre of integer depth files (float files hold metres and ignore it): --depth-scale or the
+    default."""
     if arg == "auto":
         return default
     try:
         v = float(arg)
     except ValueError:
         raise InputError(f"--depth-scale must be a number or 'auto', got {arg!r}") from None
-    if v <= 0:
-        raise InputError(f"--depth-scale must be positive, got {v}")
+    if not np.isfinite(v) or v <= 0:
+        raise InputError(f"--depth-scale must be a finite positive number (units per metre), got {arg}")
     return v
+
+
+def _check_flags(args) -> None:
+    """Numeric flags, before anything is read or computed."""
+    if args.out_scale is not None and not (np.isfinite(args.out_scale) and args.out_scale > 0):
+        raise InputError(f"--out-scale must be a finite positive number (units per metre), got {args.out_scale}")
+    for flag, value in (("--max-range", args.max_range), ("--anchor-depth", args.anchor_depth)):
+        if value is not None and not (np.isfinite(value) and value > 0):
+            raise InputError(f"{flag} must be a finite positive number of metres, got {value}")
+    if args.limit < 0:
+        raise InputError(f"--limit must be >= 0 (0 = all frames), got {args.limit}")
+    if args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
 
 
 def _intrinsics(args, width: int, height: int, default=None):
@@ -157,10 +178,12 @@ def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: f
     from ..io.ply import write_ply
     from ..viz import colorize_depth, colorize_normals, colour_bar, panel
 
+    from ..io.atomic import make_parent, write_text
+
     written = []
     try:
         for key, path in paths.items():
-            path.parent.mkdir(parents=True, exist_ok=True)
+            make_parent(path)
             if key == "depth":
                 scale = depth_scale if path.suffix.lower() not in FLOAT_FORMATS else 1.0
                 write_depth(path, result.depth, scale=scale or 1000.0)
@@ -204,9 +227,7 @@ def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: f
             elif key == "json":
                 rec = result.record()
                 rec["hole_fraction"] = float((raw == 0).mean())
-                tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-                tmp.write_text(json.dumps(rec, indent=2))
-                os.replace(tmp, path)
+                write_text(path, json.dumps(rec, indent=2))
             written.append(path)
     except BaseException:
         for p in written:  # no partial output
@@ -231,12 +252,16 @@ def run_single(args) -> int:
         raise InputError("-o/--output is required with --color/--depth")
     outputs = _single_outputs(args)
     _check_no_overwrite(outputs, [color_path, depth_path])
+    from ..io.atomic import check_output_path
+
+    for key, path in outputs.items():
+        check_output_path(path, suffixes=OUTPUT_SUFFIXES[key], what="-o" if key == "depth" else f"--{key}")
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
     color, raw = _read_frame(color_path, depth_path, scale, None, args.resize, _rig(args))
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
     predictor = load_predictor(args.model) if _loads_network(args) else None
     result = complete(color, raw, K, predictor=predictor, **_options(args))
-    out_scale = args.out_scale or scale
+    out_scale = args.out_scale if args.out_scale is not None else scale
     _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
     t = result.timings
     print(f"[complete] {depth_path.name}: {100 * (raw == 0).mean():.1f}% missing -> {outputs['depth']} "
@@ -264,6 +289,8 @@ def _do_frame(job):
     from ..pipeline import complete
 
     name, color_path, depth_path, scale, invalid, K, options, outputs, resize, out_scale, rig = job
+    from ..errors import SolverError
+
     try:
         color, raw = _read_frame(color_path, depth_path, scale, invalid, resize, rig)
         if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
@@ -272,8 +299,10 @@ def _do_frame(job):
         result = complete(color, raw, K, predictor=_WORKER.get("predictor"), **options)
         _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
         return name, None, result.timings.get("total", 0.0)
-    except InputError as exc:
+    except (InputError, SolverError) as exc:
         return name, str(exc), 0.0
+    except Exception as exc:  # one frame's unexpected failure must not end the run: report it, go on
+        return name, f"unexpected {type(exc).__name__}: {exc}", 0.0
 
 
 def run_folder(args) -> int:
@@ -281,15 +310,35 @@ def run_folder(args) -> int:
 
     from ..io.layouts import detect_layout
 
+    from ..io.atomic import remove_stale_temporaries
+
     root, out_dir = Path(args.input), Path(args.out)
     if out_dir.resolve() == root.resolve():
         raise InputError("--out must differ from --input (inputs are never overwritten)")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"--out {out_dir} is a file, not a folder")
+    from ..io.atomic import check_output_path
+
+    check_output_path(out_dir / "x", what="--out folder")
     layout = detect_layout(root, args.layout)
     frames = list(layout.frames)[: args.limit or None]
     rig = _rig(args)  # read once; the jobs carry the Rig itself
-    first_color, first_raw = _read_frame(frames[0].color, frames[0].depth,
-                                         _depth_scale(args.depth_scale, frames[0].depth, layout.depth_scale),
-                                         layout.invalid_value, args.resize, rig)
+    # the first frame that reads fixes the size (and the intrinsics); unreadable ones are reported, not fatal
+    failures, unreadable = [], set()
+    first_raw = None
+    for fr in frames:
+        try:
+            _, first_raw = _read_frame(fr.color, fr.depth, _depth_scale(args.depth_scale, fr.depth,
+                                                                         layout.depth_scale),
+                                       layout.invalid_value, args.resize, rig)
+            break
+        except InputError as exc:
+            failures.append((fr.name, str(exc)))
+            unreadable.add(fr.name)
+    if first_raw is None:
+        for name, err in failures:
+            print(f"[complete] {name}: error: {err}", file=sys.stderr)
+        raise InputError(f"{root}: none of the {len(frames)} frames could be read (reasons above)")
     K = _intrinsics(args, first_raw.shape[1], first_raw.shape[0], layout.intrinsics)
     if layout.layout == "7scenes" and not args.rig:
         print("[complete] note: 7-Scenes color and depth images are not registered (up to ~30 px apart at the "
@@ -297,17 +346,22 @@ def run_folder(args) -> int:
     options = _options(args)
     jobs, skipped = [], 0
     for fr in frames:
+        if fr.name in unreadable:
+            continue
         outputs = frame_outputs(out_dir / fr.name, args.save, args.out_ext)
         if not args.overwrite and all(p.exists() for p in outputs.values()):
             skipped += 1
             continue
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
         jobs.append((fr.name, fr.color, fr.depth, scale, layout.invalid_value, K, options, outputs, args.resize,
-                     args.out_scale or scale, rig))
-    out_dir.mkdir(parents=True, exist_ok=True)
+                     args.out_scale if args.out_scale is not None else scale, rig))
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {out_dir}: cannot create the folder ({exc.strerror})") from None
+    remove_stale_temporaries(out_dir)  # left by a run killed with SIGKILL
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
-    failures = []
     model = args.model if _loads_network(args) else "__none__"
     if args.workers <= 1:
         _init_worker(model, max(1, os.cpu_count() or 1))
@@ -325,12 +379,14 @@ def run_folder(args) -> int:
                     failures.append((name, err))
     for name, err in failures:
         print(f"[complete] {name}: error: {err}", file=sys.stderr)
-    print(f"[complete] wrote {len(jobs) - len(failures)} frame(s) to {out_dir}"
-          + (f"; {len(failures)} failed" if failures else ""))
+    done = len(jobs) - (len(failures) - len(unreadable))
+    print(f"[complete] {len(frames)} frame(s): {done} done, {skipped} skipped (already done), "
+          f"{len(failures)} failed; outputs in {out_dir}")
     return 1 if failures else 0
 
 
 def run(args) -> int:
+    _check_flags(args)
     if args.input:
         if args.color or args.depth:
             raise InputError("use either --input DIR or --color/--depth, not both")

@@ -28,7 +28,7 @@ def run_d2d_reference(out: Path) -> dict:
     _, info = solve_depth(raw, normals, weight, K)  # second call: the symbolic analysis is reused
     q = quantize_like_depth2depth(depth)
     err = np.abs(q - expected)
-    write_depth(out / "d2d-reference.completed.png", q, scale=4000)
+    write_depth(out / "d2d-reference.completed.png", q, scale=4000, clip=True)
     vmin, vmax = float(expected.min()), float(expected.max())
     pic = panel([colorize_depth(raw, vmin=vmin, vmax=vmax), colorize_normals(normals),
                  (np.clip(weight, 0, 1) * 255).astype(np.uint8), colorize_depth(q, vmin=vmin, vmax=vmax),
@@ -40,7 +40,9 @@ def run_d2d_reference(out: Path) -> dict:
               "vs_original_mm": {"median": float(np.median(err) * 1e3), "p99": float(np.percentile(err, 99) * 1e3),
                                  "max": float(err.max() * 1e3)},
               "solver": info.to_dict()}
-    (out / "d2d-reference.json").write_text(json.dumps(record, indent=2))
+    from ..io.atomic import write_text
+
+    write_text(out / "d2d-reference.json", json.dumps(record, indent=2))
     return record
 
 

@@ -51,8 +51,18 @@ def _d2d_derivatives(path: str, width: int, height: int) -> np.ndarray:
 
     from ..solve import OFFSETS8
 
-    with h5py.File(path, "r") as f:
-        data = np.asarray(f["result"], dtype=np.float64)
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{path}: {'is a directory, not a file' if p.is_dir() else 'no such file'}")
+    try:
+        with h5py.File(path, "r") as f:
+            if "result" not in f:
+                raise InputError(f"{path}: no dataset 'result' (has {list(f.keys())})")
+            data = np.asarray(f["result"], dtype=np.float64)
+    except InputError:
+        raise
+    except Exception as exc:
+        raise InputError(f"{path}: unreadable HDF5 ({exc})") from None
     if data.shape != (8, height, width):
         raise InputError(f"{path}: derivatives must be (8, {height}, {width}), got {data.shape}")
     # depth2depth's direction i has (sx, sy) with y up; in image rows that is (dv, du) = (-sy, sx).
@@ -81,17 +91,36 @@ def run(args) -> int:
         raise InputError(f"output {out_path} is also an input; refusing to overwrite an input")
     if out_path.suffix.lower() != ".png":
         raise InputError(f"output must be a .png (depth x {args.png_depth_scale:g}), got {out_path.name}")
+    from .._checks import check_fits_in_memory, check_number
+    from ..io.atomic import check_output_path
+
+    check_output_path(out_path, suffixes=(".png",), what="output")
+    check_number(args.png_depth_scale, "-png_depth_scale", low=0, low_open=True)
+    for flag in ("xres", "yres"):
+        if getattr(args, flag) < 0:
+            raise InputError(f"-{flag} must be > 0 (0 = the input's), got {getattr(args, flag)}")
+    if args.xres and args.yres:
+        check_fits_in_memory(args.xres, args.yres, what="the -xres/-yres solve")
     raw = read_depth(args.input, scale=args.png_depth_scale)
     W = args.xres or raw.shape[1]
     H = args.yres or raw.shape[0]
+    check_fits_in_memory(W, H, what="the -xres/-yres solve")
     raw = d2d_nearest_resample(raw, W, H)
     if args.fx is None or args.fy is None:
         if args.input_normals:
             raise InputError("-fx and -fy are required with -input_normals")
-    fx = args.fx or 1.0
-    fy = args.fy or 1.0
+    # an unset focal length is 1 (it only matters with normals); a given one must be a positive number
+    fx = 1.0 if args.fx is None else args.fx
+    fy = 1.0 if args.fy is None else args.fy
+    for flag, v in (("-fx", fx), ("-fy", fy)):
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{flag} must be a positive focal length in pixels, got {v:g}")
     cx = 0.5 * W if args.cx is None else args.cx
     cy_up = 0.5 * H if args.cy is None else args.cy
+    for flag, v, size in (("-cx", cx, W), ("-cy", cy_up, H)):
+        if not (np.isfinite(v) and -0.5 <= v <= size - 0.5):
+            raise InputError(f"{flag} {v:g} lies outside the {W}x{H} solve image (0 to {size - 1}): wrong "
+                             "intrinsics, or intrinsics of another resolution")
     K = Intrinsics(fx, fy, cx, H - 1 - cy_up, W, H)
     normals = weight = dd = None
     if args.input_normals:
@@ -108,7 +137,8 @@ def run(args) -> int:
                               derivative_weight=args.derivative_weight, depth_derivatives=dd,
                               backend=args.solver)
     # the original truncates depth * scale to an integer after clamping to [0, 65535]
-    write_depth(out_path, quantize_like_depth2depth(depth, args.png_depth_scale), scale=args.png_depth_scale)
+    write_depth(out_path, quantize_like_depth2depth(depth, args.png_depth_scale), scale=args.png_depth_scale,
+                clip=True)
     if args.v:
         record = info.to_dict()
         record["wall_s"] = time.perf_counter() - t0

@@ -250,7 +250,9 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
                                        "crop": list(crop) if crop is not None else None,
                                        "trunc_voxels": fusion.trunc_voxels, "min_frames": min_frames,
                                        "align_render": bool(align_render)})
-    (out / "stats.json").write_text(json.dumps(stats, indent=1))
+    from ..io.atomic import write_text
+
+    write_text(out / "stats.json", json.dumps(stats, indent=1))
     return stats
 
 

@@ -17,12 +17,12 @@ In memory a sample is a dict of numpy arrays with units in the keys' documentati
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..io.atomic import temporary_output, write_text
 from ..io import (read_boundary_labels, read_color, read_depth, read_normals_png, write_boundary_labels,
                   write_color, write_depth, write_normals_png)
 from ..io.depth import read_raw_uint16
@@ -79,12 +79,11 @@ def write_sample(root, name: str, *, color: np.ndarray, raw: np.ndarray, depth: 
     if color_ext == "jpg":
         import cv2
 
-        tmp = paths["color"].with_name(f".{paths['color'].name}.tmp{os.getpid()}.jpg")
-        ok = cv2.imwrite(str(tmp), np.ascontiguousarray(np.asarray(color)[..., ::-1]),
-                         [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)])
-        if not ok:
-            raise InputError(f"{paths['color']}: could not write JPEG")
-        os.replace(tmp, paths["color"])
+        with temporary_output(paths["color"]) as tmp:
+            ok = cv2.imwrite(str(tmp), np.ascontiguousarray(np.asarray(color)[..., ::-1]),
+                             [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)])
+            if not ok:
+                raise InputError(f"{paths['color']}: could not write JPEG")
     elif png_compression is None:
         write_color(paths["color"], np.asarray(color))
     else:
@@ -93,8 +92,8 @@ def write_sample(root, name: str, *, color: np.ndarray, raw: np.ndarray, depth: 
             raise InputError(f"color must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
         _write_png(paths["color"], rgb[..., ::-1], level=png_compression, rle=True)
     if png_compression is None:
-        write_depth(paths["raw"], np.asarray(raw, np.float32), scale=DEPTH_SCALE)
-        write_depth(paths["depth"], np.asarray(depth, np.float32), scale=DEPTH_SCALE)
+        write_depth(paths["raw"], np.asarray(raw, np.float32), scale=DEPTH_SCALE, clip=True)
+        write_depth(paths["depth"], np.asarray(depth, np.float32), scale=DEPTH_SCALE, clip=True)
     else:
         _write_png(paths["raw"], _depth_uint16(raw), level=png_compression, rle=True)
         _write_png(paths["depth"], _depth_uint16(depth), level=png_compression, rle=False)
@@ -127,14 +126,9 @@ def _write_png(path: Path, image: np.ndarray, *, level: int | None = None, rle: 
         params = [cv2.IMWRITE_PNG_COMPRESSION, int(level)]
         if rle:
             params += [cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}.png")
-    try:
+    with temporary_output(path) as tmp:
         if not cv2.imwrite(str(tmp), np.ascontiguousarray(image), params):
             raise InputError(f"{path}: could not write PNG")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def read_sample(root, name: str, *, color_ext: str = "jpg") -> dict[str, np.ndarray]:
@@ -202,9 +196,7 @@ def write_manifest(root, *, kind: str, intrinsics: Intrinsics, samples: list[dic
         "options": extra or {}, "samples": samples,
     }
     path = Path(root) / "manifest.json"
-    tmp = path.with_name(f".manifest.json.tmp{os.getpid()}")
-    tmp.write_text(json.dumps(manifest, indent=1, sort_keys=False))
-    os.replace(tmp, path)
+    write_text(path, json.dumps(manifest, indent=1, sort_keys=False))
     return path
 
 

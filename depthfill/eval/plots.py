@@ -51,8 +51,7 @@ def plot_methods(path, summaries: Sequence[dict], *, subset: str = "unobserved")
     fig.suptitle(f"{Path(first['dataset']).name} [{first['split']}], {first['n_frames']} frames, {subset} pixels",
                  fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _savefig(fig, path)
     return Path(path)
 
 
@@ -101,8 +100,7 @@ def plot_sparse(path, summaries: Sequence[dict], *, metric: str = "rel") -> Path
         ax.grid(alpha=0.3, which="both")
     axes[1].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _savefig(fig, path)
     return Path(path)
 
 
@@ -151,3 +149,16 @@ def write_panels(out, dataset, specs: Sequence, *, n: int = 3) -> list[Path]:
         write_color(path, pic)
         files.append(path)
     return files
+
+
+def _savefig(fig, path) -> None:
+    """Save a figure atomically (temporary file + rename) and close it, even on failure."""
+    import matplotlib.pyplot as plt
+
+    from ..io.atomic import temporary_output
+
+    try:
+        with temporary_output(path) as tmp:
+            fig.savefig(tmp, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
+    finally:
+        plt.close(fig)

@@ -64,6 +64,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..errors import InputError
+from ..io.atomic import atomic_open, write_text
 from .metrics import (NORMAL_THRESHOLDS_DEG, ORIGINAL_DELTA_THRESHOLDS, SUBSETS, DepthMetricsAccumulator,
                       NormalMetricsAccumulator, subset_mask)
 from .networks import MethodOutput
@@ -523,9 +524,7 @@ def _check_or_write_record(mdir: Path, record: dict, *, overwrite: bool) -> None
                              f"{ {k: old.get(k) for k in diff} }); use another --out, or overwrite")
         return
     mdir.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(".method.json.tmp")
-    tmp.write_text(json.dumps(record, indent=1))
-    tmp.replace(path)
+    write_text(path, json.dumps(record, indent=1))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -631,7 +630,7 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
                                      f"expected {raw.shape + (3,)}")
                 (mdir / "normals").mkdir(exist_ok=True)
                 write_normals_png(mdir / "normals" / f"{name}.png", np.nan_to_num(normals))
-            write_depth(pred_dir / f"{name}.{fmt}", depth, scale=DEPTH_SCALE)
+            write_depth(pred_dir / f"{name}.{fmt}", depth, scale=DEPTH_SCALE, clip=True)
             writer.writerow([name, f"{dt:.6f}", int(np.count_nonzero(raw)), f"{cpu:.6f}"])
             tf.flush()
             total += dt
@@ -701,13 +700,11 @@ def normal_columns(thresholds=NORMAL_THRESHOLDS_DEG) -> list[str]:
 
 
 def _write_rows(path: Path, header, rows) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w", newline="") as f:
+    with atomic_open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(header)
         for r in rows:
             w.writerow([_fmt(v) for v in r])
-    tmp.replace(path)
 
 
 def score(dataset, out, method, *, split: str = "val", frames: int | None = None) -> dict:
@@ -814,9 +811,7 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
             "note": "no raw depth in; each prediction scaled by truth / prediction at one random pixel with "
                     "ground truth per frame (the same pixel for every method with this seed); subsets from "
                     "the sensor's raw depth"}
-    tmp = mdir / ".summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=1, allow_nan=True))
-    tmp.replace(mdir / "summary.json")
+    write_text(mdir / "summary.json", json.dumps(summary, indent=1, allow_nan=True))
     return summary
 
 

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Sequence
 
 from ..errors import InputError
+from ..io.atomic import atomic_open, write_text
 from .metrics import SUBSETS
 
 DELTA_KEYS = ("delta_1.05", "delta_1.1", "delta_1.25", "delta_1.5625", "delta_1.9531")
@@ -209,8 +210,10 @@ def summary_rows(summaries: Sequence[dict]) -> tuple[list[str], list[list]]:
 
 
 def write_csv(path, header, rows) -> Path:
+    from ..io.atomic import atomic_open
+
     path = Path(path)
-    with open(path, "w", newline="") as f:
+    with atomic_open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(header)
         for r in rows:
@@ -222,7 +225,7 @@ def write_summary_tables(out, summaries: Sequence[dict]) -> list[Path]:
     """Write OUT/summary.md and OUT/summary.csv; return their paths."""
     out = Path(out)
     md = out / "summary.md"
-    md.write_text(summary_markdown(summaries))
+    write_text(md, summary_markdown(summaries))
     header, rows = summary_rows(summaries)
     return [md, write_csv(out / "summary.csv", header, rows)]
 
@@ -332,7 +335,7 @@ def write_paper_comparison(path, paper: str, summaries: Sequence[dict], *, subse
     beside it (same stem); return the markdown path."""
     path = Path(path)
     subsets = paper_subsets(paper) if subset is None else (subset,)
-    path.write_text("\n".join(paper_comparison_markdown(paper, summaries, subset=s) for s in subsets))
+    write_text(path, "\n".join(paper_comparison_markdown(paper, summaries, subset=s) for s in subsets))
     header = (["paper_method", "source", "label"] + list(PAPER_KEYS + LATER_KEYS) +
               [f"normal_{k}" for k in NORMAL_KEYS] + ["subset"])
     rows = []

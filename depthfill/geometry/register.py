@@ -123,7 +123,9 @@ def write_rig_json(path, rig: Rig, *, extra: dict | None = None) -> None:
     data = rig.to_dict()
     if extra:
         data.update(extra)
-    Path(path).write_text(json.dumps(data, indent=1))
+    from ..io.atomic import write_text
+
+    write_text(path, json.dumps(data, indent=1))
 
 
 def _color_intrinsics_for(rig: Rig, size) -> Intrinsics:

@@ -9,7 +9,6 @@ Training checkpoints (depthfill.train) use the same keys plus optimizer state; l
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import torch
@@ -35,18 +34,20 @@ def model_state(model: nn.Module, *, half: bool = True) -> dict[str, torch.Tenso
 
 def save_model(path, model: nn.Module, config: ModelConfig, *, meta: dict | None = None, half: bool = True) -> Path:
     """Write a model checkpoint (fp16 weights by default: a 2M-parameter net is ~4 MB). Returns the path."""
+    from ..io.atomic import temporary_output
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save({"format": FORMAT, "config": config.to_dict(), "state_dict": model_state(model, half=half),
-                "meta": dict(meta or {})}, tmp)
-    os.replace(tmp, path)
+    with temporary_output(path) as tmp:
+        torch.save({"format": FORMAT, "config": config.to_dict(), "state_dict": model_state(model, half=half),
+                    "meta": dict(meta or {})}, tmp)
     return path
 
 
 def read_checkpoint(path) -> dict:
     """The raw checkpoint dict (tensors on the CPU); InputError if the file is missing or not a checkpoint."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"checkpoint {path} is a directory, not a checkpoint file (.pt)")
     if not path.is_file():
         raise InputError(f"checkpoint {path} does not exist")
     try:
@@ -62,8 +63,15 @@ def load_model(path, *, device: str | torch.device = "cpu") -> tuple[nn.Module, 
     """Build the network stored in a checkpoint; weights are cast to float32. Returns (model in eval mode,
     config, meta)."""
     ckpt = read_checkpoint(path)
-    config = ModelConfig.from_dict(ckpt["config"])
-    model = build_model(config)
-    state = {k: (v.float() if v.is_floating_point() else v) for k, v in ckpt["state_dict"].items()}
-    model.load_state_dict(state)
-    return model.to(device).eval(), config, dict(ckpt.get("meta", {}))
+    try:
+        config = ModelConfig.from_dict(ckpt["config"])
+        model = build_model(config)
+        state = {k: (v.float() if v.is_floating_point() else v) for k, v in ckpt["state_dict"].items()}
+        model.load_state_dict(state)
+    except InputError as exc:
+        raise InputError(f"checkpoint {path}: {exc}") from None
+    except (AttributeError, KeyError, TypeError, ValueError, RuntimeError) as exc:
+        first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"checkpoint {path}: its weights do not match the network its config describes "
+                         f"({type(exc).__name__}: {first})") from None
+    return model.to(device).eval(), config, dict(ckpt.get("meta", {}) or {})

@@ -183,8 +183,9 @@ def main(argv=None) -> int:
         for k, v in res["holes_breakdown"].items():
             print(f"holes {k}: median {v['median']:.2f} mean {v['mean']:.2f} (n={v['n']})")
     if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(res, fh, indent=1)
+        from ..io.atomic import write_text
+
+        write_text(a.json, json.dumps(res, indent=1))
     return 0
 
 

@@ -23,6 +23,7 @@ import torch
 import yaml
 
 from ..errors import InputError
+from ..io.atomic import atomic_open, temporary_output, write_text
 from ..model import ModelConfig, Predictor, bf16_supported, build_model, save_model
 from ..model.checkpoint import read_checkpoint
 from ..solve import OFFSETS8
@@ -57,6 +58,24 @@ def lr_factor(step: int, o: dict) -> float:
     return f
 
 
+def load_training_state(path) -> dict:
+    """Read a training checkpoint (``last.pt``) with ``torch.load(weights_only=True)``: tensors, plain
+    containers, numbers and strings only, so a crafted file cannot run code. InputError if it is missing,
+    unreadable, holds anything else, or is not a depthfill training state."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"training state {path} does not exist")
+    try:
+        ck = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # UnpicklingError for disallowed globals, RuntimeError/EOFError for corrupt files
+        first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"training state {path} cannot be loaded safely (only tensors and plain data are "
+                         f"accepted): {first}") from None
+    if not isinstance(ck, dict) or ck.get("format") != TRAIN_FORMAT:
+        raise InputError(f"{path} is not a depthfill training state (format {TRAIN_FORMAT!r})")
+    return ck
+
+
 def init_from_checkpoint(model: torch.nn.Module, path) -> list[str]:
     """Copy every weight of the checkpoint whose name and shape match; returns the names left as initialised."""
     state = read_checkpoint(path)["state_dict"]
@@ -67,16 +86,27 @@ def init_from_checkpoint(model: torch.nn.Module, path) -> list[str]:
     return sorted(set(own) - set(loaded))
 
 
+def _step_of(row: dict) -> int | None:
+    try:
+        return int(row["step"])
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
 class _CSV:
+    """A CSV log appended row by row (each row flushed and fsync'ed). On resume the rows written after the
+    checkpoint, and a partial last row left by a kill, are dropped; the kept rows are rewritten atomically."""
+
     def __init__(self, path: Path, *, keep_until: int | None = None) -> None:
         self.path, self.fields = path, None
         if keep_until is not None and path.is_file():  # resume: drop rows written after the checkpoint
-            with open(path) as fh:
-                rows = list(csv.DictReader(fh))
-            rows = [r for r in rows if int(r["step"]) <= keep_until]
+            with open(path, newline="") as fh:
+                reader = csv.DictReader(fh)
+                rows = [r for r in reader if None not in r and None not in r.values()]
+            rows = [r for r in rows if _step_of(r) is not None and _step_of(r) <= keep_until]
             if rows:
                 self.fields = list(rows[0].keys())
-                with open(path, "w", newline="") as fh:
+                with atomic_open(path, "w", newline="") as fh:
                     w = csv.DictWriter(fh, self.fields)
                     w.writeheader()
                     w.writerows(rows)
@@ -94,6 +124,8 @@ class _CSV:
             if new:
                 w.writeheader()
             w.writerow(row)
+            fh.flush()
+            os.fsync(fh.fileno())
 
 
 def _flatten(d: dict, prefix: str = "") -> dict:
@@ -148,13 +180,17 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False) -> 
         ck_path = out / "last.pt"
         if not ck_path.is_file():
             raise InputError(f"--resume: {ck_path} does not exist")
-        ck = torch.load(ck_path, map_location="cpu", weights_only=False)
-        model.load_state_dict(ck["state_dict"])
-        opt.load_state_dict(ck["optimizer"])
-        sched.load_state_dict(ck["scheduler"])
-        step, best, elapsed0 = int(ck["step"]), float(ck.get("best", math.inf)), float(ck.get("elapsed", 0.0))
-        torch.set_rng_state(ck["torch_rng"])
-    (out / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        ck = load_training_state(ck_path)
+        try:
+            model.load_state_dict(ck["state_dict"])
+            opt.load_state_dict(ck["optimizer"])
+            sched.load_state_dict(ck["scheduler"])
+            step, best, elapsed0 = int(ck["step"]), float(ck.get("best", math.inf)), float(ck.get("elapsed", 0.0))
+            torch.set_rng_state(ck["torch_rng"])
+        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+            raise InputError(f"--resume: {ck_path} does not match this config's model/optimizer "
+                             f"({type(exc).__name__}: {str(exc).splitlines()[0][:200]})") from None
+    write_text(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=False))
 
     if not dc["train"]:
         raise InputError("config data.train lists no source")
@@ -185,12 +221,12 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False) -> 
             tb = None
 
     def save_training_state(path: Path) -> None:
-        tmp = path.with_suffix(".tmp")
-        torch.save({"format": TRAIN_FORMAT, "config": mconfig.to_dict(), "state_dict": model.state_dict(),
-                    "optimizer": opt.state_dict(), "scheduler": sched.state_dict(), "step": step, "best": best,
-                    "elapsed": elapsed0 + time.perf_counter() - t_start, "torch_rng": torch.get_rng_state(),
-                    "train_config": cfg}, tmp)
-        os.replace(tmp, path)
+        # plain containers, numbers, strings and tensors only: loadable with weights_only=True
+        with temporary_output(path) as tmp:
+            torch.save({"format": TRAIN_FORMAT, "config": mconfig.to_dict(), "state_dict": model.state_dict(),
+                        "optimizer": opt.state_dict(), "scheduler": sched.state_dict(), "step": step,
+                        "best": best, "elapsed": elapsed0 + time.perf_counter() - t_start,
+                        "torch_rng": torch.get_rng_state(), "train_config": cfg}, tmp)
 
     def run_validation() -> dict | None:
         nonlocal best
@@ -265,7 +301,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False) -> 
     summary = {"name": cfg["name"], "iterations": step, "wall_s": round(wall, 1), "precision": "bf16" if bf16 else "fp32",
                "train_frames": len(pool), "val_frames": len(val_frames), "init_missing": missing,
                "best_val_median_all": best, "final_val": last_val}
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    write_text(out / "summary.json", json.dumps(summary, indent=1))
     if tb:
         tb.close()
     return summary
