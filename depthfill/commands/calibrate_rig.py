@@ -12,6 +12,9 @@ def _run(args) -> int:
     from ..geometry.register import estimate_rig, write_rig_json
 
     seq = read_sequence(args.sequence_dir)
+    from ..io.atomic import check_output_path
+
+    check_output_path(args.output, suffixes=(".json",), what="-o")
     idx = parse_frame_ranges(args.frames, len(seq))
     if len(idx) < 3:
         raise InputError(f"--frames selects {len(idx)} frames; use at least 3 from different viewpoints")

@@ -1,0 +1,109 @@
+"""Folder mode (issue 14): every frame that can be done is done, every bad one is reported by name with its
+reason, the run exits non-zero, and a summary says how many were done / skipped / failed."""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from .conftest import K_ARGS
+
+
+def _seq(d, n=4):
+    seq = d / "seq"
+    seq.mkdir()
+    for i in range(n):
+        (seq / f"f{i}_color.png").write_bytes((d / "c.png").read_bytes())
+        (seq / f"f{i}_depth.png").write_bytes((d / "d.png").read_bytes())
+    return seq
+
+
+def _run(cli, seq, out, *extra):
+    return cli("complete", "--input", seq, "--out", out, *K_ARGS, "--method", "smooth", *extra)
+
+
+def test_bad_first_frame_does_not_abort_the_run(frame, cli):
+    d, _ = frame
+    seq = _seq(d)
+    (seq / "f0_depth.png").write_bytes(b"\x89PNG\r\n\x1a\ntruncated")
+    rc, out, err = _run(cli, seq, d / "res", "--workers", "1")
+    assert rc == 1
+    assert "f0: error:" in err and "unreadable" in err
+    assert sorted(p.name for p in (d / "res").iterdir()) == [f"f{i}.depth.png" for i in (1, 2, 3)]
+    assert "4 frame(s): 3 done, 0 skipped (already done), 1 failed" in out
+
+
+def test_unexpected_error_in_one_frame_does_not_end_the_run(frame, cli, monkeypatch):
+    import depthfill.pipeline as pipeline
+
+    real = pipeline.complete
+    calls = []
+
+    def flaky(color, raw, K, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise ZeroDivisionError("a bug")
+        return real(color, raw, K, **kw)
+    monkeypatch.setattr(pipeline, "complete", flaky)
+    d, _ = frame
+    seq = _seq(d)
+    rc, out, err = _run(cli, seq, d / "res", "--workers", "1")
+    assert rc == 1
+    assert "f1: error: unexpected ZeroDivisionError: a bug" in err
+    assert sorted(p.name for p in (d / "res").iterdir()) == [f"f{i}.depth.png" for i in (0, 2, 3)]
+    assert "3 done, 0 skipped (already done), 1 failed" in out
+
+
+@pytest.mark.slow
+def test_bad_pfm_in_a_worker_pool_is_reported_and_later_frames_done(frame):
+    d, depth = frame
+    seq = d / "seq"
+    seq.mkdir()
+    from depthfill.io import write_pfm
+
+    raw = depth.copy()
+    raw[10:25, 20:40] = 0
+    for i in range(4):
+        (seq / f"f{i}_color.png").write_bytes((d / "c.png").read_bytes())
+        write_pfm(seq / f"f{i}_depth.pfm", raw)
+    (seq / "f1_depth.pfm").write_bytes(b"Pf\nnot a size\n-1.0\n")
+    r = subprocess.run([sys.executable, "-m", "depthfill.cli", "complete", "--input", str(seq), "--out",
+                        str(d / "res"), *K_ARGS, "--method", "smooth", "--workers", "2"],
+                       capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr and "f1: error:" in r.stderr and "malformed PFM size line" in r.stderr
+    assert sorted(p.name for p in (d / "res").iterdir()) == [f"f{i}.depth.png" for i in (0, 2, 3)]
+
+
+def test_stale_temporary_of_a_killed_run_is_removed(frame, cli):
+    d, _ = frame
+    seq = _seq(d, 2)
+    res = d / "res"
+    res.mkdir()
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = res / f".f0.depth.png.tmp{dead.pid}.png"
+    stale.write_bytes(b"partial")
+    keep = res / "notes.txt"
+    keep.write_text("mine")
+    rc, out, err = _run(cli, seq, res, "--workers", "1")
+    assert rc == 0, err
+    assert not stale.exists() and keep.exists()
+    assert sorted(p.name for p in res.iterdir()) == ["f0.depth.png", "f1.depth.png", "notes.txt"]
+
+
+def test_resumed_run_counts_skipped_frames(frame, cli):
+    d, _ = frame
+    seq = _seq(d, 2)
+    assert _run(cli, seq, d / "res", "--workers", "1")[0] == 0
+    rc, out, _ = _run(cli, seq, d / "res", "--workers", "1")
+    assert rc == 0 and "2 frame(s): 0 done, 2 skipped (already done), 0 failed" in out
+
+
+def test_out_that_is_a_file(frame, cli):
+    d, _ = frame
+    seq = _seq(d, 1)
+    (d / "res").write_text("x")
+    rc, _, err = _run(cli, seq, d / "res", "--workers", "1")
+    assert rc == 2 and "is a file, not a folder" in err
