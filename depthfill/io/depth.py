@@ -15,6 +15,7 @@ Depth rules (the same as the Python API's, see depthfill._checks): NaN in a floa
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -70,10 +71,12 @@ def read_pfm(path) -> np.ndarray:
         if not np.isfinite(scale) or scale == 0:
             raise InputError(f"{path}: PFM scale must be a finite non-zero number (sign = byte order), got {scale}")
         expected = w * h * channels
-        body = f.read(4 * expected + 1)
-    if len(body) != 4 * expected:
-        what = "truncated" if len(body) < 4 * expected else "oversized"
-        raise InputError(f"{path}: {what} PFM ({len(body) // 4} values after the header, expected {expected})")
+        have = os.fstat(f.fileno()).st_size - f.tell()  # compare sizes before reading: a header may claim TBs
+        if have != 4 * expected:
+            what = "truncated" if have < 4 * expected else "oversized"
+            raise InputError(f"{path}: {what} PFM ({have // 4} values after the header, expected {w}x{h}x{channels}"
+                             f" = {expected})")
+        body = f.read(4 * expected)
     data = np.frombuffer(body, dtype="<f4" if scale < 0 else ">f4")
     img = data.reshape(h, w, channels)[::-1]  # PFM stores the bottom row first
     return np.ascontiguousarray(img[..., 0] if channels == 1 else img, dtype=np.float32)

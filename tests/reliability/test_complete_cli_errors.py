@@ -147,7 +147,8 @@ def test_malformed_pfm_headers_are_input_errors(frame, cli):
     d, _ = frame
     for i, content in enumerate([b"Pf\nabc def\n-1.0\n", b"Pf\n64\n-1.0\n", b"Pf\n64 48\nxyz\n",
                                  b"Pf\n64 48\n0\n", b"Pf\n-64 48\n-1.0\n", b"Pf\n\xff\xfe 48\n-1.0\n",
-                                 b"Pf\n64 48\n-1.0\n" + b"\0" * 100, b"PZ\n64 48\n-1.0\n"]):
+                                 b"Pf\n64 48\n-1.0\n" + b"\0" * 100, b"PZ\n64 48\n-1.0\n",
+                                 b"Pf\n2000000000 2000000000\n-1.0\n"]):  # found by the fuzz: a MemoryError
         path = d / f"bad{i}.pfm"
         path.write_bytes(content)
         (rc, _, err), out = _complete(cli, d, path)
