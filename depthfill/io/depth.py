@@ -169,7 +169,7 @@ def _read_npy(path) -> np.ndarray:
 
 
 def _integer_to_metres(path, raw: np.ndarray, scale, invalid_value) -> np.ndarray:
-    """Integer stored units -> float32 metres (value / scale), after the 8-bit / sign / scale checks."""
+    """Integer stored units -> float64 metres (value / scale), after the 8-bit / sign / scale checks."""
     if raw.dtype.itemsize == 1:
         raise InputError(f"{path}: 8-bit image; depth needs 16 bits (an 8-bit file is usually a visualisation)")
     if scale is None:
@@ -180,7 +180,7 @@ def _integer_to_metres(path, raw: np.ndarray, scale, invalid_value) -> np.ndarra
         raise InputError(f"{path}: {int((raw < 0).sum())} negative depth values; depth is >= 0, 0 = missing")
     if invalid_value is not None:
         raw = np.where(raw == invalid_value, 0, raw)
-    return (raw.astype(np.float64) / scale).astype(np.float32)
+    return raw.astype(np.float64) / scale
 
 
 def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
@@ -228,7 +228,8 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
     if np.issubdtype(data.dtype, np.floating):  # float metres, whatever the container
         if encoding != "linear":
             raise InputError(f"{path}: encoding {encoding!r} is for integer files, this one holds floats")
-        return check_depth_values(data.astype(np.float32), name=str(path)).astype(np.float32)
+        # checked in float64: a 1e300 is "above 10 km", not an overflow to inf
+        return check_depth_values(data.astype(np.float64, copy=False), name=str(path)).astype(np.float32)
     if not np.issubdtype(data.dtype, np.integer):
         raise InputError(f"{path}: unsupported depth dtype {data.dtype} (need float metres or integer units)")
     if encoding == "sun-rgbd":
