@@ -18,6 +18,7 @@ from depthfill.geometry import resize_with_intrinsics
 from depthfill.io import camera_preset, read_color
 from depthfill.io.depth import read_raw_uint16
 from depthfill.pipeline import complete, load_predictor
+from depthfill.io.atomic import write_text
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "7scenes-redkitchen"
 
@@ -61,13 +62,13 @@ def main():
         print(json.dumps(row))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "complete.json").write_text(json.dumps(rows, indent=2))
+    write_text(out / "complete.json", json.dumps(rows, indent=2))
     lines = ["| size | frames | missing | network | solve | total (median) |", "|---|---|---|---|---|---|"]
     for r in rows:
         m = r["median_ms"]
         lines.append(f"| {r['size']} | {r['frames']} | {100 * r['missing_mean']:.0f}% | {m['network']:.0f} ms "
                      f"({r['precision']}, batch 1) | {m['solve']:.0f} ms | {m['total']:.0f} ms |")
-    (out / "complete.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "complete.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from depthfill.io.atomic import write_text
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -268,7 +269,7 @@ def main(argv=None) -> int:
         print("sensor calibration:", json.dumps(res["sensor_calibration"]), flush=True)
     res["load_average_after"] = os.getloadavg()
     if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=1))
+        write_text(args.json, json.dumps(res, indent=1))
     return 0
 
 

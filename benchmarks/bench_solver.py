@@ -20,6 +20,7 @@ import scipy.sparse.linalg as spla
 from depthfill.geometry import resize_with_intrinsics
 from depthfill.solve import assemble_system, available_backends, solve_spd
 from depthfill.samples import load_d2d_reference
+from depthfill.io.atomic import write_text
 
 SIZES = ((320, 256), (640, 480), (1280, 720))
 
@@ -76,7 +77,7 @@ def main():
     meta = {"machine": platform.processor() or platform.machine(), "repeats": args.repeats,
             "note": "medians of interleaved runs; the solve columns exclude assembly (the same system "
                     "for every method); cells: median (speed-up vs spsolve, max |x - x_spsolve|)"}
-    (out / "solver.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+    write_text(out / "solver.json", json.dumps({"meta": meta, "rows": rows}, indent=2))
     lines = ["| size | missing | assembly | spsolve | " + " | ".join(m for m in methods if m != "spsolve") + " |",
              "|---|---|---|---|" + "---|" * (len(methods) - 1)]
     for r in rows:
@@ -85,7 +86,7 @@ def main():
         lines.append(f"| {r['size']} | {100 * r['missing']:.0f}% | {r['assemble_s'] * 1e3:.0f} ms | "
                      f"{r['median_s']['spsolve'] * 1e3:.0f} ms | "
                      + " | ".join(cells) + " |")
-    (out / "solver.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "solver.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from depthfill.io.atomic import write_text
 
 BINS = (0, 1, 2, 3, 4, 6, 8, 12, 16, np.inf)   # distance bins [a, b) in pixels; [0, 1) = on a boundary label
 # or a 4-neighbour of one (OpenCV's 3x3 L2 mask puts those at 0.955)
@@ -120,7 +121,7 @@ def main(argv=None) -> int:
                                                  "shift_median_observed")}))
     plot(results, labels, Path(a.out))
     if a.json:
-        Path(a.json).write_text(json.dumps(dict(zip(labels, results)), indent=1))
+        write_text(a.json, json.dumps(dict(zip(labels, results)), indent=1))
     return 0
 
 
