@@ -88,6 +88,8 @@ class TSDFFusion:
         t0 = time.perf_counter()
         o3d = self._o3d
         d = as_depth(depth)
+        if not np.any(d > 0):  # all 0 / NaN: Open3D would fail with a bare RuntimeError
+            raise InputError("depth has no observed pixel (all 0 or NaN): nothing to integrate")
         K = as_intrinsics(intrinsics)
         T = check_pose(cam_to_world)
         Kt = o3d.core.Tensor(np.array([[K.fx, 0, K.cx + 0.5], [0, K.fy, K.cy + 0.5], [0, 0, 1]], np.float64))

@@ -199,10 +199,10 @@ def test_bad_input_raises(name):
     fill = get_baseline(name)
     good = with_hole(np.full((H, W), 2.0))
     color = random_color()
-    nan = good.copy()
-    nan[0, 0] = np.nan
-    with pytest.raises(InputError, match="non-finite"):
-        fill(color, nan)
+    inf = good.copy()
+    inf[0, 0] = np.inf  # NaN = missing (the depth rule, tests/reliability); inf is refused
+    with pytest.raises(InputError, match="infinite"):
+        fill(color, inf)
     with pytest.raises(InputError, match="no observed pixel"):
         fill(color, np.zeros((H, W)))
     with pytest.raises(InputError, match="float metres"):
