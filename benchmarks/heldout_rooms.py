@@ -84,6 +84,8 @@ def main(argv=None) -> int:
     ap.add_argument("--lr", type=float, default=3e-4, help="adaptation learning rate")
     ap.add_argument("--adapted-boundaries", choices=("base", "adapted"), default="base",
                     help="boundaries of an adapted network: the unadapted network's (default) or its own")
+    ap.add_argument("--adapt-boundary-weight", type=float, default=0.0,
+                    help="adaptation's raw-depth-jump boundary term weight (default 0: normals only)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default=None, help="JSON output (default: print only)")
     args = ap.parse_args(argv)
@@ -112,10 +114,12 @@ def main(argv=None) -> int:
             if k == "base":
                 p = base
             elif k.startswith("adapt"):
-                p, _ = adapt_predictor(base, color, raw, K, steps=int(k[5:]), lr=args.lr)
+                p, _ = adapt_predictor(base, color, raw, K, steps=int(k[5:]), lr=args.lr,
+                                       boundary_weight=args.adapt_boundary_weight)
             else:
                 p, opt = online[k]
-                p, _ = adapt_predictor(p, color, raw, K, steps=int(k[6:]), lr=args.lr, inplace=True, optimizer=opt)
+                p, _ = adapt_predictor(p, color, raw, K, steps=int(k[6:]), lr=args.lr, inplace=True, optimizer=opt,
+                                       boundary_weight=args.adapt_boundary_weight)
                 online[k] = (p, p.adapt_optimizer)
             preds[k] = p.predict(color, raw)
             if k != "base" and args.adapted_boundaries == "base":

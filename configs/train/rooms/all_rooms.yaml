@@ -11,3 +11,5 @@ data:
     - {kind: dataset, path: runs/data/tum-fr3-cabinet, split: train}
   val: [{kind: dataset, path: runs/data/7scenes-reg-al, split: val}]
   val_max_frames: 40
+optim: {decay_every: 350}
+train: {iterations: 500}

@@ -10,5 +10,5 @@ data:
     - {kind: dataset, path: runs/data/tum-fr3-cabinet, split: train}
   val: [{kind: dataset, path: runs/data/7scenes-reg-al, split: val}]
   val_max_frames: 40
-optim: {lr: 5.0e-4, decay_every: 400, decay_factor: 0.3, warmup: 50}
-train: {iterations: 700}
+optim: {lr: 5.0e-4, decay_every: 250, decay_factor: 0.3, warmup: 50}
+train: {iterations: 400}

@@ -12,5 +12,5 @@ data:
   val_max_frames: 40
   size: [144, 192]
   color_jitter: 0.4
-optim: {lr: 1.0e-3, decay_every: 1100, decay_factor: 0.3, warmup: 100}
-train: {iterations: 1600, batch_size: 8, val_every: 800, ckpt_every: 200, log_every: 25, threads: 1, progress: false}
+optim: {lr: 1.0e-3, decay_every: 700, decay_factor: 0.3, warmup: 100}
+train: {iterations: 1000, batch_size: 8, val_every: 800, ckpt_every: 200, log_every: 25, threads: 1, progress: false}
