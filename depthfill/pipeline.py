@@ -308,7 +308,7 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
              bound_margin: float = 0.5, data_weight: float = 1000.0, smoothness_weight: float = 0.001,
              tangent_weight: float = 1.0, backend: str = "auto", method_options: dict | None = None,
              adapt: bool | int = False, adapt_lr: float = 3e-4, hole_tangent_scale: float = 1.0,
-             hole_reliability: bool = False) -> Completion:
+             hole_reliability: bool = False, raw_occlusion: bool = False) -> Completion:
     """Complete the missing pixels of one RGB-D frame.
 
     Args:
@@ -342,6 +342,8 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         hole_reliability: scale each hole's tangent weight by how well the predicted normals agree with the
             raw depth's normals on its rim (depthfill.solve.hole_tangent_scale: 1 at <= 20 degrees, 0 at
             >= 45): where the network is wrong around a hole, the solve leans on smoothness inside it.
+        raw_occlusion: also cut the tangent term on the near side of each hole, from the raw depth alone
+            (depthfill.solve.raw_occlusion_weight): holes at occluding contours are filled from their far side.
 
     Returns:
         Completion (depth at every pixel plus normals, boundaries, weights, confidence, timings).
@@ -414,6 +416,11 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         scale = _hole_scale(raw, normals, normals_from_depth(raw, K) if hole_reliability else None,
                             base=hole_tangent_scale, trust_deg=20.0 if hole_reliability else None)
         solve_weight = scale if weight is None else weight * scale
+    if raw_occlusion:
+        from .solve import raw_occlusion_weight
+
+        cut = raw_occlusion_weight(raw)
+        solve_weight = cut if solve_weight is None else solve_weight * cut
     out_K = K
     raw_s, normals_s, weight_s, solve_weight_s = raw, normals, weight, solve_weight
     if output_size is not None and tuple(output_size) != (W, H):

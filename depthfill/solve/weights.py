@@ -91,3 +91,58 @@ def hole_tangent_scale(raw_depth, predicted_normals, raw_normals, *, base: float
 
     near = np.where(missing, labels, ndi.grey_dilation(labels, size=(3, 3)))
     return (f[near] * np.where(missing, base, 1.0)).astype(np.float32)
+
+
+def raw_occlusion_weight(raw_depth, *, rel_gap: float = 0.05, rim_percentile: float = 90.0,
+                         band_px: int = 1) -> np.ndarray:
+    """A weight from the raw depth alone that cuts the tangent term at the near side of each hole.
+
+    A depth camera's holes at occluding contours (the projector's shadow, the far side of a thin object)
+    belong to the farther surface. For each 8-connected hole, the observed pixels on its rim (8-neighbours)
+    nearer than ``(1 - rel_gap)`` times the ``rim_percentile``-th percentile of the rim's depths are its
+    near side; those pixels, and the missing pixels within ``band_px`` of them, get weight 0, so the
+    hole is filled from its far side instead of being bent towards the occluder.
+
+    Args:
+        raw_depth: (H, W) float metres, 0 = missing.
+        rel_gap: relative depth gap below the far rim that marks a near-side rim pixel.
+        rim_percentile: percentile of a hole's rim depths taken as its far side.
+        band_px: width of the cut band inside the hole, pixels.
+
+    Returns:
+        (H, W) float32 in {0, 1} (1 = keep the tangent term), to multiply the occlusion weight W with.
+    """
+    import cv2
+    import scipy.ndimage as ndi
+
+    raw = np.asarray(raw_depth)
+    if raw.ndim != 2:
+        raise InputError(f"raw_depth must be (H, W), got {raw.shape}")
+    if not 0 < rel_gap < 1:
+        raise InputError(f"rel_gap must be in (0, 1), got {rel_gap}")
+    missing = raw <= 0
+    n, labels = cv2.connectedComponents(missing.astype(np.uint8), connectivity=8)
+    out = np.ones(raw.shape, np.float32)
+    if n <= 1:
+        return out
+    grown = ndi.grey_dilation(labels.astype(np.int32), size=(3, 3))
+    rim = ~missing & (grown > 0)
+    lab = grown[rim]
+    d = raw[rim].astype(np.float64)
+    far = np.zeros(n)
+    idx = np.unique(lab)
+    # percentile per hole: sort by (label, depth) and pick the rank
+    order = np.lexsort((d, lab))
+    lab_s, d_s = lab[order], d[order]
+    starts = np.searchsorted(lab_s, idx)
+    ends = np.searchsorted(lab_s, idx, side="right")
+    ranks = starts + np.floor((ends - starts - 1) * rim_percentile / 100.0).astype(int)
+    far[idx] = d_s[ranks]
+    near = np.zeros(raw.shape, bool)
+    near[rim] = d < (1.0 - rel_gap) * far[lab]
+    cut = near.copy()
+    if band_px > 0:
+        k = 2 * band_px + 1
+        cut |= (cv2.dilate(near.astype(np.uint8), np.ones((k, k), np.uint8)) > 0) & missing
+    out[cut] = 0.0
+    return out
