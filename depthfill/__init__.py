@@ -7,10 +7,11 @@ Importing depthfill does not import torch; the network is loaded on first use.
 """
 from .errors import InputError, SolverError
 from .pipeline import Completion, complete
+from .completer import BatchCompletion, Completer
 from .geometry.register import Rig, load_rig, register_depth
 from .solve import solve_depth
 from .types import Intrinsics, SolverInfo, as_intrinsics
 
 __version__ = "0.1.0"
-__all__ = ["complete", "Completion", "solve_depth", "register_depth", "load_rig", "Rig", "Intrinsics", "SolverInfo", "as_intrinsics", "InputError",
+__all__ = ["complete", "Completion", "Completer", "BatchCompletion", "solve_depth", "register_depth", "load_rig", "Rig", "Intrinsics", "SolverInfo", "as_intrinsics", "InputError",
            "SolverError", "__version__"]

@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from ._checks import as_depth
+from ._inputs import is_rgbd_image
+from ._threads import limit_threads
 from .errors import InputError
 from .geometry import resize_with_intrinsics
 from .solve import occlusion_weight_from_probabilities, solve_depth
@@ -262,11 +264,83 @@ def _direct_completion(depth, raw, K, *, method, output_size, preserve_observed,
                       confidence=confidence_map(raw_o, none), underconstrained=none, timings=timings)
 
 
-def complete(color, raw_depth, intrinsics, **options) -> Completion:
-    from .solve.backends import _one_blas_thread
+@limit_threads
+def complete(color, raw_depth=None, intrinsics=None, *, method: str = "ours", predictor=None, model=None,
+             device: str = "auto", threads: int | None = None, depth_scale: float | None = None,
+             output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
+             preserve_observed: bool = False, max_range: float | None = None, depth_trunc: float | None = None,
+             anchor_depth: float | None = None, bound_margin: float | None = 0.5, data_weight: float = 1000.0,
+             smoothness_weight: float = 0.001, tangent_weight: float = 1.0, backend: str = "auto",
+             method_options: dict | None = None):
+    """Complete the missing pixels of one RGB-D frame (or a batch).
 
-    with _one_blas_thread():
-        return _complete(color, raw_depth, intrinsics, **options)
+    Args:
+        color: (H, W, 3) uint8 RGB, registered to the depth (for an unregistered sensor, register the depth
+            into the color camera first: :func:`depthfill.register_depth`, and pass the rig's color
+            intrinsics). Also: an ``open3d.geometry.RGBDImage`` (then ``raw_depth`` is omitted and the
+            intrinsics may come second: ``complete(rgbd, K)``); a batch (B, H, W, 3); a torch tensor
+            (B, 3, H, W) or (3, H, W) float in [0, 1] (kornia's convention).
+        raw_depth: (H, W) float metres, 0 = missing (any sparsity: a few hundred LiDAR-like points work);
+            integer sensor units with ``depth_scale``; (B, H, W) for a batch; a tensor (B, 1, H, W).
+        intrinsics: Intrinsics, (fx, fy, cx, cy), a 3x3 K (numpy or torch) or an
+            ``open3d.camera.PinholeCameraIntrinsic`` of the (H, W) images, pixels.
+        method: "ours" (network + solve), "fcn" (the FCN depth->depth baseline: a network's depth used
+            directly) or a baseline name of depthfill.baselines.BASELINES.
+        predictor: a loaded depthfill.model.Predictor (overrides model and device).
+        model: network checkpoint path; None = the bundled default model (for "fcn": the bundled
+            depth->depth network). Loaded once per path and device, then cached.
+        device: "auto" (CUDA when torch sees a GPU, else CPU), "cpu" or "cuda[:N]" (an InputError where
+            torch sees no GPU).
+        threads: torch intra-op threads; None = 1 on machines with up to 4 cores ($DEPTHFILL_THREADS
+            overrides): with more threads than idle cores one network call took 5-17x longer. BLAS runs on one
+            thread throughout.
+        depth_scale: units per metre of integer depth (Open3D's meaning: 1000 for uint16 millimetres, 5000
+            for TUM); None = ``raw_depth`` must be float metres.
+        output_size: (width, height) of the solve and the output; default the input size. Inputs are
+            resampled (depth nearest, normals/weights bilinear) and the intrinsics rescaled with them.
+        occlusion_weighting: use W = (1 - P_occlusion)^3 (the paper); False = B = 1 (ablation).
+        preserve_observed: copy observed depths to the output exactly (the solve moves them slightly).
+        max_range: metres; raw depth beyond it is treated as missing and the output is clamped to it.
+        depth_trunc: Open3D's name for ``max_range`` (give one of them).
+        anchor_depth: metres; with no observed pixel, pin the centre pixel to this depth (the paper's
+            depth-estimation setting uses 3 m). Without it an image with no observed depth is an error. The
+            range bound (``bound_margin``) is off in this mode.
+        bound_margin: the solved depth is clamped to [min_obs * (1 - m), max_obs * (1 + m)] of the observed
+            range (m = bound_margin); None disables the bound.
+        data_weight, smoothness_weight, tangent_weight: the solve's lambda_D, lambda_S, lambda_N.
+        backend: linear solver (see depthfill.solve_depth).
+        method_options: extra keyword arguments for a baseline.
+
+    Returns:
+        Completion (depth at every pixel plus normals, boundaries, weights, confidence, timings); for a batch
+        a depthfill.completer.BatchCompletion (``frames`` and the stacked ``depth`` of the input's kind).
+
+    Notes:
+        For many frames use :class:`depthfill.Completer`, which this function builds for one call.
+    """
+    from .completer import Completer
+
+    if is_rgbd_image(color) and intrinsics is None and raw_depth is not None and not _looks_like_depth(raw_depth):
+        intrinsics, raw_depth = raw_depth, None  # complete(rgbd, K)
+    if intrinsics is None:
+        raise InputError("intrinsics are required: Intrinsics, (fx, fy, cx, cy), a 3x3 K or an Open3D "
+                         "PinholeCameraIntrinsic")
+    if depth_trunc is not None:
+        if max_range is not None and max_range != depth_trunc:
+            raise InputError(f"depth_trunc ({depth_trunc}) is max_range ({max_range}) under Open3D's name: give one")
+        max_range = depth_trunc
+    completer = Completer(intrinsics, predictor=predictor, model=model, device=device, threads=threads,
+                          depth_scale=depth_scale, method=method, output_size=output_size,
+                          occlusion_weighting=occlusion_weighting, preserve_observed=preserve_observed,
+                          max_range=max_range, anchor_depth=anchor_depth, bound_margin=bound_margin,
+                          data_weight=data_weight, smoothness_weight=smoothness_weight,
+                          tangent_weight=tangent_weight, backend=backend, method_options=method_options)
+    return completer(color, raw_depth)
+
+
+def _looks_like_depth(x) -> bool:
+    """True for an image-shaped array (not intrinsics)."""
+    return np.ndim(x) >= 2 and np.shape(x) != (3, 3)
 
 
 def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=None,
@@ -380,10 +454,3 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
     return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method="ours", normals=normals,
                       boundary_probs=probs, weight=weight_s, confidence=confidence, underconstrained=under,
                       n_clamped=n_clamped, timings=timings, solver=info)
-
-
-complete.__doc__ = (_complete.__doc__ or "") + """
-    Notes:
-        BLAS runs single-threaded inside: on 2 cores OpenBLAS's idle-spinning worker threads made the network
-        call that follows a solve 3-4x slower (35 -> 120 ms at 320x256).
-"""

@@ -121,3 +121,57 @@ class Predictor:
             else:  # derivatives: metres per network pixel step -> per input pixel step
                 result["derivatives"] = arr * np.float32(w / W)
         return result
+
+    def predict_batch(self, colors, depths=None) -> list[dict[str, np.ndarray]]:
+        """:meth:`predict` for a batch of same-sized frames in one network call.
+
+        Args:
+            colors: (B, H, W, 3) uint8 RGB.
+            depths: (B, H, W) float32 metres, 0 = missing; required only for networks with depth input.
+
+        Returns:
+            one dict per frame, as :meth:`predict` returns.
+        """
+        colors = np.asarray(colors)
+        if colors.ndim != 4:
+            raise InputError(f"colors must be (B, H, W, 3), got shape {colors.shape}")
+        B, H, W = colors.shape[:3]
+        if depths is not None:
+            depths = np.asarray(depths, dtype=np.float32)
+            if depths.shape != (B, H, W):
+                raise InputError(f"depths must be (B, H, W) = {(B, H, W)}, got {depths.shape}")
+        uses_depth = self.config.inputs != "color"
+        h, w = native_size(H, W, self.config)
+        xs = []
+        for i in range(B):
+            c = resize_color(check_color(colors[i]), (h, w)) if self.config.inputs in ("color", "both") else None
+            d = resize_depth(depths[i], (h, w)) if depths is not None and uses_depth else None
+            xs.append(encode_input(c, d, inputs=self.config.inputs))
+        out = self.forward(torch.from_numpy(np.stack(xs)))
+        return [self._to_numpy({k: v[i] for k, v in out.items()}, (h, w), (H, W)) for i in range(B)]
+
+    @staticmethod
+    def _to_numpy(out: dict, hw: tuple[int, int], HW: tuple[int, int]) -> dict[str, np.ndarray]:
+        """One frame's raw outputs (C, h, w) as :meth:`predict`'s dict at the input size (H, W)."""
+        (h, w), (H, W) = hw, HW
+        result: dict[str, np.ndarray] = {}
+        for name, y in out.items():
+            y = y.float()
+            if name == "boundaries":
+                y = torch.softmax(y, dim=0)
+            arr = np.ascontiguousarray(y.permute(1, 2, 0).cpu().numpy(), dtype=np.float32)
+            if (h, w) != (H, W):
+                arr = cv2.resize(arr, (W, H), interpolation=cv2.INTER_LINEAR)
+                if arr.ndim == 2:
+                    arr = arr[..., None]
+            if name == "normals":
+                arr /= np.maximum(np.linalg.norm(arr, axis=2, keepdims=True), 1e-6)
+                result["normals"] = arr
+            elif name == "boundaries":
+                arr /= np.maximum(arr.sum(axis=2, keepdims=True), 1e-6)
+                result["boundary_probs"] = arr
+            elif name == "depth":
+                result["depth"] = arr[..., 0]
+            else:  # derivatives: metres per network pixel step -> per input pixel step
+                result["derivatives"] = arr * np.float32(w / W)
+        return result

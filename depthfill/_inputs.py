@@ -1,0 +1,102 @@
+"""The forms users already have, converted at the edge of complete() / Completer (torch and Open3D are never
+imported here: objects are recognised by their type's module and attributes).
+
+- intrinsics: Intrinsics, (fx, fy, cx, cy), a 3x3 K (numpy or torch), a mapping, or
+  ``open3d.camera.PinholeCameraIntrinsic`` (its width and height are kept).
+- color: (H, W, 3) uint8 RGB; a torch tensor (3, H, W) or (B, 3, H, W) float in [0, 1] (kornia's convention).
+- depth: (H, W) float metres; an integer array (uint16 sensor units) with ``depth_scale`` units per metre
+  (Open3D's meaning); a torch tensor (H, W), (1, H, W), (B, H, W) or (B, 1, H, W) float metres.
+- ``open3d.geometry.RGBDImage`` in place of color (its color must be RGB: create it with
+  ``convert_rgb_to_intensity=False``; its depth is metres as Open3D stores it, or sensor units with depth_scale).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InputError
+from .types import Intrinsics, as_intrinsics
+
+
+def is_tensor(x) -> bool:
+    """True for a torch.Tensor (checked without importing torch)."""
+    return type(x).__module__.startswith("torch") and hasattr(x, "detach") and hasattr(x, "dim")
+
+
+def is_rgbd_image(x) -> bool:
+    """True for an open3d.geometry.RGBDImage."""
+    return type(x).__name__ == "RGBDImage" and hasattr(x, "color") and hasattr(x, "depth")
+
+
+def _numpy(x) -> np.ndarray:
+    if is_tensor(x):
+        return x.detach().cpu().numpy()
+    return np.asarray(x)
+
+
+def to_intrinsics(value, *, name: str = "intrinsics") -> Intrinsics:
+    """Any supported intrinsics form as Intrinsics (see the module docstring)."""
+    if isinstance(value, Intrinsics):
+        return value
+    if hasattr(value, "intrinsic_matrix") and hasattr(value, "width") and hasattr(value, "height"):
+        K = np.asarray(value.intrinsic_matrix, dtype=np.float64)  # Open3D PinholeCameraIntrinsic
+        return Intrinsics.from_matrix(K, int(value.width), int(value.height))
+    if is_tensor(value):
+        value = _numpy(value)
+    return as_intrinsics(value, name=name)
+
+
+def color_from_tensor(color) -> np.ndarray:
+    """A (3, H, W) or (B, 3, H, W) float tensor in [0, 1] as (H, W, 3) or (B, H, W, 3) uint8 RGB."""
+    arr = _numpy(color)
+    if arr.ndim not in (3, 4) or arr.shape[-3] != 3:
+        raise InputError(f"a color tensor must be (3, H, W) or (B, 3, H, W) RGB in [0, 1], got shape {tuple(arr.shape)}")
+    if not np.issubdtype(arr.dtype, np.floating):
+        if arr.dtype == np.uint8:
+            return np.ascontiguousarray(np.moveaxis(arr, -3, -1))
+        raise InputError(f"a color tensor must be float in [0, 1] (or uint8), got dtype {arr.dtype}")
+    arr = np.clip(np.rint(np.moveaxis(arr.astype(np.float32), -3, -1) * 255.0), 0, 255)
+    return np.ascontiguousarray(arr.astype(np.uint8))
+
+
+def depth_to_metres(depth, depth_scale: float | None, *, name: str = "raw_depth") -> np.ndarray:
+    """Depth as float32 metres: integer arrays are divided by ``depth_scale`` (units per metre, e.g. 1000
+    for millimetres); float arrays are metres already (``depth_scale`` must then be None or 1). Tensors
+    (H, W), (1, H, W), (B, H, W), (B, 1, H, W) become numpy (channel axis dropped). Values are not checked
+    here (the solve's entry check does)."""
+    tensor = is_tensor(depth)
+    arr = _numpy(depth)
+    if tensor and arr.ndim == 4:
+        if arr.shape[1] != 1:
+            raise InputError(f"a batched depth tensor must be (B, 1, H, W) or (B, H, W), got {tuple(arr.shape)}")
+        arr = arr[:, 0]
+    elif tensor and arr.ndim == 3 and arr.shape[0] == 1:
+        arr = arr[0]
+    if depth_scale is not None:
+        if not (np.isfinite(depth_scale) and depth_scale > 0):
+            raise InputError(f"depth_scale must be a positive number of units per metre, got {depth_scale!r}")
+        if np.issubdtype(arr.dtype, np.integer):
+            return (arr.astype(np.float32) / np.float32(depth_scale))
+        if depth_scale != 1:
+            raise InputError(f"{name} is float ({arr.dtype}), taken as metres; depth_scale={depth_scale} applies "
+                             "only to integer sensor units (e.g. uint16 millimetres)")
+    elif np.issubdtype(arr.dtype, np.integer):
+        raise InputError(f"{name} has integer dtype {arr.dtype}: give depth_scale= (units per metre, e.g. 1000 "
+                         "for millimetres, 5000 for TUM) or pass float metres")
+    return arr
+
+
+def split_rgbd(rgbd) -> tuple[np.ndarray, np.ndarray]:
+    """(color (H, W, 3) uint8, depth array) of an open3d.geometry.RGBDImage."""
+    color = np.asarray(rgbd.color)
+    depth = np.asarray(rgbd.depth)
+    if color.ndim == 3 and color.shape[2] == 4:
+        color = color[..., :3]
+    if color.ndim != 3 or color.shape[2] != 3:
+        raise InputError(f"the RGBDImage's color is {color.shape} (intensity, not RGB): create it with "
+                         "convert_rgb_to_intensity=False")
+    if color.dtype != np.uint8:
+        color = np.clip(np.rint(color.astype(np.float32) * (255.0 if color.max() <= 1.0 else 1.0)), 0, 255)
+        color = color.astype(np.uint8)
+    if depth.ndim == 3 and depth.shape[2] == 1:
+        depth = depth[..., 0]
+    return np.ascontiguousarray(color), np.ascontiguousarray(depth)

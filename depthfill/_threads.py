@@ -1,0 +1,98 @@
+"""Thread counts for torch and BLAS that survive a busy machine (no torch import here).
+
+Why: on 2 cores shared with other work, 2 torch intra-op threads made one network call take 424-1707 ms
+against 75-100 ms with 1 thread, because an OpenMP team that waits on a descheduled thread stalls as a
+whole. OpenBLAS's spinning workers did the same to the solve and to the network call after it. So on small
+machines every stage runs on one thread by default; larger machines get a quarter of their cores (at most 8)
+for torch, and BLAS stays on one thread inside the solve.
+"""
+from __future__ import annotations
+
+import contextlib
+import functools
+import os
+import sys
+
+from .errors import InputError
+
+#: Environment variable that overrides the default thread count (an integer >= 1).
+ENV = "DEPTHFILL_THREADS"
+
+
+def available_cores() -> int:
+    """Cores this process may run on (its CPU affinity where the OS reports it)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - non-Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def default_threads() -> int:
+    """torch intra-op threads used when none are asked for: $DEPTHFILL_THREADS, else 1 on machines with up
+    to 4 cores (measured: degrades gracefully when other work shares the cores), else cores // 4 (1..8)."""
+    env = os.environ.get(ENV)
+    if env:
+        return resolve_threads(env, name=ENV)
+    cores = available_cores()
+    return 1 if cores <= 4 else max(1, min(8, cores // 4))
+
+
+def resolve_threads(threads, *, name: str = "threads") -> int:
+    """``threads`` as an int >= 1; None or 0 = :func:`default_threads`."""
+    if threads is None or threads == 0:
+        return default_threads()
+    try:
+        value = int(threads)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a positive integer, got {threads!r}") from None
+    if value != float(threads) or value < 1:
+        raise InputError(f"{name} must be a positive integer, got {threads!r}")
+    return value
+
+
+@contextlib.contextmanager
+def thread_limits(threads=None):
+    """Run the block with ``threads`` torch intra-op threads (when torch is imported) and one BLAS thread;
+    the previous settings are restored afterwards.
+
+    torch.set_num_threads is only called when the count differs, so a loop of calls with the same setting
+    pays nothing after the first."""
+    n = resolve_threads(threads)
+    torch = sys.modules.get("torch")
+    previous = None
+    if torch is not None:
+        previous = torch.get_num_threads()
+        if previous != n:
+            torch.set_num_threads(n)
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover
+        blas = contextlib.nullcontext()
+    else:
+        blas = threadpool_limits(limits=1, user_api="blas")
+    try:
+        with blas:
+            yield n
+    finally:
+        torch = sys.modules.get("torch")
+        if torch is not None and previous is not None and torch.get_num_threads() != previous:
+            torch.set_num_threads(previous)
+
+
+def limit_threads(func):
+    """Decorator: run ``func`` inside :func:`thread_limits` with its ``threads=`` keyword argument.
+
+    functools.wraps keeps the name, the docstring and (via ``__wrapped__``) the real signature, so
+    help(func) and inspect.signature show the keyword arguments themselves."""
+    import inspect
+
+    default = inspect.signature(func).parameters.get("threads")
+    if default is None:
+        raise TypeError(f"{func.__name__} has no 'threads' parameter")
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with thread_limits(kwargs.get("threads", default.default)):
+            return func(*args, **kwargs)
+
+    return wrapper

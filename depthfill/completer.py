@@ -1,0 +1,228 @@
+"""A persistent completer: the network loaded once, the options fixed, frame after frame (sequences, services).
+
+    completer = depthfill.Completer(K, (640, 480))          # loads the network once
+    for color, depth in frames:
+        result = completer(color, depth)                     # -> Completion
+    batch = completer.complete_batch(colors, depths)         # (B, H, W, 3) / (B, H, W) or torch (B, 3, H, W)
+
+:func:`depthfill.complete` is the one-call form on top of it. The per-frame work is
+``depthfill.pipeline._complete``; every keyword option it takes passes through Completer unchanged.
+"""
+from __future__ import annotations
+
+import dataclasses
+import inspect
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from . import pipeline
+from ._inputs import color_from_tensor, depth_to_metres, is_rgbd_image, is_tensor, split_rgbd, to_intrinsics
+from ._threads import available_cores, resolve_threads, thread_limits
+from .errors import InputError
+
+#: The keyword options of one frame's completion (those of depthfill.pipeline._complete, less predictor).
+OPTION_NAMES = tuple(name for name, p in inspect.signature(pipeline._complete).parameters.items()
+                     if p.kind is inspect.Parameter.KEYWORD_ONLY and name != "predictor")
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchCompletion:
+    """The completions of a batch, in input order.
+
+    Attributes:
+        frames: one Completion per input frame (numpy arrays).
+        depth: the completed depths stacked: (B, H, W) float32 numpy for numpy input, a (B, 1, H, W) tensor
+            on the input's device (float dtype of the color tensor) for torch input.
+    """
+
+    frames: tuple
+    depth: object
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def __getitem__(self, i):
+        return self.frames[i]
+
+    def __iter__(self):
+        return iter(self.frames)
+
+
+class _Precomputed:
+    """Stands in for a Predictor whose outputs for one frame are already known (batched inference)."""
+
+    def __init__(self, predictor, outputs: dict):
+        self.config = predictor.config
+        self._outputs = outputs
+
+    def predict(self, color, depth=None) -> dict:
+        return self._outputs
+
+
+class Completer:
+    """Complete frame after frame with one camera, one network and one set of options.
+
+    Args:
+        intrinsics: the frames' camera: Intrinsics, (fx, fy, cx, cy), a 3x3 K (numpy or torch) or an
+            ``open3d.camera.PinholeCameraIntrinsic``, pixels.
+        size: (width, height) of the frames; None = the intrinsics' stated size, else the first frame's.
+            Frames of another size are an InputError.
+        model: network checkpoint path; None = the bundled model ("ours") or the bundled FCN ("fcn").
+        predictor: an already loaded depthfill.model.Predictor (overrides model and device).
+        device: "auto" (CUDA when torch sees a GPU, else CPU), "cpu" or "cuda[:N]"; an InputError at
+            construction when CUDA is asked for and torch sees none.
+        threads: torch intra-op threads (None = depthfill._threads.default_threads(): 1 on machines with up to
+            4 cores, so a busy machine slows gracefully; $DEPTHFILL_THREADS overrides). BLAS runs on one.
+        depth_scale: units per metre of integer depth arrays (Open3D's meaning: 1000 for uint16 millimetres);
+            None = depth must be float metres.
+        solve_workers: threads solving a batch's frames (None = min(batch, cores)).
+        **options: the keyword options of :func:`depthfill.complete` (method, output_size, max_range, ...),
+            fixed for every frame.
+
+    Notes:
+        The network is loaded on the first frame that needs it (or at construction with ``warm_up()``); the
+        solver's sparsity pattern and symbolic analyses are cached per image size, so every frame after the
+        first reuses them.
+    """
+
+    def __init__(self, intrinsics, size: tuple[int, int] | None = None, *, model=None, predictor=None,
+                 device: str = "auto", threads: int | None = None, depth_scale: float | None = None,
+                 solve_workers: int | None = None, **options):
+        unknown = sorted(set(options) - set(OPTION_NAMES))
+        if unknown:
+            raise TypeError(f"Completer got unknown option(s) {unknown}; the options are {', '.join(OPTION_NAMES)}")
+        self.intrinsics = to_intrinsics(intrinsics)
+        if size is None and self.intrinsics.width and self.intrinsics.height:
+            size = (self.intrinsics.width, self.intrinsics.height)
+        self.size = None if size is None else (int(size[0]), int(size[1]))
+        self.threads = resolve_threads(threads)
+        self.depth_scale = depth_scale
+        self.solve_workers = solve_workers
+        self.options = dict(options)
+        self.model = model
+        self._predictor = predictor
+        self._device = device
+        if predictor is None and not (isinstance(device, str) and device in ("auto", "cpu")):
+            from .model.device import resolve_device
+
+            self._device = str(resolve_device(device))  # fail now, not at the first frame
+
+    @property
+    def method(self) -> str:
+        return self.options.get("method", "ours")
+
+    @property
+    def predictor(self):
+        """The network (loaded on first use; None for methods without one)."""
+        if self._predictor is None and self.method in ("ours", pipeline.METHOD_FCN):
+            path = self.model
+            if self.method == pipeline.METHOD_FCN and path is None:
+                if not pipeline.FCN_CHECKPOINT.is_file():
+                    return None  # complete() explains how to get one
+                path = pipeline.FCN_CHECKPOINT
+            from .model.device import resolve_device
+
+            with thread_limits(self.threads):
+                self._predictor = pipeline.load_predictor(path, device=str(resolve_device(self._device)))
+        return self._predictor
+
+    @property
+    def device(self) -> str:
+        """Where the network runs ("cpu", "cuda", ...)."""
+        p = self.predictor
+        return str(p.device) if p is not None and hasattr(p, "device") else "cpu"
+
+    def warm_up(self) -> "Completer":
+        """Load the network and run it once at the frame size (so the first real frame is not slower)."""
+        if self.size is None:
+            raise InputError("warm_up needs the frame size: give size= or intrinsics with a stated size")
+        W, H = self.size
+        color = np.full((H, W, 3), 128, np.uint8)
+        depth = np.zeros((H, W), np.float32)
+        depth[::8, ::8] = 2.0
+        if self.depth_scale is not None:
+            depth = np.rint(depth * self.depth_scale).astype(np.uint16)
+        self(color, depth)
+        return self
+
+    def _check_size(self, H: int, W: int) -> None:
+        if self.size is None:
+            self.size = (W, H)
+        elif self.size != (W, H):
+            raise InputError(f"frame is {W}x{H} but this Completer is for {self.size[0]}x{self.size[1]} frames "
+                             "(make one Completer per image size)")
+
+    def _inputs(self, color, depth):
+        """(color uint8 (..., H, W, 3), depth float metres (..., H, W), was_tensor)."""
+        if is_rgbd_image(color):
+            if depth is not None:
+                raise InputError("give either an RGBDImage or color and depth, not both")
+            color, depth = split_rgbd(color)
+            scale = self.depth_scale if np.issubdtype(depth.dtype, np.integer) else None
+            return color, depth_to_metres(depth, scale), False
+        if depth is None:
+            raise InputError("raw_depth is required (or pass an open3d.geometry.RGBDImage)")
+        tensor = is_tensor(color)
+        if tensor:
+            color = color_from_tensor(color)
+        return np.asarray(color), depth_to_metres(depth, self.depth_scale), tensor
+
+    def __call__(self, color, depth=None):
+        """Complete one frame: ``color`` (H, W, 3) uint8 RGB, ``depth`` (H, W) metres (or integer units with
+        depth_scale), 0 = missing; or an RGBDImage. A batch (4-D color, or any torch tensor) goes to
+        :meth:`complete_batch`. Returns a Completion."""
+        if is_tensor(color) or np.ndim(color) == 4:
+            return self.complete_batch(color, depth)
+        with thread_limits(self.threads):
+            color, depth, _ = self._inputs(color, depth)
+            if depth.ndim == 2:
+                self._check_size(*depth.shape)
+            return pipeline._complete(color, depth, self.intrinsics, predictor=self.predictor, **self.options)
+
+    def complete_batch(self, colors, depths) -> BatchCompletion:
+        """Complete a batch: the network runs once on the whole batch, the solves run in a thread pool.
+
+        Args:
+            colors: (B, H, W, 3) uint8 RGB, or a torch tensor (B, 3, H, W) float in [0, 1] (kornia's
+                convention; (3, H, W) is a batch of one).
+            depths: (B, H, W) metres (or integer units with depth_scale), or a tensor (B, 1, H, W) / (B, H, W).
+
+        Returns:
+            BatchCompletion: ``frames`` (one Completion each) and the stacked ``depth`` of the input's kind.
+        """
+        ref = colors if is_tensor(colors) else None
+        with thread_limits(self.threads):
+            c, d, _ = self._inputs(colors, depths)
+            if c.ndim == 3:
+                c = c[None]
+            if d.ndim == 2:
+                d = d[None]
+            if c.ndim != 4 or c.shape[-1] != 3 or d.ndim != 3 or c.shape[0] != d.shape[0]:
+                raise InputError(f"a batch needs colors (B, H, W, 3) and depths (B, H, W) of one B, got "
+                                 f"{c.shape} and {d.shape}")
+            self._check_size(*d.shape[1:])
+            B = c.shape[0]
+            predictor = self.predictor
+            outputs = None
+            if predictor is not None and self.method == "ours" and not self.options.get("adapt") \
+                    and hasattr(predictor, "predict_batch"):
+                outputs = predictor.predict_batch(c, d)
+
+            def one(i):
+                p = predictor if outputs is None else _Precomputed(predictor, outputs[i])
+                return pipeline._complete(c[i], d[i], self.intrinsics, predictor=p, **self.options)
+
+            workers = self.solve_workers or min(B, available_cores())
+            if workers <= 1 or B == 1 or outputs is None:
+                frames = [one(i) for i in range(B)]
+            else:
+                with ThreadPoolExecutor(max_workers=workers) as pool:
+                    frames = list(pool.map(one, range(B)))
+        depth = np.stack([f.depth for f in frames])
+        if ref is not None:
+            import torch
+
+            dtype = ref.dtype if ref.is_floating_point() else torch.float32
+            depth = torch.from_numpy(depth)[:, None].to(device=ref.device, dtype=dtype)
+        return BatchCompletion(frames=tuple(frames), depth=depth)
