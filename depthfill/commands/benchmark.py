@@ -44,8 +44,15 @@ def register(subparsers) -> None:
     from ..eval.runner import FORMATS, STEPS, method_names
     from ..eval.tables import PAPER_TABLES
 
+    import argparse
+
     p = subparsers.add_parser(
-        "benchmark", help="score depth-completion methods on a dataset split as the paper does",
+        "benchmark", formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  depthfill benchmark --dataset runs/data/kitchen --methods ours,smooth --out out/bench\n"
+               "  depthfill benchmark --dataset runs/data/kitchen --methods ours,ours:occlusion_weighting=false "
+               "--out out/ablation --panels 4\n"
+               "  depthfill benchmark --dataset runs/data/kitchen --methods ours --out out/bench --step score\n", help="score depth-completion methods on a dataset split as the paper does",
         description="Run METHODS over a depthfill dataset split, save one prediction per frame "
                     "(OUT/METHOD/pred/), and score them (per-frame CSV, pooled summary with the paper's "
                     "metrics on all/observed/unobserved pixels and the later protocol's means, plots). "

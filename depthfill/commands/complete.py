@@ -1,7 +1,16 @@
 """`depthfill complete`: complete one RGB-D frame or every frame of a folder.
 
-    depthfill complete --color C.png --depth D.png --camera kinect-v1 -o OUT.png [--panel P.png] [--ply X.ply]
-    depthfill complete --input SEQUENCE_DIR --out OUT_DIR [--layout auto] [--workers 2]
+examples:
+  # one frame (16-bit PNG in millimetres, Kinect v1 factory intrinsics), with a picture and a point cloud
+  depthfill complete --color color.png --depth depth.png --camera kinect-v1 -o completed.png \
+      --panel panel.png --ply cloud.ply
+  # your own intrinsics (pixels of the depth image) and a TUM depth scale
+  depthfill complete --color rgb.png --depth depth.png --intrinsics 525,525,319.5,239.5 --depth-scale 5000 -o out.png
+  # every frame of a TUM / 7-Scenes / ScanNet / Redwood folder, 2 processes, normals and panels too
+  depthfill complete --input SEQUENCE_DIR --out OUT_DIR --workers 2 --save normals,panel
+  # on a GPU, or with 2 torch threads on an idle machine
+  depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --device cuda
+  depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --threads 2
 
 The completed depth is written in the input's format and scale unless --out-scale says otherwise. Nothing
 is written when anything fails, and no input is ever overwritten.
@@ -16,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._threads import resolve_threads
 from ..errors import InputError
 
 FLOAT_FORMATS = (".exr", ".pfm", ".npy")
@@ -224,7 +234,7 @@ def _check_no_overwrite(outputs: dict[str, Path], inputs: list[Path]) -> None:
 
 
 def run_single(args) -> int:
-    from ..pipeline import complete, load_predictor
+    from ..pipeline import complete
 
     color_path, depth_path = Path(args.color), Path(args.depth)
     if not args.output:
@@ -234,8 +244,7 @@ def run_single(args) -> int:
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
     color, raw = _read_frame(color_path, depth_path, scale, None, args.resize, _rig(args))
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
-    predictor = load_predictor(args.model) if _loads_network(args) else None
-    result = complete(color, raw, K, predictor=predictor, **_options(args))
+    result = complete(color, raw, K, model=args.model, device=args.device, threads=args.threads, **_options(args))
     out_scale = args.out_scale or scale
     _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
     t = result.timings
@@ -251,13 +260,15 @@ def run_single(args) -> int:
 _WORKER: dict = {}
 
 
-def _init_worker(model, threads):
+def _init_worker(model, threads, device="cpu"):
+    """A folder worker: its torch threads (kept for every frame) and its network, loaded once."""
     import torch
 
     torch.set_num_threads(threads)
     from ..pipeline import load_predictor
 
-    _WORKER["predictor"] = load_predictor(model) if model != "__none__" else None
+    _WORKER["threads"] = threads
+    _WORKER["predictor"] = load_predictor(model, device=device) if model != "__none__" else None
 
 
 def _do_frame(job):
@@ -269,7 +280,8 @@ def _do_frame(job):
         if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
             raise InputError(f"{depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame (and "
                              f"its intrinsics) is {K.width}x{K.height}: complete differently sized frames separately")
-        result = complete(color, raw, K, predictor=_WORKER.get("predictor"), **options)
+        result = complete(color, raw, K, predictor=_WORKER.get("predictor"), threads=_WORKER.get("threads"),
+                          **options)
         _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
         return name, None, result.timings.get("total", 0.0)
     except InputError as exc:
@@ -309,8 +321,9 @@ def run_folder(args) -> int:
           f"{len(jobs)} to do, {args.workers} worker(s)")
     failures = []
     model = args.model if _loads_network(args) else "__none__"
+    device = _device(args)
     if args.workers <= 1:
-        _init_worker(model, max(1, os.cpu_count() or 1))
+        _init_worker(model, resolve_threads(args.threads), device)
         results = map(_do_frame, jobs)
         for name, err, _ in tqdm(results, total=len(jobs), unit="frame"):
             if err:
@@ -319,7 +332,8 @@ def run_folder(args) -> int:
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn")
-        with ctx.Pool(args.workers, initializer=_init_worker, initargs=(model, 1)) as pool:
+        with ctx.Pool(args.workers, initializer=_init_worker,
+                      initargs=(model, args.threads or 1, device)) as pool:
             for name, err, _ in tqdm(pool.imap(_do_frame, jobs), total=len(jobs), unit="frame"):
                 if err:
                     failures.append((name, err))
@@ -330,7 +344,19 @@ def run_folder(args) -> int:
     return 1 if failures else 0
 
 
+def _device(args) -> str:
+    """--device as a torch device name; fails clearly (InputError) for cuda without a GPU. Imports torch only
+    when a network runs."""
+    if not _loads_network(args) and args.method != "fcn":
+        return "cpu"
+    from ..model.device import resolve_device
+
+    return str(resolve_device(args.device))
+
+
 def run(args) -> int:
+    if args.device not in ("auto", "cpu"):
+        _device(args)  # before any work
     if args.input:
         if args.color or args.depth:
             raise InputError("use either --input DIR or --color/--depth, not both")
@@ -390,5 +416,11 @@ def register(sub) -> None:
     m.add_argument("--anchor-depth", type=float, help="metres: for depth with no observed pixel, pin the centre")
     m.add_argument("--no-occlusion-weight", action="store_true", help="B = 1 (no boundary weighting)")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes in --input mode")
+    p.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
+                   help="where the network runs: auto = CUDA when torch sees a GPU, else CPU (default auto)")
+    p.add_argument("--threads", type=int, default=None,
+                   help="torch threads per process (default: 1 on machines with up to 4 cores, which keeps a busy "
+                        "machine from slowing 5-17x; $DEPTHFILL_THREADS overrides; in --input mode with "
+                        "--workers > 1: 1 per worker)")
     p.add_argument("--limit", type=int, default=0, help="--input mode: only the first N frames")
     p.set_defaults(func=run)

@@ -70,13 +70,27 @@ def _run_synth(args) -> int:
     return 0
 
 
+EXAMPLES = """examples:
+  # fuse a TUM sequence into a TSDF mesh and render targets at 320x240 (needs the render extra: open3d)
+  depthfill make-dataset fuse ../shared/data/tum-fr1-rpy runs/data/tum-fr1-rpy --size 320x240 --align-render
+  # 7-Scenes: register depth into the color camera, hold frames 500-599 out for validation
+  depthfill make-dataset fuse ../shared/data/7scenes-redkitchen runs/data/kitchen --rig 7scenes --val-frames 500-599
+  # 20 procedural scenes x 10 views, reproducible
+  depthfill make-dataset synth runs/data/synth --scenes 20 --views-per-scene 10 --seed 0 --val-scenes 2
+"""
+
+
 def register(subparsers) -> None:
+    import argparse
+
     p = subparsers.add_parser("make-dataset", help="build training data (fused real sequences or synthetic scenes)",
-                              description="Build a depth-completion dataset in depthfill's on-disk format.")
+                              description="Build a depth-completion dataset in depthfill's on-disk format.",
+                              formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EXAMPLES)
     sub = p.add_subparsers(dest="mode", metavar="MODE")
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
-    f = sub.add_parser("fuse", help="fuse a posed RGB-D sequence (7-Scenes / TUM layout) and render it back")
+    f = sub.add_parser("fuse", help="fuse a posed RGB-D sequence (7-Scenes / TUM layout) and render it back",
+                       formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EXAMPLES)
     f.add_argument("sequence_dir", help="sequence folder (7-Scenes frame-NNNNNN.* files, or TUM rgb.txt/depth.txt)")
     f.add_argument("out_dir", help="output dataset folder")
     f.add_argument("--size", default="320x240", help="output WIDTHxHEIGHT (default 320x240)")
@@ -101,7 +115,8 @@ def register(subparsers) -> None:
     f.add_argument("--quiet", action="store_true", help="no progress bars")
     f.set_defaults(func=_run_fuse)
 
-    s = sub.add_parser("synth", help="render procedural indoor scenes with a simulated depth sensor")
+    s = sub.add_parser("synth", help="render procedural indoor scenes with a simulated depth sensor",
+                       formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EXAMPLES)
     s.add_argument("out_dir", help="output dataset folder")
     s.add_argument("--scenes", type=int, required=True, help="number of scenes")
     s.add_argument("--views-per-scene", type=int, required=True, help="camera views per scene")

@@ -106,16 +106,17 @@ def _flatten(d: dict, prefix: str = "") -> dict:
     return out
 
 
-def validate(model: torch.nn.Module, mconfig: ModelConfig, frames, *, bf16: bool, max_frames=None) -> dict:
+def validate(model: torch.nn.Module, mconfig: ModelConfig, frames, *, bf16: bool, max_frames=None,
+             device: str | torch.device = "cpu") -> dict:
     """Metrics of the model on validation frames, through the same Predictor as inference."""
     was_training = model.training
-    pred = Predictor(model, mconfig, precision="bf16" if bf16 else "fp32")
+    pred = Predictor(model, mconfig, device=device, precision="bf16" if bf16 else "fp32")
     res = evaluate_predictor(pred, frames, max_frames=max_frames)
     model.train(was_training)
     return res
 
 
-def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False) -> dict:
+def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, device: str = "cpu") -> dict:
     """Train a network as ``cfg`` (a dict from depthfill.train.config.load_config) says.
 
     Args:
@@ -123,6 +124,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False) -> 
         out: output folder (overrides cfg["out"]; default runs/train/<name>).
         resume: continue from out/last.pt (exactly: same batches, optimizer state, lr).
         quiet: no progress bar.
+        device: "cpu", "cuda[:N]" or "auto" (CUDA when torch sees a GPU); InputError for CUDA without one.
 
     Returns:
         the summary dict also written to out/summary.json.
@@ -138,10 +140,13 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False) -> 
     missing = []
     if cfg.get("init_from") and not resume:
         missing = init_from_checkpoint(model, cfg["init_from"])
-    model = model.to(memory_format=torch.channels_last).train()
+    from ..model.device import resolve_device
+
+    device = resolve_device(device)
+    model = model.to(device=device, memory_format=torch.channels_last).train()
     opt = make_optimizer(model.parameters(), oc)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: lr_factor(s, oc))
-    bf16 = bf16_supported("cpu") if tc["precision"] == "auto" else tc["precision"] == "bf16"
+    bf16 = bf16_supported(device) if tc["precision"] == "auto" else tc["precision"] == "bf16"
 
     step, best, elapsed0 = 0, math.inf, 0.0
     if resume:
@@ -197,7 +202,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False) -> 
         if not val_frames:
             return None
         t0 = time.perf_counter()
-        res = validate(model, mconfig, val_frames, bf16=bf16, max_frames=dc["val_max_frames"])
+        res = validate(model, mconfig, val_frames, bf16=bf16, max_frames=dc["val_max_frames"], device=device)
         row = {"step": step, **_flatten({k: res[k] for k in ("normals", "boundaries", "depth") if k in res}),
                "val_s": round(time.perf_counter() - t0, 2)}
         val_log.write(row)
@@ -220,8 +225,10 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False) -> 
     last_val = None
     while step < tc["iterations"]:
         batch = sampler.batch(step)
+        if device.type != "cpu":
+            batch = {k: v.to(device, non_blocking=True) if torch.is_tensor(v) else v for k, v in batch.items()}
         x = batch["input"].contiguous(memory_format=torch.channels_last)
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
             outputs = model(x)
         total, parts = loss_fn(outputs, batch)
         if not torch.isfinite(total):
