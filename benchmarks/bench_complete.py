@@ -1,72 +1,221 @@
-"""End-to-end speed of depthfill.complete (network + weights + solve + checks), per frame, batch size 1.
+"""End-to-end speed of a completion as a user waits for it: wall time around the call, distinct real frames.
 
-Frames: real Kinect frames of 7-Scenes redkitchen (validation part, frames 500-599, every 10th) resampled to
-each size with their intrinsics. The model is loaded and warmed up first (process start-up and the first
-call are excluded). Medians over frames and repeats.
+Frames: 7-Scenes redkitchen frames 500-599, every 5th (20 distinct frames; each is completed once per
+condition), resampled to each size with their intrinsics. A depthfill.Completer per size, loaded and warmed
+up on a frame outside the set (process start-up and the first call are excluded), batch 1.
 
-    .venv/bin/python benchmarks/bench_complete.py [--model PATH] [--sizes 320x256,640x480] [--repeats 2]
+Conditions, run side by side in one process:
+- "idle": nothing started by the benchmark (other users of the machine are not controlled: say so).
+- "load": a CPU hog on every core (one process per core multiplying 256x256 float64 matrices in a loop with
+  one BLAS thread), started and stopped by this script.
+each with the default threads (1 on machines with up to 4 cores) and with threads = cores (what torch takes
+by default), so the ratio load/idle shows what the thread rule buys.
+
+Also: the solve of each frame's system by scipy.sparse.linalg.spsolve (every 4th frame), the ratio to the
+paper's 1.8 s per 320x256 frame (GPU + CPU), and the single-frame CLI's wall time (a fresh
+``python -m depthfill complete`` at 640x480, start-up included).
+
+    .venv/bin/python benchmarks/bench_complete.py [--sizes 320x256,640x480] [--out out/bench_complete]
 """
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing as mp
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 
+from depthfill import Completer
+from depthfill._threads import available_cores, default_threads
 from depthfill.geometry import resize_with_intrinsics
 from depthfill.io import camera_preset, read_color
 from depthfill.io.depth import read_raw_uint16
-from depthfill.pipeline import complete, load_predictor
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "7scenes-redkitchen"
+REPO = Path(__file__).resolve().parents[1]
+DATA = REPO.parent / "shared" / "data" / "7scenes-redkitchen"
+PAPER_S = 1.8  # Zhang & Funkhouser 2018: 1.8 s per 320x256 frame (network on a GPU, solve on a CPU)
 
 
-def frames(n_step: int = 10):
-    K = camera_preset("kinect-v1")
-    for i in range(500, 600, n_step):
-        color = read_color(DATA / f"frame-{i:06d}.color.jpg")
-        raw = read_raw_uint16(DATA / f"frame-{i:06d}.depth.png")
-        yield color, np.where(raw == 65535, 0, raw).astype(np.float32) / 1000.0, K
+def read_frame(i: int):
+    color = read_color(DATA / f"frame-{i:06d}.color.jpg")
+    raw = read_raw_uint16(DATA / f"frame-{i:06d}.depth.png")
+    return color, np.where(raw == 65535, 0, raw).astype(np.float32) / 1000.0
+
+
+def _hog(stop):
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+    a = np.random.default_rng(0).random((256, 256))
+    while not stop.is_set():
+        a = a @ a
+        a /= np.abs(a).max()
+
+
+class Hog:
+    """One busy process per core while the block runs."""
+
+    def __init__(self, n: int):
+        self.n = n
+
+    def __enter__(self):
+        ctx = mp.get_context("spawn")
+        self.stop = ctx.Event()
+        self.procs = [ctx.Process(target=_hog, args=(self.stop,), daemon=True) for _ in range(self.n)]
+        for p in self.procs:
+            p.start()
+        time.sleep(2.0)  # let them start
+        return self
+
+    def __exit__(self, *exc):
+        self.stop.set()
+        for p in self.procs:
+            p.join(timeout=5)
+            if p.is_alive():
+                p.terminate()
+
+
+def time_frames(completer, frames):
+    walls = []
+    for c, d in frames:
+        t0 = time.perf_counter()
+        completer(c, d)
+        walls.append(time.perf_counter() - t0)
+    return walls
+
+
+def spsolve_times(frames, K, completer):
+    """Seconds of scipy's spsolve on the system each frame's completion solves (network outputs reused)."""
+    import scipy.sparse.linalg as spla
+
+    from depthfill.solve import assemble_system
+
+    out = []
+    for c, d in frames:
+        res = completer(c, d)
+        S = assemble_system(d, res.normals, res.weight, res.intrinsics)
+        t0 = time.perf_counter()
+        spla.spsolve(S.A, S.b)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def cli_wall(repeats: int = 3):
+    """Median wall time of a fresh single-frame `python -m depthfill complete` at 640x480."""
+    walls = []
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "depthfill", "complete", "--color", str(DATA / "frame-000500.color.jpg"),
+               "--depth", str(DATA / "frame-000500.depth.png"), "--camera", "kinect-v1", "-o", f"{tmp}/out.png"]
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, cwd=REPO)
+            walls.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import torch"], check=True)
+        torch_import = time.perf_counter() - t0
+    return {"median_s": float(np.median(walls)), "runs_s": walls, "import_torch_s": torch_import}
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default=None)
     ap.add_argument("--sizes", default="320x256,640x480")
-    ap.add_argument("--repeats", type=int, default=2)
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
+    ap.add_argument("--frames", default="500:600:5", help="START:STOP:STEP of 7-Scenes frames (default 20 frames)")
+    ap.add_argument("--no-load", action="store_true", help="skip the under-load condition")
+    ap.add_argument("--no-cli", action="store_true", help="skip the single-frame CLI timing")
+    ap.add_argument("--out", default=str(REPO / "out" / "bench_complete"))
     args = ap.parse_args()
     if not DATA.exists():
         raise SystemExit(f"needs {DATA}")
-    predictor = load_predictor(args.model)
+    start, stop, step = (int(v) for v in args.frames.split(":"))
+    ids = list(range(start, stop, step))
+    raw_frames = [read_frame(i) for i in ids]
+    warm = read_frame(ids[0] - 1)
+    K = camera_preset("kinect-v1")
+    cores = available_cores()
+    thread_settings = sorted({default_threads(), cores})
     rows = []
     for text in args.sizes.split(","):
         w, h = (int(v) for v in text.split("x"))
-        stages: dict[str, list[float]] = {}
-        holes = []
-        for color, raw, K in frames():
-            c, K2 = resize_with_intrinsics(color, K, (w, h), interpolation="area")
-            d, _ = resize_with_intrinsics(raw, K, (w, h), interpolation="nearest")
-            complete(c, d, K2, predictor=predictor)  # warm-up for this size
-            for _ in range(args.repeats):
-                res = complete(c, d, K2, predictor=predictor)
-                for k, v in res.timings.items():
-                    stages.setdefault(k, []).append(v)
-            holes.append(float((d == 0).mean()))
-        row = {"size": text, "frames": len(holes), "missing_mean": float(np.mean(holes)),
-               "precision": predictor.precision, "batch": 1,
-               "median_ms": {k: 1e3 * float(np.median(v)) for k, v in stages.items()}}
+        fr = []
+        for c, d in raw_frames + [warm]:
+            c2, K2 = resize_with_intrinsics(c, K, (w, h), interpolation="area")
+            d2, _ = resize_with_intrinsics(d, K, (w, h), interpolation="nearest")
+            fr.append((c2, d2))
+        frames, warm_frame = fr[:-1], fr[-1]
+        completers = {t: Completer(K2, (w, h), model=args.model, device="cpu", threads=t) for t in thread_settings}
+        for comp in completers.values():
+            comp(*warm_frame)
+        row = {"size": text, "frames": len(frames), "missing_mean": float(np.mean([(d == 0).mean() for _, d in frames])),
+               "precision": completers[thread_settings[0]].predictor.precision, "batch": 1, "median_ms": {}}
+        conditions = [("idle", None)] + ([] if args.no_load else [("load", cores)])
+        for cond, hog in conditions:
+            ctx = Hog(hog) if hog else None
+            if ctx:
+                ctx.__enter__()
+            try:
+                for t, comp in completers.items():
+                    row["median_ms"][f"{cond}_threads{t}"] = 1e3 * float(np.median(time_frames(comp, frames)))
+            finally:
+                if ctx:
+                    ctx.__exit__(None, None, None)
+        # per-stage medians (idle, default threads) and the spsolve reference on every 4th frame
+        comp = completers[default_threads()]
+        stages = {}
+        for c, d in frames:
+            for k, v in comp(c, d).timings.items():
+                stages.setdefault(k, []).append(1e3 * v)
+        row["stages_idle_ms"] = {k: float(np.median(v)) for k, v in stages.items()}
+        sp = spsolve_times(frames[::4], K2, comp)
+        ours_solve = [comp(c, d).timings["solve"] for c, d in frames[::4]]
+        row["spsolve_ms"] = 1e3 * float(np.median(sp))
+        row["solve_speedup_vs_spsolve"] = float(np.median(np.array(sp) / np.array(ours_solve)))
+        t_idle = row["median_ms"][f"idle_threads{default_threads()}"]
+        row["end_to_end_vs_spsolve_solve"] = row["spsolve_ms"] / t_idle
+        row["paper_ratio"] = PAPER_S * 1e3 / t_idle
+        if not args.no_load:
+            row["load_over_idle"] = {t: row["median_ms"][f"load_threads{t}"] / row["median_ms"][f"idle_threads{t}"]
+                                     for t in thread_settings}
         rows.append(row)
-        print(json.dumps(row))
+        print(json.dumps(row), flush=True)
+    result = {"meta": {"machine": platform.processor() or platform.machine(), "cores": cores,
+                       "default_threads": default_threads(), "loadavg_at_end": os.getloadavg(),
+                       "note": "wall time around Completer(...)(color, depth) on distinct real frames, model warm; "
+                               "'idle' = no hog started by the benchmark (other users of the machine not "
+                               "controlled), 'load' = one busy process per core"},
+              "rows": rows}
+    if not args.no_cli:
+        result["cli_640x480"] = cli_wall()
+        print(json.dumps(result["cli_640x480"]))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "complete.json").write_text(json.dumps(rows, indent=2))
-    lines = ["| size | frames | missing | network | solve | total (median) |", "|---|---|---|---|---|---|"]
+    (out / "complete.json").write_text(json.dumps(result, indent=2))
+    ts = thread_settings
+    lines = ["| size | frames | missing | " + " | ".join(f"idle, {t} thr" for t in ts) + " | "
+             + ("".join(f"load, {t} thr | " for t in ts) if not args.no_load else "")
+             + "network / solve (idle) | spsolve of the frame | vs paper 1.8 s |",
+             "|---|---|---|" + "---|" * (len(ts) * (1 if args.no_load else 2) + 3)]
     for r in rows:
         m = r["median_ms"]
-        lines.append(f"| {r['size']} | {r['frames']} | {100 * r['missing_mean']:.0f}% | {m['network']:.0f} ms "
-                     f"({r['precision']}, batch 1) | {m['solve']:.0f} ms | {m['total']:.0f} ms |")
+        cells = [f"{m[f'idle_threads{t}']:.0f} ms" for t in ts]
+        if not args.no_load:
+            cells += [f"{m[f'load_threads{t}']:.0f} ms ({r['load_over_idle'][t]:.1f}x)" for t in ts]
+        s = r["stages_idle_ms"]
+        lines.append(f"| {r['size']} | {r['frames']} | {100 * r['missing_mean']:.0f}% | " + " | ".join(cells)
+                     + f" | {s['network']:.0f} / {s['solve']:.0f} ms | {r['spsolve_ms']:.0f} ms "
+                     f"({r['end_to_end_vs_spsolve_solve']:.1f}x our whole frame) | {r['paper_ratio']:.0f}x faster |")
+    if "cli_640x480" in result:
+        c = result["cli_640x480"]
+        lines.append(f"\nSingle-frame CLI at 640x480 (fresh process, start-up included): {c['median_s']:.2f} s "
+                     f"median of {len(c['runs_s'])}; `import torch` alone: {c['import_torch_s']:.2f} s.")
     (out / "complete.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -52,8 +52,8 @@ def resolve_threads(threads, *, name: str = "threads") -> int:
 
 @contextlib.contextmanager
 def thread_limits(threads=None):
-    """Run the block with ``threads`` torch intra-op threads (when torch is imported) and one BLAS thread;
-    the previous settings are restored afterwards.
+    """Run the block with ``threads`` torch intra-op threads and OpenCV threads (each when imported) and one
+    BLAS thread; the previous settings are restored afterwards.
 
     torch.set_num_threads is only called when the count differs, so a loop of calls with the same setting
     pays nothing after the first."""
@@ -64,6 +64,15 @@ def thread_limits(threads=None):
         previous = torch.get_num_threads()
         if previous != n:
             torch.set_num_threads(n)
+    try:  # every frame uses OpenCV (resizes, distance transforms); its pool stalls like torch's
+        import cv2
+    except ImportError:  # pragma: no cover
+        cv2 = None
+    cv2_previous = None
+    if cv2 is not None and hasattr(cv2, "setNumThreads"):
+        cv2_previous = cv2.getNumThreads()
+        if cv2_previous != n:
+            cv2.setNumThreads(n)
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover
@@ -77,6 +86,8 @@ def thread_limits(threads=None):
         torch = sys.modules.get("torch")
         if torch is not None and previous is not None and torch.get_num_threads() != previous:
             torch.set_num_threads(previous)
+        if cv2_previous is not None and cv2.getNumThreads() != cv2_previous:
+            cv2.setNumThreads(cv2_previous)
 
 
 def limit_threads(func):
