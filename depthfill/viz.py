@@ -40,6 +40,15 @@ def colorize_error(err: np.ndarray, *, vmax: float) -> np.ndarray:
     return rgb
 
 
+def colorize_confidence(confidence: np.ndarray, underconstrained: np.ndarray | None = None) -> np.ndarray:
+    """(H, W, 3) uint8: confidence in [0, 1] as grey (white = observed), underconstrained pixels red."""
+    g = np.clip(np.rint(np.asarray(confidence, np.float32) * 255), 0, 255).astype(np.uint8)
+    out = np.repeat(g[..., None], 3, axis=2)
+    if underconstrained is not None:
+        out[np.asarray(underconstrained, bool)] = (255, 0, 0)
+    return out
+
+
 def colour_bar(height: int, vmin: float, vmax: float, *, width: int = 60, unit: str = "m") -> np.ndarray:
     """A vertical turbo colour bar with tick labels, (height, width, 3) uint8."""
     import cv2

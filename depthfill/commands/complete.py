@@ -160,12 +160,13 @@ def frame_outputs(base: Path, save=(), out_ext: str = ".png") -> dict[str, Path]
     return out
 
 
-def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: float | None) -> None:
+def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: float | None,
+                   ply_min_confidence: float = 0.0) -> None:
     from ..geometry import backproject
     from ..io import write_color, write_depth, write_normals_png, write_occlusion_weight
     from ..io.depth import write_uint16_png
     from ..io.ply import write_ply
-    from ..viz import colorize_depth, colorize_normals, colour_bar, panel
+    from ..viz import colorize_confidence, colorize_depth, colorize_normals, colour_bar, panel
 
     written = []
     try:
@@ -202,6 +203,10 @@ def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: f
                 if result.normals is not None:
                     tiles.append(colorize_normals(result.normals))
                     titles.append("predicted normals")
+                if result.confidence is not None:
+                    tiles.append(colorize_confidence(result.confidence, result.underconstrained))
+                    n_under = int(result.underconstrained.sum()) if result.underconstrained is not None else 0
+                    titles.append(f"confidence ({n_under} underconstrained: red)" if n_under else "confidence")
                 write_color(path, panel(tiles, titles, bar=colour_bar(H, vmin, vmax)))
             elif key == "ply":
                 import cv2
@@ -210,7 +215,12 @@ def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: f
                 c = color if color.shape[:2] == (H, W) else cv2.resize(color, (W, H), interpolation=cv2.INTER_AREA)
                 pts = backproject(result.depth, result.intrinsics).reshape(-1, 3)
                 ok = result.depth.reshape(-1) > 0
-                write_ply(path, pts[ok], c.reshape(-1, 3)[ok])
+                conf = None if result.confidence is None else result.confidence.reshape(-1)
+                if conf is not None and ply_min_confidence > 0:
+                    ok &= conf >= ply_min_confidence  # underconstrained pixels have confidence 0
+                normals = None if result.normals is None else result.normals.reshape(-1, 3)[ok]
+                write_ply(path, pts[ok], c.reshape(-1, 3)[ok], normals=normals,
+                          confidence=None if conf is None else conf[ok])
             elif key == "json":
                 rec = result.record()
                 rec["hole_fraction"] = float((raw == 0).mean())
@@ -246,7 +256,7 @@ def run_single(args) -> int:
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
     result = complete(color, raw, K, model=args.model, device=args.device, threads=args.threads, **_options(args))
     out_scale = args.out_scale or scale
-    _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
+    _write_outputs(outputs, result, color, raw, depth_scale=out_scale, ply_min_confidence=args.ply_min_confidence)
     t = result.timings
     print(f"[complete] {depth_path.name}: {100 * (raw == 0).mean():.1f}% missing -> {outputs['depth']} "
           f"({result.depth.shape[1]}x{result.depth.shape[0]}, {t.get('total', 0) * 1e3:.0f} ms"
@@ -274,7 +284,7 @@ def _init_worker(model, threads, device="cpu"):
 def _do_frame(job):
     from ..pipeline import complete
 
-    name, color_path, depth_path, scale, invalid, K, options, outputs, resize, out_scale, rig = job
+    name, color_path, depth_path, scale, invalid, K, options, outputs, resize, out_scale, rig, min_conf = job
     try:
         color, raw = _read_frame(color_path, depth_path, scale, invalid, resize, rig)
         if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
@@ -282,7 +292,7 @@ def _do_frame(job):
                              f"its intrinsics) is {K.width}x{K.height}: complete differently sized frames separately")
         result = complete(color, raw, K, predictor=_WORKER.get("predictor"), threads=_WORKER.get("threads"),
                           **options)
-        _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
+        _write_outputs(outputs, result, color, raw, depth_scale=out_scale, ply_min_confidence=min_conf)
         return name, None, result.timings.get("total", 0.0)
     except InputError as exc:
         return name, str(exc), 0.0
@@ -315,7 +325,7 @@ def run_folder(args) -> int:
             continue
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
         jobs.append((fr.name, fr.color, fr.depth, scale, layout.invalid_value, K, options, outputs, args.resize,
-                     args.out_scale or scale, rig))
+                     args.out_scale or scale, rig, args.ply_min_confidence))
     out_dir.mkdir(parents=True, exist_ok=True)
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
@@ -399,13 +409,16 @@ def register(sub) -> None:
     for name, what in (("normals", "predicted normals, 16-bit PNG"), ("boundaries", "boundary probabilities, 16-bit PNG"),
                        ("weight", "occlusion weight PNG (1000 x W)"), ("confidence", "confidence map, 16-bit PNG"),
                        ("panel", "side-by-side picture: color | raw | completed | normals"),
-                       ("ply", "coloured point cloud of the completed depth"),
+                       ("ply", "point cloud of the completed depth: colour, normals, per-point confidence"),
                        ("json", "record: time per stage, hole fraction, solver info")):
         out.add_argument(f"--{name}", metavar="PATH", help=f"write {what}")
     out.add_argument("--save", default="", type=lambda s: [x for x in s.split(",") if x],
                      help="--input mode: extra outputs per frame, comma-separated from "
                           "normals,boundaries,weight,confidence,panel,ply,json")
     out.add_argument("--overwrite", action="store_true", help="--input mode: redo frames whose outputs exist")
+    out.add_argument("--ply-min-confidence", type=float, default=0.0, metavar="C",
+                     help="drop PLY points with confidence below C (0..1; underconstrained pixels have 0, so any "
+                          "C > 0 drops them; default 0 = keep every point)")
     m = p.add_argument_group("method")
     m.add_argument("--method", default="ours", choices=("ours",) + tuple(BASELINES) + ("fcn",),
                    help="ours (network + global solve, default), a baseline, or fcn (depth->depth network)")
