@@ -4,7 +4,7 @@ The systems come from the bundled depth2depth reference frame (real holes: 41.9%
 normals and occlusion weights) resampled to 320x256, 640x480 and 1280x720 (intrinsics rescaled with it).
 Methods run interleaved, round-robin, so machine noise hits them alike; medians are reported.
 
-    .venv/bin/python benchmarks/bench_solver.py [--repeats 5] [--out benchmarks/results]
+    .venv/bin/python benchmarks/bench_solver.py [--repeats 5] [--out out/bench_solver]
 """
 from __future__ import annotations
 
@@ -39,7 +39,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--sizes", default="320x256,640x480,1280x720")
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "out" / "bench_solver"),
+                    help="output folder (default out/bench_solver; the committed tables are in benchmarks/results)")
     args = ap.parse_args()
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     methods = ["spsolve"] + [m for m in ("schur", "cholmod", "superlu") if m in available_backends()]

@@ -96,6 +96,11 @@ class Completer:
         if size is None and self.intrinsics.width and self.intrinsics.height:
             size = (self.intrinsics.width, self.intrinsics.height)
         self.size = None if size is None else (int(size[0]), int(size[1]))
+        K = self.intrinsics
+        if self.size is not None and K.width and K.height and (K.width, K.height) != self.size:
+            raise InputError(f"the intrinsics are for {K.width}x{K.height} images but size is "
+                             f"{self.size[0]}x{self.size[1]}: rescale them with "
+                             "depthfill.geometry.resize_with_intrinsics")
         self.threads = resolve_threads(threads)
         self.depth_scale = depth_scale
         self.solve_workers = solve_workers

@@ -25,13 +25,16 @@ if ! have_libusb; then
   fi
 fi
 [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
-# torch comes from the local CPU wheel; pin it so pip never pulls a CUDA build.
-"$VENV/bin/python" -m pip install -q "torch==2.13.0"
-"$VENV/bin/python" -m pip install -q -e ".[exr,test,bench]"
-"$VENV/bin/python" -m pip install -q "open3d==0.20.0" \
+# Exact versions from constraints.txt (pyproject.toml holds the compatible ranges).
+# torch comes from the local CPU wheel; pinned there (torch==2.13.0) so pip never pulls a CUDA build. Without a
+# local wheel, install the CPU-only one first: pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu
+C="-c constraints.txt"
+"$VENV/bin/python" -m pip install -q $C "torch==2.13.0"
+"$VENV/bin/python" -m pip install -q $C -e ".[exr,test,bench]"
+"$VENV/bin/python" -m pip install -q $C "open3d" \
   || echo "[setup] open3d failed to install: make-dataset and the render tests are unavailable"
 if have_suitesparse; then
-  "$VENV/bin/python" -m pip install -q "scikit-sparse==0.4.16" \
+  "$VENV/bin/python" -m pip install -q $C "scikit-sparse" \
     || echo "[setup] scikit-sparse failed to build: using the SuperLU fallback"
 fi
 "$VENV/bin/python" -c "import depthfill.solve.backends as b; print('[setup] solver backends:', b.available_backends())"
