@@ -135,6 +135,7 @@ def main():
     args = ap.parse_args()
     if not DATA.exists():
         raise SystemExit(f"needs {DATA}")
+    loadavg_start = os.getloadavg()
     start, stop, step = (int(v) for v in args.frames.split(":"))
     ids = list(range(start, stop, step))
     raw_frames = [read_frame(i) for i in ids]
@@ -187,7 +188,8 @@ def main():
         rows.append(row)
         print(json.dumps(row), flush=True)
     result = {"meta": {"machine": platform.processor() or platform.machine(), "cores": cores,
-                       "default_threads": default_threads(), "loadavg_at_end": os.getloadavg(),
+                       "default_threads": default_threads(), "loadavg_at_start": loadavg_start,
+                       "loadavg_at_end": os.getloadavg(),
                        "note": "wall time around Completer(...)(color, depth) on distinct real frames, model warm; "
                                "'idle' = no hog started by the benchmark (other users of the machine not "
                                "controlled), 'load' = one busy process per core"},
@@ -216,6 +218,9 @@ def main():
         c = result["cli_640x480"]
         lines.append(f"\nSingle-frame CLI at 640x480 (fresh process, start-up included): {c['median_s']:.2f} s "
                      f"median of {len(c['runs_s'])}; `import torch` alone: {c['import_torch_s']:.2f} s.")
+    la0, la1 = result["meta"]["loadavg_at_start"], result["meta"]["loadavg_at_end"]
+    lines.append(f"\n{cores} cores; 1-minute load average {la0[0]:.1f} at the start, {la1[0]:.1f} at the end "
+                 "(other users' work included: 'idle' means no hog started by this benchmark).")
     (out / "complete.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
