@@ -8,14 +8,17 @@ import pytest
 from depthfill.cli import main
 from depthfill.commands.depth2depth import d2d_nearest_resample
 from depthfill.io import read_depth, write_depth, write_normals_h5
-from tests.conftest import shared_data
+from depthfill.samples import SAMPLES
+
+#: The depth2depth reference frame ships with the package (the same files as ../shared/data/depth2depth-reference).
+D2D_SAMPLE = SAMPLES / "d2d-reference"
 
 REF_ARGS = ["-xres", "256", "-yres", "144", "-fx", "185", "-fy", "185", "-cx", "128", "-cy", "72",
             "-inertia_weight", "1000", "-smoothness_weight", "0.001", "-tangent_weight", "1"]
 
 
 def test_reference_command_reproduces_original(tmp_path):
-    ref = shared_data("depth2depth-reference")
+    ref = D2D_SAMPLE
     out = tmp_path / "out.png"
     rc = main(["depth2depth", str(ref / "input-depth.png"), str(out), *REF_ARGS,
                "-input_normals", str(ref / "normals.h5"), "-input_tangent_weight", str(ref / "occlusion-weight.png")])

@@ -7,7 +7,10 @@ from depthfill.geometry import (angular_error_deg, backproject, crop_with_intrin
                                 depth_jump_mask, shift_intrinsics,
                                 flip_with_intrinsics, normals_from_depth, opencv_to_d2d_channels,
                                 opencv_to_opengl, pixel_rays, project, resize_with_intrinsics)
-from tests.conftest import shared_data
+from depthfill.samples import SAMPLES
+
+#: The depth2depth reference frame ships with the package (the same files as ../shared/data/depth2depth-reference).
+D2D_SAMPLE = SAMPLES / "d2d-reference"
 
 
 def plane_depth(H, W, K, n, dist):
@@ -90,7 +93,7 @@ def test_d2d_normals_convention_on_the_reference_frame():
     """Normals from the original's own output depth agree with its input normals read in our frame."""
     from depthfill.io import read_depth, read_normals_h5
 
-    ref = shared_data("depth2depth-reference")
+    ref = D2D_SAMPLE
     d = read_depth(ref / "expected-output-depth.png", scale=4000)
     n = read_normals_h5(ref / "normals.h5")
     K = Intrinsics(185.0, 185.0, 128.0, 143 - 72.0, 256, 144)

@@ -6,7 +6,10 @@ from depthfill import InputError, Intrinsics, solve_depth
 from depthfill.geometry import pixel_rays
 from depthfill.io import read_depth
 from depthfill.solve import available_backends, solve_spd
-from tests.conftest import shared_data
+from depthfill.samples import SAMPLES
+
+#: The depth2depth reference frame ships with the package (the same files as ../shared/data/depth2depth-reference).
+D2D_SAMPLE = SAMPLES / "d2d-reference"
 
 
 def box_room(H=48, W=64, *, f=50.0):
@@ -116,7 +119,7 @@ def test_matches_original_depth2depth_output():
     """The original binary's own output on a real frame (ClearGrasp's sample): the solver's oracle."""
     from depthfill.samples import load_d2d_reference, quantize_like_depth2depth
 
-    ref = load_d2d_reference(shared_data("depth2depth-reference"))
+    ref = load_d2d_reference(D2D_SAMPLE)
     # depth2depth reads rows bottom-up: its -cy 72 is OpenCV cy = H - 1 - 72.
     assert ref["intrinsics"].cy == ref["raw"].shape[0] - 1 - 72
     out, _ = solve_depth(ref["raw"], ref["normals"], ref["weight"], ref["intrinsics"])
@@ -166,7 +169,7 @@ def test_schur_matches_direct_solve_on_real_frame():
     """The fast path (holes eliminated directly, CG on the observed pixels) equals a direct solve."""
     from depthfill.samples import load_d2d_reference
 
-    ref = load_d2d_reference(shared_data("depth2depth-reference"))
+    ref = load_d2d_reference(D2D_SAMPLE)
     args = (ref["raw"], ref["normals"], ref["weight"], ref["intrinsics"])
     direct, _ = solve_depth(*args, backend="superlu")
     fast, info = solve_depth(*args, backend="schur")
