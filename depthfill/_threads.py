@@ -50,6 +50,25 @@ def resolve_threads(threads, *, name: str = "threads") -> int:
     return value
 
 
+_CONTROLLER: list = [None, -1]  # [threadpoolctl.ThreadpoolController, len(sys.modules) when it was built]
+
+
+def one_blas_thread():
+    """A context manager limiting BLAS (numpy's, SuiteSparse's OpenBLAS, MKL) to one thread.
+
+    threadpoolctl's ``threadpool_limits`` scans the loaded libraries on every call (0.5 ms with torch
+    loaded, several times per frame); the controller is kept and rebuilt only when modules were imported
+    since (a new import may have loaded another BLAS)."""
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:  # pragma: no cover
+        return contextlib.nullcontext()
+    if _CONTROLLER[0] is None or _CONTROLLER[1] != len(sys.modules):
+        _CONTROLLER[0] = ThreadpoolController()
+        _CONTROLLER[1] = len(sys.modules)
+    return _CONTROLLER[0].limit(limits=1, user_api="blas")
+
+
 @contextlib.contextmanager
 def thread_limits(threads=None):
     """Run the block with ``threads`` torch intra-op threads and OpenCV threads (each when imported) and one
@@ -74,13 +93,7 @@ def thread_limits(threads=None):
         if cv2_previous != n:
             cv2.setNumThreads(n)
     try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover
-        blas = contextlib.nullcontext()
-    else:
-        blas = threadpool_limits(limits=1, user_api="blas")
-    try:
-        with blas:
+        with one_blas_thread():
             yield n
     finally:
         torch = sys.modules.get("torch")

@@ -80,13 +80,9 @@ def clear_caches() -> None:
 def _one_blas_thread():
     """Limit BLAS (numpy's and SuiteSparse's OpenBLAS) to one thread during a solve: on 2 cores its spinning
     worker threads slowed the CG loop and the network that runs next more than they sped CHOLMOD up."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover
-        import contextlib
+    from .._threads import one_blas_thread
 
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
+    return one_blas_thread()
 
 
 def solve_spd(A: sp.csc_matrix, b: np.ndarray, **kwargs) -> tuple[np.ndarray, dict]:
