@@ -24,12 +24,23 @@ import scipy.sparse as sp
 from ..errors import SolverError
 
 
-def _split_blocks(A: sp.csr_matrix, hole: np.ndarray):
-    """Index lists and the blocks A_HH (CSC), A_HO, A_OO (CSR) of a CSR matrix split by ``hole``."""
+def _split_blocks(A, hole: np.ndarray):
+    """Index lists and the blocks A_HH (CSC), A_HO, A_OO (CSR) of symmetric ``A`` split by ``hole``.
+
+    A symmetric CSC matrix is its own CSR, and A_HH its own CSC: both are reinterpreted, not converted
+    (the two conversions cost 13 + 12 ms of the 53 ms this took at 640x480)."""
+    if getattr(A, "format", None) == "csc":
+        A = sp.csr_matrix((A.data, A.indices, A.indptr), shape=A.shape)  # A = A^T
+    else:
+        A = sp.csr_matrix(A)
     hi = np.flatnonzero(hole)
     oi = np.flatnonzero(~hole)
     Ah = A[hi]
-    return hi, oi, Ah[:, hi].tocsc(), Ah[:, oi], A[oi][:, oi]
+    h = Ah[:, hi]
+    if not h.has_sorted_indices:
+        h.sort_indices()
+    Ahh = sp.csc_matrix((h.data, h.indices, h.indptr), shape=h.shape)  # symmetric block
+    return hi, oi, Ahh, Ah[:, oi], A[oi][:, oi]
 
 
 def _factorize_block(Ahh: sp.csc_matrix):
@@ -82,7 +93,8 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     """Solve SPD A x = b by direct elimination of the ``split`` unknowns and PCG on the rest.
 
     Args:
-        A: (n, n) symmetric positive-definite sparse matrix.
+        A: (n, n) symmetric positive-definite sparse matrix (both triangles stored; a CSC matrix is used as
+            its own CSR).
         b: (n,) right-hand side.
         split: (n,) bool, True for unknowns eliminated directly (the missing pixels).
         x0: initial guess for all unknowns (only the other unknowns' part is used), e.g. the raw depth.
@@ -96,11 +108,10 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
         (x, info) with info = {"backend": "schur", "factor_s", "solve_s", "iterations", "residuals"}.
     """
     t0 = time.perf_counter()
-    A = sp.csr_matrix(A)
     b = np.asarray(b, dtype=np.float64)
     hole = np.asarray(split, dtype=bool).ravel()
     hi, oi, Ahh, Aho, Aoo = _split_blocks(A, hole)
-    Aoh = Aho.T.tocsr()
+    Aoh = Aho.T  # CSC view of the transpose
     if hi.size:
         solve_h, factorizer = _factorize_block(Ahh)
     else:
@@ -141,7 +152,7 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
         residuals.append(float(np.linalg.norm(r)))
         if callback is not None:
             callback(residuals[-1])
-    x = np.empty(A.shape[0])
+    x = np.empty(b.shape[0])
     x[oi] = xo
     if hi.size:
         x[hi] = solve_h(bh - Aho @ xo)
