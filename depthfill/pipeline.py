@@ -99,26 +99,35 @@ def underconstrained_regions(raw_depth: np.ndarray, normals: np.ndarray | None, 
     from scipy.sparse.csgraph import connected_components
 
     H, W = raw_depth.shape
-    if normals is None:
+    missing = raw_depth == 0
+    if normals is None or not missing.any():
         return np.zeros((H, W), bool)
     strong = normals[..., 2] < 0
     if weight is not None:
         strong &= weight > threshold
-    idx = np.arange(H * W).reshape(H, W)
+    # The graph of the missing pixels only, plus one node standing for every observed pixel: a path from a
+    # missing pixel to observed depth enters it at its first observed pixel, so the components are the same
+    # as on the whole grid, at the cost of the holes (7% of a Kinect frame) instead of every pixel.
+    n = int(missing.sum())
+    idx = np.full((H, W), -1, np.int64)
+    idx[missing] = np.arange(n)
+    obs = raw_depth > 0
     rows, cols = [], []
-    for a, b, sa, sb in ((idx[:, :-1], idx[:, 1:], strong[:, :-1], strong[:, 1:]),
-                         (idx[:-1, :], idx[1:, :], strong[:-1, :], strong[1:, :])):
-        m = sa | sb
-        rows.append(a[m])
-        cols.append(b[m])
+    for a, b in (((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
+                 ((slice(None, -1), slice(None)), (slice(1, None), slice(None)))):
+        tied = strong[a] | strong[b]
+        ma, mb = missing[a], missing[b]
+        for m, u, v in ((tied & ma & mb, idx[a], idx[b]), (tied & ma & obs[b], idx[a], None),
+                        (tied & mb & obs[a], idx[b], None)):
+            rows.append(u[m])
+            cols.append(v[m] if v is not None else np.full(int(m.sum()), n))
     rows = np.concatenate(rows)
     cols = np.concatenate(cols)
-    G = sp.coo_matrix((np.ones(rows.size, np.int8), (rows, cols)), shape=(H * W, H * W))
+    G = sp.coo_matrix((np.ones(rows.size, np.int8), (rows, cols)), shape=(n + 1, n + 1))
     _, label = connected_components(G, directed=False)
-    obs = (raw_depth > 0).ravel()
-    anchored = np.zeros(label.max() + 1, bool)
-    anchored[label[obs]] = True
-    return (~anchored[label]).reshape(H, W) & (raw_depth == 0)
+    out = np.zeros((H, W), bool)
+    out[missing] = label[:n] != label[n]
+    return out
 
 
 def harmonic_fill(depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
