@@ -1,7 +1,16 @@
 """`depthfill complete`: complete one RGB-D frame or every frame of a folder.
 
-    depthfill complete --color C.png --depth D.png --camera kinect-v1 -o OUT.png [--panel P.png] [--ply X.ply]
-    depthfill complete --input SEQUENCE_DIR --out OUT_DIR [--layout auto] [--workers 2]
+examples:
+  # one frame (16-bit PNG in millimetres, Kinect v1 factory intrinsics), with a picture and a point cloud
+  depthfill complete --color color.png --depth depth.png --camera kinect-v1 -o completed.png \
+      --panel panel.png --ply cloud.ply
+  # your own intrinsics (pixels of the depth image) and a TUM depth scale
+  depthfill complete --color rgb.png --depth depth.png --intrinsics 525,525,319.5,239.5 --depth-scale 5000 -o out.png
+  # every frame of a TUM / 7-Scenes / ScanNet / Redwood folder, 2 processes, normals and panels too
+  depthfill complete --input SEQUENCE_DIR --out OUT_DIR --workers 2 --save normals,panel
+  # on a GPU, or with 2 torch threads on an idle machine
+  depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --device cuda
+  depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --threads 2
 
 The completed depth is written in the input's format and scale unless --out-scale says otherwise. Nothing
 is written when anything fails, and no input is ever overwritten.
@@ -16,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._threads import resolve_threads
 from ..errors import InputError
 
 FLOAT_FORMATS = (".exr", ".pfm", ".npy")
@@ -172,12 +182,13 @@ def frame_outputs(base: Path, save=(), out_ext: str = ".png") -> dict[str, Path]
     return out
 
 
-def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: float | None) -> None:
+def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: float | None,
+                   ply_min_confidence: float = 0.0) -> None:
     from ..geometry import backproject
     from ..io import write_color, write_depth, write_normals_png, write_occlusion_weight
     from ..io.depth import write_uint16_png
     from ..io.ply import write_ply
-    from ..viz import colorize_depth, colorize_normals, colour_bar, panel
+    from ..viz import colorize_confidence, colorize_depth, colorize_normals, colour_bar, panel
 
     from ..io.atomic import make_parent, write_text
 
@@ -216,6 +227,10 @@ def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: f
                 if result.normals is not None:
                     tiles.append(colorize_normals(result.normals))
                     titles.append("predicted normals")
+                if result.confidence is not None:
+                    tiles.append(colorize_confidence(result.confidence, result.underconstrained))
+                    n_under = int(result.underconstrained.sum()) if result.underconstrained is not None else 0
+                    titles.append(f"confidence ({n_under} underconstrained: red)" if n_under else "confidence")
                 write_color(path, panel(tiles, titles, bar=colour_bar(H, vmin, vmax)))
             elif key == "ply":
                 import cv2
@@ -224,7 +239,12 @@ def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: f
                 c = color if color.shape[:2] == (H, W) else cv2.resize(color, (W, H), interpolation=cv2.INTER_AREA)
                 pts = backproject(result.depth, result.intrinsics).reshape(-1, 3)
                 ok = result.depth.reshape(-1) > 0
-                write_ply(path, pts[ok], c.reshape(-1, 3)[ok])
+                conf = None if result.confidence is None else result.confidence.reshape(-1)
+                if conf is not None and ply_min_confidence > 0:
+                    ok &= conf >= ply_min_confidence  # underconstrained pixels have confidence 0
+                normals = None if result.normals is None else result.normals.reshape(-1, 3)[ok]
+                write_ply(path, pts[ok], c.reshape(-1, 3)[ok], normals=normals,
+                          confidence=None if conf is None else conf[ok])
             elif key == "json":
                 rec = result.record()
                 rec["hole_fraction"] = float((raw == 0).mean())
@@ -246,7 +266,7 @@ def _check_no_overwrite(outputs: dict[str, Path], inputs: list[Path]) -> None:
 
 
 def run_single(args) -> int:
-    from ..pipeline import complete, load_predictor
+    from ..pipeline import complete
 
     color_path, depth_path = Path(args.color), Path(args.depth)
     if not args.output:
@@ -260,10 +280,9 @@ def run_single(args) -> int:
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
     color, raw = _read_frame(color_path, depth_path, scale, None, args.resize, _rig(args))
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
-    predictor = load_predictor(args.model) if _loads_network(args) else None
-    result = complete(color, raw, K, predictor=predictor, **_options(args))
+    result = complete(color, raw, K, model=args.model, device=args.device, threads=args.threads, **_options(args))
     out_scale = args.out_scale if args.out_scale is not None else scale
-    _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
+    _write_outputs(outputs, result, color, raw, depth_scale=out_scale, ply_min_confidence=args.ply_min_confidence)
     t = result.timings
     print(f"[complete] {depth_path.name}: {100 * (raw == 0).mean():.1f}% missing -> {outputs['depth']} "
           f"({result.depth.shape[1]}x{result.depth.shape[0]}, {t.get('total', 0) * 1e3:.0f} ms"
@@ -277,19 +296,21 @@ def run_single(args) -> int:
 _WORKER: dict = {}
 
 
-def _init_worker(model, threads):
+def _init_worker(model, threads, device="cpu"):
+    """A folder worker: its torch threads (kept for every frame) and its network, loaded once."""
     import torch
 
     torch.set_num_threads(threads)
     from ..pipeline import load_predictor
 
-    _WORKER["predictor"] = load_predictor(model) if model != "__none__" else None
+    _WORKER["threads"] = threads
+    _WORKER["predictor"] = load_predictor(model, device=device) if model != "__none__" else None
 
 
 def _do_frame(job):
     from ..pipeline import complete
 
-    name, color_path, depth_path, scale, invalid, K, options, outputs, resize, out_scale, rig = job
+    name, color_path, depth_path, scale, invalid, K, options, outputs, resize, out_scale, rig, min_conf = job
     from ..errors import SolverError
 
     try:
@@ -297,8 +318,9 @@ def _do_frame(job):
         if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
             raise InputError(f"{depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame (and "
                              f"its intrinsics) is {K.width}x{K.height}: complete differently sized frames separately")
-        result = complete(color, raw, K, predictor=_WORKER.get("predictor"), **options)
-        _write_outputs(outputs, result, color, raw, depth_scale=out_scale)
+        result = complete(color, raw, K, predictor=_WORKER.get("predictor"), threads=_WORKER.get("threads"),
+                          **options)
+        _write_outputs(outputs, result, color, raw, depth_scale=out_scale, ply_min_confidence=min_conf)
         return name, None, result.timings.get("total", 0.0)
     except (InputError, SolverError) as exc:
         return name, str(exc), 0.0
@@ -355,7 +377,7 @@ def run_folder(args) -> int:
             continue
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
         jobs.append((fr.name, fr.color, fr.depth, scale, layout.invalid_value, K, options, outputs, args.resize,
-                     args.out_scale if args.out_scale is not None else scale, rig))
+                     args.out_scale if args.out_scale is not None else scale, rig, args.ply_min_confidence))
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -364,8 +386,9 @@ def run_folder(args) -> int:
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
     model = args.model if _loads_network(args) else "__none__"
+    device = _device(args)
     if args.workers <= 1:
-        _init_worker(model, max(1, os.cpu_count() or 1))
+        _init_worker(model, resolve_threads(args.threads), device)
         results = map(_do_frame, jobs)
         for name, err, _ in tqdm(results, total=len(jobs), unit="frame"):
             if err:
@@ -374,7 +397,8 @@ def run_folder(args) -> int:
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn")
-        with ctx.Pool(args.workers, initializer=_init_worker, initargs=(model, 1)) as pool:
+        with ctx.Pool(args.workers, initializer=_init_worker,
+                      initargs=(model, args.threads or 1, device)) as pool:
             for name, err, _ in tqdm(pool.imap(_do_frame, jobs), total=len(jobs), unit="frame"):
                 if err:
                     failures.append((name, err))
@@ -386,8 +410,20 @@ def run_folder(args) -> int:
     return 1 if failures else 0
 
 
+def _device(args) -> str:
+    """--device as a torch device name; fails clearly (InputError) for cuda without a GPU. Imports torch only
+    when a network runs."""
+    if not _loads_network(args) and args.method != "fcn":
+        return "cpu"
+    from ..model.device import resolve_device
+
+    return str(resolve_device(args.device))
+
+
 def run(args) -> int:
     _check_flags(args)
+    if args.device not in ("auto", "cpu"):
+        _device(args)  # before any work
     if args.input:
         if args.color or args.depth:
             raise InputError("use either --input DIR or --color/--depth, not both")
@@ -430,13 +466,16 @@ def register(sub) -> None:
     for name, what in (("normals", "predicted normals, 16-bit PNG"), ("boundaries", "boundary probabilities, 16-bit PNG"),
                        ("weight", "occlusion weight PNG (1000 x W)"), ("confidence", "confidence map, 16-bit PNG"),
                        ("panel", "side-by-side picture: color | raw | completed | normals"),
-                       ("ply", "coloured point cloud of the completed depth"),
+                       ("ply", "point cloud of the completed depth: colour, normals, per-point confidence"),
                        ("json", "record: time per stage, hole fraction, solver info")):
         out.add_argument(f"--{name}", metavar="PATH", help=f"write {what}")
     out.add_argument("--save", default="", type=lambda s: [x for x in s.split(",") if x],
                      help="--input mode: extra outputs per frame, comma-separated from "
                           "normals,boundaries,weight,confidence,panel,ply,json")
     out.add_argument("--overwrite", action="store_true", help="--input mode: redo frames whose outputs exist")
+    out.add_argument("--ply-min-confidence", type=float, default=0.0, metavar="C",
+                     help="drop PLY points with confidence below C (0..1; underconstrained pixels have 0, so any "
+                          "C > 0 drops them; default 0 = keep every point)")
     m = p.add_argument_group("method")
     m.add_argument("--method", default="ours", choices=("ours",) + tuple(BASELINES) + ("fcn",),
                    help="ours (network + global solve, default), a baseline, or fcn (depth->depth network)")
@@ -454,5 +493,11 @@ def register(sub) -> None:
     m.add_argument("--hole-reliability", action="store_true",
                    help="switch the tangent term off in holes whose rim normals disagree with the raw depth's")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes in --input mode")
+    p.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
+                   help="where the network runs: auto = CUDA when torch sees a GPU, else CPU (default auto)")
+    p.add_argument("--threads", type=int, default=None,
+                   help="torch threads per process (default: 1 on machines with up to 4 cores, which keeps a busy "
+                        "machine from slowing 5-17x; $DEPTHFILL_THREADS overrides; in --input mode with "
+                        "--workers > 1: 1 per worker)")
     p.add_argument("--limit", type=int, default=0, help="--input mode: only the first N frames")
     p.set_defaults(func=run)
