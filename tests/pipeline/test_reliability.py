@@ -70,3 +70,43 @@ def test_wrong_normals_with_reliability_are_no_worse_than_smooth():
     a = complete(color, raw, K, predictor=exact, hole_reliability=True).depth
     b = complete(color, raw, K, predictor=exact).depth
     assert _hole_rmse(a, depth, holes) < 0.1 * smooth and np.abs(a - b).max() < 1e-4
+
+
+def _shadow_scene(H=40, W=60):
+    """A wall at 3 m, a box at 1.5 m in front of it, and the projector's shadow: a hole on the box's left
+    that belongs to the wall."""
+    depth = np.full((H, W), 3.0, np.float32)
+    depth[10:30, 30:45] = 1.5
+    raw = depth.copy()
+    raw[10:30, 24:30] = 0  # shadow strip: wall pixels the sensor missed
+    return depth, raw
+
+
+def test_raw_occlusion_weight_cuts_the_near_rim_only():
+    from depthfill.solve import raw_occlusion_weight
+
+    depth, raw = _shadow_scene()
+    w = raw_occlusion_weight(raw)
+    assert (w[10:30, 30] == 0).all()  # the box's rim beside the hole
+    assert (w[10:30, 29] == 0).all()  # and the hole's band next to it
+    assert (w[10:30, 23] == 1).all()  # the wall's rim keeps its tangent term
+    assert (w[:, :20] == 1).all() and (w[10:30, 31:] == 1).all()
+    flat = np.full((20, 20), 2.0, np.float32)
+    flat[5:10, 5:10] = 0
+    assert (raw_occlusion_weight(flat) == 1).all()  # a hole in one surface: nothing cut
+    with pytest.raises(InputError):
+        raw_occlusion_weight(raw, rel_gap=0)
+
+
+def test_raw_occlusion_fills_a_shadow_from_the_far_side():
+    depth, raw = _shadow_scene()
+    K = (50.0, 50.0, 29.5, 19.5)
+    color = np.zeros(depth.shape + (3,), np.uint8)
+    front = np.zeros(depth.shape + (3,), np.float32)
+    front[..., 2] = -1  # fronto-parallel: right for the wall and the box, and no boundary predicted
+    net = ExactNetwork(front, np.zeros(depth.shape, np.float32))
+    hole = raw == 0
+    plain = complete(color, raw, K, predictor=net).depth
+    cut = complete(color, raw, K, predictor=net, raw_occlusion=True).depth
+    assert np.abs(cut[hole] - 3.0).max() < 0.03
+    assert np.abs(plain[hole] - 3.0).max() > 0.5  # bent towards the box without the cut
