@@ -8,6 +8,8 @@ examples:
   depthfill complete --color rgb.png --depth depth.png --intrinsics 525,525,319.5,239.5 --depth-scale 5000 -o out.png
   # every frame of a TUM / 7-Scenes / ScanNet / Redwood folder, 2 processes, normals and panels too
   depthfill complete --input SEQUENCE_DIR --out OUT_DIR --workers 2 --save normals,panel
+  # the same on a Ray cluster (pip install 'depthfill[ray]'): 64 workers, resumable, frames retried
+  depthfill complete --input SEQUENCE_DIR --out OUT_DIR --engine ray --address auto --workers 64
   # on a GPU, or with 2 torch threads on an idle machine
   depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --device cuda
   depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --threads 2
@@ -328,6 +330,44 @@ def _do_frame(job):
         return name, f"unexpected {type(exc).__name__}: {exc}", 0.0
 
 
+def _do_frame_once(job_t0):
+    """:func:`_do_frame` for a job that may run twice (a Ray worker died after writing it, its job is retried):
+    outputs already written during this run (modified after ``t0``, time.time_ns) are kept, not redone."""
+    job, t0 = job_t0
+    outputs = job[7]
+    try:
+        if all(p.stat().st_mtime_ns >= t0 for p in outputs.values()):
+            return job[0], None, 0.0
+    except OSError:  # not all written yet
+        pass
+    return _do_frame(job)
+
+
+def _run_ray(jobs, args, model, device) -> list[tuple[str, str]]:
+    """--engine ray: the frames as jobs of ``workers`` Ray actors (network loaded once per actor); returns
+    the failures (name, reason). A frame whose worker dies is retried on the restarted worker."""
+    import time
+
+    from tqdm import tqdm
+
+    from ..engines import map_jobs, require_ray
+
+    require_ray()
+    t0 = time.time_ns()
+    failures = []
+    results = map_jobs(_do_frame_once, [(job, t0) for job in jobs], engine="ray", workers=args.workers,
+                       initializer=_init_worker, initargs=(model, args.threads or 1, device),
+                       address=getattr(args, "address", None), retries=getattr(args, "retries", 3))
+    for i, ok, value in tqdm(results, total=len(jobs), unit="frame"):
+        if not ok:
+            failures.append((jobs[i][0], f"its worker died {getattr(args, 'retries', 3) + 1} times "
+                                         f"({type(value).__name__})"))
+        elif value[1]:
+            failures.append((value[0], value[1]))
+    order = {job[0]: k for k, job in enumerate(jobs)}
+    return sorted(failures, key=lambda f: order.get(f[0], -1))
+
+
 def run_folder(args) -> int:
     from tqdm import tqdm
 
@@ -387,7 +427,10 @@ def run_folder(args) -> int:
           f"{len(jobs)} to do, {args.workers} worker(s)")
     model = args.model if _loads_network(args) else "__none__"
     device = _device(args)
-    if args.workers <= 1:
+    if getattr(args, "engine", "local") == "ray":  # the same jobs and worker function on Ray actors
+        failures += _run_ray(jobs, args, model, device)
+        remove_stale_temporaries(out_dir)  # of a worker killed mid-write (every worker is done now)
+    elif args.workers <= 1:
         _init_worker(model, resolve_threads(args.threads), device)
         results = map(_do_frame, jobs)
         for name, err, _ in tqdm(results, total=len(jobs), unit="frame"):
@@ -500,4 +543,13 @@ def register(sub) -> None:
                         "machine from slowing 5-17x; $DEPTHFILL_THREADS overrides; in --input mode with "
                         "--workers > 1: 1 per worker)")
     p.add_argument("--limit", type=int, default=0, help="--input mode: only the first N frames")
+    e = p.add_argument_group("engine (--input mode)")
+    e.add_argument("--engine", default="local", choices=("local", "ray"),
+                   help="local: --workers processes on this machine (default); ray: --workers Ray actors, on "
+                        "the cluster at --address (needs pip install 'depthfill[ray]')")
+    e.add_argument("--address", default=None,
+                   help="--engine ray: the Ray cluster to join ('auto', HOST:6379, ray://HOST:10001); default: "
+                        "a local one with --workers CPUs")
+    e.add_argument("--retries", type=int, default=3,
+                   help="--engine ray: times a frame is retried when its worker process dies (default 3)")
     p.set_defaults(func=run)

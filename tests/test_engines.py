@@ -1,0 +1,184 @@
+"""depthfill.engines and `depthfill complete --input --engine ray`: the same files as the local engine, a killed
+worker's frames retried, resumable; depthfill.ray.complete_dataset on a Ray dataset.
+
+The Ray tests start one local cluster (2 CPUs, a small object store) for the module and shut it down."""
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from depthfill.cli import main
+from depthfill.errors import InputError
+from depthfill.io import write_color, write_depth
+
+N_FRAMES = 10
+
+
+def _frames(root, n=N_FRAMES, H=60, W=80):
+    """n frames of a tilted plane with a hole that moves, NAME_color/NAME_depth pairs."""
+    rng = np.random.default_rng(0)
+    root.mkdir()
+    yy, xx = np.mgrid[0:H, 0:W]
+    for i in range(n):
+        depth = (1.5 + 0.01 * xx + 0.005 * yy + 0.02 * i).astype(np.float32)
+        depth[5 + i:25 + i, 20:40] = 0
+        write_color(root / f"f{i:02d}_color.png", rng.integers(0, 255, (H, W, 3), dtype=np.uint8))
+        write_depth(root / f"f{i:02d}_depth.png", depth, scale=1000)
+    return root
+
+
+@pytest.fixture(scope="module")
+def tiny_model(tmp_path_factory):
+    import torch
+
+    from depthfill.model.checkpoint import save_model
+    from depthfill.model.config import ModelConfig
+    from depthfill.model.nets import build_model
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(arch="compact", width=4, levels=2, native_width=32)
+    return save_model(tmp_path_factory.mktemp("m") / "tiny.pt", build_model(cfg), cfg)
+
+
+@pytest.fixture(scope="module")
+def ray_cluster():
+    ray = pytest.importorskip("ray", reason="needs the ray extra: pip install 'depthfill[ray]'")
+    ray.init(num_cpus=2, object_store_memory=200 * 1024 ** 2, include_dashboard=False, log_to_driver=False,
+             logging_level="error")
+    try:
+        yield ray
+    finally:
+        ray.shutdown()
+
+
+def _args(seq, out, model, *extra):
+    return ["complete", "--input", str(seq), "--out", str(out), "--intrinsics", "70,70,39.5,29.5",
+            "--model", str(model), "--save", "confidence,json", "--workers", "2", *extra]
+
+
+def _untimed(rec):
+    """A JSON record less its timings (keys ending in _s: the only part that differs run to run)."""
+    if isinstance(rec, dict):
+        return {k: _untimed(v) for k, v in rec.items() if not k.endswith("_s")}
+    return rec
+
+
+def _files(folder) -> dict[str, bytes]:
+    """Output files by name, the JSON records less their timings."""
+    import json
+
+    out = {}
+    for p in sorted(folder.iterdir()):
+        data = p.read_bytes()
+        if p.suffix == ".json":
+            data = json.dumps(_untimed(json.loads(data)), sort_keys=True).encode()
+        out[p.name] = data
+    return out
+
+
+def test_map_jobs_local_in_order_and_bad_engine():
+    from depthfill.engines import map_jobs
+
+    assert list(map_jobs(abs, [-1, 2, -3], engine="local", workers=1)) == [(0, True, 1), (1, True, 2), (2, True, 3)]
+    with pytest.raises(InputError, match="--engine"):
+        list(map_jobs(abs, [1], engine="dask"))
+
+
+def test_engine_ray_without_ray_says_how_to_install(tmp_path, monkeypatch, capsys):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_ray(name, *a, **kw):
+        if name == "ray" or name.startswith("ray."):
+            raise ImportError("No module named 'ray'")
+        return real_import(name, *a, **kw)
+
+    seq = _frames(tmp_path / "seq", n=2)
+    monkeypatch.setattr(builtins, "__import__", no_ray)
+    assert main(["complete", "--input", str(seq), "--out", str(tmp_path / "o"), "--intrinsics", "70,70,39.5,29.5",
+                 "--method", "smooth", "--engine", "ray"]) == 2
+    assert "pip install 'depthfill[ray]'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_engine_ray_equals_local_and_resumes(tmp_path, tiny_model, ray_cluster, capsys):
+    seq = _frames(tmp_path / "seq")
+    assert main(_args(seq, tmp_path / "local", tiny_model)) == 0
+    capsys.readouterr()
+    assert main(_args(seq, tmp_path / "ray", tiny_model, "--engine", "ray")) == 0
+    assert f"{N_FRAMES} done, 0 skipped (already done), 0 failed" in capsys.readouterr().out
+    local, ray_files = _files(tmp_path / "local"), _files(tmp_path / "ray")
+    assert len(local) == 3 * N_FRAMES and local == ray_files  # byte for byte (json: less the timings)
+    # resumable: remove two frames' outputs, run again: only those are redone
+    for p in (tmp_path / "ray").glob("f0[37].*"):
+        p.unlink()
+    mtime = (tmp_path / "ray" / "f00.depth.png").stat().st_mtime_ns
+    assert main(_args(seq, tmp_path / "ray", tiny_model, "--engine", "ray")) == 0
+    assert f"{N_FRAMES} frame(s): 2 done, {N_FRAMES - 2} skipped (already done), 0 failed" in capsys.readouterr().out
+    assert (tmp_path / "ray" / "f00.depth.png").stat().st_mtime_ns == mtime
+    assert _files(tmp_path / "ray") == local
+
+
+@pytest.mark.slow
+def test_engine_ray_killed_worker_frames_are_retried(tmp_path, tiny_model, ray_cluster, monkeypatch, capsys):
+    """SIGKILL one worker as soon as the first frame is written: every frame still ends written once, with the
+    local engine's bytes, and the summary counts them all done."""
+    import depthfill.engines as engines
+
+    seq = _frames(tmp_path / "seq", n=16)
+    out = tmp_path / "ray"
+    killed = {}
+
+    def kill_first_worker(actors):
+        pid = ray_cluster.get(actors[0].pid.remote())
+
+        def killer():
+            t_end = time.time() + 120
+            while time.time() < t_end and not any(out.glob("*.depth.png")):
+                time.sleep(0.01)
+            os.kill(pid, signal.SIGKILL)
+            killed["pid"] = pid
+
+        threading.Thread(target=killer, daemon=True).start()
+
+    real = engines.map_jobs
+    monkeypatch.setattr(engines, "map_jobs", lambda *a, **kw: real(*a, on_start=kill_first_worker, **kw))
+    assert main(_args(seq, out, tiny_model, "--engine", "ray")) == 0
+    assert killed, "the worker was not killed"
+    assert "16 frame(s): 16 done, 0 skipped (already done), 0 failed" in capsys.readouterr().out
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(f"f{i:02d}.{k}" for i in range(16) for k in ("depth.png", "confidence.png", "json"))
+    monkeypatch.setattr(engines, "map_jobs", real)
+    assert main(_args(seq, tmp_path / "local", tiny_model)) == 0
+    assert _files(out) == _files(tmp_path / "local")
+
+
+@pytest.mark.slow
+def test_complete_dataset_on_a_ray_dataset(ray_cluster, tiny_model):
+    import depthfill
+    import depthfill.ray
+    from depthfill.types import Intrinsics
+
+    rng = np.random.default_rng(1)
+    H, W = 48, 64
+    yy, xx = np.mgrid[0:H, 0:W]
+    rows = []
+    for i in range(5):
+        d = (2.0 + 0.01 * xx + 0.01 * i).astype(np.float32)
+        d[10:20, 10 + i:30 + i] = 0
+        rows.append({"id": i, "color": rng.integers(0, 255, (H, W, 3), dtype=np.uint8), "depth": d,
+                     "intrinsics": np.array([60.0, 60.0, 31.5, 23.5])})
+    ds = ray_cluster.data.from_items(rows)
+    out = depthfill.ray.complete_dataset(ds, model=tiny_model, workers=2, batch_size=2).take_all()
+    assert [r["id"] for r in out] == list(range(5))
+    for r, src in zip(out, rows):
+        ref = depthfill.complete(src["color"], src["depth"], Intrinsics(60.0, 60.0, 31.5, 23.5, W, H),
+                                 model=tiny_model, threads=1)
+        np.testing.assert_array_equal(r["completed_depth"], ref.depth)
+        assert r["confidence"].shape == (H, W)
