@@ -21,3 +21,16 @@ def shared_data(sub: str) -> Path:
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="module")
+def ray_cluster():
+    """A local Ray cluster for one test module (2 CPUs, a 200 MB object store, no dashboard), shut down after
+    it; skips without the ray extra."""
+    ray = pytest.importorskip("ray", reason="needs the ray extra: pip install 'depthfill[ray]'")
+    ray.init(num_cpus=2, object_store_memory=200 * 1024 ** 2, include_dashboard=False, log_to_driver=False,
+             logging_level="error")
+    try:
+        yield ray
+    finally:
+        ray.shutdown()

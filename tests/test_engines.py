@@ -45,17 +45,6 @@ def tiny_model(tmp_path_factory):
     return save_model(tmp_path_factory.mktemp("m") / "tiny.pt", build_model(cfg), cfg)
 
 
-@pytest.fixture(scope="module")
-def ray_cluster():
-    ray = pytest.importorskip("ray", reason="needs the ray extra: pip install 'depthfill[ray]'")
-    ray.init(num_cpus=2, object_store_memory=200 * 1024 ** 2, include_dashboard=False, log_to_driver=False,
-             logging_level="error")
-    try:
-        yield ray
-    finally:
-        ray.shutdown()
-
-
 def _args(seq, out, model, *extra):
     return ["complete", "--input", str(seq), "--out", str(out), "--intrinsics", "70,70,39.5,29.5",
             "--model", str(model), "--save", "confidence,json", "--workers", "2", *extra]

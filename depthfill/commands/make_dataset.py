@@ -28,10 +28,8 @@ def _parse_crop(text: str | None):
     return box
 
 
-def _run_fuse(args) -> int:
-    from ..data.build_fused import build_fused_dataset, parse_frame_ranges
-    from ..data.sequences import read_sequence
-
+def _fuse_options(args) -> dict:
+    """build_fused_dataset's keyword options from the flags (checked), less the frame lists."""
     size = _parse_size(args.size)
     if args.voxel <= 0 or args.voxel > 0.2:
         raise InputError(f"--voxel must be in (0, 0.2] metres, got {args.voxel}")
@@ -39,15 +37,64 @@ def _run_fuse(args) -> int:
         raise InputError(f"--trunc must be in [1, 50] voxels, got {args.trunc}")
     if args.min_frames < 1:
         raise InputError(f"--min-frames must be at least 1, got {args.min_frames}")
-    seq = read_sequence(args.sequence_dir)
-    frames = parse_frame_ranges(args.frames, len(seq))
-    val = parse_frame_ranges(args.val_frames, len(seq)) if args.val_frames else []
-    stats = build_fused_dataset(seq, args.out_dir, size=size, voxel_size=args.voxel, depth_max=args.depth_max,
-                                frames=frames, val_frames=val, min_frames=args.min_frames, progress=not args.quiet,
-                                save_mesh=not args.no_mesh, rig=args.rig, crop=_parse_crop(args.crop),
-                                trunc_voxels=args.trunc, align_render=args.align_render)
-    print(json.dumps(stats, indent=1))
-    return 0
+    return dict(size=size, voxel_size=args.voxel, depth_max=args.depth_max, min_frames=args.min_frames,
+                save_mesh=not args.no_mesh, rig=args.rig, crop=_parse_crop(args.crop), trunc_voxels=args.trunc,
+                align_render=args.align_render)
+
+
+def _fuse_sequence(job) -> tuple[str, str | None, dict | None]:
+    """One sequence: read -> fuse -> mesh -> render every view into its dataset folder. The task of both
+    engines; returns (sequence folder, error or None, stats)."""
+    from ..data.build_fused import build_fused_dataset, parse_frame_ranges
+    from ..data.sequences import read_sequence
+    from ..errors import SolverError
+
+    seq_dir, out_dir, frames, val_frames, options, progress = job
+    try:
+        seq = read_sequence(seq_dir)
+        frames_ = parse_frame_ranges(frames, len(seq))
+        val = parse_frame_ranges(val_frames, len(seq)) if val_frames else []
+        stats = build_fused_dataset(seq, out_dir, frames=frames_, val_frames=val, progress=progress, **options)
+        return str(seq_dir), None, stats
+    except (InputError, SolverError) as exc:
+        return str(seq_dir), str(exc), None
+
+
+def _run_fuse(args) -> int:
+    import sys
+    from pathlib import Path
+
+    options = _fuse_options(args)
+    seqs = [Path(d) for d in args.sequence_dir]
+    if len(seqs) == 1 and args.engine == "local":  # one sequence, here: as always, errors end the command
+        name, err, stats = _fuse_sequence((seqs[0], args.out_dir, args.frames, args.val_frames, options,
+                                           not args.quiet))
+        if err:
+            raise InputError(err)
+        print(json.dumps(stats, indent=1))
+        return 0
+    # several sequences (or a cluster): one task per sequence, each into OUT_DIR/<sequence folder name>
+    names = [s.resolve().name for s in seqs]
+    if len(set(names)) != len(names):
+        raise InputError(f"sequence folders must have distinct names (they name the outputs): {names}")
+    outs = [Path(args.out_dir) / n for n in names] if len(seqs) > 1 else [Path(args.out_dir)]
+    jobs = [(s, o, args.frames, args.val_frames, options, False) for s, o in zip(seqs, outs)
+            if not (args.resume and (o / "manifest.json").is_file() and (o / "stats.json").is_file())]
+    skipped = len(seqs) - len(jobs)
+    from ..engines import map_jobs
+
+    report, failed = {}, 0
+    for i, ok, res in map_jobs(_fuse_sequence, jobs, engine=args.engine, workers=args.workers,
+                               address=args.address):
+        name, err, stats = res if ok else (str(jobs[i][0]), f"its worker died repeatedly ({res})", None)
+        if err:
+            failed += 1
+            print(f"[make-dataset] {name}: error: {err}", file=sys.stderr)
+        report[name] = stats if stats is not None else {"error": err}
+    print(json.dumps(report, indent=1))
+    print(f"[make-dataset] {len(seqs)} sequence(s): {len(jobs) - failed} done, {skipped} skipped (already done), "
+          f"{failed} failed; outputs in {args.out_dir}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _run_synth(args) -> int:
@@ -65,7 +112,8 @@ def _run_synth(args) -> int:
         raise InputError(f"--val-scenes must be in [0, --scenes), got {args.val_scenes}")
     stats = build_synth_dataset(args.out_dir, n_scenes=args.scenes, views_per_scene=args.views_per_scene,
                                 seed=args.seed, size=size, sensor=args.sensor, workers=args.workers,
-                                val_scenes=args.val_scenes, resume=args.resume, progress=not args.quiet)
+                                val_scenes=args.val_scenes, resume=args.resume, progress=not args.quiet,
+                                engine=args.engine, address=args.address)
     print(json.dumps(stats, indent=1))
     return 0
 
@@ -75,6 +123,8 @@ EXAMPLES = """examples:
   depthfill make-dataset fuse ../shared/data/tum-fr1-rpy runs/data/tum-fr1-rpy --size 320x240 --align-render
   # 7-Scenes: register depth into the color camera, hold frames 500-599 out for validation
   depthfill make-dataset fuse ../shared/data/7scenes-redkitchen runs/data/kitchen --rig 7scenes --val-frames 500-599
+  # many sequences, one task each, on a Ray cluster (pip install 'depthfill[ray]'): OUT/<sequence name>/
+  depthfill make-dataset fuse SEQ1 SEQ2 SEQ3 runs/data/fused --engine ray --address auto --workers 16 --resume
   # 20 procedural scenes x 10 views, reproducible
   depthfill make-dataset synth runs/data/synth --scenes 20 --views-per-scene 10 --seed 0 --val-scenes 2
 """
@@ -91,7 +141,9 @@ def register(subparsers) -> None:
 
     f = sub.add_parser("fuse", help="fuse a posed RGB-D sequence (7-Scenes / TUM layout) and render it back",
                        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EXAMPLES)
-    f.add_argument("sequence_dir", help="sequence folder (7-Scenes frame-NNNNNN.* files, or TUM rgb.txt/depth.txt)")
+    f.add_argument("sequence_dir", nargs="+",
+                   help="sequence folder (7-Scenes frame-NNNNNN.* files, or TUM rgb.txt/depth.txt); several: one "
+                        "task each, written to OUT_DIR/<folder name>")
     f.add_argument("out_dir", help="output dataset folder")
     f.add_argument("--size", default="320x240", help="output WIDTHxHEIGHT (default 320x240)")
     f.add_argument("--voxel", type=float, default=0.01, help="TSDF voxel size in metres (default 0.01)")
@@ -113,6 +165,10 @@ def register(subparsers) -> None:
                    help="LEFT,TOP,WIDTH,HEIGHT box of the native (color) image to keep before resizing, or 'rig' "
                         "for the rig's common view (the part the depth camera sees)")
     f.add_argument("--quiet", action="store_true", help="no progress bars")
+    f.add_argument("--workers", type=int, default=1, help="sequences fused at once (default 1)")
+    f.add_argument("--resume", action="store_true",
+                   help="several sequences: skip those whose OUT_DIR/<name> already holds manifest.json and stats.json")
+    _engine_flags(f)
     f.set_defaults(func=_run_fuse)
 
     s = sub.add_parser("synth", help="render procedural indoor scenes with a simulated depth sensor",
@@ -128,4 +184,13 @@ def register(subparsers) -> None:
     s.add_argument("--resume", action="store_true",
                    help="keep the scenes already complete in OUT_DIR (an interrupted run with the same arguments)")
     s.add_argument("--quiet", action="store_true", help="no progress bars")
+    _engine_flags(s)
     s.set_defaults(func=_run_synth)
+
+
+def _engine_flags(p) -> None:
+    p.add_argument("--engine", default="local", choices=("local", "ray"),
+                   help="local: --workers processes here (default); ray: --workers Ray actors, one task per "
+                        "sequence/scene, on the cluster at --address (needs pip install 'depthfill[ray]')")
+    p.add_argument("--address", default=None,
+                   help="--engine ray: the Ray cluster to join ('auto', HOST:6379); default: a local one")

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
 from ..types import Intrinsics
 from .format import make_mask, write_manifest, write_sample
 
@@ -139,7 +140,8 @@ def _work(job):
 
 def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: int, size: tuple[int, int] = (320, 256),
                         sensor: str = "kinect-v1", workers: int = 2, val_scenes: int = 0,
-                        resume: bool = False, progress: bool = True) -> dict:
+                        resume: bool = False, progress: bool = True, engine: str = "local",
+                        address: str | None = None) -> dict:
     """Write ``n_scenes * views_per_scene`` synthetic samples and the manifest.
 
     Args:
@@ -152,6 +154,8 @@ def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: i
         val_scenes: the last ``val_scenes`` scenes form the "val" split.
         resume: keep scenes whose files are all on disk (from an interrupted run with the same arguments) and
             render only the others; the result is byte-identical to an uninterrupted run.
+        engine: "local" (``workers`` processes here) or "ray" (``workers`` Ray actors, one scene per task, on
+            the cluster at ``address``; depthfill.engines): the same files either way.
 
     Returns:
         stats: views, seconds, views per second, mean hole fraction.
@@ -168,7 +172,17 @@ def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: i
         from tqdm import tqdm
 
         bar = tqdm(total=n_scenes * views_per_scene, desc="synth", unit="view")
-    if workers > 1:
+    if engine == "ray":  # the same _work jobs as Ray tasks (depthfill.engines)
+        from ..engines import map_jobs
+
+        for _, ok, res in map_jobs(_work, jobs, engine="ray", workers=workers, address=address):
+            if not ok:
+                raise InputError(f"synth: a scene's worker died repeatedly ({type(res).__name__}: {res})")
+            idx, rec, nt, no = res
+            results[idx] = (rec, nt, no)
+            if bar:
+                bar.update(len(rec))
+    elif workers > 1:
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn")
