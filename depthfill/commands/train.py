@@ -14,10 +14,31 @@ EXAMPLES = """examples:
   # continue an interrupted run; train on a GPU
   depthfill train configs/train/compact_7scenes.yaml --resume
   depthfill train configs/train/compact_7scenes.yaml --device cuda
+  # data-parallel: 2 local processes (gloo on the CPU, nccl on GPUs), or torchrun itself, any number of nodes
+  depthfill train configs/train/compact_7scenes.yaml --nproc 2
+  torchrun --nproc_per_node 8 -m depthfill train configs/train/compact_7scenes.yaml --device cuda
 """
 
 
+def _run_torchrun(args) -> int:
+    """--nproc N: the same command under torchrun (N local processes, data-parallel)."""
+    import subprocess
+
+    from ..train.distributed import torchrun_command
+
+    if args.nproc < 1:
+        raise InputError("--nproc must be >= 1")
+    argv = ["train", args.config] + (["--resume"] if args.resume else []) + (["--quiet"] if args.quiet else [])
+    for flag, value in (("--out", args.out), ("--iterations", args.iterations), ("--threads", args.threads),
+                        ("--device", args.device)):
+        if value is not None:
+            argv += [flag, str(value)]
+    return subprocess.call(torchrun_command(args.nproc, argv))
+
+
 def run(args) -> int:
+    if args.nproc is not None and "WORLD_SIZE" not in __import__("os").environ:
+        return _run_torchrun(args)
     from ..train import load_config, train
 
     overrides = {}
@@ -31,6 +52,8 @@ def run(args) -> int:
         overrides.setdefault("train", {})["threads"] = args.threads
     cfg = load_config(args.config, overrides)
     summary = train(cfg, out=args.out, resume=args.resume, quiet=args.quiet, device=args.device)
+    if int(__import__("os").environ.get("RANK", "0")) != 0:  # torchrun: rank 0 reports
+        return 0
     final = summary.get("final_val") or {}
     print(json.dumps({"name": summary["name"], "iterations": summary["iterations"], "wall_s": summary["wall_s"],
                       "val_normals": final.get("normals")}, indent=1))
@@ -52,4 +75,8 @@ def register(subparsers) -> None:
     p.add_argument("--device", default="cpu", choices=("auto", "cpu", "cuda"),
                    help="where to train: cpu (default), cuda, or auto = CUDA when torch sees a GPU")
     p.add_argument("--quiet", action="store_true", help="no progress bar (default: show it)")
+    p.add_argument("--nproc", type=int, default=None, metavar="N",
+                   help="train data-parallel on N local processes (runs torchrun --standalone --nproc_per_node N; "
+                        "train.batch_size stays the global batch). Several machines: torchrun --nnodes ... "
+                        "-m depthfill train CONFIG (docs/scaling.md)")
     p.set_defaults(func=run)

@@ -162,8 +162,12 @@ class BatchSampler:
         self.pool, self.batch_size, self.seed, self.inputs = pool, int(batch_size), int(seed), inputs
         self.flip, self.color_jitter, self.crop = flip, float(color_jitter), crop
 
-    def batch(self, step: int) -> dict:
-        """The batch for training step ``step`` (a pure function of seed and step, so resume is exact)."""
+    def batch(self, step: int, part: tuple[int, int] | None = None) -> dict:
+        """The batch for training step ``step`` (a pure function of seed and step, so resume is exact).
+
+        ``part`` = (r, n): only the r-th of n contiguous slices of that batch (data-parallel rank r of n;
+        batch_size a multiple of n); the slices of all ranks together are the whole batch, augmentations
+        included."""
         n = len(self.pool)
         per_epoch = max(1, n // self.batch_size) if n >= self.batch_size else 1
         epoch, j = divmod(step, per_epoch)
@@ -175,4 +179,8 @@ class BatchSampler:
         rng = np.random.default_rng([self.seed, 7919, step])
         frames = [augment(self.pool[int(k)], rng, flip=self.flip, color_jitter=self.color_jitter, crop=self.crop)
                   for k in ids]
+        if part is not None:
+            r, n = part
+            b = self.batch_size // n
+            frames = frames[r * b:(r + 1) * b]
         return collate(frames, inputs=self.inputs)

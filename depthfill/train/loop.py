@@ -27,6 +27,7 @@ from ..io.atomic import atomic_open, temporary_output, write_text
 from ..model import ModelConfig, Predictor, bf16_supported, build_model, save_model
 from ..model.checkpoint import read_checkpoint
 from ..solve import OFFSETS8
+from . import distributed
 from .data import BatchSampler, FramePool, open_source
 from .evaluate import evaluate_predictor
 from .losses import MultiTaskLoss
@@ -175,7 +176,11 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
     from ..model.device import resolve_device
 
     device = resolve_device(device)
+    # torchrun: this rank's device and process group (SINGLE alone); rank 0 writes every file
+    dist, device = distributed.setup(device, batch_size=int(tc["batch_size"]))
+    main = dist.is_main
     model = model.to(device=device, memory_format=torch.channels_last).train()
+    net = distributed.wrap(model, dist, device)  # DDP under torchrun; `model` is what is saved
     opt = make_optimizer(model.parameters(), oc)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: lr_factor(s, oc))
     bf16 = bf16_supported(device) if tc["precision"] == "auto" else tc["precision"] == "bf16"
@@ -195,7 +200,8 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise InputError(f"--resume: {ck_path} does not match this config's model/optimizer "
                              f"({type(exc).__name__}: {str(exc).splitlines()[0][:200]})") from None
-    write_text(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=False))
+    if main:
+        write_text(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=False))
 
     if not dc["train"]:
         raise InputError("config data.train lists no source")
@@ -215,10 +221,10 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
     loss_fn = MultiTaskLoss(lc["weights"], class_weights=lc["class_weights"], pixel_set=lc["pixels"],
                             offsets=OFFSETS8, unobserved_weight=lc["unobserved_weight"],
                             normal_loss=lc["normal_loss"])
-    train_log = _CSV(out / "train.csv", keep_until=step if resume else None)
-    val_log = _CSV(out / "val.csv", keep_until=step if resume else None)
+    train_log = _CSV(out / "train.csv", keep_until=step if resume else None) if main else distributed.NullLog()
+    val_log = _CSV(out / "val.csv", keep_until=step if resume else None) if main else distributed.NullLog()
     tb = None
-    if tc.get("tensorboard"):
+    if tc.get("tensorboard") and main:
         try:
             from torch.utils.tensorboard import SummaryWriter
             tb = SummaryWriter(str(out / "tb"))
@@ -235,7 +241,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
 
     def run_validation() -> dict | None:
         nonlocal best
-        if not val_frames:
+        if not val_frames or not main:
             return None
         t0 = time.perf_counter()
         res = validate(model, mconfig, val_frames, bf16=bf16, max_frames=dc["val_max_frames"], device=device)
@@ -254,18 +260,18 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
         return res
 
     bar = None
-    if tc["progress"] and not quiet:
+    if tc["progress"] and not quiet and main:
         from tqdm import tqdm
         bar = tqdm(total=tc["iterations"], initial=step, desc=cfg["name"], dynamic_ncols=True)
     sums, count, t_log = {}, 0, time.perf_counter()
     last_val = None
     while step < tc["iterations"]:
-        batch = sampler.batch(step)
+        batch = sampler.batch(step, part=dist.part)
         if device.type != "cpu":
             batch = {k: v.to(device, non_blocking=True) if torch.is_tensor(v) else v for k, v in batch.items()}
         x = batch["input"].contiguous(memory_format=torch.channels_last)
         with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
-            outputs = model(x)
+            outputs = net(x)
         total, parts = loss_fn(outputs, batch)
         if not torch.isfinite(total):
             raise FloatingPointError(f"loss is {total.item()} at step {step}; lower optim.lr")
@@ -281,6 +287,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
             bar.update(1)
             bar.set_postfix(loss=f"{total.item():.4f}")
         if step % tc["log_every"] == 0 or step == tc["iterations"]:
+            sums = distributed.mean_over_ranks(sums, dist)  # the global batch's losses
             now = time.perf_counter()
             row = {"step": step, "lr": opt.param_groups[0]["lr"],
                    **{k: round(v / count, 6) for k, v in sums.items()},
@@ -299,16 +306,20 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
                 bar.write(f"step {step}: val median {n['all']['median']:.2f} deg all, "
                           f"{n['holes']['median']:.2f} deg in holes")
             t_log = time.perf_counter()
-        if step % tc["ckpt_every"] == 0 or step == tc["iterations"]:
+        if main and (step % tc["ckpt_every"] == 0 or step == tc["iterations"]):
             save_training_state(out / "last.pt")
     if bar:
         bar.close()
     wall = elapsed0 + time.perf_counter() - t_start
-    save_model(out / "model.pt", model, mconfig, meta={"step": step, "name": cfg["name"], "wall_s": round(wall, 1)})
+    if main:
+        save_model(out / "model.pt", model, mconfig, meta={"step": step, "name": cfg["name"], "wall_s": round(wall, 1)})
     summary = {"name": cfg["name"], "iterations": step, "wall_s": round(wall, 1), "precision": "bf16" if bf16 else "fp32",
                "train_frames": len(pool), "val_frames": len(val_frames), "init_missing": missing,
-               "best_val_median_all": best, "final_val": last_val}
-    write_text(out / "summary.json", json.dumps(summary, indent=1))
+               "best_val_median_all": best, "final_val": last_val, "world_size": dist.world_size}
+    if main:
+        write_text(out / "summary.json", json.dumps(summary, indent=1))
     if tb:
         tb.close()
+    distributed.barrier(dist)  # the other ranks end once rank 0 has written everything
+    distributed.cleanup(dist)
     return summary
