@@ -33,6 +33,9 @@ C="-c constraints.txt"
 "$VENV/bin/python" -m pip install -q $C -e ".[exr,test,bench]"
 "$VENV/bin/python" -m pip install -q $C "open3d" \
   || echo "[setup] open3d failed to install: make-dataset and the render tests are unavailable"
+# Ray (the ray extra): --engine ray and its tests (about a minute of the suite); optional, like open3d
+"$VENV/bin/python" -m pip install -q $C "ray[data]" \
+  || echo "[setup] ray failed to install: --engine ray and the Ray tests are unavailable"
 if have_suitesparse; then
   "$VENV/bin/python" -m pip install -q $C "scikit-sparse" \
     || echo "[setup] scikit-sparse failed to build: using the SuperLU fallback"
