@@ -20,10 +20,12 @@ from . import pipeline
 from ._inputs import color_from_tensor, depth_to_metres, is_rgbd_image, is_tensor, split_rgbd, to_intrinsics
 from ._threads import available_cores, resolve_threads, thread_limits
 from .errors import InputError
+from .types import Cues
 
-#: The keyword options of one frame's completion (those of depthfill.pipeline._complete, less predictor).
+#: The keyword options of one frame's completion (those of depthfill.pipeline._complete, less predictor and the
+#: per-frame cues).
 OPTION_NAMES = tuple(name for name, p in inspect.signature(pipeline._complete).parameters.items()
-                     if p.kind is inspect.Parameter.KEYWORD_ONLY and name != "predictor")
+                     if p.kind is inspect.Parameter.KEYWORD_ONLY and name not in ("predictor", "cues"))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -173,17 +175,22 @@ class Completer:
             color = color_from_tensor(color)
         return np.asarray(color), depth_to_metres(depth, self.depth_scale), tensor
 
-    def __call__(self, color, depth=None):
+    def __call__(self, color, depth=None, *, cues: Cues | None = None):
         """Complete one frame: ``color`` (H, W, 3) uint8 RGB, ``depth`` (H, W) metres (or integer units with
         depth_scale), 0 = missing; or an RGBDImage. A batch (4-D color, or any torch tensor) goes to
-        :meth:`complete_batch`. Returns a Completion."""
+        :meth:`complete_batch`. ``cues``: this frame's normals and boundary probabilities, used in place of
+        the network's (then no network is loaded). Returns a Completion."""
         if is_tensor(color) or np.ndim(color) == 4:
+            if cues is not None:
+                raise InputError("cues are one frame's: complete the frames of a batch one by one")
             return self.complete_batch(color, depth)
         with thread_limits(self.threads):
             color, depth, _ = self._inputs(color, depth)
             if depth.ndim == 2:
                 self._check_size(*depth.shape)
-            return pipeline._complete(color, depth, self.intrinsics, predictor=self.predictor, **self.options)
+            predictor = self.predictor if cues is None else self._predictor
+            return pipeline._complete(color, depth, self.intrinsics, predictor=predictor, cues=cues,
+                                      **self.options)
 
     def complete_batch(self, colors, depths) -> BatchCompletion:
         """Complete a batch: the network runs once on the whole batch, the solves run in a thread pool.

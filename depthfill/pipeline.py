@@ -8,6 +8,7 @@ import dataclasses
 import functools
 import time
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -17,7 +18,8 @@ from ._threads import limit_threads
 from .errors import InputError
 from .geometry import resize_with_intrinsics
 from .solve import occlusion_weight_from_probabilities, solve_depth
-from .types import Intrinsics, SolverInfo, as_intrinsics
+from .types import SOLVE_DEFAULTS as _D
+from .types import Cues, Intrinsics, SolveOptions, SolverInfo, as_intrinsics
 
 METHODS_NETWORK = ("ours",)
 #: Adam steps of scene adaptation for ``complete(adapt=True)`` (docs/model.md: its gain and cost).
@@ -270,9 +272,9 @@ def confidence_map(raw_depth: np.ndarray, underconstrained: np.ndarray, *, scale
     return conf
 
 
-def _complete_fcn(color, raw, K, *, predictor, output_size, preserve_observed, max_range, t0) -> Completion:
-    """The FCN depth->depth baseline: the network's depth, used directly (no solve)."""
-    t = time.perf_counter()
+def _load_fcn(predictor):
+    """The FCN depth->depth network: ``predictor`` or the bundled FCN_CHECKPOINT; InputError unless it reads depth
+    and has a depth head."""
     if predictor is None:
         if not FCN_CHECKPOINT.is_file():
             raise InputError(f"method 'fcn' needs its network {FCN_CHECKPOINT} (or --model PATH): train one with "
@@ -282,28 +284,107 @@ def _complete_fcn(color, raw, K, *, predictor, output_size, preserve_observed, m
     if "depth" not in cfg.outputs or cfg.inputs == "color":
         raise InputError(f"method 'fcn' needs a network that reads depth and has a depth head; this one reads "
                          f"{cfg.inputs!r} and predicts {', '.join(cfg.outputs)}")
-    depth = np.maximum(predictor.predict(color, raw)["depth"], 0).astype(np.float32)
-    timings = {"network": time.perf_counter() - t}
-    return _direct_completion(depth, raw, K, method=METHOD_FCN, output_size=output_size,
-                              preserve_observed=preserve_observed, max_range=max_range, timings=timings, t0=t0)
+    return predictor
 
 
-def _direct_completion(depth, raw, K, *, method, output_size, preserve_observed, max_range, timings, t0
-                       ) -> Completion:
-    """The Completion of a method that outputs depth without our solve (baselines, FCN): resampled to
-    ``output_size``, observed depth copied back on request, clamped to ``max_range``."""
-    out_K, raw_o = K, raw
-    if output_size is not None and tuple(output_size) != (raw.shape[1], raw.shape[0]):
-        depth, out_K = resize_with_intrinsics(depth, K, output_size, interpolation="bilinear")
-        raw_o, _ = resize_with_intrinsics(raw, K, output_size, interpolation="nearest")
+def _resample(image: np.ndarray, K: Intrinsics, output_size, interpolation: str) -> np.ndarray:
+    return resize_with_intrinsics(image, K, output_size, interpolation=interpolation)[0]
+
+
+def complete_from_cues(raw_depth: np.ndarray, cues: Cues, intrinsics: Intrinsics,
+                       options: SolveOptions = _D, *, method: str = "ours",
+                       occlusion_weighting: bool = True, tangent_factors: Sequence[np.ndarray] = (),
+                       output_size: tuple[int, int] | None = None, bound_margin: float | None = 0.5,
+                       max_range: float | None = None, preserve_observed: bool = False,
+                       timings: dict[str, float] | None = None, t0: float | None = None) -> Completion:
+    """The completion core every method shares: cues -> solve -> refill-and-bound -> preserve-observed ->
+    confidence (or, for a method's own depth, only the last three).
+
+    Args:
+        raw_depth: (H, W) float32 metres, 0 = missing, already cut at ``max_range`` and anchored (see
+            :func:`anchored`): what the solve is given.
+        cues: what the method knows besides the raw depth (all at (H, W)). ``cues.depth`` set: that depth is
+            used directly (no solve; FCN, baselines). Else normals and/or depth derivatives go to the solve.
+        intrinsics: Intrinsics of the (H, W) images, pixels.
+        options: the energy's weights and the solver's settings.
+        method: the Completion's method name.
+        occlusion_weighting: weight the tangent (and derivative) residuals by W = (1 - P_occlusion)^3 from
+            ``cues.boundary_probs``; False (or no boundary probabilities) = B = 1.
+        tangent_factors: (H, W) factors in [0, 1] multiplied into the tangent weight, in order (the hole
+            rules of :func:`complete`); the occlusion weight alone decides the underconstrained regions.
+        output_size: (width, height) of the solve and the output; None = (W, H). Depth is resampled nearest,
+            normals, weights and probabilities bilinearly, the intrinsics with them.
+        bound_margin: the observed-range bound of :func:`refill_and_bound` (None = none).
+        max_range: metres; the output is clamped to it.
+        preserve_observed: copy the observed depths to the output exactly.
+        timings: dict the stage times (seconds) are added to; t0: perf_counter() at the start ("total").
+
+    Returns:
+        Completion at the output resolution.
+    """
+    timings = {} if timings is None else timings
+    t0 = time.perf_counter() if t0 is None else t0
+    raw, K = raw_depth, intrinsics
+    H, W = raw.shape
+    resize = output_size is not None and tuple(output_size) != (W, H)
+    if cues.depth is not None:
+        depth, out_K, raw_o = cues.depth, K, raw
+        if resize:
+            depth, out_K = resize_with_intrinsics(depth, K, output_size, interpolation="bilinear")
+            raw_o = _resample(raw, K, output_size, "nearest")
+        if preserve_observed:
+            depth = np.where(raw_o > 0, raw_o, depth)
+        if max_range is not None:
+            depth = np.minimum(depth, max_range)
+        timings["total"] = time.perf_counter() - t0
+        none = np.zeros(depth.shape, bool)
+        return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method=method,
+                          confidence=confidence_map(raw_o, none), underconstrained=none, timings=timings)
+
+    t = time.perf_counter()
+    normals, probs, derivs = cues.normals, cues.boundary_probs, cues.depth_derivatives
+    weight = occlusion_weight_from_probabilities(probs) if (occlusion_weighting and probs is not None) else None
+    solve_weight = weight
+    for factor in tangent_factors:
+        solve_weight = factor if solve_weight is None else solve_weight * factor
+    out_K = K
+    raw_s, normals_s, weight_s, solve_weight_s = raw, normals, weight, solve_weight
+    if resize:
+        raw_s, out_K = resize_with_intrinsics(raw, K, output_size, interpolation="nearest")
+        if normals is not None:
+            normals_s = _resample(normals, K, output_size, "bilinear")
+            normals_s = normals_s / np.maximum(np.linalg.norm(normals_s, axis=-1, keepdims=True), 1e-6)
+        if weight is not None:
+            weight_s = np.clip(_resample(weight, K, output_size, "bilinear"), 0, 1)
+        if solve_weight is not None:
+            solve_weight_s = np.clip(_resample(solve_weight, K, output_size, "bilinear"), 0, 1)
+        if derivs is not None:
+            raise InputError("depth derivatives are per pixel of the input: output_size must be the input size")
+    timings["resample"] = timings.get("resample", 0.0) + time.perf_counter() - t
+
+    t = time.perf_counter()
+    depth, info = solve_depth(raw_s, normals_s, solve_weight_s, out_K, depth_derivatives=derivs,
+                              derivative_pixel_weight=weight_s if derivs is not None else None,
+                              **options.solve_kwargs())
+    timings["solve"] = time.perf_counter() - t
+
+    # no drift: regions cut off from all observed depth are refilled harmonically from the depth around
+    # them (the solve only knows them up to scale), then everything is bounded. The occlusion weight alone
+    # decides what is cut off: a hole whose tangent term the reliability rule switched off is held by the
+    # smoothness term and its rim, as in the Smooth baseline, and is not underconstrained.
+    t = time.perf_counter()
+    depth, under, n_clamped = refill_and_bound(depth, raw_s, normals_s, weight_s, bound_margin=bound_margin,
+                                               max_range=max_range)
     if preserve_observed:
-        depth = np.where(raw_o > 0, raw_o, depth)
-    if max_range is not None:
-        depth = np.minimum(depth, max_range)
+        depth = np.where(raw_s > 0, raw_s, depth)
+    confidence = confidence_map(raw_s, under)
+    timings["checks"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
-    none = np.zeros(depth.shape, bool)
-    return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method=method,
-                      confidence=confidence_map(raw_o, none), underconstrained=none, timings=timings)
+    if resize and probs is not None:
+        probs = _resample(probs, K, output_size, "bilinear")
+    return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method=method, normals=normals_s,
+                      boundary_probs=probs, weight=solve_weight_s, confidence=confidence, underconstrained=under,
+                      n_clamped=n_clamped, timings=timings, solver=info)
 
 
 @limit_threads
@@ -311,10 +392,12 @@ def complete(color, raw_depth=None, intrinsics=None, *, method: str = "ours", pr
              device: str = "auto", threads: int | None = None, depth_scale: float | None = None,
              output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
              preserve_observed: bool = False, max_range: float | None = None, depth_trunc: float | None = None,
-             anchor_depth: float | None = None, bound_margin: float | None = 0.5, data_weight: float = 1000.0,
-             smoothness_weight: float = 0.001, tangent_weight: float = 1.0, backend: str = "auto",
+             anchor_depth: float | None = None, bound_margin: float | None = 0.5,
+             data_weight: float = _D.data_weight, smoothness_weight: float = _D.smoothness_weight,
+             tangent_weight: float = _D.tangent_weight, backend: str = _D.backend,
              method_options: dict | None = None, adapt: bool | int = False, adapt_lr: float = 3e-4,
-             hole_tangent_scale: float = 1.0, hole_reliability: bool = False, raw_occlusion: bool = False):
+             hole_tangent_scale: float = 1.0, hole_reliability: bool = False, raw_occlusion: bool = False,
+             cues: Cues | None = None):
     """Complete the missing pixels of one RGB-D frame (or a batch).
 
     Args:
@@ -363,6 +446,9 @@ def complete(color, raw_depth=None, intrinsics=None, *, method: str = "ours", pr
             raw depth's normals on its rim (1 at <= 20 degrees, 0 at >= 45; depthfill.solve.hole_tangent_scale).
         raw_occlusion: cut the tangent term on the near side of each hole, from the raw depth alone
             (depthfill.solve.raw_occlusion_weight): holes at occluding contours are filled from the far side.
+        cues: one frame's normals and boundary probabilities (depthfill.types.Cues, at the input size) when
+            they are known already: used in place of the network's ("ours" only; the benchmark's oracle feeds
+            the dataset's true ones).
 
     Returns:
         Completion (depth at every pixel plus normals, boundaries, weights, confidence, timings); for a batch
@@ -390,7 +476,7 @@ def complete(color, raw_depth=None, intrinsics=None, *, method: str = "ours", pr
                           tangent_weight=tangent_weight, backend=backend, method_options=method_options,
                           adapt=adapt, adapt_lr=adapt_lr, hole_tangent_scale=hole_tangent_scale,
                           hole_reliability=hole_reliability, raw_occlusion=raw_occlusion)
-    return completer(color, raw_depth)
+    return completer(color, raw_depth, cues=cues)
 
 
 def _looks_like_depth(x) -> bool:
@@ -399,19 +485,58 @@ def _looks_like_depth(x) -> bool:
 
 
 def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=None,
-             output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
-             preserve_observed: bool = False, max_range: float | None = None, anchor_depth: float | None = None,
-             bound_margin: float = 0.5, data_weight: float = 1000.0, smoothness_weight: float = 0.001,
-             tangent_weight: float = 1.0, backend: str = "auto", method_options: dict | None = None,
-             adapt: bool | int = False, adapt_lr: float = 3e-4, hole_tangent_scale: float = 1.0,
-             hole_reliability: bool = False, raw_occlusion: bool = False) -> Completion:
+              output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
+              preserve_observed: bool = False, max_range: float | None = None, anchor_depth: float | None = None,
+              bound_margin: float | None = 0.5, data_weight: float = _D.data_weight,
+              smoothness_weight: float = _D.smoothness_weight, tangent_weight: float = _D.tangent_weight,
+              backend: str = _D.backend, method_options: dict | None = None,
+              adapt: bool | int = False, adapt_lr: float = 3e-4, hole_tangent_scale: float = 1.0,
+              hole_reliability: bool = False, raw_occlusion: bool = False, cues: Cues | None = None) -> Completion:
     """One frame, numpy in, Completion out: the core that :class:`depthfill.Completer` calls. ``color`` (H, W, 3)
     uint8, ``raw_depth`` (H, W) float metres (0 = missing), ``intrinsics`` anything :func:`as_intrinsics` takes;
-    every keyword is documented on :func:`complete`."""
+    every keyword is documented on :func:`complete`, except ``cues``: the frame's normals and boundary
+    probabilities when they are known already (the oracle), in place of the network's."""
     t0 = time.perf_counter()
     _check_options(method=method, output_size=output_size, max_range=max_range, anchor_depth=anchor_depth,
                    bound_margin=bound_margin, data_weight=data_weight, smoothness_weight=smoothness_weight,
                    tangent_weight=tangent_weight, backend=backend, method_options=method_options)
+    raw, K, bound_margin = _frame_inputs(color, raw_depth, intrinsics, output_size=output_size,
+                                         max_range=max_range, anchor_depth=anchor_depth, bound_margin=bound_margin)
+    color = np.asarray(color)
+    timings: dict[str, float] = {}
+    direct = dict(output_size=output_size, preserve_observed=preserve_observed, max_range=max_range,
+                  timings=timings, t0=t0)
+    if method == METHOD_FCN:
+        t = time.perf_counter()
+        depth = np.maximum(_load_fcn(predictor).predict(color, raw)["depth"], 0).astype(np.float32)
+        timings["network"] = time.perf_counter() - t
+        return complete_from_cues(raw, Cues(depth=depth), K, method=METHOD_FCN, **direct)
+    if method not in METHODS_NETWORK:
+        from .baselines import get_baseline
+
+        fill = get_baseline(method)
+        t = time.perf_counter()
+        depth = fill(color, raw, K, **(method_options or {}))
+        timings["solve"] = time.perf_counter() - t
+        return complete_from_cues(raw, Cues(depth=depth), K, method=method, **direct)
+    if cues is None:
+        cues = _network_cues(color, raw, K, predictor=predictor, adapt=adapt, adapt_lr=adapt_lr, timings=timings)
+    if cues.normals is None:
+        raise InputError("the network has no normal head; method 'ours' needs normals")
+    t = time.perf_counter()
+    factors = _tangent_factors(raw, cues.normals, K, hole_tangent_scale=hole_tangent_scale,
+                               hole_reliability=hole_reliability, raw_occlusion=raw_occlusion)
+    timings["resample"] = time.perf_counter() - t  # the weight stage: complete_from_cues adds its own part
+    opts = SolveOptions(data_weight=data_weight, smoothness_weight=smoothness_weight,
+                        tangent_weight=tangent_weight, backend=backend)
+    return complete_from_cues(raw, cues, K, opts, method="ours", occlusion_weighting=occlusion_weighting,
+                              tangent_factors=factors, bound_margin=bound_margin, **direct)
+
+
+def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, anchor_depth, bound_margin
+                  ) -> tuple[np.ndarray, Intrinsics, float | None]:
+    """The checked inputs of one frame: (raw (H, W) float32 metres cut at max_range and anchored, the
+    Intrinsics with the size stated, the bound margin: None in the anchored depth-estimation mode)."""
     color = _check_color(color)
     raw = as_depth(raw_depth, name="raw_depth").astype(np.float32)
     if color.shape[:2] != raw.shape:
@@ -430,21 +555,11 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
     if not np.any(raw > 0):
         raw = anchored(raw, anchor_depth)
         bound_margin = None  # one anchor pixel says nothing about the scene's depth range
-    timings: dict[str, float] = {}
-    if method == METHOD_FCN:
-        return _complete_fcn(color, raw, K, predictor=predictor, output_size=output_size,
-                             preserve_observed=preserve_observed, max_range=max_range, t0=t0)
-    if method not in METHODS_NETWORK:
-        from .baselines import get_baseline
+    return raw, K, bound_margin
 
-        fill = get_baseline(method)
-        t = time.perf_counter()
-        depth = fill(color, raw, K, **(method_options or {}))
-        timings["solve"] = time.perf_counter() - t
-        return _direct_completion(depth, raw, K, method=method, output_size=output_size,
-                                  preserve_observed=preserve_observed, max_range=max_range, timings=timings, t0=t0)
 
-    # network stage (at its native size inside the predictor; outputs at the input size)
+def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, timings) -> Cues:
+    """The network stage of "ours" (at its native size inside the predictor; outputs at the input size)."""
     t = time.perf_counter()
     if predictor is None:
         predictor = load_predictor()
@@ -460,60 +575,22 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         adapted, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr)
         pred = dict(pred, normals=adapted.predict(color, raw)["normals"])
         timings["adapt"] = time.perf_counter() - t
-    if "normals" not in pred:
-        raise InputError("the network has no normal head; method 'ours' needs normals")
-    normals = pred["normals"]
-    probs = pred.get("boundary_probs")
     timings["network"] = time.perf_counter() - t
+    return Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs"))
 
-    t = time.perf_counter()
-    weight = occlusion_weight_from_probabilities(probs) if (occlusion_weighting and probs is not None) else None
-    solve_weight = weight
+
+def _tangent_factors(raw, normals, K, *, hole_tangent_scale: float, hole_reliability: bool,
+                     raw_occlusion: bool) -> list[np.ndarray]:
+    """The factors the tangent-weight rules of :func:`complete` multiply into the occlusion weight, in order."""
+    factors = []
     if hole_reliability or hole_tangent_scale != 1.0:
         from .geometry import normals_from_depth
         from .solve import hole_tangent_scale as _hole_scale
 
-        scale = _hole_scale(raw, normals, normals_from_depth(raw, K) if hole_reliability else None,
-                            base=hole_tangent_scale, trust_deg=20.0 if hole_reliability else None)
-        solve_weight = scale if weight is None else weight * scale
+        factors.append(_hole_scale(raw, normals, normals_from_depth(raw, K) if hole_reliability else None,
+                                   base=hole_tangent_scale, trust_deg=20.0 if hole_reliability else None))
     if raw_occlusion:
         from .solve import raw_occlusion_weight
 
-        cut = raw_occlusion_weight(raw)
-        solve_weight = cut if solve_weight is None else solve_weight * cut
-    out_K = K
-    raw_s, normals_s, weight_s, solve_weight_s = raw, normals, weight, solve_weight
-    if output_size is not None and tuple(output_size) != (W, H):
-        raw_s, out_K = resize_with_intrinsics(raw, K, output_size, interpolation="nearest")
-        normals_s, _ = resize_with_intrinsics(normals, K, output_size, interpolation="bilinear")
-        normals_s = normals_s / np.maximum(np.linalg.norm(normals_s, axis=-1, keepdims=True), 1e-6)
-        if weight is not None:
-            weight_s = np.clip(resize_with_intrinsics(weight, K, output_size, interpolation="bilinear")[0], 0, 1)
-        if solve_weight is not None:
-            solve_weight_s = np.clip(resize_with_intrinsics(solve_weight, K, output_size,
-                                                            interpolation="bilinear")[0], 0, 1)
-    timings["resample"] = time.perf_counter() - t
-
-    t = time.perf_counter()
-    depth, info = solve_depth(raw_s, normals_s, solve_weight_s, out_K, data_weight=data_weight,
-                              smoothness_weight=smoothness_weight, tangent_weight=tangent_weight, backend=backend)
-    timings["solve"] = time.perf_counter() - t
-
-    # no drift: regions cut off from all observed depth are refilled harmonically from the depth around
-    # them (the solve only knows them up to scale), then everything is bounded. The occlusion weight alone
-    # decides what is cut off: a hole whose tangent term the reliability rule switched off is held by the
-    # smoothness term and its rim, as in the Smooth baseline, and is not underconstrained.
-    t = time.perf_counter()
-    depth, under, n_clamped = refill_and_bound(depth, raw_s, normals_s, weight_s, bound_margin=bound_margin,
-                                               max_range=max_range)
-    if preserve_observed:
-        depth = np.where(raw_s > 0, raw_s, depth)
-    confidence = confidence_map(raw_s, under)
-    timings["checks"] = time.perf_counter() - t
-    timings["total"] = time.perf_counter() - t0
-    if output_size is not None and tuple(output_size) != (W, H):
-        normals, probs = normals_s, (None if probs is None else
-                                     resize_with_intrinsics(probs, K, output_size, interpolation="bilinear")[0])
-    return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method="ours", normals=normals,
-                      boundary_probs=probs, weight=solve_weight_s, confidence=confidence, underconstrained=under,
-                      n_clamped=n_clamped, timings=timings, solver=info)
+        factors.append(raw_occlusion_weight(raw))
+    return factors

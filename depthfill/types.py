@@ -140,3 +140,60 @@ class SolverInfo:
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class SolveOptions:
+    """The depth2depth energy's weights and the linear solver's settings: the one place their defaults live.
+
+    Attributes:
+        data_weight: lambda_D, multiplies the data residuals D(p) - D0(p) (the paper's 1000).
+        smoothness_weight: lambda_S, multiplies the 4-neighbour smoothness residuals (the paper's 0.001).
+        tangent_weight: lambda_N, multiplies the tangent (normal) residuals (the paper's 1).
+        derivative_weight: multiplies the depth-derivative residuals (the "DD" representation).
+        scale_tangent_by_fx: multiply the tangent residuals by fx (depth2depth's default).
+        backend: linear solver, one of depthfill.solve.BACKENDS ("auto" chooses).
+        reuse_symbolic: cache the symbolic factorisation per image size (direct backends).
+        rtol: CG tolerance of the "schur" backend, in (0, 1).
+
+    Every weight multiplies its residuals, so it enters the energy squared (as in the original depth2depth).
+    """
+
+    data_weight: float = 1000.0
+    smoothness_weight: float = 0.001
+    tangent_weight: float = 1.0
+    derivative_weight: float = 1.0
+    scale_tangent_by_fx: bool = True
+    backend: str = "auto"
+    reuse_symbolic: bool = True
+    rtol: float = 1e-8
+
+    def solve_kwargs(self) -> dict[str, Any]:
+        """The keyword arguments of :func:`depthfill.solve.solve_depth` these options stand for."""
+        return dataclasses.asdict(self)
+
+
+#: The defaults, for signatures that spell the options out (``data_weight: float = SOLVE_DEFAULTS.data_weight``).
+SOLVE_DEFAULTS = SolveOptions()
+
+
+@dataclasses.dataclass(frozen=True)
+class Cues:
+    """What a method knows about a frame besides its raw depth; :func:`depthfill.pipeline.complete_from_cues`
+    turns it into depth. Every field is optional; all are at the raw depth's resolution (H, W).
+
+    Attributes:
+        normals: (H, W, 3) float32 unit surface normals, OpenCV camera frame (camera-facing: n_z < 0); the
+            tangent term of the solve ("N").
+        boundary_probs: (H, W, 3) float32 (none, occlusion, crease) probabilities; the occlusion weight
+            W = (1 - P_occlusion)^3 of the tangent (and derivative) residuals.
+        depth_derivatives: (H, W, 8) float64 D(p) - D(p + o_k), metres, for the offsets
+            ``depthfill.solve.OFFSETS8``, NaN = unknown; the derivative term of the solve ("DD").
+        depth: (H, W) float32 metres: a method's own depth (the FCN, a baseline), used directly without a
+            solve; the other fields are then ignored.
+    """
+
+    normals: np.ndarray | None = None
+    boundary_probs: np.ndarray | None = None
+    depth_derivatives: np.ndarray | None = None
+    depth: np.ndarray | None = None

@@ -3,18 +3,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..types import SOLVE_DEFAULTS as _D
 from ._common import check_inputs
 
 
-def fill_smooth(color, raw_depth, intrinsics=None, *, data_weight: float = 1000.0,
-                smoothness_weight: float = 0.001, backend: str = "auto") -> np.ndarray:
+def fill_smooth(color, raw_depth: np.ndarray, intrinsics=None, *, data_weight: float = _D.data_weight,
+                smoothness_weight: float = _D.smoothness_weight, backend: str = _D.backend) -> np.ndarray:
     """Fill holes by the data + smoothness energy of depth2depth (no normals): a discrete Laplace fill.
 
     Args:
         color: ignored (may be None); accepted for the common baseline signature.
         raw_depth: (H, W) float metres, 0 = missing; at least one observed pixel.
         intrinsics: ignored (the smoothness term does not use the camera).
-        data_weight, smoothness_weight: lambda_D, lambda_S of depth2depth (defaults: the paper's 1000, 0.001).
+        data_weight, smoothness_weight: lambda_D, lambda_S of depth2depth (defaults: the paper's 1000, 0.001, from
+            depthfill.types.SolveOptions).
         backend: solver back-end of depthfill.solve.solve_depth ("auto" lets it choose).
 
     Returns:

@@ -7,6 +7,7 @@ import numpy as np
 
 from .._checks import as_depth, check_fits_in_memory, check_number
 from ..errors import InputError, SolverError
+from ..types import SOLVE_DEFAULTS as _D
 from ..types import SolverInfo
 from .assemble import assemble_system
 from .backends import solve_spd
@@ -15,9 +16,11 @@ VARIANTS = ("normals", "smooth", "derivatives", "normals+derivatives")
 
 
 def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None, *,
-                data_weight: float = 1000.0, smoothness_weight: float = 0.001, tangent_weight: float = 1.0,
-                derivative_weight: float = 1.0, depth_derivatives=None, derivative_pixel_weight=None,
-                scale_tangent_by_fx: bool = True, backend: str = "auto", reuse_symbolic: bool = True, rtol: float = 1e-8) -> tuple[np.ndarray, SolverInfo]:
+                data_weight: float = _D.data_weight, smoothness_weight: float = _D.smoothness_weight,
+                tangent_weight: float = _D.tangent_weight, derivative_weight: float = _D.derivative_weight,
+                depth_derivatives=None, derivative_pixel_weight=None,
+                scale_tangent_by_fx: bool = _D.scale_tangent_by_fx, backend: str = _D.backend,
+                reuse_symbolic: bool = _D.reuse_symbolic, rtol: float = _D.rtol) -> tuple[np.ndarray, SolverInfo]:
     """Complete a depth map by the paper's global optimisation (depth2depth).
 
     Args:
@@ -29,7 +32,8 @@ def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None,
             (1 - P_occlusion)^3; None = 1 (no boundary weighting).
         intrinsics: Intrinsics or (fx, fy, cx, cy) in pixels for this image size (needed with normals).
         data_weight, smoothness_weight, tangent_weight: lambda_D, lambda_S, lambda_N (residual weights,
-            squared in the energy; defaults are the paper's 1000, 0.001, 1).
+            squared in the energy; the defaults, the paper's 1000, 0.001, 1, are those of
+            :class:`depthfill.types.SolveOptions`).
         derivative_weight: weight of the depth-derivative residuals.
         depth_derivatives: optional (H, W, 8) predicted D(p) - D(p + o_k) in metres for the offsets
             ``depthfill.solve.OFFSETS8``; NaN = unknown.

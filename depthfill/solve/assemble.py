@@ -31,6 +31,7 @@ import scipy.sparse as sp
 
 from .._checks import as_depth, as_normals, as_weight
 from ..errors import InputError
+from ..types import SOLVE_DEFAULTS as _D
 from ..types import as_intrinsics
 
 #: (dv, du) offsets of the 8 depth-derivative directions: g_k(p) = D(p) - D(p + o_k).
@@ -137,9 +138,9 @@ class DepthSystem:
 
 
 def assemble_system(raw_depth, normals=None, occlusion_weight=None, intrinsics=None, *,
-                    data_weight: float = 1000.0, smoothness_weight: float = 0.001,
-                    tangent_weight: float = 1.0, scale_tangent_by_fx: bool = True,
-                    depth_derivatives=None, derivative_weight: float = 1.0,
+                    data_weight: float = _D.data_weight, smoothness_weight: float = _D.smoothness_weight,
+                    tangent_weight: float = _D.tangent_weight, scale_tangent_by_fx: bool = _D.scale_tangent_by_fx,
+                    depth_derivatives=None, derivative_weight: float = _D.derivative_weight,
                     data_mask=None, derivative_pixel_weight=None) -> DepthSystem:
     """Assemble the depth2depth energy as normal equations (see the module Notes for the terms).
 
