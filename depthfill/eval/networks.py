@@ -20,12 +20,30 @@ depth given to the method is passed to the network when it reads depth.
 from __future__ import annotations
 
 import dataclasses
+import enum
 
 import numpy as np
 
+from .._threads import one_blas_thread
 from ..errors import InputError
+from ..pipeline import anchored, complete, complete_from_cues
+from ..types import Cues, SolveOptions, as_intrinsics
 
-REPRESENTATIONS = ("auto", "N", "DD", "N+DD", "D")
+
+class Representation(enum.StrEnum):
+    """How a network's prediction becomes depth (the paper's Table 2; see the module docstring)."""
+
+    AUTO = "auto"
+    N = "N"
+    DD = "DD"
+    N_DD = "N+DD"
+    D = "D"
+
+
+REPRESENTATIONS = tuple(r.value for r in Representation)
+#: The heads each representation needs.
+_NEEDS = {Representation.N: {"normals"}, Representation.DD: {"derivatives"},
+          Representation.N_DD: {"normals", "derivatives"}, Representation.D: {"depth"}}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,25 +59,21 @@ class MethodOutput:
     normals: np.ndarray | None = None
 
 
-def resolve_representation(outputs, requested: str = "auto") -> str:
+def resolve_representation(outputs, requested: str = "auto") -> Representation:
     """The representation for a network with heads ``outputs`` (see the module docstring).
 
     Raises InputError when the requested representation needs a head the network does not have."""
     outputs = set(outputs)
     if requested not in REPRESENTATIONS:
         raise InputError(f"representation must be one of {', '.join(REPRESENTATIONS)}, got {requested!r}")
-    if requested == "auto":
-        if {"normals", "derivatives"} <= outputs:
-            return "N+DD"
-        if "normals" in outputs:
-            return "N"
-        if "derivatives" in outputs:
-            return "DD"
-        if "depth" in outputs:
-            return "D"
+    requested = Representation(requested)
+    if requested is Representation.AUTO:
+        for r in (Representation.N_DD, Representation.N, Representation.DD, Representation.D):
+            if _NEEDS[r] <= outputs:
+                return r
         raise InputError(f"the network predicts {sorted(outputs)}: none of normals, derivatives or depth, so "
                          "it cannot complete depth")
-    need = {"N": {"normals"}, "DD": {"derivatives"}, "N+DD": {"normals", "derivatives"}, "D": {"depth"}}[requested]
+    need = _NEEDS[requested]
     if not need <= outputs:
         raise InputError(f"representation {requested} needs the head(s) {sorted(need - outputs)}, but the network "
                          f"predicts only {sorted(outputs)}")
@@ -107,11 +121,10 @@ class NetworkMethod:
             For D only preserve_observed and max_range.
 
     Notes:
-        N goes through :func:`depthfill.pipeline.complete` unchanged. DD and N+DD call
-        :func:`depthfill.solve.solve_depth` with ``depth_derivatives=`` and then complete()'s no-drift step,
-        :func:`depthfill.pipeline.refill_and_bound` (harmonic refill of regions the normals cut off from all
-        observed depth, the bound on the observed range), and preserve_observed, because complete() does not
-        take derivatives. With boundary weighting the
+        N goes through :func:`depthfill.pipeline.complete` unchanged. DD, N+DD and D call complete()'s core,
+        :func:`depthfill.pipeline.complete_from_cues`, with the predicted derivatives (and normals) as cues
+        (the solve with ``depth_derivatives=``, then the no-drift step, preserve_observed) or, for D, the
+        predicted depth (only preserve_observed and the max_range clamp). With boundary weighting the
         derivative residuals of each pixel are multiplied by its W, as the normal residuals are
         (``solve_depth(derivative_pixel_weight=W)``).
     """
@@ -121,8 +134,9 @@ class NetworkMethod:
         self.heads = _Heads(predictor, boundary_predictor)
         self.config = predictor.config
         self.representation = resolve_representation(self.heads.outputs, representation)
-        allowed = {"N": _COMPLETE_OPTIONS, "DD": _DD_OPTIONS, "N+DD": _DD_OPTIONS,
-                   "D": ("preserve_observed", "max_range")}[self.representation]
+        allowed = {Representation.N: _COMPLETE_OPTIONS, Representation.DD: _DD_OPTIONS,
+                   Representation.N_DD: _DD_OPTIONS,
+                   Representation.D: ("preserve_observed", "max_range")}[self.representation]
         bad = sorted(set(options) - set(allowed))
         if bad:
             raise InputError(f"option(s) {', '.join(bad)} do not apply to representation {self.representation} "
@@ -136,35 +150,23 @@ class NetworkMethod:
         return "normals" in self.heads.outputs
 
     def __call__(self, color, raw, intrinsics) -> MethodOutput:
-        if self.representation == "N":
-            from ..pipeline import complete
-
+        if self.representation is Representation.N:
             c = complete(color, raw, intrinsics, method="ours", predictor=self.heads,
                          occlusion_weighting=self.occlusion_weighting, anchor_depth=self.anchor_depth,
                          **self.options)
             return MethodOutput(c.depth, c.normals)
         raw = np.asarray(raw, np.float32)
-        if self.representation == "D":
-            return self._direct(color, raw)
-        from ..solve.backends import _one_blas_thread
-
-        with _one_blas_thread():
+        if self.representation is Representation.D:
+            pred = self.heads.predict(color, raw)
+            depth = np.maximum(np.asarray(pred["depth"], np.float32), 0.0)
+            c = complete_from_cues(raw, Cues(depth=depth), as_intrinsics(intrinsics), method="net",
+                                   preserve_observed=bool(self.options.get("preserve_observed")),
+                                   max_range=self.options.get("max_range"))
+            return MethodOutput(c.depth, pred.get("normals"))
+        with one_blas_thread():
             return self._solve_derivatives(color, raw, intrinsics)
 
-    def _direct(self, color, raw) -> MethodOutput:
-        pred = self.heads.predict(color, raw)
-        depth = np.maximum(np.asarray(pred["depth"], np.float32), 0.0)
-        if self.options.get("preserve_observed"):
-            depth = np.where(raw > 0, raw, depth)
-        if self.options.get("max_range") is not None:
-            depth = np.minimum(depth, float(self.options["max_range"]))
-        return MethodOutput(depth.astype(np.float32), pred.get("normals"))
-
     def _solve_derivatives(self, color, raw, intrinsics) -> MethodOutput:
-        from ..pipeline import anchored, refill_and_bound
-        from ..solve import occlusion_weight_from_probabilities, solve_depth
-        from ..types import as_intrinsics
-
         o = dict(self.options)
         max_range = o.pop("max_range", None)
         if max_range is not None:
@@ -172,20 +174,15 @@ class NetworkMethod:
         solve_raw = anchored(raw, self.anchor_depth)
         K = as_intrinsics(intrinsics).with_size(raw.shape[1], raw.shape[0])
         pred = self.heads.predict(color, solve_raw)
-        normals = pred["normals"] if self.representation == "N+DD" else None
-        weight = None
-        if self.occlusion_weighting and pred.get("boundary_probs") is not None:
-            weight = occlusion_weight_from_probabilities(pred["boundary_probs"])
-        derivs = np.array(pred["derivatives"], np.float64)
+        cues = Cues(normals=pred["normals"] if self.representation is Representation.N_DD else None,
+                    boundary_probs=pred.get("boundary_probs"),
+                    depth_derivatives=np.array(pred["derivatives"], np.float64))
         bound_margin = o.pop("bound_margin", 0.5)
         preserve = o.pop("preserve_observed", False)
-        depth, _ = solve_depth(solve_raw, normals, weight, K, depth_derivatives=derivs,
-                               derivative_pixel_weight=weight, **o)
-        depth, _, _ = refill_and_bound(depth, solve_raw, normals, weight, bound_margin=bound_margin,
-                                       max_range=max_range)
-        if preserve:
-            depth = np.where(solve_raw > 0, solve_raw, depth)
-        return MethodOutput(depth.astype(np.float32), normals)
+        c = complete_from_cues(solve_raw, cues, K, SolveOptions(**o), method="net",
+                               occlusion_weighting=self.occlusion_weighting, bound_margin=bound_margin,
+                               max_range=max_range, preserve_observed=preserve)
+        return MethodOutput(c.depth, cues.normals)
 
 
 def check_network(config, *, inputs=None, outputs=None, what: str = "network", path=None) -> None:

@@ -11,6 +11,9 @@ from typing import Sequence
 
 import numpy as np
 
+from .methods import MethodSpec, as_spec
+from .predict import _load_prediction, method_dir
+
 
 def have_matplotlib() -> bool:
     try:
@@ -61,8 +64,6 @@ def sparse_curves(summaries: Sequence[dict]) -> dict[str, list[tuple[float, dict
     A method's run without ``keep`` joins its curve (at its mean number of raw pixels) when a keep= run of it
     is present.
     """
-    from .runner import MethodSpec
-
     groups: dict[str, list[tuple[float, dict]]] = {}
     full: dict[str, tuple[float, dict]] = {}
     for s in summaries:
@@ -122,7 +123,6 @@ def write_panels(out, dataset, specs: Sequence, *, n: int = 3) -> list[Path]:
     """OUT/panels/NAME.png for the first ``n`` frames: color, raw, each method's saved prediction, truth."""
     from ..io import write_color
     from ..viz import colorize_depth, colour_bar, panel
-    from .runner import _load_prediction, as_spec, method_dir
 
     folder = Path(out) / "panels"
     folder.mkdir(parents=True, exist_ok=True)

@@ -21,6 +21,7 @@ from typing import Sequence
 from ..errors import InputError
 from ..io.atomic import atomic_open, write_text
 from .metrics import SUBSETS
+from .score import per_frame_columns
 
 DELTA_KEYS = ("delta_1.05", "delta_1.1", "delta_1.25", "delta_1.5625", "delta_1.9531")
 DELTA_HEADS = ("δ1.05", "δ1.10", "δ1.25", "δ1.25²", "δ1.25³")
@@ -191,8 +192,6 @@ def summary_markdown(summaries: Sequence[dict]) -> str:
 
 def summary_rows(summaries: Sequence[dict]) -> tuple[list[str], list[list]]:
     """(header, rows) of the combined CSV: one row per method and subset."""
-    from .runner import per_frame_columns
-
     metric_cols = per_frame_columns()[2:-1]
     header = (["method", "spec", "subset"] + metric_cols + ["n_frames", "seconds_median", "cpu_seconds_median"] +
               ["normal_n_pixels"] + [f"normal_{k}" for k in NORMAL_KEYS])

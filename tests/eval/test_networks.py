@@ -122,9 +122,14 @@ def test_fcn_uses_the_depth_head_directly(dataset, tmp_path):
 
 
 def test_fcn_missing_or_wrong_network_is_a_clear_error(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)        # no runs/train/fcn_depth/model.pt here
+    monkeypatch.chdir(tmp_path)        # nothing under the current directory: the default is the bundled FCN
+    runner.check_available("fcn")
+    from depthfill.eval.methods import _network_checkpoint
+    from depthfill.pipeline import FCN_CHECKPOINT
+
+    assert _network_checkpoint(runner.MethodSpec.parse("fcn")) == FCN_CHECKPOINT   # what complete --method fcn uses
     with pytest.raises(InputError, match="depthfill train configs/train/ablation/fcn_depth.yaml"):
-        runner.check_available("fcn")
+        runner.check_available(f"fcn:ckpt={tmp_path}/none.pt")
     ckpt = constant_net(tmp_path / "n.pt")               # color -> normals: not an FCN depth->depth net
     with pytest.raises(InputError, match="must read depth input"):
         runner.check_available(f"fcn:ckpt={ckpt}")

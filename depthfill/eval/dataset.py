@@ -1,0 +1,74 @@
+"""The frames the benchmark evaluates: one split of a depthfill dataset folder (depthfill.data.format)."""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+
+@dataclasses.dataclass(frozen=True)
+class BenchmarkSet:
+    """The frames of one split of a depthfill dataset folder (see depthfill.data.format).
+
+    Attributes:
+        root: dataset folder (absolute).
+        split: "train", "val" or "test".
+        names: the evaluated frames, in manifest order (the first ``frames`` of the split when limited).
+        intrinsics: the camera of every frame.
+        color_ext: the color files' extension.
+    """
+
+    root: Path
+    split: str
+    names: tuple[str, ...]
+    intrinsics: object
+    color_ext: str
+
+    @classmethod
+    def open(cls, root, *, split: str = "val", frames: int | None = None) -> "BenchmarkSet":
+        from ..data.format import read_manifest
+        from ..types import as_intrinsics
+
+        root = Path(root).resolve()
+        manifest = read_manifest(root)
+        names = [s["name"] for s in manifest.get("samples", []) if s.get("split") == split]
+        if not names:
+            have = sorted({s.get("split") for s in manifest.get("samples", [])} - {None})
+            raise InputError(f"{root}: no frames in split {split!r} (splits: {', '.join(have) or 'none'})")
+        if frames is not None:
+            if int(frames) < 1:
+                raise InputError(f"frames must be >= 1, got {frames}")
+            names = names[:int(frames)]
+        return cls(root, split, tuple(names), as_intrinsics(manifest["intrinsics"]),
+                   manifest.get("color_ext", "jpg"))
+
+    def read(self, name: str) -> dict[str, np.ndarray]:
+        """One sample as depthfill.data.format.read_sample returns it."""
+        from ..data.format import read_sample
+
+        return read_sample(self.root, name, color_ext=self.color_ext)
+
+    def read_truth(self, name: str, *, normals: bool = False) -> dict[str, np.ndarray]:
+        """Only what scoring needs: {"depth": D* (H, W) float32 m, "depth_raw": (H, W) float32 m} and, with
+        ``normals``, "normals": (H, W, 3) float32 OpenCV frame, 0 = invalid."""
+        from ..data.format import DEPTH_SCALE as DATA_SCALE, sample_paths
+        from ..io import read_depth
+
+        paths = sample_paths(self.root, name, color_ext=self.color_ext)
+        out = {"depth": read_depth(paths["depth"], scale=DATA_SCALE),
+               "depth_raw": read_depth(paths["raw"], scale=DATA_SCALE)}
+        if normals:
+            from ..io import read_normals_png
+
+            out["normals"] = read_normals_png(paths["normals"], frame="opengl")
+        return out
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+def _as_set(dataset, split: str, frames: int | None) -> BenchmarkSet:
+    return dataset if isinstance(dataset, BenchmarkSet) else BenchmarkSet.open(dataset, split=split, frames=frames)

@@ -1,0 +1,337 @@
+"""The benchmark's methods: a spec string (``BASE[:key=value]...``) -> :class:`MethodSpec` -> a loaded callable.
+
+See :mod:`depthfill.eval.runner` for the spec syntax and what each base runs. Every method that solves goes
+through :func:`depthfill.pipeline.complete_from_cues` (via :func:`depthfill.pipeline.complete` or
+:class:`depthfill.eval.networks.NetworkMethod`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import re
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..errors import InputError
+from ..pipeline import FCN_CHECKPOINT, anchored, complete, load_predictor
+from ..types import Cues
+from .networks import MethodOutput, Representation
+
+
+class Base(enum.StrEnum):
+    """The method bases that are not baselines (the baselines are named by depthfill.baselines.BASELINES)."""
+
+    OURS = "ours"
+    """The full method, :func:`depthfill.pipeline.complete`."""
+    NET = "net"
+    """Any depthfill checkpoint, completed according to its heads (depthfill.eval.networks)."""
+    FCN = "fcn"
+    """The FCN depth->depth baseline: a ``net`` with depth input and a depth head (default: the bundled one)."""
+    ORACLE = "oracle"
+    """Our pipeline fed the dataset's *true* normals and boundary labels instead of the network's: an upper bound
+    of the method (what a perfect network would give), not a result of it. The true normals come from the same
+    mesh as the ground-truth depth, so this row says nothing about how good the trained network is."""
+
+
+RUNNER_KEYS = ("keep", "seed", "name", "estimation")
+OURS, NET, FCN, ORACLE = Base.OURS, Base.NET, Base.FCN, Base.ORACLE
+FCN_TRAIN_COMMAND = "depthfill train configs/train/ablation/fcn_depth.yaml"
+"""How the bundled FCN (depthfill/assets/models/fcn_depth.pt, :data:`depthfill.pipeline.FCN_CHECKPOINT`) is
+trained."""
+ESTIMATION_ANCHOR_M = 3.0
+"""Depth (m) at which the depth-estimation setting fixes the centre pixel in the solve (the paper's 3 m)."""
+
+
+def method_names() -> tuple[str, ...]:
+    """The method bases a spec may name: "ours", the baselines, "fcn", "net" and "oracle"."""
+    from ..baselines import BASELINES
+
+    return (Base.OURS, *BASELINES, Base.FCN, Base.NET, Base.ORACLE)
+
+
+def _parse_value(text: str):
+    low = text.strip().lower()
+    if low in ("true", "yes", "on"):
+        return True
+    if low in ("false", "no", "off"):
+        return False
+    if low in ("none", "null"):
+        return None
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return text
+
+
+def _format_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodSpec:
+    """A method with its options and input transform, as named on the command line.
+
+    Attributes:
+        base: "ours", a baseline, "fcn", "net" or "oracle" (see :func:`method_names`).
+        options: keyword options passed to the method (sorted tuple of (key, value) pairs).
+        keep: feed only this many random raw pixels per frame (None = all raw pixels).
+        seed: seed of the ``keep`` draw and of the estimation setting's alignment pixel.
+        name: folder / table name replacing the one made from base and options (None = made from them).
+        estimation: the depth-estimation setting (no raw depth in, scale-aligned at one pixel for scoring).
+    """
+
+    base: str
+    options: tuple[tuple[str, object], ...] = ()
+    keep: int | None = None
+    seed: int = 0
+    name: str | None = None
+    estimation: bool = False
+
+    @classmethod
+    def parse(cls, spec: str) -> "MethodSpec":
+        """Parse ``BASE[:key=value]...``; InputError for an unknown base (listing the valid ones)."""
+        if not isinstance(spec, str) or not spec.strip():
+            raise InputError(f"method spec must be a non-empty string, got {spec!r}")
+        parts = spec.strip().split(":")
+        base = parts[0].strip()
+        valid = method_names()
+        if base not in valid:
+            raise InputError(f"unknown method {base!r}; valid methods: {', '.join(valid)} "
+                             "(options as METHOD:key=value, e.g. ours:occlusion_weighting=false)")
+        options: dict[str, object] = {}
+        keep, seed, name, estimation = None, 0, None, False
+        for part in parts[1:]:
+            if "=" not in part:
+                raise InputError(f"method spec {spec!r}: option {part!r} is not key=value")
+            key, _, text = part.partition("=")
+            key = key.strip()
+            if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", key):
+                raise InputError(f"method spec {spec!r}: bad option name {key!r}")
+            value = _parse_value(text)
+            if key == "keep":
+                if text.strip().lower() == "all":
+                    keep = None
+                    continue
+                if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                    raise InputError(f"method spec {spec!r}: keep must be a positive integer or 'all'")
+                keep = value
+            elif key == "seed":
+                if not isinstance(value, int) or isinstance(value, bool):
+                    raise InputError(f"method spec {spec!r}: seed must be an integer")
+                seed = value
+            elif key == "name":
+                name = text.strip()
+                if not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
+                    raise InputError(f"method spec {spec!r}: name must use only letters, digits and _ . + -")
+            elif key == "estimation":
+                if not isinstance(value, bool):
+                    raise InputError(f"method spec {spec!r}: estimation must be true or false")
+                estimation = value
+            else:
+                options[key] = value
+        if base in (NET,) and "ckpt" not in options:
+            raise InputError(f"method spec {spec!r}: net needs its checkpoint, net:ckpt=PATH")
+        return cls(base, tuple(sorted(options.items())), keep, seed, name, estimation)
+
+    @property
+    def _seeded(self) -> bool:
+        return bool(self.seed) and (self.keep is not None or self.estimation)
+
+    @property
+    def label(self) -> str:
+        """Folder name and table row name: ``name`` or ``base`` then ``_key-value`` for each option, then
+        ``_keep-N``, ``_estimation`` and ``_seed-S`` where they apply."""
+        parts = [self.name] if self.name else [self.base] + [f"{k}-{_format_value(v)}" for k, v in self.options]
+        if self.keep is not None:
+            parts.append(f"keep-{self.keep}")
+        if self.estimation:
+            parts.append("estimation")
+        if self._seeded:
+            parts.append(f"seed-{self.seed}")
+        return re.sub(r"[^A-Za-z0-9_.+-]", "_", "_".join(parts))
+
+    @property
+    def spec(self) -> str:
+        """The canonical spec string (parses back to this MethodSpec)."""
+        parts = [self.base] + [f"{k}={_format_value(v)}" for k, v in self.options]
+        if self.keep is not None:
+            parts.append(f"keep={self.keep}")
+        if self.estimation:
+            parts.append("estimation=true")
+        if self._seeded:
+            parts.append(f"seed={self.seed}")
+        if self.name:
+            parts.append(f"name={self.name}")
+        return ":".join(parts)
+
+    def to_dict(self) -> dict:
+        d = {"spec": self.spec, "label": self.label, "base": self.base, "options": dict(self.options),
+             "keep": self.keep, "seed": self.seed}
+        # only when set: records written before these keys existed stay equal (resume keeps working)
+        if self.name:
+            d["name"] = self.name
+        if self.estimation:
+            d["estimation"] = True
+        return d
+
+
+def as_spec(method) -> MethodSpec:
+    return method if isinstance(method, MethodSpec) else MethodSpec.parse(method)
+
+
+Method = Callable[[np.ndarray, np.ndarray, object], "np.ndarray | MethodOutput"]
+"""A loaded method: (color (H, W, 3) uint8, raw (H, W) float32 m, intrinsics) -> (H, W) float32 metres, or a
+:class:`depthfill.eval.networks.MethodOutput` (depth and normals). A callable with ``wants_sample = True`` is
+called with ``sample=`` (the dataset sample dict) as well."""
+
+def oracle_cues(sample: dict) -> Cues:
+    """The oracle's cues: a sample's true normals ((H, W, 3), OpenCV frame) and its boundary labels (H, W) in
+    {0 none, 1 occlusion, 2 crease} as one-hot probabilities (H, W, 3)."""
+    normals = np.asarray(sample["normals"], np.float32)
+    labels = np.asarray(sample["boundary"])
+    probs = np.stack([labels == k for k in (0, 1, 2)], axis=-1).astype(np.float32)
+    return Cues(normals=normals, boundary_probs=probs)
+
+
+def _estimation_defaults(options: dict) -> dict:
+    """The solve's options in the depth-estimation setting: the 3 m centre anchor and no bound on the range
+    of the (single, made-up) observed depth; the spec's own values win."""
+    out = {"anchor_depth": ESTIMATION_ANCHOR_M, "bound_margin": None}
+    out.update(options)
+    return out
+
+
+def _network_checkpoint(spec: MethodSpec) -> Path:
+    opts = dict(spec.options)
+    if spec.base == FCN:
+        return Path(str(opts.get("ckpt", FCN_CHECKPOINT)))
+    return Path(str(opts["ckpt"]))
+
+
+def load_network_method(spec, *, predictor=None):
+    """The :class:`~depthfill.eval.networks.NetworkMethod` of a ``net:`` or ``fcn`` spec (``predictor``
+    replaces the checkpoint's network, for tests). "fcn" must read depth only and have a depth head."""
+    from ..model import Predictor
+    from .networks import NetworkMethod, check_network
+
+    spec = as_spec(spec)
+    options = dict(spec.options)
+    path = _network_checkpoint(spec)
+    for key in ("ckpt",):
+        options.pop(key, None)
+    device = str(options.pop("device", "cpu"))
+    boundary_ckpt = options.pop("boundary_ckpt", None)
+    if predictor is None:
+        predictor = Predictor.load(path, device=device)
+    boundary_predictor = None
+    if boundary_ckpt is not None:
+        boundary_predictor = Predictor.load(str(boundary_ckpt), device=device)
+        check_network(boundary_predictor.config, outputs=("boundaries",), what="boundary_ckpt",
+                      path=boundary_ckpt)
+    if spec.base == FCN:
+        check_network(predictor.config, inputs=("depth",), outputs=("depth",), what="the fcn network",
+                      path=path)
+        options.setdefault("representation", Representation.D)
+        if options["representation"] != Representation.D:
+            raise InputError("fcn is the depth->depth network used directly: representation must be D")
+    if spec.estimation:
+        options = _estimation_defaults(options)
+    representation = options.pop("representation", Representation.AUTO)
+    occlusion_weighting = options.pop("occlusion_weighting", True)
+    if representation == Representation.D or (representation == Representation.AUTO and not
+                                 ({"normals", "derivatives"} & set(predictor.config.outputs))):
+        options.pop("anchor_depth", None)      # the direct depth is used as is: no solve, no anchor
+        options.pop("bound_margin", None)
+    anchor = options.pop("anchor_depth", None)
+    return NetworkMethod(predictor, representation=representation, occlusion_weighting=occlusion_weighting,
+                         boundary_predictor=boundary_predictor, anchor_depth=anchor, **options)
+
+
+def load_method(method, *, predictor=None) -> Method:
+    """Make the callable of a spec; "ours", "net" and "fcn" load their network once here (``predictor``
+    overrides that).
+
+    Options of "ours" go to :func:`depthfill.pipeline.complete`, except ``checkpoint=PATH`` (the network to
+    load, default: the bundled model) and ``device=...``. In the estimation setting every method gets an
+    empty raw depth from :func:`predict`; see the module docstring for what each method does with it.
+    """
+    spec = as_spec(method)
+    options = dict(spec.options)
+    if spec.base == OURS:
+        checkpoint = options.pop("checkpoint", None)
+        device = options.pop("device", "cpu")
+        if predictor is None:
+            predictor = load_predictor(checkpoint, device=str(device))
+        if spec.estimation:
+            options = _estimation_defaults(options)
+
+        def run_ours(color, raw, intrinsics):
+            c = complete(color, raw, intrinsics, method=OURS, predictor=predictor, **options)
+            return MethodOutput(c.depth, c.normals)
+
+        return run_ours
+    if spec.base in (NET, FCN):
+        return load_network_method(spec, predictor=predictor)
+    if spec.base == ORACLE:
+        if spec.estimation:
+            options = _estimation_defaults(options)
+
+        def run_oracle(color, raw, intrinsics, *, sample):
+            return complete(color, raw, intrinsics, method=OURS, cues=oracle_cues(sample), **options).depth
+
+        run_oracle.wants_sample = True
+        return run_oracle
+    from ..baselines import get_baseline
+
+    fill = get_baseline(spec.base)
+    anchor = ESTIMATION_ANCHOR_M if spec.estimation else None
+
+    def run_baseline(color, raw, intrinsics):
+        if anchor is not None:
+            raw = anchored(raw, anchor)
+        return fill(color, raw, intrinsics, **options)
+
+    return run_baseline
+
+
+def check_available(method) -> None:
+    """Fail early (InputError) when a method cannot run here: "ours", "net" or "fcn" given a network file
+    that does not exist (the message of "fcn" names the command that trains one; without ``ckpt=`` it uses the
+    bundled FCN), or a network without the heads the method needs."""
+    spec = as_spec(method)
+    if spec.base == OURS:
+        checkpoint = dict(spec.options).get("checkpoint")
+        if checkpoint and not Path(checkpoint).is_file():
+            raise InputError(f"method {spec.label!r} needs its network {checkpoint}, which does not exist")
+        return
+    if spec.base not in (NET, FCN):
+        return
+    from ..model import ModelConfig
+    from ..model.checkpoint import read_checkpoint
+    from .networks import check_network, resolve_representation
+
+    opts = dict(spec.options)
+    path = _network_checkpoint(spec)
+    if not path.is_file():
+        if spec.base == FCN:
+            raise InputError(f"method {spec.label!r} needs the FCN depth->depth network {path}, which does not "
+                             f"exist: train one with `{FCN_TRAIN_COMMAND}`, or leave ckpt= out for the bundled "
+                             f"{FCN_CHECKPOINT.name}")
+        raise InputError(f"method {spec.label!r} needs its network {path}, which does not exist")
+    config = ModelConfig.from_dict(read_checkpoint(path)["config"])
+    if spec.base == FCN:
+        check_network(config, inputs=("depth",), outputs=("depth",), what="the fcn network", path=path)
+    else:
+        resolve_representation(config.outputs, str(opts.get("representation", "auto")))
+    if opts.get("boundary_ckpt") is not None:
+        bpath = Path(str(opts["boundary_ckpt"]))
+        if not bpath.is_file():
+            raise InputError(f"method {spec.label!r} needs its boundary network {bpath}, which does not exist")
+        check_network(ModelConfig.from_dict(read_checkpoint(bpath)["config"]), outputs=("boundaries",),
+                      what="boundary_ckpt", path=bpath)

@@ -1,0 +1,190 @@
+"""The benchmark's predict step: run a method over a split and save one prediction per frame (resumable).
+
+Layout of OUT/METHOD/ (method.json, pred/, normals/, timings.csv): see :mod:`depthfill.eval.runner`.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import time
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..io.atomic import write_text
+from .dataset import BenchmarkSet, _as_set
+from .methods import Method, MethodSpec, as_spec, load_method
+from .networks import MethodOutput
+
+DEPTH_SCALE = 4000.0
+"""Stored units per metre of the prediction PNGs (the original's files)."""
+FORMATS = ("png", "npy")
+
+
+def sparsify_raw(raw: np.ndarray, keep: int | None, *, name: str, seed: int = 0) -> np.ndarray:
+    """Keep ``keep`` random observed pixels of ``raw`` (all of them when there are fewer, or keep=None).
+
+    Args:
+        raw: (H, W) float metres, 0 = missing.
+        keep: number of pixels to keep; None = all.
+        name: the frame's name; with ``seed`` it seeds the draw, so the same frame always gets the same pixels.
+
+    Returns:
+        (H, W) float32 metres, 0 = missing.
+    """
+    raw = np.asarray(raw, dtype=np.float32)
+    if keep is None:
+        return raw
+    idx = np.flatnonzero(raw > 0)
+    if keep >= idx.size:
+        return raw
+    rng = np.random.default_rng([int(seed), zlib.crc32(name.encode("utf-8"))])
+    chosen = rng.choice(idx, size=int(keep), replace=False)
+    out = np.zeros_like(raw)
+    out.flat[chosen] = raw.flat[chosen]
+    return out
+
+
+def method_dir(out, method) -> Path:
+    return Path(out) / as_spec(method).label
+
+
+def prediction_path(out, method, name: str, fmt: str = "png") -> Path:
+    return method_dir(out, method) / "pred" / f"{name}.{fmt}"
+
+
+def _record(spec: MethodSpec, ds: BenchmarkSet, fmt: str) -> dict:
+    from .. import __version__
+
+    return {"method": spec.to_dict(), "dataset": str(ds.root), "split": ds.split, "format": fmt,
+            "depth_scale": DEPTH_SCALE if fmt == "png" else 1.0, "depthfill_version": __version__}
+
+
+_RECORD_KEYS = ("method", "dataset", "split", "format")
+
+
+def _check_or_write_record(mdir: Path, record: dict, *, overwrite: bool) -> None:
+    path = mdir / "method.json"
+    if path.is_file() and not overwrite:
+        old = json.loads(path.read_text())
+        diff = [k for k in _RECORD_KEYS if old.get(k) != record[k]]
+        if diff:
+            raise InputError(f"{mdir} holds predictions made with other settings ({', '.join(diff)} differ: "
+                             f"{ {k: old.get(k) for k in diff} }); use another --out, or overwrite")
+        return
+    mdir.mkdir(parents=True, exist_ok=True)
+    write_text(path, json.dumps(record, indent=1))
+
+
+@dataclasses.dataclass(frozen=True)
+class PredictReport:
+    """What one predict step did.
+
+    Attributes:
+        label: the method's folder name.
+        predicted: frames predicted now; skipped: frames whose prediction already existed.
+        seconds: wall time spent in the method on the frames predicted now (s).
+    """
+
+    label: str
+    predicted: int
+    skipped: int
+    seconds: float
+
+
+def _load_prediction(path: Path) -> np.ndarray:
+    from ..io import read_depth
+
+    return read_depth(path, scale=DEPTH_SCALE if path.suffix == ".png" else None)
+
+
+def predict(dataset, method, out, *, split: str = "val", frames: int | None = None, fmt: str = "png",
+            overwrite: bool = False, progress: bool = True, predictor=None,
+            loaded: Method | None = None) -> PredictReport:
+    """Run a method over a dataset split and save one prediction per frame (resumable).
+
+    Args:
+        dataset: dataset folder (or a BenchmarkSet).
+        method: a spec string or MethodSpec (see the module docstring).
+        out: benchmark folder; predictions go to OUT/LABEL/pred/.
+        split, frames: which frames (the first ``frames`` of ``split``; None = all).
+        fmt: "png" (uint16, 4000 per metre, the original's format; 0.25 mm steps, at most 16.38 m) or "npy"
+            (float32 metres).
+        overwrite: predict every frame again (default: skip frames already saved).
+        progress: show a tqdm progress bar.
+        predictor: network for "ours" (default: loaded once from the spec's checkpoint / the bundled model).
+        loaded: an already loaded method callable (skips :func:`load_method`; for tests and callers that
+            reuse one).
+
+    Returns:
+        PredictReport.
+    """
+    from tqdm import tqdm
+
+    from ..io import write_depth
+
+    if fmt not in FORMATS:
+        raise InputError(f"fmt must be one of {FORMATS}, got {fmt!r}")
+    spec = as_spec(method)
+    ds = _as_set(dataset, split, frames)
+    mdir = method_dir(out, spec)
+    _check_or_write_record(mdir, _record(spec, ds, fmt), overwrite=overwrite)
+    pred_dir = mdir / "pred"
+    pred_dir.mkdir(parents=True, exist_ok=True)
+    todo = [n for n in ds.names if overwrite or not (pred_dir / f"{n}.{fmt}").is_file()]
+    skipped = len(ds) - len(todo)
+    if not todo:
+        return PredictReport(spec.label, 0, skipped, 0.0)
+    fn = loaded if loaded is not None else load_method(spec, predictor=predictor)
+    timings = mdir / "timings.csv"
+    new_file = not timings.is_file()
+    total = 0.0
+    with open(timings, "a", newline="") as tf:
+        writer = csv.writer(tf)
+        if new_file:
+            writer.writerow(["frame", "seconds", "input_pixels", "cpu_seconds"])
+        bar = tqdm(todo, desc=f"predict {spec.label}", unit="frame", disable=not progress, dynamic_ncols=True,
+                   initial=skipped, total=len(ds))
+        for name in bar:
+            sample = ds.read(name)
+            if spec.estimation:
+                raw = np.zeros_like(np.asarray(sample["depth_raw"], np.float32))
+            else:
+                raw = sparsify_raw(sample["depth_raw"], spec.keep, name=name, seed=spec.seed)
+            t0, c0 = time.perf_counter(), time.process_time()
+            try:
+                if getattr(fn, "wants_sample", False):
+                    result = fn(sample["color"], raw, ds.intrinsics, sample=sample)
+                else:
+                    result = fn(sample["color"], raw, ds.intrinsics)
+            except InputError as exc:
+                raise InputError(f"{spec.label} on frame {name}: {exc}") from None
+            dt, cpu = time.perf_counter() - t0, time.process_time() - c0
+            normals = None
+            if isinstance(result, MethodOutput):
+                result, normals = result.depth, result.normals
+            depth = np.asarray(result, dtype=np.float32)
+            if depth.shape != raw.shape:
+                raise InputError(f"{spec.label} on frame {name}: returned shape {depth.shape}, expected "
+                                 f"{raw.shape}")
+            if not np.all(np.isfinite(depth)):
+                raise InputError(f"{spec.label} on frame {name}: returned {int((~np.isfinite(depth)).sum())} "
+                                 "non-finite depths")
+            if normals is not None:   # before the depth file: a saved depth marks the frame as done
+                from ..io import write_normals_png
+
+                normals = np.asarray(normals, np.float32)
+                if normals.shape != raw.shape + (3,):
+                    raise InputError(f"{spec.label} on frame {name}: returned normals of shape {normals.shape}, "
+                                     f"expected {raw.shape + (3,)}")
+                (mdir / "normals").mkdir(exist_ok=True)
+                write_normals_png(mdir / "normals" / f"{name}.png", np.nan_to_num(normals))
+            write_depth(pred_dir / f"{name}.{fmt}", depth, scale=DEPTH_SCALE, clip=True)
+            writer.writerow([name, f"{dt:.6f}", int(np.count_nonzero(raw)), f"{cpu:.6f}"])
+            tf.flush()
+            total += dt
+        bar.close()
+    return PredictReport(spec.label, len(todo), skipped, total)
