@@ -69,6 +69,18 @@ def one_blas_thread():
     return _CONTROLLER[0].limit(limits=1, user_api="blas")
 
 
+def with_one_blas_thread(func):
+    """Decorator: run ``func`` inside :func:`one_blas_thread`. functools.wraps keeps the name, the docstring and
+    (via ``__wrapped__``) the real signature."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with one_blas_thread():
+            return func(*args, **kwargs)
+
+    return wrapper
+
+
 @contextlib.contextmanager
 def thread_limits(threads=None):
     """Run the block with ``threads`` torch intra-op threads and OpenCV threads (each when imported) and one

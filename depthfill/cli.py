@@ -12,7 +12,7 @@ import sys
 from . import __version__
 from .errors import InputError, SolverError
 
-#: Subcommand modules, in help order. A module that is not installed yet is skipped.
+#: Subcommand modules (depthfill/commands/<name>.py), in help order.
 COMMANDS = ("complete", "depth2depth", "demo", "make_dataset", "calibrate_rig", "train", "benchmark")
 
 
@@ -21,13 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"depthfill {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"depthfill.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"depthfill.commands.{name}":
-                continue
-            raise
-        module.register(sub)
+        importlib.import_module(f"depthfill.commands.{name}").register(sub)
     return parser
 
 

@@ -125,8 +125,6 @@ class Completer:
         if self._predictor is None and self.method in ("ours", pipeline.METHOD_FCN):
             path = self.model
             if self.method == pipeline.METHOD_FCN and path is None:
-                if not pipeline.FCN_CHECKPOINT.is_file():
-                    return None  # complete() explains how to get one
                 path = pipeline.FCN_CHECKPOINT
             from .model.device import resolve_device
 

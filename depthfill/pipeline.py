@@ -276,9 +276,6 @@ def _load_fcn(predictor):
     """The FCN depth->depth network: ``predictor`` or the bundled FCN_CHECKPOINT; InputError unless it reads depth
     and has a depth head."""
     if predictor is None:
-        if not FCN_CHECKPOINT.is_file():
-            raise InputError(f"method 'fcn' needs its network {FCN_CHECKPOINT} (or --model PATH): train one with "
-                             "`depthfill train configs/train/ablation/fcn_depth.yaml`")
         predictor = load_predictor(FCN_CHECKPOINT)
     cfg = predictor.config
     if "depth" not in cfg.outputs or cfg.inputs == "color":

@@ -1,7 +1,7 @@
 """`depthfill demo`: run the main job on the bundled samples and write pictures, point clouds and records.
 
-1. `depthfill complete` on a bundled 7-Scenes Kinect frame and a TUM frame (network + global solve; the
-   Smooth baseline when no trained model is installed): completed depth, panel, PLY, JSON per frame.
+1. `depthfill complete` on a bundled 7-Scenes Kinect frame and a TUM frame (network + global solve with the
+   bundled model, or ``--method``): completed depth, panel, PLY, JSON per frame.
 2. The global optimisation on the bundled depth2depth reference frame (ClearGrasp's sample with the
    original's normals and occlusion weights), compared with the original binary's recorded output.
 """
@@ -55,14 +55,11 @@ FRAMES = (("7scenes", "color.jpg", "depth.png", 1000.0, None, "7scenes"),
 def run_frames(out: Path, *, method: str | None = None) -> list[dict]:
     from ..geometry.register import load_rig
     from ..io import camera_preset
-    from ..model.predictor import DEFAULT_CHECKPOINT
     from ..pipeline import complete
     from .complete import _read_frame, _write_outputs, frame_outputs
 
     if method is None:
-        method = "ours" if DEFAULT_CHECKPOINT.is_file() else "smooth"
-        if method == "smooth":
-            print(f"[demo] no trained model at {DEFAULT_CHECKPOINT}: using the Smooth baseline instead")
+        method = "ours"  # the bundled model
     records = []
     for name, color_file, depth_file, scale, camera, rig in FRAMES:
         src = SAMPLES / name
@@ -106,5 +103,5 @@ def register(sub) -> None:
                        epilog="examples:\n  depthfill demo                      # writes out/demo/*.panel.png, .ply, .json\n"
                               "  depthfill demo --out /tmp/demo --method smooth   # the Smooth baseline instead\n")
     p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
-    p.add_argument("--method", default=None, help="completion method (default: ours if a model is installed)")
+    p.add_argument("--method", default=None, help="completion method (default: ours, the bundled model)")
     p.set_defaults(func=run)

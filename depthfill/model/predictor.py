@@ -52,9 +52,6 @@ class Predictor:
         """Load a checkpoint; ``path=None`` loads the default model bundled in depthfill/assets/models."""
         if path is None:
             path = DEFAULT_CHECKPOINT
-            if not path.is_file():
-                raise InputError(f"the default model {path} is not installed; train one (depthfill train) "
-                                 "and pass its path")
         model, config, meta = load_model(path, device=device)
         return cls(model, config, device=device, precision=precision, meta=meta)
 

@@ -2,8 +2,8 @@
 
 - "cholmod": CHOLMOD supernodal Cholesky (scikit-sparse), METIS/AMD ordering; the symbolic analysis is
   cached per sparsity pattern (one per image size), so later images of that size only refactorise.
-- "superlu": scipy's SuperLU in symmetric mode (MMD on A^T + A, diagonal pivoting): pure pip fallback,
-  with the column permutation cached per pattern.
+- "superlu": scipy's SuperLU in symmetric mode (MMD on A^T + A, diagonal pivoting): pure pip fallback
+  (factorised from scratch every time: SuperLU cannot reuse a symbolic analysis).
 - "spsolve": plain ``scipy.sparse.linalg.spsolve`` (the reference the benchmark compares against).
 - "schur": the missing pixels eliminated by sparse Cholesky (CHOLMOD, else SuperLU), conjugate gradients on
   the observed pixels' Schur complement (depthfill.solve.schur); needs ``split`` (the missing pixels).
@@ -20,18 +20,13 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .._threads import with_one_blas_thread
 from ..errors import InputError, SolverError
+from ._cholmod import HAVE_CHOLMOD
+from ._cholmod import cholmod as _cholmod
+from .schur import schur_cg_solve
 
 BACKENDS = ("auto", "schur", "cholmod", "superlu", "spsolve")
-
-try:  # optional fast path
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        from sksparse import cholmod as _cholmod
-    HAVE_CHOLMOD = True
-except Exception:  # pragma: no cover - depends on the environment
-    _cholmod = None
-    HAVE_CHOLMOD = False
 
 
 class _LRU(collections.OrderedDict):
@@ -51,7 +46,6 @@ class _LRU(collections.OrderedDict):
 
 
 _CHOLMOD_CACHE = _LRU()
-_SUPERLU_PERM_CACHE = _LRU()
 
 
 def available_backends() -> list[str]:
@@ -74,27 +68,15 @@ def resolve_backend(name: str, split_fraction: float | None = None) -> str:
 def clear_caches() -> None:
     """Forget cached symbolic factorisations (e.g. to time a solve on a fresh pattern)."""
     _CHOLMOD_CACHE.clear()
-    _SUPERLU_PERM_CACHE.clear()
 
 
-def _one_blas_thread():
-    """Limit BLAS (numpy's and SuiteSparse's OpenBLAS) to one thread during a solve: on 2 cores its spinning
-    worker threads slowed the CG loop and the network that runs next more than they sped CHOLMOD up."""
-    from .._threads import one_blas_thread
-
-    return one_blas_thread()
-
-
-def solve_spd(A: sp.csc_matrix, b: np.ndarray, **kwargs) -> tuple[np.ndarray, dict]:
-    """Solve A x = b for symmetric positive-definite sparse A (see _solve_spd for the arguments)."""
-    with _one_blas_thread():
-        return _solve_spd(A, b, **kwargs)
-
-
-def _solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern_key=None,
+# BLAS (numpy's and SuiteSparse's OpenBLAS) on one thread during a solve: on 2 cores its spinning worker
+# threads slowed the CG loop and the network that runs next more than they sped CHOLMOD up.
+@with_one_blas_thread
+def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern_key=None,
               ordering: str = "metis", split: np.ndarray | None = None, x0: np.ndarray | None = None,
               rtol: float = 1e-8) -> tuple[np.ndarray, dict]:
-    """Solve A x = b for symmetric positive-definite sparse A.
+    """Solve A x = b for symmetric positive-definite sparse A (BLAS limited to one thread).
 
     Args:
         A: (n, n) symmetric CSC matrix (both triangles stored).
@@ -116,10 +98,9 @@ def _solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", patter
     if name == "schur":
         if split is None:
             raise InputError("backend 'schur' needs split= (the unknowns to eliminate directly)")
-        from .schur import schur_cg_solve
-
         try:
-            return schur_cg_solve(A, b, split, x0=x0, rtol=rtol)
+            return schur_cg_solve(A, b, split, x0=x0, rtol=rtol,
+                                  block_solver="cholmod" if HAVE_CHOLMOD else "superlu")
         except SolverError:
             if backend != "auto":
                 raise

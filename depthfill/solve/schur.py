@@ -22,6 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import SolverError
+from ._cholmod import HAVE_CHOLMOD, cholmod
 
 
 def _split_blocks(A, hole: np.ndarray):
@@ -43,13 +44,12 @@ def _split_blocks(A, hole: np.ndarray):
     return hi, oi, Ahh, Ah[:, oi], A[oi][:, oi]
 
 
-def _factorize_block(Ahh: sp.csc_matrix):
-    """Sparse Cholesky of the missing pixels' block: CHOLMOD (AMD, simplicial) or SuperLU as fallback."""
-    from .backends import HAVE_CHOLMOD
-
-    if HAVE_CHOLMOD:
-        from sksparse import cholmod
-
+def _factorize_block(Ahh: sp.csc_matrix, block_solver: str = "auto"):
+    """Sparse Cholesky of the missing pixels' block: CHOLMOD (AMD, simplicial) or SuperLU ("auto": CHOLMOD when
+    scikit-sparse imports)."""
+    if block_solver not in ("auto", "cholmod", "superlu"):
+        raise ValueError(f"block_solver must be 'auto', 'cholmod' or 'superlu', got {block_solver!r}")
+    if block_solver == "cholmod" or (block_solver == "auto" and HAVE_CHOLMOD):
         try:
             factor = cholmod.analyze(Ahh, mode="simplicial", ordering_method="amd")
             factor.cholesky_inplace(Ahh)
@@ -89,7 +89,8 @@ def _preconditioner(Aoo: sp.csr_matrix, kind: str):
 
 
 def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None = None, rtol: float = 1e-8,
-                   maxiter: int = 500, callback=None, preconditioner: str = "sgs") -> tuple[np.ndarray, dict]:
+                   maxiter: int = 500, callback=None, preconditioner: str = "sgs",
+                   block_solver: str = "auto") -> tuple[np.ndarray, dict]:
     """Solve SPD A x = b by direct elimination of the ``split`` unknowns and PCG on the rest.
 
     Args:
@@ -103,6 +104,8 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
         callback: called with the residual norm after every iteration (pyamg style).
         preconditioner: "sgs" (symmetric Gauss-Seidel on the observed block; falls back to "jacobi" when pyamg
             is not installed) or "jacobi".
+        block_solver: the missing pixels' factorisation: "cholmod", "superlu" or "auto" (CHOLMOD when
+            scikit-sparse imports).
 
     Returns:
         (x, info) with info = {"backend": "schur", "factor_s", "solve_s", "iterations", "residuals"}.
@@ -113,7 +116,7 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     hi, oi, Ahh, Aho, Aoo = _split_blocks(A, hole)
     Aoh = Aho.T  # CSC view of the transpose
     if hi.size:
-        solve_h, factorizer = _factorize_block(Ahh)
+        solve_h, factorizer = _factorize_block(Ahh, block_solver)
     else:
         factorizer = "none"
 
