@@ -117,14 +117,14 @@ class Completer:
 
     @property
     def method(self) -> str:
-        return self.options.get("method", "ours")
+        return self.options.get("method", pipeline.Method.OURS)
 
     @property
     def predictor(self):
         """The network (loaded on first use; None for methods without one)."""
-        if self._predictor is None and self.method in ("ours", pipeline.METHOD_FCN):
+        if self._predictor is None and self.method in tuple(pipeline.Method):
             path = self.model
-            if self.method == pipeline.METHOD_FCN and path is None:
+            if self.method == pipeline.Method.FCN and path is None:
                 path = pipeline.FCN_CHECKPOINT
             from .model.device import resolve_device
 
@@ -215,7 +215,7 @@ class Completer:
             B = c.shape[0]
             predictor = self.predictor
             outputs = None
-            if predictor is not None and self.method == "ours" and not self.options.get("adapt") \
+            if predictor is not None and self.method == pipeline.Method.OURS and not self.options.get("adapt") \
                     and hasattr(predictor, "predict_batch"):
                 outputs = predictor.predict_batch(c, d)
 

@@ -5,6 +5,7 @@ The inference path: imports depthfill.model (never depthfill.train) and only whe
 from __future__ import annotations
 
 import dataclasses
+import enum
 import functools
 import time
 from pathlib import Path
@@ -21,11 +22,21 @@ from .solve import occlusion_weight_from_probabilities, solve_depth
 from .types import SOLVE_DEFAULTS as _D
 from .types import Cues, Intrinsics, SolveOptions, SolverInfo, as_intrinsics
 
-METHODS_NETWORK = ("ours",)
+
+
+class Method(enum.StrEnum):
+    """The methods of :func:`complete` that are not classical baselines (those: depthfill.baselines.BASELINES)."""
+
+    OURS = "ours"
+    """The network's normals and boundaries -> the global solve (the paper's method)."""
+    FCN = "fcn"
+    """The FCN depth->depth baseline: a network that reads raw depth and outputs completed depth directly."""
+
+
+METHODS_NETWORK = (Method.OURS,)
 #: Adam steps of scene adaptation for ``complete(adapt=True)`` (docs/model.md: its gain and cost).
 DEFAULT_ADAPT_STEPS = 20
-#: The FCN depth->depth baseline: a network that reads raw depth and outputs completed depth directly.
-METHOD_FCN = "fcn"
+METHOD_FCN = Method.FCN
 FCN_CHECKPOINT = Path(__file__).resolve().parent / "assets" / "models" / "fcn_depth.pt"
 
 
@@ -88,7 +99,7 @@ def _check_options(*, method, output_size, max_range, anchor_depth, bound_margin
     from .baselines import BASELINES
     from .solve.backends import BACKENDS
 
-    methods = METHODS_NETWORK + (METHOD_FCN,) + tuple(BASELINES)
+    methods = tuple(m.value for m in Method) + tuple(BASELINES)
     if not isinstance(method, str) or method not in methods:
         raise InputError(f"method must be one of {', '.join(methods)}, got {method!r}")
     if output_size is not None:
@@ -503,12 +514,12 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
     timings: dict[str, float] = {}
     direct = dict(output_size=output_size, preserve_observed=preserve_observed, max_range=max_range,
                   timings=timings, t0=t0)
-    if method == METHOD_FCN:
+    if method == Method.FCN:
         t = time.perf_counter()
         depth = np.maximum(_load_fcn(predictor).predict(color, raw)["depth"], 0).astype(np.float32)
         timings["network"] = time.perf_counter() - t
-        return complete_from_cues(raw, Cues(depth=depth), K, method=METHOD_FCN, **direct)
-    if method not in METHODS_NETWORK:
+        return complete_from_cues(raw, Cues(depth=depth), K, method=Method.FCN.value, **direct)
+    if method != Method.OURS:
         from .baselines import get_baseline
 
         fill = get_baseline(method)
@@ -526,7 +537,7 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
     timings["resample"] = time.perf_counter() - t  # the weight stage: complete_from_cues adds its own part
     opts = SolveOptions(data_weight=data_weight, smoothness_weight=smoothness_weight,
                         tangent_weight=tangent_weight, backend=backend)
-    return complete_from_cues(raw, cues, K, opts, method="ours", occlusion_weighting=occlusion_weighting,
+    return complete_from_cues(raw, cues, K, opts, method=Method.OURS.value, occlusion_weighting=occlusion_weighting,
                               tangent_factors=factors, bound_margin=bound_margin, **direct)
 
 

@@ -18,6 +18,7 @@ is written when anything fails, and no input is ever overwritten.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -119,7 +120,9 @@ def _rig(args):
 def _loads_network(args) -> bool:
     """Whether the command loads a network here: ours always (the bundled one without --model), fcn only for
     a --model of its own (complete() loads the bundled FCN itself)."""
-    return args.method == "ours" or (args.method == "fcn" and bool(args.model))
+    from ..pipeline import Method
+
+    return args.method == Method.OURS or (args.method == Method.FCN and bool(args.model))
 
 
 def _read_frame(color_path: Path, depth_path: Path, scale: float | None, invalid: int | None, resize: bool,
@@ -296,36 +299,70 @@ def run_single(args) -> int:
 _WORKER: dict = {}
 
 
-def _init_worker(model, threads, device="cpu"):
-    """A folder worker: its torch threads (kept for every frame) and its network, loaded once."""
+def _init_worker(model, threads, device="cpu", network: bool = True):
+    """A folder worker: its torch threads (kept for every frame) and, with ``network``, its network (``model``:
+    a checkpoint path, None = the bundled one), loaded once."""
     import torch
 
     torch.set_num_threads(threads)
     from ..pipeline import load_predictor
 
     _WORKER["threads"] = threads
-    _WORKER["predictor"] = load_predictor(model, device=device) if model != "__none__" else None
+    _WORKER["predictor"] = load_predictor(model, device=device) if network else None
 
 
-def _do_frame(job):
+@dataclasses.dataclass(frozen=True)
+class FrameJob:
+    """One frame of a folder run; picklable (it is sent to the worker processes).
+
+    Attributes:
+        name: the frame's name (its outputs' stem).
+        color_path, depth_path: the input files.
+        scale: depth units per metre of the input; invalid: the input's "no depth" value (None = 0 only).
+        intrinsics: the folder's Intrinsics (of the first frame's size; other sizes are an error).
+        options: complete()'s keyword options.
+        outputs: {output kind: path} (see :func:`frame_outputs`).
+        resize: resample the depth to the color's size.
+        out_scale: depth units per metre of the written depth.
+        rig: the Rig registering depth into the color camera, or None.
+        min_confidence: the PLY's confidence threshold (None = every pixel).
+    """
+
+    name: str
+    color_path: Path
+    depth_path: Path
+    scale: float | None
+    invalid: int | None
+    intrinsics: object
+    options: dict
+    outputs: dict
+    resize: bool
+    out_scale: float | None
+    rig: object = None
+    min_confidence: float | None = None
+
+
+def _do_frame(job: FrameJob):
+    """Complete one folder frame in this worker: (name, error message or None, seconds)."""
+    from ..errors import SolverError
     from ..pipeline import complete
 
-    name, color_path, depth_path, scale, invalid, K, options, outputs, resize, out_scale, rig, min_conf = job
-    from ..errors import SolverError
-
+    K = job.intrinsics
     try:
-        color, raw = _read_frame(color_path, depth_path, scale, invalid, resize, rig)
+        color, raw = _read_frame(job.color_path, job.depth_path, job.scale, job.invalid, job.resize, job.rig)
         if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
-            raise InputError(f"{depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame (and "
-                             f"its intrinsics) is {K.width}x{K.height}: complete differently sized frames separately")
+            raise InputError(f"{job.depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame "
+                             f"(and its intrinsics) is {K.width}x{K.height}: complete differently sized frames "
+                             "separately")
         result = complete(color, raw, K, predictor=_WORKER.get("predictor"), threads=_WORKER.get("threads"),
-                          **options)
-        _write_outputs(outputs, result, color, raw, depth_scale=out_scale, ply_min_confidence=min_conf)
-        return name, None, result.timings.get("total", 0.0)
+                          **job.options)
+        _write_outputs(job.outputs, result, color, raw, depth_scale=job.out_scale,
+                       ply_min_confidence=job.min_confidence)
+        return job.name, None, result.timings.get("total", 0.0)
     except (InputError, SolverError) as exc:
-        return name, str(exc), 0.0
+        return job.name, str(exc), 0.0
     except Exception as exc:  # one frame's unexpected failure must not end the run: report it, go on
-        return name, f"unexpected {type(exc).__name__}: {exc}", 0.0
+        return job.name, f"unexpected {type(exc).__name__}: {exc}", 0.0
 
 
 def run_folder(args) -> int:
@@ -376,8 +413,9 @@ def run_folder(args) -> int:
             skipped += 1
             continue
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
-        jobs.append((fr.name, fr.color, fr.depth, scale, layout.invalid_value, K, options, outputs, args.resize,
-                     args.out_scale if args.out_scale is not None else scale, rig, args.ply_min_confidence))
+        jobs.append(FrameJob(fr.name, fr.color, fr.depth, scale, layout.invalid_value, K, options, outputs,
+                             args.resize, args.out_scale if args.out_scale is not None else scale, rig,
+                             args.ply_min_confidence))
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -385,10 +423,10 @@ def run_folder(args) -> int:
     remove_stale_temporaries(out_dir)  # left by a run killed with SIGKILL
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
-    model = args.model if _loads_network(args) else "__none__"
+    network = _loads_network(args)
     device = _device(args)
     if args.workers <= 1:
-        _init_worker(model, resolve_threads(args.threads), device)
+        _init_worker(args.model, resolve_threads(args.threads), device, network)
         results = map(_do_frame, jobs)
         for name, err, _ in tqdm(results, total=len(jobs), unit="frame"):
             if err:
@@ -398,7 +436,7 @@ def run_folder(args) -> int:
 
         ctx = mp.get_context("spawn")
         with ctx.Pool(args.workers, initializer=_init_worker,
-                      initargs=(model, args.threads or 1, device)) as pool:
+                      initargs=(args.model, args.threads or 1, device, network)) as pool:
             for name, err, _ in tqdm(pool.imap(_do_frame, jobs), total=len(jobs), unit="frame"):
                 if err:
                     failures.append((name, err))

@@ -26,7 +26,7 @@ import numpy as np
 
 from .._threads import one_blas_thread
 from ..errors import InputError
-from ..pipeline import anchored, complete, complete_from_cues
+from ..pipeline import Method, anchored, complete, complete_from_cues
 from ..types import Cues, SolveOptions, as_intrinsics
 
 
@@ -151,7 +151,7 @@ class NetworkMethod:
 
     def __call__(self, color, raw, intrinsics) -> MethodOutput:
         if self.representation is Representation.N:
-            c = complete(color, raw, intrinsics, method="ours", predictor=self.heads,
+            c = complete(color, raw, intrinsics, method=Method.OURS, predictor=self.heads,
                          occlusion_weighting=self.occlusion_weighting, anchor_depth=self.anchor_depth,
                          **self.options)
             return MethodOutput(c.depth, c.normals)

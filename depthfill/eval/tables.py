@@ -20,6 +20,7 @@ from typing import Sequence
 
 from ..errors import InputError
 from ..io.atomic import atomic_open, write_text
+from .methods import Base
 from .metrics import SUBSETS
 from .score import per_frame_columns
 
@@ -102,10 +103,10 @@ def _keys(summary: dict) -> list:
         return keys
     pre = ("estimation",) if m.get("estimation") else ()
     opts = m.get("options", {})
-    if m["base"] in ("ours", "oracle"):
+    if m["base"] in (Base.OURS, Base.ORACLE):
         if not set(opts) - {"occlusion_weighting", "checkpoint", "device"}:
             keys.append(pre + (m["base"], bool(opts.get("occlusion_weighting", True))))
-    elif not opts or (m["base"] == "fcn" and not set(opts) - {"ckpt", "device"}):
+    elif not opts or (m["base"] == Base.FCN and not set(opts) - {"ckpt", "device"}):
         keys.append(pre + (m["base"], None))
     return keys
 
