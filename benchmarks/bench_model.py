@@ -54,8 +54,8 @@ def main(argv=None) -> int:
                 cfg = ModelConfig(arch=arch)
                 pred = Predictor(build_model(cfg), cfg, precision=prec)
             x = torch.randn(1, pred.config.in_channels, 256, 320)
-            net = _median_ms(lambda: pred.forward(x), a.repeats)
-            full = _median_ms(lambda: pred.predict(color), a.repeats)
+            net = _median_ms(lambda pred=pred, x=x: pred.forward(x), a.repeats)
+            full = _median_ms(lambda pred=pred: pred.predict(color), a.repeats)
             row = {"arch": pred.config.arch, "params": count_parameters(pred.model), "precision": prec,
                    "batch": 1, "size": "320x256", "threads": a.threads, "network_ms": round(net, 1),
                    "predict_ms": round(full, 1), "checkpoint": str(path) if path else None}

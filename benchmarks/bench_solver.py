@@ -56,7 +56,7 @@ def main():
         hole = (d == 0).ravel()
         times = {m: [] for m in methods}
         answers = {}
-        for rep in range(args.repeats):
+        for _rep in range(args.repeats):
             for m in methods:
                 t0 = time.perf_counter()
                 if m == "spsolve":

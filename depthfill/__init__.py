@@ -13,5 +13,5 @@ from .solve import solve_depth
 from .types import Intrinsics, SolverInfo, as_intrinsics
 
 __version__ = "0.1.0"
-__all__ = ["complete", "Completion", "Completer", "BatchCompletion", "solve_depth", "register_depth", "load_rig", "Rig", "Intrinsics", "SolverInfo", "as_intrinsics", "InputError",
-           "SolverError", "__version__"]
+__all__ = ["complete", "Completion", "Completer", "BatchCompletion", "solve_depth", "register_depth", "load_rig",
+           "Rig", "Intrinsics", "SolverInfo", "as_intrinsics", "InputError", "SolverError", "__version__"]

@@ -49,7 +49,8 @@ def color_from_tensor(color) -> np.ndarray:
     """A (3, H, W) or (B, 3, H, W) float tensor in [0, 1] as (H, W, 3) or (B, H, W, 3) uint8 RGB."""
     arr = _numpy(color)
     if arr.ndim not in (3, 4) or arr.shape[-3] != 3:
-        raise InputError(f"a color tensor must be (3, H, W) or (B, 3, H, W) RGB in [0, 1], got shape {tuple(arr.shape)}")
+        raise InputError("a color tensor must be (3, H, W) or (B, 3, H, W) RGB in [0, 1], got shape "
+                         f"{tuple(arr.shape)}")
     if not np.issubdtype(arr.dtype, np.floating):
         if arr.dtype == np.uint8:
             return np.ascontiguousarray(np.moveaxis(arr, -3, -1))

@@ -52,7 +52,8 @@ def register(subparsers) -> None:
                "  depthfill benchmark --dataset runs/data/kitchen --methods ours,smooth --out out/bench\n"
                "  depthfill benchmark --dataset runs/data/kitchen --methods ours,ours:occlusion_weighting=false "
                "--out out/ablation --panels 4\n"
-               "  depthfill benchmark --dataset runs/data/kitchen --methods ours --out out/bench --step score\n", help="score depth-completion methods on a dataset split as the paper does",
+               "  depthfill benchmark --dataset runs/data/kitchen --methods ours --out out/bench --step score\n",
+        help="score depth-completion methods on a dataset split as the paper does",
         description="Run METHODS over a depthfill dataset split, save one prediction per frame "
                     "(OUT/METHOD/pred/), and score them (per-frame CSV, pooled summary with the paper's "
                     "metrics on all/observed/unobserved pixels and the later protocol's means, plots). "

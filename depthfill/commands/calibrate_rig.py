@@ -44,7 +44,8 @@ def register(subparsers) -> None:
                "  depthfill calibrate-rig ../shared/data/7scenes-redkitchen -o runs/rig-7scenes.json\n"
                "  depthfill complete --input ../shared/data/7scenes-redkitchen --out out/kitchen "
                "--rig runs/rig-7scenes.json\n"
-               "  depthfill calibrate-rig SEQ_DIR -o rig.json --frames 0:300:10 --name my-sensor\n", help="estimate color intrinsics + baseline of an unregistered RGB-D sequence",
+               "  depthfill calibrate-rig SEQ_DIR -o rig.json --frames 0:300:10 --name my-sensor\n",
+        help="estimate color intrinsics + baseline of an unregistered RGB-D sequence",
         description="Fit the color camera (fx, fy, cx, cy, x/y baseline, roll) of a sequence whose depth and "
                     "color images are not registered, by aligning depth discontinuities with color edges. "
                     "Writes a rig JSON for `complete --rig` and `make-dataset fuse --rig`.")

@@ -261,7 +261,7 @@ def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: f
 
 def _check_no_overwrite(outputs: dict[str, Path], inputs: list[Path]) -> None:
     ins = {p.resolve() for p in inputs}
-    for key, p in outputs.items():
+    for p in outputs.values():
         if p.resolve() in ins:
             raise InputError(f"output {p} is also an input: refusing to overwrite an input")
     if len({p.resolve() for p in outputs.values()}) != len(outputs):
@@ -498,10 +498,12 @@ def register(sub) -> None:
     out = p.add_argument_group("output")
     out.add_argument("-o", "--output", help="completed depth (one frame); same format/scale as the input")
     out.add_argument("--out", help="output folder (--input mode)")
-    out.add_argument("--out-scale", type=float, default=None, help="PNG units per metre of the output (default: input's)")
+    out.add_argument("--out-scale", type=float, default=None,
+                     help="PNG units per metre of the output (default: input's)")
     out.add_argument("--out-ext", default=".png", choices=(".png", ".exr", ".pfm", ".npy"),
                      help="depth format in --input mode (default .png)")
-    for name, what in (("normals", "predicted normals, 16-bit PNG"), ("boundaries", "boundary probabilities, 16-bit PNG"),
+    for name, what in (("normals", "predicted normals, 16-bit PNG"),
+                       ("boundaries", "boundary probabilities, 16-bit PNG"),
                        ("weight", "occlusion weight PNG (1000 x W)"), ("confidence", "confidence map, 16-bit PNG"),
                        ("panel", "side-by-side picture: color | raw | completed | normals"),
                        ("ply", "point cloud of the completed depth: colour, normals, per-point confidence"),

@@ -100,7 +100,8 @@ def register(sub) -> None:
 
     p = sub.add_parser("demo", help="run the main job on the bundled sample", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter,
-                       epilog="examples:\n  depthfill demo                      # writes out/demo/*.panel.png, .ply, .json\n"
+                       epilog="examples:\n"
+                              "  depthfill demo                      # writes out/demo/*.panel.png, .ply, .json\n"
                               "  depthfill demo --out /tmp/demo --method smooth   # the Smooth baseline instead\n")
     p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     p.add_argument("--method", default=None, help="completion method (default: ours, the bundled model)")

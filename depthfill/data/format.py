@@ -188,7 +188,8 @@ def write_manifest(root, *, kind: str, intrinsics: Intrinsics, samples: list[dic
     manifest = {
         "format": FORMAT_NAME, "format_version": FORMAT_VERSION, "kind": kind,
         "generator": f"depthfill {__version__} make-dataset {kind}", "generator_version": GENERATOR_VERSION,
-        "depth_scale": DEPTH_SCALE, "normals_frame": "opengl", "normals_encoding": "uint16 [0,65535] -> [-1,1], 0 = invalid",
+        "depth_scale": DEPTH_SCALE, "normals_frame": "opengl",
+        "normals_encoding": "uint16 [0,65535] -> [-1,1], 0 = invalid",
         "boundary_labels": {"0": "none", "1": "occlusion", "2": "crease"},
         "mask_bits": {"1": "raw depth present", "2": "completed depth present"},
         "color_ext": color_ext, "intrinsics": intrinsics_to_dict(K), "seeds": seeds or {},

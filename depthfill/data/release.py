@@ -88,7 +88,8 @@ class ReleaseFileListDataset:
     def paths(self, i: int) -> dict[str, Path]:
         c = self.items[i]
         r = self.rules
-        return {"color": self.root / c, "raw": self.root / _rewrite(c, r.raw), "depth": self.root / _rewrite(c, r.depth),
+        return {"color": self.root / c, "raw": self.root / _rewrite(c, r.raw),
+                "depth": self.root / _rewrite(c, r.depth),
                 "normals": [self.root / _rewrite(c, n) for n in r.normals]}
 
     def __getitem__(self, i: int) -> dict:
@@ -110,7 +111,8 @@ class ReleaseFileListDataset:
         if s["color"].shape[:2] != depth.shape:
             from ..geometry import resize_with_intrinsics
 
-            s["color"], _ = resize_with_intrinsics(s["color"], K, (depth.shape[1], depth.shape[0]), interpolation="area")
+            s["color"], _ = resize_with_intrinsics(s["color"], K, (depth.shape[1], depth.shape[0]),
+                                                   interpolation="area")
         if self.size is not None:
             s, K = aug.resize(s, K, self.size)
         s["intrinsics"] = np.array([K.fx, K.fy, K.cx, K.cy], np.float32)

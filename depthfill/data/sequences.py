@@ -92,8 +92,8 @@ def read_7scenes(root, *, intrinsics: Intrinsics | None = None) -> Sequence:
         if not m:
             continue
         stem = m.group(1)
-        color = next((root / f"{stem}.color.{ext}" for ext in ("png", "jpg") if (root / f"{stem}.color.{ext}").is_file()),
-                     None)
+        color = next((root / f"{stem}.color.{ext}" for ext in ("png", "jpg")
+                      if (root / f"{stem}.color.{ext}").is_file()), None)
         pose = root / f"{stem}.pose.txt"
         if color is None or not pose.is_file():
             raise InputError(f"{root}: frame {stem} lacks its color image or pose.txt")

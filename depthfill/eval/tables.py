@@ -56,7 +56,8 @@ PAPER_TABLES: dict[str, dict] = {
         "rows": [
             ("N, no boundary weighting", [("label", "N_noB"), ("ours", False)], (0.110, 0.161) + _NAN7),
             ("N, with boundary weighting", [("label", "N_B"), ("ours", True)], (0.089, 0.116) + _NAN7),
-            ("oracle N, no boundary weighting (true normals; not in the paper)", ("oracle", False), (None, None) + _NAN7),
+            ("oracle N, no boundary weighting (true normals; not in the paper)", ("oracle", False),
+             (None, None) + _NAN7),
             ("oracle N, with true-boundary weighting (not in the paper)", ("oracle", True), (None, None) + _NAN7),
             ("DD, no boundary weighting", ("label", "DD_noB"), (0.123, 0.176) + _NAN7),
             ("N+DD, no boundary weighting", ("label", "N+DD_noB"), (0.112, 0.163) + _NAN7),
@@ -210,7 +211,6 @@ def summary_rows(summaries: Sequence[dict]) -> tuple[list[str], list[list]]:
 
 
 def write_csv(path, header, rows) -> Path:
-    from ..io.atomic import atomic_open
 
     path = Path(path)
     with atomic_open(path, "w", newline="") as f:

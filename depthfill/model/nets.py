@@ -64,8 +64,9 @@ class PaperNet(nn.Module):
 
     VGG-16 convolution blocks 2-2-3-3-3 (64/128/256/512/512), 3x3 conv + BN + ReLU, four 2x2 max-pools whose
     indices drive max-unpooling in the mirrored decoder (a 3-conv 512 block at 1/16 first, as the release's
-    deconv5); after each unpool the same-scale encoder features are concatenated (512+512->256, 256+256->128, 128+128->64, 64+64->heads). Normal head: conv 128->64,
-    ReLU, conv 64->3, L2 normalisation. Boundary head: conv 128->64, BN, ReLU, conv 64->3, BN.
+    deconv5); after each unpool the same-scale encoder features are concatenated (512+512->256, 256+256->128,
+    128+128->64, 64+64->heads). Normal head: conv 128->64, ReLU, conv 64->3, L2 normalisation. Boundary head:
+    conv 128->64, BN, ReLU, conv 64->3, BN.
     """
 
     def __init__(self, config: ModelConfig) -> None:

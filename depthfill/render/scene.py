@@ -279,7 +279,8 @@ def generate_room(rng: np.random.Generator, *, n_objects: tuple[int, int] = (10,
     floor_mat = dataclasses.replace(floor_mat, texture=int(rng.choice([TEX_PLANKS, TEX_CHECKER, TEX_NOISE, TEX_PLAIN])))
     f = mb.new_object(floor_mat, "floor")
     mb.add(*quad_mesh([0, 0, 0], [W, 0, 0], [0, D, 0], [0, 0, 1]), f)
-    c = mb.new_object(dataclasses.replace(_random_material(rng, kind="wall"), texture=TEX_PLAIN, specular=0.02), "ceiling")
+    c = mb.new_object(dataclasses.replace(_random_material(rng, kind="wall"), texture=TEX_PLAIN, specular=0.02),
+                      "ceiling")
     mb.add(*quad_mesh([0, 0, Hh], [W, 0, 0], [0, D, 0], [0, 0, -1]), c)
 
     # walls: (origin, along, inward normal, length)
@@ -291,7 +292,7 @@ def generate_room(rng: np.random.Generator, *, n_objects: tuple[int, int] = (10,
     dist = float(rng.uniform(6.0, 15.0))
     mb.add(*box_mesh((W + 2 * dist, D + 2 * dist, Hh + 2 * dist), center=(W / 2, D / 2, Hh / 2), inward=True), backdrop)
     door_spans = []
-    for k, (o, along, nrm, L) in enumerate(walls):
+    for o, along, nrm, L in walls:
         wm = wall_mat if rng.random() < 0.75 else _random_material(rng, kind="wall")
         w = mb.new_object(wm, "wall")
         openings = []
@@ -575,7 +576,8 @@ def sample_camera_poses(scene: Scene, rng: np.random.Generator, n: int, *, caste
     for _ in range(n):
         best = None
         for _try in range(max_tries):
-            eye = np.array([rng.uniform(0.35, W - 0.35), rng.uniform(0.35, D - 0.35), rng.uniform(1.0, min(1.9, Hh - 0.3))])
+            eye = np.array([rng.uniform(0.35, W - 0.35), rng.uniform(0.35, D - 0.35),
+                            rng.uniform(1.0, min(1.9, Hh - 0.3))])
             if any(a - 0.1 <= eye[0] <= c + 0.1 and b - 0.1 <= eye[1] <= d + 0.1 for a, b, c, d in scene.footprints):
                 continue
             if rng.random() < 0.6 and len(scene.footprints):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .raycast import MeshRaycaster, RenderedView
-from .scene import TEX_CHECKER, TEX_NOISE, TEX_PLAIN, TEX_PLANKS, TEX_STRIPES, Scene
+from .scene import TEX_CHECKER, TEX_NOISE, TEX_PLANKS, TEX_STRIPES, Scene
 
 
 def material_table(scene: Scene) -> dict[str, np.ndarray]:

@@ -80,7 +80,6 @@ def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None,
     x, sinfo = solve_spd(system.A, system.b, backend=backend,
                          pattern_key=system.pattern.key if reuse_symbolic else None,
                          split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol)
-    t2 = time.perf_counter()
     if not np.all(np.isfinite(x)):
         raise SolverError(f"the {sinfo['backend']} solve returned {int((~np.isfinite(x)).sum())} non-finite "
                           "depths (a singular or badly scaled system); try backend='spsolve'")

@@ -6,8 +6,8 @@ diagonal, so the observed block A_OO is strongly diagonal and the Schur compleme
 S = A_OO - A_OH A_HH^-1 A_HO is well conditioned: CG preconditioned by one symmetric Gauss-Seidel sweep
 of A_OO converges in a handful of iterations. The expensive direct factorisation is needed only for A_HH,
 the block of the missing pixels, whose graph is the union of the holes: typically a few times smaller than
-the full grid and broken into blobs, so its factor has far less fill than the full grid's. The answer is the same minimiser as a direct
-solve of the full system, up to the CG tolerance (< 1e-4 mm at the default).
+the full grid and broken into blobs, so its factor has far less fill than the full grid's. The answer is the
+same minimiser as a direct solve of the full system, up to the CG tolerance (< 1e-4 mm at the default).
 
 Notes:
     Unknowns keep the row-major order of depthfill.solve.assemble. ``split`` marks the pixels to eliminate
@@ -160,5 +160,5 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     if hi.size:
         x[hi] = solve_h(bh - Aho @ xo)
     t2 = time.perf_counter()
-    return x, {"backend": "schur", "block_factorizer": factorizer, "preconditioner": prec_name, "factor_s": t1 - t0, "solve_s": t2 - t1, "iterations": it,
-               "residuals": residuals, "symbolic_reused": False}
+    return x, {"backend": "schur", "block_factorizer": factorizer, "preconditioner": prec_name, "factor_s": t1 - t0,
+               "solve_s": t2 - t1, "iterations": it, "residuals": residuals, "symbolic_reused": False}

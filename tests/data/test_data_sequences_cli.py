@@ -35,7 +35,7 @@ def test_tum_layout(tmp_path):
     d = np.full((4, 5), 1.5, np.float32)
     (tmp_path / "depth").mkdir()
     (tmp_path / "rgb").mkdir()
-    for i, ts in enumerate((1.00, 1.10)):
+    for ts in (1.00, 1.10):
         write_depth(tmp_path / "depth" / f"{ts:.6f}.png", d, scale=5000)
         write_color(tmp_path / "rgb" / f"{ts + 0.005:.6f}.png", np.zeros((4, 5, 3), np.uint8))
     (tmp_path / "depth.txt").write_text("# depth\n1.000000 depth/1.000000.png\n1.100000 depth/1.100000.png\n"
@@ -173,7 +173,8 @@ def test_make_dataset_fuse_with_a_rig_renders_in_the_color_camera(tmp_path):
     m = json.loads((out / "manifest.json").read_text())
     # crop (8, 6, 112, 84) of the color camera, then resized to 128x96: x 8/7, principal point moved with it
     assert m["intrinsics"]["fx"] == pytest.approx(86.0 * 128 / 112) and m["source"]["rig"]["name"] == "test"
-    assert m["intrinsics"]["cx"] == pytest.approx((64.0 - 8 + 0.5) * 128 / 112 - 0.5) and m["options"]["crop"] == [8, 6, 112, 84]
+    assert m["intrinsics"]["cx"] == pytest.approx((64.0 - 8 + 0.5) * 128 / 112 - 0.5)
+    assert m["options"]["crop"] == [8, 6, 112, 84]
     item = DepthCompletionDataset(out, "train", as_tensors=False)[1]
     # the exact scene seen from the color camera of frame 1
     Vr, Fr, _ = box_mesh((3.0, 3.0, 2.5), center=(0, 0, 1.25), inward=True)

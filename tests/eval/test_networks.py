@@ -253,7 +253,8 @@ def test_estimation_with_networks_and_table4(dataset, tmp_path):
     md = (out / "paper_table4.md").read_text()
     assert "observed pixels" in md and "unobserved pixels" in md
     assert "| Ours (normals + boundaries -> solve) | paper | 0.130 |" in md
-    assert "| Ours, ablation network N_B (the schedule of the D row; not in the paper) | depthfill (`N_B_estimation`) |" in md
+    row = "| Ours, ablation network N_B (the schedule of the D row; not in the paper) | depthfill (`N_B_estimation`) |"
+    assert row in md
     assert "| Ours (normals + boundaries -> solve) | paper | 0.283 |" in md
     assert "depthfill (`D_estimation`)" in md
     with open(out / "paper_table4.csv", newline="") as f:

@@ -3,7 +3,6 @@ import numpy as np
 import pytest
 
 from depthfill.errors import InputError
-from depthfill.geometry import backproject, project
 from depthfill.geometry.register import (Rig, estimate_rig, identity_rig, load_rig, read_rig_json, register_depth,
                                          rig_presets, rotation_z, write_rig_json)
 from depthfill.types import Intrinsics

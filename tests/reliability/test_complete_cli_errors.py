@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from depthfill.io import read_depth, write_depth
+from depthfill.io import read_depth
 
-from .conftest import K_ARGS, assert_clear_error, holed, plane
+from .conftest import K_ARGS, assert_clear_error, holed
 
 
 def _complete(cli, d, depth, *extra, out=None, k=K_ARGS):

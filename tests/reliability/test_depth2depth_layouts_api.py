@@ -6,7 +6,7 @@ import pytest
 from depthfill import InputError, Intrinsics, complete, solve_depth
 from depthfill.io import write_depth, write_normals_h5
 
-from .conftest import K_ARGS, assert_clear_error, holed, plane
+from .conftest import assert_clear_error, holed, plane
 
 
 @pytest.fixture

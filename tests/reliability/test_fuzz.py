@@ -7,7 +7,6 @@ numbers.
 """
 from __future__ import annotations
 
-import io
 
 import numpy as np
 import pytest

@@ -60,7 +60,7 @@ def test_depth_derivatives_of_a_ramp():
     d = (1.0 + 0.1 * u)[None, None, None, :].expand(1, 1, 4, 5).clone()
     dd = depth_derivatives(d, OFFSETS8)
     assert dd.shape == (1, 8, 4, 5)
-    for k, (dv, du) in enumerate(OFFSETS8):
+    for k, (_dv, du) in enumerate(OFFSETS8):
         inner = dd[0, k, 1:-1, 1:-1]
         torch.testing.assert_close(inner, torch.full_like(inner, -0.1 * du), atol=1e-6, rtol=0)
     assert torch.isnan(dd[0, 0, 0, 0])  # up-left of the corner is outside
