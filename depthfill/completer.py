@@ -229,10 +229,11 @@ class Completer:
             else:
                 with ThreadPoolExecutor(max_workers=workers) as pool:
                     frames = list(pool.map(one, range(B)))
-        depth = np.stack([f.depth for f in frames])
+        stacked = np.stack([f.depth for f in frames])
+        depth: object = stacked
         if ref is not None:
             import torch
 
             dtype = ref.dtype if ref.is_floating_point() else torch.float32
-            depth = torch.from_numpy(depth)[:, None].to(device=ref.device, dtype=dtype)
+            depth = torch.from_numpy(stacked)[:, None].to(device=ref.device, dtype=dtype)
         return BatchCompletion(frames=tuple(frames), depth=depth)

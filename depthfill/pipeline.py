@@ -9,7 +9,7 @@ import enum
 import functools
 import time
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from .errors import InputError
 from .geometry import resize_with_intrinsics
 from .solve import occlusion_weight_from_probabilities, solve_depth
 from .types import SOLVE_DEFAULTS as _D
-from .types import Cues, Intrinsics, SolveOptions, SolverInfo, as_intrinsics
+from .types import Cues, Intrinsics, IntrinsicsLike, SolveOptions, SolverInfo, as_intrinsics
 
 
 
@@ -158,17 +158,18 @@ def underconstrained_regions(raw_depth: np.ndarray, normals: np.ndarray | None, 
     idx = np.full((H, W), -1, np.int64)
     idx[missing] = np.arange(n)
     obs = raw_depth > 0
-    rows, cols = [], []
+    row_parts: list[np.ndarray] = []
+    col_parts: list[np.ndarray] = []
     for a, b in (((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
                  ((slice(None, -1), slice(None)), (slice(1, None), slice(None)))):
         tied = strong[a] | strong[b]
         ma, mb = missing[a], missing[b]
         for m, u, v in ((tied & ma & mb, idx[a], idx[b]), (tied & ma & obs[b], idx[a], None),
                         (tied & mb & obs[a], idx[b], None)):
-            rows.append(u[m])
-            cols.append(v[m] if v is not None else np.full(int(m.sum()), n))
-    rows = np.concatenate(rows)
-    cols = np.concatenate(cols)
+            row_parts.append(u[m])
+            col_parts.append(v[m] if v is not None else np.full(int(m.sum()), n))
+    rows = np.concatenate(row_parts)
+    cols = np.concatenate(col_parts)
     G = sp.coo_matrix((np.ones(rows.size, np.int8), (rows, cols)), shape=(n + 1, n + 1))
     _, label = connected_components(G, directed=False)
     out = np.zeros((H, W), bool)
@@ -189,7 +190,9 @@ def harmonic_fill(depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
     if n == 0:
         return depth
     idx[vs, us] = np.arange(n)
-    rows, cols, vals = [], [], []
+    row_parts: list[np.ndarray] = []
+    col_parts: list[np.ndarray] = []
+    val_parts: list[np.ndarray] = []
     b = np.zeros(n)
     deg = np.zeros(n)
     for dv, du in ((0, 1), (0, -1), (1, 0), (-1, 0)):
@@ -199,13 +202,13 @@ def harmonic_fill(depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
         q_idx = idx[qv[p], qu[p]]
         deg[p] += 1
         unknown = q_idx >= 0
-        rows.append(p[unknown])
-        cols.append(q_idx[unknown])
-        vals.append(-np.ones(unknown.sum()))
+        row_parts.append(p[unknown])
+        col_parts.append(q_idx[unknown])
+        val_parts.append(-np.ones(unknown.sum()))
         np.add.at(b, p[~unknown], depth[qv[p[~unknown]], qu[p[~unknown]]])
-    rows = np.concatenate(rows + [np.arange(n)])
-    cols = np.concatenate(cols + [np.arange(n)])
-    vals = np.concatenate(vals + [deg])
+    rows = np.concatenate(row_parts + [np.arange(n)])
+    cols = np.concatenate(col_parts + [np.arange(n)])
+    vals = np.concatenate(val_parts + [deg])
     L = sp.csc_matrix((vals, (rows, cols)), shape=(n, n))
     out = depth.copy()
     out[vs, us] = spla.splu(L).solve(b)
@@ -221,7 +224,13 @@ def anchored(raw_depth: np.ndarray, anchor_depth: float | None) -> np.ndarray:
         anchor_depth: metres, > 0; None is an InputError for a depth map without an observed pixel.
 
     Returns:
-        (H, W) float32 metres."""
+        (H, W) float32 metres.
+
+    >>> anchored(np.zeros((3, 4), np.float32), 3.0)
+    array([[0., 0., 0., 0.],
+           [0., 0., 3., 0.],
+           [0., 0., 0., 0.]], dtype=float32)
+    """
     raw = np.asarray(raw_depth, np.float32)
     if np.any(raw > 0):
         return raw
@@ -235,7 +244,8 @@ def anchored(raw_depth: np.ndarray, anchor_depth: float | None) -> np.ndarray:
     return out
 
 
-def refill_and_bound(depth: np.ndarray, raw_depth: np.ndarray, normals, weight, *, bound_margin: float | None = 0.5,
+def refill_and_bound(depth: np.ndarray, raw_depth: np.ndarray, normals: np.ndarray | None,
+                     weight: np.ndarray | None, *, bound_margin: float | None = 0.5,
                      max_range: float | None = None) -> tuple[np.ndarray, np.ndarray, int]:
     """The no-drift step after a solve: regions cut off from all observed depth (see
     :func:`underconstrained_regions`) are refilled harmonically from the depth around them, then the whole
@@ -335,11 +345,12 @@ def complete_from_cues(raw_depth: np.ndarray, cues: Cues, intrinsics: Intrinsics
     raw, K = raw_depth, intrinsics
     H, W = raw.shape
     resize = output_size is not None and tuple(output_size) != (W, H)
+    size: tuple[int, int] = output_size if output_size is not None else (W, H)
     if cues.depth is not None:
         depth, out_K, raw_o = cues.depth, K, raw
         if resize:
-            depth, out_K = resize_with_intrinsics(depth, K, output_size, interpolation="bilinear")
-            raw_o = _resample(raw, K, output_size, "nearest")
+            depth, out_K = resize_with_intrinsics(depth, K, size, interpolation="bilinear")
+            raw_o = _resample(raw, K, size, "nearest")
         if preserve_observed:
             depth = np.where(raw_o > 0, raw_o, depth)
         if max_range is not None:
@@ -358,14 +369,14 @@ def complete_from_cues(raw_depth: np.ndarray, cues: Cues, intrinsics: Intrinsics
     out_K = K
     raw_s, normals_s, weight_s, solve_weight_s = raw, normals, weight, solve_weight
     if resize:
-        raw_s, out_K = resize_with_intrinsics(raw, K, output_size, interpolation="nearest")
+        raw_s, out_K = resize_with_intrinsics(raw, K, size, interpolation="nearest")
         if normals is not None:
-            normals_s = _resample(normals, K, output_size, "bilinear")
+            normals_s = _resample(normals, K, size, "bilinear")
             normals_s = normals_s / np.maximum(np.linalg.norm(normals_s, axis=-1, keepdims=True), 1e-6)
         if weight is not None:
-            weight_s = np.clip(_resample(weight, K, output_size, "bilinear"), 0, 1)
+            weight_s = np.clip(_resample(weight, K, size, "bilinear"), 0, 1)
         if solve_weight is not None:
-            solve_weight_s = np.clip(_resample(solve_weight, K, output_size, "bilinear"), 0, 1)
+            solve_weight_s = np.clip(_resample(solve_weight, K, size, "bilinear"), 0, 1)
         if derivs is not None:
             raise InputError("depth derivatives are per pixel of the input: output_size must be the input size")
     timings["resample"] = timings.get("resample", 0.0) + time.perf_counter() - t
@@ -389,14 +400,15 @@ def complete_from_cues(raw_depth: np.ndarray, cues: Cues, intrinsics: Intrinsics
     timings["checks"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
     if resize and probs is not None:
-        probs = _resample(probs, K, output_size, "bilinear")
+        probs = _resample(probs, K, size, "bilinear")
     return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method=method, normals=normals_s,
                       boundary_probs=probs, weight=solve_weight_s, confidence=confidence, underconstrained=under,
                       n_clamped=n_clamped, timings=timings, solver=info)
 
 
 @limit_threads
-def complete(color, raw_depth=None, intrinsics=None, *, method: str = "ours", predictor=None, model=None,
+def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrinsics: IntrinsicsLike | Any = None, *,
+             method: str = "ours", predictor=None, model=None,
              device: str = "auto", threads: int | None = None, depth_scale: float | None = None,
              output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
              preserve_observed: bool = False, max_range: float | None = None, depth_trunc: float | None = None,
@@ -512,13 +524,16 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
                                          max_range=max_range, anchor_depth=anchor_depth, bound_margin=bound_margin)
     color = np.asarray(color)
     timings: dict[str, float] = {}
-    direct = dict(output_size=output_size, preserve_observed=preserve_observed, max_range=max_range,
-                  timings=timings, t0=t0)
+
+    def direct(depth: np.ndarray, name: str) -> Completion:
+        return complete_from_cues(raw, Cues(depth=depth), K, method=name, output_size=output_size,
+                                  preserve_observed=preserve_observed, max_range=max_range, timings=timings, t0=t0)
+
     if method == Method.FCN:
         t = time.perf_counter()
         depth = np.maximum(_load_fcn(predictor).predict(color, raw)["depth"], 0).astype(np.float32)
         timings["network"] = time.perf_counter() - t
-        return complete_from_cues(raw, Cues(depth=depth), K, method=Method.FCN.value, **direct)
+        return direct(depth, Method.FCN.value)
     if method != Method.OURS:
         from .baselines import get_baseline
 
@@ -526,7 +541,7 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         t = time.perf_counter()
         depth = fill(color, raw, K, **(method_options or {}))
         timings["solve"] = time.perf_counter() - t
-        return complete_from_cues(raw, Cues(depth=depth), K, method=method, **direct)
+        return direct(depth, method)
     if cues is None:
         cues = _network_cues(color, raw, K, predictor=predictor, adapt=adapt, adapt_lr=adapt_lr, timings=timings)
     if cues.normals is None:
@@ -538,7 +553,8 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
     opts = SolveOptions(data_weight=data_weight, smoothness_weight=smoothness_weight,
                         tangent_weight=tangent_weight, backend=backend)
     return complete_from_cues(raw, cues, K, opts, method=Method.OURS.value, occlusion_weighting=occlusion_weighting,
-                              tangent_factors=factors, bound_margin=bound_margin, **direct)
+                              tangent_factors=factors, output_size=output_size, bound_margin=bound_margin,
+                              max_range=max_range, preserve_observed=preserve_observed, timings=timings, t0=t0)
 
 
 def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, anchor_depth, bound_margin

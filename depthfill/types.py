@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -79,7 +79,13 @@ class Intrinsics:
 
 
 def as_intrinsics(value: Any, *, name: str = "intrinsics") -> Intrinsics:
-    """Coerce an Intrinsics, a (3, 3) matrix, a (fx, fy, cx, cy) sequence or a mapping to Intrinsics."""
+    """Coerce an Intrinsics, a (3, 3) matrix, a (fx, fy, cx, cy) sequence or a mapping to Intrinsics (pixels).
+
+    >>> as_intrinsics((525, 525, 319.5, 239.5))
+    Intrinsics(fx=525.0, fy=525.0, cx=319.5, cy=239.5, width=0, height=0)
+    >>> as_intrinsics({"fx": 525, "fy": 525, "cx": 319.5, "cy": 239.5, "width": 640, "height": 480}).K[0]
+    array([525. ,   0. , 319.5])
+    """
     if isinstance(value, Intrinsics):
         return value
     if isinstance(value, Mapping):
@@ -105,8 +111,14 @@ def as_intrinsics(value: Any, *, name: str = "intrinsics") -> Intrinsics:
     if arr.shape == (3, 3):
         return Intrinsics.from_matrix(arr)
     if arr.shape == (4,):
-        return Intrinsics(*map(float, arr))
+        fx, fy, cx, cy = (float(v) for v in arr)
+        return Intrinsics(fx, fy, cx, cy)
     raise InputError(f"{name}: {expected}, got shape {arr.shape}")
+
+
+#: What functions taking ``intrinsics`` accept (see :func:`as_intrinsics`): Intrinsics, (fx, fy, cx, cy), a (3, 3)
+#: camera matrix or a mapping with fx, fy, cx, cy (and optionally width, height); pixels.
+IntrinsicsLike = Intrinsics | Sequence[float] | np.ndarray | Mapping[str, Any]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -157,6 +169,11 @@ class SolveOptions:
         rtol: CG tolerance of the "schur" backend, in (0, 1).
 
     Every weight multiplies its residuals, so it enters the energy squared (as in the original depth2depth).
+
+    >>> SolveOptions().data_weight, SolveOptions().smoothness_weight, SolveOptions().tangent_weight
+    (1000.0, 0.001, 1.0)
+    >>> SolveOptions(backend="superlu").solve_kwargs()["backend"]
+    'superlu'
     """
 
     data_weight: float = 1000.0

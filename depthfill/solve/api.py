@@ -8,17 +8,18 @@ import numpy as np
 from .._checks import as_depth, check_fits_in_memory, check_number
 from ..errors import InputError, SolverError
 from ..types import SOLVE_DEFAULTS as _D
-from ..types import SolverInfo
+from ..types import IntrinsicsLike, SolverInfo
 from .assemble import assemble_system
 from .backends import solve_spd
 
 VARIANTS = ("normals", "smooth", "derivatives", "normals+derivatives")
 
 
-def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None, *,
+def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlusion_weight: np.ndarray | None = None,
+                intrinsics: IntrinsicsLike | None = None, *,
                 data_weight: float = _D.data_weight, smoothness_weight: float = _D.smoothness_weight,
                 tangent_weight: float = _D.tangent_weight, derivative_weight: float = _D.derivative_weight,
-                depth_derivatives=None, derivative_pixel_weight=None,
+                depth_derivatives: np.ndarray | None = None, derivative_pixel_weight: np.ndarray | None = None,
                 scale_tangent_by_fx: bool = _D.scale_tangent_by_fx, backend: str = _D.backend,
                 reuse_symbolic: bool = _D.reuse_symbolic, rtol: float = _D.rtol) -> tuple[np.ndarray, SolverInfo]:
     """Complete a depth map by the paper's global optimisation (depth2depth).
@@ -58,6 +59,17 @@ def solve_depth(raw_depth, normals=None, occlusion_weight=None, intrinsics=None,
         Unknowns are ordered row-major (index = v * W + u); see depthfill.solve.assemble for the exact
         residuals. Regions cut off by zero occlusion weights and without observed depth are constrained
         only by the tiny smoothness term and may drift; depthfill.complete bounds them.
+
+    Examples:
+        Without normals the energy is data + smoothness (the "Smooth" baseline): a hole between 1 m and 3 m
+        is filled by the harmonic interpolant.
+
+        >>> import numpy as np
+        >>> raw = np.array([[1.0, 0.0, 3.0], [1.0, 0.0, 3.0]], np.float32)  # metres, 0 = missing
+        >>> depth, info = solve_depth(raw)
+        >>> np.round(depth, 4)
+        array([[1., 2., 3.],
+               [1., 2., 3.]], dtype=float32)
     """
     t0 = time.perf_counter()
     check_number(data_weight, "data_weight", low=0, low_open=True)
