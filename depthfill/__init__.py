@@ -11,7 +11,7 @@ from .completer import BatchCompletion, Completer
 from .geometry.register import Rig, load_rig, register_depth
 from .solve import solve_depth
 from .types import Intrinsics, SolverInfo, as_intrinsics
+from ._version import __version__
 
-__version__ = "0.1.0"
 __all__ = ["complete", "Completion", "Completer", "BatchCompletion", "solve_depth", "register_depth", "load_rig",
            "Rig", "Intrinsics", "SolverInfo", "as_intrinsics", "InputError", "SolverError", "__version__"]

@@ -9,7 +9,7 @@ import argparse
 import importlib
 import sys
 
-from . import __version__
+from ._version import __version__
 from .errors import InputError, SolverError
 
 #: Subcommand modules (depthfill/commands/<name>.py), in help order.

@@ -176,7 +176,7 @@ def write_manifest(root, *, kind: str, intrinsics: Intrinsics, samples: list[dic
         seeds: the random seeds used.
         source, stats, extra: free-form records (source sequence, measured numbers, options).
     """
-    from .. import __version__
+    from .._version import __version__
 
     K = as_intrinsics(intrinsics)
     names = [s["name"] for s in samples]

@@ -57,7 +57,7 @@ def prediction_path(out, method, name: str, fmt: str = "png") -> Path:
 
 
 def _record(spec: MethodSpec, ds: BenchmarkSet, fmt: str) -> dict:
-    from .. import __version__
+    from .._version import __version__
 
     return {"method": spec.to_dict(), "dataset": str(ds.root), "split": ds.split, "format": fmt,
             "depth_scale": DEPTH_SCALE if fmt == "png" else 1.0, "depthfill_version": __version__}

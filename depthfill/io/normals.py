@@ -1,7 +1,7 @@
 """Normals, boundary labels and occlusion weights in the original release's file formats.
 
 In memory: normals are (H, W, 3) float32 unit vectors in the OpenCV camera frame (see
-depthfill.geometry.frames), zero vectors = no normal; boundary labels are (H, W) uint8 in
+depthfill.frames), zero vectors = no normal; boundary labels are (H, W) uint8 in
 {0 none, 1 occlusion, 2 crease}; boundary probabilities are (H, W, 3) float32 summing to 1; the occlusion
 weight is (H, W) float32 in [0, 1].
 """
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..geometry.frames import d2d_channels_to_opencv, from_opencv, opencv_to_d2d_channels, to_opencv
+from ..frames import d2d_channels_to_opencv, from_opencv, opencv_to_d2d_channels, to_opencv
 from .atomic import temporary_output
 from .depth import read_raw_uint16, write_uint16_png
 
