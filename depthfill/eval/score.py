@@ -117,26 +117,8 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
     spec = as_spec(method)
     ds = _as_set(dataset, split, frames)
     mdir = method_dir(out, spec)
-    rec_path = mdir / "method.json"
-    if not rec_path.is_file():
-        raise InputError(f"{mdir}: no predictions of {spec.label} (run the predict step first)")
-    record = json.loads(rec_path.read_text())
-    fmt = record.get("format", "png")
-    if record.get("dataset") != str(ds.root) or record.get("split") != ds.split:
-        raise InputError(f"{mdir}: predictions were made on {record.get('dataset')} [{record.get('split')}], "
-                         f"not {ds.root} [{ds.split}]")
-    paths = {n: mdir / "pred" / f"{n}.{fmt}" for n in ds.names}
-    missing = [n for n, p in paths.items() if not p.is_file()]
-    if missing:
-        raise InputError(f"{mdir}: {len(missing)} of {len(ds)} frames have no prediction (first: {missing[0]}); "
-                         "run the predict step first")
+    fmt, paths, with_normals = _saved_predictions(mdir, spec, ds)
     normal_dir = mdir / "normals"
-    with_normals = normal_dir.is_dir() and any(normal_dir.iterdir())
-    if with_normals:
-        lacking = [n for n in ds.names if not (normal_dir / f"{n}.png").is_file()]
-        if lacking:
-            raise InputError(f"{normal_dir}: {len(lacking)} of {len(ds)} frames have no normals (first: "
-                             f"{lacking[0]}); predict them again with overwrite")
     timings = read_timings(mdir)
     acc = DepthMetricsAccumulator()
     nacc = {s: NormalMetricsAccumulator() for s in SUBSETS}
@@ -171,6 +153,43 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
     if spec.estimation:
         _write_rows(mdir / "estimation.csv", ["frame", "pixel_row", "pixel_col", "truth_m", "pred_m", "scale"],
                     est_rows)
+    summary = _summary(spec, ds, fmt, acc, timings)
+    if with_normals:
+        summary["normals"] = {s: nacc[s].result().to_dict() for s in SUBSETS}
+    if spec.estimation:
+        summary["estimation"] = _estimation_summary(spec, est_rows)
+    write_text(mdir / "summary.json", json.dumps(summary, indent=1, allow_nan=True))
+    return summary
+
+
+def _saved_predictions(mdir: Path, spec, ds) -> tuple[str, dict[str, Path], bool]:
+    """(file format, {frame: prediction path}, whether normals were saved) of a method's predict step;
+    InputError when it was not run on this dataset and split, or left frames out."""
+    rec_path = mdir / "method.json"
+    if not rec_path.is_file():
+        raise InputError(f"{mdir}: no predictions of {spec.label} (run the predict step first)")
+    record = json.loads(rec_path.read_text())
+    fmt = record.get("format", "png")
+    if record.get("dataset") != str(ds.root) or record.get("split") != ds.split:
+        raise InputError(f"{mdir}: predictions were made on {record.get('dataset')} [{record.get('split')}], "
+                         f"not {ds.root} [{ds.split}]")
+    paths = {n: mdir / "pred" / f"{n}.{fmt}" for n in ds.names}
+    missing = [n for n, p in paths.items() if not p.is_file()]
+    if missing:
+        raise InputError(f"{mdir}: {len(missing)} of {len(ds)} frames have no prediction (first: {missing[0]}); "
+                         "run the predict step first")
+    normal_dir = mdir / "normals"
+    with_normals = normal_dir.is_dir() and any(normal_dir.iterdir())
+    if with_normals:
+        lacking = [n for n in ds.names if not (normal_dir / f"{n}.png").is_file()]
+        if lacking:
+            raise InputError(f"{normal_dir}: {len(lacking)} of {len(ds)} frames have no normals (first: "
+                             f"{lacking[0]}); predict them again with overwrite")
+    return fmt, paths, with_normals
+
+
+def _summary(spec, ds, fmt: str, acc: DepthMetricsAccumulator, timings: dict) -> dict:
+    """summary.json without the normal and estimation parts: pooled metrics and the predict step's timing."""
     secs = np.array([timings[n][0] for n in ds.names if n in timings], dtype=np.float64)
     pix = np.array([timings[n][1] for n in ds.names if n in timings], dtype=np.float64)
     cpu = np.array([timings[n][2] for n in ds.names if n in timings], dtype=np.float64)
@@ -191,20 +210,20 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
         "input_pixels_mean": float(pix.mean()) if pix.size else None,
         "protocol": PROTOCOL_NOTE,
     }
-    if with_normals:
-        summary["normals"] = {s: nacc[s].result().to_dict() for s in SUBSETS}
-    if spec.estimation:
-        scales = np.array([r[-1] for r in est_rows], np.float64)
-        ok = scales[np.isfinite(scales)]
-        summary["estimation"] = {
-            "anchor_depth_m": ESTIMATION_ANCHOR_M, "pixel_seed": spec.seed,
-            "frames_unaligned": int(scales.size - ok.size),
-            "scale_median": float(np.median(ok)) if ok.size else None,
-            "note": "no raw depth in; each prediction scaled by truth / prediction at one random pixel with "
-                    "ground truth per frame (the same pixel for every method with this seed); subsets from "
-                    "the sensor's raw depth"}
-    write_text(mdir / "summary.json", json.dumps(summary, indent=1, allow_nan=True))
     return summary
+
+
+def _estimation_summary(spec, est_rows: list) -> dict:
+    """The "estimation" part of summary.json: the alignment's scales (the rows of estimation.csv)."""
+    scales = np.array([r[-1] for r in est_rows], np.float64)
+    ok = scales[np.isfinite(scales)]
+    return {
+        "anchor_depth_m": ESTIMATION_ANCHOR_M, "pixel_seed": spec.seed,
+        "frames_unaligned": int(scales.size - ok.size),
+        "scale_median": float(np.median(ok)) if ok.size else None,
+        "note": "no raw depth in; each prediction scaled by truth / prediction at one random pixel with "
+                "ground truth per frame (the same pixel for every method with this seed); subsets from "
+                "the sensor's raw depth"}
 
 
 def load_summary(out, method) -> dict:
