@@ -143,25 +143,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     fuse_idx = frames if fuse_frames is None else list(fuse_frames)
     val = set(val_frames or [])
     W, H = int(size[0]), int(size[1])
-    K0 = sequence.intrinsics
-    if not (K0.width and K0.height):
-        d0 = sequence.depth(0)
-        K0 = K0.with_size(d0.shape[1], d0.shape[0])
-    if rig is not None:
-        from ..geometry.register import load_rig
-
-        rig = load_rig(rig)
-        if (rig.depth.width, rig.depth.height) != (K0.width, K0.height) or not np.allclose(
-                rig.depth.K, K0.K, atol=1e-6):
-            raise InputError(f"rig {rig.name!r}: its depth camera {rig.depth} is not the sequence's {K0}")
-    K_native = rig.color if rig is not None else K0
-    if crop is not None:
-        if isinstance(crop, str):
-            if crop != "rig" or rig is None or rig.common_view is None:
-                raise InputError("crop='rig' needs a rig with a common_view box; otherwise give left,top,width,height")
-            crop = rig.common_view
-        crop = tuple(int(c) for c in crop)
-        _, K_native = crop_with_intrinsics(np.zeros((K_native.height, K_native.width), np.uint8), K_native, crop)
+    K0, rig, crop, K_native = _cameras(sequence, rig, crop)
     K = scale_intrinsics(K_native, W, H)
     tq = _tqdm(progress)
 
@@ -254,6 +236,31 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
 
     write_text(out / "stats.json", json.dumps(stats, indent=1))
     return stats
+
+
+def _cameras(sequence, rig, crop):
+    """(the sequence's depth camera K0 with its size, the loaded Rig or None, the crop box (left, top, width,
+    height) in pixels or None, the camera of the kept native view: the color camera with a rig, cropped)."""
+    K0 = sequence.intrinsics
+    if not (K0.width and K0.height):
+        d0 = sequence.depth(0)
+        K0 = K0.with_size(d0.shape[1], d0.shape[0])
+    if rig is not None:
+        from ..geometry.register import load_rig
+
+        rig = load_rig(rig)
+        if (rig.depth.width, rig.depth.height) != (K0.width, K0.height) or not np.allclose(
+                rig.depth.K, K0.K, atol=1e-6):
+            raise InputError(f"rig {rig.name!r}: its depth camera {rig.depth} is not the sequence's {K0}")
+    K_native = rig.color if rig is not None else K0
+    if crop is not None:
+        if isinstance(crop, str):
+            if crop != "rig" or rig is None or rig.common_view is None:
+                raise InputError("crop='rig' needs a rig with a common_view box; otherwise give left,top,width,height")
+            crop = rig.common_view
+        crop = tuple(int(c) for c in crop)
+        _, K_native = crop_with_intrinsics(np.zeros((K_native.height, K_native.width), np.uint8), K_native, crop)
+    return K0, rig, crop, K_native
 
 
 def _tqdm(enabled: bool):
