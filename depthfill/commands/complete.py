@@ -20,6 +20,7 @@ is written when anything fails, and no input is ever overwritten.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -121,7 +122,9 @@ def _rig(args):
 def _loads_network(args) -> bool:
     """Whether the command loads a network here: ours always (the bundled one without --model), fcn only for
     a --model of its own (complete() loads the bundled FCN itself)."""
-    return args.method == "ours" or (args.method == "fcn" and bool(args.model))
+    from ..pipeline import Method
+
+    return args.method == Method.OURS or (args.method == Method.FCN and bool(args.model))
 
 
 def _read_frame(color_path: Path, depth_path: Path, scale: float | None, invalid: int | None, resize: bool,
@@ -260,7 +263,7 @@ def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: f
 
 def _check_no_overwrite(outputs: dict[str, Path], inputs: list[Path]) -> None:
     ins = {p.resolve() for p in inputs}
-    for key, p in outputs.items():
+    for p in outputs.values():
         if p.resolve() in ins:
             raise InputError(f"output {p} is also an input: refusing to overwrite an input")
     if len({p.resolve() for p in outputs.values()}) != len(outputs):
@@ -298,52 +301,85 @@ def run_single(args) -> int:
 _WORKER: dict = {}
 
 
-def _init_worker(model, threads, device="cpu"):
-    """A folder worker: its torch threads (kept for every frame) and its network, loaded once."""
+def _init_worker(model, threads, device="cpu", network: bool = True):
+    """A folder worker: its torch threads (kept for every frame) and, with ``network``, its network (``model``:
+    a checkpoint path, None = the bundled one), loaded once."""
     import torch
 
     torch.set_num_threads(threads)
     from ..pipeline import load_predictor
 
     _WORKER["threads"] = threads
-    _WORKER["predictor"] = load_predictor(model, device=device) if model != "__none__" else None
+    _WORKER["predictor"] = load_predictor(model, device=device) if network else None
 
 
-def _do_frame(job):
+@dataclasses.dataclass(frozen=True)
+class FrameJob:
+    """One frame of a folder run; picklable (it is sent to the worker processes).
+
+    Attributes:
+        name: the frame's name (its outputs' stem).
+        color_path, depth_path: the input files.
+        scale: depth units per metre of the input; invalid: the input's "no depth" value (None = 0 only).
+        intrinsics: the folder's Intrinsics (of the first frame's size; other sizes are an error).
+        options: complete()'s keyword options.
+        outputs: {output kind: path} (see :func:`frame_outputs`).
+        resize: resample the depth to the color's size.
+        out_scale: depth units per metre of the written depth.
+        rig: the Rig registering depth into the color camera, or None.
+        min_confidence: the PLY's confidence threshold (None = every pixel).
+    """
+
+    name: str
+    color_path: Path
+    depth_path: Path
+    scale: float | None
+    invalid: int | None
+    intrinsics: object
+    options: dict
+    outputs: dict
+    resize: bool
+    out_scale: float | None
+    rig: object = None
+    min_confidence: float | None = None
+
+
+def _do_frame(job: FrameJob):
+    """Complete one folder frame in this worker: (name, error message or None, seconds)."""
+    from ..errors import SolverError
     from ..pipeline import complete
 
-    name, color_path, depth_path, scale, invalid, K, options, outputs, resize, out_scale, rig, min_conf = job
-    from ..errors import SolverError
-
+    K = job.intrinsics
     try:
-        color, raw = _read_frame(color_path, depth_path, scale, invalid, resize, rig)
+        color, raw = _read_frame(job.color_path, job.depth_path, job.scale, job.invalid, job.resize, job.rig)
         if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
-            raise InputError(f"{depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame (and "
-                             f"its intrinsics) is {K.width}x{K.height}: complete differently sized frames separately")
+            raise InputError(f"{job.depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame "
+                             f"(and its intrinsics) is {K.width}x{K.height}: complete differently sized frames "
+                             "separately")
         result = complete(color, raw, K, predictor=_WORKER.get("predictor"), threads=_WORKER.get("threads"),
-                          **options)
-        _write_outputs(outputs, result, color, raw, depth_scale=out_scale, ply_min_confidence=min_conf)
-        return name, None, result.timings.get("total", 0.0)
+                          **job.options)
+        _write_outputs(job.outputs, result, color, raw, depth_scale=job.out_scale,
+                       ply_min_confidence=job.min_confidence)
+        return job.name, None, result.timings.get("total", 0.0)
     except (InputError, SolverError) as exc:
-        return name, str(exc), 0.0
+        return job.name, str(exc), 0.0
     except Exception as exc:  # one frame's unexpected failure must not end the run: report it, go on
-        return name, f"unexpected {type(exc).__name__}: {exc}", 0.0
+        return job.name, f"unexpected {type(exc).__name__}: {exc}", 0.0
 
 
 def _do_frame_once(job_t0):
     """:func:`_do_frame` for a job that may run twice (a Ray worker died after writing it, its job is retried):
     outputs already written during this run (modified after ``t0``, time.time_ns) are kept, not redone."""
     job, t0 = job_t0
-    outputs = job[7]
     try:
-        if all(p.stat().st_mtime_ns >= t0 for p in outputs.values()):
-            return job[0], None, 0.0
+        if all(p.stat().st_mtime_ns >= t0 for p in job.outputs.values()):
+            return job.name, None, 0.0
     except OSError:  # not all written yet
         pass
     return _do_frame(job)
 
 
-def _run_ray(jobs, args, model, device) -> list[tuple[str, str]]:
+def _run_ray(jobs, args, device, network) -> list[tuple[str, str]]:
     """--engine ray: the frames as jobs of ``workers`` Ray actors (network loaded once per actor); returns
     the failures (name, reason). A frame whose worker dies is retried on the restarted worker."""
     import time
@@ -356,15 +392,15 @@ def _run_ray(jobs, args, model, device) -> list[tuple[str, str]]:
     t0 = time.time_ns()
     failures = []
     results = map_jobs(_do_frame_once, [(job, t0) for job in jobs], engine="ray", workers=args.workers,
-                       initializer=_init_worker, initargs=(model, args.threads or 1, device),
+                       initializer=_init_worker, initargs=(args.model, args.threads or 1, device, network),
                        address=getattr(args, "address", None), retries=getattr(args, "retries", 3))
     for i, ok, value in tqdm(results, total=len(jobs), unit="frame"):
         if not ok:
-            failures.append((jobs[i][0], f"its worker died {getattr(args, 'retries', 3) + 1} times "
+            failures.append((jobs[i].name, f"its worker died {getattr(args, 'retries', 3) + 1} times "
                                          f"({type(value).__name__})"))
         elif value[1]:
             failures.append((value[0], value[1]))
-    order = {job[0]: k for k, job in enumerate(jobs)}
+    order = {job.name: k for k, job in enumerate(jobs)}
     return sorted(failures, key=lambda f: order.get(f[0], -1))
 
 
@@ -416,8 +452,9 @@ def run_folder(args) -> int:
             skipped += 1
             continue
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
-        jobs.append((fr.name, fr.color, fr.depth, scale, layout.invalid_value, K, options, outputs, args.resize,
-                     args.out_scale if args.out_scale is not None else scale, rig, args.ply_min_confidence))
+        jobs.append(FrameJob(fr.name, fr.color, fr.depth, scale, layout.invalid_value, K, options, outputs,
+                             args.resize, args.out_scale if args.out_scale is not None else scale, rig,
+                             args.ply_min_confidence))
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -425,13 +462,13 @@ def run_folder(args) -> int:
     remove_stale_temporaries(out_dir)  # left by a run killed with SIGKILL
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
-    model = args.model if _loads_network(args) else "__none__"
+    network = _loads_network(args)
     device = _device(args)
     if getattr(args, "engine", "local") == "ray":  # the same jobs and worker function on Ray actors
-        failures += _run_ray(jobs, args, model, device)
+        failures += _run_ray(jobs, args, device, network)
         remove_stale_temporaries(out_dir)  # of a worker killed mid-write (every worker is done now)
     elif args.workers <= 1:
-        _init_worker(model, resolve_threads(args.threads), device)
+        _init_worker(args.model, resolve_threads(args.threads), device, network)
         results = map(_do_frame, jobs)
         for name, err, _ in tqdm(results, total=len(jobs), unit="frame"):
             if err:
@@ -441,7 +478,7 @@ def run_folder(args) -> int:
 
         ctx = mp.get_context("spawn")
         with ctx.Pool(args.workers, initializer=_init_worker,
-                      initargs=(model, args.threads or 1, device)) as pool:
+                      initargs=(args.model, args.threads or 1, device, network)) as pool:
             for name, err, _ in tqdm(pool.imap(_do_frame, jobs), total=len(jobs), unit="frame"):
                 if err:
                     failures.append((name, err))
@@ -503,10 +540,12 @@ def register(sub) -> None:
     out = p.add_argument_group("output")
     out.add_argument("-o", "--output", help="completed depth (one frame); same format/scale as the input")
     out.add_argument("--out", help="output folder (--input mode)")
-    out.add_argument("--out-scale", type=float, default=None, help="PNG units per metre of the output (default: input's)")
+    out.add_argument("--out-scale", type=float, default=None,
+                     help="PNG units per metre of the output (default: input's)")
     out.add_argument("--out-ext", default=".png", choices=(".png", ".exr", ".pfm", ".npy"),
                      help="depth format in --input mode (default .png)")
-    for name, what in (("normals", "predicted normals, 16-bit PNG"), ("boundaries", "boundary probabilities, 16-bit PNG"),
+    for name, what in (("normals", "predicted normals, 16-bit PNG"),
+                       ("boundaries", "boundary probabilities, 16-bit PNG"),
                        ("weight", "occlusion weight PNG (1000 x W)"), ("confidence", "confidence map, 16-bit PNG"),
                        ("panel", "side-by-side picture: color | raw | completed | normals"),
                        ("ply", "point cloud of the completed depth: colour, normals, per-point confidence"),

@@ -20,7 +20,9 @@ from typing import Sequence
 
 from ..errors import InputError
 from ..io.atomic import atomic_open, write_text
+from .methods import Base
 from .metrics import SUBSETS
+from .score import per_frame_columns
 
 DELTA_KEYS = ("delta_1.05", "delta_1.1", "delta_1.25", "delta_1.5625", "delta_1.9531")
 DELTA_HEADS = ("δ1.05", "δ1.10", "δ1.25", "δ1.25²", "δ1.25³")
@@ -54,7 +56,8 @@ PAPER_TABLES: dict[str, dict] = {
         "rows": [
             ("N, no boundary weighting", [("label", "N_noB"), ("ours", False)], (0.110, 0.161) + _NAN7),
             ("N, with boundary weighting", [("label", "N_B"), ("ours", True)], (0.089, 0.116) + _NAN7),
-            ("oracle N, no boundary weighting (true normals; not in the paper)", ("oracle", False), (None, None) + _NAN7),
+            ("oracle N, no boundary weighting (true normals; not in the paper)", ("oracle", False),
+             (None, None) + _NAN7),
             ("oracle N, with true-boundary weighting (not in the paper)", ("oracle", True), (None, None) + _NAN7),
             ("DD, no boundary weighting", ("label", "DD_noB"), (0.123, 0.176) + _NAN7),
             ("N+DD, no boundary weighting", ("label", "N+DD_noB"), (0.112, 0.163) + _NAN7),
@@ -101,10 +104,10 @@ def _keys(summary: dict) -> list:
         return keys
     pre = ("estimation",) if m.get("estimation") else ()
     opts = m.get("options", {})
-    if m["base"] in ("ours", "oracle"):
+    if m["base"] in (Base.OURS, Base.ORACLE):
         if not set(opts) - {"occlusion_weighting", "checkpoint", "device"}:
             keys.append(pre + (m["base"], bool(opts.get("occlusion_weighting", True))))
-    elif not opts or (m["base"] == "fcn" and not set(opts) - {"ckpt", "device"}):
+    elif not opts or (m["base"] == Base.FCN and not set(opts) - {"ckpt", "device"}):
         keys.append(pre + (m["base"], None))
     return keys
 
@@ -191,8 +194,6 @@ def summary_markdown(summaries: Sequence[dict]) -> str:
 
 def summary_rows(summaries: Sequence[dict]) -> tuple[list[str], list[list]]:
     """(header, rows) of the combined CSV: one row per method and subset."""
-    from .runner import per_frame_columns
-
     metric_cols = per_frame_columns()[2:-1]
     header = (["method", "spec", "subset"] + metric_cols + ["n_frames", "seconds_median", "cpu_seconds_median"] +
               ["normal_n_pixels"] + [f"normal_{k}" for k in NORMAL_KEYS])
@@ -210,7 +211,6 @@ def summary_rows(summaries: Sequence[dict]) -> tuple[list[str], list[list]]:
 
 
 def write_csv(path, header, rows) -> Path:
-    from ..io.atomic import atomic_open
 
     path = Path(path)
     with atomic_open(path, "w", newline="") as f:

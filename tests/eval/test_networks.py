@@ -122,9 +122,14 @@ def test_fcn_uses_the_depth_head_directly(dataset, tmp_path):
 
 
 def test_fcn_missing_or_wrong_network_is_a_clear_error(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)        # no runs/train/fcn_depth/model.pt here
+    monkeypatch.chdir(tmp_path)        # nothing under the current directory: the default is the bundled FCN
+    runner.check_available("fcn")
+    from depthfill.eval.methods import _network_checkpoint
+    from depthfill.pipeline import FCN_CHECKPOINT
+
+    assert _network_checkpoint(runner.MethodSpec.parse("fcn")) == FCN_CHECKPOINT   # what complete --method fcn uses
     with pytest.raises(InputError, match="depthfill train configs/train/ablation/fcn_depth.yaml"):
-        runner.check_available("fcn")
+        runner.check_available(f"fcn:ckpt={tmp_path}/none.pt")
     ckpt = constant_net(tmp_path / "n.pt")               # color -> normals: not an FCN depth->depth net
     with pytest.raises(InputError, match="must read depth input"):
         runner.check_available(f"fcn:ckpt={ckpt}")
@@ -248,7 +253,8 @@ def test_estimation_with_networks_and_table4(dataset, tmp_path):
     md = (out / "paper_table4.md").read_text()
     assert "observed pixels" in md and "unobserved pixels" in md
     assert "| Ours (normals + boundaries -> solve) | paper | 0.130 |" in md
-    assert "| Ours, ablation network N_B (the schedule of the D row; not in the paper) | depthfill (`N_B_estimation`) |" in md
+    row = "| Ours, ablation network N_B (the schedule of the D row; not in the paper) | depthfill (`N_B_estimation`) |"
+    assert row in md
     assert "| Ours (normals + boundaries -> solve) | paper | 0.283 |" in md
     assert "depthfill (`D_estimation`)" in md
     with open(out / "paper_table4.csv", newline="") as f:
