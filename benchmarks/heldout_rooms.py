@@ -8,7 +8,6 @@ A dataset is one room built by `depthfill make-dataset fuse` (D* rendered from t
     ours                             the network + the paper's solve
     ours+rel                         ... with the reliability-weighted tangent term (hole_reliability=True)
     ours+holeX                       ... with the tangent weight at missing pixels x X (e.g. ours+hole0.1)
-    ours+rawocc                      ... with the tangent term cut on the near side of each hole (raw_occlusion=True)
     ours+adaptK[+rel]                the network adapted to each frame for K Adam steps first (a fresh copy per frame)
     ours+onlineK[+rel]               adapted online along the room's frames in order, K steps per frame
     oracle                           the solve fed the true normals and boundaries (an upper bound)
@@ -50,12 +49,10 @@ class Cached:
 
 def parse_method(name: str) -> dict:
     parts = name.split("+")
-    spec = {"name": name, "base": parts[0], "adapt": 0, "online": 0, "rel": False, "hole": 1.0, "rawocc": False}
+    spec = {"name": name, "base": parts[0], "adapt": 0, "online": 0, "rel": False, "hole": 1.0}
     for p in parts[1:]:
         if p == "rel":
             spec["rel"] = True
-        elif p == "rawocc":
-            spec["rawocc"] = True
         elif p.startswith("adapt"):
             spec["adapt"] = int(p[5:])
         elif p.startswith("online"):
@@ -134,7 +131,7 @@ def main(argv=None) -> int:
         for s in specs:
             if s["base"] == "ours":
                 res = complete(color, raw, K, predictor=Cached(preds[network_key(s)]), hole_reliability=s["rel"],
-                               hole_tangent_scale=s["hole"], raw_occlusion=s["rawocc"])
+                               hole_tangent_scale=s["hole"])
             elif s["base"] == "oracle":  # the solve fed the true normals and boundaries (an upper bound)
                 lab = np.asarray(f["boundaries"])
                 probs = np.stack([lab == 0, lab == 1, lab == 2], -1).astype(np.float32)

@@ -40,6 +40,10 @@ __all__ = ["Completion", "Cues", "Method", "SolveOptions", "anchored", "complete
            "confidence_map", "harmonic_fill", "load_predictor", "refill_and_bound", "underconstrained_regions"]
 #: Adam steps of scene adaptation for ``complete(adapt=True)`` (docs/model.md: its gain and cost).
 DEFAULT_ADAPT_STEPS = 20
+#: Default factor on the tangent term's weight at missing pixels: 0.1 completes rooms the network never saw
+#: better (tum-fr1-rpy held out: Rel -21% -> -27% vs Smooth) at no cost in the training room (kitchen val:
+#: 0.0120 vs 0.0121); 1.0 is the paper's energy. docs/model.md, "The solve's hole rule".
+HOLE_TANGENT_SCALE = 0.1
 METHOD_FCN = Method.FCN
 FCN_CHECKPOINT = Path(__file__).resolve().parent / "assets" / "models" / "fcn_depth.pt"
 
@@ -289,7 +293,7 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
              data_weight: float = _D.data_weight, smoothness_weight: float = _D.smoothness_weight,
              tangent_weight: float = _D.tangent_weight, backend: str = _D.backend,
              method_options: dict | None = None, adapt: bool | int = False, adapt_lr: float = 3e-4,
-             hole_tangent_scale: float = 1.0, hole_reliability: bool = False, raw_occlusion: bool = False,
+             hole_tangent_scale: float = HOLE_TANGENT_SCALE, hole_reliability: bool = False,
              cues: Cues | None = None):
     """Complete the missing pixels of one RGB-D frame (or a batch).
 
@@ -334,11 +338,10 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
             the copy (the boundaries from the unadapted network). The network itself is not modified.
             Costs ~0.15-0.3 s per step at 320x240 on 2 CPU cores; docs/model.md has its measured gain.
         adapt_lr: the adaptation's learning rate.
-        hole_tangent_scale: factor on the tangent term's weight at missing pixels (1 = the paper's energy).
+        hole_tangent_scale: factor on the tangent term's weight at missing pixels (default 0.1, measured better
+            in held-out rooms; 1 = the paper's energy).
         hole_reliability: scale each hole's tangent weight by how well the predicted normals agree with the
             raw depth's normals on its rim (1 at <= 20 degrees, 0 at >= 45; depthfill.solve.hole_tangent_scale).
-        raw_occlusion: cut the tangent term on the near side of each hole, from the raw depth alone
-            (depthfill.solve.raw_occlusion_weight): holes at occluding contours are filled from the far side.
         cues: one frame's normals and boundary probabilities (depthfill.types.Cues, at the input size) when
             they are known already: used in place of the network's ("ours" only; the benchmark's oracle feeds
             the dataset's true ones).
@@ -368,7 +371,7 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
                           data_weight=data_weight, smoothness_weight=smoothness_weight,
                           tangent_weight=tangent_weight, backend=backend, method_options=method_options,
                           adapt=adapt, adapt_lr=adapt_lr, hole_tangent_scale=hole_tangent_scale,
-                          hole_reliability=hole_reliability, raw_occlusion=raw_occlusion)
+                          hole_reliability=hole_reliability)
     return completer(color, raw_depth, cues=cues)
 
 
@@ -383,8 +386,8 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
               bound_margin: float | None = 0.5, data_weight: float = _D.data_weight,
               smoothness_weight: float = _D.smoothness_weight, tangent_weight: float = _D.tangent_weight,
               backend: str = _D.backend, method_options: dict | None = None,
-              adapt: bool | int = False, adapt_lr: float = 3e-4, hole_tangent_scale: float = 1.0,
-              hole_reliability: bool = False, raw_occlusion: bool = False, cues: Cues | None = None) -> Completion:
+              adapt: bool | int = False, adapt_lr: float = 3e-4, hole_tangent_scale: float = HOLE_TANGENT_SCALE,
+              hole_reliability: bool = False, cues: Cues | None = None) -> Completion:
     """One frame, numpy in, Completion out: the core that :class:`depthfill.Completer` calls. ``color`` (H, W, 3)
     uint8, ``raw_depth`` (H, W) float metres (0 = missing), ``intrinsics`` anything :func:`as_intrinsics` takes;
     every keyword is documented on :func:`complete`, except ``cues``: the frame's normals and boundary
@@ -421,7 +424,7 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         raise InputError("the network has no normal head; method 'ours' needs normals")
     t = time.perf_counter()
     factors = _tangent_factors(raw, cues.normals, K, hole_tangent_scale=hole_tangent_scale,
-                               hole_reliability=hole_reliability, raw_occlusion=raw_occlusion)
+                               hole_reliability=hole_reliability)
     timings["resample"] = time.perf_counter() - t  # the weight stage: complete_from_cues adds its own part
     opts = SolveOptions(data_weight=data_weight, smoothness_weight=smoothness_weight,
                         tangent_weight=tangent_weight, backend=backend)
@@ -476,8 +479,7 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, timings) -> Cues
     return Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs"))
 
 
-def _tangent_factors(raw, normals, K, *, hole_tangent_scale: float, hole_reliability: bool,
-                     raw_occlusion: bool) -> list[np.ndarray]:
+def _tangent_factors(raw, normals, K, *, hole_tangent_scale: float, hole_reliability: bool) -> list[np.ndarray]:
     """The factors the tangent-weight rules of :func:`complete` multiply into the occlusion weight, in order."""
     factors = []
     if hole_reliability or hole_tangent_scale != 1.0:
@@ -486,8 +488,4 @@ def _tangent_factors(raw, normals, K, *, hole_tangent_scale: float, hole_reliabi
 
         factors.append(_hole_scale(raw, normals, normals_from_depth(raw, K) if hole_reliability else None,
                                    base=hole_tangent_scale, trust_deg=20.0 if hole_reliability else None))
-    if raw_occlusion:
-        from .solve import raw_occlusion_weight
-
-        factors.append(raw_occlusion_weight(raw))
     return factors

@@ -159,11 +159,17 @@ def _read_frame(color_path: Path, depth_path: Path, scale: float | None, invalid
     return color, depth
 
 
+def _hole_scale(args) -> float:
+    from ..pipeline import HOLE_TANGENT_SCALE
+
+    return HOLE_TANGENT_SCALE if args.hole_tangent_scale is None else args.hole_tangent_scale
+
+
 def _options(args) -> dict:
     return dict(method=args.method, output_size=_parse_size(args.output_size),
                 occlusion_weighting=not args.no_occlusion_weight, preserve_observed=args.preserve_observed,
                 max_range=args.max_range, anchor_depth=args.anchor_depth, adapt=args.adapt,
-                hole_tangent_scale=args.hole_tangent_scale, hole_reliability=args.hole_reliability)
+                hole_tangent_scale=_hole_scale(args), hole_reliability=args.hole_reliability)
 
 
 def _single_outputs(args) -> dict[str, Path]:
@@ -570,8 +576,9 @@ def register(sub) -> None:
     m.add_argument("--adapt", type=int, nargs="?", const=20, default=0, metavar="STEPS",
                    help="scene adaptation: fine-tune the network on each frame's raw-depth normals first "
                         "(STEPS Adam steps, default 20 when given; ~3-5 s per frame on 2 cores)")
-    m.add_argument("--hole-tangent-scale", type=float, default=1.0, metavar="S",
-                   help="factor on the tangent term inside holes (default 1, the paper's energy)")
+    m.add_argument("--hole-tangent-scale", type=float, default=None, metavar="S",
+                   help="factor on the tangent term inside holes (default 0.1, better in rooms the network never "
+                        "saw; 1 = the paper's energy)")
     m.add_argument("--hole-reliability", action="store_true",
                    help="switch the tangent term off in holes whose rim normals disagree with the raw depth's")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes in --input mode")
