@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from depthfill.io.atomic import write_text
 from depthfill.model import Predictor
 from depthfill.model.adapt import adapt_predictor
 from depthfill.pipeline import complete
@@ -176,7 +177,7 @@ def main(argv=None) -> int:
         print(f"| {name} | {c['rel']:.4f} | {vs} | {c['rmse']:.3f} | {c['mae']:.3f} | {worse} |")
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(json.dumps(out, indent=1))
+        write_text(Path(args.out), json.dumps(out, indent=1))
     return 0
 
 
