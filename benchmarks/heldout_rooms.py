@@ -5,9 +5,9 @@ A dataset is one room built by `depthfill make-dataset fuse` (D* rendered from t
 (comma-separated ``--methods``):
 
     smooth, tgv                      the baselines
-    ours                             the network + the paper's solve
+    ours                             the network + the paper's energy (hole tangent scale 1, set explicitly)
     ours+rel                         ... with the reliability-weighted tangent term (hole_reliability=True)
-    ours+holeX                       ... with the tangent weight at missing pixels x X (e.g. ours+hole0.1)
+    ours+holeX                       ... with the tangent weight at missing pixels x X (ours+hole0.1 = complete()'s default)
     ours+adaptK[+rel]                the network adapted to each frame for K Adam steps first (a fresh copy per frame)
     ours+onlineK[+rel]               adapted online along the room's frames in order, K steps per frame
     oracle                           the solve fed the true normals and boundaries (an upper bound)

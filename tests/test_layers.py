@@ -15,7 +15,8 @@ PACKAGE = Path(depthfill.__file__).resolve().parent
 #: Bottom to top: a module may import from its own layer and the layers below it. The keys are the first
 #: component below depthfill (a sub-package or a top-level module).
 LAYERS: list[tuple[str, ...]] = [
-    ("errors", "_version", "types", "frames", "_checks", "_threads", "_inputs"),  # shared records, conventions
+    ("errors", "_version", "types", "frames", "_checks", "_threads", "_inputs", "engines"),  # shared records,
+    # conventions, the task engines (local process pool / Ray)
     ("io",),                          # file formats (the only place with them)
     ("geometry",),                    # cameras, resizing with K, normals and boundaries from depth
     ("render",),                      # ray casting, TSDF fusion, procedural rooms (optional extra)
@@ -27,7 +28,8 @@ LAYERS: list[tuple[str, ...]] = [
     ("pipeline", "completer"),        # color + raw depth -> network -> solve -> Completion
     ("train",),                       # the training loop
     ("eval",),                        # metrics, the benchmark (methods -> predict -> score -> tables, plots)
-    ("commands", "cli", "__main__", "__init__"),  # the command line; the package root (the stable API)
+    ("commands", "cli", "__main__", "__init__", "ray"),  # the command line; the package root (the stable API);
+    # depthfill.ray (Ray Data entry point)
 ]
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 
