@@ -16,7 +16,7 @@ from depthfill.io import camera_preset, read_color, read_depth
 from depthfill.io.atomic import write_bytes
 from depthfill.model.adapt import adapt_predictor, raw_depth_targets
 from depthfill.model.encoding import native_size
-from depthfill.pipeline import load_predictor
+from depthfill.pipeline import ADAPT_BOUNDARY_WEIGHT, load_predictor
 from depthfill.viz import colorize_normals
 
 SAMPLE = Path(__file__).resolve().parents[1] / "depthfill" / "assets" / "samples" / "tum"
@@ -33,7 +33,7 @@ def main(argv=None) -> int:
     net = load_predictor()
     before = net.predict(color)["normals"]
     t = time.perf_counter()
-    adapted, info = adapt_predictor(net, color, raw, K, steps=args.steps)
+    adapted, info = adapt_predictor(net, color, raw, K, steps=args.steps, boundary_weight=ADAPT_BOUNDARY_WEIGHT)
     seconds = time.perf_counter() - t
     after = adapted.predict(color)["normals"]
     targets = raw_depth_targets(raw, K, native_size(*raw.shape, net.config))  # at the network's size, masked

@@ -40,6 +40,8 @@ __all__ = ["Completion", "Cues", "Method", "SolveOptions", "anchored", "complete
            "confidence_map", "harmonic_fill", "load_predictor", "refill_and_bound", "underconstrained_regions"]
 #: Adam steps of scene adaptation for ``complete(adapt=True)`` (docs/model.md: its gain and cost).
 DEFAULT_ADAPT_STEPS = 20
+#: Weight of the adaptation's boundary term (raw depth jumps = occlusion, flat observed pixels = none).
+ADAPT_BOUNDARY_WEIGHT = 0.1
 #: Default factor on the tangent term's weight at missing pixels: 0.1 completes rooms the network never saw
 #: better (tum-fr1-rpy held out: Rel -21% -> -27% vs Smooth) at no cost in the training room (kitchen val:
 #: 0.0120 vs 0.0121); 1.0 is the paper's energy. docs/model.md, "The solve's hole rule".
@@ -334,8 +336,8 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
         backend: linear solver (see depthfill.solve_depth).
         method_options: extra keyword arguments for a baseline.
         adapt: scene adaptation (depthfill.model.adapt): fine-tune a copy of the network on this frame's
-            raw-depth normals for ``adapt`` Adam steps (True = 20; False/0 = off) and take the normals from
-            the copy (the boundaries from the unadapted network). The network itself is not modified.
+            raw-depth normals and depth jumps for ``adapt`` Adam steps (True = 20; False/0 = off) and predict
+            with the copy. The network itself is not modified.
             Costs ~0.15-0.3 s per step at 320x240 on 2 CPU cores; docs/model.md has its measured gain.
         adapt_lr: the adaptation's learning rate.
         hole_tangent_scale: factor on the tangent term's weight at missing pixels (default 0.1, measured better
@@ -468,12 +470,14 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, timings) -> Cues
         raise InputError(f"adapt must be True/False or a number of steps >= 0, got {adapt!r}")
     pred = predictor.predict(color, raw)
     if steps:
-        # the adapted copy gives the normals; the boundaries stay the unadapted network's (adapting on
-        # normals alone erodes the boundary head: occlusion recall 0.08 -> 0.01 on a held-out room)
+        # the adapted copy predicts both heads: normals trained on the raw depth's normals, boundaries on its
+        # depth jumps (without that term the boundary head erodes: occlusion recall 0.08 -> 0.01 on a held-out
+        # room; with it 0.08 -> 0.71)
         from .model.adapt import adapt_predictor
 
-        adapted, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr)
-        pred = dict(pred, normals=adapted.predict(color, raw)["normals"])
+        adapted, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr,
+                                     boundary_weight=ADAPT_BOUNDARY_WEIGHT)
+        pred = adapted.predict(color, raw)
         timings["adapt"] = time.perf_counter() - t
     timings["network"] = time.perf_counter() - t
     return Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs"))

@@ -101,8 +101,38 @@ def test_complete_with_adapt_uses_adapted_normals_and_keeps_the_predictor():
     adapted = complete(color, raw, K, predictor=pred, adapt=5)
     assert "adapt" in adapted.timings and "adapt" not in plain.timings
     assert not np.allclose(plain.normals, adapted.normals)
-    assert np.array_equal(plain.boundary_probs, adapted.boundary_probs)  # boundaries: the unadapted net's
+    assert not np.allclose(plain.boundary_probs, adapted.boundary_probs)  # both heads from the adapted copy
     for k, v in pred.model.state_dict().items():
         assert torch.equal(v, before[k]), k
     with pytest.raises(InputError):
         complete(color, raw, K, predictor=pred, adapt=-2)
+
+
+def _step_scene():
+    """Two planes at 1.0 m and 2.0 m side by side: one vertical depth jump (an occluding edge) at u = 32."""
+    rng = np.random.default_rng(1)
+    raw = np.full((48, 64), 2.0, np.float32)
+    raw[:, :32] = 1.0
+    color = rng.integers(0, 255, (48, 64, 3), dtype=np.uint8)
+    color[:, :32] //= 2  # the near plane is darker: an edge the network can see
+    return color, raw
+
+
+def test_raw_targets_mark_depth_jumps_as_occlusion_edges():
+    color, raw = _step_scene()
+    t = raw_depth_targets(raw, K, (48, 64))
+    assert t.edges[:, 31].all() and t.edges[:, 32].all() and t.edges.sum() == 2 * 48
+    assert t.edge_mask[t.edges].all() and not t.normal_mask[:, 29:35].any()
+
+
+def test_boundary_term_raises_occlusion_probability_on_the_raw_jumps():
+    color, raw = _step_scene()
+    pred = _predictor(2)
+    p0 = pred.predict(color)["boundary_probs"][..., 1]
+    adapted, info = adapt_predictor(pred, color, raw, K, steps=60, lr=1e-2, boundary_weight=1.0)
+    p1 = adapted.predict(color)["boundary_probs"][..., 1]
+    edge = np.zeros(raw.shape, bool)
+    edge[:, 31:33] = True
+    assert abs(p0[edge].mean() - p0[~edge].mean()) < 0.05  # the random network sees no edge
+    assert p1[edge].mean() > 0.5 and p1[~edge].mean() < 0.2
+    assert info.losses[-1] < 0.1 * info.losses[0]
