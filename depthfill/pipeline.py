@@ -43,7 +43,7 @@ DEFAULT_ADAPT_STEPS = 20
 #: Weight of the adaptation's boundary term (raw depth jumps = occlusion, flat observed pixels = none).
 ADAPT_BOUNDARY_WEIGHT = 0.1
 #: Default factor on the tangent term's weight at missing pixels: 0.1 completes rooms the network never saw
-#: better (tum-fr1-rpy held out: Rel -21% -> -27% vs Smooth) at no cost in the training room (kitchen val:
+#: better (tum-fr1-rpy held out: Rel -18% -> -25% vs Smooth) at no cost in the training room (kitchen val:
 #: 0.0120 vs 0.0121); 1.0 is the paper's energy. docs/model.md, "The solve's hole rule".
 HOLE_TANGENT_SCALE = 0.1
 METHOD_FCN = Method.FCN
