@@ -97,27 +97,7 @@ class Predictor:
         d = resize_depth(depth, (h, w)) if depth is not None and self.config.inputs != "color" else None
         x = torch.from_numpy(encode_input(c, d, inputs=self.config.inputs))[None]
         out = self.forward(x)
-        result: dict[str, np.ndarray] = {}
-        for name, y in out.items():
-            y = y[0].float()
-            if name == "boundaries":
-                y = torch.softmax(y, dim=0)
-            arr = np.ascontiguousarray(y.permute(1, 2, 0).cpu().numpy(), dtype=np.float32)
-            if (h, w) != (H, W):
-                arr = cv2.resize(arr, (W, H), interpolation=cv2.INTER_LINEAR)
-                if arr.ndim == 2:
-                    arr = arr[..., None]
-            if name == "normals":
-                arr /= np.maximum(np.linalg.norm(arr, axis=2, keepdims=True), 1e-6)
-                result["normals"] = arr
-            elif name == "boundaries":
-                arr /= np.maximum(arr.sum(axis=2, keepdims=True), 1e-6)
-                result["boundary_probs"] = arr
-            elif name == "depth":
-                result["depth"] = arr[..., 0]
-            else:  # derivatives: metres per network pixel step -> per input pixel step
-                result["derivatives"] = arr * np.float32(w / W)
-        return result
+        return self._to_numpy({k: v[0] for k, v in out.items()}, (h, w), (H, W))
 
     def predict_batch(self, colors, depths=None) -> list[dict[str, np.ndarray]]:
         """:meth:`predict` for a batch of same-sized frames in one network call.

@@ -43,15 +43,23 @@ def _place(rng, sx, sy, W, D, footprints, *, against_wall: bool):
     return None
 
 
+def _place_object(mb, rng, mat, name: str, sx, sy, W, D, footprints, *, against_wall: bool):
+    """Place a new object with an sx x sy footprint (:func:`_place`): (x, y, its yaw transform T, its object id) or
+    None when no free spot was found (then no object is created)."""
+    pl = _place(rng, sx, sy, W, D, footprints, against_wall=against_wall)
+    if pl is None:
+        return None
+    x, y, yaw = pl
+    return x, y, _yaw(yaw, (x, y, 0)), mb.new_object(mat, name)
+
+
 def _add_table(mb, rng, mat, kind, W, D, footprints, tops) -> int:
     """A table: top and four legs (round or square); its top takes clutter. 1 if placed, else 0."""
     sx, sy, h = rng.uniform(0.6, 1.8), rng.uniform(0.5, 1.0), rng.uniform(0.45, 0.8)
-    pl = _place(rng, sx, sy, W, D, footprints, against_wall=rng.random() < 0.3)
-    if pl is None:
+    placed = _place_object(mb, rng, mat, "table", sx, sy, W, D, footprints, against_wall=rng.random() < 0.3)
+    if placed is None:
         return 0
-    x, y, yaw = pl
-    T = _yaw(yaw, (x, y, 0))
-    o = mb.new_object(mat, "table")
+    x, y, T, o = placed
     tt = rng.uniform(0.02, 0.06)
     mb.add(*box_mesh((sx, sy, tt), center=(0, 0, h - tt / 2)), o, T)
     leg = rng.uniform(0.025, 0.06)
@@ -68,12 +76,10 @@ def _add_table(mb, rng, mat, kind, W, D, footprints, tops) -> int:
 def _add_chair(mb, rng, mat, kind, W, D, footprints, tops) -> int:
     """A chair: seat, back and four legs. 1 if placed, else 0."""
     s, h = rng.uniform(0.38, 0.5), rng.uniform(0.4, 0.48)
-    pl = _place(rng, s, s, W, D, footprints, against_wall=False)
-    if pl is None:
+    placed = _place_object(mb, rng, mat, "chair", s, s, W, D, footprints, against_wall=False)
+    if placed is None:
         return 0
-    x, y, yaw = pl
-    T = _yaw(yaw, (x, y, 0))
-    o = mb.new_object(mat, "chair")
+    x, y, T, o = placed
     mb.add(*box_mesh((s, s, 0.04), center=(0, 0, h)), o, T)
     mb.add(*box_mesh((s, 0.04, rng.uniform(0.35, 0.5)), center=(0, s / 2 - 0.02, h + 0.22)), o, T)
     leg = rng.uniform(0.02, 0.04)
@@ -90,12 +96,10 @@ def _add_cabinet_or_sofa(mb, rng, mat, kind, W, D, footprints, tops) -> int:
         sx, sy, h = rng.uniform(0.4, 1.6), rng.uniform(0.35, 0.65), rng.uniform(0.5, 2.0)
     else:
         sx, sy, h = rng.uniform(1.4, 2.2), rng.uniform(0.8, 1.0), rng.uniform(0.7, 0.9)
-    pl = _place(rng, sx, sy, W, D, footprints, against_wall=True)
-    if pl is None:
+    placed = _place_object(mb, rng, mat, kind, sx, sy, W, D, footprints, against_wall=True)
+    if placed is None:
         return 0
-    x, y, yaw = pl
-    T = _yaw(yaw, (x, y, 0))
-    o = mb.new_object(mat, kind)
+    x, y, T, o = placed
     if kind == "cabinet":
         mb.add(*box_mesh((sx, sy, h), center=(0, 0, h / 2)), o, T)
         # door gaps / handles: small boxes on the front (the -y side in the object frame faces the room)
@@ -118,12 +122,10 @@ def _add_cabinet_or_sofa(mb, rng, mat, kind, W, D, footprints, tops) -> int:
 def _add_shelf(mb, rng, mat, kind, W, D, footprints, tops) -> int:
     """A shelf against a wall, with books on some boards. 1 if placed, else 0."""
     sx, sy, h = rng.uniform(0.6, 1.4), rng.uniform(0.25, 0.4), rng.uniform(1.0, 2.2)
-    pl = _place(rng, sx, sy, W, D, footprints, against_wall=True)
-    if pl is None:
+    placed = _place_object(mb, rng, mat, "shelf", sx, sy, W, D, footprints, against_wall=True)
+    if placed is None:
         return 0
-    x, y, yaw = pl
-    T = _yaw(yaw, (x, y, 0))
-    o = mb.new_object(mat, "shelf")
+    x, y, T, o = placed
     t = 0.025
     for ax in (-1, 1):
         mb.add(*box_mesh((t, sy, h), center=(ax * (sx / 2 - t / 2), 0, h / 2)), o, T)
