@@ -468,7 +468,6 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, timings) -> Cues
     steps = DEFAULT_ADAPT_STEPS if adapt is True else int(adapt or 0)
     if steps < 0:
         raise InputError(f"adapt must be True/False or a number of steps >= 0, got {adapt!r}")
-    pred = predictor.predict(color, raw)
     if steps:
         # the adapted copy predicts both heads: normals trained on the raw depth's normals, boundaries on its
         # depth jumps (without that term the boundary head erodes: occlusion recall 0.08 -> 0.01 on a held-out
@@ -479,6 +478,8 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, timings) -> Cues
                                      boundary_weight=ADAPT_BOUNDARY_WEIGHT)
         pred = adapted.predict(color, raw)
         timings["adapt"] = time.perf_counter() - t
+    else:
+        pred = predictor.predict(color, raw)
     timings["network"] = time.perf_counter() - t
     return Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs"))
 
