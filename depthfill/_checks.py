@@ -133,16 +133,20 @@ def as_normals(normals, shape: tuple[int, int], *, name: str = "normals", tol: f
                          "shape mismatch between depth and normals")
     if not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)):
         raise InputError(f"{name} have unsupported dtype {arr.dtype}")
-    arr = arr.astype(np.float64, copy=False)
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} have {int((~np.isfinite(arr)).any(axis=2).sum())} pixels with NaN/inf")
-    norm = np.linalg.norm(arr, axis=2)
-    bad = (norm != 0) & (np.abs(norm - 1) > tol)
+    # the length check runs in the input's float precision (float32 network outputs: a third of the time)
+    work = arr if arr.dtype in (np.float32, np.float64) else arr.astype(np.float64)
+    sq = np.einsum("ijk,ijk->ij", work, work)  # NaN/inf in any component make the squared length non-finite
+    if not np.all(np.isfinite(sq)):
+        n_bad = int((~np.isfinite(work)).any(axis=2).sum())
+        if n_bad:
+            raise InputError(f"{name} have {n_bad} pixels with NaN/inf")
+    bad = (sq != 0) & ~((sq >= (1 - tol) ** 2) & (sq <= (1 + tol) ** 2))  # an overflowing length is bad too
     if bad.any():
+        norm = np.sqrt(sq.astype(np.float64))
         raise InputError(f"{name} must be unit vectors (or 0 = no normal): {int(bad.sum())} pixels have length "
                          f"outside 1 +- {tol:g} (range {float(norm[bad].min()):g} to {float(norm[bad].max()):g}); "
                          "normalise them")
-    return arr
+    return arr.astype(np.float64, copy=False)
 
 
 def as_weight(weight, shape: tuple[int, int], *, name: str = "occlusion_weight") -> np.ndarray:

@@ -46,6 +46,8 @@ class Predictor:
         self.meta = dict(meta or {})
         self.bf16 = bf16_supported(self.device) if precision == "auto" else precision == "bf16"
         self.model = model.to(self.device).eval().to(memory_format=torch.channels_last)
+        self._inference: torch.nn.Module | None = None
+        self._inference_key: tuple = ()
 
     @classmethod
     def load(cls, path=None, device: str | torch.device = "cpu", *, precision: str = "auto") -> "Predictor":
@@ -59,12 +61,28 @@ class Predictor:
     def precision(self) -> str:
         return "bf16" if self.bf16 else "fp32"
 
+    def inference_model(self) -> torch.nn.Module:
+        """The network as prediction runs it: :func:`depthfill.model.inference.inference_copy` of ``model``
+        (BatchNorm folded, fused convolution + ReLU on the CPU), rebuilt whenever ``model``'s parameters or
+        buffers change (e.g. after in-place scene adaptation)."""
+        if getattr(self, "_tensors_of", None) is not self.model:
+            self._tensors = [*self.model.parameters(), *self.model.buffers()]
+            self._tensors_of = self.model
+        key = tuple((id(t), t._version) for t in self._tensors)
+        if self._inference is None or key != self._inference_key:
+            from .inference import inference_copy
+
+            self._inference = inference_copy(self.model, device=self.device, bf16=self.bf16)
+            self._inference_key = key
+        return self._inference
+
     @torch.no_grad()
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
         """Raw network outputs for a (B, C, h, w) batch already at a valid size (multiples of 16)."""
         x = x.to(self.device).contiguous(memory_format=torch.channels_last)
+        model = self.inference_model()
         with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bf16):
-            return self.model(x)
+            return model(x)
 
     def predict(self, color, depth=None) -> dict[str, np.ndarray]:
         """Predict for one image.
@@ -137,15 +155,19 @@ class Predictor:
             if name == "boundaries":
                 y = torch.softmax(y, dim=0)
             arr = np.ascontiguousarray(y.permute(1, 2, 0).cpu().numpy(), dtype=np.float32)
-            if (h, w) != (H, W):
+            resized = (h, w) != (H, W)
+            if resized:
                 arr = cv2.resize(arr, (W, H), interpolation=cv2.INTER_LINEAR)
                 if arr.ndim == 2:
                     arr = arr[..., None]
+            # the network's normals are unit and its softmax sums to 1: only interpolation needs renormalising
             if name == "normals":
-                arr /= np.maximum(np.linalg.norm(arr, axis=2, keepdims=True), 1e-6)
+                if resized:
+                    arr /= np.maximum(np.linalg.norm(arr, axis=2, keepdims=True), 1e-6)
                 result["normals"] = arr
             elif name == "boundaries":
-                arr /= np.maximum(arr.sum(axis=2, keepdims=True), 1e-6)
+                if resized:
+                    arr /= np.maximum(arr.sum(axis=2, keepdims=True), 1e-6)
                 result["boundary_probs"] = arr
             elif name == "depth":
                 result["depth"] = arr[..., 0]

@@ -74,15 +74,27 @@ class Pattern:
         qu = slice(du, W) if du >= 0 else slice(0, W + du)
         return (pv, pu), (qv, qu)
 
+    @functools.cached_property
+    def _slots(self) -> list[np.ndarray]:
+        """CSC storage positions of each block of the canonical value vector (the inverse of ``perm``, split)."""
+        inv = np.empty_like(self.perm)
+        inv[self.perm] = np.arange(self.perm.size)
+        sizes = [self.n]
+        for dv, du in self.edges:
+            m = (self.height - dv) * (self.width - abs(du))
+            sizes += [m, m]
+        return np.split(inv, np.cumsum(sizes)[:-1])
+
     def matrix(self, diag: np.ndarray, edge_values: list[np.ndarray]) -> sp.csc_matrix:
         """Symmetric CSC matrix from the diagonal (H, W) and one off-diagonal array per edge family
         (shape of that family's p-slice)."""
-        vals = [diag.ravel()]
-        for e in edge_values:
+        slots = self._slots
+        data = np.empty(self.perm.size)
+        data[slots[0]] = diag.ravel()
+        for k, e in enumerate(edge_values):
             v = e.ravel()
-            vals.append(v)
-            vals.append(v)
-        data = np.concatenate(vals)[self.perm]
+            data[slots[1 + 2 * k]] = v
+            data[slots[2 + 2 * k]] = v
         return sp.csc_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
 
 
@@ -195,9 +207,10 @@ def assemble_system(raw_depth, normals=None, occlusion_weight=None, intrinsics=N
             raise InputError(f"data_mask must be {(H, W)}, got {m.shape}")
         obs &= m
     wd2 = data_weight ** 2
-    diag[obs] += wd2
-    b[obs] += wd2 * d0[obs]
-    c += wd2 * float(np.sum(d0[obs] ** 2))
+    d_obs = np.where(obs, d0, 0.0) if data_mask is not None else d0  # d0 is 0 where nothing is observed
+    diag += wd2 * obs
+    b += wd2 * d_obs
+    c += wd2 * float(np.sum(np.square(d_obs)))
 
     # smoothness term: each pair twice
     if smoothness_weight > 0:
@@ -224,20 +237,23 @@ def assemble_system(raw_depth, normals=None, occlusion_weight=None, intrinsics=N
         u = (np.arange(W) - K.cx) / K.fx
         v = (np.arange(H) - K.cy) / K.fy
         s = n[..., 0] * u[None, :] + n[..., 1] * v[:, None] + n[..., 2]  # n(p) . ray(p)
+        w2s = w2 * s
+        w2ss = w2s * s
         steps = {(0, 1): n[..., 0] / K.fx, (1, 0): n[..., 1] / K.fy}
         for (dv, du), delta in steps.items():
             ps, qs = pattern.edge_slices(dv, du)
             # p -> q = p + (dv, du): r = w_p (a_q D_q - s_p D_p), a_q = s_p + delta_p
-            c2, sp_, aq = w2[ps], s[ps], s[ps] + delta[ps]
-            diag[ps] += c2 * sp_ ** 2
-            diag[qs] += c2 * aq ** 2
-            edge[(dv, du)] -= c2 * sp_ * aq
+            c2s, aq = w2s[ps], s[ps] + delta[ps]
+            diag[ps] += w2ss[ps]
+            diag[qs] += w2[ps] * aq * aq
+            e = edge[(dv, du)]
+            e -= c2s * aq
             # q -> p = q - (dv, du): r = w_q (a_p D_p - s_q D_q), a_p = s_q - delta_q
-            c2, sq, ap = w2[qs], s[qs], s[qs] - delta[qs]
-            diag[qs] += c2 * sq ** 2
-            diag[ps] += c2 * ap ** 2
-            edge[(dv, du)] -= c2 * sq * ap
-            n_tangent += int(np.count_nonzero(w2[ps])) + int(np.count_nonzero(w2[qs]))
+            c2s, ap = w2s[qs], s[qs] - delta[qs]
+            diag[qs] += w2ss[qs]
+            diag[ps] += w2[qs] * ap * ap
+            e -= c2s * ap
+            n_tangent += int(np.count_nonzero(has[ps])) + int(np.count_nonzero(has[qs]))
 
     # depth-derivative term
     n_derivative = 0
