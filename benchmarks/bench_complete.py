@@ -11,7 +11,8 @@ Conditions, run side by side in one process:
 each with the default threads (1 on machines with up to 4 cores) and with threads = cores (what torch takes
 by default), so the ratio load/idle shows what the thread rule buys.
 
-Also: the solve of each frame's system by scipy.sparse.linalg.spsolve (every 4th frame), the ratio to the
+Also: the frames as one sequence through ``Completer.stream`` (the network of frame i+1 runs beside the
+solve of frame i: per-frame cost on 2 cores), the solve of each frame's system by scipy.sparse.linalg.spsolve (every 4th frame), the ratio to the
 paper's 1.8 s per 320x256 frame (GPU + CPU), and the single-frame CLI's wall time (a fresh
 ``python -m depthfill complete`` at 640x480, start-up included).
 
@@ -169,8 +170,15 @@ def main():
             finally:
                 if ctx:
                     ctx.__exit__(None, None, None)
-        # per-stage medians (idle, default threads) and the spsolve reference on every 4th frame
+        # a sequence through Completer.stream: the network of frame i+1 overlaps the solve of frame i
         comp = completers[default_threads()]
+        seq = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            n = sum(1 for _ in comp.stream(frames))
+            seq.append((time.perf_counter() - t0) / n)
+        row["stream_ms_per_frame_idle"] = 1e3 * float(np.median(seq))
+        # per-stage medians (idle, default threads) and the spsolve reference on every 4th frame
         stages = {}
         for c, d in frames:
             for k, v in comp(c, d).timings.items():
@@ -204,8 +212,8 @@ def main():
     ts = thread_settings
     lines = ["| size | frames | missing | " + " | ".join(f"idle, {t} thr" for t in ts) + " | "
              + ("".join(f"load, {t} thr | " for t in ts) if not args.no_load else "")
-             + "network / solve (idle) | spsolve of the frame | vs paper 1.8 s |",
-             "|---|---|---|" + "---|" * (len(ts) * (1 if args.no_load else 2) + 3)]
+             + "sequence (stream), idle | network / solve (idle) | spsolve of the frame | vs paper 1.8 s |",
+             "|---|---|---|" + "---|" * (len(ts) * (1 if args.no_load else 2) + 4)]
     for r in rows:
         m = r["median_ms"]
         cells = [f"{m[f'idle_threads{t}']:.0f} ms" for t in ts]
@@ -213,7 +221,7 @@ def main():
             cells += [f"{m[f'load_threads{t}']:.0f} ms ({r['load_over_idle'][t]:.1f}x)" for t in ts]
         s = r["stages_idle_ms"]
         lines.append(f"| {r['size']} | {r['frames']} | {100 * r['missing_mean']:.0f}% | " + " | ".join(cells)
-                     + f" | {s['network']:.0f} / {s['solve']:.0f} ms | {r['spsolve_ms']:.0f} ms "
+                     + f" | {r['stream_ms_per_frame_idle']:.0f} ms/frame | {s['network']:.0f} / {s['solve']:.0f} ms | {r['spsolve_ms']:.0f} ms "
                      f"({r['end_to_end_vs_spsolve_solve']:.1f}x our whole frame) | {r['paper_ratio']:.0f}x faster |")
     if "cli_640x480" in result:
         c = result["cli_640x480"]

@@ -6,7 +6,8 @@ Usage (from the repository root):
 
 Times the network forward alone (input already 320x256) and Predictor.predict end to end (uint8 in,
 resized numpy out, here for a 320x256 image so no resizing) in fp32 (channels_last) and bf16 autocast where
-the CPU supports it. Without --checkpoint the bundled default model is used for compact if present,
+the CPU supports it. "plain" is the trained module itself, "network" the inference copy prediction runs
+(depthfill.model.inference: BatchNorm folded, fused convolution + ReLU), timed round-robin in one run. Without --checkpoint the bundled default model is used for compact if present,
 else random weights (time does not depend on the weights).
 """
 from __future__ import annotations
@@ -22,15 +23,18 @@ import torch
 from depthfill.model import DEFAULT_CHECKPOINT, ModelConfig, Predictor, bf16_supported, build_model, count_parameters
 
 
-def _median_ms(fn, repeats: int, warmup: int = 3) -> float:
-    for _ in range(warmup):
-        fn()
-    times = []
+def _round_robin_ms(fns: dict, repeats: int, warmup: int = 3) -> dict:
+    """Median ms of each function, called in turn so machine noise hits them alike."""
+    for fn in fns.values():
+        for _ in range(warmup):
+            fn()
+    times: dict = {k: [] for k in fns}
     for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1000 * statistics.median(times)
+        for k, fn in fns.items():
+            t = time.perf_counter()
+            fn()
+            times[k].append(1e3 * (time.perf_counter() - t))
+    return {k: statistics.median(v) for k, v in times.items()}
 
 
 def main(argv=None) -> int:
@@ -54,14 +58,22 @@ def main(argv=None) -> int:
                 cfg = ModelConfig(arch=arch)
                 pred = Predictor(build_model(cfg), cfg, precision=prec)
             x = torch.randn(1, pred.config.in_channels, 256, 320)
-            net = _median_ms(lambda pred=pred, x=x: pred.forward(x), a.repeats)
-            full = _median_ms(lambda pred=pred: pred.predict(color), a.repeats)
+            xc = x.contiguous(memory_format=torch.channels_last)
+
+            def plain(pred=pred, xc=xc):
+                with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=pred.bf16):
+                    return pred.model(xc)
+
+            t = _round_robin_ms({"plain": plain, "network": lambda pred=pred, x=x: pred.forward(x),
+                                 "predict": lambda pred=pred: pred.predict(color)}, a.repeats)
             row = {"arch": pred.config.arch, "params": count_parameters(pred.model), "precision": prec,
-                   "batch": 1, "size": "320x256", "threads": a.threads, "network_ms": round(net, 1),
-                   "predict_ms": round(full, 1), "checkpoint": str(path) if path else None}
+                   "batch": 1, "size": "320x256", "threads": a.threads, "plain_ms": round(t["plain"], 1),
+                   "network_ms": round(t["network"], 1), "predict_ms": round(t["predict"], 1),
+                   "checkpoint": str(path) if path else None}
             rows.append(row)
-            print(f"{row['arch']:8s} {row['params'] / 1e6:5.1f}M  {prec}  network {net:7.1f} ms  "
-                  f"predict {full:7.1f} ms  (median of {a.repeats}, batch 1, 320x256, {a.threads} threads)")
+            print(f"{row['arch']:8s} {row['params'] / 1e6:5.1f}M  {prec}  plain {t['plain']:7.1f} ms  network "
+                  f"{t['network']:7.1f} ms ({t['plain'] / t['network']:.2f}x)  predict {t['predict']:7.1f} ms  "
+                  f"(median of {a.repeats}, batch 1, 320x256, {a.threads} threads)")
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(rows, fh, indent=1)

@@ -4,6 +4,8 @@
     for color, depth in frames:
         result = completer(color, depth)                     # -> Completion
     batch = completer.complete_batch(colors, depths)         # (B, H, W, 3) / (B, H, W) or torch (B, 3, H, W)
+    for result in completer.stream(camera_frames):           # network of frame i+1 overlaps the solve of i
+        ...
 
 :func:`depthfill.complete` is the one-call form on top of it. The per-frame work is
 ``depthfill.pipeline._complete``; every keyword option it takes passes through Completer unchanged.
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -188,6 +191,49 @@ class Completer:
                 self._check_size(*depth.shape)
             predictor = self.predictor if cues is None else self._predictor
             return pipeline._complete(color, depth, self.intrinsics, predictor=predictor, cues=cues,
+                                      **self.options)
+
+    def stream(self, frames: Iterable, *, overlap: bool = True) -> Iterator:
+        """Complete a sequence frame by frame, in order: one Completion per ``(color, depth)`` pair of ``frames``
+        (any iterable, e.g. a camera's generator; read lazily).
+
+        With ``overlap`` (and a color-only network, no scene adaptation), the network predicts frame i + 1 in a
+        second thread while frame i is solved, so on two cores a frame costs about the longer of the two stages
+        instead of their sum; the results equal ``completer(color, depth)`` per frame exactly (the same network
+        outputs and solve). Otherwise the frames are completed one after the other.
+        """
+        predictor = self.predictor
+        if not (overlap and predictor is not None and self.method == pipeline.Method.OURS
+                and not self.options.get("adapt") and predictor.config.inputs == "color"):
+            for color, depth in frames:
+                yield self(color, depth)
+            return
+
+        def predict(color):
+            with thread_limits(self.threads):
+                return predictor.predict(color)
+
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            pending = None
+            for color, depth in frames:
+                with thread_limits(self.threads):
+                    color, depth, _ = self._inputs(color, depth)
+                if color.ndim != 3 or depth.ndim != 2:
+                    raise InputError(f"stream takes single frames (H, W, 3) and (H, W), got {color.shape} and "
+                                     f"{depth.shape}: use complete_batch for batches")
+                self._check_size(*depth.shape)
+                job = (color, depth, pool.submit(predict, color))
+                if pending is not None:
+                    yield self._finish(*pending)
+                pending = job
+            if pending is not None:
+                yield self._finish(*pending)
+
+    def _finish(self, color, depth, future) -> object:
+        """The solve of one frame of :meth:`stream` once its network outputs are ready."""
+        outputs = future.result()
+        with thread_limits(self.threads):
+            return pipeline._complete(color, depth, self.intrinsics, predictor=_Precomputed(self.predictor, outputs),
                                       **self.options)
 
     def complete_batch(self, colors, depths) -> BatchCompletion:

@@ -163,11 +163,11 @@ class Predictor:
             # the network's normals are unit and its softmax sums to 1: only interpolation needs renormalising
             if name == "normals":
                 if resized:
-                    arr /= np.maximum(np.linalg.norm(arr, axis=2, keepdims=True), 1e-6)
+                    arr /= np.maximum(np.sqrt(np.einsum("ijk,ijk->ij", arr, arr)), 1e-6)[..., None]
                 result["normals"] = arr
             elif name == "boundaries":
                 if resized:
-                    arr /= np.maximum(arr.sum(axis=2, keepdims=True), 1e-6)
+                    arr /= np.maximum(arr[..., 0] + arr[..., 1] + arr[..., 2], 1e-6)[..., None]
                 result["boundary_probs"] = arr
             elif name == "depth":
                 result["depth"] = arr[..., 0]

@@ -96,10 +96,12 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
         raise SolverError(f"the {sinfo['backend']} solve returned {int((~np.isfinite(x)).sum())} non-finite "
                           "depths (a singular or badly scaled system); try backend='spsolve'")
     bnorm = float(np.linalg.norm(system.b))
-    residual = float(np.linalg.norm(system.A @ x - system.b)) / max(bnorm, 1e-300)
+    Ax = system.A @ x  # one product for both the residual and the energy
+    residual = float(np.linalg.norm(Ax - system.b)) / max(bnorm, 1e-300)
+    energy = float(x @ Ax - 2.0 * system.b @ x + system.c)
     info = SolverInfo(backend=sinfo["backend"], n_unknowns=int(x.size), n_observed=system.n_observed,
                       n_tangent=system.n_tangent, assemble_s=t1 - t0, factor_s=sinfo["factor_s"],
                       solve_s=sinfo["solve_s"], total_s=time.perf_counter() - t0, residual=residual,
-                      energy=system.energy(x), symbolic_reused=sinfo["symbolic_reused"],
+                      energy=energy, symbolic_reused=sinfo["symbolic_reused"],
                       iterations=int(sinfo.get("iterations", 0)))
     return x.reshape(d0.shape).astype(np.float32), info

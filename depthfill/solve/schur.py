@@ -78,7 +78,7 @@ def _preconditioner(Aoo: sp.csr_matrix, kind: str):
             kind = "jacobi"
         else:
             def sgs(r):
-                z = np.zeros_like(r)
+                z = np.zeros(r.shape)
                 gauss_seidel(Aoo, z, r, iterations=1, sweep="symmetric")
                 return z
             return sgs, "sgs"
@@ -136,8 +136,8 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     z = prec(r)
     p = z.copy()
     rz = r @ z
-    bnorm = max(np.linalg.norm(rhs), 1e-300)
-    residuals = [float(np.linalg.norm(r))]
+    bnorm = max(float(np.sqrt(rhs @ rhs)), 1e-300)
+    residuals = [float(np.sqrt(r @ r))]
     it = 0
     while residuals[-1] > rtol * bnorm:
         if it >= maxiter:
@@ -149,10 +149,11 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
         r -= alpha * Sp
         z = prec(r)
         rz_new = r @ z
-        p = z + (rz_new / rz) * p
+        p *= rz_new / rz  # p = z + beta p, in place
+        p += z
         rz = rz_new
         it += 1
-        residuals.append(float(np.linalg.norm(r)))
+        residuals.append(float(np.sqrt(r @ r)))
         if callback is not None:
             callback(residuals[-1])
     x = np.empty(b.shape[0])
