@@ -28,19 +28,23 @@ BYTES_PER_PIXEL = 500
 def check_depth_values(arr: np.ndarray, *, name: str = "depth") -> np.ndarray:
     """Apply the depth rules to a float array (any shape); returns a float array with NaN replaced by 0 (a new
     array when there was NaN; the input is never modified)."""
-    nan = np.isnan(arr)
-    if nan.any():
-        arr = np.where(nan, 0, arr)
-    inf = np.isinf(arr)
-    if inf.any():
-        raise InputError(f"{name} has {int(inf.sum())} infinite values; mark missing depth with 0 (or NaN)")
-    neg = arr < 0
-    if neg.any():
-        raise InputError(f"{name} has {int(neg.sum())} negative values (min {float(arr.min()):g}); depth is "
+    if arr.size == 0:
+        return arr
+    lo_all, hi_all = float(arr.min()), float(arr.max())  # both NaN when any value is NaN
+    if not (math.isfinite(lo_all) and math.isfinite(hi_all)):
+        nan = np.isnan(arr)
+        if nan.any():
+            arr = np.where(nan, 0, arr)
+        inf = np.isinf(arr)
+        if inf.any():
+            raise InputError(f"{name} has {int(inf.sum())} infinite values; mark missing depth with 0 (or NaN)")
+        lo_all, hi_all = float(arr.min()), float(arr.max())
+    if lo_all < 0:
+        raise InputError(f"{name} has {int((arr < 0).sum())} negative values (min {lo_all:g}); depth is "
                          "metres >= 0, 0 = missing")
-    obs = arr[arr > 0]
-    if obs.size:
-        lo, hi = float(obs.min()), float(obs.max())
+    if hi_all > 0:
+        lo = lo_all if lo_all > 0 else float(np.min(arr, where=arr > 0, initial=np.inf))
+        hi = hi_all
         if hi > MAX_DEPTH_M:
             raise InputError(f"{name} has {int((arr > MAX_DEPTH_M).sum())} values above {MAX_DEPTH_M:g} m (max "
                              f"{hi:g}): wrong units (depth must be metres) or a fill value; mark missing with 0")
