@@ -6,7 +6,7 @@
     batch = completer.complete_batch(colors, depths)         # (B, H, W, 3) / (B, H, W) or torch (B, 3, H, W)
 
 :func:`depthfill.complete` is the one-call form on top of it. The per-frame work is
-``depthfill.pipeline._complete``; every keyword option it takes passes through Completer unchanged.
+``depthfill.core.complete_frame``; every keyword option it takes passes through Completer unchanged.
 """
 from __future__ import annotations
 
@@ -16,15 +16,15 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from . import pipeline
+from . import core
 from ._inputs import color_from_tensor, depth_to_metres, is_rgbd_image, is_tensor, split_rgbd, to_intrinsics
 from ._threads import available_cores, resolve_threads, thread_limits
 from .errors import InputError
 from .types import Cues
 
-#: The keyword options of one frame's completion (those of depthfill.pipeline._complete, less predictor and the
+#: The keyword options of one frame's completion (those of depthfill.core.complete_frame, less predictor and the
 #: per-frame cues).
-OPTION_NAMES = tuple(name for name, p in inspect.signature(pipeline._complete).parameters.items()
+OPTION_NAMES = tuple(name for name, p in inspect.signature(core.complete_frame).parameters.items()
                      if p.kind is inspect.Parameter.KEYWORD_ONLY and name not in ("predictor", "cues"))
 
 
@@ -117,19 +117,19 @@ class Completer:
 
     @property
     def method(self) -> str:
-        return self.options.get("method", pipeline.Method.OURS)
+        return self.options.get("method", core.Method.OURS)
 
     @property
     def predictor(self):
         """The network (loaded on first use; None for methods without one)."""
-        if self._predictor is None and self.method in tuple(pipeline.Method):
+        if self._predictor is None and self.method in tuple(core.Method):
             path = self.model
-            if self.method == pipeline.Method.FCN and path is None:
-                path = pipeline.FCN_CHECKPOINT
+            if self.method == core.Method.FCN and path is None:
+                path = core.FCN_CHECKPOINT
             from .model.device import resolve_device
 
             with thread_limits(self.threads):
-                self._predictor = pipeline.load_predictor(path, device=str(resolve_device(self._device)))
+                self._predictor = core.load_predictor(path, device=str(resolve_device(self._device)))
         return self._predictor
 
     @property
@@ -187,7 +187,7 @@ class Completer:
             if depth.ndim == 2:
                 self._check_size(*depth.shape)
             predictor = self.predictor if cues is None else self._predictor
-            return pipeline._complete(color, depth, self.intrinsics, predictor=predictor, cues=cues,
+            return core.complete_frame(color, depth, self.intrinsics, predictor=predictor, cues=cues,
                                       **self.options)
 
     def complete_batch(self, colors, depths) -> BatchCompletion:
@@ -215,13 +215,13 @@ class Completer:
             B = c.shape[0]
             predictor = self.predictor
             outputs = None
-            if predictor is not None and self.method == pipeline.Method.OURS and not self.options.get("adapt") \
+            if predictor is not None and self.method == core.Method.OURS and not self.options.get("adapt") \
                     and hasattr(predictor, "predict_batch"):
                 outputs = predictor.predict_batch(c, d)
 
             def one(i):
                 p = predictor if outputs is None else _Precomputed(predictor, outputs[i])
-                return pipeline._complete(c[i], d[i], self.intrinsics, predictor=p, **self.options)
+                return core.complete_frame(c[i], d[i], self.intrinsics, predictor=p, **self.options)
 
             workers = self.solve_workers or min(B, available_cores())
             if workers <= 1 or B == 1 or outputs is None:

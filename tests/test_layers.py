@@ -25,7 +25,9 @@ LAYERS: list[tuple[str, ...]] = [
     ("solve",),                       # the sparse solve (no torch)
     ("baselines",),                   # the classical fills
     ("viz", "samples"),               # pictures; the bundled sample frames
-    ("pipeline", "completer"),        # color + raw depth -> network -> solve -> Completion
+    ("core",),                        # one frame: inputs -> cues -> solve -> Completion (complete_from_cues)
+    ("completer",),                   # the Completer: network loaded once, frame after frame through core
+    ("pipeline",),                    # complete(): a Completer for one call; the core's names re-exported
     ("train",),                       # the training loop
     ("eval",),                        # metrics, the benchmark (methods -> predict -> score -> tables, plots)
     ("commands", "cli", "__main__", "__init__", "ray"),  # the command line; the package root (the stable API);
@@ -98,7 +100,7 @@ def _module_name(target: tuple[str, ...], known: set[str]) -> str | None:
     return None
 
 
-def _find_cycle(top_level_only: bool, ignore: tuple[tuple[str, str], ...] = ()) -> list[str]:
+def _find_cycle(top_level_only: bool) -> list[str]:
     graph: dict[str, set[str]] = {}
     files = dict(_modules())
     known = {".".join(parts) for parts in files.values()}
@@ -107,7 +109,7 @@ def _find_cycle(top_level_only: bool, ignore: tuple[tuple[str, str], ...] = ()) 
         graph[me] = set()
         for target, _ in _imports(path, parts, top_level_only=top_level_only):
             name = _module_name(target, known)
-            if name is not None and name != me and (me, name) not in ignore:
+            if name is not None and name != me:
                 graph[me].add(name)
     # a package's __init__ is imported before its modules: an edge from a module to its own package's
     # __init__ is not a cycle through the module
@@ -139,14 +141,7 @@ def test_no_import_cycle_between_modules_at_import_time():
     assert not cycle, "import cycle at import time: " + " -> ".join(cycle)
 
 
-#: Deferred imports allowed to close a cycle, with the reason (docs/architecture.md, "Known debt").
-KNOWN_DEFERRED = (("depthfill.pipeline", "depthfill.completer"),)  # complete() builds a Completer, which
-# calls pipeline._complete: one layer, the import inside complete(); to go once the per-frame core has a module
-
-
 def test_no_import_cycle_between_modules():
-    """Nor do all imports, the deferred (function-level) ones included, but for the one known deferred import:
-    no cycle hidden by a late import."""
-    cycle = _find_cycle(top_level_only=False, ignore=KNOWN_DEFERRED)
+    """Nor do all imports, the deferred (function-level) ones included: no cycle hidden by a late import."""
+    cycle = _find_cycle(top_level_only=False)
     assert not cycle, "import cycle: " + " -> ".join(cycle)
-    assert _find_cycle(top_level_only=False), "the known cycle is gone: empty KNOWN_DEFERRED"

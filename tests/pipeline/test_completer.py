@@ -9,7 +9,8 @@ import pytest
 
 import depthfill
 from depthfill import Completer, InputError, Intrinsics
-from depthfill.pipeline import _complete, complete
+from depthfill.core import complete_frame
+from depthfill.pipeline import complete
 from tests.conftest import REPO, shared_data
 from tests.pipeline.test_complete import ExactNetwork
 from tests.solve.test_solve_depth import blob_holes, box_room, crease_weight
@@ -158,7 +159,7 @@ def test_complete_signature_shows_real_keywords():
     for name in ("threads", "device", "depth_scale", "depth_trunc", "model", "max_range"):
         assert name in sig.parameters
     # every per-frame option of the pipeline is a keyword of complete() (and so of Completer)
-    for name, p in inspect.signature(_complete).parameters.items():
+    for name, p in inspect.signature(complete_frame).parameters.items():
         if p.kind is inspect.Parameter.KEYWORD_ONLY:
             assert name in sig.parameters, f"complete() lacks the pipeline option {name!r}"
     assert "threads" in (complete.__doc__ or "")

@@ -1,0 +1,400 @@
+"""The completion core: one frame's checked inputs -> cues (network, given, or a method's own depth) -> solve ->
+refill-and-bound -> preserve-observed -> confidence -> Completion.
+
+:func:`complete_frame` is one frame, numpy in, Completion out; :class:`depthfill.Completer` calls it frame after
+frame and :func:`depthfill.complete` builds a Completer for one call. :func:`complete_from_cues` is the part every
+method shares (ours, the oracle, the network variants of the benchmark, the FCN and the baselines).
+
+The inference path: imports depthfill.model (never depthfill.train) and only when the network is needed.
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import functools
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ._checks import as_depth, check_fits_in_memory, check_number
+from .errors import InputError
+from .geometry import resize_with_intrinsics
+from .solve import occlusion_weight_from_probabilities, solve_depth
+from .solve.refill import confidence_map, refill_and_bound
+from .types import SOLVE_DEFAULTS as _D
+from .types import Cues, Intrinsics, SolveOptions, SolverInfo, as_intrinsics
+
+
+class Method(enum.StrEnum):
+    """The methods of :func:`depthfill.complete` that are not classical baselines (those:
+    depthfill.baselines.BASELINES)."""
+
+    OURS = "ours"
+    """The network's normals and boundaries -> the global solve (the paper's method)."""
+    FCN = "fcn"
+    """The FCN depth->depth baseline: a network that reads raw depth and outputs completed depth directly."""
+
+
+#: The methods that run the normal/boundary network.
+METHODS_NETWORK = (Method.OURS,)
+#: Adam steps of scene adaptation for ``complete(adapt=True)`` (docs/model.md: its gain and cost).
+DEFAULT_ADAPT_STEPS = 20
+#: Weight of the adaptation's boundary term (raw depth jumps = occlusion, flat observed pixels = none).
+ADAPT_BOUNDARY_WEIGHT = 0.1
+#: Default factor on the tangent term's weight at missing pixels: 0.1 completes rooms the network never saw
+#: better (tum-fr1-rpy held out: Rel -18% -> -25% vs Smooth) at no cost in the training room (kitchen val:
+#: 0.0120 vs 0.0121); 1.0 is the paper's energy. docs/model.md, "The solve's hole rule".
+HOLE_TANGENT_SCALE = 0.1
+FCN_CHECKPOINT = Path(__file__).resolve().parent / "assets" / "models" / "fcn_depth.pt"
+
+
+@dataclasses.dataclass(frozen=True)
+class Completion:
+    """A completed depth map and what produced it.
+
+    Attributes:
+        depth: (H, W) float32 metres at every pixel (H, W = the output resolution).
+        intrinsics: Intrinsics of the output resolution.
+        method: "ours" or a baseline name.
+        normals: (H, W, 3) float32 predicted unit normals, OpenCV frame; None for baselines.
+        boundary_probs: (H, W, 3) float32 (none, occlusion, crease) probabilities; None for baselines.
+        weight: (H, W) float32 occlusion weight used in the solve (1 = full tangent weight); None if unused.
+        confidence: (H, W) float32 in [0, 1]: 1 on observed pixels, decaying with the distance to the nearest
+            observed pixel inside holes, 0 where the solve is underconstrained. A heuristic, not a probability.
+        underconstrained: (H, W) bool: missing pixels in regions that occlusion boundaries cut off from every
+            observed depth; their depth is a harmonic fill from the pixels around them and is unreliable.
+        n_clamped: pixels whose solved depth fell outside the bounds and was clamped.
+        timings: seconds per stage ("network", "solve", "total", ...).
+        solver: the SolverInfo of the main solve (None for baselines without a solve record).
+    """
+
+    depth: np.ndarray
+    intrinsics: Intrinsics
+    method: str
+    normals: np.ndarray | None = None
+    boundary_probs: np.ndarray | None = None
+    weight: np.ndarray | None = None
+    confidence: np.ndarray | None = None
+    underconstrained: np.ndarray | None = None
+    n_clamped: int = 0
+    timings: dict = dataclasses.field(default_factory=dict)
+    solver: SolverInfo | None = None
+
+    def record(self) -> dict:
+        """JSON-serialisable summary (no arrays)."""
+        return {"method": self.method, "size": [int(self.depth.shape[1]), int(self.depth.shape[0])],
+                "intrinsics": dataclasses.asdict(self.intrinsics),
+                "underconstrained_pixels": int(self.underconstrained.sum()) if self.underconstrained is not None else 0,
+                "clamped_pixels": int(self.n_clamped), "timings_s": dict(self.timings),
+                "solver": self.solver.to_dict() if self.solver is not None else None}
+
+
+@functools.lru_cache(maxsize=4)
+def _default_predictor(path, device: str):
+    from .model.predictor import Predictor
+
+    return Predictor.load(path, device=device)
+
+
+def load_predictor(path=None, *, device: str = "cpu"):
+    """The network (cached per path): ``path=None`` = the default model bundled with the package."""
+    return _default_predictor(None if path is None else str(path), device)
+
+
+def _check_options(*, method, output_size, max_range, anchor_depth, bound_margin, data_weight, smoothness_weight,
+                   tangent_weight, backend, method_options) -> None:
+    """complete()'s option checks, before anything is computed: InputError naming the option."""
+    from .baselines import BASELINES
+    from .solve.backends import BACKENDS
+
+    methods = tuple(m.value for m in Method) + tuple(BASELINES)
+    if not isinstance(method, str) or method not in methods:
+        raise InputError(f"method must be one of {', '.join(methods)}, got {method!r}")
+    if output_size is not None:
+        try:
+            w, h = output_size
+            ok = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in (w, h))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise InputError(f"output_size must be (width, height) integers, got {output_size!r}")
+        if w < 16 or h < 16:
+            raise InputError(f"output_size must be at least 16x16, got {w}x{h}")
+    check_number(max_range, "max_range (metres)", low=0, low_open=True, allow_none=True)
+    check_number(anchor_depth, "anchor_depth (metres)", low=0, low_open=True, allow_none=True)
+    check_number(bound_margin, "bound_margin", low=0, allow_none=True)
+    check_number(data_weight, "data_weight", low=0, low_open=True)
+    check_number(smoothness_weight, "smoothness_weight", low=0)
+    check_number(tangent_weight, "tangent_weight", low=0)
+    if backend not in BACKENDS:
+        raise InputError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if method_options is not None and not isinstance(method_options, dict):
+        raise InputError(f"method_options must be a dict of keyword arguments, got {type(method_options).__name__}")
+
+
+def _check_color(color) -> np.ndarray:
+    c = np.asarray(color)
+    if c.ndim != 3 or c.shape[2] != 3:
+        raise InputError(f"color must be (H, W, 3) RGB, got shape {c.shape}")
+    if c.dtype != np.uint8:
+        raise InputError(f"color must be uint8 RGB, got dtype {c.dtype}")
+    return c
+
+
+def anchored(raw_depth: np.ndarray, anchor_depth: float | None) -> np.ndarray:
+    """The depth-estimation mode's input: ``raw_depth`` itself when it has an observed pixel; else zeros with
+    the centre pixel (H // 2, W // 2) at ``anchor_depth`` metres (the paper uses 3 m).
+
+    Args:
+        raw_depth: (H, W) float metres, 0 = missing.
+        anchor_depth: metres, > 0; None is an InputError for a depth map without an observed pixel.
+
+    Returns:
+        (H, W) float32 metres.
+
+    >>> anchored(np.zeros((3, 4), np.float32), 3.0)
+    array([[0., 0., 0., 0.],
+           [0., 0., 3., 0.],
+           [0., 0., 0., 0.]], dtype=float32)
+    """
+    raw = np.asarray(raw_depth, np.float32)
+    if np.any(raw > 0):
+        return raw
+    if anchor_depth is None:
+        raise InputError("the depth has no observed pixel: give anchor_depth (CLI --anchor-depth, e.g. 3.0) "
+                         "to solve up to scale from the predicted normals (the depth-estimation mode)")
+    if not anchor_depth > 0:
+        raise InputError(f"anchor_depth must be > 0, got {anchor_depth}")
+    out = np.zeros_like(raw)
+    out[raw.shape[0] // 2, raw.shape[1] // 2] = anchor_depth
+    return out
+
+
+def _load_fcn(predictor):
+    """The FCN depth->depth network: ``predictor`` or the bundled FCN_CHECKPOINT; InputError unless it reads depth
+    and has a depth head."""
+    if predictor is None:
+        predictor = load_predictor(FCN_CHECKPOINT)
+    cfg = predictor.config
+    if "depth" not in cfg.outputs or cfg.inputs == "color":
+        raise InputError(f"method 'fcn' needs a network that reads depth and has a depth head; this one reads "
+                         f"{cfg.inputs!r} and predicts {', '.join(cfg.outputs)}")
+    return predictor
+
+
+def _resample(image: np.ndarray, K: Intrinsics, output_size, interpolation: str) -> np.ndarray:
+    return resize_with_intrinsics(image, K, output_size, interpolation=interpolation)[0]
+
+
+def complete_from_cues(raw_depth: np.ndarray, cues: Cues, intrinsics: Intrinsics,
+                       options: SolveOptions = _D, *, method: str = "ours",
+                       occlusion_weighting: bool = True, tangent_factors: Sequence[np.ndarray] = (),
+                       output_size: tuple[int, int] | None = None, bound_margin: float | None = 0.5,
+                       max_range: float | None = None, preserve_observed: bool = False,
+                       timings: dict[str, float] | None = None, t0: float | None = None) -> Completion:
+    """The completion core every method shares: cues -> solve -> refill-and-bound -> preserve-observed ->
+    confidence (or, for a method's own depth, only the last three).
+
+    Args:
+        raw_depth: (H, W) float32 metres, 0 = missing, already cut at ``max_range`` and anchored (see
+            :func:`anchored`): what the solve is given.
+        cues: what the method knows besides the raw depth (all at (H, W)). ``cues.depth`` set: that depth is
+            used directly (no solve; FCN, baselines). Else normals and/or depth derivatives go to the solve.
+        intrinsics: Intrinsics of the (H, W) images, pixels.
+        options: the energy's weights and the solver's settings.
+        method: the Completion's method name.
+        occlusion_weighting: weight the tangent (and derivative) residuals by W = (1 - P_occlusion)^3 from
+            ``cues.boundary_probs``; False (or no boundary probabilities) = B = 1.
+        tangent_factors: (H, W) factors in [0, 1] multiplied into the tangent weight, in order (the hole
+            rules of :func:`depthfill.complete`); the occlusion weight alone decides the underconstrained regions.
+        output_size: (width, height) of the solve and the output; None = (W, H). Depth is resampled nearest,
+            normals, weights and probabilities bilinearly, the intrinsics with them.
+        bound_margin: the observed-range bound of :func:`refill_and_bound` (None = none).
+        max_range: metres; the output is clamped to it.
+        preserve_observed: copy the observed depths to the output exactly.
+        timings: dict the stage times (seconds) are added to; t0: perf_counter() at the start ("total").
+
+    Returns:
+        Completion at the output resolution.
+    """
+    timings = {} if timings is None else timings
+    t0 = time.perf_counter() if t0 is None else t0
+    raw, K = raw_depth, intrinsics
+    H, W = raw.shape
+    resize = output_size is not None and tuple(output_size) != (W, H)
+    size: tuple[int, int] = output_size if output_size is not None else (W, H)
+    if cues.depth is not None:
+        depth, out_K, raw_o = cues.depth, K, raw
+        if resize:
+            depth, out_K = resize_with_intrinsics(depth, K, size, interpolation="bilinear")
+            raw_o = _resample(raw, K, size, "nearest")
+        if preserve_observed:
+            depth = np.where(raw_o > 0, raw_o, depth)
+        if max_range is not None:
+            depth = np.minimum(depth, max_range)
+        timings["total"] = time.perf_counter() - t0
+        none = np.zeros(depth.shape, bool)
+        return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method=method,
+                          confidence=confidence_map(raw_o, none), underconstrained=none, timings=timings)
+
+    t = time.perf_counter()
+    normals, probs, derivs = cues.normals, cues.boundary_probs, cues.depth_derivatives
+    weight = occlusion_weight_from_probabilities(probs) if (occlusion_weighting and probs is not None) else None
+    solve_weight = weight
+    for factor in tangent_factors:
+        solve_weight = factor if solve_weight is None else solve_weight * factor
+    out_K = K
+    raw_s, normals_s, weight_s, solve_weight_s = raw, normals, weight, solve_weight
+    if resize:
+        raw_s, out_K = resize_with_intrinsics(raw, K, size, interpolation="nearest")
+        if normals is not None:
+            normals_s = _resample(normals, K, size, "bilinear")
+            normals_s = normals_s / np.maximum(np.linalg.norm(normals_s, axis=-1, keepdims=True), 1e-6)
+        if weight is not None:
+            weight_s = np.clip(_resample(weight, K, size, "bilinear"), 0, 1)
+        if solve_weight is not None:
+            solve_weight_s = np.clip(_resample(solve_weight, K, size, "bilinear"), 0, 1)
+        if derivs is not None:
+            raise InputError("depth derivatives are per pixel of the input: output_size must be the input size")
+    timings["resample"] = timings.get("resample", 0.0) + time.perf_counter() - t
+
+    t = time.perf_counter()
+    depth, info = solve_depth(raw_s, normals_s, solve_weight_s, out_K, depth_derivatives=derivs,
+                              derivative_pixel_weight=weight_s if derivs is not None else None,
+                              **options.solve_kwargs())
+    timings["solve"] = time.perf_counter() - t
+
+    # no drift: regions cut off from all observed depth are refilled harmonically from the depth around
+    # them (the solve only knows them up to scale), then everything is bounded. The occlusion weight alone
+    # decides what is cut off: a hole whose tangent term the reliability rule switched off is held by the
+    # smoothness term and its rim, as in the Smooth baseline, and is not underconstrained.
+    t = time.perf_counter()
+    depth, under, n_clamped = refill_and_bound(depth, raw_s, normals_s, weight_s, bound_margin=bound_margin,
+                                               max_range=max_range)
+    if preserve_observed:
+        depth = np.where(raw_s > 0, raw_s, depth)
+    confidence = confidence_map(raw_s, under)
+    timings["checks"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - t0
+    if resize and probs is not None:
+        probs = _resample(probs, K, size, "bilinear")
+    return Completion(depth=depth.astype(np.float32), intrinsics=out_K, method=method, normals=normals_s,
+                      boundary_probs=probs, weight=solve_weight_s, confidence=confidence, underconstrained=under,
+                      n_clamped=n_clamped, timings=timings, solver=info)
+
+
+def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predictor=None,
+                   output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
+                   preserve_observed: bool = False, max_range: float | None = None, anchor_depth: float | None = None,
+                   bound_margin: float | None = 0.5, data_weight: float = _D.data_weight,
+                   smoothness_weight: float = _D.smoothness_weight, tangent_weight: float = _D.tangent_weight,
+                   backend: str = _D.backend, method_options: dict | None = None,
+                   adapt: bool | int = False, adapt_lr: float = 3e-4, hole_tangent_scale: float = HOLE_TANGENT_SCALE,
+                   hole_reliability: bool = False, cues: Cues | None = None) -> Completion:
+    """One frame, numpy in, Completion out: the core that :class:`depthfill.Completer` calls. ``color`` (H, W, 3)
+    uint8, ``raw_depth`` (H, W) float metres (0 = missing), ``intrinsics`` anything :func:`as_intrinsics` takes;
+    every keyword is documented on :func:`depthfill.complete`, except ``cues``: the frame's normals and boundary
+    probabilities when they are known already (the oracle), in place of the network's."""
+    t0 = time.perf_counter()
+    _check_options(method=method, output_size=output_size, max_range=max_range, anchor_depth=anchor_depth,
+                   bound_margin=bound_margin, data_weight=data_weight, smoothness_weight=smoothness_weight,
+                   tangent_weight=tangent_weight, backend=backend, method_options=method_options)
+    raw, K, bound_margin = _frame_inputs(color, raw_depth, intrinsics, output_size=output_size,
+                                         max_range=max_range, anchor_depth=anchor_depth, bound_margin=bound_margin)
+    color = np.asarray(color)
+    timings: dict[str, float] = {}
+
+    def direct(depth: np.ndarray, name: str) -> Completion:
+        return complete_from_cues(raw, Cues(depth=depth), K, method=name, output_size=output_size,
+                                  preserve_observed=preserve_observed, max_range=max_range, timings=timings, t0=t0)
+
+    if method == Method.FCN:
+        t = time.perf_counter()
+        depth = np.maximum(_load_fcn(predictor).predict(color, raw)["depth"], 0).astype(np.float32)
+        timings["network"] = time.perf_counter() - t
+        return direct(depth, Method.FCN.value)
+    if method != Method.OURS:
+        from .baselines import get_baseline
+
+        fill = get_baseline(method)
+        t = time.perf_counter()
+        depth = fill(color, raw, K, **(method_options or {}))
+        timings["solve"] = time.perf_counter() - t
+        return direct(depth, method)
+    if cues is None:
+        cues = _network_cues(color, raw, K, predictor=predictor, adapt=adapt, adapt_lr=adapt_lr, timings=timings)
+    if cues.normals is None:
+        raise InputError("the network has no normal head; method 'ours' needs normals")
+    t = time.perf_counter()
+    factors = _tangent_factors(raw, cues.normals, K, hole_tangent_scale=hole_tangent_scale,
+                               hole_reliability=hole_reliability)
+    timings["resample"] = time.perf_counter() - t  # the weight stage: complete_from_cues adds its own part
+    opts = SolveOptions(data_weight=data_weight, smoothness_weight=smoothness_weight,
+                        tangent_weight=tangent_weight, backend=backend)
+    return complete_from_cues(raw, cues, K, opts, method=Method.OURS.value, occlusion_weighting=occlusion_weighting,
+                              tangent_factors=factors, output_size=output_size, bound_margin=bound_margin,
+                              max_range=max_range, preserve_observed=preserve_observed, timings=timings, t0=t0)
+
+
+def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, anchor_depth, bound_margin
+                  ) -> tuple[np.ndarray, Intrinsics, float | None]:
+    """The checked inputs of one frame: (raw (H, W) float32 metres cut at max_range and anchored, the
+    Intrinsics with the size stated, the bound margin: None in the anchored depth-estimation mode)."""
+    color = _check_color(color)
+    raw = as_depth(raw_depth, name="raw_depth").astype(np.float32)
+    if color.shape[:2] != raw.shape:
+        raise InputError(f"color is {color.shape[1]}x{color.shape[0]} but depth is {raw.shape[1]}x{raw.shape[0]}: "
+                         "they must be registered at the same size (the CLI's --resize resamples the depth)")
+    H, W = raw.shape
+    check_fits_in_memory(*(output_size or (W, H)), what="completing the depth")
+    K = as_intrinsics(intrinsics)
+    K.check_image((H, W), name="depth")
+    K = K.with_size(W, H)
+    if not K.principal_point_inside(W, H):
+        raise InputError(f"the principal point ({K.cx:g}, {K.cy:g}) lies outside the {W}x{H} image: "
+                         "wrong intrinsics (or intrinsics of another resolution)")
+    if max_range is not None:
+        raw = np.where(raw > max_range, 0, raw).astype(np.float32)
+    if not np.any(raw > 0):
+        raw = anchored(raw, anchor_depth)
+        bound_margin = None  # one anchor pixel says nothing about the scene's depth range
+    return raw, K, bound_margin
+
+
+def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, timings) -> Cues:
+    """The network stage of "ours" (at its native size inside the predictor; outputs at the input size)."""
+    t = time.perf_counter()
+    if predictor is None:
+        predictor = load_predictor()
+    steps = DEFAULT_ADAPT_STEPS if adapt is True else int(adapt or 0)
+    if steps < 0:
+        raise InputError(f"adapt must be True/False or a number of steps >= 0, got {adapt!r}")
+    if steps:
+        # the adapted copy predicts both heads: normals trained on the raw depth's normals, boundaries on its
+        # depth jumps (without that term the boundary head erodes: occlusion recall 0.08 -> 0.01 on a held-out
+        # room; with it 0.08 -> 0.71)
+        from .model.adapt import adapt_predictor
+
+        adapted, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr,
+                                     boundary_weight=ADAPT_BOUNDARY_WEIGHT)
+        pred = adapted.predict(color, raw)
+        timings["adapt"] = time.perf_counter() - t
+    else:
+        pred = predictor.predict(color, raw)
+    timings["network"] = time.perf_counter() - t
+    return Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs"))
+
+
+def _tangent_factors(raw, normals, K, *, hole_tangent_scale: float, hole_reliability: bool) -> list[np.ndarray]:
+    """The factors the tangent-weight rules of :func:`depthfill.complete` multiply into the occlusion weight, in
+    order."""
+    factors = []
+    if hole_reliability or hole_tangent_scale != 1.0:
+        from .geometry import normals_from_depth
+        from .solve import hole_tangent_scale as _hole_scale
+
+        factors.append(_hole_scale(raw, normals, normals_from_depth(raw, K) if hole_reliability else None,
+                                   base=hole_tangent_scale, trust_deg=20.0 if hole_reliability else None))
+    return factors
