@@ -16,16 +16,23 @@ def _parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def _parse_crop(text: str | None):
-    if text is None or text == "rig":
-        return text
+def _parse_crop(text: str | None, rig) -> tuple[int, int, int, int] | None:
+    """--crop: LEFT,TOP,WIDTH,HEIGHT, or "rig" for the common view of --rig; None = no crop."""
+    if text is None:
+        return None
+    if text == "rig":
+        if rig is None:
+            raise InputError("--crop rig needs --rig (the rig whose common view it keeps)")
+        from ..geometry.register import common_view_crop
+
+        return common_view_crop(rig)
     try:
         box = tuple(int(x) for x in text.split(","))
     except ValueError:
         box = ()
     if len(box) != 4:
         raise InputError(f"--crop must be LEFT,TOP,WIDTH,HEIGHT in pixels or 'rig', got {text!r}")
-    return box
+    return box[0], box[1], box[2], box[3]
 
 
 def _fuse_options(args) -> dict:
@@ -38,8 +45,8 @@ def _fuse_options(args) -> dict:
     if args.min_frames < 1:
         raise InputError(f"--min-frames must be at least 1, got {args.min_frames}")
     return dict(size=size, voxel_size=args.voxel, depth_max=args.depth_max, min_frames=args.min_frames,
-                save_mesh=not args.no_mesh, rig=args.rig, crop=_parse_crop(args.crop), trunc_voxels=args.trunc,
-                align_render=args.align_render)
+                save_mesh=not args.no_mesh, rig=args.rig, crop=_parse_crop(args.crop, args.rig),
+                trunc_voxels=args.trunc, align_render=args.align_render)
 
 
 def _fuse_sequence(job) -> tuple[str, str | None, dict | None]:

@@ -100,7 +100,8 @@ def render_offset_to_raw(rendered: np.ndarray, raw: np.ndarray, *, max_shift: fl
 def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = (320, 240), voxel_size: float = 0.01,
                         depth_max: float = 4.0, frames: list[int] | None = None, val_frames: list[int] | None = None,
                         fuse_frames: list[int] | None = None, min_frames: int = 2, progress: bool = True,
-                        save_mesh: bool = True, rig=None, crop=None, trunc_voxels: float = 8.0,
+                        save_mesh: bool = True, rig=None, crop: tuple[int, int, int, int] | None = None,
+                        trunc_voxels: float = 8.0,
                         align_render: bool = False) -> dict:
     """Fuse a sequence and write the rendered dataset.
 
@@ -126,7 +127,8 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
             registered into the color camera (:func:`register_depth`), so that every output image is
             pixel-aligned with the color image. Default: the sequence is taken as registered.
         crop: (left, top, width, height) box of the (color) camera's native image kept before resizing to
-            ``size``, or "rig" for the rig's ``common_view`` (the part the depth camera sees); default none.
+            ``size``, pixels; None = the whole image. The rig's common view (the part the depth camera sees):
+            :func:`depthfill.geometry.register.common_view_crop`.
 
     Returns:
         the stats dict also stored in the manifest: fill fraction of raw-missing pixels, median |D* - raw|
@@ -254,10 +256,9 @@ def _cameras(sequence, rig, crop):
             raise InputError(f"rig {rig.name!r}: its depth camera {rig.depth} is not the sequence's {K0}")
     K_native = rig.color if rig is not None else K0
     if crop is not None:
-        if isinstance(crop, str):
-            if crop != "rig" or rig is None or rig.common_view is None:
-                raise InputError("crop='rig' needs a rig with a common_view box; otherwise give left,top,width,height")
-            crop = rig.common_view
+        if isinstance(crop, str) or np.shape(crop) != (4,):
+            raise InputError(f"crop must be a (left, top, width, height) box in pixels, got {crop!r} (the rig's "
+                             "common view: depthfill.geometry.register.common_view_crop(rig))")
         crop = tuple(int(c) for c in crop)
         _, K_native = crop_with_intrinsics(np.zeros((K_native.height, K_native.width), np.uint8), K_native, crop)
     return K0, rig, crop, K_native

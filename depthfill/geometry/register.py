@@ -343,3 +343,18 @@ def load_rig(spec) -> Rig:
                              "(or give a rig JSON written by `depthfill calibrate-rig`)")
         return read_rig_json(preset)
     return read_rig_json(text)
+
+
+def common_view_crop(rig) -> tuple[int, int, int, int]:
+    """The crop box that keeps the rig's common view: ``(left, top, width, height)`` of the color image, pixels,
+    that the depth camera sees at every depth from 1 m on (``make-dataset fuse --crop rig``).
+
+    Args:
+        rig: a :class:`Rig`, a bundled preset name or a rig JSON path (:func:`load_rig`).
+
+    InputError where the rig states no common view.
+    """
+    rig = load_rig(rig)
+    if rig.common_view is None:
+        raise InputError(f"rig {rig.name!r} states no common_view box: give the crop as LEFT,TOP,WIDTH,HEIGHT")
+    return rig.common_view

@@ -191,6 +191,32 @@ def test_make_dataset_fuse_with_a_rig_renders_in_the_color_camera(tmp_path):
     assert np.any(raw == 0)  # the parallax shadow beside the box: the color camera sees what the depth camera cannot
 
 
+def test_crop_rig_is_the_common_view_box_of_the_rig(tmp_path, capsys):
+    """crop= takes one type, a box: "rig" is the CLI's word for common_view_crop(rig), resolved at the edge."""
+    from depthfill.data.build_fused import build_fused_dataset
+    from depthfill.geometry.register import Rig, common_view_crop, load_rig, write_rig_json
+    from depthfill.types import Intrinsics
+
+    assert common_view_crop("7scenes") == load_rig("7scenes").common_view == (32, 28, 560, 420)
+    Kd = Intrinsics(96.0, 96.0, 63.5, 47.5, 128, 96)
+    Kc = Intrinsics(86.0, 87.0, 64.0, 47.0, 128, 96)
+    T = np.eye(4)
+    T[0, 3] = -0.05
+    with pytest.raises(InputError, match="common_view"):
+        common_view_crop(Rig(Kd, Kc, T, "no-view"))
+    seq = tmp_path / "seq"
+    _fake_7scenes(seq)
+    with pytest.raises(InputError, match="box"):  # the string of the CLI is not an API value
+        build_fused_dataset(read_sequence(seq), tmp_path / "o", crop="rig", progress=False)
+    write_rig_json(tmp_path / "rig.json", Rig(Kd, Kc, T, "test", common_view=(8, 6, 112, 84)))
+    out = tmp_path / "out"
+    assert main(["make-dataset", "fuse", str(seq), str(out), "--size", "128x96", "--voxel", "0.02",
+                 "--min-frames", "1", "--quiet", "--rig", str(tmp_path / "rig.json"), "--crop", "rig"]) == 0
+    assert json.loads((out / "manifest.json").read_text())["options"]["crop"] == [8, 6, 112, 84]
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "o2"), "--quiet", "--crop", "rig"]) == 2
+    assert "--crop rig needs --rig" in capsys.readouterr().err
+
+
 def test_render_offset_to_raw_finds_a_known_shift():
     from depthfill.data.build_fused import render_offset_to_raw
 
