@@ -11,6 +11,7 @@ Output folder (``out``, default runs/train/<name>)::
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -165,14 +166,12 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
     t_start = time.perf_counter()
     out = Path(out or cfg.get("out") or Path("runs/train") / cfg["name"])
     out.mkdir(parents=True, exist_ok=True)
-    tc, oc, dc, lc = cfg["train"], cfg["optim"], cfg["data"], cfg["loss"]
+    tc, oc, lc = cfg["train"], cfg["optim"], cfg["loss"]
     torch.set_num_threads(int(tc["threads"]))
     seed_everything(int(cfg["seed"]))
     mconfig = ModelConfig.from_dict(cfg["model"])
     model = build_model(mconfig)
-    missing = []
-    if cfg.get("init_from") and not resume:
-        missing = init_from_checkpoint(model, cfg["init_from"])
+    missing = init_from_checkpoint(model, cfg["init_from"]) if cfg.get("init_from") and not resume else []
     from ..model.device import resolve_device
 
     device = resolve_device(device)
@@ -184,25 +183,109 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
     opt = make_optimizer(model.parameters(), oc)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: lr_factor(s, oc))
     bf16 = bf16_supported(device) if tc["precision"] == "auto" else tc["precision"] == "bf16"
-
-    step, best, elapsed0 = 0, math.inf, 0.0
+    state = _State(model, mconfig, opt, sched, cfg, t_start)
     if resume:
-        ck_path = out / "last.pt"
-        if not ck_path.is_file():
-            raise InputError(f"--resume: {ck_path} does not exist")
-        ck = load_training_state(ck_path)
-        try:
-            model.load_state_dict(ck["state_dict"])
-            opt.load_state_dict(ck["optimizer"])
-            sched.load_state_dict(ck["scheduler"])
-            step, best, elapsed0 = int(ck["step"]), float(ck.get("best", math.inf)), float(ck.get("elapsed", 0.0))
-            torch.set_rng_state(ck["torch_rng"])
-        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
-            raise InputError(f"--resume: {ck_path} does not match this config's model/optimizer "
-                             f"({type(exc).__name__}: {str(exc).splitlines()[0][:200]})") from None
+        state.resume(out / "last.pt")
     if main:
         write_text(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=False))
+    pool, val_frames, sampler = _training_data(cfg, mconfig)
+    loss_fn = MultiTaskLoss(lc["weights"], class_weights=lc["class_weights"], pixel_set=lc["pixels"],
+                            offsets=OFFSETS8, unobserved_weight=lc["unobserved_weight"],
+                            normal_loss=lc["normal_loss"])
+    logs = _Logs(out, main=main, keep_until=state.step if resume else None, tensorboard=bool(tc.get("tensorboard")))
+    bar = None
+    if tc["progress"] and not quiet and main:
+        from tqdm import tqdm
+        bar = tqdm(total=tc["iterations"], initial=state.step, desc=cfg["name"], dynamic_ncols=True)
+    meter = _LossMeter()
+    last_val = None
+    while state.step < tc["iterations"]:
+        batch = sampler.batch(state.step, part=dist.part)
+        total, parts = _train_step(net, loss_fn, opt, sched, batch, device=device, bf16=bf16, step=state.step)
+        state.step += 1
+        meter.add({"loss": total, **parts})
+        if bar:
+            bar.update(1)
+            bar.set_postfix(loss=f"{total.item():.4f}")
+        final = state.step == tc["iterations"]
+        if state.step % tc["log_every"] == 0 or final:
+            logs.train(meter.row(state, dist, batch_size=tc["batch_size"]))
+        if state.step % tc["val_every"] == 0 or final:
+            last_val = None
+            if val_frames and main:
+                last_val = _validate(state, val_frames, logs, out=out, bf16=bf16, device=device,
+                                     max_frames=cfg["data"]["val_max_frames"])
+            if last_val and bar:
+                n = last_val["normals"]
+                bar.write(f"step {state.step}: val median {n['all']['median']:.2f} deg all, "
+                          f"{n['holes']['median']:.2f} deg in holes")
+            meter.restart_clock()  # validation time is not training time
+        if main and (state.step % tc["ckpt_every"] == 0 or final):
+            state.save(out / "last.pt")
+    if bar:
+        bar.close()
+    wall = state.elapsed()
+    if main:
+        save_model(out / "model.pt", model, mconfig,
+                   meta={"step": state.step, "name": cfg["name"], "wall_s": round(wall, 1)})
+    summary = {"name": cfg["name"], "iterations": state.step, "wall_s": round(wall, 1),
+               "precision": "bf16" if bf16 else "fp32", "train_frames": len(pool), "val_frames": len(val_frames),
+               "init_missing": missing, "best_val_median_all": state.best, "final_val": last_val,
+               "world_size": dist.world_size}
+    if main:
+        write_text(out / "summary.json", json.dumps(summary, indent=1))
+    logs.close()
+    distributed.barrier(dist)  # the other ranks end once rank 0 has written everything
+    distributed.cleanup(dist)
+    return summary
 
+
+@dataclasses.dataclass
+class _State:
+    """What a run carries from step to step: what last.pt holds and ``--resume`` restores."""
+
+    model: torch.nn.Module
+    mconfig: ModelConfig
+    opt: torch.optim.Optimizer
+    sched: torch.optim.lr_scheduler.LRScheduler
+    cfg: dict
+    t_start: float
+    step: int = 0
+    best: float = math.inf
+    elapsed0: float = 0.0
+
+    def elapsed(self, now: float | None = None) -> float:
+        """Seconds of training, the earlier runs of a resumed one included."""
+        return self.elapsed0 + (time.perf_counter() if now is None else now) - self.t_start
+
+    def save(self, path: Path) -> None:
+        # plain containers, numbers, strings and tensors only: loadable with weights_only=True
+        with temporary_output(path) as tmp:
+            torch.save({"format": TRAIN_FORMAT, "config": self.mconfig.to_dict(),
+                        "state_dict": self.model.state_dict(), "optimizer": self.opt.state_dict(),
+                        "scheduler": self.sched.state_dict(), "step": self.step, "best": self.best,
+                        "elapsed": self.elapsed(), "torch_rng": torch.get_rng_state(), "train_config": self.cfg}, tmp)
+
+    def resume(self, path: Path) -> None:
+        """Continue from the training state at ``path``; InputError if it is missing or of another model."""
+        if not path.is_file():
+            raise InputError(f"--resume: {path} does not exist")
+        ck = load_training_state(path)
+        try:
+            self.model.load_state_dict(ck["state_dict"])
+            self.opt.load_state_dict(ck["optimizer"])
+            self.sched.load_state_dict(ck["scheduler"])
+            self.step, self.best = int(ck["step"]), float(ck.get("best", math.inf))
+            self.elapsed0 = float(ck.get("elapsed", 0.0))
+            torch.set_rng_state(ck["torch_rng"])
+        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+            raise InputError(f"--resume: {path} does not match this config's model/optimizer "
+                             f"({type(exc).__name__}: {str(exc).splitlines()[0][:200]})") from None
+
+
+def _training_data(cfg: dict, mconfig: ModelConfig) -> tuple[FramePool, list, BatchSampler]:
+    """(the training frames, the validation frames, the sampler of the training batches) as cfg["data"] says."""
+    dc, tc = cfg["data"], cfg["train"]
     if not dc["train"]:
         raise InputError("config data.train lists no source")
     size = tuple(dc["size"]) if dc["size"] else None
@@ -218,108 +301,100 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
         val_frames += [src[i] for i in range(len(src))]
     sampler = BatchSampler(pool, batch_size=tc["batch_size"], seed=int(cfg["seed"]), inputs=mconfig.inputs,
                            flip=dc["flip"], color_jitter=dc["color_jitter"], crop=crop)
-    loss_fn = MultiTaskLoss(lc["weights"], class_weights=lc["class_weights"], pixel_set=lc["pixels"],
-                            offsets=OFFSETS8, unobserved_weight=lc["unobserved_weight"],
-                            normal_loss=lc["normal_loss"])
-    train_log = _CSV(out / "train.csv", keep_until=step if resume else None) if main else distributed.NullLog()
-    val_log = _CSV(out / "val.csv", keep_until=step if resume else None) if main else distributed.NullLog()
-    tb = None
-    if tc.get("tensorboard") and main:
-        try:
-            from torch.utils.tensorboard import SummaryWriter
-            tb = SummaryWriter(str(out / "tb"))
-        except ImportError:
-            tb = None
+    return pool, val_frames, sampler
 
-    def save_training_state(path: Path) -> None:
-        # plain containers, numbers, strings and tensors only: loadable with weights_only=True
-        with temporary_output(path) as tmp:
-            torch.save({"format": TRAIN_FORMAT, "config": mconfig.to_dict(), "state_dict": model.state_dict(),
-                        "optimizer": opt.state_dict(), "scheduler": sched.state_dict(), "step": step,
-                        "best": best, "elapsed": elapsed0 + time.perf_counter() - t_start,
-                        "torch_rng": torch.get_rng_state(), "train_config": cfg}, tmp)
 
-    def run_validation() -> dict | None:
-        nonlocal best
-        if not val_frames or not main:
-            return None
-        t0 = time.perf_counter()
-        res = validate(model, mconfig, val_frames, bf16=bf16, max_frames=dc["val_max_frames"], device=device)
-        row = {"step": step, **_flatten({k: res[k] for k in ("normals", "boundaries", "depth") if k in res}),
-               "val_s": round(time.perf_counter() - t0, 2)}
-        val_log.write(row)
-        if tb:
+def _train_step(net: torch.nn.Module, loss_fn: MultiTaskLoss, opt: torch.optim.Optimizer, sched, batch: dict, *,
+                device: torch.device, bf16: bool, step: int) -> tuple[torch.Tensor, dict]:
+    """One optimiser step on one batch: (the total loss, {head: loss}) before the step."""
+    if device.type != "cpu":
+        batch = {k: v.to(device, non_blocking=True) if torch.is_tensor(v) else v for k, v in batch.items()}
+    x = batch["input"].contiguous(memory_format=torch.channels_last)
+    with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
+        outputs = net(x)
+    total, parts = loss_fn(outputs, batch)
+    if not torch.isfinite(total):
+        raise FloatingPointError(f"loss is {total.item()} at step {step}; lower optim.lr")
+    opt.zero_grad(set_to_none=True)
+    total.backward()
+    opt.step()
+    sched.step()
+    return total, parts
+
+
+class _LossMeter:
+    """The losses summed between two rows of train.csv, and the clock of the images/s."""
+
+    def __init__(self) -> None:
+        self.sums: dict[str, float] = {}
+        self.count = 0
+        self.restart_clock()
+
+    def restart_clock(self) -> None:
+        self.t0 = time.perf_counter()
+
+    def add(self, losses: dict) -> None:
+        for k, v in losses.items():
+            self.sums[k] = self.sums.get(k, 0.0) + float(v.detach())
+        self.count += 1
+
+    def row(self, state: _State, dist, *, batch_size: int) -> dict:
+        """The train.csv row at ``state.step`` (the mean losses of the global batch); starts the next one."""
+        sums = distributed.mean_over_ranks(self.sums, dist)
+        now = time.perf_counter()
+        row = {"step": state.step, "lr": state.opt.param_groups[0]["lr"],
+               **{k: round(v / self.count, 6) for k, v in sums.items()},
+               "images_per_s": round(self.count * batch_size / max(now - self.t0, 1e-9), 3),
+               "elapsed_s": round(state.elapsed(now), 1)}
+        self.sums, self.count = {}, 0
+        self.restart_clock()
+        return row
+
+
+class _Logs:
+    """train.csv, val.csv and the optional TensorBoard events; on ranks other than 0, nothing."""
+
+    def __init__(self, out: Path, *, main: bool, keep_until: int | None, tensorboard: bool) -> None:
+        self.train_csv = _CSV(out / "train.csv", keep_until=keep_until) if main else distributed.NullLog()
+        self.val_csv = _CSV(out / "val.csv", keep_until=keep_until) if main else distributed.NullLog()
+        self.tb = None
+        if tensorboard and main:
+            try:
+                from torch.utils.tensorboard import SummaryWriter
+                self.tb = SummaryWriter(str(out / "tb"))
+            except ImportError:
+                self.tb = None
+
+    def train(self, row: dict) -> None:
+        self.train_csv.write(row)
+        if self.tb:
+            for k, v in row.items():
+                if k != "step":
+                    self.tb.add_scalar(f"train/{k}", v, row["step"])
+
+    def val(self, row: dict) -> None:
+        self.val_csv.write(row)
+        if self.tb:
             for k, v in row.items():
                 if k != "step" and isinstance(v, (int, float)):
-                    tb.add_scalar(f"val/{k}", v, step)
-        med = res["normals"]["all"]["median"]
-        if "normals" in mconfig.outputs and med < best:
-            best = med
-            save_model(out / "best.pt", model, mconfig, meta={"step": step, "val_median_all": med,
-                                                               "val_median_holes": res["normals"]["holes"]["median"]})
-        return res
+                    self.tb.add_scalar(f"val/{k}", v, row["step"])
 
-    bar = None
-    if tc["progress"] and not quiet and main:
-        from tqdm import tqdm
-        bar = tqdm(total=tc["iterations"], initial=step, desc=cfg["name"], dynamic_ncols=True)
-    sums, count, t_log = {}, 0, time.perf_counter()
-    last_val = None
-    while step < tc["iterations"]:
-        batch = sampler.batch(step, part=dist.part)
-        if device.type != "cpu":
-            batch = {k: v.to(device, non_blocking=True) if torch.is_tensor(v) else v for k, v in batch.items()}
-        x = batch["input"].contiguous(memory_format=torch.channels_last)
-        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
-            outputs = net(x)
-        total, parts = loss_fn(outputs, batch)
-        if not torch.isfinite(total):
-            raise FloatingPointError(f"loss is {total.item()} at step {step}; lower optim.lr")
-        opt.zero_grad(set_to_none=True)
-        total.backward()
-        opt.step()
-        sched.step()
-        step += 1
-        for k, v in {"loss": total, **parts}.items():
-            sums[k] = sums.get(k, 0.0) + float(v.detach())
-        count += 1
-        if bar:
-            bar.update(1)
-            bar.set_postfix(loss=f"{total.item():.4f}")
-        if step % tc["log_every"] == 0 or step == tc["iterations"]:
-            sums = distributed.mean_over_ranks(sums, dist)  # the global batch's losses
-            now = time.perf_counter()
-            row = {"step": step, "lr": opt.param_groups[0]["lr"],
-                   **{k: round(v / count, 6) for k, v in sums.items()},
-                   "images_per_s": round(count * tc["batch_size"] / max(now - t_log, 1e-9), 3),
-                   "elapsed_s": round(elapsed0 + now - t_start, 1)}
-            train_log.write(row)
-            if tb:
-                for k, v in row.items():
-                    if k != "step":
-                        tb.add_scalar(f"train/{k}", v, step)
-            sums, count, t_log = {}, 0, time.perf_counter()
-        if step % tc["val_every"] == 0 or step == tc["iterations"]:
-            last_val = run_validation()
-            if last_val and bar:
-                n = last_val["normals"]
-                bar.write(f"step {step}: val median {n['all']['median']:.2f} deg all, "
-                          f"{n['holes']['median']:.2f} deg in holes")
-            t_log = time.perf_counter()
-        if main and (step % tc["ckpt_every"] == 0 or step == tc["iterations"]):
-            save_training_state(out / "last.pt")
-    if bar:
-        bar.close()
-    wall = elapsed0 + time.perf_counter() - t_start
-    if main:
-        save_model(out / "model.pt", model, mconfig, meta={"step": step, "name": cfg["name"], "wall_s": round(wall, 1)})
-    summary = {"name": cfg["name"], "iterations": step, "wall_s": round(wall, 1), "precision": "bf16" if bf16 else "fp32",
-               "train_frames": len(pool), "val_frames": len(val_frames), "init_missing": missing,
-               "best_val_median_all": best, "final_val": last_val, "world_size": dist.world_size}
-    if main:
-        write_text(out / "summary.json", json.dumps(summary, indent=1))
-    if tb:
-        tb.close()
-    distributed.barrier(dist)  # the other ranks end once rank 0 has written everything
-    distributed.cleanup(dist)
-    return summary
+    def close(self) -> None:
+        if self.tb:
+            self.tb.close()
+
+
+def _validate(state: _State, val_frames, logs: _Logs, *, out: Path, bf16: bool, device, max_frames) -> dict:
+    """Validation metrics at ``state.step``, logged; best.pt written when the median angle (all pixels) improved."""
+    t0 = time.perf_counter()
+    res = validate(state.model, state.mconfig, val_frames, bf16=bf16, max_frames=max_frames, device=device)
+    row = {"step": state.step, **_flatten({k: res[k] for k in ("normals", "boundaries", "depth") if k in res}),
+           "val_s": round(time.perf_counter() - t0, 2)}
+    logs.val(row)
+    med = res["normals"]["all"]["median"]
+    if "normals" in state.mconfig.outputs and med < state.best:
+        state.best = med
+        save_model(out / "best.pt", state.model, state.mconfig,
+                   meta={"step": state.step, "val_median_all": med,
+                         "val_median_holes": res["normals"]["holes"]["median"]})
+    return res
