@@ -253,13 +253,36 @@ def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect
 
     Returns:
         raw: (H, W) float32 metres, 0 = missing; and the reasons dict when asked.
+
+    Notes:
+        The stages draw from ``rng`` in a fixed order (surface failures, then edge failures, then random
+        dropout, then noise), so a seed gives the same raw depth.
     """
     S = sensor_preset(sensor) if isinstance(sensor, str) else sensor
     d = as_depth(depth).astype(np.float32, copy=False)
-    H, W = d.shape
     K = as_intrinsics(intrinsics)
-    px = W / float(S.native_width)  # image pixels per native pixel
-    valid = d > 0
+    px = d.shape[1] / float(S.native_width)  # image pixels per native pixel
+    blob = max(S.blob_px * px, 2.0)
+    cos_inc, alb, spec, trans = _surface(d, K, normals, ir_albedo, specular, transparent)
+    reasons = _surface_failures(S, d, cos_inc, alb, spec, trans, px=px, blob=blob, rng=rng)
+    reasons.update(_edge_failures(S, d, K, object_ids, px=px, rng=rng))
+    reasons["random"] = _random_dropout(S, d, blob=blob, rng=rng)
+    lost = _lost(reasons, S, px=px)
+    raw = _measured(S, d, lost, blob=blob, rng=rng)
+    if return_reasons:
+        return raw, reasons
+    return raw
+
+
+def _coin(rng: np.random.Generator, shape: tuple[int, ...], p) -> np.ndarray:
+    """Independent per-pixel draws: True with probability ``p`` (a number or an array of ``shape``)."""
+    return rng.random(shape, dtype=np.float32) < p
+
+
+def _surface(d: np.ndarray, K, normals, ir_albedo, specular, transparent):
+    """The checked surface properties: (cosine of the incidence angle, IR albedo, specular, transparent), (H, W)
+    each."""
+    H, W = d.shape
     if normals is None:
         normals = normals_from_depth(d, K)
     n = np.asarray(normals, np.float32)
@@ -275,43 +298,55 @@ def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect
     for nm, arr in (("ir_albedo", alb), ("specular", spec), ("transparent", trans)):
         if arr.shape != (H, W):
             raise InputError(f"{nm} must be ({H}, {W}), got {arr.shape}")
+    return cos_inc, alb, spec, trans
 
-    def coin(p) -> np.ndarray:  # independent per-pixel draws
-        return rng.random((H, W), dtype=np.float32) < p
 
+def _surface_failures(S: SensorModel, d, cos_inc, alb, spec, trans, *, px: float, blob: float,
+                      rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Where a surface returns no usable pattern: range, grazing incidence, weak return, gloss, glass."""
+    shape = d.shape
+    valid = d > 0
     reasons: dict[str, np.ndarray] = {}
-    blob = max(S.blob_px * px, 2.0)
     reasons["range"] = valid & ((d < S.min_depth) | (d > S.max_depth))
     if S.far_falloff > 0:
         p_far = np.clip((d - (S.max_depth - S.far_falloff)) / S.far_falloff, 0, 1)
-        reasons["range"] |= valid & (_uniform_field((H, W), blob, rng) < p_far)
+        reasons["range"] |= valid & (_uniform_field(shape, blob, rng) < p_far)
     # logistic in the incidence angle (degrees)
     inc = np.degrees(np.arccos(cos_inc))
     z = np.clip((inc - np.float32(S.grazing_deg)) / np.float32(max(S.grazing_width_deg, 1e-3)), -60, 60)
     p_graze = 1.0 / (1.0 + np.exp(-z))
     if S.grazing_patch_px > 0:  # in small patches (grazing surfaces lose depth in streaks, not in dots)
-        reasons["grazing"] = valid & (_uniform_field((H, W), S.grazing_patch_px * px, rng) < p_graze)
+        reasons["grazing"] = valid & (_uniform_field(shape, S.grazing_patch_px * px, rng) < p_graze)
     else:
-        reasons["grazing"] = valid & coin(p_graze)
+        reasons["grazing"] = valid & _coin(rng, shape, p_graze)
     signal = alb * cos_inc / np.maximum(d, np.float32(1e-3)) ** 2
-    thr = np.float32(S.signal_threshold) * np.exp(np.float32(S.signal_jitter) * smooth_field((H, W), blob, rng))
+    thr = np.float32(S.signal_threshold) * np.exp(np.float32(S.signal_jitter) * smooth_field(shape, blob, rng))
     reasons["dark"] = valid & (signal < thr)
     # only clearly glossy materials (specular > 0.2) lose the pattern
     p_spec = S.specular_dropout * np.clip((spec - 0.2) / 0.8, 0, 1)
-    reasons["specular"] = valid & (_uniform_field((H, W), blob * 0.5, rng) < p_spec)
-    reasons["transparent"] = valid & trans & coin(S.transparent_dropout)
-    seg = _uniform_field((H, W), S.edge_segment_px * px, rng) if S.edge_segment_px > 0 else None
+    reasons["specular"] = valid & (_uniform_field(shape, blob * 0.5, rng) < p_spec)
+    reasons["transparent"] = valid & trans & _coin(rng, shape, S.transparent_dropout)
+    return reasons
+
+
+def _edge_failures(S: SensorModel, d, K, object_ids, *, px: float, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Losses at occluding edges: the projector's shadow, thin structures, the band along depth edges. The
+    shadow and the edge band fail in the same stretches (one smooth field)."""
+    shape = d.shape
+    valid = d > 0
+    reasons: dict[str, np.ndarray] = {}
+    seg = _uniform_field(shape, S.edge_segment_px * px, rng) if S.edge_segment_px > 0 else None
     shadow = projector_shadow(d, K.fx, S.baseline)
     if S.shadow_min_px > 0 and shadow.any():
         shadow &= _row_run_lengths(shadow) >= S.shadow_min_px * px
     if S.shadow_prob < 1:
-        shadow &= (seg if seg is not None else rng.random((H, W), dtype=np.float32)) < S.shadow_prob
+        shadow &= (seg if seg is not None else rng.random(shape, dtype=np.float32)) < S.shadow_prob
     reasons["shadow"] = shadow
     if object_ids is not None and S.thin_px > 0:
         k = max(1, int(round(S.thin_px * px)))
-        reasons["thin"] = _thin(d, np.asarray(object_ids), k) & coin(S.thin_prob)
+        reasons["thin"] = _thin(d, np.asarray(object_ids), k) & _coin(rng, shape, S.thin_prob)
     else:
-        reasons["thin"] = np.zeros((H, W), bool)
+        reasons["thin"] = np.zeros(shape, bool)
     if S.edge_px > 0 and S.edge_prob > 0:
         import cv2
 
@@ -324,19 +359,30 @@ def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect
             far_as = np.where(valid, d, np.float32(1e6))  # missing depth never counts as the near side
             e &= d <= cv2.erode(far_as, win) * np.float32(1.05) + np.float32(0.01)
         # stretches of the band (the same smooth field as the shadow's: a stretch that fails, fails for both)
-        drop = seg < S.edge_prob if seg is not None else coin(S.edge_prob)
+        drop = seg < S.edge_prob if seg is not None else _coin(rng, shape, S.edge_prob)
         reasons["edge"] = valid & e & drop
     else:
-        reasons["edge"] = np.zeros((H, W), bool)
+        reasons["edge"] = np.zeros(shape, bool)
+    return reasons
+
+
+def _random_dropout(S: SensorModel, d, *, blob: float, rng: np.random.Generator) -> np.ndarray:
+    """Irregular patches (a field of two octaves, blob_px and blob_px / 3, below its blob_fraction quantile) and
+    speckle."""
+    shape = d.shape
     if S.blob_fraction > 0:
-        # irregular patches: a field of two octaves (blob_px and blob_px / 3) below its blob_fraction quantile
-        f = (smooth_field((H, W), blob, rng, aspect=S.blob_aspect)
-             + np.float32(S.blob_detail) * smooth_field((H, W), blob / 3, rng, aspect=S.blob_aspect))
+        f = (smooth_field(shape, blob, rng, aspect=S.blob_aspect)
+             + np.float32(S.blob_detail) * smooth_field(shape, blob / 3, rng, aspect=S.blob_aspect))
         patches = f < np.quantile(f, S.blob_fraction)
     else:
-        patches = np.zeros((H, W), bool)
-    reasons["random"] = valid & (patches | coin(S.speckle))
-    lost = np.zeros((H, W), bool)
+        patches = np.zeros(shape, bool)
+    return (d > 0) & (patches | _coin(rng, shape, S.speckle))
+
+
+def _lost(reasons: dict[str, np.ndarray], S: SensorModel, *, px: float) -> np.ndarray:
+    """The pixels lost to any reason, less holes under ``min_hole_px``, which are also taken out of ``reasons``
+    (in place)."""
+    lost = np.zeros(reasons["range"].shape, bool)
     for m in reasons.values():
         lost |= m
     if S.min_hole_px > 0 and lost.any():
@@ -350,12 +396,18 @@ def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect
         lost &= ~refill
         for m in reasons.values():
             m &= ~refill
+    return lost
 
-    # noise in the disparity domain: z -> f b / z -> + noise -> quantise -> back (float64: 1/8-px steps at 6 m
-    # are 4 cm, but rounding z / 1 mm needs more than float32's 7 digits near the step edges)
+
+def _measured(S: SensorModel, d, lost, *, blob: float, rng: np.random.Generator) -> np.ndarray:
+    """The depth the sensor reports where it is not ``lost``: noise in the disparity domain (partly spatially
+    correlated), sub-pixel disparity steps, the depth unit; (H, W) float32 metres, 0 = missing."""
+    shape = d.shape
+    # z -> f b / z -> + noise -> quantise -> back (float64: 1/8-px steps at 6 m are 4 cm, but rounding z / 1 mm
+    # needs more than float32's 7 digits near the step edges)
     sigma = S.noise_a + S.noise_b * (d - np.float32(S.noise_z0)) ** 2
-    g = (np.float32(np.sqrt(S.noise_correlated)) * smooth_field((H, W), blob, rng)
-         + np.float32(np.sqrt(1 - S.noise_correlated)) * rng.standard_normal((H, W), dtype=np.float32))
+    g = (np.float32(np.sqrt(S.noise_correlated)) * smooth_field(shape, blob, rng)
+         + np.float32(np.sqrt(1 - S.noise_correlated)) * rng.standard_normal(shape, dtype=np.float32))
     z = d.astype(np.float64) + sigma * g
     fb = S.focal_native * abs(S.baseline) if S.baseline else S.focal_native * 0.075
     if S.disparity_step > 0:
@@ -364,7 +416,4 @@ def simulate_raw_depth(depth, intrinsics, *, sensor: SensorModel | str = "kinect
         z = fb / np.maximum(disp, 1e-6)
     if S.depth_unit > 0:
         z = np.round(z / S.depth_unit) * S.depth_unit
-    raw = np.where(valid & ~lost & (z > 0), z, 0.0).astype(np.float32)
-    if return_reasons:
-        return raw, reasons
-    return raw
+    return np.where((d > 0) & ~lost & (z > 0), z, 0.0).astype(np.float32)
