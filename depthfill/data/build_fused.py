@@ -2,6 +2,7 @@
 extract a mesh, render it back into every view for completed depth D*, normals and boundary labels."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -13,7 +14,7 @@ from ..geometry import (crop_with_intrinsics, depth_jump_mask, resize_with_intri
                         shift_intrinsics)
 from ..geometry.register import register_depth
 from .format import intrinsics_to_dict, make_mask, write_manifest, write_sample
-from .sequences import Sequence
+from .sequences import Frame, Sequence
 
 
 def parse_frame_ranges(text: str | None, n: int) -> list[int]:
@@ -134,8 +135,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
         the stats dict also stored in the manifest: fill fraction of raw-missing pixels, median |D* - raw|
         on observed pixels (metres), mesh size, times (seconds).
     """
-    from ..render.boundaries import boundary_labels
-    from ..render.fusion import TSDFFusion, write_mesh_ply
+    from ..render.fusion import write_mesh_ply
     from ..render.raycast import MeshRaycaster
 
     out = Path(out_dir)
@@ -150,94 +150,147 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     tq = _tqdm(progress)
 
     t0 = time.perf_counter()
-    fusion = TSDFFusion(voxel_size=voxel_size, depth_max=depth_max, trunc_voxels=trunc_voxels, block_count=40000)
-    for i in tq(fuse_idx, desc="fuse", unit="frame"):
-        fusion.integrate(sequence.depth(i), K0, sequence.frames[i].pose)
-    mesh = fusion.extract_mesh(min_frames=min_frames)
+    mesh, trunc_voxels = _fuse(sequence, fuse_idx, K0, voxel_size=voxel_size, depth_max=depth_max,
+                               trunc_voxels=trunc_voxels, min_frames=min_frames, tq=tq)
     t_fuse = time.perf_counter() - t0
-    if len(mesh.triangles) == 0:
-        raise InputError(f"{sequence.root}: fusion produced an empty mesh (check poses and depth scale)")
     if save_mesh:
         write_mesh_ply(out / "mesh.ply", mesh)
 
     t1 = time.perf_counter()
     caster = MeshRaycaster(mesh.vertices, mesh.triangles, corner_normals=mesh.corner_normals())
     samples = []
-    n_missing = n_filled = 0
-    abs_err = []
-    hole_frac = []
-    agreement: list[tuple[float, float]] = []
+    tally = _Tally()
     for i in tq(frames, desc="render", unit="view"):
-        fr = sequence.frames[i]
-        raw_full = sequence.depth(i)
-        pose = fr.pose
-        if rig is not None:
-            raw_full = register_depth(raw_full, rig)
-            pose = rig.color_pose(fr.pose)
-            Kc = rig.color
-        else:
-            Kc = K0
-        color_full = sequence.color(i)
-        Kc.check_image(color_full.shape, name=f"color of frame {i}")
-        if crop is not None:
-            raw_full, _ = crop_with_intrinsics(raw_full, Kc, crop)
-            color_full, Kc = crop_with_intrinsics(color_full, Kc, crop)
-        raw, _ = resize_with_intrinsics(raw_full, Kc, (W, H), interpolation="nearest")
-        color, _ = resize_with_intrinsics(color_full, Kc, (W, H), interpolation="area")
-        view = caster.render(K, pose)
-        shift = (0.0, 0.0)
-        if align_render:
-            dx, dy, a0, a1 = render_offset_to_raw(view.depth, raw)
-            if dx or dy:
-                view = caster.render(shift_intrinsics(K, dx, dy), pose)
-            shift = (dx, dy)
-            agreement.append((a0, a1))
-        depth, normals = view.depth, view.normals
-        labels = boundary_labels(depth, normals, K)
-        missing = raw == 0
-        n_missing += int(missing.sum())
-        n_filled += int((missing & (depth > 0)).sum())
-        obs = (raw > 0) & (depth > 0)
-        abs_err.append(np.abs(depth[obs] - raw[obs]).astype(np.float32))
-        hole_frac.append(float(missing.mean()))
-        name = fr.name
-        write_sample(out, name, color=color, raw=raw, depth=depth, normals=normals, boundary=labels)
-        samples.append({"name": name, "split": "val" if i in val else "train", "frame": i,
-                        "source_depth": str(fr.depth_path), "pose": np.round(pose, 9).tolist(),
-                        "hole_fraction": round(hole_frac[-1], 5),
-                        "unobserved_fraction": round(float((make_mask(raw, depth) == 2).mean()), 5),
-                        **({"render_shift_px": list(shift)} if align_render else {})})
+        v = _render_view(caster, sequence, i, K, (W, H), K0=K0, rig=rig, crop=crop, align_render=align_render)
+        write_sample(out, v.frame.name, color=v.color, raw=v.raw, depth=v.depth, normals=v.normals,
+                     boundary=v.labels)
+        tally.add(v)
+        samples.append({"name": v.frame.name, "split": "val" if i in val else "train", "frame": i,
+                        "source_depth": str(v.frame.depth_path), "pose": np.round(v.pose, 9).tolist(),
+                        "hole_fraction": round(tally.hole_frac[-1], 5),
+                        "unobserved_fraction": round(float((make_mask(v.raw, v.depth) == 2).mean()), 5),
+                        **({"render_shift_px": list(v.shift)} if align_render else {})})
     t_render = time.perf_counter() - t1
-    err = np.concatenate(abs_err) if abs_err else np.zeros(0)
-    stats = {
-        "frames_written": len(frames), "frames_fused": len(fuse_idx),
-        "raw_missing_fraction_mean": float(np.mean(hole_frac)),
-        "fill_fraction_of_raw_missing": n_filled / max(n_missing, 1),
-        "median_abs_dstar_minus_raw_m": float(np.median(err)) if err.size else None,
-        "mean_abs_dstar_minus_raw_m": float(np.mean(err)) if err.size else None,
-        "p90_abs_dstar_minus_raw_m": float(np.percentile(err, 90)) if err.size else None,
-        "mesh_vertices": int(len(mesh.vertices)), "mesh_triangles": int(len(mesh.triangles)),
-        "fuse_seconds": round(t_fuse, 2), "render_seconds": round(t_render, 2),
-        "total_seconds": round(time.perf_counter() - t0, 2),
-    }
+    stats = {"frames_written": len(frames), "frames_fused": len(fuse_idx), **tally.fill_stats(),
+             "mesh_vertices": int(len(mesh.vertices)), "mesh_triangles": int(len(mesh.triangles)),
+             "fuse_seconds": round(t_fuse, 2), "render_seconds": round(t_render, 2),
+             "total_seconds": round(time.perf_counter() - t0, 2)}
     if align_render:
-        sh = np.array([smp["render_shift_px"] for smp in samples], np.float64).reshape(-1, 2)
-        ag = np.array(agreement, np.float64).reshape(-1, 2)
-        stats.update({"render_shift_px_median": np.median(sh, 0).tolist() if len(sh) else None,
-                      "render_shift_px_abs_max": float(np.abs(sh).max()) if len(sh) else None,
-                      "edge_agreement_before_after": np.nanmedian(ag, 0).tolist() if len(ag) else None})
+        stats.update(tally.alignment_stats([smp["render_shift_px"] for smp in samples]))
     write_manifest(out, kind="fuse", intrinsics=K, samples=samples, seeds={},
                    source={"sequence": str(sequence.root), "layout": sequence.layout,
                            "native_intrinsics": intrinsics_to_dict(K0), "depth_scale": sequence.depth_scale,
                            "rig": rig.to_dict() if rig is not None else None},
                    stats=stats, extra={"voxel_size": voxel_size, "depth_max": depth_max, "size": [W, H],
                                        "crop": list(crop) if crop is not None else None,
-                                       "trunc_voxels": fusion.trunc_voxels, "min_frames": min_frames,
+                                       "trunc_voxels": trunc_voxels, "min_frames": min_frames,
                                        "align_render": bool(align_render)})
     from ..io.atomic import write_text
 
     write_text(out / "stats.json", json.dumps(stats, indent=1))
     return stats
+
+
+def _fuse(sequence: Sequence, indices: list[int], K0, *, voxel_size: float, depth_max: float, trunc_voxels: float,
+          min_frames: int, tq):
+    """The TSDF mesh of the frames ``indices`` (depth camera ``K0``), and the truncation it used (voxels);
+    InputError for an empty mesh."""
+    from ..render.fusion import TSDFFusion
+
+    fusion = TSDFFusion(voxel_size=voxel_size, depth_max=depth_max, trunc_voxels=trunc_voxels, block_count=40000)
+    for i in tq(indices, desc="fuse", unit="frame"):
+        fusion.integrate(sequence.depth(i), K0, sequence.frames[i].pose)
+    mesh = fusion.extract_mesh(min_frames=min_frames)
+    if len(mesh.triangles) == 0:
+        raise InputError(f"{sequence.root}: fusion produced an empty mesh (check poses and depth scale)")
+    return mesh, fusion.trunc_voxels
+
+
+@dataclasses.dataclass(frozen=True)
+class _View:
+    """One frame of the dataset, every image at the output size in the (color) camera: the frame's color and raw
+    depth, and the mesh rendered with its pose (``depth`` D*, ``normals``, boundary ``labels``)."""
+
+    frame: Frame
+    pose: np.ndarray
+    color: np.ndarray
+    raw: np.ndarray
+    depth: np.ndarray
+    normals: np.ndarray
+    labels: np.ndarray
+    shift: tuple[float, float] = (0.0, 0.0)
+    agreement: tuple[float, float] | None = None
+
+
+def _render_view(caster, sequence: Sequence, i: int, K, size: tuple[int, int], *, K0, rig, crop,
+                 align_render: bool) -> _View:
+    """Frame ``i`` read (its depth registered into the color camera with a rig, both images cropped and resized
+    to ``size`` with the camera ``K``) and the mesh rendered in its view (shifted to the raw depth's occluding
+    contours with ``align_render``)."""
+    from ..render.boundaries import boundary_labels
+
+    fr = sequence.frames[i]
+    raw_full = sequence.depth(i)
+    pose = fr.pose
+    if rig is not None:
+        raw_full = register_depth(raw_full, rig)
+        pose = rig.color_pose(fr.pose)
+        Kc = rig.color
+    else:
+        Kc = K0
+    color_full = sequence.color(i)
+    Kc.check_image(color_full.shape, name=f"color of frame {i}")
+    if crop is not None:
+        raw_full, _ = crop_with_intrinsics(raw_full, Kc, crop)
+        color_full, Kc = crop_with_intrinsics(color_full, Kc, crop)
+    raw, _ = resize_with_intrinsics(raw_full, Kc, size, interpolation="nearest")
+    color, _ = resize_with_intrinsics(color_full, Kc, size, interpolation="area")
+    view = caster.render(K, pose)
+    shift, agreement = (0.0, 0.0), None
+    if align_render:
+        dx, dy, a0, a1 = render_offset_to_raw(view.depth, raw)
+        if dx or dy:
+            view = caster.render(shift_intrinsics(K, dx, dy), pose)
+        shift, agreement = (dx, dy), (a0, a1)
+    return _View(frame=fr, pose=pose, color=color, raw=raw, depth=view.depth, normals=view.normals,
+                 labels=boundary_labels(view.depth, view.normals, K), shift=shift, agreement=agreement)
+
+
+class _Tally:
+    """How well the renders fill and match the raw depth, view by view."""
+
+    def __init__(self) -> None:
+        self.n_missing = self.n_filled = 0
+        self.abs_err: list[np.ndarray] = []
+        self.hole_frac: list[float] = []
+        self.agreement: list[tuple[float, float]] = []
+
+    def add(self, v: _View) -> None:
+        missing = v.raw == 0
+        self.n_missing += int(missing.sum())
+        self.n_filled += int((missing & (v.depth > 0)).sum())
+        obs = (v.raw > 0) & (v.depth > 0)
+        self.abs_err.append(np.abs(v.depth[obs] - v.raw[obs]).astype(np.float32))
+        self.hole_frac.append(float(missing.mean()))
+        if v.agreement is not None:
+            self.agreement.append(v.agreement)
+
+    def fill_stats(self) -> dict:
+        """Mean raw-missing fraction, the fraction of it the render fills, |D* - raw| on observed pixels (m)."""
+        err = np.concatenate(self.abs_err) if self.abs_err else np.zeros(0)
+        return {"raw_missing_fraction_mean": float(np.mean(self.hole_frac)),
+                "fill_fraction_of_raw_missing": self.n_filled / max(self.n_missing, 1),
+                "median_abs_dstar_minus_raw_m": float(np.median(err)) if err.size else None,
+                "mean_abs_dstar_minus_raw_m": float(np.mean(err)) if err.size else None,
+                "p90_abs_dstar_minus_raw_m": float(np.percentile(err, 90)) if err.size else None}
+
+    def alignment_stats(self, shifts: list) -> dict:
+        """The render shifts (pixels) and the edge agreement before / after them (medians)."""
+        sh = np.array(shifts, np.float64).reshape(-1, 2)
+        ag = np.array(self.agreement, np.float64).reshape(-1, 2)
+        return {"render_shift_px_median": np.median(sh, 0).tolist() if len(sh) else None,
+                "render_shift_px_abs_max": float(np.abs(sh).max()) if len(sh) else None,
+                "edge_agreement_before_after": np.nanmedian(ag, 0).tolist() if len(ag) else None}
 
 
 def _cameras(sequence, rig, crop):
