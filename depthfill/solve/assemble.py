@@ -182,93 +182,121 @@ def assemble_system(raw_depth, normals=None, occlusion_weight=None, intrinsics=N
             raise InputError(f"derivative_pixel_weight must be (H, W) = {(H, W)} finite and >= 0")
         dpw2 = dpw ** 2
     pattern = grid_pattern(H, W, diagonals=dd is not None and derivative_weight > 0)
-    diag = np.zeros((H, W))
-    edge = {e: np.zeros((H - e[0], W - abs(e[1]))) for e in pattern.edges}
-    b = np.zeros((H, W))
-    c = 0.0
-
-    # data term
+    eq = _Sums(diag=np.zeros((H, W)), edge={e: np.zeros((H - e[0], W - abs(e[1]))) for e in pattern.edges},
+               b=np.zeros((H, W)))
     obs = d0 > 0
     if data_mask is not None:
         m = np.asarray(data_mask, dtype=bool)
         if m.shape != (H, W):
             raise InputError(f"data_mask must be {(H, W)}, got {m.shape}")
         obs &= m
-    wd2 = data_weight ** 2
-    diag[obs] += wd2
-    b[obs] += wd2 * d0[obs]
-    c += wd2 * float(np.sum(d0[obs] ** 2))
-
-    # smoothness term: each pair twice
+    _add_data_term(eq, d0, obs, data_weight)
     if smoothness_weight > 0:
-        ws2 = 2.0 * smoothness_weight ** 2
-        for dv, du in _EDGES5:
-            ps, qs = pattern.edge_slices(dv, du)
-            diag[ps] += ws2
-            diag[qs] += ws2
-            edge[(dv, du)] -= ws2
-
-    # tangent term
+        _add_smoothness_term(eq, pattern, smoothness_weight)
     n_tangent = 0
     if normals is not None and tangent_weight > 0:
         if intrinsics is None:
             raise InputError("intrinsics are required with normals")
-        K = as_intrinsics(intrinsics)
-        K.check_image((H, W), name="raw_depth")
-        n = as_normals(normals, (H, W))
-        w = np.full((H, W), tangent_weight * (K.fx if scale_tangent_by_fx else 1.0))
-        if occlusion_weight is not None:
-            w = w * as_weight(occlusion_weight, (H, W))
-        has = (n[..., 2] < 0) & (w != 0)
-        w2 = np.where(has, w * w, 0.0)
-        u = (np.arange(W) - K.cx) / K.fx
-        v = (np.arange(H) - K.cy) / K.fy
-        s = n[..., 0] * u[None, :] + n[..., 1] * v[:, None] + n[..., 2]  # n(p) . ray(p)
-        steps = {(0, 1): n[..., 0] / K.fx, (1, 0): n[..., 1] / K.fy}
-        for (dv, du), delta in steps.items():
-            ps, qs = pattern.edge_slices(dv, du)
-            # p -> q = p + (dv, du): r = w_p (a_q D_q - s_p D_p), a_q = s_p + delta_p
-            c2, sp_, aq = w2[ps], s[ps], s[ps] + delta[ps]
-            diag[ps] += c2 * sp_ ** 2
-            diag[qs] += c2 * aq ** 2
-            edge[(dv, du)] -= c2 * sp_ * aq
-            # q -> p = q - (dv, du): r = w_q (a_p D_p - s_q D_q), a_p = s_q - delta_q
-            c2, sq, ap = w2[qs], s[qs], s[qs] - delta[qs]
-            diag[qs] += c2 * sq ** 2
-            diag[ps] += c2 * ap ** 2
-            edge[(dv, du)] -= c2 * sq * ap
-            n_tangent += int(np.count_nonzero(w2[ps])) + int(np.count_nonzero(w2[qs]))
-
-    # depth-derivative term
+        n_tangent = _add_tangent_term(eq, pattern, normals, occlusion_weight, intrinsics, tangent_weight,
+                                      scale_tangent_by_fx=scale_tangent_by_fx)
     n_derivative = 0
     if dd is not None and derivative_weight > 0:
-        wdd2 = derivative_weight ** 2
-        for k, (dv, du) in enumerate(OFFSETS8):
-            # canonical undirected edge e = (|..|) with p the upper/left end
-            g = dd[..., k]
-            if (dv, du) in edge:
-                ps, qs = pattern.edge_slices(dv, du)
-                gp, sign = g[ps], 1.0  # residual from p: D_p - D_q - g
-                fam = (dv, du)
-                src_p, src_q = ps, qs
-            else:
-                fam = (-dv, -du)
-                ps, qs = pattern.edge_slices(*fam)
-                gp = g[qs]  # residual from q (lower end): D_q - D_p - g  ->  D_p - D_q + g
-                sign = -1.0
-                src_p, src_q = ps, qs
-            ok = np.isfinite(gp)
-            gz = np.where(ok, gp, 0.0)
-            cw = np.where(ok, wdd2, 0.0)
-            if dpw2 is not None:  # the residual's own pixel: p when sign > 0, else q
-                cw = cw * (dpw2[src_p] if sign > 0 else dpw2[src_q])
-            diag[src_p] += cw
-            diag[src_q] += cw
-            edge[fam] -= cw
-            b[src_p] += sign * cw * gz
-            b[src_q] -= sign * cw * gz
-            c += float(np.sum(cw * gz * gz))
-            n_derivative += int(ok.sum())
+        n_derivative = _add_derivative_term(eq, pattern, dd, derivative_weight, dpw2)
+    A = pattern.matrix(eq.diag, [eq.edge[e] for e in pattern.edges])
+    return DepthSystem(A, eq.b.ravel(), eq.c, pattern, int(obs.sum()), n_tangent, n_derivative)
 
-    A = pattern.matrix(diag, [edge[e] for e in pattern.edges])
-    return DepthSystem(A, b.ravel(), c, pattern, int(obs.sum()), n_tangent, n_derivative)
+
+@dataclasses.dataclass
+class _Sums:
+    """The normal equations being summed, term by term: ``diag`` (H, W) the diagonal of A, ``edge`` {(dv, du):
+    the off-diagonal entries A[p, p + (dv, du)] for p the upper/left end}, ``b`` (H, W), ``c`` the constant."""
+
+    diag: np.ndarray
+    edge: dict
+    b: np.ndarray
+    c: float = 0.0
+
+
+def _add_data_term(eq: _Sums, d0: np.ndarray, obs: np.ndarray, data_weight: float) -> None:
+    """r = w_D (D(p) - D0(p)) at the pixels ``obs``."""
+    wd2 = data_weight ** 2
+    eq.diag[obs] += wd2
+    eq.b[obs] += wd2 * d0[obs]
+    eq.c += wd2 * float(np.sum(d0[obs] ** 2))
+
+
+def _add_smoothness_term(eq: _Sums, pattern: Pattern, smoothness_weight: float) -> None:
+    """r = w_S (D(p) - D(q)) for every pixel and each 4-neighbour: each pair twice."""
+    ws2 = 2.0 * smoothness_weight ** 2
+    for dv, du in _EDGES5:
+        ps, qs = pattern.edge_slices(dv, du)
+        eq.diag[ps] += ws2
+        eq.diag[qs] += ws2
+        eq.edge[(dv, du)] -= ws2
+
+
+def _add_tangent_term(eq: _Sums, pattern: Pattern, normals, occlusion_weight, intrinsics, tangent_weight: float, *,
+                      scale_tangent_by_fx: bool) -> int:
+    """r = w_N f_x W(p) <X(q) - X(p), n(p)> for every camera-facing normal and each 4-neighbour; returns the
+    number of residuals."""
+    H, W = eq.diag.shape
+    K = as_intrinsics(intrinsics)
+    K.check_image((H, W), name="raw_depth")
+    n = as_normals(normals, (H, W))
+    w = np.full((H, W), tangent_weight * (K.fx if scale_tangent_by_fx else 1.0))
+    if occlusion_weight is not None:
+        w = w * as_weight(occlusion_weight, (H, W))
+    has = (n[..., 2] < 0) & (w != 0)
+    w2 = np.where(has, w * w, 0.0)
+    u = (np.arange(W) - K.cx) / K.fx
+    v = (np.arange(H) - K.cy) / K.fy
+    s = n[..., 0] * u[None, :] + n[..., 1] * v[:, None] + n[..., 2]  # n(p) . ray(p)
+    steps = {(0, 1): n[..., 0] / K.fx, (1, 0): n[..., 1] / K.fy}
+    count = 0
+    for (dv, du), delta in steps.items():
+        ps, qs = pattern.edge_slices(dv, du)
+        # p -> q = p + (dv, du): r = w_p (a_q D_q - s_p D_p), a_q = s_p + delta_p
+        c2, sp_, aq = w2[ps], s[ps], s[ps] + delta[ps]
+        eq.diag[ps] += c2 * sp_ ** 2
+        eq.diag[qs] += c2 * aq ** 2
+        eq.edge[(dv, du)] -= c2 * sp_ * aq
+        # q -> p = q - (dv, du): r = w_q (a_p D_p - s_q D_q), a_p = s_q - delta_q
+        c2, sq, ap = w2[qs], s[qs], s[qs] - delta[qs]
+        eq.diag[qs] += c2 * sq ** 2
+        eq.diag[ps] += c2 * ap ** 2
+        eq.edge[(dv, du)] -= c2 * sq * ap
+        count += int(np.count_nonzero(w2[ps])) + int(np.count_nonzero(w2[qs]))
+    return count
+
+
+def _add_derivative_term(eq: _Sums, pattern: Pattern, dd: np.ndarray, derivative_weight: float,
+                         dpw2: np.ndarray | None) -> int:
+    """r = w_DD (D(p) - D(p + o_k) - g_k(p)) for the 8 offsets where g_k(p) is finite, times the squared pixel
+    weight ``dpw2`` of the residual's own pixel; returns the number of residuals."""
+    wdd2 = derivative_weight ** 2
+    count = 0
+    for k, (dv, du) in enumerate(OFFSETS8):
+        # canonical undirected edge e = (|..|) with p the upper/left end
+        g = dd[..., k]
+        if (dv, du) in eq.edge:
+            ps, qs = pattern.edge_slices(dv, du)
+            gp, sign = g[ps], 1.0  # residual from p: D_p - D_q - g
+            fam = (dv, du)
+        else:
+            fam = (-dv, -du)
+            ps, qs = pattern.edge_slices(*fam)
+            gp = g[qs]  # residual from q (lower end): D_q - D_p - g  ->  D_p - D_q + g
+            sign = -1.0
+        ok = np.isfinite(gp)
+        gz = np.where(ok, gp, 0.0)
+        cw = np.where(ok, wdd2, 0.0)
+        if dpw2 is not None:  # the residual's own pixel: p when sign > 0, else q
+            cw = cw * (dpw2[ps] if sign > 0 else dpw2[qs])
+        eq.diag[ps] += cw
+        eq.diag[qs] += cw
+        eq.edge[fam] -= cw
+        eq.b[ps] += sign * cw * gz
+        eq.b[qs] -= sign * cw * gz
+        eq.c += float(np.sum(cw * gz * gz))
+        count += int(ok.sum())
+    return count
