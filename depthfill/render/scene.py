@@ -89,8 +89,18 @@ def generate_room(rng: np.random.Generator, *, n_objects: tuple[int, int] = (10,
     D = float(rng.uniform(3.0, 7.0))
     Hh = float(rng.uniform(2.4, 3.2))
     mb = MeshBuilder()
+    _add_floor_and_ceiling(mb, rng, W, D, Hh)
+    _add_walls(mb, rng, W, D, Hh)
+    footprints = _furnish(mb, rng, n_objects, W, D, Hh)
+    lights, light_colors = _add_lights(mb, rng, W, D, Hh)
+    V, F, N, O = mb.build()
+    return Scene(vertices=V, triangles=F, corner_normals=N, object_ids=O, materials=tuple(mb.materials),
+                 object_names=tuple(mb.names), lights=lights, light_colors=light_colors, room=(W, D, Hh),
+                 footprints=np.array(footprints, np.float64).reshape(-1, 4), seed=seed)
 
-    # floor and ceiling (inward-facing quads)
+
+def _add_floor_and_ceiling(mb: MeshBuilder, rng: np.random.Generator, W: float, D: float, Hh: float) -> None:
+    """The floor and the ceiling of the W x D x Hh room (inward-facing quads)."""
     floor_mat = _random_material(rng, kind="floor")
     floor_mat = dataclasses.replace(floor_mat, texture=int(rng.choice([TEX_PLANKS, TEX_CHECKER, TEX_NOISE, TEX_PLAIN])))
     f = mb.new_object(floor_mat, "floor")
@@ -99,6 +109,9 @@ def generate_room(rng: np.random.Generator, *, n_objects: tuple[int, int] = (10,
                       "ceiling")
     mb.add(*quad_mesh([0, 0, Hh], [W, 0, 0], [0, D, 0], [0, 0, -1]), c)
 
+
+def _add_walls(mb: MeshBuilder, rng: np.random.Generator, W: float, D: float, Hh: float) -> None:
+    """The four walls with their windows and doors, and the outdoor backdrop seen through the windows."""
     # walls: (origin, along, inward normal, length)
     walls = [((0, 0, 0), (1, 0, 0), (0, 1, 0), W), ((W, D, 0), (-1, 0, 0), (0, -1, 0), W),
              ((0, D, 0), (0, -1, 0), (1, 0, 0), D), ((W, 0, 0), (0, 1, 0), (-1, 0, 0), D)]
@@ -107,22 +120,10 @@ def generate_room(rng: np.random.Generator, *, n_objects: tuple[int, int] = (10,
                                       2.0, 0.0, 1.0, 0.5, False, True), "outdoor")
     dist = float(rng.uniform(6.0, 15.0))
     mb.add(*box_mesh((W + 2 * dist, D + 2 * dist, Hh + 2 * dist), center=(W / 2, D / 2, Hh / 2), inward=True), backdrop)
-    door_spans = []
     for o, along, nrm, L in walls:
         wm = wall_mat if rng.random() < 0.75 else _random_material(rng, kind="wall")
         w = mb.new_object(wm, "wall")
-        openings = []
-        n_win = int(rng.choice([0, 1, 2], p=[0.45, 0.4, 0.15]))
-        x = 0.3
-        for _ in range(n_win):
-            ww = float(rng.uniform(0.6, 1.6))
-            if x + ww + 0.3 > L:
-                break
-            x0 = float(rng.uniform(x, L - ww - 0.3))
-            z0 = float(rng.uniform(0.7, 1.1))
-            z1 = float(min(Hh - 0.2, z0 + rng.uniform(0.8, 1.5)))
-            openings.append((x0, x0 + ww, z0, z1))
-            x = x0 + ww + 0.3
+        openings = _window_openings(rng, L, Hh)
         _wall_with_openings(mb, w, o, along, (0, 0, 1), nrm, L, Hh, openings)
         o, along, nrm = (np.asarray(a, float) for a in (o, along, nrm))
         for x0, x1, z0, z1 in openings:
@@ -136,21 +137,46 @@ def generate_room(rng: np.random.Generator, *, n_objects: tuple[int, int] = (10,
                 mb.add(*box_mesh(size, center=cen), frame)
         # a door panel (closed) on some walls, where no window is
         if rng.random() < 0.5 and L > 1.6:
-            dw = float(rng.uniform(0.8, 1.0))
-            for _ in range(10):
-                dx0 = float(rng.uniform(0.2, L - dw - 0.2))
-                if all(dx0 + dw < a - 0.1 or dx0 > b + 0.1 for a, b, _, _ in openings):
-                    break
-            else:
-                dx0 = None
-            if dx0 is not None:
-                door = mb.new_object(_random_material(rng), "door")
-                cen = o + along * (dx0 + dw / 2) + np.array([0, 0, 1.0]) + nrm * 0.02
-                size = np.abs(along) * dw + np.abs(nrm) * 0.04 + np.array([0, 0, 2.0])
-                mb.add(*box_mesh(size, center=cen), door)
-                a = o + along * dx0 + nrm * 0.0
-                door_spans.append(tuple(sorted([a[0], (a + along * dw)[0]]) + sorted([a[1], (a + along * dw)[1]])))
+            _add_door(mb, rng, o, along, nrm, L, openings)
 
+
+def _window_openings(rng: np.random.Generator, L: float, Hh: float) -> list[tuple[float, float, float, float]]:
+    """0-2 window openings (x0, x1, z0, z1) along a wall of length L and height Hh, metres."""
+    openings = []
+    n_win = int(rng.choice([0, 1, 2], p=[0.45, 0.4, 0.15]))
+    x = 0.3
+    for _ in range(n_win):
+        ww = float(rng.uniform(0.6, 1.6))
+        if x + ww + 0.3 > L:
+            break
+        x0 = float(rng.uniform(x, L - ww - 0.3))
+        z0 = float(rng.uniform(0.7, 1.1))
+        z1 = float(min(Hh - 0.2, z0 + rng.uniform(0.8, 1.5)))
+        openings.append((x0, x0 + ww, z0, z1))
+        x = x0 + ww + 0.3
+    return openings
+
+
+def _add_door(mb: MeshBuilder, rng: np.random.Generator, o, along, nrm, L: float, openings) -> None:
+    """A closed door panel on the wall (origin o, direction along, inward normal nrm), clear of the windows;
+    none where 10 tries find no room."""
+    dw = float(rng.uniform(0.8, 1.0))
+    for _ in range(10):
+        dx0 = float(rng.uniform(0.2, L - dw - 0.2))
+        if all(dx0 + dw < a - 0.1 or dx0 > b + 0.1 for a, b, _, _ in openings):
+            break
+    else:
+        return
+    door = mb.new_object(_random_material(rng), "door")
+    cen = o + along * (dx0 + dw / 2) + np.array([0, 0, 1.0]) + nrm * 0.02
+    size = np.abs(along) * dw + np.abs(nrm) * 0.04 + np.array([0, 0, 2.0])
+    mb.add(*box_mesh(size, center=cen), door)
+
+
+def _furnish(mb: MeshBuilder, rng: np.random.Generator, n_objects: tuple[int, int], W: float, D: float,
+             Hh: float) -> list[tuple]:
+    """Furniture, clutter on top surfaces and pictures on the walls, up to a number drawn from ``n_objects``;
+    returns the furniture's floor footprints."""
     footprints: list[tuple] = []
     top_surfaces: list[tuple] = []  # (x, y, z, rx, ry) areas to put clutter on
     n_target = int(rng.integers(n_objects[0], n_objects[1] + 1))
@@ -167,10 +193,12 @@ def generate_room(rng: np.random.Generator, *, n_objects: tuple[int, int] = (10,
         if kind == "picture":
             n_made += _add_picture(mb, rng, W, D, Hh)
             continue
-        made = _add_furniture(mb, rng, kind, W, D, Hh, footprints, top_surfaces)
-        n_made += made
+        n_made += _add_furniture(mb, rng, kind, W, D, Hh, footprints, top_surfaces)
+    return footprints
 
-    # lights: 1-3 points below the ceiling, with a glowing fixture
+
+def _add_lights(mb: MeshBuilder, rng: np.random.Generator, W: float, D: float, Hh: float):
+    """1-3 point lights below the ceiling, each with a glowing fixture: (positions (n, 3), colors (n, 3))."""
     n_lights = int(rng.integers(1, 4))
     lights = np.stack([rng.uniform(0.15 * W, 0.85 * W, n_lights), rng.uniform(0.15 * D, 0.85 * D, n_lights),
                        np.full(n_lights, Hh - 0.25)], 1)
@@ -181,10 +209,7 @@ def generate_room(rng: np.random.Generator, *, n_objects: tuple[int, int] = (10,
                             "light")
     for p in lights:
         mb.add(*cylinder_mesh(0.12, 0.04, segments=16, center=p + [0, 0, 0.2]), fixture)
-    V, F, N, O = mb.build()
-    return Scene(vertices=V, triangles=F, corner_normals=N, object_ids=O, materials=tuple(mb.materials),
-                 object_names=tuple(mb.names), lights=lights, light_colors=light_colors, room=(W, D, Hh),
-                 footprints=np.array(footprints, np.float64).reshape(-1, 4), seed=seed)
+    return lights, light_colors
 
 
 def sample_camera_poses(scene: Scene, rng: np.random.Generator, n: int, *, caster=None, intrinsics=None,
