@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 
@@ -23,6 +24,19 @@ MAX_DEPTH_M = 1e4
 #: Peak memory of one completion per solved pixel, bytes (the network's input is fixed-size; the solve,
 #: its factorisation and the outputs grow with the pixels: 3840x2160 took 3.96 GB, i.e. ~480 B/pixel).
 BYTES_PER_PIXEL = 500
+
+
+def input_file(path, kind: str = "a file") -> Path:
+    """``path`` as a Path when it names a file to read; else InputError "PATH: no such file", "PATH: is a
+    directory, not KIND" or "PATH: not a regular file"."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not {kind}")
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    if not path.is_file():
+        raise InputError(f"{path}: not a regular file")
+    return path
 
 
 def check_depth_values(arr: np.ndarray, *, name: str = "depth") -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Shared fixtures: the read-only data folder beside the checkout, tiny synthetic scenes."""
+"""Shared fixtures: the read-only data folder beside the checkout, tiny synthetic scenes, a tiny frame on disk."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -16,6 +16,46 @@ def shared_data(sub: str) -> Path:
     if not path.exists():
         pytest.skip(f"needs ../shared/data/{sub} beside the checkout (not found at {path})")
     return path
+
+
+#: The size of the tiny frame on disk (``frame``), pixels.
+H, W = 48, 64
+
+
+def plane(h=H, w=W) -> np.ndarray:
+    """(h, w) float32 metres: a tilted plane 1.5-2.4 m (the smooth fill recovers it to < 1 cm)."""
+    yy, xx = np.mgrid[0:h, 0:w]
+    return (1.5 + 0.01 * xx + 0.005 * yy).astype(np.float32)
+
+
+def holed(depth: np.ndarray) -> np.ndarray:
+    """``depth`` with a 15 x 20 pixel hole (0 = missing)."""
+    raw = depth.copy()
+    raw[10:25, 20:40] = 0
+    return raw
+
+
+@pytest.fixture
+def frame(tmp_path):
+    """tmp_path with c.png (random color) and d.png (the holed plane, 16-bit mm); returns (folder, true depth)."""
+    from depthfill.io import write_color, write_depth
+
+    rng = np.random.default_rng(0)
+    depth = plane()
+    write_color(tmp_path / "c.png", rng.integers(0, 255, (H, W, 3), dtype=np.uint8))
+    write_depth(tmp_path / "d.png", holed(depth), scale=1000)
+    return tmp_path, depth
+
+
+def pair_folder(d: Path, n: int = 3) -> Path:
+    """d/seq with ``n`` frames f{i}_color.png / f{i}_depth.png, copies of the ``frame`` fixture's c.png and d.png
+    (the folder layout of ``complete --input``)."""
+    seq = d / "seq"
+    seq.mkdir()
+    for i in range(n):
+        (seq / f"f{i}_color.png").write_bytes((d / "c.png").read_bytes())
+        (seq / f"f{i}_depth.png").write_bytes((d / "d.png").read_bytes())
+    return seq
 
 
 @pytest.fixture

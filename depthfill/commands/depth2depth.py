@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import input_file
 from ..errors import InputError
 
 
@@ -51,9 +52,7 @@ def _d2d_derivatives(path: str, width: int, height: int) -> np.ndarray:
 
     from ..solve import OFFSETS8
 
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{path}: {'is a directory, not a file' if p.is_dir() else 'no such file'}")
+    input_file(path)
     try:
         with h5py.File(path, "r") as f:
             if "result" not in f:

@@ -143,31 +143,28 @@ class MethodSpec:
     def _seeded(self) -> bool:
         return bool(self.seed) and (self.keep is not None or self.estimation)
 
+    def _settings(self) -> list[tuple[str, str]]:
+        """The settings after the options, as (key, value), where they apply: keep, estimation, seed."""
+        out = [("keep", str(self.keep))] if self.keep is not None else []
+        if self.estimation:
+            out.append(("estimation", "true"))
+        if self._seeded:
+            out.append(("seed", str(self.seed)))
+        return out
+
     @property
     def label(self) -> str:
         """Folder name and table row name: ``name`` or ``base`` then ``_key-value`` for each option, then
         ``_keep-N``, ``_estimation`` and ``_seed-S`` where they apply."""
         parts = [self.name] if self.name else [self.base] + [f"{k}-{_format_value(v)}" for k, v in self.options]
-        if self.keep is not None:
-            parts.append(f"keep-{self.keep}")
-        if self.estimation:
-            parts.append("estimation")
-        if self._seeded:
-            parts.append(f"seed-{self.seed}")
+        parts += [k if k == "estimation" else f"{k}-{v}" for k, v in self._settings()]
         return re.sub(r"[^A-Za-z0-9_.+-]", "_", "_".join(parts))
 
     @property
     def spec(self) -> str:
         """The canonical spec string (parses back to this MethodSpec)."""
         parts = [self.base] + [f"{k}={_format_value(v)}" for k, v in self.options]
-        if self.keep is not None:
-            parts.append(f"keep={self.keep}")
-        if self.estimation:
-            parts.append("estimation=true")
-        if self._seeded:
-            parts.append(f"seed={self.seed}")
-        if self.name:
-            parts.append(f"name={self.name}")
+        parts += [f"{k}={v}" for k, v in self._settings()] + ([f"name={self.name}"] if self.name else [])
         return ":".join(parts)
 
     def to_dict(self) -> dict:

@@ -5,17 +5,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import input_file
 from ..errors import InputError
 
 
 def read_color(path) -> np.ndarray:
     """Read JPG/PNG/PPM/... as (H, W, 3) uint8 RGB. Grey images are replicated; alpha is dropped;
     16-bit color is scaled to 8 bits."""
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, not a color image file")
-    if not path.is_file():
-        raise InputError(f"{path}: no such file")
+    path = input_file(path, "a color image file")
     from PIL import Image
 
     try:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import check_depth_values, check_number
+from .._checks import check_depth_values, check_number, input_file
 from ..errors import InputError
 from .atomic import atomic_open, temporary_output
 
@@ -33,22 +33,11 @@ def _suffix(path) -> str:
     return Path(path).suffix.lower()
 
 
-def _check_readable(path) -> Path:
-    path = Path(path)
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, not a file")
-    if not path.is_file():
-        raise InputError(f"{path}: not a regular file")
-    return path
-
-
 def read_pfm(path) -> np.ndarray:
     """Read a PFM as (H, W) float32 ("Pf", one channel) or (H, W, 3) float32 ("PF"), top row first.
 
     InputError for anything malformed: a bad magic, size line or scale line, a truncated or oversized body."""
-    path = _check_readable(path)
+    path = input_file(path)
     with open(path, "rb") as f:
         header = f.readline(16).strip()
         if header not in (b"Pf", b"PF"):
@@ -124,7 +113,7 @@ def _write_exr(path, depth: np.ndarray) -> None:
 
 def read_raw_uint16(path) -> np.ndarray:
     """Read a 16-bit (or 8-bit) single-channel image as stored, without any scaling."""
-    path = _check_readable(path)
+    path = input_file(path)
     from PIL import Image
 
     try:
@@ -139,7 +128,7 @@ def read_raw_uint16(path) -> np.ndarray:
 
 
 def _read_nyu_pgm(path) -> np.ndarray:
-    raw = _check_readable(path).read_bytes()
+    raw = input_file(path).read_bytes()
     parts = raw.split(maxsplit=4)
     if len(parts) < 5 or parts[0] != b"P5":
         raise InputError(f"{path}: not a binary PGM (P5)")
@@ -204,7 +193,7 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
     """
     if encoding not in ENCODINGS:
         raise InputError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")
-    path = _check_readable(path)
+    path = input_file(path)
     suffix = _suffix(path)
     if encoding == "nyu-raw":
         raw = _read_nyu_pgm(path).astype(np.float64)

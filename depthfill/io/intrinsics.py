@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import input_file
 from ..errors import InputError
 from ..types import Intrinsics
 
@@ -40,11 +41,7 @@ def read_intrinsics_json(path) -> Intrinsics:
 
     InputError for a missing file, a directory, invalid JSON, or JSON of another shape (a list, no
     "intrinsic_matrix", not 9 numbers, non-integer or negative width/height)."""
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, not an intrinsics JSON file")
-    if not path.is_file():
-        raise InputError(f"{path}: no such file")
+    path = input_file(path, "an intrinsics JSON file")
     what = ('not an Open3D intrinsics JSON (expected {"width": W, "height": H, "intrinsic_matrix": '
             '[9 numbers, column-major]})')
     try:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import input_file
 from ..errors import InputError
 from ..frames import d2d_channels_to_opencv, from_opencv, opencv_to_d2d_channels, to_opencv
 from .atomic import temporary_output
@@ -24,11 +25,7 @@ def read_normals_h5(path, *, dataset: str = "result") -> np.ndarray:
     (H, W, 3) float32 OpenCV-frame normals."""
     import h5py
 
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, not an HDF5 file")
-    if not path.is_file():
-        raise InputError(f"{path}: no such file")
+    path = input_file(path, "an HDF5 file")
     try:
         with h5py.File(path, "r") as f:
             if dataset not in f:

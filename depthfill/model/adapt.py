@@ -24,6 +24,7 @@ from ..errors import InputError
 from ..geometry import depth_jump_mask, normals_from_depth, resize_with_intrinsics
 from ..types import as_intrinsics
 from .encoding import encode_input, native_size, resize_color
+from .losses import angular_normal_loss
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,13 +87,6 @@ class AdaptInfo:
     losses: list
     seconds: float
     pixels: int
-
-
-def _angular(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    cos = F.cosine_similarity(pred.float(), target, dim=1, eps=1e-6)
-    ang = torch.acos(cos.clamp(-1.0 + 1e-6, 1.0 - 1e-6))
-    m = mask.float()
-    return (ang * m).sum() / m.sum().clamp_min(1.0)
 
 
 def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20, lr: float = 3e-4,
@@ -163,7 +157,7 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
         for _ in range(steps):
             with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=predictor.bf16):
                 out = model(x)
-            loss = _angular(out["normals"], tn, tm)
+            loss = angular_normal_loss(out["normals"], tn, tm)
             if use_edges:
                 ce = F.cross_entropy(out["boundaries"].float(), lab, weight=cw, reduction="none")
                 loss = loss + boundary_weight * (ce * em).sum() / em.sum().clamp_min(1.0)

@@ -221,7 +221,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
                           f"{n['holes']['median']:.2f} deg in holes")
             meter.restart_clock()  # validation time is not training time
         if main and (state.step % tc["ckpt_every"] == 0 or final):
-            state.save(out / "last.pt")
+            state.checkpoint(out / "last.pt")
     if bar:
         bar.close()
     wall = state.elapsed()
@@ -242,7 +242,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
 
 @dataclasses.dataclass
 class _State:
-    """What a run carries from step to step: what last.pt holds and ``--resume`` restores."""
+    """What a run carries from step to step: what last.pt holds (:meth:`checkpoint`) and ``--resume`` restores."""
 
     model: torch.nn.Module
     mconfig: ModelConfig
@@ -258,7 +258,7 @@ class _State:
         """Seconds of training, the earlier runs of a resumed one included."""
         return self.elapsed0 + (time.perf_counter() if now is None else now) - self.t_start
 
-    def save(self, path: Path) -> None:
+    def checkpoint(self, path: Path) -> None:
         # plain containers, numbers, strings and tensors only: loadable with weights_only=True
         with temporary_output(path) as tmp:
             torch.save({"format": TRAIN_FORMAT, "config": self.mconfig.to_dict(),

@@ -1,4 +1,5 @@
-"""Training losses (functions plus thin nn.Module wrappers), all over masked pixel sets.
+"""Training losses (functions plus thin nn.Module wrappers), all over masked pixel sets. The normal losses live
+in depthfill.model.losses (scene adaptation uses them too) and are re-exported here.
 
 Shapes: B batch, H x W pixels. Masks are (B, H, W) bool; a loss over an empty mask is 0 (with a gradient
 path), so a batch without valid pixels does not produce NaN.
@@ -8,6 +9,12 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+from ..model.losses import NORMAL_LOSSES, angular_normal_loss, cosine_normal_loss, masked_mean
+
+__all__ = ["PIXEL_SETS", "NORMAL_LOSSES", "pixel_set_mask", "cosine_normal_loss", "angular_normal_loss",
+           "boundary_loss", "smooth_l1_loss", "CosineNormalLoss", "BoundaryLoss", "depth_derivatives",
+           "MultiTaskLoss"]
 
 PIXEL_SETS = ("observed", "unobserved", "both")
 
@@ -27,45 +34,6 @@ def pixel_set_mask(target_valid: torch.Tensor, raw_depth: torch.Tensor, pixel_se
         return target_valid
     observed = raw_depth > 0
     return target_valid & (observed if pixel_set == "observed" else ~observed)
-
-
-def _masked_mean(values: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    m = mask.to(values.dtype)
-    return (values * m).sum() / m.sum().clamp_min(1.0)
-
-
-def _weighted_mean(values: torch.Tensor, mask: torch.Tensor, weight: torch.Tensor | None) -> torch.Tensor:
-    """Mean of ``values`` over ``mask``, each pixel weighted by ``weight`` (None = all 1); 0 for an empty mask."""
-    if weight is None:
-        return _masked_mean(values, mask)
-    w = weight.float() * mask.float()
-    return (values * w).sum() / w.sum().clamp_min(1e-6)
-
-
-def cosine_normal_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor,
-                       weight: torch.Tensor | None = None) -> torch.Tensor:
-    """Mean of 1 - cos(angle) between (B, 3, H, W) predicted and target normals over mask (B, H, W),
-    optionally weighted per pixel by ``weight`` (B, H, W).
-
-    The cosine embedding loss of the original (target label 1). ``pred`` need not be unit length."""
-    cos = F.cosine_similarity(pred.float(), target.float(), dim=1, eps=1e-6)
-    return _weighted_mean(1.0 - cos, mask, weight)
-
-
-def angular_normal_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor,
-                        weight: torch.Tensor | None = None) -> torch.Tensor:
-    """Mean angle in radians between (B, 3, H, W) predicted and target normals over mask (B, H, W),
-    optionally weighted per pixel by ``weight`` (B, H, W).
-
-    An L1 loss on the angle: where a pixel's target is one of two surfaces (the two sides of an occluding
-    edge), its minimiser takes the likelier side, where 1 - cos takes their blend, which is far from both;
-    the median angle error, the metric, favours the former. The cosine is clamped to [-1 + 1e-6, 1 - 1e-6],
-    so the gradient is finite (and 0 for a pixel already within ~0.08 degrees)."""
-    cos = F.cosine_similarity(pred.float(), target.float(), dim=1, eps=1e-6)
-    return _weighted_mean(torch.acos(cos.clamp(-1.0 + 1e-6, 1.0 - 1e-6)), mask, weight)
-
-
-NORMAL_LOSSES = {"cosine": cosine_normal_loss, "angular": angular_normal_loss}
 
 
 def boundary_loss(logits: torch.Tensor, labels: torch.Tensor, mask: torch.Tensor,
@@ -88,7 +56,7 @@ def smooth_l1_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor,
     mask = mask & torch.isfinite(target)
     t = torch.where(mask, target, torch.zeros_like(target))
     per = F.smooth_l1_loss(pred.float(), t.float(), reduction="none", beta=beta)
-    return _masked_mean(per, mask)
+    return masked_mean(per, mask)
 
 
 class CosineNormalLoss(nn.Module):

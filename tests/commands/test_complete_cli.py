@@ -8,20 +8,7 @@ import pytest
 
 from depthfill.cli import main
 from depthfill.io import read_depth, write_color, write_depth
-
-
-@pytest.fixture
-def frame(tmp_path):
-    rng = np.random.default_rng(0)
-    H, W = 48, 64
-    yy, xx = np.mgrid[0:H, 0:W]
-    depth = (1.5 + 0.01 * xx + 0.005 * yy).astype(np.float32)
-    raw = depth.copy()
-    raw[10:25, 20:40] = 0
-    color = rng.integers(0, 255, (H, W, 3), dtype=np.uint8)
-    write_color(tmp_path / "c.png", color)
-    write_depth(tmp_path / "d.png", raw, scale=1000)
-    return tmp_path, depth
+from tests.conftest import pair_folder
 
 
 @pytest.fixture(scope="module")
@@ -110,11 +97,7 @@ def test_bad_input_exits_nonzero_without_output(frame, case, match):
 
 def test_folder_mode_pairs_resumable(frame):
     d, _ = frame
-    seq = d / "seq"
-    seq.mkdir()
-    for i in range(3):
-        (seq / f"f{i}_color.png").write_bytes((d / "c.png").read_bytes())
-        (seq / f"f{i}_depth.png").write_bytes((d / "d.png").read_bytes())
+    seq = pair_folder(d)
     args = ["complete", "--input", str(seq), "--out", str(d / "res"), "--intrinsics", "60,60,31.5,23.5",
             "--method", "pde", "--save", "panel,json", "--workers", "1"]
     assert main(args) == 0

@@ -10,7 +10,9 @@ from PIL import Image
 
 from depthfill.io import read_depth
 
-from .conftest import K_ARGS, assert_clear_error, holed
+from tests.conftest import holed, pair_folder
+
+from .conftest import K_ARGS, assert_clear_error
 
 
 def _complete(cli, d, depth, *extra, out=None, k=K_ARGS):
@@ -130,11 +132,7 @@ def test_bad_numeric_flags_exit_2_without_output(frame, cli, flags, match):
 
 def test_negative_limit_is_refused_not_dropping_frames(frame, cli):
     d, _ = frame
-    seq = d / "seq"
-    seq.mkdir()
-    for i in range(3):
-        (seq / f"f{i}_color.png").write_bytes((d / "c.png").read_bytes())
-        (seq / f"f{i}_depth.png").write_bytes((d / "d.png").read_bytes())
+    seq = pair_folder(d)
     rc, _, err = cli("complete", "--input", seq, "--out", d / "res", *K_ARGS, "--method", "smooth", "--limit", "-3",
                      "--workers", "1")
     assert_clear_error(rc, err, "--limit")

@@ -5,8 +5,9 @@ import pytest
 
 from depthfill import InputError, Intrinsics, complete, solve_depth
 from depthfill.io import write_depth, write_normals_h5
+from tests.conftest import holed, plane
 
-from .conftest import assert_clear_error, holed, plane
+from .conftest import assert_clear_error
 
 
 @pytest.fixture

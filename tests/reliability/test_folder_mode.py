@@ -6,16 +6,13 @@ import sys
 
 import pytest
 
+from tests.conftest import pair_folder
+
 from .conftest import K_ARGS
 
 
 def _seq(d, n=4):
-    seq = d / "seq"
-    seq.mkdir()
-    for i in range(n):
-        (seq / f"f{i}_color.png").write_bytes((d / "c.png").read_bytes())
-        (seq / f"f{i}_depth.png").write_bytes((d / "d.png").read_bytes())
-    return seq
+    return pair_folder(d, n)
 
 
 def _run(cli, seq, out, *extra):
