@@ -3,7 +3,8 @@ Completion.
 
 :func:`complete` builds a :class:`depthfill.Completer` for one call; the per-frame work is
 :func:`depthfill.core.complete_frame`. The names of the completion core (``Completion``, ``complete_from_cues``,
-``Method``, ``load_predictor``, ...) are re-exported here, where callers have always found them.
+``Method``, ``load_predictor``, ...) are re-exported here: ``depthfill.pipeline.complete_from_cues`` is
+``depthfill.core.complete_from_cues``.
 """
 from __future__ import annotations
 
