@@ -11,8 +11,8 @@ Conditions, run side by side in one process:
 each with the default threads (1 on machines with up to 4 cores) and with threads = cores (what torch takes
 by default), so the ratio load/idle shows what the thread rule buys.
 
-Also: the frames as one sequence through ``Completer.stream`` (the network of frame i+1 runs beside the
-solve of frame i: per-frame cost on 2 cores), the solve of each frame's system by scipy.sparse.linalg.spsolve (every 4th frame), the ratio to the
+Also: the frames as one sequence through ``Completer.stream(workers=cores)`` (frames completed in one process
+per core, results in order: the per-frame cost of a sequence, worker start-up excluded), the solve of each frame's system by scipy.sparse.linalg.spsolve (every 4th frame), the ratio to the
 paper's 1.8 s per 320x256 frame (GPU + CPU), and the single-frame CLI's wall time (a fresh
 ``python -m depthfill complete`` at 640x480, start-up included).
 
@@ -170,13 +170,13 @@ def main():
             finally:
                 if ctx:
                     ctx.__exit__(None, None, None)
-        # a sequence through Completer.stream: the network of frame i+1 overlaps the solve of frame i
+        # a sequence through Completer.stream with one worker process per core: per-frame cost from the first
+        # result to the last (the workers' start-up excluded), the 20 frames twice over
         comp = completers[default_threads()]
         seq = []
-        for _ in range(3):
-            t0 = time.perf_counter()
-            n = sum(1 for _ in comp.stream(frames))
-            seq.append((time.perf_counter() - t0) / n)
+        for _ in range(2):
+            stamps = [time.perf_counter() for _ in comp.stream(frames * 2, workers=cores)]
+            seq.append((stamps[-1] - stamps[0]) / (len(stamps) - 1))
         row["stream_ms_per_frame_idle"] = 1e3 * float(np.median(seq))
         # per-stage medians (idle, default threads) and the spsolve reference on every 4th frame
         stages = {}
@@ -212,7 +212,7 @@ def main():
     ts = thread_settings
     lines = ["| size | frames | missing | " + " | ".join(f"idle, {t} thr" for t in ts) + " | "
              + ("".join(f"load, {t} thr | " for t in ts) if not args.no_load else "")
-             + "sequence (stream), idle | network / solve (idle) | spsolve of the frame | vs paper 1.8 s |",
+             + "sequence (stream, 1 process/core), idle | network / solve (idle) | spsolve of the frame | vs paper 1.8 s |",
              "|---|---|---|" + "---|" * (len(ts) * (1 if args.no_load else 2) + 4)]
     for r in rows:
         m = r["median_ms"]

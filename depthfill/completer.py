@@ -4,7 +4,7 @@
     for color, depth in frames:
         result = completer(color, depth)                     # -> Completion
     batch = completer.complete_batch(colors, depths)         # (B, H, W, 3) / (B, H, W) or torch (B, 3, H, W)
-    for result in completer.stream(camera_frames):           # network of frame i+1 overlaps the solve of i
+    for result in completer.stream(camera_frames, workers=2):  # frames in 2 processes, results in order
         ...
 
 :func:`depthfill.complete` is the one-call form on top of it. The per-frame work is
@@ -63,6 +63,28 @@ class _Precomputed:
 
     def predict(self, color, depth=None) -> dict:
         return self._outputs
+
+
+_STREAM: dict = {}
+
+
+def _stream_worker_init(intrinsics, net, threads, options) -> None:
+    """A :meth:`Completer.stream` worker process: rebuild the network from its config and weights, once."""
+    predictor = None
+    if net is not None:
+        from .model import Predictor, build_model
+
+        config, state, precision = net
+        model = build_model(config)
+        model.load_state_dict(state)
+        predictor = Predictor(model, config, device="cpu", precision=precision)
+    _STREAM.update(intrinsics=intrinsics, predictor=predictor, threads=threads, options=options)
+
+
+def _stream_worker_frame(color, depth):
+    with thread_limits(_STREAM["threads"]):
+        return core.complete_frame(color, depth, _STREAM["intrinsics"], predictor=_STREAM["predictor"],
+                                   **_STREAM["options"])
 
 
 class Completer:
@@ -193,48 +215,43 @@ class Completer:
             return core.complete_frame(color, depth, self.intrinsics, predictor=predictor, cues=cues,
                                       **self.options)
 
-    def stream(self, frames: Iterable, *, overlap: bool = True) -> Iterator:
-        """Complete a sequence frame by frame, in order: one Completion per ``(color, depth)`` pair of ``frames``
-        (any iterable, e.g. a camera's generator; read lazily).
+    def stream(self, frames: Iterable, *, workers: int = 1) -> Iterator:
+        """Complete a sequence in order: one Completion per ``(color, depth)`` pair of ``frames`` (any iterable,
+        e.g. a camera's generator, read lazily: at most 2 x ``workers`` frames ahead).
 
-        With ``overlap`` (and a color-only network, no scene adaptation), the network predicts frame i + 1 in a
-        second thread while frame i is solved, so on two cores a frame costs about the longer of the two stages
-        instead of their sum; the results equal ``completer(color, depth)`` per frame exactly (the same network
-        outputs and solve). Otherwise the frames are completed one after the other.
+        ``workers`` > 1 completes frames in that many processes, each with its own copy of the network (started
+        once, with the spawn method: a few seconds), so on a machine with that many free cores a sequence runs
+        up to ``workers`` times faster; the results equal ``completer(color, depth)`` frame by frame. One worker
+        (the default) completes the frames here, one after the other. A network on a GPU always runs here.
         """
+        if workers < 1:
+            raise InputError(f"workers must be >= 1, got {workers}")
         predictor = self.predictor
-        if not (overlap and predictor is not None and self.method == pipeline.Method.OURS
-                and not self.options.get("adapt") and predictor.config.inputs == "color"):
+        on_cpu = predictor is None or str(getattr(predictor, "device", "cpu")) == "cpu"
+        if workers == 1 or not on_cpu:
             for color, depth in frames:
                 yield self(color, depth)
             return
+        import multiprocessing as mp
+        from collections import deque
+        from concurrent.futures import ProcessPoolExecutor
 
-        def predict(color):
-            with thread_limits(self.threads):
-                return predictor.predict(color)
-
-        with ThreadPoolExecutor(max_workers=1) as pool:
-            pending = None
+        net = None if predictor is None else (predictor.config, predictor.model.state_dict(), predictor.precision)
+        init = (self.intrinsics, net, self.threads, self.options)
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_stream_worker_init, initargs=init) as pool:
+            pending: deque = deque()
             for color, depth in frames:
-                with thread_limits(self.threads):
-                    color, depth, _ = self._inputs(color, depth)
+                color, depth, _ = self._inputs(color, depth)
                 if color.ndim != 3 or depth.ndim != 2:
                     raise InputError(f"stream takes single frames (H, W, 3) and (H, W), got {color.shape} and "
                                      f"{depth.shape}: use complete_batch for batches")
                 self._check_size(*depth.shape)
-                job = (color, depth, pool.submit(predict, color))
-                if pending is not None:
-                    yield self._finish(*pending)
-                pending = job
-            if pending is not None:
-                yield self._finish(*pending)
-
-    def _finish(self, color, depth, future) -> object:
-        """The solve of one frame of :meth:`stream` once its network outputs are ready."""
-        outputs = future.result()
-        with thread_limits(self.threads):
-            return pipeline._complete(color, depth, self.intrinsics, predictor=_Precomputed(self.predictor, outputs),
-                                      **self.options)
+                pending.append(pool.submit(_stream_worker_frame, color, depth))
+                if len(pending) >= 2 * workers:
+                    yield pending.popleft().result()
+            while pending:
+                yield pending.popleft().result()
 
     def complete_batch(self, colors, depths) -> BatchCompletion:
         """Complete a batch: the network runs once on the whole batch, the solves run in a thread pool.

@@ -74,15 +74,27 @@ class Pattern:
         qu = slice(du, W) if du >= 0 else slice(0, W + du)
         return (pv, pu), (qv, qu)
 
+    @functools.cached_property
+    def _slots(self) -> list[np.ndarray]:
+        """CSC storage positions of each block of the canonical value vector (the inverse of ``perm``, split)."""
+        inv = np.empty_like(self.perm)
+        inv[self.perm] = np.arange(self.perm.size)
+        sizes = [self.n]
+        for dv, du in self.edges:
+            m = (self.height - dv) * (self.width - abs(du))
+            sizes += [m, m]
+        return np.split(inv, np.cumsum(sizes)[:-1])
+
     def matrix(self, diag: np.ndarray, edge_values: list[np.ndarray]) -> sp.csc_matrix:
         """Symmetric CSC matrix from the diagonal (H, W) and one off-diagonal array per edge family
         (shape of that family's p-slice)."""
-        vals = [diag.ravel()]
-        for e in edge_values:
+        slots = self._slots
+        data = np.empty(self.perm.size)
+        data[slots[0]] = diag.ravel()
+        for k, e in enumerate(edge_values):
             v = e.ravel()
-            vals.append(v)
-            vals.append(v)
-        data = np.concatenate(vals)[self.perm]
+            data[slots[1 + 2 * k]] = v
+            data[slots[2 + 2 * k]] = v
         return sp.csc_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
 
 

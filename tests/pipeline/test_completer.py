@@ -140,17 +140,23 @@ def test_completer_over_a_sequence_equals_complete_per_frame():
     assert completer.device == "cpu"
 
 
-def test_stream_equals_frame_by_frame_with_and_without_overlap():
-    """The real bundled network: the overlapped stream (network of frame i+1 beside the solve of frame i) gives
-    exactly the per-frame answers, in order, and reads its frames lazily."""
+def test_stream_equals_frame_by_frame_in_one_or_two_processes():
+    """The real bundled network: a stream over two worker processes gives exactly the per-frame answers, in
+    order, and reads its frames lazily (at most 2 x workers ahead)."""
     pytest.importorskip("torch")
     from depthfill.io import camera_preset, read_color, read_depth
     from depthfill.samples import SAMPLES
 
-    color = read_color(SAMPLES / "7scenes" / "color.jpg")
-    depth = read_depth(SAMPLES / "7scenes" / "depth.png", scale=1000.0, invalid_value=65535)
-    frames = [(color, depth), (color[:, ::-1].copy(), depth[:, ::-1].copy()), (color[::-1].copy(), depth[::-1].copy())]
-    c = Completer(camera_preset("kinect-v1"), device="cpu", max_range=6.0)
+    from depthfill.geometry import resize_with_intrinsics
+
+    K0 = camera_preset("kinect-v1")
+    color, K = resize_with_intrinsics(read_color(SAMPLES / "7scenes" / "color.jpg"), K0, (320, 240),
+                                      interpolation="area")
+    depth, _ = resize_with_intrinsics(read_depth(SAMPLES / "7scenes" / "depth.png", scale=1000.0, invalid_value=65535),
+                                      K0, (320, 240), interpolation="nearest")
+    frames = [(color, depth), (color[:, ::-1].copy(), depth[:, ::-1].copy()), (color[::-1].copy(), depth[::-1].copy()),
+              (color[::-1, ::-1].copy(), depth[::-1, ::-1].copy()), (color, depth), (color[:, ::-1].copy(), depth)]
+    c = Completer(K, device="cpu", max_range=6.0)
     singles = [c(col, dep).depth for col, dep in frames]
     read = []
 
@@ -159,16 +165,19 @@ def test_stream_equals_frame_by_frame_with_and_without_overlap():
             read.append(i)
             yield f
 
-    stream = c.stream(lazy())
+    stream = c.stream(lazy(), workers=2)
     first = next(stream)
-    assert read == [0, 1]  # one frame ahead, not the whole sequence
+    assert len(read) == 4  # 2 x workers frames in flight, not the whole sequence
     streamed = [first.depth] + [r.depth for r in stream]
-    sequential = [r.depth for r in c.stream(frames, overlap=False)]
+    sequential = [r.depth for r in c.stream(frames)]
+    assert len(streamed) == len(sequential) == len(frames)
     for a, b, s in zip(singles, streamed, sequential):
         np.testing.assert_array_equal(a, b)
         np.testing.assert_array_equal(a, s)
     with pytest.raises(InputError, match="single frames"):
-        list(c.stream([(np.stack([color] * 2), np.stack([depth] * 2))]))
+        list(c.stream([(np.stack([color] * 2), np.stack([depth] * 2))], workers=2))
+    with pytest.raises(InputError, match="workers"):
+        next(c.stream(frames, workers=0))
 
 
 def test_completer_options_pass_through_and_sizes(room):
