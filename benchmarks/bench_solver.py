@@ -19,6 +19,7 @@ import scipy.sparse.linalg as spla
 
 from depthfill.geometry import resize_with_intrinsics
 from depthfill.solve import assemble_system, available_backends, solve_spd
+from depthfill.types import SOLVE_DEFAULTS
 from depthfill.samples import load_d2d_reference
 from depthfill.io.atomic import write_text
 
@@ -62,7 +63,8 @@ def main():
                 if m == "spsolve":
                     x = spla.spsolve(S.A, S.b)
                 else:
-                    x, _ = solve_spd(S.A, S.b, backend=m, pattern_key=S.pattern.key, split=hole, x0=d.ravel())
+                    x, _ = solve_spd(S.A, S.b, backend=m, pattern_key=S.pattern.key, split=hole, x0=d.ravel(),
+                                     rtol=SOLVE_DEFAULTS.rtol, depth_tol=SOLVE_DEFAULTS.depth_tol)
                 times[m].append(time.perf_counter() - t0)
                 answers[m] = x
         med = {m: float(np.median(v)) for m, v in times.items()}

@@ -21,7 +21,8 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
                 tangent_weight: float = _D.tangent_weight, derivative_weight: float = _D.derivative_weight,
                 depth_derivatives: np.ndarray | None = None, derivative_pixel_weight: np.ndarray | None = None,
                 scale_tangent_by_fx: bool = _D.scale_tangent_by_fx, backend: str = _D.backend,
-                reuse_symbolic: bool = _D.reuse_symbolic, rtol: float = _D.rtol) -> tuple[np.ndarray, SolverInfo]:
+                reuse_symbolic: bool = _D.reuse_symbolic, rtol: float = _D.rtol,
+                depth_tol: float = _D.depth_tol) -> tuple[np.ndarray, SolverInfo]:
     """Complete a depth map by the paper's global optimisation (depth2depth).
 
     Args:
@@ -43,10 +44,13 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
         scale_tangent_by_fx: multiply tangent residuals by fx (depth2depth's default).
         backend: "auto", "schur", "cholmod", "superlu" or "spsolve" (see depthfill.solve.backends).
             "auto" uses "schur" (direct elimination of the missing pixels + CG on the observed ones, exact to
-            ``rtol``) when under 70% of the pixels are missing, else a direct Cholesky of the whole system.
+            ``rtol`` / ``depth_tol``) when under 70% of the pixels are missing, else a direct Cholesky of the
+            whole system.
         reuse_symbolic: cache the symbolic factorisation per image size for the direct backends.
-        rtol: CG tolerance of the "schur" backend, in (0, 1) (1e-8: differences to a direct solve below
-            1e-4 mm).
+        rtol: CG tolerance of the "schur" backend (relative residual), in (0, 1).
+        depth_tol: metres, >= 0: the "schur" backend's CG also stops once its estimate of the largest remaining
+            depth change is at most this (default 5e-6: measured within 0.01 mm of a direct solve at 320x256 and
+            640x480; 0 = ``rtol`` alone, 1e-8: below 1e-3 mm).
 
     Raises:
         InputError: bad arguments (shapes, NaN/inf, non-unit normals, weights out of range, a size that does
@@ -77,6 +81,7 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
                         (derivative_weight, "derivative_weight")):
         check_number(value, name, low=0)
     check_number(rtol, "rtol", low=0, high=1, low_open=True, high_open=True)
+    check_number(depth_tol, "depth_tol", low=0)
     d0 = as_depth(raw_depth, name="raw_depth")
     check_fits_in_memory(d0.shape[1], d0.shape[0], what="the solve")
     if not np.any(d0 > 0):
@@ -91,7 +96,7 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
     t1 = time.perf_counter()
     x, sinfo = solve_spd(system.A, system.b, backend=backend,
                          pattern_key=system.pattern.key if reuse_symbolic else None,
-                         split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol)
+                         split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol, depth_tol=depth_tol)
     if not np.all(np.isfinite(x)):
         raise SolverError(f"the {sinfo['backend']} solve returned {int((~np.isfinite(x)).sum())} non-finite "
                           "depths (a singular or badly scaled system); try backend='spsolve'")

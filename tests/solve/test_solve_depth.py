@@ -173,8 +173,11 @@ def test_schur_matches_direct_solve_on_real_frame():
     args = (ref["raw"], ref["normals"], ref["weight"], ref["intrinsics"])
     direct, _ = solve_depth(*args, backend="superlu")
     fast, info = solve_depth(*args, backend="schur")
-    assert np.abs(fast - direct).max() < 1e-6  # metres
+    assert np.abs(fast - direct).max() < 1e-5  # metres: the default depth_tol's 0.01 mm
     assert 0 < info.iterations < 30 and info.backend == "schur"
+    tight, tight_info = solve_depth(*args, backend="schur", depth_tol=0.0)  # the relative-residual rule alone
+    assert np.abs(tight - direct).max() < 1e-6
+    assert tight_info.iterations > info.iterations  # the depth rule stops earlier
 
 
 def test_schur_without_holes_and_with_superlu_block(monkeypatch):
