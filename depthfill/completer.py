@@ -23,6 +23,7 @@ from . import core
 from ._inputs import color_from_tensor, depth_to_metres, is_rgbd_image, is_tensor, split_rgbd, to_intrinsics
 from ._threads import available_cores, resolve_threads, thread_limits
 from .errors import InputError
+from .geometry import fit_intrinsics
 from .types import Cues
 
 #: The keyword options of one frame's completion (those of depthfill.core.complete_frame, less predictor and the
@@ -92,9 +93,10 @@ class Completer:
 
     Args:
         intrinsics: the frames' camera: Intrinsics, (fx, fy, cx, cy), a 3x3 K (numpy or torch) or an
-            ``open3d.camera.PinholeCameraIntrinsic``, pixels.
-        size: (width, height) of the frames; None = the intrinsics' stated size, else the first frame's.
-            Frames of another size are an InputError.
+            ``open3d.camera.PinholeCameraIntrinsic``, pixels. Intrinsics stated for another resolution of the
+            same aspect ratio are rescaled to the frames' (:func:`depthfill.geometry.fit_intrinsics`, the rule
+            of the ``complete`` command too); another aspect ratio is an InputError.
+        size: (width, height) of the frames; None = the first frame's. Frames of another size are an InputError.
         model: network checkpoint path; None = the bundled model ("ours") or the bundled FCN ("fcn").
         predictor: an already loaded depthfill.model.Predictor (overrides model and device).
         device: "auto" (CUDA when torch sees a GPU, else CPU), "cpu" or "cuda[:N]"; an InputError at
@@ -120,14 +122,9 @@ class Completer:
         if unknown:
             raise TypeError(f"Completer got unknown option(s) {unknown}; the options are {', '.join(OPTION_NAMES)}")
         self.intrinsics = to_intrinsics(intrinsics)
-        if size is None and self.intrinsics.width and self.intrinsics.height:
-            size = (self.intrinsics.width, self.intrinsics.height)
         self.size = None if size is None else (int(size[0]), int(size[1]))
-        K = self.intrinsics
-        if self.size is not None and K.width and K.height and (K.width, K.height) != self.size:
-            raise InputError(f"the intrinsics are for {K.width}x{K.height} images but size is "
-                             f"{self.size[0]}x{self.size[1]}: rescale them with "
-                             "depthfill.geometry.resize_with_intrinsics")
+        if self.size is not None:
+            self.intrinsics = fit_intrinsics(self.intrinsics, *self.size, what="size=")
         self.threads = resolve_threads(threads)
         self.depth_scale = depth_scale
         self.solve_workers = solve_workers
@@ -165,9 +162,11 @@ class Completer:
 
     def warm_up(self) -> "Completer":
         """Load the network and run it once at the frame size (so the first real frame is not slower)."""
-        if self.size is None:
+        K = self.intrinsics
+        size = self.size or ((K.width, K.height) if K.width and K.height else None)
+        if size is None:
             raise InputError("warm_up needs the frame size: give size= or intrinsics with a stated size")
-        W, H = self.size
+        W, H = size
         color = np.full((H, W, 3), 128, np.uint8)
         depth = np.zeros((H, W), np.float32)
         depth[::8, ::8] = 2.0
@@ -178,6 +177,7 @@ class Completer:
 
     def _check_size(self, H: int, W: int) -> None:
         if self.size is None:
+            self.intrinsics = fit_intrinsics(self.intrinsics, W, H, what="the frame")
             self.size = (W, H)
         elif self.size != (W, H):
             raise InputError(f"frame is {W}x{H} but this Completer is for {self.size[0]}x{self.size[1]} frames "

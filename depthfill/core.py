@@ -20,11 +20,11 @@ import numpy as np
 
 from ._checks import as_depth, check_fits_in_memory, check_number
 from .errors import InputError
-from .geometry import resize_with_intrinsics
+from .geometry import fit_intrinsics, resize_with_intrinsics
 from .solve import occlusion_weight_from_probabilities, solve_depth
 from .solve.refill import confidence_map, refill_and_bound
 from .types import SOLVE_DEFAULTS as _D
-from .types import Cues, Intrinsics, SolveOptions, SolverInfo, as_intrinsics
+from .types import Cues, Intrinsics, SolveOptions, SolverInfo
 
 
 class Method(enum.StrEnum):
@@ -349,9 +349,7 @@ def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, ancho
                          "they must be registered at the same size (the CLI's --resize resamples the depth)")
     H, W = raw.shape
     check_fits_in_memory(*(output_size or (W, H)), what="completing the depth")
-    K = as_intrinsics(intrinsics)
-    K.check_image((H, W), name="depth")
-    K = K.with_size(W, H)
+    K = fit_intrinsics(intrinsics, W, H, what="the depth")  # rescaled when stated for another size, same aspect
     if not K.principal_point_inside(W, H):
         raise InputError(f"the principal point ({K.cx:g}, {K.cy:g}) lies outside the {W}x{H} image: "
                          "wrong intrinsics (or intrinsics of another resolution)")

@@ -51,7 +51,9 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
         raw_depth: (H, W) float metres, 0 = missing (any sparsity: a few hundred LiDAR-like points work);
             integer sensor units with ``depth_scale``; (B, H, W) for a batch; a tensor (B, 1, H, W).
         intrinsics: Intrinsics, (fx, fy, cx, cy), a 3x3 K (numpy or torch) or an
-            ``open3d.camera.PinholeCameraIntrinsic`` of the (H, W) images, pixels.
+            ``open3d.camera.PinholeCameraIntrinsic`` of the (H, W) images, pixels; intrinsics stated for another
+            resolution of the same aspect ratio are rescaled (:func:`depthfill.geometry.fit_intrinsics`, as the
+            ``complete`` command does), another aspect ratio is an InputError.
         method: "ours" (network + solve), "fcn" (the FCN depth->depth baseline: a network's depth used
             directly) or a baseline name of depthfill.baselines.BASELINES.
         predictor: a loaded depthfill.model.Predictor (overrides model and device).

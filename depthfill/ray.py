@@ -40,14 +40,13 @@ class DepthCompleter:
         self.predictor = load_predictor(model, device=device) if method in METHODS_NETWORK else None
 
     def _K(self, row_k, height: int, width: int):
-        from .types import Intrinsics, as_intrinsics
+        from .geometry import fit_intrinsics
+        from .types import Intrinsics
 
-        if row_k is None:
-            K = as_intrinsics(self.intrinsics)
-        else:
-            fx, fy, cx, cy = (float(v) for v in np.asarray(row_k, np.float64).reshape(-1)[:4])
-            K = Intrinsics(fx, fy, cx, cy, width, height)
-        return K.with_size(width, height)
+        if row_k is None:  # rescaled when stated for another resolution of the same aspect, as complete() does
+            return fit_intrinsics(self.intrinsics, width, height)
+        fx, fy, cx, cy = (float(v) for v in np.asarray(row_k, np.float64).reshape(-1)[:4])
+        return Intrinsics(fx, fy, cx, cy, width, height)
 
     def __call__(self, batch: dict) -> dict:
         from .errors import InputError

@@ -99,12 +99,9 @@ class ReleaseFileListDataset:
         raw = read_depth(p["raw"], scale=self.rules.depth_scale)
         depth = read_depth(p["depth"], scale=self.rules.depth_scale)
         normals = read_normals_png3(*p["normals"], frame=self.rules.normals_frame)
-        K = self.intrinsics
-        if (K.width, K.height) != (depth.shape[1], depth.shape[0]):
-            from ..geometry import scale_intrinsics
+        from ..geometry import fit_intrinsics
 
-            K = scale_intrinsics(K, depth.shape[1], depth.shape[0]) if K.width else K.with_size(depth.shape[1],
-                                                                                                 depth.shape[0])
+        K = fit_intrinsics(self.intrinsics, depth.shape[1], depth.shape[0], what=p["depth"].name)
         s = {"color": read_color(p["color"]), "depth_raw": raw, "depth": depth, "normals": normals,
              "boundary": boundary_labels(depth, normals, K), "observed": (raw > 0) & (depth > 0),
              "unobserved": (raw == 0) & (depth > 0)}

@@ -49,6 +49,60 @@ def scale_intrinsics(intrinsics, width: int, height: int) -> Intrinsics:
     return Intrinsics(K.fx * sx, K.fy * sy, sx * (K.cx + 0.5) - 0.5, sy * (K.cy + 0.5) - 0.5, width, height)
 
 
+#: Largest difference of aspect ratios (width / height) that :func:`fit_intrinsics` takes for a resized image.
+ASPECT_TOLERANCE = 0.02
+
+
+def fit_intrinsics(intrinsics, width: int, height: int, *, aspect_tol: float = ASPECT_TOLERANCE,
+                   what: str = "the image") -> Intrinsics:
+    """The intrinsics for a ``width`` x ``height`` image: the one rule for intrinsics stated for another size.
+
+    - No size stated (width = height = 0): the intrinsics are taken to be this image's, with the size stated.
+    - The same size: unchanged.
+    - Another size of the same aspect (the width / height ratios differ by at most ``aspect_tol``, an absolute
+      difference: 0.02 takes 640x480 intrinsics for a 320x240 or 1296x968 image, not for 640x400): the image
+      is taken to be a resized one and the intrinsics are rescaled (:func:`scale_intrinsics`).
+    - Another aspect ratio (a crop, or another camera): InputError naming both sizes.
+
+    ``complete()``, ``Completer``, the ``complete`` command, the folder layouts' defaults and the rig's color
+    camera all go through it, so the Python API and the command line accept the same intrinsics.
+
+    Args:
+        intrinsics: anything :func:`depthfill.as_intrinsics` takes, pixels.
+        width, height: the image size, pixels.
+        aspect_tol: the largest difference of the width / height ratios taken as the same aspect.
+        what: the image's name in the error message.
+
+    Returns:
+        Intrinsics with ``width`` and ``height`` stated.
+
+    >>> K = Intrinsics(585.0, 585.0, 320.0, 240.0, 640, 480)
+    >>> fit_intrinsics(K, 320, 240)
+    Intrinsics(fx=292.5, fy=292.5, cx=159.75, cy=119.75, width=320, height=240)
+    >>> fit_intrinsics(Intrinsics(585.0, 585.0, 320.0, 240.0), 640, 480) == K
+    True
+    >>> fit_intrinsics(K, 640, 400)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    depthfill.errors.InputError: the intrinsics are for 640x480 images but the image is 640x400 (another ...
+    """
+    K = as_intrinsics(intrinsics)
+    w, h = int(width), int(height)
+    if w <= 0 or h <= 0:
+        raise InputError(f"fit_intrinsics: the image size must be positive, got {width}x{height}")
+    if not (K.width and K.height):  # no size stated (or one side only, which must agree)
+        if (K.width and K.width != w) or (K.height and K.height != h):
+            raise InputError(f"the intrinsics state only part of their image size ({K.width}x{K.height}) and "
+                             f"{what} is {w}x{h}: state both or neither")
+        return K.with_size(w, h)
+    if (K.width, K.height) == (w, h):
+        return K
+    if abs(K.width / K.height - w / h) > aspect_tol:
+        raise InputError(f"the intrinsics are for {K.width}x{K.height} images but {what} is {w}x{h} (another "
+                         "aspect ratio): give intrinsics for this resolution")
+    return scale_intrinsics(K, w, h)
+
+
 _INTERP = {"nearest": 0, "bilinear": 1, "area": 3}
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from .._checks import as_depth
 from ..errors import InputError
 from ..types import Intrinsics, as_intrinsics
-from .camera import backproject, scale_intrinsics
+from .camera import backproject, fit_intrinsics, scale_intrinsics
 
 
 def _rigid(T, *, name: str = "color_from_depth") -> np.ndarray:
@@ -131,8 +131,7 @@ def write_rig_json(path, rig: Rig, *, extra: dict | None = None) -> None:
 def _color_intrinsics_for(rig: Rig, size) -> Intrinsics:
     if size is None:
         return rig.color
-    w, h = int(size[0]), int(size[1])
-    return rig.color if (w, h) == (rig.color.width, rig.color.height) else scale_intrinsics(rig.color, w, h)
+    return fit_intrinsics(rig.color, int(size[0]), int(size[1]), what="the output grid")
 
 
 def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None) -> np.ndarray:
@@ -147,7 +146,7 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None) -> n
         depth: (H_d, W_d) float32 metres, 0 = missing, at the rig's depth image size.
         rig: the :class:`Rig`.
         size: (width, height) of the output grid; default the rig's color image size. The color
-            intrinsics are rescaled with :func:`scale_intrinsics`.
+            intrinsics are rescaled with :func:`fit_intrinsics` (another aspect ratio is an InputError).
 
     Returns:
         (H_c, W_c) float32 z-depth in the color camera's frame, metres, 0 = missing.

@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 
 from depthfill import Intrinsics
+from depthfill import InputError
 from depthfill.geometry import (angular_error_deg, backproject, crop_with_intrinsics, d2d_channels_to_opencv,
-                                depth_jump_mask, shift_intrinsics,
+                                depth_jump_mask, fit_intrinsics, scale_intrinsics, shift_intrinsics,
                                 flip_with_intrinsics, normals_from_depth, opencv_to_d2d_channels,
                                 opencv_to_opengl, pixel_rays, project, resize_with_intrinsics)
 from depthfill.samples import SAMPLES
@@ -126,3 +127,46 @@ def test_depth_jump_mask_marks_both_sides_of_a_jump_only():
     expected[:, 2:4] = True
     np.testing.assert_array_equal(m, expected)
     assert not depth_jump_mask(d, abs_jump=1.5).any()   # 0.05 * 1 + 1.5 > the 1 m step
+
+
+# ---- fit_intrinsics: the one rule for intrinsics stated for another image size ----------------------------------
+
+KINECT = Intrinsics(585.0, 585.0, 320.0, 240.0, 640, 480)
+
+
+def test_fit_intrinsics_same_size_is_unchanged_and_no_size_is_stated():
+    assert fit_intrinsics(KINECT, 640, 480) is KINECT
+    unsized = Intrinsics(585.0, 585.0, 320.0, 240.0)
+    assert fit_intrinsics(unsized, 320, 240) == Intrinsics(585.0, 585.0, 320.0, 240.0, 320, 240)  # not rescaled
+    assert fit_intrinsics((585, 585, 320, 240), 640, 480) == KINECT  # any form as_intrinsics takes
+
+
+@pytest.mark.parametrize("size", [(320, 240), (1280, 960), (64, 48), (1296, 968), (400, 298)])
+def test_fit_intrinsics_rescales_a_resized_image_of_the_same_aspect(size):
+    """Within 0.02 of the aspect ratio (1296x968 and 400x298 are 0.006 and 0.009 off 4:3): the image is taken to
+    be a resized one, and the intrinsics are scaled exactly as resize_with_intrinsics scales them."""
+    w, h = size
+    K = fit_intrinsics(KINECT, w, h)
+    assert K == scale_intrinsics(KINECT, w, h) and (K.width, K.height) == (w, h)
+    img = np.zeros((480, 640), np.float32)
+    assert K == resize_with_intrinsics(img, KINECT, (w, h))[1]
+
+
+@pytest.mark.parametrize("size", [(640, 400), (640, 360), (480, 640), (400, 293)])
+def test_fit_intrinsics_refuses_another_aspect_ratio(size):
+    w, h = size
+    with pytest.raises(InputError, match=rf"intrinsics are for 640x480 images but the depth is {w}x{h} \(another "
+                                         "aspect ratio\\)"):
+        fit_intrinsics(KINECT, w, h, what="the depth")
+
+
+def test_fit_intrinsics_tolerance_and_partial_sizes():
+    assert fit_intrinsics(KINECT, 640, 400, aspect_tol=0.4).width == 640  # a looser rule where asked for
+    with pytest.raises(InputError, match="another aspect ratio"):
+        fit_intrinsics(KINECT, 320, 238, aspect_tol=0.0)
+    half = Intrinsics(585.0, 585.0, 320.0, 240.0, 640, 0)
+    assert fit_intrinsics(half, 640, 480) == KINECT
+    with pytest.raises(InputError, match="only part of their image size"):
+        fit_intrinsics(half, 320, 240)
+    with pytest.raises(InputError, match="must be positive"):
+        fit_intrinsics(KINECT, 0, 480)
