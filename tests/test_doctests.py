@@ -7,7 +7,8 @@ import importlib
 import pytest
 
 #: Modules whose docstrings hold examples.
-MODULES = ("depthfill.types", "depthfill.core", "depthfill.solve.api")
+MODULES = ("depthfill.types", "depthfill.core", "depthfill.solve.api", "depthfill.geometry.camera",
+           "depthfill.frame_io")
 
 
 @pytest.mark.parametrize("name", MODULES)

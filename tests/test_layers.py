@@ -25,6 +25,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("solve",),                       # the sparse solve (no torch)
     ("baselines",),                   # the classical fills
     ("viz", "samples"),               # pictures; the bundled sample frames
+    ("frame_io",),                    # one RGB-D frame on disk: read_frame (io + registration), write_outputs
     ("core",),                        # one frame: inputs -> cues -> solve -> Completion (complete_from_cues)
     ("completer",),                   # the Completer: network loaded once, frame after frame through core
     ("pipeline",),                    # complete(): a Completer for one call; the core's names re-exported

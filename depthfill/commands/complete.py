@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import sys
 from pathlib import Path
@@ -30,13 +29,7 @@ import numpy as np
 
 from .._threads import resolve_threads
 from ..errors import InputError
-
-FLOAT_FORMATS = (".exr", ".pfm", ".npy")
-DEPTH_FORMATS = (".png", ".tif", ".tiff", ".pgm") + FLOAT_FORMATS
-#: File suffixes accepted for each single-frame output (checked before anything is computed).
-OUTPUT_SUFFIXES = {"depth": DEPTH_FORMATS, "normals": (".png",), "boundaries": (".png",), "weight": (".png",),
-                   "confidence": (".png",), "panel": (".png", ".jpg", ".jpeg"), "ply": (".ply",),
-                   "json": (".json",)}
+from ..frame_io import INVALID_DEPTH, check_outputs, frame_outputs, read_frame, write_outputs
 
 
 def _parse_size(text: str | None):
@@ -82,7 +75,8 @@ def _check_flags(args) -> None:
 
 
 def _intrinsics(args, width: int, height: int, default=None):
-    from ..geometry import scale_intrinsics
+    """The intrinsics the flags give (or ``default``, the folder layout's), fitted to a width x height depth."""
+    from ..geometry import fit_intrinsics
     from ..io import camera_preset, parse_intrinsics, read_intrinsics_json
 
     given = [a for a in (args.intrinsics, args.intrinsics_json, args.camera, getattr(args, "rig", None)) if a]
@@ -102,12 +96,7 @@ def _intrinsics(args, width: int, height: int, default=None):
         K = default
     else:
         raise InputError("intrinsics needed: --intrinsics fx,fy,cx,cy, --intrinsics-json K.json or --camera NAME")
-    if K.width and K.height and (K.width, K.height) != (width, height):
-        if abs(K.width / K.height - width / height) > 0.02:
-            raise InputError(f"intrinsics are for {K.width}x{K.height} but the images are {width}x{height} "
-                             "(another aspect ratio): give intrinsics for this resolution")
-        K = scale_intrinsics(K, width, height)
-    return K.with_size(width, height)
+    return fit_intrinsics(K, width, height, what="the depth image")  # a preset's, rescaled for a resized image
 
 
 def _rig(args):
@@ -125,38 +114,6 @@ def _loads_network(args) -> bool:
     from ..pipeline import Method
 
     return args.method == Method.OURS or (args.method == Method.FCN and bool(args.model))
-
-
-def _read_frame(color_path: Path, depth_path: Path, scale: float | None, invalid: int | None, resize: bool,
-                rig=None):
-    """Read one frame; 16-bit PNG depth equal to ``invalid`` (65535 by default: Kinect/7-Scenes) is missing.
-    With ``rig`` (a Rig, preset name or JSON path) the depth is registered into the color camera first."""
-    from ..io import read_color, read_depth
-
-    color = read_color(color_path)
-    invalid = 65535 if invalid is None else invalid
-    depth = read_depth(depth_path, scale=scale, invalid_value=invalid)
-    if rig is not None:
-        from ..geometry.register import load_rig, register_depth
-
-        rig = load_rig(rig)
-        if (depth.shape[1], depth.shape[0]) != (rig.depth.width, rig.depth.height):
-            raise InputError(f"{depth_path.name} is {depth.shape[1]}x{depth.shape[0]} but the rig's depth camera "
-                             f"is {rig.depth.width}x{rig.depth.height}")
-        h, w = color.shape[:2]
-        if abs(w / h - rig.color.width / rig.color.height) > 0.02:
-            raise InputError(f"{color_path.name} is {w}x{h}, another aspect ratio than the rig's color camera "
-                             f"({rig.color.width}x{rig.color.height})")
-        depth = register_depth(depth, rig, size=(w, h))
-    if color.shape[:2] != depth.shape:
-        if not resize:
-            raise InputError(f"{color_path.name} is {color.shape[1]}x{color.shape[0]} but {depth_path.name} is "
-                             f"{depth.shape[1]}x{depth.shape[0]}: pass --resize to resample the color to the "
-                             "depth's size (the depth's intrinsics are kept)")
-        import cv2
-
-        color = cv2.resize(color, (depth.shape[1], depth.shape[0]), interpolation=cv2.INTER_AREA)
-    return color, depth
 
 
 def _hole_scale(args) -> float:
@@ -179,103 +136,6 @@ def _single_outputs(args) -> dict[str, Path]:
     return {k: Path(v) for k, v in named.items() if v}
 
 
-SAVE_SUFFIXES = {"normals": ".normals.png", "boundaries": ".boundaries.png", "weight": ".weight.png",
-                 "confidence": ".confidence.png", "panel": ".panel.png", "ply": ".ply", "json": ".json"}
-
-
-def frame_outputs(base: Path, save=(), out_ext: str = ".png") -> dict[str, Path]:
-    """Output paths of one frame of a folder: BASE.depth.EXT plus BASE.<suffix> for each name in ``save``."""
-    bad = [k for k in save if k not in SAVE_SUFFIXES]
-    if bad:
-        raise InputError(f"--save: unknown output(s) {bad}; choose from {', '.join(SAVE_SUFFIXES)}")
-    out = {"depth": base.with_name(base.name + ".depth" + out_ext)}
-    out.update({k: base.with_name(base.name + SAVE_SUFFIXES[k]) for k in save})
-    return out
-
-
-def _write_outputs(paths: dict[str, Path], result, color, raw, *, depth_scale: float | None,
-                   ply_min_confidence: float = 0.0) -> None:
-    from ..geometry import backproject
-    from ..io import write_color, write_depth, write_normals_png, write_occlusion_weight
-    from ..io.depth import write_uint16_png
-    from ..io.ply import write_ply
-    from ..viz import colorize_confidence, colorize_depth, colorize_normals, colour_bar, panel
-
-    from ..io.atomic import make_parent, write_text
-
-    written = []
-    try:
-        for key, path in paths.items():
-            make_parent(path)
-            if key == "depth":
-                scale = depth_scale if path.suffix.lower() not in FLOAT_FORMATS else 1.0
-                write_depth(path, result.depth, scale=scale or 1000.0)
-            elif key == "normals":
-                if result.normals is None:
-                    raise InputError(f"--normals: method {result.method!r} predicts no normals")
-                write_normals_png(path, result.normals)
-            elif key == "boundaries":
-                if result.boundary_probs is None:
-                    raise InputError(f"--boundaries: method {result.method!r} predicts no boundaries")
-                q = np.clip(np.rint(result.boundary_probs * 65535), 0, 65535).astype(np.uint16)
-                write_uint16_png(path, q)
-            elif key == "weight":
-                if result.weight is None:
-                    raise InputError(f"--weight: method {result.method!r} used no occlusion weight")
-                write_occlusion_weight(path, result.weight)
-            elif key == "confidence":
-                write_uint16_png(path, np.clip(np.rint(result.confidence * 65535), 0, 65535).astype(np.uint16))
-            elif key == "panel":
-                import cv2
-
-                H, W = result.depth.shape
-                c = color if color.shape[:2] == (H, W) else cv2.resize(color, (W, H), interpolation=cv2.INTER_AREA)
-                r = raw if raw.shape == (H, W) else cv2.resize(raw, (W, H), interpolation=cv2.INTER_NEAREST)
-                vals = result.depth[np.isfinite(result.depth)]
-                vmin, vmax = (float(v) for v in np.percentile(vals, [1, 99]))
-                tiles = [c, colorize_depth(r, vmin=vmin, vmax=vmax), colorize_depth(result.depth, vmin=vmin, vmax=vmax)]
-                titles = ["color", f"raw ({100 * (r == 0).mean():.0f}% missing)", f"completed ({result.method})"]
-                if result.normals is not None:
-                    tiles.append(colorize_normals(result.normals))
-                    titles.append("predicted normals")
-                if result.confidence is not None:
-                    tiles.append(colorize_confidence(result.confidence, result.underconstrained))
-                    n_under = int(result.underconstrained.sum()) if result.underconstrained is not None else 0
-                    titles.append(f"confidence ({n_under} underconstrained: red)" if n_under else "confidence")
-                write_color(path, panel(tiles, titles, bar=colour_bar(H, vmin, vmax)))
-            elif key == "ply":
-                import cv2
-
-                H, W = result.depth.shape
-                c = color if color.shape[:2] == (H, W) else cv2.resize(color, (W, H), interpolation=cv2.INTER_AREA)
-                pts = backproject(result.depth, result.intrinsics).reshape(-1, 3)
-                ok = result.depth.reshape(-1) > 0
-                conf = None if result.confidence is None else result.confidence.reshape(-1)
-                if conf is not None and ply_min_confidence > 0:
-                    ok &= conf >= ply_min_confidence  # underconstrained pixels have confidence 0
-                normals = None if result.normals is None else result.normals.reshape(-1, 3)[ok]
-                write_ply(path, pts[ok], c.reshape(-1, 3)[ok], normals=normals,
-                          confidence=None if conf is None else conf[ok])
-            elif key == "json":
-                rec = result.record()
-                rec["hole_fraction"] = float((raw == 0).mean())
-                write_text(path, json.dumps(rec, indent=2))
-            written.append(path)
-    except BaseException:
-        for p in written:  # no partial output
-            p.unlink(missing_ok=True)
-        raise
-
-
-def _check_no_overwrite(outputs: dict[str, Path], inputs: list[Path]) -> None:
-    ins = {p.resolve() for p in inputs}
-    for p in outputs.values():
-        if p.resolve() in ins:
-            raise InputError(f"output {p} is also an input: refusing to overwrite an input")
-    if len({p.resolve() for p in outputs.values()}) != len(outputs):
-        raise InputError("two outputs share one path")
-
-
 def run_single(args) -> int:
     from ..pipeline import complete
 
@@ -283,17 +143,15 @@ def run_single(args) -> int:
     if not args.output:
         raise InputError("-o/--output is required with --color/--depth")
     outputs = _single_outputs(args)
-    _check_no_overwrite(outputs, [color_path, depth_path])
-    from ..io.atomic import check_output_path
-
-    for key, path in outputs.items():
-        check_output_path(path, suffixes=OUTPUT_SUFFIXES[key], what="-o" if key == "depth" else f"--{key}")
+    labels = {k: "-o" if k == "depth" else f"--{k}" for k in outputs}
+    check_outputs(outputs, inputs=[color_path, depth_path], labels=labels)  # before anything is computed
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
-    color, raw = _read_frame(color_path, depth_path, scale, None, args.resize, _rig(args))
+    color, raw = read_frame(color_path, depth_path, depth_scale=scale, rig=_rig(args), resize=args.resize)
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
     result = complete(color, raw, K, model=args.model, device=args.device, threads=args.threads, **_options(args))
     out_scale = args.out_scale if args.out_scale is not None else scale
-    _write_outputs(outputs, result, color, raw, depth_scale=out_scale, ply_min_confidence=args.ply_min_confidence)
+    write_outputs(result, outputs, color=color, raw=raw, depth_scale=out_scale,
+                  ply_min_confidence=args.ply_min_confidence)
     t = result.timings
     print(f"[complete] {depth_path.name}: {100 * (raw == 0).mean():.1f}% missing -> {outputs['depth']} "
           f"({result.depth.shape[1]}x{result.depth.shape[0]}, {t.get('total', 0) * 1e3:.0f} ms"
@@ -326,11 +184,12 @@ class FrameJob:
     Attributes:
         name: the frame's name (its outputs' stem).
         color_path, depth_path: the input files.
-        scale: depth units per metre of the input; invalid: the input's "no depth" value (None = 0 only).
+        scale: depth units per metre of the input; invalid: the integer depth value that also means "missing"
+            (None = 0 only).
         intrinsics: the folder's Intrinsics (of the first frame's size; other sizes are an error).
         options: complete()'s keyword options.
         outputs: {output kind: path} (see :func:`frame_outputs`).
-        resize: resample the depth to the color's size.
+        resize: resample the color to the depth's size where they differ.
         out_scale: depth units per metre of the written depth.
         rig: the Rig registering depth into the color camera, or None.
         min_confidence: the PLY's confidence threshold (None = every pixel).
@@ -357,15 +216,16 @@ def _do_frame(job: FrameJob):
 
     K = job.intrinsics
     try:
-        color, raw = _read_frame(job.color_path, job.depth_path, job.scale, job.invalid, job.resize, job.rig)
+        color, raw = read_frame(job.color_path, job.depth_path, depth_scale=job.scale, invalid_value=job.invalid,
+                                rig=job.rig, resize=job.resize)
         if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
             raise InputError(f"{job.depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame "
                              f"(and its intrinsics) is {K.width}x{K.height}: complete differently sized frames "
                              "separately")
         result = complete(color, raw, K, predictor=_WORKER.get("predictor"), threads=_WORKER.get("threads"),
                           **job.options)
-        _write_outputs(job.outputs, result, color, raw, depth_scale=job.out_scale,
-                       ply_min_confidence=job.min_confidence)
+        write_outputs(result, job.outputs, color=color, raw=raw, depth_scale=job.out_scale,
+                      ply_min_confidence=job.min_confidence or 0.0)
         return job.name, None, result.timings.get("total", 0.0)
     except (InputError, SolverError) as exc:
         return job.name, str(exc), 0.0
@@ -428,14 +288,14 @@ def run_folder(args) -> int:
     layout = detect_layout(root, args.layout)
     frames = list(layout.frames)[: args.limit or None]
     rig = _rig(args)  # read once; the jobs carry the Rig itself
+    invalid = layout.invalid_value if layout.invalid_value is not None else INVALID_DEPTH
     # the first frame that reads fixes the size (and the intrinsics); unreadable ones are reported, not fatal
     failures, unreadable = [], set()
     first_raw = None
     for fr in frames:
         try:
-            _, first_raw = _read_frame(fr.color, fr.depth, _depth_scale(args.depth_scale, fr.depth,
-                                                                         layout.depth_scale),
-                                       layout.invalid_value, args.resize, rig)
+            _, first_raw = read_frame(fr.color, fr.depth, invalid_value=invalid, rig=rig, resize=args.resize,
+                                      depth_scale=_depth_scale(args.depth_scale, fr.depth, layout.depth_scale))
             break
         except InputError as exc:
             failures.append((fr.name, str(exc)))
@@ -458,7 +318,7 @@ def run_folder(args) -> int:
             skipped += 1
             continue
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
-        jobs.append(FrameJob(fr.name, fr.color, fr.depth, scale, layout.invalid_value, K, options, outputs,
+        jobs.append(FrameJob(fr.name, fr.color, fr.depth, scale, invalid, K, options, outputs,
                              args.resize, args.out_scale if args.out_scale is not None else scale, rig,
                              args.ply_min_confidence))
     try:

@@ -53,10 +53,10 @@ FRAMES = (("7scenes", "color.jpg", "depth.png", 1000.0, None, "7scenes"),
 
 
 def run_frames(out: Path, *, method: str | None = None) -> list[dict]:
+    from ..frame_io import frame_outputs, read_frame, write_outputs
     from ..geometry.register import load_rig
     from ..io import camera_preset
     from ..pipeline import complete
-    from .complete import _read_frame, _write_outputs, frame_outputs
 
     if method is None:
         method = "ours"  # the bundled model
@@ -64,12 +64,12 @@ def run_frames(out: Path, *, method: str | None = None) -> list[dict]:
     for name, color_file, depth_file, scale, camera, rig in FRAMES:
         src = SAMPLES / name
         rig = load_rig(rig) if rig else None
-        color, raw = _read_frame(src / color_file, src / depth_file, scale, 65535, False, rig)
+        color, raw = read_frame(src / color_file, src / depth_file, depth_scale=scale, rig=rig)
         K = rig.color if rig else camera_preset(camera)
         result = complete(color, raw, K, method=method)
         result = complete(color, raw, K, method=method)  # timed again, warm (model loaded, caches filled)
         paths = frame_outputs(out / name, ("panel", "ply", "json"))
-        _write_outputs(paths, result, color, raw, depth_scale=scale)
+        write_outputs(result, paths, color=color, raw=raw, depth_scale=scale)
         rec = result.record()
         rec.update(frame=name, hole_fraction=float((raw == 0).mean()))
         records.append(rec)

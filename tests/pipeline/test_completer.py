@@ -250,3 +250,39 @@ def test_python_m_depthfill_help():
     out = subprocess.run([sys.executable, "-m", "depthfill", "complete", "--help"], capture_output=True, text=True,
                          cwd=REPO, timeout=120)
     assert out.returncode == 0 and "examples:" in out.stdout and "--threads" in out.stdout
+
+
+def test_intrinsics_of_another_resolution_follow_one_rule_in_the_api_and_the_cli(frame, capsys):
+    """A preset's 640x480 intrinsics on a 64x48 frame: complete(), Completer and `depthfill complete --camera`
+    all rescale them (geometry.fit_intrinsics) and give the same depth; on a frame of another aspect ratio all
+    refuse with the same message."""
+    from depthfill.cli import main
+    from depthfill.frame_io import read_frame
+    from depthfill.geometry import fit_intrinsics
+    from depthfill.io import CAMERA_PRESETS, read_depth, write_color, write_depth
+
+    d, _ = frame
+    tum = CAMERA_PRESETS["tum"]
+    color, raw = read_frame(d / "c.png", d / "d.png", depth_scale=1000)
+    api = complete(color, raw, tum, method="smooth")
+    assert api.intrinsics == fit_intrinsics(tum, 64, 48) and api.intrinsics.fx == pytest.approx(52.5)
+    assert main(["complete", "--color", str(d / "c.png"), "--depth", str(d / "d.png"), "--camera", "tum",
+                 "-o", str(d / "o.npy"), "--method", "smooth"]) == 0
+    np.testing.assert_array_equal(read_depth(d / "o.npy"), api.depth)
+    assert Completer(tum, (64, 48), method="smooth").intrinsics == api.intrinsics
+    c = Completer(tum, method="smooth")
+    np.testing.assert_array_equal(c(color, raw).depth, api.depth)
+    assert c.size == (64, 48) and c.intrinsics == api.intrinsics
+
+    with pytest.raises(InputError, match="intrinsics are for 640x480 images but .* 64x40 \\(another aspect ratio"):
+        complete(color[:40], raw[:40], tum, method="smooth")
+    with pytest.raises(InputError, match="another aspect ratio"):
+        Completer(tum, (64, 40))
+    write_color(d / "c40.png", color[:40])
+    write_depth(d / "d40.png", raw[:40], scale=1000)
+    capsys.readouterr()
+    assert main(["complete", "--color", str(d / "c40.png"), "--depth", str(d / "d40.png"), "--camera", "tum",
+                 "-o", str(d / "o40.png"), "--method", "smooth"]) == 2
+    assert "intrinsics are for 640x480 images but the depth image is 64x40 (another aspect ratio" in \
+        capsys.readouterr().err
+    assert not (d / "o40.png").exists()

@@ -1,0 +1,314 @@
+"""One RGB-D frame on disk: read its color and depth onto one pixel grid, write a completion's output files.
+
+- :func:`read_frame`: a color file and a depth file -> (color (H, W, 3) uint8 RGB, depth (H, W) float32 metres,
+  0 = missing); for an unregistered sensor the depth is first registered into the color camera (a Rig).
+- :func:`write_outputs`: a Completion -> the files asked for (completed depth, normals, boundaries, occlusion
+  weight, confidence, a picture, a point cloud, a JSON record); one small writer per kind (:data:`WRITERS`);
+  all of them or none.
+- :func:`frame_outputs`: the output paths of one frame of a folder (``BASE.depth.png``, ``BASE.panel.png``, ...).
+
+The ``complete`` and ``demo`` commands read and write frames only through these. The file formats themselves
+live in :mod:`depthfill.io`; this module sits above ``geometry`` (registration, back-projection) and ``viz``
+(the picture), which ``io`` may not import.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from .errors import InputError
+from .geometry import backproject, fit_intrinsics
+from .geometry.register import load_rig, register_depth
+from .io import (read_color, read_depth, write_color, write_depth, write_normals_png, write_occlusion_weight,
+                 write_uint16_png)
+from .io.atomic import check_output_path, make_parent, write_text
+from .io.depth import FLOAT_SUFFIXES
+from .io.ply import write_ply
+
+#: The integer depth value that also means "missing" unless told otherwise (Kinect v1 and 7-Scenes write it).
+INVALID_DEPTH = 65535
+
+
+def read_frame(color_path, depth_path, *, depth_scale: float | None = None,
+               invalid_value: int | None = INVALID_DEPTH, rig=None,
+               resize: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Read one RGB-D frame: its color image and its depth image, on one pixel grid.
+
+    Args:
+        color_path: the color image (JPG, PNG, PPM, ...; grey is replicated, alpha dropped).
+        depth_path: the depth image: 16-bit PNG/PGM/TIFF or integer NPY in units of 1 / ``depth_scale`` metres,
+            or float metres in EXR/PFM/NPY/TIFF.
+        depth_scale: units per metre of integer depth (1000 = mm, 4000 = the paper's files, 5000 = TUM); needed
+            for integer files, ignored by float ones.
+        invalid_value: an integer depth value that also means missing (default 65535, Kinect / 7-Scenes);
+            None = only 0.
+        rig: for a sensor whose color and depth are not registered: a :class:`depthfill.Rig`, a bundled rig's
+            name ("7scenes") or a rig JSON path. The depth (of the rig's depth-camera size) is registered into
+            the color camera at the color image's size, which must have the aspect ratio of the rig's color
+            camera; the frame's intrinsics are then ``fit_intrinsics(rig.color, W, H)``.
+        resize: when the color and depth sizes differ, resample the color to the depth's size (area
+            interpolation); the depth, and so its intrinsics, are kept. False: a size mismatch is an InputError.
+
+    Returns:
+        (color, depth): (H, W, 3) uint8 RGB and (H, W) float32 z-depth in metres, 0 = missing, same H and W.
+
+    Raises:
+        InputError naming the file: missing, unreadable or malformed files, integer depth without
+        ``depth_scale``, a depth of another size than the rig's depth camera, a color image of another aspect
+        ratio than the rig's color camera, color and depth of different sizes without ``resize``.
+
+    >>> from depthfill.samples import SAMPLES
+    >>> color, depth = read_frame(SAMPLES / "tum" / "color.png", SAMPLES / "tum" / "depth.png", depth_scale=5000)
+    >>> color.shape, color.dtype, depth.shape, depth.dtype
+    ((480, 640, 3), dtype('uint8'), (480, 640), dtype('float32'))
+    >>> color, depth = read_frame(SAMPLES / "7scenes" / "color.jpg", SAMPLES / "7scenes" / "depth.png",
+    ...                           depth_scale=1000, rig="7scenes")  # depth now in the color camera
+    >>> depth.shape, round(float(depth.max()), 3) > 0
+    ((480, 640), True)
+    """
+    color_path, depth_path = Path(color_path), Path(depth_path)
+    color = read_color(color_path)
+    depth = read_depth(depth_path, scale=depth_scale, invalid_value=invalid_value)
+    if rig is not None:
+        depth = _register(color, depth, load_rig(rig), color_path.name, depth_path.name)
+    if color.shape[:2] != depth.shape:
+        if not resize:
+            raise InputError(f"{color_path.name} is {color.shape[1]}x{color.shape[0]} but {depth_path.name} is "
+                             f"{depth.shape[1]}x{depth.shape[0]}: resample the color to the depth's size with "
+                             "resize=True (the command's --resize; the depth's intrinsics are kept)")
+        import cv2
+
+        color = cv2.resize(color, (depth.shape[1], depth.shape[0]), interpolation=cv2.INTER_AREA)
+    return color, depth
+
+
+def _register(color: np.ndarray, depth: np.ndarray, rig, color_name: str, depth_name: str) -> np.ndarray:
+    """The depth registered into the rig's color camera at the color image's size (the checks name the files)."""
+    if (depth.shape[1], depth.shape[0]) != (rig.depth.width, rig.depth.height):
+        raise InputError(f"{depth_name} is {depth.shape[1]}x{depth.shape[0]} but the rig's depth camera "
+                         f"is {rig.depth.width}x{rig.depth.height}")
+    h, w = color.shape[:2]
+    try:
+        fit_intrinsics(rig.color, w, h)
+    except InputError:
+        raise InputError(f"{color_name} is {w}x{h}, another aspect ratio than the rig's color camera "
+                         f"({rig.color.width}x{rig.color.height})") from None
+    return register_depth(depth, rig, size=(w, h))
+
+
+# ---- outputs ---------------------------------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class _Frame:
+    """What the writers read: the completion, the frame's inputs and the output settings."""
+
+    result: Any  # a depthfill.Completion
+    color: np.ndarray  # (H, W, 3) uint8 RGB, the input (any size: resampled to the output's)
+    raw: np.ndarray  # (H, W) float32 metres, the raw input depth
+    depth_scale: float | None  # units per metre of integer depth files (None = 1000)
+    ply_min_confidence: float
+
+    def color_at_output_size(self) -> np.ndarray:
+        H, W = self.result.depth.shape
+        if self.color.shape[:2] == (H, W):
+            return self.color
+        import cv2
+
+        return cv2.resize(self.color, (W, H), interpolation=cv2.INTER_AREA)
+
+
+def _unit_to_uint16(values: np.ndarray) -> np.ndarray:
+    """[0, 1] values as a 16-bit image (65535 = 1)."""
+    return np.clip(np.rint(values * 65535), 0, 65535).astype(np.uint16)
+
+
+def _write_depth(path: Path, f: _Frame) -> None:
+    scale = f.depth_scale if path.suffix.lower() not in FLOAT_SUFFIXES else 1.0
+    write_depth(path, f.result.depth, scale=scale or 1000.0)
+
+
+def _write_normals(path: Path, f: _Frame) -> None:
+    write_normals_png(path, f.result.normals)
+
+
+def _write_boundaries(path: Path, f: _Frame) -> None:
+    write_uint16_png(path, _unit_to_uint16(f.result.boundary_probs))
+
+
+def _write_weight(path: Path, f: _Frame) -> None:
+    write_occlusion_weight(path, f.result.weight)
+
+
+def _write_confidence(path: Path, f: _Frame) -> None:
+    write_uint16_png(path, _unit_to_uint16(f.result.confidence))
+
+
+def _write_panel(path: Path, f: _Frame) -> None:
+    """color | raw | completed (one depth colour scale, with its bar) | normals | confidence."""
+    import cv2
+
+    from .viz import colorize_confidence, colorize_depth, colorize_normals, colour_bar, panel
+
+    r = f.result
+    H, W = r.depth.shape
+    raw = f.raw if f.raw.shape == (H, W) else cv2.resize(f.raw, (W, H), interpolation=cv2.INTER_NEAREST)
+    vals = r.depth[np.isfinite(r.depth)]
+    vmin, vmax = (float(v) for v in np.percentile(vals, [1, 99]))
+    tiles = [f.color_at_output_size(), colorize_depth(raw, vmin=vmin, vmax=vmax),
+             colorize_depth(r.depth, vmin=vmin, vmax=vmax)]
+    titles = ["color", f"raw ({100 * (raw == 0).mean():.0f}% missing)", f"completed ({r.method})"]
+    if r.normals is not None:
+        tiles.append(colorize_normals(r.normals))
+        titles.append("predicted normals")
+    if r.confidence is not None:
+        tiles.append(colorize_confidence(r.confidence, r.underconstrained))
+        n_under = int(r.underconstrained.sum()) if r.underconstrained is not None else 0
+        titles.append(f"confidence ({n_under} underconstrained: red)" if n_under else "confidence")
+    write_color(path, panel(tiles, titles, bar=colour_bar(H, vmin, vmax)))
+
+
+def _write_ply(path: Path, f: _Frame) -> None:
+    """The completed depth's points (metres, the output camera's OpenCV frame) with colour, normals and
+    confidence; points below ``ply_min_confidence`` are dropped (underconstrained pixels have 0)."""
+    r = f.result
+    pts = backproject(r.depth, r.intrinsics).reshape(-1, 3)
+    ok = r.depth.reshape(-1) > 0
+    conf = None if r.confidence is None else r.confidence.reshape(-1)
+    if conf is not None and f.ply_min_confidence > 0:
+        ok &= conf >= f.ply_min_confidence
+    normals = None if r.normals is None else r.normals.reshape(-1, 3)[ok]
+    write_ply(path, pts[ok], f.color_at_output_size().reshape(-1, 3)[ok], normals=normals,
+              confidence=None if conf is None else conf[ok])
+
+
+def _write_json(path: Path, f: _Frame) -> None:
+    """The Completion's record (sizes, intrinsics, timings, solver) and the raw depth's hole fraction."""
+    rec = f.result.record()
+    rec["hole_fraction"] = float((f.raw == 0).mean())
+    write_text(path, json.dumps(rec, indent=2))
+
+
+@dataclasses.dataclass(frozen=True)
+class OutputKind:
+    """One kind of output file.
+
+    Attributes:
+        write: ``write(path, frame)``, atomic (a temporary file renamed into place).
+        suffixes: the file suffixes accepted for it (lower case).
+        needs: the Completion field it writes, which must not be None (None = always there).
+        save_suffix: the name ending in a folder run (``BASE + save_suffix``; the depth's is ``.depth`` + format).
+    """
+
+    write: Callable[[Path, _Frame], None]
+    suffixes: tuple[str, ...]
+    needs: str | None = None
+    save_suffix: str = ""
+
+
+#: Integer and float depth formats of :func:`depthfill.io.write_depth`.
+DEPTH_SUFFIXES = (".png", ".tif", ".tiff", ".pgm") + FLOAT_SUFFIXES
+
+#: The output kinds and their writers.
+WRITERS: dict[str, OutputKind] = {
+    "depth": OutputKind(_write_depth, DEPTH_SUFFIXES),
+    "normals": OutputKind(_write_normals, (".png",), "normals", ".normals.png"),
+    "boundaries": OutputKind(_write_boundaries, (".png",), "boundary_probs", ".boundaries.png"),
+    "weight": OutputKind(_write_weight, (".png",), "weight", ".weight.png"),
+    "confidence": OutputKind(_write_confidence, (".png",), "confidence", ".confidence.png"),
+    "panel": OutputKind(_write_panel, (".png", ".jpg", ".jpeg"), None, ".panel.png"),
+    "ply": OutputKind(_write_ply, (".ply",), None, ".ply"),
+    "json": OutputKind(_write_json, (".json",), None, ".json"),
+}
+#: File suffixes accepted for each output kind.
+OUTPUT_SUFFIXES = {kind: w.suffixes for kind, w in WRITERS.items()}
+#: Name endings of the extra outputs of one frame of a folder run (``--save``).
+SAVE_SUFFIXES = {kind: w.save_suffix for kind, w in WRITERS.items() if kind != "depth"}
+
+_MISSING = {"normals": "predicts no normals", "boundary_probs": "predicts no boundaries",
+            "weight": "used no occlusion weight", "confidence": "has no confidence map"}
+
+
+def _check_kinds(kinds) -> None:
+    bad = [k for k in kinds if k not in WRITERS]
+    if bad:
+        raise InputError(f"unknown output kind(s) {bad}; choose from {', '.join(WRITERS)}")
+
+
+def frame_outputs(base, save=(), out_ext: str = ".png") -> dict[str, Path]:
+    """Output paths of one frame of a folder run: ``BASE.depth`` + ``out_ext`` plus ``BASE`` + the suffix of
+    :data:`SAVE_SUFFIXES` for each kind in ``save``.
+
+    >>> sorted(frame_outputs(Path("out/frame-000000"), ["panel", "json"]).items())  # doctest: +NORMALIZE_WHITESPACE
+    [('depth', PosixPath('out/frame-000000.depth.png')), ('json', PosixPath('out/frame-000000.json')),
+     ('panel', PosixPath('out/frame-000000.panel.png'))]
+    """
+    base = Path(base)
+    bad = [k for k in save if k not in SAVE_SUFFIXES]
+    if bad:
+        raise InputError(f"unknown output(s) {bad} for a folder run (--save); choose from "
+                         f"{', '.join(SAVE_SUFFIXES)}")
+    out = {"depth": base.with_name(base.name + ".depth" + out_ext)}
+    out.update({k: base.with_name(base.name + SAVE_SUFFIXES[k]) for k in save})
+    return out
+
+
+def check_outputs(paths: Mapping[str, str | Path], *, inputs=(), labels: Mapping[str, str] | None = None) -> None:
+    """Check output paths before anything is computed: known kinds with a suffix of theirs, writable folders,
+    no two outputs on one path, no output on an input. ``labels`` names each kind in the messages (e.g. the
+    command's flag, ``{"depth": "-o"}``; default the kind). InputError otherwise."""
+    _check_kinds(paths)
+    ins = {Path(p).resolve() for p in inputs}
+    for p in paths.values():
+        if Path(p).resolve() in ins:
+            raise InputError(f"output {p} is also an input: refusing to overwrite an input")
+    if len({Path(p).resolve() for p in paths.values()}) != len(paths):
+        raise InputError("two outputs share one path")
+    for kind, path in paths.items():
+        check_output_path(path, suffixes=WRITERS[kind].suffixes, what=(labels or {}).get(kind, kind))
+
+
+def write_outputs(result, paths: Mapping[str, str | Path], *, color: np.ndarray, raw: np.ndarray,
+                  depth_scale: float | None = None, ply_min_confidence: float = 0.0) -> None:
+    """Write a completion's outputs: all of the asked-for files, or none.
+
+    Args:
+        result: the frame's :class:`depthfill.Completion`.
+        paths: {kind: path} with kinds from :data:`WRITERS`: "depth" (the completed depth, in the format of the
+            suffix), "normals" (16-bit normal PNG, the paper's OpenGL-frame encoding), "boundaries"
+            (probabilities as 16-bit PNG, 65535 = 1), "weight" (occlusion weight PNG, 1000 x W), "confidence"
+            (16-bit PNG, 65535 = 1), "panel" (picture: color | raw | completed | normals | confidence), "ply"
+            (binary point cloud with colour, normals, confidence), "json" (the record: timings, solver, hole
+            fraction).
+        color: (H, W, 3) uint8 RGB, the frame's input color (resampled to the output size where it differs).
+        raw: (H, W) float32 metres, 0 = missing: the frame's raw depth (its hole fraction goes to the record).
+        depth_scale: units per metre of an integer depth file (PNG/TIFF/PGM); None = 1000; float formats hold
+            metres.
+        ply_min_confidence: drop PLY points whose confidence is below it (0 = keep every point).
+
+    Raises:
+        InputError, before anything is written, for an unknown kind or an output the method does not produce
+        (normals of a baseline, ...); and for a write that fails. The files are written in the order of
+        ``paths``, each atomically (a temporary file renamed into place); when one fails, those this call wrote
+        already are removed: no partial output is left.
+    """
+    _check_kinds(paths)
+    for kind in paths:
+        field = WRITERS[kind].needs
+        if field is not None and getattr(result, field, None) is None:
+            raise InputError(f"{kind} output: method {result.method!r} {_MISSING[field]}")
+    frame = _Frame(result, np.asarray(color), np.asarray(raw), depth_scale, float(ply_min_confidence or 0.0))
+    written: list[Path] = []
+    try:
+        for kind, path in paths.items():
+            path = Path(path)
+            make_parent(path)
+            WRITERS[kind].write(path, frame)
+            written.append(path)
+    except BaseException:
+        for p in written:  # no partial output
+            p.unlink(missing_ok=True)
+        raise
