@@ -1,20 +1,23 @@
 """Readers for posed RGB-D sequences on disk: the 7-Scenes layout and the TUM RGB-D layout.
 
 A sequence is a list of :class:`Frame` (paths + camera-to-world pose) and the depth camera's intrinsics.
-Nothing is decoded until :meth:`Sequence.depth` / :meth:`Sequence.color` are called.
+Nothing is decoded until :meth:`Sequence.depth` / :meth:`Sequence.color` are called. The folders are parsed by
+``depthfill.io.layouts`` (the same TUM lists, association in time, 7-Scenes file names and intrinsics as
+``depthfill complete --input``); this module adds the poses.
 """
 from __future__ import annotations
 
 import dataclasses
-import re
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import scale_intrinsics
-from ..io import read_color, read_depth, read_intrinsics_txt
+from ..geometry import fit_intrinsics
+from ..io import read_color, read_depth
 from ..io.intrinsics import CAMERA_PRESETS
+from ..io.layouts import (SEVEN_SCENES_DEPTH_SCALE, SEVEN_SCENES_INVALID, TUM_DEPTH_SCALE, TUM_MAX_DT,
+                          nearest_in_time, read_tum_list, seven_scenes_files, seven_scenes_intrinsics, tum_frames)
 from ..types import Intrinsics
 
 
@@ -46,6 +49,7 @@ class Sequence:
         frames: the frames in order.
         intrinsics: depth camera Intrinsics at the native depth resolution.
         depth_scale: stored depth units per metre (1000 for 7-Scenes, 5000 for TUM).
+        invalid_value: stored value meaning "no depth" besides 0 (7-Scenes: 65535), or None.
     """
 
     root: Path
@@ -53,14 +57,14 @@ class Sequence:
     frames: tuple
     intrinsics: Intrinsics
     depth_scale: float
+    invalid_value: int | None = None
 
     def __len__(self) -> int:
         return len(self.frames)
 
     def depth(self, i: int) -> np.ndarray:
         """(H, W) float32 metres, 0 = missing (7-Scenes' 65535 'invalid' is mapped to 0)."""
-        return read_depth(self.frames[i].depth_path, scale=self.depth_scale,
-                          invalid_value=65535 if self.layout == "7scenes" else None)
+        return read_depth(self.frames[i].depth_path, scale=self.depth_scale, invalid_value=self.invalid_value)
 
     def color(self, i: int) -> np.ndarray:
         """(H, W, 3) uint8 RGB."""
@@ -78,51 +82,31 @@ def _read_pose_txt(path: Path) -> np.ndarray:
 
 
 def read_7scenes(root, *, intrinsics: Intrinsics | None = None) -> Sequence:
-    """A 7-Scenes folder: ``frame-NNNNNN.color.png|jpg``, ``.depth.png`` (uint16 mm), ``.pose.txt``
-    (4x4 camera-to-world, metres); intrinsics from ``camera-intrinsics.txt`` if present, else
-    fx = fy = 585, cx = 320, cy = 240 at 640x480 (the dataset's published values) scaled to the depth size.
-    The image size is taken from the first depth image."""
+    """A 7-Scenes folder: ``frame-NNNNNN.color.png|jpg``, ``.depth.png`` (uint16 mm, 65535 = missing),
+    ``.pose.txt`` (4x4 camera-to-world, metres). Intrinsics: ``intrinsics``, else the folder's
+    ``camera-intrinsics.txt``, else fx = fy = 585, cx = 320, cy = 240 at 640x480 (the dataset's published
+    values), fitted to the depth size (:func:`depthfill.geometry.fit_intrinsics`: rescaled for a resized
+    sequence, an InputError for another aspect ratio). The image size is taken from the first depth image."""
     root = Path(root)
     if not root.is_dir():
         raise InputError(f"{root}: not a directory")
-    pat = re.compile(r"^(frame-\d+)\.depth\.png$")
     frames = []
-    for p in sorted(root.iterdir()):
-        m = pat.match(p.name)
-        if not m:
-            continue
-        stem = m.group(1)
-        color = next((root / f"{stem}.color.{ext}" for ext in ("png", "jpg")
-                      if (root / f"{stem}.color.{ext}").is_file()), None)
+    for stem, color, depth in seven_scenes_files(root):
         pose = root / f"{stem}.pose.txt"
         if color is None or not pose.is_file():
             raise InputError(f"{root}: frame {stem} lacks its color image or pose.txt")
-        frames.append((stem, color, p, _read_pose_txt(pose)))
+        frames.append((stem, color, depth, _read_pose_txt(pose)))
     if not frames:
         raise InputError(f"{root}: no frame-NNNNNN.depth.png files (not a 7-Scenes sequence folder)")
     from PIL import Image
 
     with Image.open(frames[0][2]) as im:
         width, height = im.size
-    if intrinsics is None:
-        txt = root / "camera-intrinsics.txt"
-        intrinsics = (read_intrinsics_txt(txt) if txt.is_file()
-                      else scale_intrinsics(CAMERA_PRESETS["kinect-v1"], width, height))
-    intrinsics = intrinsics.with_size(width, height)
+    K = fit_intrinsics(intrinsics if intrinsics is not None else seven_scenes_intrinsics(root), width, height,
+                       what=frames[0][2].name)
     return Sequence(root=root, layout="7scenes",
                     frames=tuple(Frame(i, s, c, d, T) for i, (s, c, d, T) in enumerate(frames)),
-                    intrinsics=intrinsics, depth_scale=1000.0)
-
-
-def _read_tum_list(path: Path) -> list[tuple[float, list[str]]]:
-    rows = []
-    for line in path.read_text().splitlines():
-        line = line.strip()
-        if not line or line.startswith("#"):
-            continue
-        parts = line.split()
-        rows.append((float(parts[0]), parts[1:]))
-    return rows
+                    intrinsics=K, depth_scale=SEVEN_SCENES_DEPTH_SCALE, invalid_value=SEVEN_SCENES_INVALID)
 
 
 def quaternion_pose(t, q_xyzw) -> np.ndarray:
@@ -137,37 +121,33 @@ def quaternion_pose(t, q_xyzw) -> np.ndarray:
     return T
 
 
-def read_tum(root, *, intrinsics: Intrinsics | None = None, max_dt: float = 0.02) -> Sequence:
+def read_tum(root, *, intrinsics: Intrinsics | None = None, max_dt: float = TUM_MAX_DT) -> Sequence:
     """A TUM RGB-D folder: ``rgb.txt``, ``depth.txt``, ``groundtruth.txt`` (timestamp tx ty tz qx qy qz qw).
 
     Each depth frame is matched to the nearest color image and the nearest ground-truth pose, both within
-    ``max_dt`` seconds; unmatched depth frames are skipped. Depth is uint16 at 5000 per metre. Intrinsics
-    default to the TUM/PrimeSense 525 / 319.5 / 239.5 at 640x480."""
+    ``max_dt`` seconds (``depthfill.io.layouts.TUM_MAX_DT``, the rule of ``depthfill complete --input``);
+    unmatched depth frames are skipped. Depth is uint16 at 5000 per metre. Intrinsics default to the
+    TUM/PrimeSense 525 / 319.5 / 239.5 at 640x480."""
     root = Path(root)
     need = [root / n for n in ("rgb.txt", "depth.txt", "groundtruth.txt")]
     missing = [p.name for p in need if not p.is_file()]
     if missing:
         raise InputError(f"{root}: not a TUM sequence folder (missing {', '.join(missing)})")
-    rgb = _read_tum_list(need[0])
-    dep = _read_tum_list(need[1])
-    gt = _read_tum_list(need[2])
-    if not (rgb and dep and gt):
-        raise InputError(f"{root}: empty rgb.txt, depth.txt or groundtruth.txt")
-    rgb_t = np.array([r[0] for r in rgb])
-    gt_t = np.array([g[0] for g in gt])
+    gt = read_tum_list(need[2], fields=7, numbers=True)
+    if not gt:
+        raise InputError(f"{root}: groundtruth.txt lists no pose")
+    gt_t = [t for t, _ in gt]
     frames = []
-    for ts, (dpath, *_rest) in dep:
-        i = int(np.argmin(np.abs(rgb_t - ts)))
-        j = int(np.argmin(np.abs(gt_t - ts)))
-        if abs(rgb_t[i] - ts) > max_dt or abs(gt_t[j] - ts) > max_dt:
+    for f in tum_frames(root, max_dt=max_dt):
+        j = nearest_in_time(gt_t, f.timestamp, max_dt)
+        if j is None:
             continue
         vals = [float(v) for v in gt[j][1][:7]]
-        frames.append(Frame(len(frames), f"{ts:.6f}", root / rgb[i][1][0], root / dpath,
-                            quaternion_pose(vals[:3], vals[3:7])))
+        frames.append(Frame(len(frames), f.name, f.color, f.depth, quaternion_pose(vals[:3], vals[3:7])))
     if not frames:
         raise InputError(f"{root}: no depth frame has a color image and a pose within {max_dt} s")
     return Sequence(root=root, layout="tum", frames=tuple(frames),
-                    intrinsics=intrinsics or CAMERA_PRESETS["tum"], depth_scale=5000.0)
+                    intrinsics=intrinsics or CAMERA_PRESETS["tum"], depth_scale=TUM_DEPTH_SCALE)
 
 
 def read_sequence(root, *, intrinsics: Intrinsics | None = None) -> Sequence:

@@ -1,11 +1,13 @@
 """RGB-D folder layouts for batch completion: TUM, 7-Scenes, ScanNet, Open3D/Redwood and plain pairs.
 
 Each layout yields frames (name, color path, depth path) with the depth scale and default intrinsics of its
-sensor; nothing is decoded here.
+sensor; nothing is decoded here. The TUM and 7-Scenes rules (list parsing, association in time, file names,
+intrinsics) are written once, here: ``depthfill.data.sequences`` reads posed sequences with the same functions.
 """
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from pathlib import Path
 
@@ -19,9 +21,12 @@ _IMG = (".png", ".jpg", ".jpeg", ".ppm")
 
 @dataclasses.dataclass(frozen=True)
 class FrameFiles:
+    """One frame's files: its name (the outputs' stem), color and depth paths, and (TUM) the depth's time."""
+
     name: str
     color: Path
     depth: Path
+    timestamp: float | None = None  # TUM: the depth image's timestamp, seconds
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,55 +40,114 @@ class FolderLayout:
     invalid_value: int | None = None  # stored value meaning 'missing' besides 0 (7-Scenes: 65535)
 
 
-def _tum_list(path: Path) -> list[tuple[float, str]]:
-    """TUM's "timestamp path" lines; InputError naming the file and line for a malformed one."""
+# ---- TUM RGB-D: rgb.txt, depth.txt (and groundtruth.txt), associated by time -----------------------------------
+#: TUM depth units per metre.
+TUM_DEPTH_SCALE = 5000.0
+#: TUM's association rule: a depth image goes with the color image (and the pose) nearest in time, when at most
+#: this many seconds apart (the TUM benchmark's associate.py uses 0.02 s too); other depth images are skipped.
+TUM_MAX_DT = 0.02
+
+
+def read_tum_list(path, *, fields: int = 1, numbers: bool = False) -> list[tuple[float, list[str]]]:
+    """A TUM list: "TIMESTAMP FIELD ..." lines (``rgb.txt``/``depth.txt``: one path each; ``groundtruth.txt``:
+    tx ty tz qx qy qz qw). Blank lines and ``#`` comments are skipped.
+
+    Args:
+        path: the list file.
+        fields: how many fields each line needs after the timestamp (more are kept).
+        numbers: the fields must be finite numbers too.
+
+    Returns:
+        [(timestamp seconds, [field, ...]), ...] in file order.
+
+    Raises:
+        InputError naming the file (unreadable) or the file and line (malformed).
+    """
+    path = Path(path)
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: unreadable TUM list ({exc})") from None
+    expected = "TIMESTAMP " + " ".join(["NUMBER" if numbers else "PATH"] * fields)
     out = []
     for i, line in enumerate(text.splitlines(), 1):
-        if line.startswith("#") or not line.strip():
+        line = line.strip()
+        if not line or line.startswith("#"):
             continue
         parts = line.split()
         try:
-            if len(parts) < 2:
+            if len(parts) < 1 + fields:
                 raise ValueError
-            ts = float(parts[0])
-            if ts != ts or ts in (float("inf"), float("-inf")):
+            values = [float(v) for v in (parts if numbers else parts[:1])]
+            if not all(math.isfinite(v) for v in values):
                 raise ValueError
         except ValueError:
-            raise InputError(f"{path}:{i}: malformed line {line[:60]!r} (expected 'TIMESTAMP PATH')") from None
-        out.append((ts, parts[1]))
+            raise InputError(f"{path}:{i}: malformed line {line[:60]!r} (expected {expected!r})") from None
+        out.append((values[0], parts[1:]))
     return out
 
 
-def _tum(root: Path) -> FolderLayout:
-    rgb = _tum_list(root / "rgb.txt")
-    if not rgb:
-        raise InputError(f"{root}/rgb.txt lists no image")
+def nearest_in_time(times, t: float, max_dt: float = TUM_MAX_DT) -> int | None:
+    """Index of the entry of ``times`` (seconds) nearest to ``t``, or None when it is more than ``max_dt`` away."""
     import numpy as np
 
-    ts = np.array([t for t, _ in rgb])
-    frames = []
-    for t, rel in _tum_list(root / "depth.txt"):
-        i = int(np.argmin(np.abs(ts - t)))
-        if abs(ts[i] - t) <= 0.02:
-            frames.append(FrameFiles(f"{t:.6f}", root / rgb[i][1], root / rel))
-    return FolderLayout("tum", tuple(frames), 5000.0, CAMERA_PRESETS["tum"])
+    times = np.asarray(times, np.float64)
+    if times.size == 0:
+        return None
+    i = int(np.argmin(np.abs(times - t)))
+    return i if abs(times[i] - t) <= max_dt else None
 
 
-def _7scenes(root: Path) -> FolderLayout:
+def tum_frames(root, *, max_dt: float = TUM_MAX_DT) -> tuple[FrameFiles, ...]:
+    """The frames of a TUM folder: each image of ``depth.txt`` with the ``rgb.txt`` image nearest in time
+    (:data:`TUM_MAX_DT`); named by the depth timestamp (``%.6f``), which ``FrameFiles.timestamp`` holds."""
+    root = Path(root)
+    rgb = read_tum_list(root / "rgb.txt")
+    if not rgb:
+        raise InputError(f"{root}/rgb.txt lists no image")
+    times = [t for t, _ in rgb]
     frames = []
+    for t, (rel, *_rest) in read_tum_list(root / "depth.txt"):
+        i = nearest_in_time(times, t, max_dt)
+        if i is not None:
+            frames.append(FrameFiles(f"{t:.6f}", root / rgb[i][1][0], root / rel, t))
+    return tuple(frames)
+
+
+def _tum(root: Path) -> FolderLayout:
+    return FolderLayout("tum", tum_frames(root), TUM_DEPTH_SCALE, CAMERA_PRESETS["tum"])
+
+
+# ---- 7-Scenes: frame-N.color.png|jpg, frame-N.depth.png (and frame-N.pose.txt) -----------------------------------
+#: 7-Scenes depth: uint16 millimetres, 65535 = no depth.
+SEVEN_SCENES_DEPTH_SCALE = 1000.0
+SEVEN_SCENES_INVALID = 65535
+
+
+def seven_scenes_files(root) -> list[tuple[str, Path | None, Path]]:
+    """The frames of a 7-Scenes folder, in name order: (stem, color image or None, depth image) for every
+    ``frame-*.depth.png``; the color image is ``STEM.color`` + .png, .jpg, .jpeg or .ppm (the first found)."""
+    root = Path(root)
+    out = []
     for d in sorted(root.glob("frame-*.depth.png")):
         stem = d.name[: -len(".depth.png")]
         color = next((root / f"{stem}.color{e}" for e in _IMG if (root / f"{stem}.color{e}").is_file()), None)
-        if color is not None:
-            frames.append(FrameFiles(stem, color, d))
-    K = CAMERA_PRESETS["kinect-v1"]
-    if (root / "camera-intrinsics.txt").is_file():
-        K = read_intrinsics_txt(root / "camera-intrinsics.txt", width=640, height=480)
-    return FolderLayout("7scenes", tuple(frames), 1000.0, K, invalid_value=65535)
+        out.append((stem, color, d))
+    return out
+
+
+def seven_scenes_intrinsics(root) -> Intrinsics:
+    """A 7-Scenes folder's depth intrinsics: its ``camera-intrinsics.txt`` (a 3x3 matrix for this folder's
+    images; no size stated) when present, else the dataset's published Kinect v1 values at 640x480
+    (``CAMERA_PRESETS["kinect-v1"]``). Fit them to the images with ``depthfill.geometry.fit_intrinsics``."""
+    txt = Path(root) / "camera-intrinsics.txt"
+    return read_intrinsics_txt(txt) if txt.is_file() else CAMERA_PRESETS["kinect-v1"]
+
+
+def _7scenes(root: Path) -> FolderLayout:
+    frames = tuple(FrameFiles(stem, color, d) for stem, color, d in seven_scenes_files(root) if color is not None)
+    return FolderLayout("7scenes", frames, SEVEN_SCENES_DEPTH_SCALE, seven_scenes_intrinsics(root),
+                        invalid_value=SEVEN_SCENES_INVALID)
 
 
 def _paired_dirs(root: Path, color_dir: str, depth_dir: str) -> list[FrameFiles]:
