@@ -346,7 +346,8 @@ def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, ancho
     raw = as_depth(raw_depth, name="raw_depth").astype(np.float32)
     if color.shape[:2] != raw.shape:
         raise InputError(f"color is {color.shape[1]}x{color.shape[0]} but depth is {raw.shape[1]}x{raw.shape[0]}: "
-                         "they must be registered at the same size (the CLI's --resize resamples the depth)")
+                         "they must be registered at the same size (read_frame(resize=True), the CLI's --resize, "
+                         "resamples the color)")
     H, W = raw.shape
     check_fits_in_memory(*(output_size or (W, H)), what="completing the depth")
     K = fit_intrinsics(intrinsics, W, H, what="the depth")  # rescaled when stated for another size, same aspect
