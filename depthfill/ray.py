@@ -90,7 +90,9 @@ def complete_dataset(ds, *, model=None, method: str = "ours", intrinsics=None, w
         options: any keyword option of :func:`depthfill.complete` (output_size, preserve_observed, ...).
 
     Returns:
-        the lazy Dataset with ``completed_depth`` and ``confidence`` columns added (rows keep their order).
+        the lazy Dataset with ``completed_depth`` and ``confidence`` columns added. Rows may come back
+        in another order (Ray Data's default): key them by an id column, or set
+        ``ray.data.DataContext.get_current().execution_options.preserve_order = True`` first.
     """
     ray = require_ray()
     if intrinsics is not None and not hasattr(intrinsics, "fx"):

@@ -165,6 +165,7 @@ def test_complete_dataset_on_a_ray_dataset(ray_cluster, tiny_model):
                      "intrinsics": np.array([60.0, 60.0, 31.5, 23.5])})
     ds = ray_cluster.data.from_items(rows)
     out = depthfill.ray.complete_dataset(ds, model=tiny_model, workers=2, batch_size=2).take_all()
+    out = sorted(out, key=lambda r: int(r["id"]))  # Ray Data need not keep the order (a restarted actor reorders)
     assert [r["id"] for r in out] == list(range(5))
     for r, src in zip(out, rows):
         ref = depthfill.complete(src["color"], src["depth"], Intrinsics(60.0, 60.0, 31.5, 23.5, W, H),
