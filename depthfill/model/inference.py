@@ -32,6 +32,9 @@ class ConvReLU(nn.Module):
         self.dilation = list(conv.dilation)
         self.groups = conv.groups
 
+    weight: torch.Tensor
+    bias: torch.Tensor | None
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         x = x.to(self.weight.dtype).contiguous(memory_format=torch.channels_last)
         return torch.ops.mkldnn._convolution_pointwise(x, self.weight, self.bias, self.padding, self.stride,
@@ -59,8 +62,9 @@ def _fold_sequential(seq: nn.Sequential, *, conv_relu: bool, dtype: torch.dtype)
     i = 0
     while i < len(layers):
         layer = layers[i]
-        if isinstance(layer, nn.Conv2d) and i + 1 < len(layers) and isinstance(layers[i + 1], nn.BatchNorm2d):
-            layer = fuse_conv_bn_eval(layer, layers[i + 1])
+        nxt = layers[i + 1] if i + 1 < len(layers) else None
+        if isinstance(layer, nn.Conv2d) and isinstance(nxt, nn.BatchNorm2d):
+            layer = fuse_conv_bn_eval(layer, nxt)
             i += 1
         if conv_relu and isinstance(layer, nn.Conv2d) and i + 1 < len(layers) \
                 and isinstance(layers[i + 1], nn.ReLU):
