@@ -7,7 +7,9 @@ A dataset is one room built by `depthfill make-dataset fuse` (D* rendered from t
     smooth, tgv                      the baselines
     ours                             the network + the paper's energy (hole tangent scale 1, set explicitly)
     ours+rel                         ... with the reliability-weighted tangent term (hole_reliability=True)
-    ours+holeX                       ... with the tangent weight at missing pixels x X (ours+hole0.1 = complete()'s default)
+    ours+holeX                       ... with the tangent weight at missing pixels x X
+    ours+bandF                       ... with no tangent term at the missing pixels within F x the image width of the
+                                     image's edge (border_band=F; ours+hole0.1+band0.05 = complete()'s default)
     ours+adaptK[+rel]                the network adapted to each frame for K Adam steps first (a fresh copy per frame)
     ours+onlineK[+rel]               adapted online along the room's frames in order, K steps per frame
     oracle                           the solve fed the true normals and boundaries (an upper bound)
@@ -50,7 +52,7 @@ class Cached:
 
 def parse_method(name: str) -> dict:
     parts = name.split("+")
-    spec = {"name": name, "base": parts[0], "adapt": 0, "online": 0, "rel": False, "hole": 1.0}
+    spec = {"name": name, "base": parts[0], "adapt": 0, "online": 0, "rel": False, "hole": 1.0, "band": 0.0}
     for p in parts[1:]:
         if p == "rel":
             spec["rel"] = True
@@ -60,6 +62,8 @@ def parse_method(name: str) -> dict:
             spec["online"] = int(p[6:])
         elif p.startswith("hole"):
             spec["hole"] = float(p[4:])
+        elif p.startswith("band"):
+            spec["band"] = float(p[4:])
         else:
             raise SystemExit(f"unknown method part {p!r} in {name!r}")
     if spec["base"] not in ("ours", "smooth", "tgv", "oracle"):
@@ -132,13 +136,13 @@ def main(argv=None) -> int:
         for s in specs:
             if s["base"] == "ours":
                 res = complete(color, raw, K, predictor=Cached(preds[network_key(s)]), hole_reliability=s["rel"],
-                               hole_tangent_scale=s["hole"])
+                               hole_tangent_scale=s["hole"], border_band=s["band"])
             elif s["base"] == "oracle":  # the solve fed the true normals and boundaries (an upper bound)
                 lab = np.asarray(f["boundaries"])
                 probs = np.stack([lab == 0, lab == 1, lab == 2], -1).astype(np.float32)
                 res = complete(color, raw, K, predictor=Cached({"normals": np.asarray(f["normals"], np.float32),
                                                                 "boundary_probs": probs}),
-                               hole_reliability=s["rel"], hole_tangent_scale=s["hole"])
+                               hole_reliability=s["rel"], hole_tangent_scale=s["hole"], border_band=s["band"])
             else:
                 res = complete(color, raw, K, method=s["base"])
             d = res.depth

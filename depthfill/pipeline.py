@@ -46,6 +46,14 @@ ADAPT_BOUNDARY_WEIGHT = 0.1
 #: better (tum-fr1-rpy held out: Rel -18% -> -25% vs Smooth) at no cost in the training room (kitchen val:
 #: 0.0120 vs 0.0121); 1.0 is the paper's energy. docs/model.md, "The solve's hole rule".
 HOLE_TANGENT_SCALE = 0.1
+#: Default width of the image-border band (fraction of the image width; 16 px at 320) whose missing pixels get no
+#: tangent term: border strips are extrapolated from one rim, where the smoothness term's flat continuation
+#: beats the network's normals (held-out cabinet Rel +31% -> -1% vs Smooth, office desk -25% -> -27%, kitchen
+#: val 0.0121 -> 0.0122). docs/model.md, "The solve's hole rules".
+BORDER_BAND = 0.05
+#: The band with scene adaptation (``adapt``): the adapted normals hold at the border in the office desk, where
+#: 0.05 would cost -39% -> -32%; 0.03 costs 1 point there and takes the cabinet from +15% to +7%.
+BORDER_BAND_ADAPTED = 0.03
 METHOD_FCN = Method.FCN
 FCN_CHECKPOINT = Path(__file__).resolve().parent / "assets" / "models" / "fcn_depth.pt"
 
@@ -296,7 +304,7 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
              tangent_weight: float = _D.tangent_weight, backend: str = _D.backend,
              method_options: dict | None = None, adapt: bool | int = False, adapt_lr: float = 3e-4,
              hole_tangent_scale: float = HOLE_TANGENT_SCALE, hole_reliability: bool = False,
-             cues: Cues | None = None):
+             border_band: float | None = None, cues: Cues | None = None):
     """Complete the missing pixels of one RGB-D frame (or a batch).
 
     Args:
@@ -344,6 +352,11 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
             in held-out rooms; 1 = the paper's energy).
         hole_reliability: scale each hole's tangent weight by how well the predicted normals agree with the
             raw depth's normals on its rim (1 at <= 20 degrees, 0 at >= 45; depthfill.solve.hole_tangent_scale).
+        border_band: missing pixels within this fraction of the image width from the image's edge get no
+            tangent term (smoothness only there; depthfill.solve.border_band_scale). None = 0.05 (16 px at
+            320 wide), or 0.03 with ``adapt`` (BORDER_BAND, BORDER_BAND_ADAPTED: measured better in rooms the
+            network never saw); 0 = off (the paper's energy, with ``hole_tangent_scale=1``). Frames with under
+            half their pixels observed (sparse depth, the depth-estimation mode) get no band.
         cues: one frame's normals and boundary probabilities (depthfill.types.Cues, at the input size) when
             they are known already: used in place of the network's ("ours" only; the benchmark's oracle feeds
             the dataset's true ones).
@@ -373,7 +386,7 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
                           data_weight=data_weight, smoothness_weight=smoothness_weight,
                           tangent_weight=tangent_weight, backend=backend, method_options=method_options,
                           adapt=adapt, adapt_lr=adapt_lr, hole_tangent_scale=hole_tangent_scale,
-                          hole_reliability=hole_reliability)
+                          hole_reliability=hole_reliability, border_band=border_band)
     return completer(color, raw_depth, cues=cues)
 
 
@@ -389,7 +402,8 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
               smoothness_weight: float = _D.smoothness_weight, tangent_weight: float = _D.tangent_weight,
               backend: str = _D.backend, method_options: dict | None = None,
               adapt: bool | int = False, adapt_lr: float = 3e-4, hole_tangent_scale: float = HOLE_TANGENT_SCALE,
-              hole_reliability: bool = False, cues: Cues | None = None) -> Completion:
+              hole_reliability: bool = False, border_band: float | None = None,
+              cues: Cues | None = None) -> Completion:
     """One frame, numpy in, Completion out: the core that :class:`depthfill.Completer` calls. ``color`` (H, W, 3)
     uint8, ``raw_depth`` (H, W) float metres (0 = missing), ``intrinsics`` anything :func:`as_intrinsics` takes;
     every keyword is documented on :func:`complete`, except ``cues``: the frame's normals and boundary
@@ -398,6 +412,8 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
     _check_options(method=method, output_size=output_size, max_range=max_range, anchor_depth=anchor_depth,
                    bound_margin=bound_margin, data_weight=data_weight, smoothness_weight=smoothness_weight,
                    tangent_weight=tangent_weight, backend=backend, method_options=method_options)
+    check_number(border_band, "border_band (a fraction of the image width)", low=0, high=0.5, high_open=True,
+                 allow_none=True)
     raw, K, bound_margin = _frame_inputs(color, raw_depth, intrinsics, output_size=output_size,
                                          max_range=max_range, anchor_depth=anchor_depth, bound_margin=bound_margin)
     color = np.asarray(color)
@@ -420,13 +436,16 @@ def _complete(color, raw_depth, intrinsics, *, method: str = "ours", predictor=N
         depth = fill(color, raw, K, **(method_options or {}))
         timings["solve"] = time.perf_counter() - t
         return direct(depth, method)
+    adapting = cues is None and bool(adapt)
     if cues is None:
         cues = _network_cues(color, raw, K, predictor=predictor, adapt=adapt, adapt_lr=adapt_lr, timings=timings)
+    if border_band is None:
+        border_band = BORDER_BAND_ADAPTED if adapting else BORDER_BAND
     if cues.normals is None:
         raise InputError("the network has no normal head; method 'ours' needs normals")
     t = time.perf_counter()
     factors = _tangent_factors(raw, cues.normals, K, hole_tangent_scale=hole_tangent_scale,
-                               hole_reliability=hole_reliability)
+                               hole_reliability=hole_reliability, border_band=border_band)
     timings["resample"] = time.perf_counter() - t  # the weight stage: complete_from_cues adds its own part
     opts = SolveOptions(data_weight=data_weight, smoothness_weight=smoothness_weight,
                         tangent_weight=tangent_weight, backend=backend)
@@ -484,8 +503,10 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, timings) -> Cues
     return Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs"))
 
 
-def _tangent_factors(raw, normals, K, *, hole_tangent_scale: float, hole_reliability: bool) -> list[np.ndarray]:
-    """The factors the tangent-weight rules of :func:`complete` multiply into the occlusion weight, in order."""
+def _tangent_factors(raw, normals, K, *, hole_tangent_scale: float, hole_reliability: bool,
+                     border_band: float = 0.0) -> list[np.ndarray]:
+    """The factors the tangent-weight rules of :func:`complete` multiply into the occlusion weight, in order:
+    the hole scale / rim-reliability factor, then the image-border band (each (H, W) float32 in [0, 1])."""
     factors = []
     if hole_reliability or hole_tangent_scale != 1.0:
         from .geometry import normals_from_depth
@@ -493,4 +514,8 @@ def _tangent_factors(raw, normals, K, *, hole_tangent_scale: float, hole_reliabi
 
         factors.append(_hole_scale(raw, normals, normals_from_depth(raw, K) if hole_reliability else None,
                                    base=hole_tangent_scale, trust_deg=20.0 if hole_reliability else None))
+    if border_band:
+        from .solve import border_band_scale
+
+        factors.append(border_band_scale(raw, border_band))
     return factors

@@ -7,7 +7,7 @@ import importlib
 import pytest
 
 #: Modules whose docstrings hold examples.
-MODULES = ("depthfill.types", "depthfill.pipeline", "depthfill.solve.api")
+MODULES = ("depthfill.types", "depthfill.pipeline", "depthfill.solve.api", "depthfill.solve.weights")
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -169,7 +169,8 @@ def _options(args) -> dict:
     return dict(method=args.method, output_size=_parse_size(args.output_size),
                 occlusion_weighting=not args.no_occlusion_weight, preserve_observed=args.preserve_observed,
                 max_range=args.max_range, anchor_depth=args.anchor_depth, adapt=args.adapt,
-                hole_tangent_scale=_hole_scale(args), hole_reliability=args.hole_reliability)
+                hole_tangent_scale=_hole_scale(args), hole_reliability=args.hole_reliability,
+                border_band=args.border_band)
 
 
 def _single_outputs(args) -> dict[str, Path]:
@@ -581,6 +582,10 @@ def register(sub) -> None:
                         "saw; 1 = the paper's energy)")
     m.add_argument("--hole-reliability", action="store_true",
                    help="switch the tangent term off in holes whose rim normals disagree with the raw depth's")
+    m.add_argument("--border-band", type=float, default=None, metavar="F",
+                   help="missing pixels within F x the image width of the image's edge are filled by smoothness "
+                        "alone, without the network's normals (default 0.05: 16 px at 320 wide, 0.03 with "
+                        "--adapt; better in rooms the network never saw; 0 = off, the paper's energy)")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes in --input mode")
     p.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
                    help="where the network runs: auto = CUDA when torch sees a GPU, else CPU (default auto)")

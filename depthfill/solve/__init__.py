@@ -2,8 +2,8 @@
 from .api import solve_depth
 from .assemble import OFFSETS8, DepthSystem, assemble_system, grid_pattern
 from .backends import BACKENDS, available_backends, clear_caches, solve_spd
-from .weights import hole_tangent_scale, occlusion_weight_from_probabilities, rim_agreement
+from .weights import border_band_scale, hole_tangent_scale, occlusion_weight_from_probabilities, rim_agreement
 
 __all__ = ["solve_depth", "assemble_system", "grid_pattern", "DepthSystem", "OFFSETS8", "solve_spd",
            "BACKENDS", "available_backends", "clear_caches", "occlusion_weight_from_probabilities",
-           "hole_tangent_scale", "rim_agreement"]
+           "hole_tangent_scale", "rim_agreement", "border_band_scale"]

@@ -92,3 +92,52 @@ def hole_tangent_scale(raw_depth, predicted_normals, raw_normals, *, base: float
     near = np.where(missing, labels, ndi.grey_dilation(labels, size=(3, 3)))
     return (f[near] * np.where(missing, base, 1.0)).astype(np.float32)
 
+
+
+def border_band_scale(raw_depth, band: float, *, min_observed: float = 0.5) -> np.ndarray:
+    """A factor for the tangent term near the image's edge: 0 at the missing pixels of the border band, 1
+    everywhere else.
+
+    A hole that reaches the image's edge (the sensor's invalid border columns and rows, or any hole cut by the
+    frame) has a rim on one side only: the tangent term extrapolates the normals from that rim with nothing on
+    the far side to correct their errors, while the smoothness term continues the rim's depth flat (the
+    Smooth baseline's Neumann border). Inside the band the missing pixels are therefore left to the data and
+    smoothness terms; observed pixels keep their full tangent weight, so the first missing ring next to the
+    rim still follows the rim's normals (measured better than switching those off too; docs/model.md).
+    The rule is for dense sensor depth: a frame with fewer than ``min_observed`` of its pixels observed (sparse
+    depth, the anchored depth-estimation mode) gets no band, since there the normals are all the solve has.
+
+    Args:
+        raw_depth: (H, W) float metres, 0 = missing.
+        band: the band's width as a fraction of the image width W, in [0, 0.5): pixel (u, v) lies in the band
+            when min(u, W - 1 - u, v, H - 1 - v) < band * W (0.05 at W = 320: 16 pixels on every side). A
+            fraction, so the band covers the same part of the scene at any resolution; 0 = no band.
+        min_observed: the share of observed pixels (raw > 0) in [0, 1] below which no band is applied
+            (Kinect frames: 70-94% observed in the rooms measured).
+
+    Returns:
+        (H, W) float32 in {0, 1}, to multiply the occlusion weight W with.
+
+    >>> raw = np.ones((6, 8), np.float32); raw[:, -3:] = 0  # the 3 right columns missing
+    >>> border_band_scale(raw, 0.25)  # 2 pixels: of the missing columns, the 2 at the edge get 0
+    array([[1., 1., 1., 1., 1., 0., 0., 0.],
+           [1., 1., 1., 1., 1., 0., 0., 0.],
+           [1., 1., 1., 1., 1., 1., 0., 0.],
+           [1., 1., 1., 1., 1., 1., 0., 0.],
+           [1., 1., 1., 1., 1., 0., 0., 0.],
+           [1., 1., 1., 1., 1., 0., 0., 0.]], dtype=float32)
+    """
+    raw = np.asarray(raw_depth)
+    if raw.ndim != 2:
+        raise InputError(f"raw_depth must be (H, W), got {raw.shape}")
+    if not (np.isfinite(band) and 0 <= band < 0.5):
+        raise InputError(f"border band must be a fraction of the image width in [0, 0.5), got {band}")
+    if not 0 <= min_observed <= 1:
+        raise InputError(f"min_observed must be in [0, 1], got {min_observed}")
+    H, W = raw.shape
+    if band == 0 or np.mean(raw > 0) < min_observed:
+        return np.ones((H, W), np.float32)
+    v = np.arange(H)[:, None]
+    u = np.arange(W)[None, :]
+    edge = np.minimum(np.minimum(u, W - 1 - u), np.minimum(v, H - 1 - v))  # pixels to the nearest image edge
+    return np.where((raw <= 0) & (edge < band * W), 0.0, 1.0).astype(np.float32)

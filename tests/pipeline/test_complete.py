@@ -47,7 +47,9 @@ def test_complete_with_exact_network_recovers_room():
     net = ExactNetwork(normals, 1 - crease_weight(ids))
     color = np.zeros(depth.shape + (3,), np.uint8)
     # W = (1 - P)^3 with P in {0, 1} is exactly the crease weight of the solver tests
-    res = complete(color, raw, K, predictor=net)
+    # border_band=0: the holes reaching the image's edge use the normals too (the default band leaves them to the
+    # smoothness term, tests/pipeline/test_border_band.py)
+    res = complete(color, raw, K, predictor=net, border_band=0)
     assert np.abs(res.depth - depth)[holes].max() < 1e-3
     assert res.method == "ours" and net.calls == 1 and not res.underconstrained.any()
     assert set(res.timings) >= {"network", "solve", "total"} and res.confidence[~holes].min() == 1

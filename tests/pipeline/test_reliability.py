@@ -60,14 +60,15 @@ def test_wrong_normals_with_reliability_are_no_worse_than_smooth():
     p_occ = 1 - crease_weight(ids)
     wrong = ExactNetwork(normals[..., [1, 0, 2]], p_occ)  # x and y swapped: wrong everywhere
     smooth = _hole_rmse(fill_smooth(color, raw, K), depth, holes)
-    paper = _hole_rmse(complete(color, raw, K, predictor=wrong).depth, depth, holes)
-    reliable = complete(color, raw, K, predictor=wrong, hole_reliability=True)
+    # border_band=0 throughout: the rim rule alone (the band is tested in tests/pipeline/test_border_band.py)
+    paper = _hole_rmse(complete(color, raw, K, predictor=wrong, border_band=0).depth, depth, holes)
+    reliable = complete(color, raw, K, predictor=wrong, hole_reliability=True, border_band=0)
     assert paper > 2 * smooth  # the paper's energy trusts the wrong normals
     assert _hole_rmse(reliable.depth, depth, holes) <= smooth * 1.01
     assert not reliable.underconstrained.any()  # switched-off holes are held by smoothness, not "cut off"
     # with exact normals the rule keeps the tangent term: as good as without it
     exact = ExactNetwork(normals, p_occ)
-    a = complete(color, raw, K, predictor=exact, hole_reliability=True).depth
-    b = complete(color, raw, K, predictor=exact).depth
+    a = complete(color, raw, K, predictor=exact, hole_reliability=True, border_band=0).depth
+    b = complete(color, raw, K, predictor=exact, border_band=0).depth
     assert _hole_rmse(a, depth, holes) < 0.1 * smooth and np.abs(a - b).max() < 1e-4
 
