@@ -15,15 +15,17 @@ import numpy as np
 from ._inputs import is_rgbd_image
 from ._threads import limit_threads
 from .completer import Completer
-from .core import (ADAPT_BOUNDARY_WEIGHT, DEFAULT_ADAPT_STEPS, FCN_CHECKPOINT, HOLE_TANGENT_SCALE, METHODS_NETWORK,
-                   Completion, Method, anchored, complete_from_cues, load_predictor)
+from .core import (ADAPT_BOUNDARY_WEIGHT, BORDER_BAND, BORDER_BAND_ADAPTED, DEFAULT_ADAPT_STEPS, FCN_CHECKPOINT,
+                   HOLE_TANGENT_SCALE, METHODS_NETWORK, Completion, Method, anchored, complete_from_cues,
+                   load_predictor)
 from .errors import InputError
 from .solve.refill import confidence_map, harmonic_fill, refill_and_bound, underconstrained_regions
 from .types import SOLVE_DEFAULTS as _D
 from .types import Cues, IntrinsicsLike, SolveOptions
 
 #: The no-drift step and the confidence map live in depthfill.solve.refill; their names here are the API's.
-__all__ = ["ADAPT_BOUNDARY_WEIGHT", "DEFAULT_ADAPT_STEPS", "FCN_CHECKPOINT", "HOLE_TANGENT_SCALE", "METHODS_NETWORK",
+__all__ = ["ADAPT_BOUNDARY_WEIGHT", "BORDER_BAND", "BORDER_BAND_ADAPTED", "DEFAULT_ADAPT_STEPS", "FCN_CHECKPOINT",
+           "HOLE_TANGENT_SCALE", "METHODS_NETWORK",
            "Completion", "Cues", "Method", "SolveOptions", "anchored", "complete", "complete_from_cues",
            "confidence_map", "harmonic_fill", "load_predictor", "refill_and_bound", "underconstrained_regions"]
 
@@ -39,7 +41,7 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
              tangent_weight: float = _D.tangent_weight, backend: str = _D.backend,
              method_options: dict | None = None, adapt: bool | int = False, adapt_lr: float = 3e-4,
              hole_tangent_scale: float = HOLE_TANGENT_SCALE, hole_reliability: bool = False,
-             cues: Cues | None = None):
+             border_band: float | None = None, cues: Cues | None = None):
     """Complete the missing pixels of one RGB-D frame (or a batch).
 
     Args:
@@ -89,6 +91,11 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
             in held-out rooms; 1 = the paper's energy).
         hole_reliability: scale each hole's tangent weight by how well the predicted normals agree with the
             raw depth's normals on its rim (1 at <= 20 degrees, 0 at >= 45; depthfill.solve.hole_tangent_scale).
+        border_band: missing pixels within this fraction of the image width from the image's edge get no
+            tangent term (smoothness only there; depthfill.solve.border_band_scale). None = 0.05 (16 px at
+            320 wide), or 0.03 with ``adapt`` (BORDER_BAND, BORDER_BAND_ADAPTED: measured better in rooms the
+            network never saw); 0 = off (the paper's energy, with ``hole_tangent_scale=1``). Frames with under
+            half their pixels observed (sparse depth, the depth-estimation mode) get no band.
         cues: one frame's normals and boundary probabilities (depthfill.types.Cues, at the input size) when
             they are known already: used in place of the network's ("ours" only; the benchmark's oracle feeds
             the dataset's true ones).
@@ -116,7 +123,7 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
                           data_weight=data_weight, smoothness_weight=smoothness_weight,
                           tangent_weight=tangent_weight, backend=backend, method_options=method_options,
                           adapt=adapt, adapt_lr=adapt_lr, hole_tangent_scale=hole_tangent_scale,
-                          hole_reliability=hole_reliability)
+                          hole_reliability=hole_reliability, border_band=border_band)
     return completer(color, raw_depth, cues=cues)
 
 
