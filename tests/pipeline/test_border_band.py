@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from depthfill import InputError
-from depthfill import pipeline
+from depthfill import core
 from depthfill.baselines.smooth import fill_smooth
 from depthfill.pipeline import BORDER_BAND, BORDER_BAND_ADAPTED, complete
 from depthfill.solve import border_band_scale
@@ -103,7 +103,7 @@ def test_default_band_and_the_adapted_default(monkeypatch):
     cues = Cues(normals=normals.astype(np.float32),
                 boundary_probs=np.stack([np.ones(depth.shape), np.zeros(depth.shape), np.zeros(depth.shape)],
                                         -1).astype(np.float32))
-    monkeypatch.setattr(pipeline, "_network_cues", lambda *a, **k: cues)  # no network, no adaptation run
+    monkeypatch.setattr(core, "_network_cues", lambda *a, **k: cues)  # no network, no adaptation run
     W = depth.shape[1]
 
     def zero_cols(c):  # row 20: only the right strip is missing
