@@ -5,9 +5,9 @@ The copy computes the same function as the network in eval mode (BatchNorm with 
 affine map per channel, which folds exactly into the preceding convolution's weight and bias; only the float
 rounding differs). It is for ``torch.no_grad`` prediction: scene adaptation trains the original.
 
-Measured on the bundled compact model at 320x256, 1 thread, bf16 (benchmarks/bench_model.py --threads 1):
-BatchNorm folding and the fused convolution + ReLU remove the separate BatchNorm and ReLU passes over every
-feature map, which were about 40% of the network's time.
+Measured on the bundled compact model at 320x256, 1 thread, bf16 (``benchmarks/bench_model.py --threads 1``, the
+plain module and this copy timed side by side): 1.47x less network time; the separate BatchNorm and ReLU passes
+over every feature map were what it saved.
 """
 from __future__ import annotations
 
