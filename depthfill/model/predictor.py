@@ -48,6 +48,8 @@ class Predictor:
         self.model = model.to(self.device).eval().to(memory_format=torch.channels_last)
         self._inference: torch.nn.Module | None = None
         self._inference_key: tuple = ()
+        self._tensors_of: torch.nn.Module | None = None  # the model whose tensors _tensors lists
+        self._tensors: list[torch.Tensor] = []
 
     @classmethod
     def load(cls, path=None, device: str | torch.device = "cpu", *, precision: str = "auto") -> "Predictor":
@@ -65,7 +67,7 @@ class Predictor:
         """The network as prediction runs it: :func:`depthfill.model.inference.inference_copy` of ``model``
         (BatchNorm folded, fused convolution + ReLU on the CPU), rebuilt whenever ``model``'s parameters or
         buffers change (e.g. after in-place scene adaptation)."""
-        if getattr(self, "_tensors_of", None) is not self.model:
+        if self._tensors_of is not self.model:
             self._tensors = [*self.model.parameters(), *self.model.buffers()]
             self._tensors_of = self.model
         key = tuple((id(t), t._version) for t in self._tensors)
