@@ -35,6 +35,7 @@ import torch
 from depthfill.io.atomic import write_text
 from depthfill.model import Predictor
 from depthfill.model.adapt import adapt_predictor
+from depthfill.model.predictor import predict_frame
 from depthfill.pipeline import complete
 from depthfill.train.data import DatasetFrames
 from depthfill.train.metrics import BoundaryAccumulator, NormalAccumulator, depth_metrics
@@ -46,7 +47,7 @@ class Cached:
     def __init__(self, pred: dict) -> None:
         self.pred = pred
 
-    def predict(self, color, depth=None) -> dict:
+    def predict(self, color, depth=None, **kw) -> dict:
         return self.pred
 
 
@@ -126,7 +127,7 @@ def main(argv=None) -> int:
                 p, _ = adapt_predictor(p, color, raw, K, steps=int(k[6:]), lr=args.lr, inplace=True, optimizer=opt,
                                        boundary_weight=args.adapt_boundary_weight)
                 online[k] = (p, p.adapt_optimizer)
-            preds[k] = p.predict(color, raw)
+            preds[k] = predict_frame(p, color, raw, K)
             if k != "base" and args.adapted_boundaries == "base":
                 preds[k]["boundary_probs"] = preds["base"]["boundary_probs"]
             net_seconds[k].append(time.perf_counter() - t)

@@ -62,7 +62,7 @@ class _Precomputed:
         self.config = predictor.config
         self._outputs = outputs
 
-    def predict(self, color, depth=None) -> dict:
+    def predict(self, color, depth=None, **kw) -> dict:
         return self._outputs
 
 
@@ -279,7 +279,9 @@ class Completer:
             predictor = self.predictor
             outputs = None
             if predictor is not None and self.method == core.Method.OURS and not self.options.get("adapt") \
-                    and hasattr(predictor, "predict_batch"):
+                    and hasattr(predictor, "predict_batch") \
+                    and getattr(getattr(predictor, "config", None), "inputs", "color") == "color":
+                # (networks that read the depth see it as the per-frame core prepares it: no batched call)
                 outputs = predictor.predict_batch(c, d)
 
             def one(i):

@@ -378,6 +378,8 @@ def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, ancho
 
 def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, timings) -> Cues:
     """The network stage of "ours" (at its native size inside the predictor; outputs at the input size)."""
+    from .model.predictor import predict_frame
+
     t = time.perf_counter()
     if predictor is None:
         predictor = load_predictor()
@@ -392,10 +394,10 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, timings) -> Cues
 
         adapted, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr,
                                      boundary_weight=ADAPT_BOUNDARY_WEIGHT)
-        pred = adapted.predict(color, raw)
+        pred = predict_frame(adapted, color, raw, K)
         timings["adapt"] = time.perf_counter() - t
     else:
-        pred = predictor.predict(color, raw)
+        pred = predict_frame(predictor, color, raw, K)
     timings["network"] = time.perf_counter() - t
     return Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs"))
 

@@ -93,10 +93,14 @@ class _Heads:
             out.add("boundaries")
         return out
 
-    def predict(self, color, depth=None) -> dict:
-        pred = dict(self.predictor.predict(color, depth))
+    @property
+    def config(self):
+        return self.predictor.config
+
+    def predict(self, color, depth=None, **kw) -> dict:
+        pred = dict(self.predictor.predict(color, depth, **kw))
         if self.boundary_predictor is not None:
-            pred["boundary_probs"] = self.boundary_predictor.predict(color, depth)["boundary_probs"]
+            pred["boundary_probs"] = self.boundary_predictor.predict(color, depth, **kw)["boundary_probs"]
         return pred
 
 

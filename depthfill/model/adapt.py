@@ -23,7 +23,7 @@ import torch.nn.functional as F
 from ..errors import InputError
 from ..geometry import depth_jump_mask, normals_from_depth, resize_with_intrinsics
 from ..types import as_intrinsics
-from .encoding import encode_input, native_size, resize_color
+from .encoding import native_size
 from .losses import angular_normal_loss
 
 
@@ -119,7 +119,7 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
     if not lr > 0:
         raise InputError(f"adapt lr must be > 0, got {lr}")
     cfg = predictor.config
-    if "normals" not in cfg.outputs or cfg.inputs != "color":
+    if "normals" not in cfg.outputs or cfg.inputs not in ("color", "color+rawnormals"):
         raise InputError("scene adaptation needs a color-input network with a normal head")
     t0 = time.perf_counter()
     color = np.asarray(color)
@@ -140,7 +140,7 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
         info.seconds = time.perf_counter() - t0
         return adapted, info
     dev = predictor.device
-    x = torch.from_numpy(encode_input(resize_color(color, (h, w)), inputs="color"))[None].to(dev)
+    x = torch.from_numpy(predictor._encode(color, raw_depth, intrinsics, (h, w)))[None].to(dev)
     x = x.contiguous(memory_format=torch.channels_last)
     tn = torch.from_numpy(np.moveaxis(targets.normals, 2, 0))[None].to(dev)
     tm = torch.from_numpy(targets.normal_mask)[None].to(dev)

@@ -7,10 +7,10 @@ from typing import Any, Mapping
 from ..errors import InputError
 
 ARCHS = ("compact", "paper")
-INPUTS = ("color", "depth", "both")
+INPUTS = ("color", "depth", "both", "color+rawnormals")
 #: Output heads and their channel counts.
 OUTPUT_CHANNELS = {"normals": 3, "boundaries": 3, "depth": 1, "derivatives": 8}
-INPUT_CHANNELS = {"color": 3, "depth": 2, "both": 5}
+INPUT_CHANNELS = {"color": 3, "depth": 2, "both": 5, "color+rawnormals": 7}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -19,7 +19,9 @@ class ModelConfig:
 
     Attributes:
         arch: "compact" (small U-Net for the CPU) or "paper" (VGG-16 SegNet with skips, the original).
-        inputs: "color" (RGB in [0, 1] - 0.5, 3 ch), "depth" (metres + valid mask, 2 ch) or "both" (5 ch).
+        inputs: "color" (RGB in [0, 1] - 0.5, 3 ch), "depth" (metres + valid mask, 2 ch), "both" (5 ch) or
+            "color+rawnormals" (color, then the normals of the raw depth and their mask: 7 ch; a variant that
+            is not the paper's: it needs the frame's depth and intrinsics at prediction time).
         outputs: heads, a subset of OUTPUT_CHANNELS in any order.
         width: channels of the compact U-Net's first level (doubles per level); ignored by "paper".
         levels: number of 2x down-samplings of the compact U-Net (the input size must divide 2**levels).
@@ -53,6 +55,14 @@ class ModelConfig:
     @property
     def in_channels(self) -> int:
         return INPUT_CHANNELS[self.inputs]
+
+    @property
+    def uses_color(self) -> bool:
+        return self.inputs in ("color", "both", "color+rawnormals")
+
+    @property
+    def uses_depth(self) -> bool:
+        return self.inputs != "color"
 
     @property
     def multiple(self) -> int:

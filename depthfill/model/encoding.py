@@ -16,20 +16,39 @@ def check_color(color, *, name: str = "color") -> np.ndarray:
     return arr
 
 
-def encode_input(color, depth=None, *, inputs: str = "color") -> np.ndarray:
+def raw_normal_input(depth, intrinsics, size_hw: tuple[int, int]) -> np.ndarray:
+    """The normals of the raw depth as the "color+rawnormals" network sees them, at its size ``size_hw``.
+
+    Args:
+        depth: (H, W) float32 metres, 0 = missing.
+        intrinsics: Intrinsics or (fx, fy, cx, cy) of the (H, W) depth, pixels.
+        size_hw: (h, w) the network runs at (depth resized nearest, intrinsics scaled with it).
+
+    Returns:
+        (h, w, 3) float32 unit normals (OpenCV camera frame) of the 5x5-median-filtered depth; 0 at missing
+        pixels, at depth jumps and within 1 px of either (the same rules as scene adaptation's targets).
+    """
+    from .adapt import raw_depth_targets  # adapt imports this module
+
+    return raw_depth_targets(depth, intrinsics, size_hw, hole_margin_px=1).normals
+
+
+def encode_input(color, depth=None, *, inputs: str = "color", raw_normals=None) -> np.ndarray:
     """The network input for one image.
 
     Args:
-        color: (H, W, 3) uint8 RGB (needed for inputs "color" and "both").
+        color: (H, W, 3) uint8 RGB (needed for inputs "color", "both" and "color+rawnormals").
         depth: (H, W) float metres, 0 = missing (needed for inputs "depth" and "both").
         inputs: "color" -> RGB in [0, 1] minus 0.5 (3 ch, no std scaling, as the original);
-            "depth" -> (depth in metres, valid mask) (2 ch); "both" -> color then depth (5 ch).
+            "depth" -> (depth in metres, valid mask) (2 ch); "both" -> color then depth (5 ch);
+            "color+rawnormals" -> color, the raw depth's normals and their mask (7 ch).
+        raw_normals: (H, W, 3) float32, 0 = none (:func:`raw_normal_input`); needed for "color+rawnormals".
 
     Returns:
         (C, H, W) float32.
     """
     chans = []
-    if inputs in ("color", "both"):
+    if inputs in ("color", "both", "color+rawnormals"):
         if color is None:
             raise InputError(f"color is required for a network with inputs={inputs!r}")
         c = check_color(color)
@@ -43,6 +62,14 @@ def encode_input(color, depth=None, *, inputs: str = "color") -> np.ndarray:
         if chans and d.shape != chans[0].shape[1:]:
             raise InputError(f"depth is {d.shape} but color is {chans[0].shape[1:]}")
         chans.append(np.stack([d, (d > 0).astype(np.float32)]))
+    if inputs == "color+rawnormals":
+        if raw_normals is None:
+            raise InputError("raw_normals are required for a network with inputs='color+rawnormals'")
+        n = np.asarray(raw_normals, dtype=np.float32)
+        if n.shape != chans[0].shape[1:] + (3,):
+            raise InputError(f"raw_normals must be (H, W, 3) = {chans[0].shape[1:] + (3,)}, got {n.shape}")
+        chans.append(np.moveaxis(n, 2, 0))
+        chans.append((np.abs(n).sum(-1) > 0).astype(np.float32)[None])
     if not chans:
         raise InputError(f"unknown inputs {inputs!r}")
     return np.ascontiguousarray(np.concatenate(chans, 0))

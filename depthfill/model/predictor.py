@@ -10,7 +10,7 @@ import torch
 from ..errors import InputError
 from .checkpoint import load_model
 from .config import ModelConfig
-from .encoding import check_color, encode_input, native_size, resize_color, resize_depth
+from .encoding import check_color, encode_input, native_size, raw_normal_input, resize_color, resize_depth
 
 #: The default checkpoint shipped with the package (see docs/model.md for how it was trained).
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "assets" / "models" / "compact.pt"
@@ -86,12 +86,26 @@ class Predictor:
         with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bf16):
             return model(x)
 
-    def predict(self, color, depth=None) -> dict[str, np.ndarray]:
+    def _encode(self, color, depth, intrinsics, hw: tuple[int, int]) -> np.ndarray:
+        """One frame's network input (C, h, w) at the working size ``hw``."""
+        cfg = self.config
+        c = resize_color(check_color(color), hw) if cfg.uses_color else None
+        d = resize_depth(depth, hw) if depth is not None and cfg.uses_depth else None
+        rn = None
+        if cfg.inputs == "color+rawnormals":
+            if intrinsics is None:
+                raise InputError("this network (inputs 'color+rawnormals') needs the frame's intrinsics")
+            rn = raw_normal_input(depth, intrinsics, hw)
+        return encode_input(c, d, inputs=cfg.inputs, raw_normals=rn)
+
+    def predict(self, color, depth=None, *, intrinsics=None) -> dict[str, np.ndarray]:
         """Predict for one image.
 
         Args:
             color: (H, W, 3) uint8 RGB.
             depth: (H, W) float32 metres, 0 = missing; required only for networks with depth input.
+            intrinsics: Intrinsics or (fx, fy, cx, cy) of the (H, W) frame, pixels; required only for
+                networks that see the raw depth's normals (inputs "color+rawnormals").
 
         Returns:
             dict with, for the network's heads:
@@ -100,8 +114,7 @@ class Predictor:
             ``depth``: (H, W) float32 metres. ``derivatives``: (H, W, 8) float32 D(p) - D(p + o_k) in metres
             per input pixel (rescaled from the network's pixel size).
         """
-        needs_color = self.config.inputs in ("color", "both")
-        if needs_color:
+        if self.config.uses_color:
             color = check_color(color)
             H, W = color.shape[:2]
         else:
@@ -112,19 +125,20 @@ class Predictor:
             depth = np.asarray(depth, dtype=np.float32)
             if depth.shape != (H, W):
                 raise InputError(f"depth is {depth.shape} but color is {(H, W)}")
+        elif self.config.uses_depth:
+            raise InputError(f"this network (inputs {self.config.inputs!r}) needs depth input")
         h, w = native_size(H, W, self.config)
-        c = resize_color(color, (h, w)) if needs_color else None
-        d = resize_depth(depth, (h, w)) if depth is not None and self.config.inputs != "color" else None
-        x = torch.from_numpy(encode_input(c, d, inputs=self.config.inputs))[None]
+        x = torch.from_numpy(self._encode(color, depth, intrinsics, (h, w)))[None]
         out = self.forward(x)
         return self._to_numpy({k: v[0] for k, v in out.items()}, (h, w), (H, W))
 
-    def predict_batch(self, colors, depths=None) -> list[dict[str, np.ndarray]]:
+    def predict_batch(self, colors, depths=None, *, intrinsics=None) -> list[dict[str, np.ndarray]]:
         """:meth:`predict` for a batch of same-sized frames in one network call.
 
         Args:
             colors: (B, H, W, 3) uint8 RGB.
             depths: (B, H, W) float32 metres, 0 = missing; required only for networks with depth input.
+            intrinsics: of the (H, W) frames (one for all); required only for "color+rawnormals" networks.
 
         Returns:
             one dict per frame, as :meth:`predict` returns.
@@ -137,13 +151,10 @@ class Predictor:
             depths = np.asarray(depths, dtype=np.float32)
             if depths.shape != (B, H, W):
                 raise InputError(f"depths must be (B, H, W) = {(B, H, W)}, got {depths.shape}")
-        uses_depth = self.config.inputs != "color"
+        elif self.config.uses_depth:
+            raise InputError(f"this network (inputs {self.config.inputs!r}) needs depth input")
         h, w = native_size(H, W, self.config)
-        xs = []
-        for i in range(B):
-            c = resize_color(check_color(colors[i]), (h, w)) if self.config.inputs in ("color", "both") else None
-            d = resize_depth(depths[i], (h, w)) if depths is not None and uses_depth else None
-            xs.append(encode_input(c, d, inputs=self.config.inputs))
+        xs = [self._encode(colors[i], None if depths is None else depths[i], intrinsics, (h, w)) for i in range(B)]
         out = self.forward(torch.from_numpy(np.stack(xs)))
         return [self._to_numpy({k: v[i] for k, v in out.items()}, (h, w), (H, W)) for i in range(B)]
 
@@ -176,3 +187,11 @@ class Predictor:
             else:  # derivatives: metres per network pixel step -> per input pixel step
                 result["derivatives"] = arr * np.float32(w / W)
         return result
+
+
+def predict_frame(predictor, color, depth, intrinsics) -> dict[str, np.ndarray]:
+    """``predictor.predict(color, depth)``, with ``intrinsics=`` added where the network needs them (inputs
+    "color+rawnormals"), so that duck-typed predictors with ``predict(color, depth)`` keep working."""
+    if getattr(getattr(predictor, "config", None), "inputs", "color") == "color+rawnormals":
+        return predictor.predict(color, depth, intrinsics=intrinsics)
+    return predictor.predict(color, depth)

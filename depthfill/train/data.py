@@ -63,10 +63,11 @@ def open_source(spec: dict):
     raise InputError(f"unknown data source kind {kind!r} (dataset or toy)")
 
 
-def prepare_frame(frame: dict, *, size=None, normal_target: str = "rendered") -> dict:
+def prepare_frame(frame: dict, *, size=None, normal_target: str = "rendered", raw_normals: bool = False) -> dict:
     """Resize a frame to ``size`` = (height, width) (color bilinear; depth, normals, labels nearest) and choose
     the normal target: "rendered" (the frame's normals) or "raw" (normals of the raw depth, valid only where
-    it exists). Returns a compact copy (normals in float16)."""
+    it exists). ``raw_normals``: also keep the raw depth's normals as the "color+rawnormals" network sees them
+    (``raw_normals`` (H, W, 3), 0 = none). Returns a compact copy (normals in float16)."""
     f = dict(frame)
     K = f.get("intrinsics")
     if size is not None and tuple(f["color"].shape[:2]) != tuple(size):
@@ -81,15 +82,21 @@ def prepare_frame(frame: dict, *, size=None, normal_target: str = "rendered") ->
         f["normals"] = normals_from_depth(f["raw_depth"], f["intrinsics"])
     elif normal_target != "rendered":
         raise InputError(f"normal_target must be 'rendered' or 'raw', got {normal_target!r}")
-    return {"color": np.ascontiguousarray(f["color"]), "raw_depth": f["raw_depth"].astype(np.float32),
-            "depth": f["depth"].astype(np.float32), "normals": f["normals"].astype(np.float16),
-            "boundaries": f["boundaries"].astype(np.uint8)}
+    out = {"color": np.ascontiguousarray(f["color"]), "raw_depth": f["raw_depth"].astype(np.float32),
+           "depth": f["depth"].astype(np.float32), "normals": f["normals"].astype(np.float16),
+           "boundaries": f["boundaries"].astype(np.uint8)}
+    if raw_normals:
+        from ..model.encoding import raw_normal_input
+
+        out["raw_normals"] = raw_normal_input(out["raw_depth"], f["intrinsics"],
+                                              out["raw_depth"].shape).astype(np.float16)
+    return out
 
 
 def augment(f: dict, rng: np.random.Generator, *, flip: bool = True, color_jitter: float = 0.0,
             crop=None) -> dict:
-    """Random crop (to ``crop`` = (h, w)), left-right flip (normal x negated), color jitter (brightness,
-    contrast, saturation, each by a factor in [1 - a, 1 + a])."""
+    """Random crop (to ``crop`` = (h, w)), left-right flip (the x of normals and raw normals negated), color
+    jitter (brightness, contrast, saturation, each by a factor in [1 - a, 1 + a])."""
     out = dict(f)
     if crop is not None:
         H, W = out["color"].shape[:2]
@@ -100,9 +107,11 @@ def augment(f: dict, rng: np.random.Generator, *, flip: bool = True, color_jitte
         out = {k: v[y0:y0 + h, x0:x0 + w] for k, v in out.items()}
     if flip and rng.random() < 0.5:
         out = {k: v[:, ::-1] for k, v in out.items()}
-        n = out["normals"].copy()
-        n[..., 0] = -n[..., 0]
-        out["normals"] = n
+        for key in ("normals", "raw_normals"):
+            if key in out:
+                n = out[key].copy()
+                n[..., 0] = -n[..., 0]
+                out[key] = n
     if color_jitter > 0:
         c = out["color"].astype(np.float32) / 255.0
         a = color_jitter
@@ -120,7 +129,8 @@ def collate(frames: list[dict], *, inputs: str = "color") -> dict:
     int64, raw_depth and depth (B, H, W), target_valid (depth > 0) and normal_valid (normal non-zero) bool."""
     from ..model.encoding import encode_input
 
-    x = np.stack([encode_input(f["color"], f["raw_depth"], inputs=inputs) for f in frames])
+    x = np.stack([encode_input(f["color"], f["raw_depth"], inputs=inputs, raw_normals=f.get("raw_normals"))
+                  for f in frames])
     normals = np.stack([np.moveaxis(f["normals"].astype(np.float32), 2, 0) for f in frames])
     depth = np.stack([f["depth"] for f in frames])
     return {"input": torch.from_numpy(x), "normals": torch.from_numpy(normals),
@@ -133,12 +143,14 @@ def collate(frames: list[dict], *, inputs: str = "color") -> dict:
 class FramePool:
     """The training frames of several sources, prepared (and cached in memory when ``cache``)."""
 
-    def __init__(self, sources: list, *, size=None, normal_target: str = "rendered", cache: bool = True) -> None:
+    def __init__(self, sources: list, *, size=None, normal_target: str = "rendered", cache: bool = True,
+                 raw_normals: bool = False) -> None:
         self.sources = sources
         self.index = [(s, i) for s in range(len(sources)) for i in range(len(sources[s]))]
         if not self.index:
             raise InputError("no training frames")
         self.size, self.normal_target, self.cache = size, normal_target, cache
+        self.raw_normals = raw_normals
         self._cache: dict[int, dict] = {}
 
     def __len__(self) -> int:
@@ -148,7 +160,8 @@ class FramePool:
         if k in self._cache:
             return self._cache[k]
         s, i = self.index[k]
-        f = prepare_frame(self.sources[s][i], size=self.size, normal_target=self.normal_target)
+        f = prepare_frame(self.sources[s][i], size=self.size, normal_target=self.normal_target,
+                          raw_normals=self.raw_normals)
         if self.cache:
             self._cache[k] = f
         return f

@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from ..model.predictor import predict_frame
 from .metrics import BoundaryAccumulator, NormalAccumulator, depth_metrics
 
 
@@ -37,7 +38,7 @@ def evaluate_predictor(predictor, frames, *, max_frames: int | None = None) -> d
     for i in _subset(frames, max_frames):
         f = frames[i]
         t0 = time.perf_counter()
-        out = predictor.predict(f["color"], f["raw_depth"])
+        out = predict_frame(predictor, f["color"], f["raw_depth"], f.get("intrinsics"))
         t.append(time.perf_counter() - t0)
         target = np.asarray(f["normals"], np.float32)
         if "normals" in out:
@@ -90,7 +91,7 @@ def evaluate_solve(predictor, frames, *, max_frames: int | None = None, power: f
         raw, gt = np.asarray(f["raw_depth"], np.float32), np.asarray(f["depth"], np.float32)
         if not np.any(raw > 0):
             continue
-        out = predictor.predict(f["color"], raw)
+        out = predict_frame(predictor, f["color"], raw, f.get("intrinsics"))
         W = occlusion_weight_from_probabilities(out["boundary_probs"], power=power)
         for key, w in (("boundary_weight", W), ("no_boundary_weight", None)):
             d, _ = solve_depth(raw, out["normals"], w, f["intrinsics"])
@@ -121,7 +122,8 @@ def hole_breakdown(predictor, frames, *, edge_px: float = 1.0, boundary_px: floa
     parts: dict[str, list] = {"on_edge": [], "near_boundary": [], "image_border": [], "elsewhere": []}
     for i in _subset(frames, max_frames):
         f = frames[i]
-        ang = angles_deg(predictor.predict(f["color"], f["raw_depth"])["normals"], f["normals"])
+        pred = predict_frame(predictor, f["color"], f["raw_depth"], f.get("intrinsics"))
+        ang = angles_deg(pred["normals"], f["normals"])
         hole = (np.asarray(f["raw_depth"]) <= 0) & np.isfinite(ang)
         edge = (np.asarray(f["boundaries"]) > 0).astype(np.uint8)
         dist = cv2.distanceTransform(1 - edge, cv2.DIST_L2, 3)

@@ -79,10 +79,21 @@ def load_training_state(path) -> dict:
 
 
 def init_from_checkpoint(model: torch.nn.Module, path) -> list[str]:
-    """Copy every weight of the checkpoint whose name and shape match; returns the names left as initialised."""
+    """Copy every weight of the checkpoint whose name and shape match; returns the names left as initialised.
+
+    A convolution that reads more input channels than the checkpoint's (a color network extended with more
+    inputs, e.g. "color+rawnormals") takes the checkpoint's weights for the first channels and zeros for the
+    new ones, so the extended network starts out computing exactly what the checkpoint's did."""
     state = read_checkpoint(path)["state_dict"]
     own = model.state_dict()
     loaded = {k: v.to(own[k].dtype) for k, v in state.items() if k in own and own[k].shape == v.shape}
+    for k, v in state.items():
+        o = own.get(k)
+        if (k not in loaded and o is not None and o.ndim == 4 and v.ndim == 4 and o.shape[0] == v.shape[0]
+                and o.shape[2:] == v.shape[2:] and o.shape[1] > v.shape[1]):
+            w = torch.zeros_like(o)
+            w[:, :v.shape[1]] = v.to(o.dtype)
+            loaded[k] = w
     own.update(loaded)
     model.load_state_dict(own)
     return sorted(set(own) - set(loaded))
@@ -294,7 +305,7 @@ def _training_data(cfg: dict, mconfig: ModelConfig) -> tuple[FramePool, list, Ba
         if s and (s[0] % mconfig.multiple or s[1] % mconfig.multiple):
             raise InputError(f"data size/crop {s} must be multiples of {mconfig.multiple}")
     pool = FramePool([open_source(s) for s in dc["train"]], size=size, normal_target=dc["normal_target"],
-                     cache=dc["cache"])
+                     cache=dc["cache"], raw_normals=mconfig.inputs == "color+rawnormals")
     val_frames = []
     for s in dc["val"]:
         src = open_source(s)

@@ -74,7 +74,7 @@ def test_predictor_checks_inputs():
     with pytest.raises(InputError, match="uint8"):
         pred.predict(np.zeros((32, 32, 3), np.float32))
     both = ModelConfig(inputs="both", native_width=32)
-    with pytest.raises(InputError, match="depth is required"):
+    with pytest.raises(InputError, match="needs depth input"):
         Predictor(build_model(both), both).predict(np.zeros((32, 32, 3), np.uint8))
 
 
