@@ -28,7 +28,7 @@ def raw_normal_input(depth, intrinsics, size_hw: tuple[int, int]) -> np.ndarray:
         (h, w, 3) float32 unit normals (OpenCV camera frame) of the 5x5-median-filtered depth; 0 at missing
         pixels, at depth jumps and within 1 px of either (the same rules as scene adaptation's targets).
     """
-    from .adapt import raw_depth_targets  # adapt imports this module
+    from .raw_targets import raw_depth_targets
 
     return raw_depth_targets(depth, intrinsics, size_hw, hole_margin_px=1).normals
 
