@@ -120,7 +120,9 @@ def _run_synth(args) -> int:
     stats = build_synth_dataset(args.out_dir, n_scenes=args.scenes, views_per_scene=args.views_per_scene,
                                 seed=args.seed, size=size, sensor=args.sensor, workers=args.workers,
                                 val_scenes=args.val_scenes, resume=args.resume, progress=not args.quiet,
-                                engine=args.engine, address=args.address)
+                                engine=args.engine, address=args.address,
+                                photo_textures=args.photo_textures.split(",") if args.photo_textures else None,
+                                photo_fraction=args.photo_fraction, photo_patches=args.photo_patches)
     print(json.dumps(stats, indent=1))
     return 0
 
@@ -134,6 +136,9 @@ EXAMPLES = """examples:
   depthfill make-dataset fuse SEQ1 SEQ2 SEQ3 runs/data/fused --engine ray --address auto --workers 16 --resume
   # 20 procedural scenes x 10 views, reproducible
   depthfill make-dataset synth runs/data/synth --scenes 20 --views-per-scene 10 --seed 0 --val-scenes 2
+  # photo-textured rooms, textures cut from two rooms' frames (keep the room you score on out)
+  depthfill make-dataset synth runs/data/synth-photo --scenes 40 --views-per-scene 15 --seed 1 --size 320x240 \
+      --photo-textures runs/data/tum-fr1-rpy,runs/data/tum-fr3-cabinet
 """
 
 
@@ -190,6 +195,12 @@ def register(subparsers) -> None:
     s.add_argument("--val-scenes", type=int, default=0, help="the last this many scenes form the val split (default 0)")
     s.add_argument("--resume", action="store_true",
                    help="keep the scenes already complete in OUT_DIR (an interrupted run with the same arguments)")
+    s.add_argument("--photo-textures", metavar="DIR[,DIR...]", default=None,
+                   help="folders of real color frames (or depthfill datasets) to cut photo textures from; never "
+                        "the frames of a room a model will be scored on (default: procedural textures only)")
+    s.add_argument("--photo-fraction", type=float, default=0.6,
+                   help="probability that an object wears a photo texture (default 0.6)")
+    s.add_argument("--photo-patches", type=int, default=256, help="number of 64x64 patches cut (default 256)")
     s.add_argument("--quiet", action="store_true", help="no progress bars")
     _engine_flags(s)
     s.set_defaults(func=_run_synth)

@@ -47,8 +47,12 @@ class SynthView:
 
 
 def render_scene_views(seed: int, scene_index: int, *, views: int, size: tuple[int, int] = (320, 256),
-                       sensor: str = "kinect-v1"):
+                       sensor: str = "kinect-v1", photos: np.ndarray | None = None, photo_fraction: float = 0.6):
     """Generate scene ``scene_index`` and render ``views`` views of it.
+
+    ``photos``: (P, S, S, 3) photo patches (depthfill.render.photo.load_patches); each object (lamps and glass
+    excepted) wears one with probability ``photo_fraction``, drawn from a stream of its own (the geometry, the
+    poses and the sensor noise are those of the same scene without photos).
 
     Returns:
         (scene, list of SynthView).
@@ -67,11 +71,18 @@ def render_scene_views(seed: int, scene_index: int, *, views: int, size: tuple[i
     K = synth_intrinsics(*size)
     poses = sample_camera_poses(scene, np.random.default_rng(s_cam), views, caster=caster, intrinsics=K)
     mats = material_table(scene)
+    if photos is not None:
+        from ..render.photo import assign_photos
+
+        mats["photo"], mats["photo_scale"] = assign_photos(
+            len(scene.materials), len(photos), fraction=photo_fraction,
+            rng=np.random.default_rng([int(seed), int(scene_index), 0x70686F]),
+            exclude=mats["emissive"] | mats["transparent"])
     out = []
     for T, sv in zip(poses, s_view.spawn(views)):
         rng = np.random.default_rng(sv)
         v = caster.render(K, T)
-        color = shade_view(scene, caster, v, T, rng=rng, mats=mats)
+        color = shade_view(scene, caster, v, T, rng=rng, mats=mats, photos=photos)
         obj = np.maximum(v.object_ids, 0)
         raw = simulate_raw_depth(v.depth, K, sensor=sensor, rng=rng, normals=v.normals,
                                  ir_albedo=mats["ir_albedo"][obj], specular=mats["specular"][obj],
@@ -120,12 +131,20 @@ def _records_from_disk(out_dir, seed, scene_index, views, size, split):
 def _work(job):
     out_dir, seed, scene_index, views, size, sensor, split = job[:7]
     resume = len(job) > 7 and job[7]
+    photo = job[8] if len(job) > 8 else None  # (folders, fraction, patches, seed) or None
     import os
 
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     if resume and _scene_done(out_dir, scene_index, views):
         return _records_from_disk(out_dir, seed, scene_index, views, size, split)
-    scene, vs = render_scene_views(seed, scene_index, views=views, size=size, sensor=sensor)
+    photos, fraction = None, 0.0
+    if photo is not None:
+        from ..render.photo import load_patches
+
+        folders, fraction, n_patches, photo_seed = photo
+        photos = load_patches(tuple(folders), n=n_patches, seed=photo_seed)
+    scene, vs = render_scene_views(seed, scene_index, views=views, size=size, sensor=sensor, photos=photos,
+                                   photo_fraction=fraction)
     records = []
     for k, v in enumerate(vs):
         name = f"s{scene_index:05d}_v{k:03d}"
@@ -141,7 +160,8 @@ def _work(job):
 def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: int, size: tuple[int, int] = (320, 256),
                         sensor: str = "kinect-v1", workers: int = 2, val_scenes: int = 0,
                         resume: bool = False, progress: bool = True, engine: str = "local",
-                        address: str | None = None) -> dict:
+                        address: str | None = None, photo_textures=None, photo_fraction: float = 0.6,
+                        photo_patches: int = 256) -> dict:
     """Write ``n_scenes * views_per_scene`` synthetic samples and the manifest.
 
     Args:
@@ -156,6 +176,10 @@ def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: i
             render only the others; the result is byte-identical to an uninterrupted run.
         engine: "local" (``workers`` processes here) or "ray" (``workers`` Ray actors, one scene per task, on
             the cluster at ``address``; depthfill.engines): the same files either way.
+        photo_textures: folders of real color frames (or depthfill datasets: their ``color/``) to cut
+            ``photo_patches`` 64x64 photo textures from (depthfill.render.photo); None = procedural textures
+            only. Never give the frames of a room a model will be scored on.
+        photo_fraction: the probability that an object wears a photo texture.
 
     Returns:
         stats: views, seconds, views per second, mean hole fraction.
@@ -163,8 +187,19 @@ def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: i
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     size = (int(size[0]), int(size[1]))
+    photo = None
+    if photo_textures:
+        from ..render.photo import texture_images
+
+        folders = [photo_textures] if isinstance(photo_textures, (str, Path)) else list(photo_textures)
+        folders = [str(Path(f).resolve()) for f in folders]
+        texture_images(folders)  # fail here, before any worker starts, on a missing or empty folder
+        if not 0.0 <= photo_fraction <= 1.0 or photo_patches < 1:
+            raise InputError(f"photo_fraction must be in [0, 1] and photo_patches >= 1, got {photo_fraction}, "
+                             f"{photo_patches}")
+        photo = (tuple(folders), float(photo_fraction), int(photo_patches), int(seed))
     jobs = [(str(out), int(seed), i, int(views_per_scene), size, sensor,
-             "val" if i >= n_scenes - val_scenes else "train", bool(resume)) for i in range(n_scenes)]
+             "val" if i >= n_scenes - val_scenes else "train", bool(resume), photo) for i in range(n_scenes)]
     t0 = time.perf_counter()
     results = {}
     bar = None
@@ -210,7 +245,9 @@ def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: i
              "objects_per_scene_mean": float(np.mean([results[i][2] for i in range(n_scenes)]))}
     write_manifest(out, kind="synth", intrinsics=synth_intrinsics(*size), samples=samples,
                    seeds={"master": int(seed), "scene_seed": "numpy SeedSequence([master, scene_index])"},
-                   color_ext="png", source={"generator": "depthfill.render.scene.generate_room", "sensor": sensor},
+                   color_ext="png", source={"generator": "depthfill.render.scene.generate_room", "sensor": sensor,
+                                            "photo_textures": None if photo is None else
+                                            {"folders": list(photo[0]), "fraction": photo[1], "patches": photo[2]}},
                    stats={k: v for k, v in stats.items() if k not in ("seconds", "views_per_second")},
                    extra={"size": list(size), "views_per_scene": views_per_scene, "val_scenes": val_scenes})
     return stats

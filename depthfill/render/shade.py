@@ -82,7 +82,7 @@ def _gamma_u8(linear: np.ndarray, noise: np.ndarray | None) -> np.ndarray:
 
 def shade_view(scene: Scene, caster: MeshRaycaster, view: RenderedView, cam_to_world: np.ndarray, *,
                rng: np.random.Generator, mats: dict | None = None, ambient: float = 0.12,
-               shadows: bool = True, noise_std: float = 0.01) -> np.ndarray:
+               shadows: bool = True, noise_std: float = 0.01, photos: np.ndarray | None = None) -> np.ndarray:
     """Shade a rendered view.
 
     Args:
@@ -95,6 +95,9 @@ def shade_view(scene: Scene, caster: MeshRaycaster, view: RenderedView, cam_to_w
         ambient: ambient light as a fraction of the mean light intensity.
         shadows: cast shadow rays (one per light and lit pixel; all lights in one Embree call).
         noise_std: std of additive Gaussian noise on the 8-bit image, in [0, 1] units.
+        photos: (P, S, S, 3) float32 linear-albedo photo patches (depthfill.render.photo); objects whose
+            ``mats["photo"]`` entry is >= 0 wear that patch (tri-planar, ``mats["photo_scale"]`` metres per
+            patch) instead of their procedural texture.
 
     Returns:
         (H, W, 3) uint8 sRGB-like image (gamma 2.2, auto-exposed).
@@ -121,6 +124,13 @@ def shade_view(scene: Scene, caster: MeshRaycaster, view: RenderedView, cam_to_w
     nx, ny, nz = nt
     a1 = mats["albedo"][obj].T
     albedo = a1 + (mats["albedo2"][obj].T - a1) * _texture_weight(px, py, pz, obj, mats)  # (3, N)
+    if photos is not None and "photo" in mats:
+        from .photo import photo_albedo
+
+        m = np.flatnonzero(mats["photo"][obj] >= 0)
+        if len(m):
+            albedo[:, m] = photo_albedo(Pt[:, m].T, nt[:, m].T, mats["photo"][obj[m]], mats["photo_scale"][obj[m]],
+                                        photos).T
     lights = np.asarray(scene.lights, np.float32).reshape(-1, 3)
     colors = np.asarray(scene.light_colors, np.float32).reshape(-1, 3)
     L = len(lights)
