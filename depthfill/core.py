@@ -201,8 +201,7 @@ def complete_from_cues(raw_depth: np.ndarray, cues: Cues, intrinsics: Intrinsics
                        occlusion_weighting: bool = True, tangent_factors: Sequence[np.ndarray] = (),
                        output_size: tuple[int, int] | None = None, bound_margin: float | None = 0.5,
                        max_range: float | None = None, preserve_observed: bool = False,
-                       timings: dict[str, float] | None = None, t0: float | None = None,
-                       prepared=None) -> Completion:
+                       timings: dict[str, float] | None = None, t0: float | None = None) -> Completion:
     """The completion core every method shares: cues -> solve -> refill-and-bound -> preserve-observed ->
     confidence (or, for a method's own depth, only the last three).
 
@@ -224,7 +223,6 @@ def complete_from_cues(raw_depth: np.ndarray, cues: Cues, intrinsics: Intrinsics
         max_range: metres; the output is clamped to it.
         preserve_observed: copy the observed depths to the output exactly.
         timings: dict the stage times (seconds) are added to; t0: perf_counter() at the start ("total").
-        prepared: the solve's hole split made ahead (:func:`depthfill.solve.schur.prepare_hole_split`), or None.
 
     Returns:
         Completion at the output resolution.
@@ -273,7 +271,7 @@ def complete_from_cues(raw_depth: np.ndarray, cues: Cues, intrinsics: Intrinsics
     t = time.perf_counter()
     depth, info = solve_depth(raw_s, normals_s, solve_weight_s, out_K, depth_derivatives=derivs,
                               derivative_pixel_weight=weight_s if derivs is not None else None,
-                              prepared=prepared, **options.solve_kwargs())
+                              **options.solve_kwargs())
     timings["solve"] = time.perf_counter() - t
 
     # no drift: regions cut off from all observed depth are refilled harmonically from the depth around
@@ -337,9 +335,7 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
         timings["solve"] = time.perf_counter() - t
         return direct(depth, method)
     adapting = cues is None and bool(adapt)
-    pending = None
     if cues is None:
-        pending = _start_hole_split(raw, backend=backend, output_size=output_size)  # runs beside the network
         cues = _network_cues(color, raw, K, predictor=predictor, adapt=adapt, adapt_lr=adapt_lr, timings=timings)
     if border_band is None:
         border_band = BORDER_BAND_ADAPTED if adapting else BORDER_BAND
@@ -353,48 +349,7 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
                         tangent_weight=tangent_weight, backend=backend)
     return complete_from_cues(raw, cues, K, opts, method=Method.OURS.value, occlusion_weighting=occlusion_weighting,
                               tangent_factors=factors, output_size=output_size, bound_margin=bound_margin,
-                              max_range=max_range, preserve_observed=preserve_observed, timings=timings, t0=t0,
-                              prepared=_finish_hole_split(pending, timings))
-
-
-_PREPARE: dict = {}  # pid -> the one-thread executor that prepares hole splits (a forked child makes its own)
-
-
-def _start_hole_split(raw: np.ndarray, *, backend: str, output_size):
-    """Start preparing the solve's hole split (the block structure and the hole block's AMD ordering,
-    :func:`depthfill.solve.schur.prepare_hole_split`) in a thread, so that it runs while the network does; None
-    where the "schur" solve will not be used on these holes (or scikit-sparse is missing)."""
-    from .solve._cholmod import HAVE_CHOLMOD
-
-    H, W = raw.shape
-    if not HAVE_CHOLMOD or backend not in ("auto", "schur") or (output_size and tuple(output_size) != (W, H)):
-        return None
-    hole = raw == 0
-    frac = float(hole.mean())
-    if frac == 0 or (backend == "auto" and frac >= 0.7):  # the rule of depthfill.solve.backends.resolve_backend
-        return None
-    import concurrent.futures
-    import os
-
-    from .solve.schur import prepare_hole_split
-
-    pool = _PREPARE.get(os.getpid())
-    if pool is None:
-        pool = _PREPARE[os.getpid()] = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="depthfill-split")
-    return pool.submit(prepare_hole_split, H, W, hole)
-
-
-def _finish_hole_split(pending, timings: dict):
-    """The prepared hole split (waiting for it if needed; the wait is timed as "prepare_wait"), or None."""
-    if pending is None:
-        return None
-    t = time.perf_counter()
-    try:
-        return pending.result()
-    except Exception:  # noqa: BLE001 - an optimisation only: the solve splits the system itself
-        return None
-    finally:
-        timings["prepare_wait"] = time.perf_counter() - t
+                              max_range=max_range, preserve_observed=preserve_observed, timings=timings, t0=t0)
 
 
 def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, anchor_depth, bound_margin

@@ -22,7 +22,7 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
                 depth_derivatives: np.ndarray | None = None, derivative_pixel_weight: np.ndarray | None = None,
                 scale_tangent_by_fx: bool = _D.scale_tangent_by_fx, backend: str = _D.backend,
                 reuse_symbolic: bool = _D.reuse_symbolic, rtol: float = _D.rtol,
-                depth_tol: float = _D.depth_tol, prepared=None) -> tuple[np.ndarray, SolverInfo]:
+                depth_tol: float = _D.depth_tol) -> tuple[np.ndarray, SolverInfo]:
     """Complete a depth map by the paper's global optimisation (depth2depth).
 
     Args:
@@ -51,9 +51,6 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
         depth_tol: metres, >= 0: the "schur" backend's CG also stops once its estimate of the largest remaining
             depth change is at most this (default 5e-6: measured within 0.01 mm of a direct solve at 320x256 and
             640x480; 0 = ``rtol`` alone, 1e-8: below 1e-3 mm).
-        prepared: optional :class:`depthfill.solve.schur.HoleSplit` of this frame's missing pixels
-            (:func:`depthfill.solve.schur.prepare_hole_split`, e.g. computed while the network runs): the
-            "schur" backend then skips the split and the hole block's ordering. Ignored when it does not fit.
 
     Raises:
         InputError: bad arguments (shapes, NaN/inf, non-unit normals, weights out of range, a size that does
@@ -99,8 +96,7 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
     t1 = time.perf_counter()
     x, sinfo = solve_spd(system.A, system.b, backend=backend,
                          pattern_key=system.pattern.key if reuse_symbolic else None,
-                         split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol, depth_tol=depth_tol,
-                         prepared=prepared)
+                         split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol, depth_tol=depth_tol)
     if not np.all(np.isfinite(x)):
         raise SolverError(f"the {sinfo['backend']} solve returned {int((~np.isfinite(x)).sum())} non-finite "
                           "depths (a singular or badly scaled system); try backend='spsolve'")

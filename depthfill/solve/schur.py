@@ -44,74 +44,14 @@ def _split_blocks(A, hole: np.ndarray):
     return hi, oi, Ahh, Ah[:, oi], A[oi][:, oi]
 
 
-class HoleSplit:
-    """A frame's split of a fixed-pattern system into the missing pixels' block and the rest, prepared from the
-    pattern and the hole mask alone (no values): the index lists, the gathers that cut the three blocks out of
-    ``A.data``, and the hole block's symbolic Cholesky (AMD ordering). The network's outputs are not needed, so
-    :func:`prepare_hole_split` can run while the network does (in a thread: CHOLMOD and torch both work outside
-    the GIL).
-
-    Attributes:
-        indptr, indices: the pattern it was made for (symmetric CSC, both triangles).
-        hole: (n,) bool, True = eliminated directly.
-        symbolic: the hole block's CHOLMOD symbolic factor (None without scikit-sparse, or with no hole).
-    """
-
-    def __init__(self, indptr: np.ndarray, indices: np.ndarray, hole: np.ndarray, *, analyse: bool = True) -> None:
-        n = hole.size
-        self.indptr, self.indices, self.hole = indptr, indices, hole
-        self.hi, self.oi = np.flatnonzero(hole), np.flatnonzero(~hole)
-        new = np.empty(n, np.int64)
-        new[self.hi] = np.arange(self.hi.size)
-        new[self.oi] = np.arange(self.oi.size)
-        col = np.repeat(np.arange(n), np.diff(indptr))
-        hr, hc = hole[indices], hole[col]
-        # a symmetric CSC matrix is its own CSR: column j's entries are row j's, so one gather per block, in
-        # storage order, gives A_HH (CSC), A_HO (CSR: rows = missing pixels) and A_OO (CSR), indices sorted
-        self._blocks = []
-        for m, nrows in ((hr & hc, self.hi.size), (~hr & hc, self.hi.size), (~hr & ~hc, self.oi.size)):
-            pos = np.flatnonzero(m)
-            ptr = np.zeros(nrows + 1, np.int32)
-            np.cumsum(np.bincount(new[col[pos]], minlength=nrows), out=ptr[1:])
-            self._blocks.append((pos, new[indices[pos]].astype(np.int32), ptr))
-        self.symbolic = None
-        if analyse and self.hi.size and HAVE_CHOLMOD:
-            pos, ind, ptr = self._blocks[0]
-            pattern = sp.csc_matrix((np.ones(pos.size), ind, ptr), shape=(self.hi.size,) * 2)
-            self.symbolic = cholmod.analyze(pattern, mode="simplicial", ordering_method="amd")
-
-    def fits(self, A, hole: np.ndarray) -> bool:
-        """Whether this split was made for ``A``'s pattern and this ``hole`` mask."""
-        return (A.shape[0] == self.hole.size and A.nnz == self.indices.size and np.array_equal(hole, self.hole)
-                and np.array_equal(A.indptr, self.indptr) and np.array_equal(A.indices, self.indices))
-
-    def blocks(self, A):
-        """(A_HH CSC, A_HO CSR, A_OO CSR) of ``A`` (the pattern's values)."""
-        nh, no = self.hi.size, self.oi.size
-        shapes = ((nh, nh), (nh, no), (no, no))
-        kinds = (sp.csc_matrix, sp.csr_matrix, sp.csr_matrix)
-        return tuple(kind((A.data[pos], ind, ptr), shape=shape)
-                     for kind, (pos, ind, ptr), shape in zip(kinds, self._blocks, shapes))
-
-
-def prepare_hole_split(height: int, width: int, hole: np.ndarray, *, diagonals: bool = False) -> HoleSplit:
-    """:class:`HoleSplit` of the (height x width) grid's system (5-point stencil, or 9-point with ``diagonals``)
-    for the missing pixels ``hole`` ((H, W) or (n,) bool)."""
-    from .assemble import grid_pattern
-
-    pat = grid_pattern(height, width, diagonals=diagonals)
-    return HoleSplit(pat.indptr, pat.indices, np.ascontiguousarray(np.asarray(hole, bool).ravel()))
-
-
-def _factorize_block(Ahh: sp.csc_matrix, block_solver: str = "auto", symbolic=None):
+def _factorize_block(Ahh: sp.csc_matrix, block_solver: str = "auto"):
     """Sparse Cholesky of the missing pixels' block: CHOLMOD (AMD, simplicial) or SuperLU ("auto": CHOLMOD when
     scikit-sparse imports)."""
     if block_solver not in ("auto", "cholmod", "superlu"):
         raise ValueError(f"block_solver must be 'auto', 'cholmod' or 'superlu', got {block_solver!r}")
     if block_solver == "cholmod" or (block_solver == "auto" and HAVE_CHOLMOD):
         try:
-            factor = symbolic if symbolic is not None else cholmod.analyze(Ahh, mode="simplicial",
-                                                                           ordering_method="amd")
+            factor = cholmod.analyze(Ahh, mode="simplicial", ordering_method="amd")
             factor.cholesky_inplace(Ahh)
         except cholmod.CholmodNotPositiveDefiniteError as exc:
             raise SolverError(f"the missing pixels' block is not positive definite ({exc})") from None
@@ -150,7 +90,7 @@ def _preconditioner(Aoo: sp.csr_matrix, kind: str):
 
 def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None = None, rtol: float = 1e-8,
                    depth_tol: float = 0.0, maxiter: int = 500, callback=None, preconditioner: str = "sgs",
-                   block_solver: str = "auto", prepared: HoleSplit | None = None) -> tuple[np.ndarray, dict]:
+                   block_solver: str = "auto") -> tuple[np.ndarray, dict]:
     """Solve SPD A x = b by direct elimination of the ``split`` unknowns and PCG on the rest.
 
     Args:
@@ -171,8 +111,6 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
             is not installed) or "jacobi".
         block_solver: the missing pixels' factorisation: "cholmod", "superlu" or "auto" (CHOLMOD when
             scikit-sparse imports).
-        prepared: a :class:`HoleSplit` made ahead for this split and A's pattern (used when it fits, else
-            ignored): the blocks are gathered and the hole block's symbolic factor reused.
 
     Returns:
         (x, info) with info = {"backend": "schur", "factor_s", "solve_s", "iterations", "residuals"}.
@@ -180,17 +118,10 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     t0 = time.perf_counter()
     b = np.asarray(b, dtype=np.float64)
     hole = np.asarray(split, dtype=bool).ravel()
-    symbolic = None
-    if prepared is not None and getattr(A, "format", None) == "csc" and prepared.fits(A, hole):
-        hi, oi = prepared.hi, prepared.oi
-        Ahh, Aho, Aoo = prepared.blocks(A)
-        symbolic = prepared.symbolic if block_solver in ("auto", "cholmod") else None
-    else:
-        prepared = None
-        hi, oi, Ahh, Aho, Aoo = _split_blocks(A, hole)
+    hi, oi, Ahh, Aho, Aoo = _split_blocks(A, hole)
     Aoh = Aho.T  # CSC view of the transpose
     if hi.size:
-        solve_h, factorizer = _factorize_block(Ahh, block_solver, symbolic=symbolic)
+        solve_h, factorizer = _factorize_block(Ahh, block_solver)
     else:
         factorizer = "none"
 
@@ -240,5 +171,4 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
         x[hi] = solve_h(bh - Aho @ xo)
     t2 = time.perf_counter()
     return x, {"backend": "schur", "block_factorizer": factorizer, "preconditioner": prec_name, "factor_s": t1 - t0,
-               "solve_s": t2 - t1, "iterations": it, "residuals": residuals, "symbolic_reused": False,
-               "prepared": prepared is not None}
+               "solve_s": t2 - t1, "iterations": it, "residuals": residuals, "symbolic_reused": False}
