@@ -54,7 +54,7 @@ def cut_patches(images, *, n: int, size: int = 64, rng: np.random.Generator, min
     for k in range(n):
         img = images[int(rng.integers(len(images)))]
         H, W = img.shape[:2]
-        hi = max(min_side, min(H, W) // 2)
+        hi = min(max(min_side, min(H, W) // 2), H, W)  # a frame smaller than min_side gives what it has
         s = int(rng.integers(min(min_side, hi), hi + 1))
         y, x = int(rng.integers(0, H - s + 1)), int(rng.integers(0, W - s + 1))
         patch = cv2.resize(img[y:y + s, x:x + s], (size, size), interpolation=cv2.INTER_AREA)

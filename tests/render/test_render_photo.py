@@ -28,6 +28,8 @@ def test_cut_patches_shape_range_and_seed():
     np.testing.assert_allclose(flat, (150 / 255) ** 2.2, rtol=1e-5)
     with pytest.raises(InputError):
         cut_patches([], n=1, rng=np.random.default_rng(0))
+    tiny = cut_patches([np.zeros((10, 12, 3), np.uint8)], n=3, size=8, rng=np.random.default_rng(0))
+    assert tiny.shape == (3, 8, 8, 3)  # frames smaller than min_side still give patches
 
 
 def test_photo_albedo_tiles_the_patch_across_the_dominant_axis():
