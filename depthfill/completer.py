@@ -280,7 +280,7 @@ class Completer:
             outputs = None
             if predictor is not None and self.method == core.Method.OURS and not self.options.get("adapt") \
                     and hasattr(predictor, "predict_batch") \
-                    and getattr(getattr(predictor, "config", None), "inputs", "color") == "color":
+                    and not getattr(getattr(predictor, "config", None), "uses_depth", False):
                 # (networks that read the depth see it as the per-frame core prepares it: no batched call)
                 outputs = predictor.predict_batch(c, d)
 

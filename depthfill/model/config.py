@@ -11,6 +11,8 @@ INPUTS = ("color", "depth", "both", "color+rawnormals")
 #: Output heads and their channel counts.
 OUTPUT_CHANNELS = {"normals": 3, "boundaries": 3, "depth": 1, "derivatives": 8}
 INPUT_CHANNELS = {"color": 3, "depth": 2, "both": 5, "color+rawnormals": 7}
+#: The inputs that include the color image.
+COLOR_INPUTS = ("color", "both", "color+rawnormals")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,11 +60,16 @@ class ModelConfig:
 
     @property
     def uses_color(self) -> bool:
-        return self.inputs in ("color", "both", "color+rawnormals")
+        return self.inputs in COLOR_INPUTS
 
     @property
     def uses_depth(self) -> bool:
         return self.inputs != "color"
+
+    @property
+    def uses_raw_normals(self) -> bool:
+        """The network reads the raw depth's normals, so prediction needs the frame's intrinsics too."""
+        return self.inputs == "color+rawnormals"
 
     @property
     def multiple(self) -> int:

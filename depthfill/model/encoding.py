@@ -5,7 +5,7 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
-from .config import ModelConfig
+from .config import COLOR_INPUTS, ModelConfig
 
 
 def check_color(color, *, name: str = "color") -> np.ndarray:
@@ -48,7 +48,7 @@ def encode_input(color, depth=None, *, inputs: str = "color", raw_normals=None) 
         (C, H, W) float32.
     """
     chans = []
-    if inputs in ("color", "both", "color+rawnormals"):
+    if inputs in COLOR_INPUTS:
         if color is None:
             raise InputError(f"color is required for a network with inputs={inputs!r}")
         c = check_color(color)

@@ -92,7 +92,7 @@ class Predictor:
         c = resize_color(check_color(color), hw) if cfg.uses_color else None
         d = resize_depth(depth, hw) if depth is not None and cfg.uses_depth else None
         rn = None
-        if cfg.inputs == "color+rawnormals":
+        if cfg.uses_raw_normals:
             if intrinsics is None:
                 raise InputError("this network (inputs 'color+rawnormals') needs the frame's intrinsics")
             rn = raw_normal_input(depth, intrinsics, hw)
@@ -192,6 +192,6 @@ class Predictor:
 def predict_frame(predictor, color, depth, intrinsics) -> dict[str, np.ndarray]:
     """``predictor.predict(color, depth)``, with ``intrinsics=`` added where the network needs them (inputs
     "color+rawnormals"), so that duck-typed predictors with ``predict(color, depth)`` keep working."""
-    if getattr(getattr(predictor, "config", None), "inputs", "color") == "color+rawnormals":
+    if getattr(getattr(predictor, "config", None), "uses_raw_normals", False):
         return predictor.predict(color, depth, intrinsics=intrinsics)
     return predictor.predict(color, depth)

@@ -72,12 +72,9 @@ def load_patches(folders: tuple[str, ...], *, n: int = 256, size: int = 64, seed
     sorted list), reproducible from ``seed``; cached per process (workers load it once)."""
     paths = texture_images(list(folders))
     step = max(1, len(paths) // max_images)
-    images = []
-    for p in paths[::step][:max_images]:
-        bgr = cv2.imread(str(p), cv2.IMREAD_COLOR)
-        if bgr is None:
-            raise InputError(f"cannot read photo texture image {p}")
-        images.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+    from ..io import read_color
+
+    images = [read_color(p) for p in paths[::step][:max_images]]
     return cut_patches(images, n=n, size=size, rng=np.random.default_rng([int(seed), 0x70686F]))
 
 

@@ -305,7 +305,7 @@ def _training_data(cfg: dict, mconfig: ModelConfig) -> tuple[FramePool, list, Ba
         if s and (s[0] % mconfig.multiple or s[1] % mconfig.multiple):
             raise InputError(f"data size/crop {s} must be multiples of {mconfig.multiple}")
     pool = FramePool([open_source(s) for s in dc["train"]], size=size, normal_target=dc["normal_target"],
-                     cache=dc["cache"], raw_normals=mconfig.inputs == "color+rawnormals")
+                     cache=dc["cache"], raw_normals=mconfig.uses_raw_normals)
     val_frames = []
     for s in dc["val"]:
         src = open_source(s)
