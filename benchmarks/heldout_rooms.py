@@ -12,7 +12,11 @@ A dataset is one room built by `depthfill make-dataset fuse` (D* rendered from t
                                      image's edge (border_band=F; ours+hole0.1+band0.05 = complete()'s default)
     ours+adaptK[+rel]                the network adapted to each frame for K Adam steps first (a fresh copy per frame)
     ours+onlineK[+rel]               adapted online along the room's frames in order, K steps per frame
+    ours+seqS[+adaptK]               the network adapted first to all the split's frames for S steps (raw depth only,
+                                     adapt_to_sequence), then used as is or adapted per frame
     oracle                           the solve fed the true normals and boundaries (an upper bound)
+    oraclen[+adaptK]                 the true normals with the network's boundaries (which of the two limits)
+    oracleb[+adaptK]                 the network's normals with the true boundaries
 
     .venv/bin/python benchmarks/heldout_rooms.py --model runs/train/rooms_holdout_fr1/model.pt \\
         --data runs/data/tum-fr1-rpy --split train --every 6 --methods smooth,tgv,ours,ours+rel,ours+adapt20 \\
@@ -34,7 +38,7 @@ import torch
 
 from depthfill.io.atomic import write_text
 from depthfill.model import Predictor
-from depthfill.model.adapt import adapt_predictor
+from depthfill.model.adapt import adapt_predictor, adapt_to_sequence
 from depthfill.model.predictor import predict_frame
 from depthfill.pipeline import complete
 from depthfill.train.data import DatasetFrames
@@ -53,10 +57,13 @@ class Cached:
 
 def parse_method(name: str) -> dict:
     parts = name.split("+")
-    spec = {"name": name, "base": parts[0], "adapt": 0, "online": 0, "rel": False, "hole": 1.0, "band": 0.0}
+    spec = {"name": name, "base": parts[0], "adapt": 0, "online": 0, "rel": False, "hole": 1.0, "band": 0.0,
+            "seq": 0}
     for p in parts[1:]:
         if p == "rel":
             spec["rel"] = True
+        elif p.startswith("seq"):
+            spec["seq"] = int(p[3:])
         elif p.startswith("adapt"):
             spec["adapt"] = int(p[5:])
         elif p.startswith("online"):
@@ -67,17 +74,23 @@ def parse_method(name: str) -> dict:
             spec["band"] = float(p[4:])
         else:
             raise SystemExit(f"unknown method part {p!r} in {name!r}")
-    if spec["base"] not in ("ours", "smooth", "tgv", "oracle"):
+    if spec["base"] not in ("ours", "smooth", "tgv", "oracle", "oraclen", "oracleb"):
         raise SystemExit(f"unknown method {spec['base']!r}")
     return spec
 
 
 def network_key(spec: dict) -> str:
     if spec["adapt"]:
-        return f"adapt{spec['adapt']}"
-    if spec["online"]:
-        return f"online{spec['online']}"
-    return "base"
+        key = f"adapt{spec['adapt']}"
+    elif spec["online"]:
+        key = f"online{spec['online']}"
+    else:
+        key = "base"
+    return key + f"+seq{spec['seq']}" if spec["seq"] else key
+
+
+def uses_network(spec: dict) -> bool:
+    return spec["base"] in ("ours", "oraclen", "oracleb")
 
 
 def main(argv=None) -> int:
@@ -101,7 +114,18 @@ def main(argv=None) -> int:
     idx = list(range(0, len(frames), max(1, args.every)))
     specs = [parse_method(m) for m in args.methods.split(",") if m]
     base = Predictor.load(args.model)
-    nets = sorted({network_key(s) for s in specs if s["base"] == "ours"} | {"base"}, key=lambda k: k != "base")
+    nets = sorted({network_key(s) for s in specs if uses_network(s)} | {"base"}, key=lambda k: k != "base")
+    sources = {"": base}
+    seq_seconds = {}
+    for S in sorted({s["seq"] for s in specs if s["seq"]}):
+        t = time.perf_counter()
+        seq_frames = [(g["color"], np.asarray(g["raw_depth"], np.float32), g["intrinsics"])
+                      for g in (frames[i] for i in range(len(frames)))]
+        sources[f"seq{S}"], seq_info = adapt_to_sequence(base, seq_frames, steps=S,
+                                                         boundary_weight=args.adapt_boundary_weight)
+        seq_seconds[f"seq{S}"] = time.perf_counter() - t
+        print(f"sequence adaptation, {S} steps on {len(seq_frames)} frames: {seq_seconds[f'seq{S}']:.0f} s, "
+              f"loss {seq_info.losses[0]:.3f} -> {np.mean(seq_info.losses[-10:]):.3f}", flush=True)
     online = {k: (copy.deepcopy(base), None) for k in nets if k.startswith("online")}
     nacc = {k: NormalAccumulator() for k in nets}
     bacc = {k: BoundaryAccumulator() for k in nets}
@@ -117,18 +141,21 @@ def main(argv=None) -> int:
         preds = {}
         for k in nets:
             t = time.perf_counter()
-            if k == "base":
-                p = base
+            net = sources[k.split("+")[1] if "+" in k else ""]
+            if k.split("+")[0] == "base":
+                p = net
             elif k.startswith("adapt"):
-                p, _ = adapt_predictor(base, color, raw, K, steps=int(k[5:]), lr=args.lr,
+                p, _ = adapt_predictor(net, color, raw, K, steps=int(k.split("+")[0][5:]), lr=args.lr,
                                        boundary_weight=args.adapt_boundary_weight)
             else:
+                if "+" in k:
+                    raise SystemExit("online adaptation after sequence adaptation is not offered")
                 p, opt = online[k]
                 p, _ = adapt_predictor(p, color, raw, K, steps=int(k[6:]), lr=args.lr, inplace=True, optimizer=opt,
                                        boundary_weight=args.adapt_boundary_weight)
                 online[k] = (p, p.adapt_optimizer)
             preds[k] = predict_frame(p, color, raw, K)
-            if k != "base" and args.adapted_boundaries == "base":
+            if k.split("+")[0] != "base" and args.adapted_boundaries == "base":
                 preds[k]["boundary_probs"] = preds["base"]["boundary_probs"]
             net_seconds[k].append(time.perf_counter() - t)
             nacc[k].add(preds[k]["normals"], np.asarray(f["normals"], np.float32), raw)
@@ -138,11 +165,15 @@ def main(argv=None) -> int:
             if s["base"] == "ours":
                 res = complete(color, raw, K, predictor=Cached(preds[network_key(s)]), hole_reliability=s["rel"],
                                hole_tangent_scale=s["hole"], border_band=s["band"])
-            elif s["base"] == "oracle":  # the solve fed the true normals and boundaries (an upper bound)
+            elif s["base"].startswith("oracle"):  # the solve fed the true normals and/or boundaries
                 lab = np.asarray(f["boundaries"])
                 probs = np.stack([lab == 0, lab == 1, lab == 2], -1).astype(np.float32)
-                res = complete(color, raw, K, predictor=Cached({"normals": np.asarray(f["normals"], np.float32),
-                                                                "boundary_probs": probs}),
+                normals = np.asarray(f["normals"], np.float32)
+                if s["base"] == "oraclen":
+                    probs = preds[network_key(s)]["boundary_probs"]
+                elif s["base"] == "oracleb":
+                    normals = preds[network_key(s)]["normals"]
+                res = complete(color, raw, K, predictor=Cached({"normals": normals, "boundary_probs": probs}),
                                hole_reliability=s["rel"], hole_tangent_scale=s["hole"], border_band=s["band"])
             else:
                 res = complete(color, raw, K, method=s["base"])
@@ -160,6 +191,7 @@ def main(argv=None) -> int:
            "every": args.every, "normals": {k: nacc[k].result() for k in nets},
            "boundaries": {k: bacc[k].result() for k in nets},
            "network_seconds_median": {k: float(np.median(v)) for k, v in net_seconds.items() if v},
+           "sequence_adaptation_seconds": seq_seconds,
            "completion": {}, "per_frame_rel": per_frame}
     for name, (p_, g_, u_) in parts.items():
         p_, g_, u_ = np.concatenate(p_), np.concatenate(g_), np.concatenate(u_)

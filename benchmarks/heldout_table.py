@@ -23,6 +23,8 @@ def run_section(name: str, r: dict) -> list[str]:
         b = r["boundaries"][k]["occlusion"]
         lines.append(f"| {k} | {n['all']['median']:.1f}° / {n['holes']['median']:.1f}° | "
                      f"{b['precision']:.2f} / {b['recall']:.2f} | {r['network_seconds_median'][k]:.2f} |")
+    for k, sec in r.get("sequence_adaptation_seconds", {}).items():
+        lines += ["", f"Sequence adaptation `{k}` (once, before the frames; not in the seconds per frame): {sec:.0f} s."]
     lines += ["", "| method | Rel | vs Smooth | RMSE | MAE | frames worse than Smooth |", "|---|---|---|---|---|---|"]
     comp = r["completion"]
     ref = comp.get("smooth", {}).get("rel")
@@ -48,7 +50,8 @@ def main(argv=None) -> int:
              "weight at missing pixels x X; `+bandF`: no tangent term at the missing pixels within F x the image width "
              "of the image's edge (`+hole0.1+band0.05` = complete()'s default, `+adapt20+hole0.1+band0.03` = its "
              "default with adapt=True); `+rel`: the rim-agreement rule; `+adaptK`: K steps of scene adaptation per "
-             "frame).", ""]
+             "frame; `+seqS`: the network fitted first to the whole split for S steps (--adapt-sequence); `oraclen` / "
+             "`oracleb`: the true normals / boundaries with the network's other cue).", ""]
     for spec in args.runs:
         name, _, path = spec.partition("=")
         lines += run_section(name, json.loads(Path(path).read_text()))

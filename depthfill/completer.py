@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -173,6 +173,69 @@ class Completer:
         if self.depth_scale is not None:
             depth = np.rint(depth * self.depth_scale).astype(np.uint16)
         self(color, depth)
+        return self
+
+    def adapt_to_sequence(self, frames: Iterable, *, steps: int = core.SEQUENCE_ADAPT_STEPS,
+                          max_frames: int = core.SEQUENCE_ADAPT_MAX_FRAMES, seed: int = 0,
+                          progress: bool = False) -> "Completer":
+        """Fit the network to a whole sequence of this camera's frames (raw depth only) before completing them.
+
+        :func:`depthfill.model.adapt.adapt_to_sequence`: ``steps`` Adam steps of 4 frames drawn from the
+        sequence, against the normals and jumps of their raw depth; every later frame is completed by the
+        adapted network (the network given or loaded is not modified). In rooms the network never saw this
+        matches adapting every frame on its own (``adapt=True``) at a fraction of the cost (docs/model.md);
+        the border band of the solve becomes the adapted one (0.03) unless ``border_band`` was given.
+
+        Args:
+            frames: ``(color, depth)`` pairs as :meth:`__call__` takes them (one size): a sequence (only the
+                frames used are read from it) or any iterable (read through once).
+            steps: Adam steps (3-5 min for the default on one core of this project's machine).
+            max_frames: at most this many frames, evenly spaced over the sequence, are used (and held in memory
+                at the network's size).
+            seed: the frame sampling's seed.
+            progress: show a progress bar over the steps.
+
+        Returns:
+            self, so that ``Completer(K).adapt_to_sequence(frames)(color, depth)`` reads in one line.
+        """
+        if self.method != core.Method.OURS:
+            raise InputError(f"sequence adaptation fits the normal network of method 'ours', not {self.method!r}")
+        if max_frames < 1:
+            raise InputError(f"max_frames must be >= 1, got {max_frames}")
+        from .model.adapt import adapt_to_sequence
+
+        if isinstance(frames, Sequence):  # a list (of arrays or of lazy loaders' items): read only the frames used
+            n = len(frames)
+            frames = [frames[i] for i in np.unique(np.linspace(0, n - 1, min(max_frames, n)).round().astype(int))]
+        with thread_limits(self.threads):
+            pairs = []
+            for color, depth in frames:
+                color, depth, _ = self._inputs(color, depth)
+                if color.ndim != 3 or depth.ndim != 2:
+                    raise InputError(f"sequence adaptation takes single frames (H, W, 3) and (H, W), got "
+                                     f"{color.shape} and {depth.shape}")
+                self._check_size(*depth.shape)
+                raw, K, _ = core._frame_inputs(color, depth, self.intrinsics, output_size=None,
+                                               max_range=self.options.get("max_range"), anchor_depth=None,
+                                               bound_margin=None)
+                pairs.append((color, raw, K))
+            if not pairs:
+                raise InputError("adapt_to_sequence needs at least one frame")
+            keep = np.unique(np.linspace(0, len(pairs) - 1, min(max_frames, len(pairs))).round().astype(int))
+            bar = None
+            if progress:
+                from tqdm import tqdm
+
+                bar = tqdm(total=steps, unit="step", desc="adapting to the sequence")
+            try:
+                adapted, _ = adapt_to_sequence(self.predictor, [pairs[i] for i in keep], steps=steps,
+                                               boundary_weight=core.ADAPT_BOUNDARY_WEIGHT, seed=seed,
+                                               progress=None if bar is None else (lambda i, loss: bar.update(1)))
+            finally:
+                if bar is not None:
+                    bar.close()
+        self._predictor = adapted
+        self.options.setdefault("border_band", core.BORDER_BAND_ADAPTED)
         return self
 
     def _check_size(self, H: int, W: int) -> None:

@@ -43,6 +43,11 @@ METHODS_NETWORK = (Method.OURS,)
 DEFAULT_ADAPT_STEPS = 20
 #: Weight of the adaptation's boundary term (raw depth jumps = occlusion, flat observed pixels = none).
 ADAPT_BOUNDARY_WEIGHT = 0.1
+#: Adam steps (4 frames each) of sequence adaptation (``Completer.adapt_to_sequence``, ``--adapt-sequence``):
+#: 3-5 min on one core, whatever the sequence's length (docs/model.md: its gain and cost).
+SEQUENCE_ADAPT_STEPS = 300
+#: At most this many frames of a sequence (evenly spaced) are held in memory for sequence adaptation.
+SEQUENCE_ADAPT_MAX_FRAMES = 200
 #: Default factor on the tangent term's weight at missing pixels: 0.1 completes rooms the network never saw
 #: better (tum-fr1-rpy held out: Rel -18% -> -25% vs Smooth) at no cost in the training room (kitchen val:
 #: 0.0120 vs 0.0121); 1.0 is the paper's energy. docs/model.md, "The solve's hole rule".

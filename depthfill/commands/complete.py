@@ -8,6 +8,8 @@ examples:
   depthfill complete --color rgb.png --depth depth.png --intrinsics 525,525,319.5,239.5 --depth-scale 5000 -o out.png
   # every frame of a TUM / 7-Scenes / ScanNet / Redwood folder, 2 processes, normals and panels too
   depthfill complete --input SEQUENCE_DIR --out OUT_DIR --workers 2 --save normals,panel
+  # a room the network never saw: first fit the network to the sequence's own raw depth (a few minutes)
+  depthfill complete --input SEQUENCE_DIR --out OUT_DIR --adapt-sequence
   # the same on a Ray cluster (pip install 'depthfill[ray]'): 64 workers, resumable, frames retried
   depthfill complete --input SEQUENCE_DIR --out OUT_DIR --engine ray --address auto --workers 64
   # on a GPU, or with 2 torch threads on an idle machine
@@ -72,6 +74,13 @@ def _check_flags(args) -> None:
         raise InputError(f"--limit must be >= 0 (0 = all frames), got {args.limit}")
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
+    if args.adapt_sequence < 0:
+        raise InputError(f"--adapt-sequence must be >= 1 steps, got {args.adapt_sequence}")
+    if args.adapt_sequence and not args.input:
+        raise InputError("--adapt-sequence fits the network to a sequence: use it with --input DIR (--adapt adapts "
+                         "a single frame)")
+    if args.adapt_sequence and args.method != "ours":
+        raise InputError(f"--adapt-sequence adapts the network of --method ours, not {args.method!r}")
 
 
 def _intrinsics(args, width: int, height: int, default=None):
@@ -123,11 +132,53 @@ def _hole_scale(args) -> float:
 
 
 def _options(args) -> dict:
+    band = args.border_band
+    if band is None and getattr(args, "adapt_sequence", 0):
+        from ..pipeline import BORDER_BAND_ADAPTED
+
+        band = BORDER_BAND_ADAPTED  # the network is an adapted one
     return dict(method=args.method, output_size=_parse_size(args.output_size),
                 occlusion_weighting=not args.no_occlusion_weight, preserve_observed=args.preserve_observed,
                 max_range=args.max_range, anchor_depth=args.anchor_depth, adapt=args.adapt,
                 hole_tangent_scale=_hole_scale(args), hole_reliability=args.hole_reliability,
-                border_band=args.border_band)
+                border_band=band)
+
+
+ADAPTED_MODEL_NAME = "adapted-model.pt"
+
+
+def _adapt_to_folder(args, frames, K, rig, invalid, layout, out_dir: Path, device: str) -> Path:
+    """--adapt-sequence: the network fitted to the folder's frames (at most SEQUENCE_ADAPT_MAX_FRAMES, evenly
+    spaced), saved as OUT/adapted-model.pt for the workers; an adapted model already there is reused (the run
+    is resumable) unless --overwrite."""
+    from ..core import SEQUENCE_ADAPT_MAX_FRAMES
+
+    path = out_dir / ADAPTED_MODEL_NAME
+    if path.exists() and not args.overwrite:
+        print(f"[complete] using the network already adapted to this sequence: {path} (--overwrite adapts again)")
+        return path
+    from ..completer import Completer
+    from ..model.checkpoint import save_model
+
+    picked = np.unique(np.linspace(0, len(frames) - 1, min(SEQUENCE_ADAPT_MAX_FRAMES, len(frames))).round()
+                       .astype(int))
+    pairs = []
+    for i in picked:
+        fr = frames[i]
+        try:
+            pairs.append(read_frame(fr.color, fr.depth, invalid_value=invalid, rig=rig, resize=args.resize,
+                                    depth_scale=_depth_scale(args.depth_scale, fr.depth, layout.depth_scale)))
+        except InputError:  # reported with the frame's own job
+            continue
+    print(f"[complete] adapting the network to {len(pairs)} frames of the sequence ({args.adapt_sequence} steps)")
+    completer = Completer(K, model=args.model, device=device, threads=resolve_threads(args.threads),
+                          max_range=args.max_range)
+    completer.adapt_to_sequence(pairs, steps=args.adapt_sequence, progress=True)
+    p = completer.predictor
+    meta = dict(p.meta, adapted_to=str(Path(args.input).resolve()), adapt_steps=args.adapt_sequence,
+                adapt_frames=len(pairs), adapted_from=str(args.model or "bundled"))
+    save_model(path, p.model, p.config, meta=meta)
+    return path
 
 
 def _single_outputs(args) -> dict[str, Path]:
@@ -331,6 +382,9 @@ def run_folder(args) -> int:
           f"{len(jobs)} to do, {args.workers} worker(s)")
     network = _loads_network(args)
     device = _device(args)
+    if args.adapt_sequence and jobs:
+        args.model = str(_adapt_to_folder(args, [fr for fr in frames if fr.name not in unreadable], K, rig, invalid,
+                                          layout, out_dir, device))
     if getattr(args, "engine", "local") == "ray":  # the same jobs and worker function on Ray actors
         failures += _run_ray(jobs, args, device, network)
         remove_stale_temporaries(out_dir)  # of a worker killed mid-write (every worker is done now)
@@ -437,6 +491,11 @@ def register(sub) -> None:
     m.add_argument("--adapt", type=int, nargs="?", const=20, default=0, metavar="STEPS",
                    help="scene adaptation: fine-tune the network on each frame's raw-depth normals first "
                         "(STEPS Adam steps, default 20 when given; ~3-5 s per frame on 2 cores)")
+    m.add_argument("--adapt-sequence", type=int, nargs="?", const=300, default=0, metavar="STEPS",
+                   help="--input mode: first fit the network to the whole sequence's raw depth (STEPS Adam steps "
+                        "of 4 frames, default 300 when given; 3-5 min on one core whatever the length), saved as "
+                        "OUT/adapted-model.pt and used for every frame; as good as --adapt in rooms the network "
+                        "never saw at a fraction of its cost")
     m.add_argument("--hole-tangent-scale", type=float, default=None, metavar="S",
                    help="factor on the tangent term inside holes (default 0.1, better in rooms the network never "
                         "saw; 1 = the paper's energy)")

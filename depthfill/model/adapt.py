@@ -24,7 +24,9 @@ from .encoding import native_size
 from .losses import angular_normal_loss
 from .raw_targets import RawTargets, raw_depth_targets
 
-__all__ = ["AdaptInfo", "RawTargets", "adapt_predictor", "raw_depth_targets"]
+__all__ = ["AdaptInfo", "RawTargets", "adapt_predictor", "adapt_to_sequence", "raw_depth_targets"]
+
+BOUNDARY_CLASS_WEIGHTS = (1.0, 10.0, 1.0)  # none / occlusion / crease in the adaptation's cross-entropy
 
 
 @dataclasses.dataclass
@@ -96,7 +98,7 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
     if use_edges:
         lab = torch.from_numpy(targets.edges.astype(np.int64))[None].to(dev)
         em = torch.from_numpy(targets.edge_mask)[None].to(dev).float()
-        cw = torch.tensor([1.0, 10.0, 1.0], device=dev)
+        cw = torch.tensor(BOUNDARY_CLASS_WEIGHTS, device=dev)
     model.eval()  # BatchNorm statistics stay as trained
     if optimizer is None:
         optimizer = torch.optim.Adam(model.parameters(), lr=lr)
@@ -114,5 +116,87 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
             optimizer.step()
             info.losses.append(float(loss.detach()))
     model.eval()
+    info.seconds = time.perf_counter() - t0
+    return adapted, info
+
+
+def adapt_to_sequence(predictor, frames, *, steps: int = 300, batch_size: int = 4, lr: float = 3e-4,
+                      boundary_weight: float = 0.1, seed: int = 0, progress=None):
+    """Fine-tune a copy of ``predictor``'s network on the raw depth of a whole sequence of one room.
+
+    Where :func:`adapt_predictor` fits one frame, this fits all of them at once: a surface missing in one frame's
+    depth is often observed in another view of the same room, so the network learns the room's colors and
+    surfaces, holes included, and one adapted network then serves every frame. Steps draw ``batch_size``
+    frames at random (seeded); the loss is :func:`adapt_predictor`'s (angle to the raw-depth normals plus
+    ``boundary_weight`` x the cross-entropy against the raw depth's jumps, BatchNorm frozen). Nothing reads
+    ground truth.
+
+    Args:
+        predictor: a depthfill.model.Predictor with a normal head and color input; not modified.
+        frames: sequence of (color (H, W, 3) uint8, raw_depth (H, W) float32 metres with 0 = missing,
+            intrinsics) of one camera and size.
+        steps: Adam steps over the whole sequence.
+        batch_size: frames per step.
+        lr: Adam learning rate.
+        boundary_weight: weight of the boundary term (0 = normals only).
+        seed: the frame sampling's seed.
+        progress: optional callable(step, loss) after every step.
+
+    Returns:
+        (adapted Predictor, AdaptInfo).
+    """
+    from .predictor import Predictor
+
+    frames = list(frames)
+    if not frames:
+        raise InputError("adapt_to_sequence needs at least one frame")
+    if steps < 0 or batch_size < 1:
+        raise InputError(f"steps must be >= 0 and batch_size >= 1, got {steps}, {batch_size}")
+    cfg = predictor.config
+    if "normals" not in cfg.outputs or cfg.inputs not in ("color", "color+rawnormals"):
+        raise InputError("scene adaptation needs a color-input network with a normal head")
+    t0 = time.perf_counter()
+    H, W = np.asarray(frames[0][0]).shape[:2]
+    h, w = native_size(H, W, cfg)
+    xs, tns, tms, labs, ems = [], [], [], [], []
+    for color, raw, K in frames:
+        if np.asarray(color).shape[:2] != (H, W):
+            raise InputError(f"every frame must be {(H, W)}, got {np.asarray(color).shape[:2]}")
+        raw = np.asarray(raw, np.float32)
+        t = raw_depth_targets(raw, K, (h, w))
+        xs.append(predictor._encode(color, raw, K, (h, w)))
+        tns.append(np.moveaxis(t.normals, 2, 0))
+        tms.append(t.normal_mask)
+        labs.append(t.edges.astype(np.int64))
+        ems.append(t.edge_mask)
+    model = copy.deepcopy(predictor.model)
+    adapted = Predictor(model, cfg, device=predictor.device, precision=predictor.precision, meta=predictor.meta)
+    info = AdaptInfo(losses=[], seconds=0.0, pixels=int(sum(m.sum() for m in tms)))
+    dev = predictor.device
+    use_edges = boundary_weight > 0 and "boundaries" in cfg.outputs
+    cw = torch.tensor(BOUNDARY_CLASS_WEIGHTS, device=dev)
+    rng = np.random.default_rng(seed)
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    model.eval()  # BatchNorm statistics stay as trained
+    with torch.enable_grad():
+        for step in range(steps):
+            idx = rng.choice(len(frames), size=min(batch_size, len(frames)), replace=False)
+            x = torch.from_numpy(np.stack([xs[i] for i in idx])).to(dev).contiguous(memory_format=torch.channels_last)
+            tn = torch.from_numpy(np.stack([tns[i] for i in idx])).to(dev)
+            tm = torch.from_numpy(np.stack([tms[i] for i in idx])).to(dev)
+            with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=predictor.bf16):
+                out = model(x)
+            loss = angular_normal_loss(out["normals"], tn, tm)
+            if use_edges:
+                lab = torch.from_numpy(np.stack([labs[i] for i in idx])).to(dev)
+                em = torch.from_numpy(np.stack([ems[i] for i in idx])).to(dev).float()
+                ce = F.cross_entropy(out["boundaries"].float(), lab, weight=cw, reduction="none")
+                loss = loss + boundary_weight * (ce * em).sum() / em.sum().clamp_min(1.0)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            info.losses.append(float(loss.detach()))
+            if progress is not None:
+                progress(step, info.losses[-1])
     info.seconds = time.perf_counter() - t0
     return adapted, info

@@ -187,3 +187,46 @@ def test_fcn_method_uses_the_networks_depth(frame, tmp_path):
     assert main(["complete", "--color", str(d / "c.png"), "--depth", str(d / "d.png"), "--intrinsics",
                  "60,60,31.5,23.5", "-o", str(d / "g.png"), "--method", "fcn", "--model", str(color_net)]) == 2
     assert not (d / "g.png").exists()
+
+
+def test_folder_mode_adapt_sequence_saves_and_reuses_the_adapted_network(frame, tiny_model):
+    import torch
+
+    from depthfill.model.checkpoint import load_model
+
+    d, _ = frame
+    seq = pair_folder(d)
+    out = d / "res"
+    args = ["complete", "--input", str(seq), "--out", str(out), "--intrinsics", "60,60,31.5,23.5",
+            "--model", str(tiny_model), "--adapt-sequence", "3", "--workers", "1"]
+    assert main(args) == 0
+    adapted = out / "adapted-model.pt"
+    model, _, meta = load_model(adapted)
+    base, _, _ = load_model(tiny_model)
+    assert meta["adapt_steps"] == 3 and meta["adapt_frames"] == 3 and meta["adapted_to"] == str(seq.resolve())
+    assert any(not torch.equal(a, b) for a, b in zip(model.state_dict().values(), base.state_dict().values()))
+    assert all((out / f"f{i}.depth.png").exists() for i in range(3))
+    mtime = adapted.stat().st_mtime_ns
+    (out / "f0.depth.png").unlink()  # resumed: the adapted network is reused, not fitted again
+    assert main(args) == 0
+    assert adapted.stat().st_mtime_ns == mtime and (out / "f0.depth.png").exists()
+
+
+@pytest.mark.parametrize("extra, match", [
+    (["--method", "smooth"], "--method ours"),
+    (["--adapt-sequence", "-1"], ">= 1"),
+])
+def test_adapt_sequence_bad_flags(frame, extra, match, capsys):
+    d, _ = frame
+    seq = pair_folder(d)
+    rc = main(["complete", "--input", str(seq), "--out", str(d / "r"), "--intrinsics", "60,60,31.5,23.5",
+               "--adapt-sequence", "3", *extra])
+    assert rc != 0 and match in capsys.readouterr().err
+    assert not (d / "r").exists()
+
+
+def test_adapt_sequence_needs_a_folder(frame, capsys):
+    d, _ = frame
+    rc = main(["complete", "--color", str(d / "c.png"), "--depth", str(d / "d.png"), "--intrinsics",
+               "60,60,31.5,23.5", "-o", str(d / "o.png"), "--adapt-sequence"])
+    assert rc != 0 and "--input" in capsys.readouterr().err
