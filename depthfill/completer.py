@@ -128,6 +128,8 @@ class Completer:
         self.threads = resolve_threads(threads)
         self.depth_scale = depth_scale
         self.solve_workers = solve_workers
+        self.sequence_disagreement: float | None = None  # set by adapt_to_sequence
+        self.adapted_to_sequence = False
         self.options = dict(options)
         self.model = model
         self._predictor = predictor
@@ -177,7 +179,7 @@ class Completer:
 
     def adapt_to_sequence(self, frames: Iterable, *, steps: int = core.SEQUENCE_ADAPT_STEPS,
                           max_frames: int = core.SEQUENCE_ADAPT_MAX_FRAMES, seed: int = 0,
-                          progress: bool = False) -> "Completer":
+                          threshold: float | None = None, progress: bool = False) -> "Completer":
         """Fit the network to a whole sequence of this camera's frames (raw depth only) before completing them.
 
         :func:`depthfill.model.adapt.adapt_to_sequence`: ``steps`` Adam steps of 4 frames drawn from the
@@ -186,13 +188,20 @@ class Completer:
         matches adapting every frame on its own (``adapt=True``) at a fraction of the cost (docs/model.md);
         the border band of the solve becomes the adapted one (0.03) unless ``border_band`` was given.
 
+        A network that already knows the room is left as it is: when its normals are on median (over the frames
+        used) at most ``threshold`` degrees from the raw depth's, adapting would cost (docs/model.md), so nothing
+        is fitted. ``sequence_disagreement`` (degrees) and ``adapted_to_sequence`` (bool) say what was found.
+
         Args:
             frames: ``(color, depth)`` pairs as :meth:`__call__` takes them (one size): a sequence (only the
-                frames used are read from it) or any iterable (read through once).
+                frames used are read from it) or any iterable (read through once). Frames without an observed
+                depth pixel give no targets and are left out.
             steps: Adam steps (3-5 min for the default on one core of this project's machine).
             max_frames: at most this many frames, evenly spaced over the sequence, are used (and held in memory
                 at the network's size).
             seed: the frame sampling's seed.
+            threshold: degrees; None = the ``adapt_threshold`` option (default
+                depthfill.pipeline.ADAPT_THRESHOLD_DEG = 27); 0 = adapt always.
             progress: show a progress bar over the steps.
 
         Returns:
@@ -202,7 +211,11 @@ class Completer:
             raise InputError(f"sequence adaptation fits the normal network of method 'ours', not {self.method!r}")
         if max_frames < 1:
             raise InputError(f"max_frames must be >= 1, got {max_frames}")
-        from .model.adapt import adapt_to_sequence
+        from .model.adapt import adapt_to_sequence, raw_normal_disagreement
+        from .model.predictor import predict_frame
+
+        if threshold is None:
+            threshold = self.options.get("adapt_threshold", core.ADAPT_THRESHOLD_DEG)
 
         if isinstance(frames, Sequence):  # a list (of arrays or of lazy loaders' items): read only the frames used
             n = len(frames)
@@ -215,26 +228,37 @@ class Completer:
                     raise InputError(f"sequence adaptation takes single frames (H, W, 3) and (H, W), got "
                                      f"{color.shape} and {depth.shape}")
                 self._check_size(*depth.shape)
-                raw, K, _ = core._frame_inputs(color, depth, self.intrinsics, output_size=None,
-                                               max_range=self.options.get("max_range"), anchor_depth=None,
-                                               bound_margin=None)
+                max_range = self.options.get("max_range")
+                seen = depth > 0 if max_range is None else (depth > 0) & (depth <= max_range)
+                if not np.any(seen):  # nothing observed: no targets (a dropped frame of the sensor)
+                    continue
+                raw, K, _ = core._frame_inputs(color, depth, self.intrinsics, output_size=None, max_range=max_range,
+                                               anchor_depth=None, bound_margin=None)
                 pairs.append((color, raw, K))
             if not pairs:
-                raise InputError("adapt_to_sequence needs at least one frame")
+                raise InputError("adapt_to_sequence needs at least one frame with observed depth")
             keep = np.unique(np.linspace(0, len(pairs) - 1, min(max_frames, len(pairs))).round().astype(int))
+            pairs = [pairs[i] for i in keep]
+            predictor = self.predictor
+            angles = [raw_normal_disagreement(predict_frame(predictor, c, d, k)["normals"], d, k) for c, d, k in pairs]
+            self.sequence_disagreement = float(np.nanmedian(angles)) if np.any(np.isfinite(angles)) else float("nan")
+            self.adapted_to_sequence = False
+            if threshold > 0 and not self.sequence_disagreement > threshold:
+                return self  # the network already agrees with this sequence's depth: it knows the room
             bar = None
             if progress:
                 from tqdm import tqdm
 
                 bar = tqdm(total=steps, unit="step", desc="adapting to the sequence")
             try:
-                adapted, _ = adapt_to_sequence(self.predictor, [pairs[i] for i in keep], steps=steps,
+                adapted, _ = adapt_to_sequence(predictor, pairs, steps=steps,
                                                boundary_weight=core.ADAPT_BOUNDARY_WEIGHT, seed=seed,
                                                progress=None if bar is None else (lambda i, loss: bar.update(1)))
             finally:
                 if bar is not None:
                     bar.close()
         self._predictor = adapted
+        self.adapted_to_sequence = True
         self.options.setdefault("border_band", core.BORDER_BAND_ADAPTED)
         return self
 

@@ -43,6 +43,10 @@ METHODS_NETWORK = (Method.OURS,)
 DEFAULT_ADAPT_STEPS = 20
 #: Weight of the adaptation's boundary term (raw depth jumps = occlusion, flat observed pixels = none).
 ADAPT_BOUNDARY_WEIGHT = 0.1
+#: Adaptation runs only where the network's normals are on median more than this many degrees from the raw depth's
+#: (:func:`depthfill.model.adapt.raw_normal_disagreement`): 19-24 degrees in the rooms a network was trained on,
+#: where adapting costs (kitchen val Rel -63% -> -55%), 30-58 in the rooms it never saw, where it gains. 0 = always.
+ADAPT_THRESHOLD_DEG = 27.0
 #: Adam steps (4 frames each) of sequence adaptation (``Completer.adapt_to_sequence``, ``--adapt-sequence``):
 #: 3-5 min on one core, whatever the sequence's length (docs/model.md: its gain and cost).
 SEQUENCE_ADAPT_STEPS = 300
@@ -304,7 +308,8 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
                    bound_margin: float | None = 0.5, data_weight: float = _D.data_weight,
                    smoothness_weight: float = _D.smoothness_weight, tangent_weight: float = _D.tangent_weight,
                    backend: str = _D.backend, method_options: dict | None = None,
-                   adapt: bool | int = False, adapt_lr: float = 3e-4, hole_tangent_scale: float = HOLE_TANGENT_SCALE,
+                   adapt: bool | int = False, adapt_lr: float = 3e-4, adapt_threshold: float = ADAPT_THRESHOLD_DEG,
+                   hole_tangent_scale: float = HOLE_TANGENT_SCALE,
                    hole_reliability: bool = False, border_band: float | None = None,
                    cues: Cues | None = None) -> Completion:
     """One frame, numpy in, Completion out: the core that :class:`depthfill.Completer` calls. ``color`` (H, W, 3)
@@ -317,6 +322,7 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
                    tangent_weight=tangent_weight, backend=backend, method_options=method_options)
     check_number(border_band, "border_band (a fraction of the image width)", low=0, high=0.5, high_open=True,
                  allow_none=True)
+    check_number(adapt_threshold, "adapt_threshold (degrees)", low=0, high=180)
     raw, K, bound_margin = _frame_inputs(color, raw_depth, intrinsics, output_size=output_size,
                                          max_range=max_range, anchor_depth=anchor_depth, bound_margin=bound_margin)
     color = np.asarray(color)
@@ -339,9 +345,10 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
         depth = fill(color, raw, K, **(method_options or {}))
         timings["solve"] = time.perf_counter() - t
         return direct(depth, method)
-    adapting = cues is None and bool(adapt)
+    adapting = False
     if cues is None:
-        cues = _network_cues(color, raw, K, predictor=predictor, adapt=adapt, adapt_lr=adapt_lr, timings=timings)
+        cues, adapting = _network_cues(color, raw, K, predictor=predictor, adapt=adapt, adapt_lr=adapt_lr,
+                                       adapt_threshold=adapt_threshold, timings=timings)
     if border_band is None:
         border_band = BORDER_BAND_ADAPTED if adapting else BORDER_BAND
     if cues.normals is None:
@@ -381,8 +388,10 @@ def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, ancho
     return raw, K, bound_margin
 
 
-def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, timings) -> Cues:
-    """The network stage of "ours" (at its native size inside the predictor; outputs at the input size)."""
+def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold, timings) -> tuple[Cues, bool]:
+    """The network stage of "ours" (at its native size inside the predictor; outputs at the input size), and
+    whether the network was adapted to the frame (asked for, and its normals disagree with the raw depth's by
+    more than ``adapt_threshold`` degrees; then ``timings`` has "adapt")."""
     from .model.predictor import predict_frame
 
     t = time.perf_counter()
@@ -391,20 +400,23 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, timings) -> Cues
     steps = DEFAULT_ADAPT_STEPS if adapt is True else int(adapt or 0)
     if steps < 0:
         raise InputError(f"adapt must be True/False or a number of steps >= 0, got {adapt!r}")
-    if steps:
-        # the adapted copy predicts both heads: normals trained on the raw depth's normals, boundaries on its
-        # depth jumps (without that term the boundary head erodes: occlusion recall 0.08 -> 0.01 on a held-out
-        # room; with it 0.08 -> 0.71)
-        from .model.adapt import adapt_predictor
+    pred = predict_frame(predictor, color, raw, K)
+    adapted = False
+    if steps and pred.get("normals") is not None:
+        from .model.adapt import adapt_predictor, raw_normal_disagreement
 
-        adapted, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr,
-                                     boundary_weight=ADAPT_BOUNDARY_WEIGHT)
-        pred = predict_frame(adapted, color, raw, K)
-        timings["adapt"] = time.perf_counter() - t
-    else:
-        pred = predict_frame(predictor, color, raw, K)
+        # a network that already agrees with the frame's depth knows the room: adapting it would cost
+        if adapt_threshold <= 0 or raw_normal_disagreement(pred["normals"], raw, K) > adapt_threshold:
+            # the adapted copy predicts both heads: normals trained on the raw depth's normals, boundaries on its
+            # depth jumps (without that term the boundary head erodes: occlusion recall 0.08 -> 0.01 on a held-out
+            # room; with it 0.08 -> 0.71)
+            model, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr,
+                                       boundary_weight=ADAPT_BOUNDARY_WEIGHT)
+            pred = predict_frame(model, color, raw, K)
+            timings["adapt"] = time.perf_counter() - t
+            adapted = True
     timings["network"] = time.perf_counter() - t
-    return Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs"))
+    return Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs")), adapted
 
 
 def _tangent_factors(raw, normals, K, *, hole_tangent_scale: float, hole_reliability: bool,

@@ -15,17 +15,17 @@ import numpy as np
 from ._inputs import is_rgbd_image
 from ._threads import limit_threads
 from .completer import Completer
-from .core import (ADAPT_BOUNDARY_WEIGHT, BORDER_BAND, BORDER_BAND_ADAPTED, DEFAULT_ADAPT_STEPS, FCN_CHECKPOINT,
-                   HOLE_TANGENT_SCALE, METHODS_NETWORK, Completion, Method, anchored, complete_from_cues,
-                   load_predictor)
+from .core import (ADAPT_BOUNDARY_WEIGHT, ADAPT_THRESHOLD_DEG, BORDER_BAND, BORDER_BAND_ADAPTED, DEFAULT_ADAPT_STEPS,
+                   FCN_CHECKPOINT, HOLE_TANGENT_SCALE, METHODS_NETWORK, Completion, Method, anchored,
+                   complete_from_cues, load_predictor)
 from .errors import InputError
 from .solve.refill import confidence_map, harmonic_fill, refill_and_bound, underconstrained_regions
 from .types import SOLVE_DEFAULTS as _D
 from .types import Cues, IntrinsicsLike, SolveOptions
 
 #: The no-drift step and the confidence map live in depthfill.solve.refill; their names here are the API's.
-__all__ = ["ADAPT_BOUNDARY_WEIGHT", "BORDER_BAND", "BORDER_BAND_ADAPTED", "DEFAULT_ADAPT_STEPS", "FCN_CHECKPOINT",
-           "HOLE_TANGENT_SCALE", "METHODS_NETWORK",
+__all__ = ["ADAPT_BOUNDARY_WEIGHT", "ADAPT_THRESHOLD_DEG", "BORDER_BAND", "BORDER_BAND_ADAPTED", "DEFAULT_ADAPT_STEPS",
+           "FCN_CHECKPOINT", "HOLE_TANGENT_SCALE", "METHODS_NETWORK",
            "Completion", "Cues", "Method", "SolveOptions", "anchored", "complete", "complete_from_cues",
            "confidence_map", "harmonic_fill", "load_predictor", "refill_and_bound", "underconstrained_regions"]
 
@@ -40,7 +40,8 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
              data_weight: float = _D.data_weight, smoothness_weight: float = _D.smoothness_weight,
              tangent_weight: float = _D.tangent_weight, backend: str = _D.backend,
              method_options: dict | None = None, adapt: bool | int = False, adapt_lr: float = 3e-4,
-             hole_tangent_scale: float = HOLE_TANGENT_SCALE, hole_reliability: bool = False,
+             adapt_threshold: float = ADAPT_THRESHOLD_DEG, hole_tangent_scale: float = HOLE_TANGENT_SCALE,
+             hole_reliability: bool = False,
              border_band: float | None = None, cues: Cues | None = None):
     """Complete the missing pixels of one RGB-D frame (or a batch).
 
@@ -84,9 +85,13 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
         method_options: extra keyword arguments for a baseline.
         adapt: scene adaptation (depthfill.model.adapt): fine-tune a copy of the network on this frame's
             raw-depth normals and depth jumps for ``adapt`` Adam steps (True = 20; False/0 = off) and predict
-            with the copy. The network itself is not modified.
+            with the copy. The network itself is not modified. Only frames whose raw depth the network
+            disagrees with (``adapt_threshold``) are adapted; ``timings`` has "adapt" for them.
             Costs ~0.15-0.3 s per step at 320x240 on 2 CPU cores; docs/model.md has its measured gain.
         adapt_lr: the adaptation's learning rate.
+        adapt_threshold: degrees: ``adapt`` fine-tunes only when the network's normals are on median more than
+            this from the frame's raw-depth normals (a room it does not know: 30-58 degrees measured, against
+            19-24 in rooms it was trained on, where adapting costs); 0 = always (ADAPT_THRESHOLD_DEG = 27).
         hole_tangent_scale: factor on the tangent term's weight at missing pixels (default 0.1, measured better
             in held-out rooms; 1 = the paper's energy).
         hole_reliability: scale each hole's tangent weight by how well the predicted normals agree with the
@@ -122,7 +127,8 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
                           max_range=max_range, anchor_depth=anchor_depth, bound_margin=bound_margin,
                           data_weight=data_weight, smoothness_weight=smoothness_weight,
                           tangent_weight=tangent_weight, backend=backend, method_options=method_options,
-                          adapt=adapt, adapt_lr=adapt_lr, hole_tangent_scale=hole_tangent_scale,
+                          adapt=adapt, adapt_lr=adapt_lr, adapt_threshold=adapt_threshold,
+                          hole_tangent_scale=hole_tangent_scale,
                           hole_reliability=hole_reliability, border_band=border_band)
     return completer(color, raw_depth, cues=cues)
 

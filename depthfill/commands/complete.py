@@ -132,25 +132,21 @@ def _hole_scale(args) -> float:
 
 
 def _options(args) -> dict:
-    band = args.border_band
-    if band is None and getattr(args, "adapt_sequence", 0):
-        from ..pipeline import BORDER_BAND_ADAPTED
-
-        band = BORDER_BAND_ADAPTED  # the network is an adapted one
     return dict(method=args.method, output_size=_parse_size(args.output_size),
                 occlusion_weighting=not args.no_occlusion_weight, preserve_observed=args.preserve_observed,
                 max_range=args.max_range, anchor_depth=args.anchor_depth, adapt=args.adapt,
-                hole_tangent_scale=_hole_scale(args), hole_reliability=args.hole_reliability,
-                border_band=band)
+                adapt_threshold=args.adapt_threshold, hole_tangent_scale=_hole_scale(args),
+                hole_reliability=args.hole_reliability, border_band=args.border_band)
 
 
 ADAPTED_MODEL_NAME = "adapted-model.pt"
 
 
-def _adapt_to_folder(args, frames, K, rig, invalid, layout, out_dir: Path, device: str) -> Path:
+def _adapt_to_folder(args, frames, K, rig, invalid, layout, out_dir: Path, device: str) -> Path | None:
     """--adapt-sequence: the network fitted to the folder's frames (at most SEQUENCE_ADAPT_MAX_FRAMES, evenly
     spaced), saved as OUT/adapted-model.pt for the workers; an adapted model already there is reused (the run
-    is resumable) unless --overwrite."""
+    is resumable) unless --overwrite. None when the network already agrees with the sequence's depth (a room it
+    knows, --adapt-threshold): then it is not adapted."""
     from ..core import SEQUENCE_ADAPT_MAX_FRAMES
 
     path = out_dir / ADAPTED_MODEL_NAME
@@ -173,7 +169,14 @@ def _adapt_to_folder(args, frames, K, rig, invalid, layout, out_dir: Path, devic
     print(f"[complete] adapting the network to {len(pairs)} frames of the sequence ({args.adapt_sequence} steps)")
     completer = Completer(K, model=args.model, device=device, threads=resolve_threads(args.threads),
                           max_range=args.max_range)
-    completer.adapt_to_sequence(pairs, steps=args.adapt_sequence, progress=True)
+    completer.adapt_to_sequence(pairs, steps=args.adapt_sequence, threshold=args.adapt_threshold, progress=True)
+    if not completer.adapted_to_sequence:
+        print(f"[complete] the network already agrees with this sequence's depth (median "
+              f"{completer.sequence_disagreement:.1f} deg from its normals, --adapt-threshold "
+              f"{args.adapt_threshold:g}): a room it knows, not adapted")
+        return None
+    print(f"[complete] adapted (the network was {completer.sequence_disagreement:.1f} deg from the sequence's "
+          f"normals); saved as {path}")
     p = completer.predictor
     meta = dict(p.meta, adapted_to=str(Path(args.input).resolve()), adapt_steps=args.adapt_sequence,
                 adapt_frames=len(pairs), adapted_from=str(args.model or "bundled"))
@@ -383,8 +386,15 @@ def run_folder(args) -> int:
     network = _loads_network(args)
     device = _device(args)
     if args.adapt_sequence and jobs:
-        args.model = str(_adapt_to_folder(args, [fr for fr in frames if fr.name not in unreadable], K, rig, invalid,
-                                          layout, out_dir, device))
+        adapted = _adapt_to_folder(args, [fr for fr in frames if fr.name not in unreadable], K, rig, invalid,
+                                   layout, out_dir, device)
+        if adapted is not None:
+            from ..pipeline import BORDER_BAND_ADAPTED
+
+            args.model = str(adapted)  # the workers load the adapted network
+            if args.border_band is None:
+                jobs = [dataclasses.replace(j, options=dict(j.options, border_band=BORDER_BAND_ADAPTED))
+                        for j in jobs]
     if getattr(args, "engine", "local") == "ray":  # the same jobs and worker function on Ray actors
         failures += _run_ray(jobs, args, device, network)
         remove_stale_temporaries(out_dir)  # of a worker killed mid-write (every worker is done now)
@@ -496,6 +506,10 @@ def register(sub) -> None:
                         "of 4 frames, default 300 when given; 3-5 min on one core whatever the length), saved as "
                         "OUT/adapted-model.pt and used for every frame; as good as --adapt in rooms the network "
                         "never saw at a fraction of its cost")
+    m.add_argument("--adapt-threshold", type=float, default=27.0, metavar="DEG",
+                   help="--adapt / --adapt-sequence adapt only where the network's normals are on median more than "
+                        "DEG degrees from the raw depth's (a room it does not know; 19-24 measured in rooms it was "
+                        "trained on, where adapting costs, 30-58 in new rooms); 0 = always (default 27)")
     m.add_argument("--hole-tangent-scale", type=float, default=None, metavar="S",
                    help="factor on the tangent term inside holes (default 0.1, better in rooms the network never "
                         "saw; 1 = the paper's energy)")

@@ -1,10 +1,11 @@
-"""Scene adaptation: fine-tune the network for a few steps on one frame's own raw depth before predicting.
+"""Scene adaptation: fine-tune the network on a frame's (or a sequence's) own raw depth before predicting.
 
 A color-only network trained on a few rooms is weak in a room it never saw. The frame itself carries free
 supervision where the sensor saw something: the normals of the observed raw depth (and its occluding
-jumps). :func:`adapt_predictor` runs a few Adam steps of the whole network on those targets (BatchNorm
-statistics frozen), then the adapted network predicts the holes. Nothing here reads the completed depth or
-any ground truth.
+jumps). :func:`adapt_predictor` runs a few Adam steps of the whole network on one frame's targets (BatchNorm
+statistics frozen), then the adapted network predicts the holes; :func:`adapt_to_sequence` fits one copy to all
+the frames of a sequence at once. :func:`raw_normal_disagreement` tells whether a network needs it (a room it
+knows agrees with the raw depth). Nothing here reads the completed depth or any ground truth.
 
 Arrays: color (H, W, 3) uint8 RGB; depth (H, W) float32 metres, 0 = missing; normals (H, W, 3) float32 unit
 vectors, OpenCV camera frame (x right, y down, z forward), 0 = no target.
@@ -24,7 +25,8 @@ from .encoding import native_size
 from .losses import angular_normal_loss
 from .raw_targets import RawTargets, raw_depth_targets
 
-__all__ = ["AdaptInfo", "RawTargets", "adapt_predictor", "adapt_to_sequence", "raw_depth_targets"]
+__all__ = ["AdaptInfo", "RawTargets", "adapt_predictor", "adapt_to_sequence", "raw_depth_targets",
+           "raw_normal_disagreement"]
 
 BOUNDARY_CLASS_WEIGHTS = (1.0, 10.0, 1.0)  # none / occlusion / crease in the adaptation's cross-entropy
 
@@ -37,6 +39,32 @@ class AdaptInfo:
     losses: list
     seconds: float
     pixels: int
+
+
+def raw_normal_disagreement(normals, raw_depth, intrinsics) -> float:
+    """How far a network's normals are from the frame's raw-depth normals: the median angle in degrees over the
+    pixels where the raw depth gives a normal target (:func:`raw_depth_targets` at the frame's size).
+
+    It tells a room the network knows from one it does not: 19-24 degrees in rooms it was trained on (the raw
+    normals' own noise is ~17 degrees), 30-58 in the rooms it never saw (docs/model.md).
+
+    Args:
+        normals: (H, W, 3) float32 unit normals predicted for the frame, OpenCV camera frame.
+        raw_depth: (H, W) float32 metres, 0 = missing.
+        intrinsics: Intrinsics or (fx, fy, cx, cy) of the frame.
+
+    Returns:
+        degrees; NaN when the raw depth gives no target (too few observed pixels).
+    """
+    raw = np.asarray(raw_depth, np.float32)
+    n = np.asarray(normals, np.float32)
+    if n.shape != raw.shape + (3,):
+        raise InputError(f"normals must be (H, W, 3) = {raw.shape + (3,)}, got {n.shape}")
+    t = raw_depth_targets(raw, intrinsics, raw.shape)
+    if not t.normal_mask.any():
+        return float("nan")
+    cos = np.clip(np.einsum("ij,ij->i", n[t.normal_mask], t.normals[t.normal_mask]), -1.0, 1.0)
+    return float(np.degrees(np.median(np.arccos(cos))))
 
 
 def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20, lr: float = 3e-4,

@@ -198,7 +198,7 @@ def test_folder_mode_adapt_sequence_saves_and_reuses_the_adapted_network(frame, 
     seq = pair_folder(d)
     out = d / "res"
     args = ["complete", "--input", str(seq), "--out", str(out), "--intrinsics", "60,60,31.5,23.5",
-            "--model", str(tiny_model), "--adapt-sequence", "3", "--workers", "1"]
+            "--model", str(tiny_model), "--adapt-sequence", "3", "--adapt-threshold", "0", "--workers", "1"]
     assert main(args) == 0
     adapted = out / "adapted-model.pt"
     model, _, meta = load_model(adapted)
@@ -210,6 +210,16 @@ def test_folder_mode_adapt_sequence_saves_and_reuses_the_adapted_network(frame, 
     (out / "f0.depth.png").unlink()  # resumed: the adapted network is reused, not fitted again
     assert main(args) == 0
     assert adapted.stat().st_mtime_ns == mtime and (out / "f0.depth.png").exists()
+
+
+def test_folder_mode_adapt_sequence_leaves_a_network_that_knows_the_room(frame, tiny_model, capsys):
+    d, _ = frame
+    seq = pair_folder(d)
+    out = d / "res"
+    assert main(["complete", "--input", str(seq), "--out", str(out), "--intrinsics", "60,60,31.5,23.5",
+                 "--model", str(tiny_model), "--adapt-sequence", "3", "--adapt-threshold", "179", "--workers", "1"]) == 0
+    assert "not adapted" in capsys.readouterr().out
+    assert not (out / "adapted-model.pt").exists() and all((out / f"f{i}.depth.png").exists() for i in range(3))
 
 
 @pytest.mark.parametrize("extra, match", [

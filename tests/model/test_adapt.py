@@ -136,3 +136,38 @@ def test_boundary_term_raises_occlusion_probability_on_the_raw_jumps():
     assert abs(p0[edge].mean() - p0[~edge].mean()) < 0.05  # the random network sees no edge
     assert p1[edge].mean() > 0.5 and p1[~edge].mean() < 0.2
     assert info.losses[-1] < 0.1 * info.losses[0]
+
+
+def test_raw_normal_disagreement_is_the_median_angle_to_the_raw_normals():
+    from depthfill.model.adapt import raw_normal_disagreement
+
+    _, raw = _frame()
+    same = raw_depth_targets(raw, K, raw.shape).normals  # the raw depth's own normals (0 where it has none)
+    assert raw_normal_disagreement(same, raw, K) == pytest.approx(0.0, abs=0.05)
+    a = np.radians(30.0)  # rotated 30 degrees about the y axis
+    R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]], np.float32)
+    assert raw_normal_disagreement(same @ R.T, raw, K) == pytest.approx(30.0, abs=0.05)
+    assert np.isnan(raw_normal_disagreement(same, np.zeros_like(raw), K))
+
+
+def test_complete_adapts_only_where_the_network_disagrees_with_the_raw_depth():
+    from depthfill import complete
+
+    color, raw = _frame()
+    pred = _predictor()
+    plain = complete(color, raw, K, predictor=pred, threads=1)
+    kept = complete(color, raw, K, predictor=pred, threads=1, adapt=3, adapt_threshold=179.0)
+    assert "adapt" not in kept.timings  # it agrees within 179 degrees: not adapted, the unadapted answer
+    np.testing.assert_array_equal(kept.depth, plain.depth)
+    adapted = complete(color, raw, K, predictor=pred, threads=1, adapt=3, adapt_threshold=0.0)
+    assert "adapt" in adapted.timings and not np.array_equal(adapted.normals, plain.normals)
+    with pytest.raises(InputError, match="adapt_threshold"):
+        complete(color, raw, K, predictor=pred, adapt=3, adapt_threshold=-1.0)
+
+
+def test_the_cli_default_threshold_is_the_library_default():
+    from depthfill.cli import build_parser
+    from depthfill.pipeline import ADAPT_THRESHOLD_DEG
+
+    args = build_parser().parse_args(["complete", "--color", "c", "--depth", "d", "-o", "o"])
+    assert args.adapt_threshold == ADAPT_THRESHOLD_DEG

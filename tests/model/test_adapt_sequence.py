@@ -101,3 +101,19 @@ def test_completer_adapts_once_and_completes_with_the_adapted_network():
     np.testing.assert_array_equal(out.depth, ref.depth)
     with pytest.raises(InputError, match="'ours'"):
         Completer(K, method="smooth").adapt_to_sequence(frames, steps=1)
+    empty = np.zeros_like(ra)
+    with pytest.raises(InputError, match="observed depth"):
+        Completer(K, predictor=pred).adapt_to_sequence([(ca, empty)], steps=1)
+    Completer(K, predictor=pred).adapt_to_sequence([(ca, empty), (cb, rb)], steps=1)  # the empty frame left out
+
+
+def test_a_network_that_agrees_with_the_sequence_is_not_adapted():
+    from depthfill import Completer
+
+    (ca, ra), (cb, rb), _ = _room()
+    pred = _predictor()
+    c = Completer(K, predictor=pred, threads=1).adapt_to_sequence([(ca, ra), (cb, rb)], steps=3, threshold=179.0)
+    assert not c.adapted_to_sequence and c.predictor is pred and "border_band" not in c.options
+    assert 0 < c.sequence_disagreement < 179
+    c = Completer(K, predictor=pred, threads=1, adapt_threshold=0.0).adapt_to_sequence([(ca, ra)], steps=1)
+    assert c.adapted_to_sequence and c.predictor is not pred

@@ -103,14 +103,18 @@ def test_default_band_and_the_adapted_default(monkeypatch):
     cues = Cues(normals=normals.astype(np.float32),
                 boundary_probs=np.stack([np.ones(depth.shape), np.zeros(depth.shape), np.zeros(depth.shape)],
                                         -1).astype(np.float32))
-    monkeypatch.setattr(core, "_network_cues", lambda *a, **k: cues)  # no network, no adaptation run
+    # no network, no adaptation run: "adapted" whenever asked and the threshold lets it (0), skipped otherwise
+    monkeypatch.setattr(core, "_network_cues", lambda *a, **k: (cues, bool(k["adapt"]) and k["adapt_threshold"] == 0))
     W = depth.shape[1]
 
     def zero_cols(c):  # row 20: only the right strip is missing
         return int((c.weight[20] == 0).sum())
 
     assert zero_cols(complete(color, raw, K, predictor=object())) == int(np.ceil(BORDER_BAND * W))  # 4 of 4
-    assert zero_cols(complete(color, raw, K, predictor=object(), adapt=True)) == int(np.ceil(BORDER_BAND_ADAPTED * W))
+    adapted = complete(color, raw, K, predictor=object(), adapt=True, adapt_threshold=0)
+    assert zero_cols(adapted) == int(np.ceil(BORDER_BAND_ADAPTED * W))
+    # a network that knows the room is not adapted, and its frame keeps the unadapted band
+    assert zero_cols(complete(color, raw, K, predictor=object(), adapt=True)) == int(np.ceil(BORDER_BAND * W))
     assert zero_cols(complete(color, raw, K, predictor=object(), border_band=0)) == 0
     # the oracle's cues (no network) take the unadapted default even with adapt set
     assert zero_cols(complete(color, raw, K, cues=cues, adapt=True)) == int(np.ceil(BORDER_BAND * W))
