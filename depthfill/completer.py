@@ -194,8 +194,8 @@ class Completer:
 
         Args:
             frames: ``(color, depth)`` pairs as :meth:`__call__` takes them (one size): a sequence (only the
-                frames used are read from it) or any iterable (read through once). Frames without an observed
-                depth pixel give no targets and are left out.
+                frames used are read from it) or any iterable (read through once, holding at most 2 x
+                ``max_frames`` frames). Frames without an observed depth pixel give no targets and are left out.
             steps: Adam steps (3-5 min for the default on one core of this project's machine).
             max_frames: at most this many frames, evenly spaced over the sequence, are used (and held in memory
                 at the network's size).
@@ -211,6 +211,8 @@ class Completer:
             raise InputError(f"sequence adaptation fits the normal network of method 'ours', not {self.method!r}")
         if max_frames < 1:
             raise InputError(f"max_frames must be >= 1, got {max_frames}")
+        if threshold is not None and not threshold >= 0:
+            raise InputError(f"threshold must be >= 0 degrees (0 = adapt always), got {threshold}")
         from .model.adapt import adapt_to_sequence, raw_normal_disagreement
         from .model.predictor import predict_frame
 
@@ -221,8 +223,15 @@ class Completer:
             n = len(frames)
             frames = [frames[i] for i in np.unique(np.linspace(0, n - 1, min(max_frames, n)).round().astype(int))]
         with thread_limits(self.threads):
-            pairs = []
-            for color, depth in frames:
+            pairs: list = []
+            stride = 1  # an iterable of unknown length: keep every stride-th frame, at most 2 x max_frames of them
+            for i, (color, depth) in enumerate(frames):
+                if i % stride:
+                    continue
+                if len(pairs) >= 2 * max_frames:
+                    pairs, stride = pairs[::2], 2 * stride
+                    if i % stride:
+                        continue
                 color, depth, _ = self._inputs(color, depth)
                 if color.ndim != 3 or depth.ndim != 2:
                     raise InputError(f"sequence adaptation takes single frames (H, W, 3) and (H, W), got "

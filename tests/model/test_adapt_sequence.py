@@ -117,3 +117,26 @@ def test_a_network_that_agrees_with_the_sequence_is_not_adapted():
     assert 0 < c.sequence_disagreement < 179
     c = Completer(K, predictor=pred, threads=1, adapt_threshold=0.0).adapt_to_sequence([(ca, ra)], steps=1)
     assert c.adapted_to_sequence and c.predictor is not pred
+
+
+def test_an_iterable_of_unknown_length_is_thinned_evenly(monkeypatch):
+    import depthfill.model.adapt as adapt_mod
+    from depthfill import Completer
+
+    (ca, ra), _, _ = _room()
+    seen = []
+
+    def fake(predictor, frames, **kw):  # record which frames reach the fit (their depth carries the index)
+        seen.extend(int(round(float(d[0, 20]) * 100)) - 100 for _, d, _ in frames)
+        return predictor, None
+
+    monkeypatch.setattr(adapt_mod, "adapt_to_sequence", fake)
+
+    def frames():
+        for i in range(50):
+            d = ra.copy()
+            d[0, 20] = 1.0 + i / 100  # frame i says i
+            yield ca, d
+
+    Completer(K, predictor=_predictor(), threads=1).adapt_to_sequence(frames(), steps=1, max_frames=5, threshold=0)
+    assert len(seen) == 5 and seen == sorted(seen) and seen[0] == 0 and seen[-1] >= 32
