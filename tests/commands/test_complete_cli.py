@@ -217,7 +217,8 @@ def test_folder_mode_adapt_sequence_leaves_a_network_that_knows_the_room(frame, 
     seq = pair_folder(d)
     out = d / "res"
     assert main(["complete", "--input", str(seq), "--out", str(out), "--intrinsics", "60,60,31.5,23.5",
-                 "--model", str(tiny_model), "--adapt-sequence", "3", "--adapt-threshold", "179", "--workers", "1"]) == 0
+                 "--model", str(tiny_model), "--adapt-sequence", "3", "--adapt-threshold", "179",
+                 "--workers", "1"]) == 0
     assert "not adapted" in capsys.readouterr().out
     assert not (out / "adapted-model.pt").exists() and all((out / f"f{i}.depth.png").exists() for i in range(3))
 
