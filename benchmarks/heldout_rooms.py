@@ -100,7 +100,7 @@ def main(argv=None) -> int:
     ap.add_argument("--split", default="train", help="split (default train: all frames of a held-out room)")
     ap.add_argument("--every", type=int, default=1, help="every Nth frame (default 1)")
     ap.add_argument("--methods", default="smooth,tgv,ours,ours+rel,ours+adapt20,ours+adapt20+rel")
-    ap.add_argument("--lr", type=float, default=3e-4, help="adaptation learning rate")
+    ap.add_argument("--lr", type=float, default=3e-4, help="adaptation learning rate (per frame and sequence)")
     ap.add_argument("--adapted-boundaries", choices=("base", "adapted"), default="base",
                     help="boundaries of an adapted network: the unadapted network's (default) or its own")
     ap.add_argument("--adapt-boundary-weight", type=float, default=0.0,
@@ -121,7 +121,7 @@ def main(argv=None) -> int:
         t = time.perf_counter()
         seq_frames = [(g["color"], np.asarray(g["raw_depth"], np.float32), g["intrinsics"])
                       for g in (frames[i] for i in range(len(frames)))]
-        sources[f"seq{S}"], seq_info = adapt_to_sequence(base, seq_frames, steps=S,
+        sources[f"seq{S}"], seq_info = adapt_to_sequence(base, seq_frames, steps=S, lr=args.lr,
                                                          boundary_weight=args.adapt_boundary_weight)
         seq_seconds[f"seq{S}"] = time.perf_counter() - t
         print(f"sequence adaptation, {S} steps on {len(seq_frames)} frames: {seq_seconds[f'seq{S}']:.0f} s, "

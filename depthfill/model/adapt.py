@@ -148,7 +148,7 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
     return adapted, info
 
 
-def adapt_to_sequence(predictor, frames, *, steps: int = 300, batch_size: int = 4, lr: float = 3e-4,
+def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 4, lr: float = 3e-4,
                       boundary_weight: float = 0.1, seed: int = 0, progress=None):
     """Fine-tune a copy of ``predictor``'s network on the raw depth of a whole sequence of one room.
 

@@ -140,3 +140,11 @@ def test_an_iterable_of_unknown_length_is_thinned_evenly(monkeypatch):
 
     Completer(K, predictor=_predictor(), threads=1).adapt_to_sequence(frames(), steps=1, max_frames=5, threshold=0)
     assert len(seen) == 5 and seen == sorted(seen) and seen[0] == 0 and seen[-1] >= 32
+
+
+def test_the_cli_default_steps_are_the_library_default():
+    from depthfill.cli import build_parser
+    from depthfill.core import SEQUENCE_ADAPT_STEPS
+
+    args = build_parser().parse_args(["complete", "--input", "i", "--out", "o", "--adapt-sequence"])
+    assert args.adapt_sequence == SEQUENCE_ADAPT_STEPS
