@@ -105,6 +105,9 @@ def main(argv=None) -> int:
                     help="boundaries of an adapted network: the unadapted network's (default) or its own")
     ap.add_argument("--adapt-boundary-weight", type=float, default=0.0,
                     help="adaptation's raw-depth-jump boundary term weight (default 0: normals only)")
+    ap.add_argument("--seq-max-frames", type=int, default=10 ** 6,
+                    help="+seqS: fit to at most this many of the split's frames, evenly spaced (default: all; "
+                         "--adapt-sequence uses 200)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default=None, help="JSON output (default: print only)")
     args = ap.parse_args(argv)
@@ -119,8 +122,10 @@ def main(argv=None) -> int:
     seq_seconds = {}
     for S in sorted({s["seq"] for s in specs if s["seq"]}):
         t = time.perf_counter()
+        n = len(frames)  # at most --seq-max-frames of them, evenly spaced, as Completer.adapt_to_sequence takes
+        pick = np.unique(np.linspace(0, n - 1, min(args.seq_max_frames, n)).round().astype(int))
         seq_frames = [(g["color"], np.asarray(g["raw_depth"], np.float32), g["intrinsics"])
-                      for g in (frames[i] for i in range(len(frames)))]
+                      for g in (frames[int(i)] for i in pick)]
         sources[f"seq{S}"], seq_info = adapt_to_sequence(base, seq_frames, steps=S, lr=args.lr,
                                                          boundary_weight=args.adapt_boundary_weight)
         seq_seconds[f"seq{S}"] = time.perf_counter() - t
