@@ -197,8 +197,9 @@ class Completer:
                 frames used are read from it) or any iterable (read through once, holding at most 2 x
                 ``max_frames`` frames). Frames without an observed depth pixel give no targets and are left out.
             steps: Adam steps (3-5 min for the default on one core of this project's machine).
-            max_frames: at most this many frames, evenly spaced over the sequence, are used (and held in memory
-                at the network's size).
+            max_frames: at most this many frames, evenly spaced over the sequence, are used. They are held in
+                memory: ~4 MB per 640x480 frame (the frame, and its network input and targets at 320x240), so
+                ~1 GB at the default 200.
             seed: the frame sampling's seed.
             threshold: degrees; None = the ``adapt_threshold`` option (default
                 depthfill.pipeline.ADAPT_THRESHOLD_DEG = 27); 0 = adapt always.

@@ -149,7 +149,7 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
 
 
 def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 4, lr: float = 3e-4,
-                      boundary_weight: float = 0.1, seed: int = 0, progress=None):
+                      boundary_weight: float = 0.1, seed: int = 0, lr_final: float | None = None, progress=None):
     """Fine-tune a copy of ``predictor``'s network on the raw depth of a whole sequence of one room.
 
     Where :func:`adapt_predictor` fits one frame, this fits all of them at once: a surface missing in one frame's
@@ -168,6 +168,7 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
         lr: Adam learning rate.
         boundary_weight: weight of the boundary term (0 = normals only).
         seed: the frame sampling's seed.
+        lr_final: anneal the learning rate from ``lr`` to this along a cosine over the steps (None = constant).
         progress: optional callable(step, loss) after every step.
 
     Returns:
@@ -195,7 +196,7 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
         xs.append(predictor._encode(color, raw, K, (h, w)))
         tns.append(np.moveaxis(t.normals, 2, 0))
         tms.append(t.normal_mask)
-        labs.append(t.edges.astype(np.int64))
+        labs.append(t.edges)  # bool; the class index (0 none / 1 occlusion) per batch
         ems.append(t.edge_mask)
     model = copy.deepcopy(predictor.model)
     adapted = Predictor(model, cfg, device=predictor.device, precision=predictor.precision, meta=predictor.meta)
@@ -208,6 +209,9 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
     model.eval()  # BatchNorm statistics stay as trained
     with torch.enable_grad():
         for step in range(steps):
+            if lr_final is not None:
+                for g in optimizer.param_groups:
+                    g["lr"] = lr_final + 0.5 * (lr - lr_final) * (1 + np.cos(np.pi * step / max(steps - 1, 1)))
             idx = rng.choice(len(frames), size=min(batch_size, len(frames)), replace=False)
             x = torch.from_numpy(np.stack([xs[i] for i in idx])).to(dev).contiguous(memory_format=torch.channels_last)
             tn = torch.from_numpy(np.stack([tns[i] for i in idx])).to(dev)
@@ -216,7 +220,7 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
                 out = model(x)
             loss = angular_normal_loss(out["normals"], tn, tm)
             if use_edges:
-                lab = torch.from_numpy(np.stack([labs[i] for i in idx])).to(dev)
+                lab = torch.from_numpy(np.stack([labs[i] for i in idx]).astype(np.int64)).to(dev)
                 em = torch.from_numpy(np.stack([ems[i] for i in idx])).to(dev).float()
                 ce = F.cross_entropy(out["boundaries"].float(), lab, weight=cw, reduction="none")
                 loss = loss + boundary_weight * (ce * em).sum() / em.sum().clamp_min(1.0)
