@@ -100,13 +100,15 @@ def main(argv=None) -> int:
     ap.add_argument("--split", default="train", help="split (default train: all frames of a held-out room)")
     ap.add_argument("--every", type=int, default=1, help="every Nth frame (default 1)")
     ap.add_argument("--methods", default="smooth,tgv,ours,ours+rel,ours+adapt20,ours+adapt20+rel")
-    ap.add_argument("--lr", type=float, default=3e-4, help="adaptation learning rate (per frame and sequence)")
+    ap.add_argument("--lr", type=float, default=3e-4, help="per-frame adaptation learning rate")
     ap.add_argument("--adapted-boundaries", choices=("base", "adapted"), default="base",
                     help="boundaries of an adapted network: the unadapted network's (default) or its own")
     ap.add_argument("--adapt-boundary-weight", type=float, default=0.0,
                     help="adaptation's raw-depth-jump boundary term weight (default 0: normals only)")
-    ap.add_argument("--lr-final", type=float, default=None,
-                    help="+seqS: anneal the learning rate from --lr to this along a cosine (default: constant)")
+    ap.add_argument("--seq-lr", type=float, default=1e-3, help="+seqS: the learning rate at the first step")
+    ap.add_argument("--seq-lr-final", type=lambda v: None if v == "none" else float(v), default=1e-4,
+                    help="+seqS: ... at the last step, along a cosine ('none': --seq-lr throughout); the defaults "
+                         "are adapt_to_sequence's")
     ap.add_argument("--seq-max-frames", type=int, default=10 ** 6,
                     help="+seqS: fit to at most this many of the split's frames, evenly spaced (default: all; "
                          "--adapt-sequence uses 200)")
@@ -128,7 +130,8 @@ def main(argv=None) -> int:
         pick = np.unique(np.linspace(0, n - 1, min(args.seq_max_frames, n)).round().astype(int))
         seq_frames = [(g["color"], np.asarray(g["raw_depth"], np.float32), g["intrinsics"])
                       for g in (frames[int(i)] for i in pick)]
-        sources[f"seq{S}"], seq_info = adapt_to_sequence(base, seq_frames, steps=S, lr=args.lr, lr_final=args.lr_final,
+        sources[f"seq{S}"], seq_info = adapt_to_sequence(base, seq_frames, steps=S, lr=args.seq_lr,
+                                                         lr_final=args.seq_lr_final,
                                                          boundary_weight=args.adapt_boundary_weight)
         seq_seconds[f"seq{S}"] = time.perf_counter() - t
         print(f"sequence adaptation, {S} steps on {len(seq_frames)} frames: {seq_seconds[f'seq{S}']:.0f} s, "

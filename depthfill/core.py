@@ -48,8 +48,7 @@ ADAPT_BOUNDARY_WEIGHT = 0.1
 #: where adapting costs (kitchen val Rel -63% -> -55%), 30-58 in the rooms it never saw, where it gains. 0 = always.
 ADAPT_THRESHOLD_DEG = 27.0
 #: Adam steps (4 frames each) of sequence adaptation (``Completer.adapt_to_sequence``, ``--adapt-sequence``):
-#: 7-10 min on one core here, whatever the sequence's length; 300 steps: half the time, 2-3 points of Rel less
-#: (docs/model.md: its gain and cost).
+#: 6-7 min on one core here, whatever the sequence's length (docs/model.md: its gain and cost).
 SEQUENCE_ADAPT_STEPS = 600
 #: At most this many frames of a sequence (evenly spaced) are held in memory for sequence adaptation.
 SEQUENCE_ADAPT_MAX_FRAMES = 200

@@ -503,9 +503,9 @@ def register(sub) -> None:
                         "(STEPS Adam steps, default 20 when given; ~3-5 s per frame on 2 cores)")
     m.add_argument("--adapt-sequence", type=int, nargs="?", const=600, default=0, metavar="STEPS",
                    help="--input mode: first fit the network to the whole sequence's raw depth (STEPS Adam steps "
-                        "of 4 frames, default 600 when given: 7-10 min on one core whatever the length), saved as "
-                        "OUT/adapted-model.pt and used for every frame; in rooms the network never saw better than "
-                        "--adapt, and cheaper from ~120 frames on")
+                        "of 4 frames, default 600 when given: 6-7 min on one core whatever the length), saved as "
+                        "OUT/adapted-model.pt and used for every frame; in rooms the network never saw as good as "
+                        "--adapt or better, and cheaper from ~85 frames on")
     m.add_argument("--adapt-threshold", type=float, default=27.0, metavar="DEG",
                    help="--adapt / --adapt-sequence adapt only where the network's normals are on median more than "
                         "DEG degrees from the raw depth's (a room it does not know; 19-24 measured in rooms it was "

@@ -34,11 +34,12 @@ BOUNDARY_CLASS_WEIGHTS = (1.0, 10.0, 1.0)  # none / occlusion / crease in the ad
 @dataclasses.dataclass
 class AdaptInfo:
     """What one adaptation did: ``losses`` per step (the total, before each step), ``seconds``, ``pixels``
-    (normal-target pixels used)."""
+    (normal-target pixels used), ``lrs`` (the learning rate of each step; sequence adaptation only)."""
 
     losses: list
     seconds: float
     pixels: int
+    lrs: list = dataclasses.field(default_factory=list)
 
 
 def raw_normal_disagreement(normals, raw_depth, intrinsics) -> float:
@@ -148,8 +149,8 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
     return adapted, info
 
 
-def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 4, lr: float = 3e-4,
-                      boundary_weight: float = 0.1, seed: int = 0, lr_final: float | None = None, progress=None):
+def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 4, lr: float = 1e-3,
+                      lr_final: float | None = 1e-4, boundary_weight: float = 0.1, seed: int = 0, progress=None):
     """Fine-tune a copy of ``predictor``'s network on the raw depth of a whole sequence of one room.
 
     Where :func:`adapt_predictor` fits one frame, this fits all of them at once: a surface missing in one frame's
@@ -165,10 +166,12 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
             intrinsics) of one camera and size.
         steps: Adam steps over the whole sequence.
         batch_size: frames per step.
-        lr: Adam learning rate.
+        lr: Adam's learning rate at the first step.
+        lr_final: ... at the last step, annealed along a cosine (None = ``lr`` throughout). The default
+            1e-3 -> 1e-4 completed the two held-out rooms 38% below Smooth where a constant 3e-4 gave 40% and 31%
+            (docs/model.md).
         boundary_weight: weight of the boundary term (0 = normals only).
         seed: the frame sampling's seed.
-        lr_final: anneal the learning rate from ``lr`` to this along a cosine over the steps (None = constant).
         progress: optional callable(step, loss) after every step.
 
     Returns:
@@ -212,6 +215,7 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
             if lr_final is not None:
                 for g in optimizer.param_groups:
                     g["lr"] = lr_final + 0.5 * (lr - lr_final) * (1 + np.cos(np.pi * step / max(steps - 1, 1)))
+            info.lrs.append(float(optimizer.param_groups[0]["lr"]))
             idx = rng.choice(len(frames), size=min(batch_size, len(frames)), replace=False)
             x = torch.from_numpy(np.stack([xs[i] for i in idx])).to(dev).contiguous(memory_format=torch.channels_last)
             tn = torch.from_numpy(np.stack([tns[i] for i in idx])).to(dev)

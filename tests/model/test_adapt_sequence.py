@@ -148,3 +148,13 @@ def test_the_cli_default_steps_are_the_library_default():
 
     args = build_parser().parse_args(["complete", "--input", "i", "--out", "o", "--adapt-sequence"])
     assert args.adapt_sequence == SEQUENCE_ADAPT_STEPS
+
+
+def test_the_learning_rate_follows_a_cosine_from_lr_to_lr_final():
+    (ca, ra), (cb, rb), _ = _room()
+    frames = [(ca, ra, K), (cb, rb, K)]
+    _, info = adapt_to_sequence(_predictor(), frames, steps=5, batch_size=1, lr=1e-3, lr_final=1e-4)
+    np.testing.assert_allclose(info.lrs, [1e-3, 1e-4 + 0.45e-3 * (1 + np.cos(np.pi / 4)), 5.5e-4,
+                                          1e-4 + 0.45e-3 * (1 + np.cos(3 * np.pi / 4)), 1e-4], rtol=1e-9)
+    _, info = adapt_to_sequence(_predictor(), frames, steps=3, batch_size=1, lr=3e-4, lr_final=None)
+    assert info.lrs == [3e-4] * 3
