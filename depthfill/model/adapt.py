@@ -31,6 +31,19 @@ __all__ = ["AdaptInfo", "RawTargets", "adapt_predictor", "adapt_to_sequence", "r
 BOUNDARY_CLASS_WEIGHTS = (1.0, 10.0, 1.0)  # none / occlusion / crease in the adaptation's cross-entropy
 
 
+def _adapt_loss(out, tn, tm, lab, em, boundary_weight: float):
+    """The adaptation's loss: the angular loss against the raw-depth normals ``tn`` (B, 3, H, W) where ``tm``
+    (B, H, W) is set, plus ``boundary_weight`` x the class-weighted (BOUNDARY_CLASS_WEIGHTS) cross-entropy
+    of the boundary head against the raw depth's labels ``lab`` (B, H, W) int64, averaged over the pixels of
+    ``em`` (B, H, W) float. ``boundary_weight`` 0 (``lab`` / ``em`` may then be None): normals only."""
+    loss = angular_normal_loss(out["normals"], tn, tm)
+    if boundary_weight > 0:
+        cw = torch.tensor(BOUNDARY_CLASS_WEIGHTS, device=tn.device)
+        ce = F.cross_entropy(out["boundaries"].float(), lab, weight=cw, reduction="none")
+        loss = loss + boundary_weight * (ce * em).sum() / em.sum().clamp_min(1.0)
+    return loss
+
+
 @dataclasses.dataclass
 class AdaptInfo:
     """What one adaptation did: ``losses`` per step (the total, before each step), ``seconds``, ``pixels``
@@ -127,7 +140,8 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
     if use_edges:
         lab = torch.from_numpy(targets.edges.astype(np.int64))[None].to(dev)
         em = torch.from_numpy(targets.edge_mask)[None].to(dev).float()
-        cw = torch.tensor(BOUNDARY_CLASS_WEIGHTS, device=dev)
+    else:
+        lab = em = None
     model.eval()  # BatchNorm statistics stay as trained
     if optimizer is None:
         optimizer = torch.optim.Adam(model.parameters(), lr=lr)
@@ -136,10 +150,7 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
         for _ in range(steps):
             with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=predictor.bf16):
                 out = model(x)
-            loss = angular_normal_loss(out["normals"], tn, tm)
-            if use_edges:
-                ce = F.cross_entropy(out["boundaries"].float(), lab, weight=cw, reduction="none")
-                loss = loss + boundary_weight * (ce * em).sum() / em.sum().clamp_min(1.0)
+            loss = _adapt_loss(out, tn, tm, lab, em, boundary_weight if use_edges else 0.0)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
@@ -206,7 +217,6 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
     info = AdaptInfo(losses=[], seconds=0.0, pixels=int(sum(m.sum() for m in tms)))
     dev = predictor.device
     use_edges = boundary_weight > 0 and "boundaries" in cfg.outputs
-    cw = torch.tensor(BOUNDARY_CLASS_WEIGHTS, device=dev)
     rng = np.random.default_rng(seed)
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     model.eval()  # BatchNorm statistics stay as trained
@@ -222,12 +232,11 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
             tm = torch.from_numpy(np.stack([tms[i] for i in idx])).to(dev)
             with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=predictor.bf16):
                 out = model(x)
-            loss = angular_normal_loss(out["normals"], tn, tm)
+            lab = em = None
             if use_edges:
                 lab = torch.from_numpy(np.stack([labs[i] for i in idx]).astype(np.int64)).to(dev)
                 em = torch.from_numpy(np.stack([ems[i] for i in idx])).to(dev).float()
-                ce = F.cross_entropy(out["boundaries"].float(), lab, weight=cw, reduction="none")
-                loss = loss + boundary_weight * (ce * em).sum() / em.sum().clamp_min(1.0)
+            loss = _adapt_loss(out, tn, tm, lab, em, boundary_weight if use_edges else 0.0)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
