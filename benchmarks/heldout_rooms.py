@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from depthfill._sampling import evenly_spaced
 from depthfill.io.atomic import write_text
 from depthfill.model import Predictor
 from depthfill.model.adapt import adapt_predictor, adapt_to_sequence
@@ -127,7 +128,7 @@ def main(argv=None) -> int:
     for S in sorted({s["seq"] for s in specs if s["seq"]}):
         t = time.perf_counter()
         n = len(frames)  # at most --seq-max-frames of them, evenly spaced, as Completer.adapt_to_sequence takes
-        pick = np.unique(np.linspace(0, n - 1, min(args.seq_max_frames, n)).round().astype(int))
+        pick = evenly_spaced(n, args.seq_max_frames)
         seq_frames = [(g["color"], np.asarray(g["raw_depth"], np.float32), g["intrinsics"])
                       for g in (frames[int(i)] for i in pick)]
         sources[f"seq{S}"], seq_info = adapt_to_sequence(base, seq_frames, steps=S, lr=args.seq_lr,

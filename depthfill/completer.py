@@ -20,6 +20,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from . import core
+from ._sampling import evenly_spaced
 from ._inputs import color_from_tensor, depth_to_metres, is_rgbd_image, is_tensor, split_rgbd, to_intrinsics
 from ._threads import available_cores, resolve_threads, thread_limits
 from .errors import InputError
@@ -222,7 +223,7 @@ class Completer:
 
         if isinstance(frames, Sequence):  # a list (of arrays or of lazy loaders' items): read only the frames used
             n = len(frames)
-            frames = [frames[i] for i in np.unique(np.linspace(0, n - 1, min(max_frames, n)).round().astype(int))]
+            frames = [frames[int(i)] for i in evenly_spaced(n, max_frames)]
         with thread_limits(self.threads):
             pairs: list = []
             stride = 1  # an iterable of unknown length: keep every stride-th frame, at most 2 x max_frames of them
@@ -247,8 +248,7 @@ class Completer:
                 pairs.append((color, raw, K))
             if not pairs:
                 raise InputError("adapt_to_sequence needs at least one frame with observed depth")
-            keep = np.unique(np.linspace(0, len(pairs) - 1, min(max_frames, len(pairs))).round().astype(int))
-            pairs = [pairs[i] for i in keep]
+            pairs = [pairs[int(i)] for i in evenly_spaced(len(pairs), max_frames)]
             predictor = self.predictor
             angles = [raw_normal_disagreement(predict_frame(predictor, c, d, k)["normals"], d, k) for c, d, k in pairs]
             self.sequence_disagreement = float(np.nanmedian(angles)) if np.any(np.isfinite(angles)) else float("nan")

@@ -15,8 +15,8 @@ PACKAGE = Path(depthfill.__file__).resolve().parent
 #: Bottom to top: a module may import from its own layer and the layers below it. The keys are the first
 #: component below depthfill (a sub-package or a top-level module).
 LAYERS: list[tuple[str, ...]] = [
-    ("errors", "_version", "types", "frames", "_checks", "_threads", "_inputs", "engines"),  # shared records,
-    # conventions, the task engines (local process pool / Ray)
+    ("errors", "_version", "types", "frames", "_checks", "_threads", "_inputs", "_sampling", "engines"),
+    # shared records, conventions, frame picks, the task engines (local process pool / Ray)
     ("io",),                          # file formats (the only place with them)
     ("geometry",),                    # cameras, resizing with K, normals and boundaries from depth
     ("render",),                      # ray casting, TSDF fusion, procedural rooms (optional extra)

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._sampling import evenly_spaced
 from .._threads import resolve_threads
 from ..errors import InputError
 from ..frame_io import INVALID_DEPTH, check_outputs, frame_outputs, read_frame, write_outputs
@@ -156,11 +157,10 @@ def _adapt_to_folder(args, frames, K, rig, invalid, layout, out_dir: Path, devic
     from ..completer import Completer
     from ..model.checkpoint import save_model
 
-    picked = np.unique(np.linspace(0, len(frames) - 1, min(SEQUENCE_ADAPT_MAX_FRAMES, len(frames))).round()
-                       .astype(int))
+    picked = evenly_spaced(len(frames), SEQUENCE_ADAPT_MAX_FRAMES)
     pairs = []
     for i in picked:
-        fr = frames[i]
+        fr = frames[int(i)]
         try:
             pairs.append(read_frame(fr.color, fr.depth, invalid_value=invalid, rig=rig, resize=args.resize,
                                     depth_scale=_depth_scale(args.depth_scale, fr.depth, layout.depth_scale)))

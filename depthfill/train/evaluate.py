@@ -16,15 +16,13 @@ import time
 
 import numpy as np
 
+from .._sampling import evenly_spaced
 from ..model.predictor import predict_frame
 from .metrics import BoundaryAccumulator, NormalAccumulator, depth_metrics
 
 
 def _subset(frames, max_frames):
-    n = len(frames)
-    if max_frames is None or max_frames >= n:
-        return list(range(n))
-    return sorted(set(np.linspace(0, n - 1, int(max_frames)).round().astype(int).tolist()))
+    return evenly_spaced(len(frames), max_frames).tolist()
 
 
 def evaluate_predictor(predictor, frames, *, max_frames: int | None = None) -> dict:
