@@ -168,7 +168,7 @@ class SolveOptions:
         reuse_symbolic: cache the symbolic factorisation per image size (direct backends).
         rtol: CG tolerance of the "schur" backend, in (0, 1).
         depth_tol: metres; the "schur" backend's CG also stops once its estimate of the largest remaining
-            depth change is at most this (5e-6 m: the answer within 0.01 mm of a direct solve; 0 = rtol alone).
+            depth change is at most this (2.5e-6 m: the answer within 0.005 mm of a direct solve; 0 = rtol alone).
 
     Every weight multiplies its residuals, so it enters the energy squared (as in the original depth2depth).
 
@@ -186,7 +186,7 @@ class SolveOptions:
     backend: str = "auto"
     reuse_symbolic: bool = True
     rtol: float = 1e-8
-    depth_tol: float = 5e-6
+    depth_tol: float = 2.5e-6
 
     def solve_kwargs(self) -> dict[str, Any]:
         """The keyword arguments of :func:`depthfill.solve.solve_depth` these options stand for."""

@@ -31,6 +31,9 @@ fi
 C="-c constraints.txt"
 "$VENV/bin/python" -m pip install -q $C "torch==2.13.0"
 "$VENV/bin/python" -m pip install -q $C -e ".[exr,test,bench]"
+# numba (the jit extra): the solve's compiled kernels; optional, the numpy path runs without it
+"$VENV/bin/python" -m pip install -q $C "numba" \
+  || echo "[setup] numba failed to install: the solve uses its numpy path"
 "$VENV/bin/python" -m pip install -q $C "open3d" \
   || echo "[setup] open3d failed to install: make-dataset and the render tests are unavailable"
 # Ray (the ray extra): --engine ray and its tests (about a minute of the suite); optional, like open3d

@@ -193,6 +193,10 @@ def _single_outputs(args) -> dict[str, Path]:
 
 def run_single(args) -> int:
     from ..pipeline import complete
+    from ..solve import compiled_kernels
+
+    # One frame: loading the compiled solve kernels (~0.3 s) costs more than they save (~45 ms at 640x480).
+    compiled_kernels(False)
 
     color_path, depth_path = Path(args.color), Path(args.depth)
     if not args.output:

@@ -49,7 +49,7 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
         reuse_symbolic: cache the symbolic factorisation per image size for the direct backends.
         rtol: CG tolerance of the "schur" backend (relative residual), in (0, 1).
         depth_tol: metres, >= 0: the "schur" backend's CG also stops once its estimate of the largest remaining
-            depth change is at most this (default 5e-6: measured within 0.01 mm of a direct solve at 320x256 and
+            depth change is at most this (default 2.5e-6: measured within 0.005 mm of a direct solve at 320x256 and
             640x480; 0 = ``rtol`` alone, 1e-8: below 1e-3 mm).
 
     Raises:

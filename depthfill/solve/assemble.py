@@ -33,6 +33,7 @@ from .._checks import as_depth, as_normals, as_weight
 from ..errors import InputError
 from ..types import SOLVE_DEFAULTS as _D
 from ..types import as_intrinsics
+from . import _kernels
 
 #: (dv, du) offsets of the 8 depth-derivative directions: g_k(p) = D(p) - D(p + o_k).
 OFFSETS8 = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
@@ -88,8 +89,13 @@ class Pattern:
     def matrix(self, diag: np.ndarray, edge_values: list[np.ndarray]) -> sp.csc_matrix:
         """Symmetric CSC matrix from the diagonal (H, W) and one off-diagonal array per edge family
         (shape of that family's p-slice)."""
-        slots = self._slots
         data = np.empty(self.perm.size)
+        if _kernels.HAVE_NUMBA and self.edges == _EDGES5:  # one sequential pass (6 -> 1 ms at 640x480)
+            _kernels.stencil5_csc_data(np.ascontiguousarray(diag, dtype=np.float64),
+                                       np.ascontiguousarray(edge_values[0], dtype=np.float64),
+                                       np.ascontiguousarray(edge_values[1], dtype=np.float64), data)
+            return sp.csc_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+        slots = self._slots
         data[slots[0]] = diag.ravel()
         for k, e in enumerate(edge_values):
             v = e.ravel()
@@ -259,6 +265,10 @@ def _add_tangent_term(eq: _Sums, pattern: Pattern, normals, occlusion_weight, in
     w = np.full((H, W), tangent_weight * (K.fx if scale_tangent_by_fx else 1.0))
     if occlusion_weight is not None:
         w = w * as_weight(occlusion_weight, (H, W))
+    if _kernels.HAVE_NUMBA:  # one compiled pass: the same sums, added in pixel order
+        return int(_kernels.tangent_term(np.ascontiguousarray(n, dtype=np.float64), np.ascontiguousarray(w),
+                                         float(K.fx), float(K.fy), float(K.cx), float(K.cy), eq.diag,
+                                         eq.edge[(0, 1)], eq.edge[(1, 0)]))
     has = (n[..., 2] < 0) & (w != 0)
     w2 = np.where(has, w * w, 0.0)
     u = (np.arange(W) - K.cx) / K.fx

@@ -3,8 +3,8 @@ the observed pixels' Schur complement.
 
 Why it is fast: with the paper's weights an observed pixel carries a data weight of lambda_D^2 = 1e6 on its
 diagonal, so the observed block A_OO is strongly diagonal and the Schur complement
-S = A_OO - A_OH A_HH^-1 A_HO is well conditioned: CG preconditioned by one symmetric Gauss-Seidel sweep
-of A_OO converges in a handful of iterations. The expensive direct factorisation is needed only for A_HH,
+S = A_OO - A_OH A_HH^-1 A_HO is well conditioned: CG preconditioned by the diagonal of A_OO converges in
+4-15 iterations. The expensive direct factorisation is needed only for A_HH,
 the block of the missing pixels, whose graph is the union of the holes: typically a few times smaller than
 the full grid and broken into blobs, so its factor has far less fill than the full grid's. The answer is the
 same minimiser as a direct solve of the full system, up to the CG tolerance (< 1e-4 mm at the default).
@@ -22,6 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import SolverError
+from . import _kernels
 from ._cholmod import HAVE_CHOLMOD, cholmod
 
 
@@ -34,6 +35,12 @@ def _split_blocks(A, hole: np.ndarray):
         A = sp.csr_matrix((A.data, A.indices, A.indptr), shape=A.shape)  # A = A^T
     else:
         A = sp.csr_matrix(A)
+    if _kernels.HAVE_NUMBA:  # one compiled pass over the nonzeros (15 -> 3 ms at 640x480)
+        hi, oi, hh, ho, oo = _kernels.split_symmetric(A.indptr, A.indices, A.data, np.ascontiguousarray(hole))
+        nh, no = hi.size, oi.size
+        return (hi, oi, sp.csc_matrix((hh[2], hh[1], hh[0]), shape=(nh, nh)),
+                sp.csr_matrix((ho[2], ho[1], ho[0]), shape=(nh, no)),
+                sp.csr_matrix((oo[2], oo[1], oo[0]), shape=(no, no)))
     hi = np.flatnonzero(hole)
     oi = np.flatnonzero(~hole)
     Ah = A[hi]
@@ -66,8 +73,9 @@ def _factorize_block(Ahh: sp.csc_matrix, block_solver: str = "auto"):
 
 
 def _preconditioner(Aoo: sp.csr_matrix, kind: str):
-    """M^-1 for the Schur system from the observed block: "sgs" (one symmetric Gauss-Seidel sweep of A_OO,
-    pyamg's compiled kernel; about halves the iterations) or "jacobi" (its diagonal)."""
+    """(M^-1, name, 1 / diagonal or None) for the Schur system from the observed block: "jacobi" (its
+    diagonal) or "sgs" (one symmetric Gauss-Seidel sweep of A_OO, pyamg's compiled kernel: about half the
+    iterations, each dearer; measured slower than Jacobi on real Kinect frames at 320x256 and 640x480)."""
     diag = Aoo.diagonal()
     if np.any(diag <= 0):
         raise SolverError("an observed pixel has no positive diagonal: the system is singular")
@@ -81,15 +89,15 @@ def _preconditioner(Aoo: sp.csr_matrix, kind: str):
                 z = np.zeros(r.shape)
                 gauss_seidel(Aoo, z, r, iterations=1, sweep="symmetric")
                 return z
-            return sgs, "sgs"
+            return sgs, "sgs", None
     if kind != "jacobi":
         raise ValueError(f"preconditioner must be 'sgs' or 'jacobi', got {kind!r}")
     inv_d = 1.0 / diag
-    return (lambda r: inv_d * r), "jacobi"
+    return (lambda r: inv_d * r), "jacobi", inv_d
 
 
 def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None = None, rtol: float = 1e-8,
-                   depth_tol: float = 0.0, maxiter: int = 500, callback=None, preconditioner: str = "sgs",
+                   depth_tol: float = 0.0, maxiter: int = 500, callback=None, preconditioner: str = "jacobi",
                    block_solver: str = "auto") -> tuple[np.ndarray, dict]:
     """Solve SPD A x = b by direct elimination of the ``split`` unknowns and PCG on the rest.
 
@@ -104,11 +112,12 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
             the largest change the remaining iterations would make, in the unknowns' units: metres for depth)
             is at most this; 0 = the ``rtol`` rule alone. Measured on the depth systems (the depth2depth
             reference frame and real Kinect frames, 320x256 and 640x480): the true largest error was 1.0-2.0x
-            this estimate.
+            this estimate (both preconditioners).
         maxiter: CG iteration limit; reaching it raises SolverError.
         callback: called with the residual norm after every iteration (pyamg style).
-        preconditioner: "sgs" (symmetric Gauss-Seidel on the observed block; falls back to "jacobi" when pyamg
-            is not installed) or "jacobi".
+        preconditioner: "jacobi" (the observed block's diagonal; its update is one compiled pass where numba
+            is installed) or "sgs" (a symmetric Gauss-Seidel sweep of the observed block: half the iterations,
+            each dearer; falls back to "jacobi" when pyamg is not installed).
         block_solver: the missing pixels' factorisation: "cholmod", "superlu" or "auto" (CHOLMOD when
             scikit-sparse imports).
 
@@ -131,7 +140,7 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     bh, bo = b[hi], b[oi]
     yh = solve_h(bh)
     rhs = bo - Aoh @ yh if hi.size else bo.copy()
-    prec, prec_name = _preconditioner(Aoo, preconditioner)
+    prec, prec_name, inv_d = _preconditioner(Aoo, preconditioner)
 
     def S(p):
         return Aoo @ p - Aoh @ solve_h(Aho @ p) if hi.size else Aoo @ p
@@ -145,24 +154,32 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     residuals = [float(np.sqrt(r @ r))]
     it = 0
 
-    def converged() -> bool:
-        return residuals[-1] <= rtol * bnorm or (depth_tol > 0 and float(np.abs(z).max(initial=0.0)) <= depth_tol)
+    zmax = float(np.abs(z).max(initial=0.0))  # the largest remaining change, estimated (depth_tol)
+    fused = _kernels.HAVE_NUMBA and inv_d is not None
 
-    while not converged():
+    while not (residuals[-1] <= rtol * bnorm or (depth_tol > 0 and zmax <= depth_tol)):
         if it >= maxiter:
             raise SolverError(f"Schur-complement CG did not converge in {maxiter} iterations "
                               f"(relative residual {residuals[-1] / bnorm:.2e})")
-        Sp = S(p)
-        alpha = rz / (p @ Sp)
-        xo += alpha * p
-        r -= alpha * Sp
-        z = prec(r)
-        rz_new = r @ z
-        p *= rz_new / rz  # p = z + beta p, in place
-        p += z
+        if fused:  # the same recurrences, each a single compiled pass over the observed pixels
+            Sp = Aoo @ p
+            pSp = _kernels.sub_dot(Sp, Aoh @ solve_h(Aho @ p), p) if hi.size else float(p @ Sp)
+            rz_new, rnorm, zmax = _kernels.cg_step(rz / pSp, xo, r, p, Sp, inv_d, z)
+            _kernels.cg_direction(p, z, rz_new / rz)
+            residuals.append(float(rnorm))
+        else:
+            Sp = S(p)
+            alpha = rz / (p @ Sp)
+            xo += alpha * p
+            r -= alpha * Sp
+            z = prec(r)
+            rz_new = r @ z
+            p *= rz_new / rz  # p = z + beta p, in place
+            p += z
+            residuals.append(float(np.sqrt(r @ r)))
+            zmax = float(np.abs(z).max(initial=0.0))
         rz = rz_new
         it += 1
-        residuals.append(float(np.sqrt(r @ r)))
         if callback is not None:
             callback(residuals[-1])
     x = np.empty(b.shape[0])

@@ -1,0 +1,239 @@
+"""Compiled loops for the solve's hot spots (numba, optional): the tangent term's assembly and the CG update.
+
+Both replace a chain of whole-array numpy operations by one pass over the pixels; the numpy code they replace
+stays in depthfill.solve.assemble / depthfill.solve.schur and is used when numba is not installed or when
+``DEPTHFILL_NUMBA=0`` is set. The two paths give the same system up to the order of floating-point additions
+(tests/solve/test_kernels.py). Measured at 640x480 on this 2-core machine: the tangent term 22 -> 3 ms.
+
+The kernels are compiled on first use and cached on disk (numba's ``cache=True``: ``__pycache__`` beside this
+file, or ``$NUMBA_CACHE_DIR``); they release the GIL, so solves in a thread pool run in parallel.
+"""
+from __future__ import annotations
+
+import importlib.util
+import os
+
+import numpy as np
+
+#: Environment variable: "0" switches the compiled kernels off (the numpy path).
+ENV = "DEPTHFILL_NUMBA"
+
+#: Whether the solve uses the kernels: numba is installed and not switched off. numba itself is imported (and
+#: the kernels compiled or loaded from its cache, ~0.3 s) only when a solve first needs them.
+HAVE_NUMBA = os.environ.get(ENV, "1") != "0" and importlib.util.find_spec("numba") is not None
+
+_COMPILED: dict = {}
+
+
+def compiled_kernels(enabled: bool | None = None) -> bool:
+    """Whether the solve uses the compiled kernels; ``enabled`` switches them on (where numba is installed)
+    or off for this process. Off is the numpy path: the same results, slower per frame, no compile or cache
+    load on first use (the single-frame command line switches them off)."""
+    global HAVE_NUMBA
+    if enabled is not None:
+        HAVE_NUMBA = bool(enabled) and importlib.util.find_spec("numba") is not None
+    return HAVE_NUMBA
+
+
+def _njit(fn):
+    """The kernel ``fn``, compiled on its first call (numba.njit, cached on disk, GIL released)."""
+    name = fn.__name__
+
+    def call(*args):
+        kernel = _COMPILED.get(name)
+        if kernel is None:
+            import numba  # type: ignore[import-not-found, import-untyped, unused-ignore]
+
+            kernel = _COMPILED[name] = numba.njit(cache=True, nogil=True)(fn)
+        return kernel(*args)
+
+    call.__name__ = name
+    call.__doc__ = fn.__doc__
+    return call
+
+
+@_njit
+def tangent_term(n, w, fx, fy, cx, cy, diag, er, ed):  # pragma: no cover - compiled
+    """Add the tangent residuals r = w(p) <X(q) - X(p), n(p)> (every camera-facing normal, 4 neighbours) to
+    the normal equations: ``diag`` (H, W), ``er`` (H, W-1) the entries A[p, p + (0, 1)], ``ed`` (H-1, W)
+    the entries A[p, p + (1, 0)]. ``n`` (H, W, 3) float64 unit normals (OpenCV frame), ``w`` (H, W) float64
+    the residual weight of each pixel (0 = none). Returns the number of residuals."""
+    H, W = w.shape
+    count = 0
+    for v in range(H):
+        ray_y = (v - cy) / fy
+        for u in range(W):
+            wp = w[v, u]
+            nx = n[v, u, 0]
+            ny = n[v, u, 1]
+            nz = n[v, u, 2]
+            if not (nz < 0.0 and wp != 0.0):
+                continue
+            w2 = wp * wp
+            s = nx * ((u - cx) / fx) + ny * ray_y + nz  # n(p) . ray(p)
+            w2s = w2 * s
+            w2ss = w2s * s
+            if u + 1 < W:  # q = p + (0, 1): r = w_p (a_q D_q - s_p D_p)
+                a = s + nx / fx
+                diag[v, u] += w2ss
+                diag[v, u + 1] += w2 * a * a
+                er[v, u] -= w2s * a
+                count += 1
+            if u >= 1:  # q = p - (0, 1)
+                a = s - nx / fx
+                diag[v, u] += w2ss
+                diag[v, u - 1] += w2 * a * a
+                er[v, u - 1] -= w2s * a
+                count += 1
+            if v + 1 < H:  # q = p + (1, 0)
+                a = s + ny / fy
+                diag[v, u] += w2ss
+                diag[v + 1, u] += w2 * a * a
+                ed[v, u] -= w2s * a
+                count += 1
+            if v >= 1:  # q = p - (1, 0)
+                a = s - ny / fy
+                diag[v, u] += w2ss
+                diag[v - 1, u] += w2 * a * a
+                ed[v - 1, u] -= w2s * a
+                count += 1
+    return count
+
+
+@_njit
+def cg_step(alpha, x, r, p, Sp, inv_d, z):  # pragma: no cover - compiled
+    """One Jacobi-preconditioned CG update in one pass: x += alpha p, r -= alpha Sp, z = inv_d r.
+    Returns (r . z, ||r||, max |z|)."""
+    rz = 0.0
+    rr = 0.0
+    zmax = 0.0
+    for i in range(x.size):
+        x[i] += alpha * p[i]
+        ri = r[i] - alpha * Sp[i]
+        r[i] = ri
+        zi = inv_d[i] * ri
+        z[i] = zi
+        rz += ri * zi
+        rr += ri * ri
+        if abs(zi) > zmax:
+            zmax = abs(zi)
+    return rz, np.sqrt(rr), zmax
+
+
+@_njit
+def cg_direction(p, z, beta):  # pragma: no cover - compiled
+    """p = z + beta p, in place."""
+    for i in range(p.size):
+        p[i] = z[i] + beta * p[i]
+
+
+@_njit
+def sub_dot(a, b, p):  # pragma: no cover - compiled
+    """a -= b in place; returns p . a."""
+    acc = 0.0
+    for i in range(a.size):
+        ai = a[i] - b[i]
+        a[i] = ai
+        acc += p[i] * ai
+    return acc
+
+
+@_njit
+def split_symmetric(indptr, indices, data, hole):  # pragma: no cover - compiled
+    """Split a symmetric CSR matrix by ``hole`` (n,) bool into its blocks A_HH, A_HO, A_OO, each returned as
+    CSR (indptr, indices, data) with the unknowns of each set numbered in ascending order (column indices stay
+    sorted when they were). Returns (hi, oi, hh, ho, oo), hi / oi the original indices of each set."""
+    n = hole.size
+    pos = np.empty(n, np.int64)
+    nh = 0
+    for i in range(n):
+        if hole[i]:
+            pos[i] = nh
+            nh += 1
+    no = n - nh
+    hi = np.empty(nh, np.int64)
+    oi = np.empty(no, np.int64)
+    a = 0
+    b = 0
+    for i in range(n):
+        if hole[i]:
+            hi[a] = i
+            a += 1
+        else:
+            pos[i] = b
+            oi[b] = i
+            b += 1
+    hh_ptr = np.zeros(nh + 1, indptr.dtype)  # the input's index type (scipy: int32 below 2^31 nonzeros)
+    ho_ptr = np.zeros(nh + 1, indptr.dtype)
+    oo_ptr = np.zeros(no + 1, indptr.dtype)
+    for i in range(n):
+        r = pos[i]
+        for k in range(indptr[i], indptr[i + 1]):
+            if hole[i]:
+                if hole[indices[k]]:
+                    hh_ptr[r + 1] += 1
+                else:
+                    ho_ptr[r + 1] += 1
+            elif not hole[indices[k]]:
+                oo_ptr[r + 1] += 1
+    for r in range(nh):
+        hh_ptr[r + 1] += hh_ptr[r]
+        ho_ptr[r + 1] += ho_ptr[r]
+    for r in range(no):
+        oo_ptr[r + 1] += oo_ptr[r]
+    hh_idx = np.empty(hh_ptr[nh], indices.dtype)
+    hh_val = np.empty(hh_ptr[nh], data.dtype)
+    ho_idx = np.empty(ho_ptr[nh], indices.dtype)
+    ho_val = np.empty(ho_ptr[nh], data.dtype)
+    oo_idx = np.empty(oo_ptr[no], indices.dtype)
+    oo_val = np.empty(oo_ptr[no], data.dtype)
+    for i in range(n):
+        r = pos[i]
+        if hole[i]:
+            ph = hh_ptr[r]
+            po = ho_ptr[r]
+            for k in range(indptr[i], indptr[i + 1]):
+                j = indices[k]
+                if hole[j]:
+                    hh_idx[ph] = pos[j]
+                    hh_val[ph] = data[k]
+                    ph += 1
+                else:
+                    ho_idx[po] = pos[j]
+                    ho_val[po] = data[k]
+                    po += 1
+        else:
+            po = oo_ptr[r]
+            for k in range(indptr[i], indptr[i + 1]):
+                j = indices[k]
+                if not hole[j]:
+                    oo_idx[po] = pos[j]
+                    oo_val[po] = data[k]
+                    po += 1
+    return hi, oi, (hh_ptr, hh_idx, hh_val), (ho_ptr, ho_idx, ho_val), (oo_ptr, oo_idx, oo_val)
+
+
+@_njit
+def stencil5_csc_data(diag, er, ed, data):  # pragma: no cover - compiled
+    """Fill ``data`` (the values of the symmetric 5-point CSC pattern of depthfill.solve.assemble.grid_pattern)
+    from the diagonal (H, W) and the right / down entries ``er`` (H, W-1), ``ed`` (H-1, W): column p = (v, u)
+    holds, by increasing row, p - W, p - 1, p, p + 1, p + W where they exist."""
+    H, W = diag.shape
+    k = 0
+    for v in range(H):
+        for u in range(W):
+            if v > 0:
+                data[k] = ed[v - 1, u]
+                k += 1
+            if u > 0:
+                data[k] = er[v, u - 1]
+                k += 1
+            data[k] = diag[v, u]
+            k += 1
+            if u + 1 < W:
+                data[k] = er[v, u]
+                k += 1
+            if v + 1 < H:
+                data[k] = ed[v, u]
+                k += 1
+    return k

@@ -1,0 +1,98 @@
+"""depthfill.solve._kernels (numba): the compiled assembly, block split and CG update give what the numpy path
+gives, and DEPTHFILL_NUMBA=0 switches them off."""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+from depthfill import Intrinsics
+from depthfill.solve import _kernels, assemble_system
+from depthfill.solve import schur as schur_mod
+
+pytestmark = pytest.mark.skipif(not _kernels.HAVE_NUMBA, reason="numba is not installed (or DEPTHFILL_NUMBA=0): "
+                                "the compiled kernels are off and the numpy path is what runs")
+
+
+def frame(seed=0, H=23, W=31):
+    """A tilted plane seen by a camera, with holes, mixed occlusion weights, some normals facing away and some
+    zero normals: every branch of the tangent term."""
+    rng = np.random.default_rng(seed)
+    K = Intrinsics(30.0, 32.0, 15.2, 10.7, W, H)
+    v, u = np.mgrid[0:H, 0:W]
+    depth = (1.5 + 0.01 * u + 0.02 * v).astype(np.float64)
+    raw = np.where(rng.random((H, W)) < 0.35, 0.0, depth)
+    n = rng.normal(size=(H, W, 3))
+    n[..., 2] = -np.abs(n[..., 2]) - 0.2
+    n[rng.random((H, W)) < 0.1, 2] *= -1  # facing away: no tangent term
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    n[rng.random((H, W)) < 0.05] = 0.0  # no normal
+    w = rng.random((H, W))
+    w[rng.random((H, W)) < 0.1] = 0.0
+    return raw, n, w, K
+
+
+def both_paths(monkeypatch, fn):
+    monkeypatch.setattr(_kernels, "HAVE_NUMBA", False)
+    ref = fn()
+    monkeypatch.setattr(_kernels, "HAVE_NUMBA", True)
+    return ref, fn()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_assembly_matches_numpy(monkeypatch, seed):
+    raw, n, w, K = frame(seed)
+    ref, fast = both_paths(monkeypatch, lambda: assemble_system(raw, n, w, K))
+    assert fast.n_tangent == ref.n_tangent > 0
+    assert np.array_equal(fast.A.indices, ref.A.indices) and np.array_equal(fast.A.indptr, ref.A.indptr)
+    scale = np.abs(ref.A.data).max()
+    assert np.abs(fast.A.data - ref.A.data).max() <= 1e-13 * scale
+    assert np.array_equal(fast.b, ref.b)
+
+
+def test_split_matches_fancy_indexing(monkeypatch):
+    raw, n, w, K = frame(3)
+    S = assemble_system(raw, n, w, K)
+    hole = (raw == 0).ravel()
+    ref, fast = both_paths(monkeypatch, lambda: schur_mod._split_blocks(S.A, hole))
+    assert np.array_equal(ref[0], fast[0]) and np.array_equal(ref[1], fast[1])
+    for a, b in zip(ref[2:], fast[2:]):
+        a, b = a.tocsr(), b.tocsr()
+        a.sort_indices()
+        assert a.shape == b.shape and b.has_sorted_indices
+        assert np.array_equal(a.indptr, b.indptr) and np.array_equal(a.indices, b.indices)
+        assert np.array_equal(a.data, b.data)
+
+
+def test_fused_cg_matches_numpy_cg_and_direct_solve(monkeypatch):
+    raw, n, w, K = frame(4, H=40, W=52)
+    S = assemble_system(raw, n, w, K)
+    hole = (raw == 0).ravel()
+    exact = spla.spsolve(S.A, S.b)
+
+    def solve():
+        return schur_mod.schur_cg_solve(S.A, S.b, hole, x0=raw.ravel(), rtol=1e-12, preconditioner="jacobi")
+
+    (x_ref, info_ref), (x_fast, info_fast) = both_paths(monkeypatch, solve)
+    assert info_fast["iterations"] == info_ref["iterations"] > 1
+    assert np.allclose(info_fast["residuals"], info_ref["residuals"], rtol=1e-6, atol=0)
+    assert np.abs(x_fast - x_ref).max() < 1e-9  # metres
+    assert np.abs(x_fast - exact).max() < 1e-7
+
+
+def test_env_switch_turns_the_kernels_off():
+    code = "import depthfill.solve._kernels as k; print(k.HAVE_NUMBA)"
+    env = dict(os.environ, DEPTHFILL_NUMBA="0")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_compiled_kernels_switch(monkeypatch):
+    from depthfill.solve import compiled_kernels
+
+    monkeypatch.setattr(_kernels, "HAVE_NUMBA", True)
+    assert compiled_kernels() is True
+    assert compiled_kernels(False) is False and _kernels.HAVE_NUMBA is False
+    assert compiled_kernels(True) is True
