@@ -55,6 +55,9 @@ def main():
             S = assemble_system(d, n, w, K)
             asm.append(time.perf_counter() - t0)
         hole = (d == 0).ravel()
+        for m in methods[1:]:  # warm-up: numba's kernels load (or compile) on their first call
+            solve_spd(S.A, S.b, backend=m, pattern_key=S.pattern.key, split=hole, x0=d.ravel(),
+                      rtol=SOLVE_DEFAULTS.rtol, depth_tol=SOLVE_DEFAULTS.depth_tol)
         times = {m: [] for m in methods}
         answers = {}
         for _rep in range(args.repeats):

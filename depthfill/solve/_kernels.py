@@ -150,67 +150,52 @@ def split_symmetric(indptr, indices, data, hole):  # pragma: no cover - compiled
         if hole[i]:
             pos[i] = nh
             nh += 1
+        else:
+            pos[i] = i - nh
     no = n - nh
     hi = np.empty(nh, np.int64)
     oi = np.empty(no, np.int64)
-    a = 0
-    b = 0
-    for i in range(n):
-        if hole[i]:
-            hi[a] = i
-            a += 1
-        else:
-            pos[i] = b
-            oi[b] = i
-            b += 1
+    nnz = indptr[n]
+    # one pass: rows of each block come in ascending order, so each block is appended to (sized for the worst)
     hh_ptr = np.zeros(nh + 1, indptr.dtype)  # the input's index type (scipy: int32 below 2^31 nonzeros)
     ho_ptr = np.zeros(nh + 1, indptr.dtype)
     oo_ptr = np.zeros(no + 1, indptr.dtype)
-    for i in range(n):
-        r = pos[i]
-        for k in range(indptr[i], indptr[i + 1]):
-            if hole[i]:
-                if hole[indices[k]]:
-                    hh_ptr[r + 1] += 1
-                else:
-                    ho_ptr[r + 1] += 1
-            elif not hole[indices[k]]:
-                oo_ptr[r + 1] += 1
-    for r in range(nh):
-        hh_ptr[r + 1] += hh_ptr[r]
-        ho_ptr[r + 1] += ho_ptr[r]
-    for r in range(no):
-        oo_ptr[r + 1] += oo_ptr[r]
-    hh_idx = np.empty(hh_ptr[nh], indices.dtype)
-    hh_val = np.empty(hh_ptr[nh], data.dtype)
-    ho_idx = np.empty(ho_ptr[nh], indices.dtype)
-    ho_val = np.empty(ho_ptr[nh], data.dtype)
-    oo_idx = np.empty(oo_ptr[no], indices.dtype)
-    oo_val = np.empty(oo_ptr[no], data.dtype)
+    hh_idx = np.empty(nnz, indices.dtype)
+    hh_val = np.empty(nnz, data.dtype)
+    ho_idx = np.empty(nnz, indices.dtype)
+    ho_val = np.empty(nnz, data.dtype)
+    oo_idx = np.empty(nnz, indices.dtype)
+    oo_val = np.empty(nnz, data.dtype)
+    a = 0
+    b = 0
+    c = 0
     for i in range(n):
         r = pos[i]
         if hole[i]:
-            ph = hh_ptr[r]
-            po = ho_ptr[r]
+            hi[r] = i
             for k in range(indptr[i], indptr[i + 1]):
                 j = indices[k]
                 if hole[j]:
-                    hh_idx[ph] = pos[j]
-                    hh_val[ph] = data[k]
-                    ph += 1
+                    hh_idx[a] = pos[j]
+                    hh_val[a] = data[k]
+                    a += 1
                 else:
-                    ho_idx[po] = pos[j]
-                    ho_val[po] = data[k]
-                    po += 1
+                    ho_idx[b] = pos[j]
+                    ho_val[b] = data[k]
+                    b += 1
+            hh_ptr[r + 1] = a
+            ho_ptr[r + 1] = b
         else:
-            po = oo_ptr[r]
+            oi[r] = i
             for k in range(indptr[i], indptr[i + 1]):
                 j = indices[k]
                 if not hole[j]:
-                    oo_idx[po] = pos[j]
-                    oo_val[po] = data[k]
-                    po += 1
-    return hi, oi, (hh_ptr, hh_idx, hh_val), (ho_ptr, ho_idx, ho_val), (oo_ptr, oo_idx, oo_val)
+                    oo_idx[c] = pos[j]
+                    oo_val[c] = data[k]
+                    c += 1
+            oo_ptr[r + 1] = c
+    return (hi, oi, (hh_ptr, hh_idx[:a], hh_val[:a]), (ho_ptr, ho_idx[:b], ho_val[:b]),
+            (oo_ptr, oo_idx[:c], oo_val[:c]))  # views: no copy
 
 
 @_njit

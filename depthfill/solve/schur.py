@@ -107,7 +107,8 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
         b: (n,) right-hand side.
         split: (n,) bool, True for unknowns eliminated directly (the missing pixels).
         x0: initial guess for all unknowns (only the other unknowns' part is used), e.g. the raw depth.
-        rtol: relative residual ||r|| / ||rhs|| of the Schur system at which CG stops.
+        rtol: the relative residual ||r|| / ||b_O|| of the Schur system (b_O: the observed unknowns' part of
+            ``b``) at which CG stops.
         depth_tol: CG also stops when the largest entry of the preconditioned residual M^-1 r (an estimate of
             the largest change the remaining iterations would make, in the unknowns' units: metres for depth)
             is at most this; 0 = the ``rtol`` rule alone. Measured on the depth systems (the depth2depth
@@ -138,19 +139,16 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
             return r
     t1 = time.perf_counter()
     bh, bo = b[hi], b[oi]
-    yh = solve_h(bh)
-    rhs = bo - Aoh @ yh if hi.size else bo.copy()
     prec, prec_name, inv_d = _preconditioner(Aoo, preconditioner)
-
-    def S(p):
-        return Aoo @ p - Aoh @ solve_h(Aho @ p) if hi.size else Aoo @ p
-
     xo = np.zeros(oi.size) if x0 is None else np.asarray(x0, dtype=np.float64).ravel()[oi].copy()
-    r = rhs - S(xo)
+    # The missing pixels' depths for the current xo, xh = A_HH^-1 (b_H - A_HO xo), are kept up to date by the
+    # same steps as xo (xh -= alpha w, w = A_HH^-1 A_HO p), so one solve with A_HH per iteration is all it takes.
+    xh = solve_h(bh - Aho @ xo) if hi.size else np.zeros(0)
+    r = bo - Aoo @ xo - (Aoh @ xh if hi.size else 0.0)  # the Schur residual: (b_O - A_OH A_HH^-1 b_H) - S xo
     z = prec(r)
     p = z.copy()
     rz = r @ z
-    bnorm = max(float(np.sqrt(rhs @ rhs)), 1e-300)
+    bnorm = max(float(np.sqrt(bo @ bo)), 1e-300)
     residuals = [float(np.sqrt(r @ r))]
     it = 0
 
@@ -161,14 +159,17 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
         if it >= maxiter:
             raise SolverError(f"Schur-complement CG did not converge in {maxiter} iterations "
                               f"(relative residual {residuals[-1] / bnorm:.2e})")
+        Sp = Aoo @ p
+        w = solve_h(Aho @ p) if hi.size else None
         if fused:  # the same recurrences, each a single compiled pass over the observed pixels
-            Sp = Aoo @ p
-            pSp = _kernels.sub_dot(Sp, Aoh @ solve_h(Aho @ p), p) if hi.size else float(p @ Sp)
-            rz_new, rnorm, zmax = _kernels.cg_step(rz / pSp, xo, r, p, Sp, inv_d, z)
+            pSp = _kernels.sub_dot(Sp, Aoh @ w, p) if w is not None else float(p @ Sp)
+            alpha = rz / pSp
+            rz_new, rnorm, zmax = _kernels.cg_step(alpha, xo, r, p, Sp, inv_d, z)
             _kernels.cg_direction(p, z, rz_new / rz)
             residuals.append(float(rnorm))
         else:
-            Sp = S(p)
+            if w is not None:
+                Sp -= Aoh @ w
             alpha = rz / (p @ Sp)
             xo += alpha * p
             r -= alpha * Sp
@@ -178,14 +179,15 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
             p += z
             residuals.append(float(np.sqrt(r @ r)))
             zmax = float(np.abs(z).max(initial=0.0))
+        if w is not None:
+            xh -= alpha * w
         rz = rz_new
         it += 1
         if callback is not None:
             callback(residuals[-1])
     x = np.empty(b.shape[0])
     x[oi] = xo
-    if hi.size:
-        x[hi] = solve_h(bh - Aho @ xo)
+    x[hi] = xh
     t2 = time.perf_counter()
     return x, {"backend": "schur", "block_factorizer": factorizer, "preconditioner": prec_name, "factor_s": t1 - t0,
                "solve_s": t2 - t1, "iterations": it, "residuals": residuals, "symbolic_reused": False}
