@@ -44,3 +44,5 @@ if have_suitesparse; then
     || echo "[setup] scikit-sparse failed to build: using the SuperLU fallback"
 fi
 "$VENV/bin/python" -c "import depthfill.solve.backends as b; print('[setup] solver backends:', b.available_backends())"
+# compile the solve's numba kernels now (once, ~2 s) instead of in the first solve
+"$VENV/bin/python" -c "from depthfill.solve import _kernels; print('[setup] compiled solve kernels:', _kernels.warm_up())"

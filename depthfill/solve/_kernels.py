@@ -222,3 +222,20 @@ def stencil5_csc_data(diag, er, ed, data):  # pragma: no cover - compiled
                 data[k] = ed[v, u]
                 k += 1
     return k
+
+
+def warm_up() -> bool:
+    """Compile (or load from numba's cache) every kernel on a tiny system, so that the first real solve does
+    not pay it (~2 s once per installation; scripts/setup.sh calls this). Returns whether the kernels are on."""
+    if not HAVE_NUMBA:
+        return False
+    from .assemble import assemble_system
+    from .schur import schur_cg_solve
+
+    raw = np.zeros((4, 5))
+    raw[:, :2] = 1.0
+    normals = np.zeros((4, 5, 3))
+    normals[...] = (0.6, 0.0, -0.8)  # tilted against the flat raw depth: CG has to iterate
+    system = assemble_system(raw, normals, None, (5.0, 5.0, 2.0, 1.5))
+    schur_cg_solve(system.A, system.b, (raw == 0).ravel(), x0=raw.ravel(), rtol=1e-12)
+    return True

@@ -96,3 +96,12 @@ def test_compiled_kernels_switch(monkeypatch):
     assert compiled_kernels() is True
     assert compiled_kernels(False) is False and _kernels.HAVE_NUMBA is False
     assert compiled_kernels(True) is True
+
+
+def test_warm_up_runs_every_kernel(monkeypatch):
+    monkeypatch.setattr(_kernels, "_COMPILED", {})
+    assert _kernels.warm_up() is True
+    assert set(_kernels._COMPILED) == {"tangent_term", "stencil5_csc_data", "split_symmetric", "sub_dot", "cg_step",
+                                       "cg_direction"}
+    monkeypatch.setattr(_kernels, "HAVE_NUMBA", False)
+    assert _kernels.warm_up() is False
