@@ -195,7 +195,7 @@ def run_single(args) -> int:
     from ..pipeline import complete
     from ..solve import compiled_kernels
 
-    # One frame: loading the compiled solve kernels (~0.3 s) costs more than they save (~45 ms at 640x480).
+    # One frame: loading the compiled solve kernels (~0.3 s) costs more than they save (~30 ms at 640x480).
     compiled_kernels(False)
 
     color_path, depth_path = Path(args.color), Path(args.depth)
