@@ -241,3 +241,15 @@ def test_adapt_sequence_needs_a_folder(frame, capsys):
     rc = main(["complete", "--color", str(d / "c.png"), "--depth", str(d / "d.png"), "--intrinsics",
                "60,60,31.5,23.5", "-o", str(d / "o.png"), "--adapt-sequence"])
     assert rc != 0 and "--input" in capsys.readouterr().err
+
+
+def test_single_frame_does_not_load_the_compiled_kernels(frame, monkeypatch):
+    """One frame through the CLI runs the solve's numpy path: no numba import or kernel load (~0.3 s)."""
+    from depthfill.solve import _kernels
+
+    monkeypatch.setattr(_kernels, "HAVE_NUMBA", True)
+    monkeypatch.setattr(_kernels, "_COMPILED", {})
+    d, _ = frame
+    assert main(["complete", "--color", str(d / "c.png"), "--depth", str(d / "d.png"), "--intrinsics",
+                 "60,60,31.5,23.5", "-o", str(d / "out_nokernels.png"), "--method", "smooth"]) == 0
+    assert _kernels.HAVE_NUMBA is False and _kernels._COMPILED == {}
