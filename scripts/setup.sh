@@ -45,4 +45,4 @@ if have_suitesparse; then
 fi
 "$VENV/bin/python" -c "import depthfill.solve.backends as b; print('[setup] solver backends:', b.available_backends())"
 # compile the solve's numba kernels now (once, ~2 s) instead of in the first solve
-"$VENV/bin/python" -c "from depthfill.solve import _kernels; print('[setup] compiled solve kernels:', _kernels.warm_up())"
+"$VENV/bin/python" -c "from depthfill.solve.api import warm_up_kernels; print('[setup] compiled solve kernels:', warm_up_kernels())"

@@ -18,6 +18,17 @@ def shared_data(sub: str) -> Path:
     return path
 
 
+@pytest.fixture(autouse=True)
+def _restore_kernel_switch():
+    """The single-frame CLI switches the compiled solve kernels off for its process (run_single): restore the
+    switch after every test so that one test's CLI run does not decide the path of the tests after it."""
+    from depthfill.solve import _kernels
+
+    flag = _kernels.HAVE_NUMBA
+    yield
+    _kernels.HAVE_NUMBA = flag
+
+
 #: The size of the tiny frame on disk (``frame``), pixels.
 H, W = 48, 64
 

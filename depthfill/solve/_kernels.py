@@ -1,9 +1,11 @@
-"""Compiled loops for the solve's hot spots (numba, optional): the tangent term's assembly and the CG update.
+"""Compiled loops for the solve's hot spots (numba, optional): the tangent term's assembly, the CSC fill, the
+Schur block split, the CG update and the flood fill that finds underconstrained holes.
 
-Both replace a chain of whole-array numpy operations by one pass over the pixels; the numpy code they replace
-stays in depthfill.solve.assemble / depthfill.solve.schur and is used when numba is not installed or when
-``DEPTHFILL_NUMBA=0`` is set. The two paths give the same system up to the order of floating-point additions
-(tests/solve/test_kernels.py). Measured at 640x480 on this 2-core machine: the tangent term 22 -> 3 ms.
+Each replaces a chain of whole-array numpy or scipy operations by one pass; the code it replaces stays in
+depthfill.solve.assemble / schur / refill and runs when numba is not installed, when ``DEPTHFILL_NUMBA=0`` is
+set or after ``compiled_kernels(False)``. The two paths give the same results up to the order of floating-point
+additions (tests/solve/test_kernels.py). Measured at 640x480 on this 2-core machine: the tangent term 22 -> 3 ms,
+the block split 15 -> 3 ms; whole frames 175 -> 142 ms (docs/results/README.md).
 
 The kernels are compiled on first use and cached on disk (numba's ``cache=True``: ``__pycache__`` beside this
 file, or ``$NUMBA_CACHE_DIR``); they release the GIL, so solves in a thread pool run in parallel.
@@ -224,18 +226,36 @@ def stencil5_csc_data(diag, er, ed, data):  # pragma: no cover - compiled
     return k
 
 
-def warm_up() -> bool:
-    """Compile (or load from numba's cache) every kernel on a tiny system, so that the first real solve does
-    not pay it (~2 s once per installation; scripts/setup.sh calls this). Returns whether the kernels are on."""
-    if not HAVE_NUMBA:
-        return False
-    from .assemble import assemble_system
-    from .schur import schur_cg_solve
-
-    raw = np.zeros((4, 5))
-    raw[:, :2] = 1.0
-    normals = np.zeros((4, 5, 3))
-    normals[...] = (0.6, 0.0, -0.8)  # tilted against the flat raw depth: CG has to iterate
-    system = assemble_system(raw, normals, None, (5.0, 5.0, 2.0, 1.5))
-    schur_cg_solve(system.A, system.b, (raw == 0).ravel(), x0=raw.ravel(), rtol=1e-12)
-    return True
+@_njit
+def tied_to_observed(missing, strong):  # pragma: no cover - compiled
+    """(H, W) bool: the missing pixels joined to an observed pixel by a chain of 4-neighbour ties (two
+    neighbours are tied when either is ``strong``); a flood fill from the observed pixels."""
+    H, W = missing.shape
+    seen = np.zeros((H, W), np.bool_)
+    stack = np.empty(H * W, np.int64)
+    top = 0
+    for v in range(H):
+        for u in range(W):
+            if not missing[v, u]:
+                continue
+            for dv, du in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+                qv = v + dv
+                qu = u + du
+                if 0 <= qv < H and 0 <= qu < W and not missing[qv, qu] and (strong[v, u] or strong[qv, qu]):
+                    seen[v, u] = True
+                    stack[top] = v * W + u
+                    top += 1
+                    break
+    while top > 0:
+        top -= 1
+        v = stack[top] // W
+        u = stack[top] % W
+        for dv, du in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            qv = v + dv
+            qu = u + du
+            if 0 <= qv < H and 0 <= qu < W and missing[qv, qu] and not seen[qv, qu] and \
+                    (strong[v, u] or strong[qv, qu]):
+                seen[qv, qu] = True
+                stack[top] = qv * W + qu
+                top += 1
+    return seen

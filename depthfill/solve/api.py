@@ -9,8 +9,11 @@ from .._checks import as_depth, check_fits_in_memory, check_number
 from ..errors import InputError, SolverError
 from ..types import SOLVE_DEFAULTS as _D
 from ..types import IntrinsicsLike, SolverInfo
+from . import _kernels
 from .assemble import assemble_system
 from .backends import solve_spd
+from .refill import underconstrained_regions
+from .schur import schur_cg_solve
 
 VARIANTS = ("normals", "smooth", "derivatives", "normals+derivatives")
 
@@ -110,3 +113,19 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
                       energy=energy, symbolic_reused=sinfo["symbolic_reused"],
                       iterations=int(sinfo.get("iterations", 0)))
     return x.reshape(d0.shape).astype(np.float32), info
+
+
+def warm_up_kernels() -> bool:
+    """Compile (or load from numba's cache) every compiled solve kernel on a tiny system, so that the first real
+    solve does not pay for it (~2 s once per installation; scripts/setup.sh calls this). Returns whether the
+    kernels are on (False: numba missing or switched off, nothing done)."""
+    if not _kernels.HAVE_NUMBA:
+        return False
+    raw = np.zeros((4, 5))
+    raw[:, :2] = 1.0
+    normals = np.zeros((4, 5, 3))
+    normals[...] = (0.6, 0.0, -0.8)  # tilted against the flat raw depth: CG has to iterate
+    system = assemble_system(raw, normals, None, (5.0, 5.0, 2.0, 1.5))
+    schur_cg_solve(system.A, system.b, (raw == 0).ravel(), x0=raw.ravel(), rtol=1e-12)
+    underconstrained_regions(raw, normals, None)
+    return True

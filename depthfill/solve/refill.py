@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _kernels
+
 
 def underconstrained_regions(raw_depth: np.ndarray, normals: np.ndarray | None, weight: np.ndarray | None, *,
                              threshold: float = 0.05) -> np.ndarray:
@@ -25,6 +27,8 @@ def underconstrained_regions(raw_depth: np.ndarray, normals: np.ndarray | None, 
     strong = normals[..., 2] < 0
     if weight is not None:
         strong &= weight > threshold
+    if _kernels.HAVE_NUMBA:  # a compiled flood fill from the observed pixels (5 -> 0.5 ms at 640x480)
+        return missing & ~_kernels.tied_to_observed(np.ascontiguousarray(missing), np.ascontiguousarray(strong))
     # The graph of the missing pixels only, plus one node standing for every observed pixel: a path from a
     # missing pixel to observed depth enters it at its first observed pixel, so the components are the same
     # as on the whole grid, at the cost of the holes (7% of a Kinect frame) instead of every pixel.

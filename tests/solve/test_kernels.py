@@ -99,9 +99,27 @@ def test_compiled_kernels_switch(monkeypatch):
 
 
 def test_warm_up_runs_every_kernel(monkeypatch):
+    from depthfill.solve.api import warm_up_kernels
+
+    monkeypatch.setattr(_kernels, "HAVE_NUMBA", True)
     monkeypatch.setattr(_kernels, "_COMPILED", {})
-    assert _kernels.warm_up() is True
+    assert warm_up_kernels() is True
     assert set(_kernels._COMPILED) == {"tangent_term", "stencil5_csc_data", "split_symmetric", "sub_dot", "cg_step",
-                                       "cg_direction"}
+                                       "cg_direction", "tied_to_observed"}
     monkeypatch.setattr(_kernels, "HAVE_NUMBA", False)
-    assert _kernels.warm_up() is False
+    assert warm_up_kernels() is False
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_flood_fill_matches_the_graph_components(monkeypatch, seed):
+    from depthfill.solve.refill import underconstrained_regions
+
+    rng = np.random.default_rng(seed)
+    H, W = 30, 41
+    raw = np.where(rng.random((H, W)) < 0.55, 0.0, 1.0)  # many holes, several cut off
+    normals = np.zeros((H, W, 3))
+    normals[..., 2] = np.where(rng.random((H, W)) < 0.6, -1.0, 1.0)  # 40% facing away: not tied
+    weight = rng.random((H, W))
+    ref, fast = both_paths(monkeypatch, lambda: underconstrained_regions(raw, normals, weight))
+    assert ref.any() and not ref.all()
+    assert np.array_equal(ref, fast)
