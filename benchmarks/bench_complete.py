@@ -1,7 +1,7 @@
 """End-to-end speed of a completion as a user waits for it: wall time around the call, distinct real frames.
 
-Frames: 7-Scenes redkitchen frames 500-599, every 5th (20 distinct frames; each is completed once per
-condition), resampled to each size with their intrinsics. A depthfill.Completer per size, loaded and warmed
+Frames: 7-Scenes redkitchen frames 500-599, every 5th (20 distinct frames; each is completed ``--rounds`` times
+per condition, default 3, the passes one after the other), resampled to each size with their intrinsics. A depthfill.Completer per size, loaded and warmed
 up on a frame outside the set (process start-up and the first call are excluded), batch 1.
 
 Conditions, run side by side in one process:
@@ -85,12 +85,14 @@ class Hog:
                 p.terminate()
 
 
-def time_frames(completer, frames):
+def time_frames(completer, frames, rounds: int = 1):
+    """Wall seconds of each call, ``rounds`` passes over the distinct ``frames``."""
     walls = []
-    for c, d in frames:
-        t0 = time.perf_counter()
-        completer(c, d)
-        walls.append(time.perf_counter() - t0)
+    for _ in range(rounds):
+        for c, d in frames:
+            t0 = time.perf_counter()
+            completer(c, d)
+            walls.append(time.perf_counter() - t0)
     return walls
 
 
@@ -131,6 +133,8 @@ def main():
     ap.add_argument("--model", default=None)
     ap.add_argument("--sizes", default="320x256,640x480")
     ap.add_argument("--frames", default="500:600:5", help="START:STOP:STEP of 7-Scenes frames (default 20 frames)")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="passes over the frames per condition (the median is over all calls; default 3)")
     ap.add_argument("--no-load", action="store_true", help="skip the under-load condition")
     ap.add_argument("--no-cli", action="store_true", help="skip the single-frame CLI timing")
     ap.add_argument("--out", default=str(REPO / "out" / "bench_complete"))
@@ -157,7 +161,7 @@ def main():
         completers = {t: Completer(K2, (w, h), model=args.model, device="cpu", threads=t) for t in thread_settings}
         for comp in completers.values():
             comp(*warm_frame)
-        row = {"size": text, "frames": len(frames), "missing_mean": float(np.mean([(d == 0).mean() for _, d in frames])),
+        row = {"size": text, "frames": len(frames), "rounds": args.rounds, "missing_mean": float(np.mean([(d == 0).mean() for _, d in frames])),
                "precision": completers[thread_settings[0]].predictor.precision, "batch": 1, "median_ms": {}}
         conditions = [("idle", None)] + ([] if args.no_load else [("load", cores)])
         for cond, hog in conditions:
@@ -166,7 +170,8 @@ def main():
                 ctx.__enter__()
             try:
                 for t, comp in completers.items():
-                    row["median_ms"][f"{cond}_threads{t}"] = 1e3 * float(np.median(time_frames(comp, frames)))
+                    row["median_ms"][f"{cond}_threads{t}"] = 1e3 * float(np.median(time_frames(comp, frames,
+                                                                                            args.rounds)))
             finally:
                 if ctx:
                     ctx.__exit__(None, None, None)
