@@ -8,8 +8,9 @@ Conditions, run side by side in one process:
 - "idle": nothing started by the benchmark (other users of the machine are not controlled: say so).
 - "load": a CPU hog on every core (one process per core multiplying 256x256 float64 matrices in a loop with
   one BLAS thread), started and stopped by this script.
-each with the default threads (1 on machines with up to 4 cores) and with threads = cores (what torch takes
-by default), so the ratio load/idle shows what the thread rule buys.
+each with the default threads ("auto": measured per call, every core when the machine was idle since the
+previous frame, else 1), with 1 thread and with threads = cores (what torch takes by default), so the ratio
+load/idle shows what the thread rule buys.
 
 Also: the frames as one sequence through ``Completer.stream(workers=cores)`` (frames completed in one process
 per core, results in order: the per-frame cost of a sequence, worker start-up excluded), the solve of each frame's system by scipy.sparse.linalg.spsolve (every 4th frame), the ratio to the
@@ -34,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from depthfill import Completer
-from depthfill._threads import available_cores, default_threads
+from depthfill._threads import available_cores
 from depthfill.geometry import resize_with_intrinsics
 from depthfill.io import camera_preset, read_color
 from depthfill.io.depth import read_raw_uint16
@@ -148,7 +149,7 @@ def main():
     warm = read_frame(ids[0] - 1)
     K = camera_preset("kinect-v1")
     cores = available_cores()
-    thread_settings = sorted({default_threads(), cores})
+    thread_settings = [None] + sorted({1, cores})  # None: the default, measured per call (measured_threads)
     rows = []
     for text in args.sizes.split(","):
         w, h = (int(v) for v in text.split("x"))
@@ -159,6 +160,7 @@ def main():
             fr.append((c2, d2))
         frames, warm_frame = fr[:-1], fr[-1]
         completers = {t: Completer(K2, (w, h), model=args.model, device="cpu", threads=t) for t in thread_settings}
+        label = {t: "auto" if t is None else str(t) for t in thread_settings}
         for comp in completers.values():
             comp(*warm_frame)
         row = {"size": text, "frames": len(frames), "rounds": args.rounds, "missing_mean": float(np.mean([(d == 0).mean() for _, d in frames])),
@@ -170,14 +172,14 @@ def main():
                 ctx.__enter__()
             try:
                 for t, comp in completers.items():
-                    row["median_ms"][f"{cond}_threads{t}"] = 1e3 * float(np.median(time_frames(comp, frames,
-                                                                                            args.rounds)))
+                    row["median_ms"][f"{cond}_threads{label[t]}"] = 1e3 * float(np.median(
+                        time_frames(comp, frames, args.rounds)))
             finally:
                 if ctx:
                     ctx.__exit__(None, None, None)
         # a sequence through Completer.stream with one worker process per core: per-frame cost from the first
         # result to the last (the workers' start-up excluded), the 20 frames twice over
-        comp = completers[default_threads()]
+        comp = completers[None]
         seq = []
         for _ in range(2):
             stamps = [time.perf_counter() for _ in comp.stream(frames * 2, workers=cores)]
@@ -193,16 +195,16 @@ def main():
         ours_solve = [comp(c, d).timings["solve"] for c, d in frames[::4]]
         row["spsolve_ms"] = 1e3 * float(np.median(sp))
         row["solve_speedup_vs_spsolve"] = float(np.median(np.array(sp) / np.array(ours_solve)))
-        t_idle = row["median_ms"][f"idle_threads{default_threads()}"]
+        t_idle = row["median_ms"]["idle_threadsauto"]
         row["end_to_end_vs_spsolve_solve"] = row["spsolve_ms"] / t_idle
         row["paper_ratio"] = PAPER_S * 1e3 / t_idle
         if not args.no_load:
-            row["load_over_idle"] = {t: row["median_ms"][f"load_threads{t}"] / row["median_ms"][f"idle_threads{t}"]
-                                     for t in thread_settings}
+            row["load_over_idle"] = {label[t]: row["median_ms"][f"load_threads{label[t]}"]
+                                     / row["median_ms"][f"idle_threads{label[t]}"] for t in thread_settings}
         rows.append(row)
         print(json.dumps(row), flush=True)
     result = {"meta": {"machine": platform.processor() or platform.machine(), "cores": cores,
-                       "default_threads": default_threads(), "loadavg_at_start": loadavg_start,
+                       "default_threads": "measured per call (auto)", "loadavg_at_start": loadavg_start,
                        "loadavg_at_end": os.getloadavg(),
                        "note": "wall time around Completer(...)(color, depth) on distinct real frames, model warm; "
                                "'idle' = no hog started by the benchmark (other users of the machine not "
@@ -214,7 +216,7 @@ def main():
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_text(out / "complete.json", json.dumps(result, indent=2))
-    ts = thread_settings
+    ts = ["auto" if t is None else str(t) for t in thread_settings]
     lines = ["| size | frames | missing | " + " | ".join(f"idle, {t} thr" for t in ts) + " | "
              + ("".join(f"load, {t} thr | " for t in ts) if not args.no_load else "")
              + "sequence (stream, 1 process/core), idle | network / solve (idle) | spsolve of the frame | vs paper 1.8 s |",

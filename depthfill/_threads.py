@@ -3,8 +3,9 @@
 Why: on 2 cores shared with other work, 2 torch intra-op threads made one network call take 424-1707 ms
 against 75-100 ms with 1 thread, because an OpenMP team that waits on a descheduled thread stalls as a
 whole. OpenBLAS's spinning workers did the same to the solve and to the network call after it. So on small
-machines every stage runs on one thread by default; larger machines get a quarter of their cores (at most 8)
-for torch, and BLAS stays on one thread inside the solve.
+machines a frame takes every core only when the machine was measured idle since the previous frame
+(:func:`measured_threads`, what ``threads=None`` means for ``complete()`` and ``Completer``), else one thread;
+larger machines get a quarter of their cores (at most 8) for torch, and BLAS stays on one thread in the solve.
 """
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ import contextlib
 import functools
 import os
 import sys
+import threading
+import time
 
 from .errors import InputError
 
@@ -35,6 +38,73 @@ def default_threads() -> int:
         return resolve_threads(env, name=ENV)
     cores = available_cores()
     return 1 if cores <= 4 else max(1, min(8, cores // 4))
+
+
+class LoadProbe:
+    """The CPU time other processes used since the previous look, in cores, from /proc/stat (all CPUs' busy
+    time, steal included) minus this process's own CPU time (os.times). Linux only; elsewhere ``None``."""
+
+    def __init__(self) -> None:
+        self._last: tuple[float, float, float] | None = None
+        self._value: float | None = None
+        try:
+            self._hz = float(os.sysconf("SC_CLK_TCK"))
+        except (AttributeError, ValueError, OSError):  # pragma: no cover - non-POSIX
+            self._hz = 100.0
+
+    def _sample(self) -> tuple[float, float, float] | None:
+        try:
+            with open("/proc/stat", "rb") as f:
+                fields = f.readline().split()
+        except OSError:  # pragma: no cover - not Linux
+            return None
+        if not fields or fields[0] != b"cpu":  # pragma: no cover
+            return None
+        v = [float(x) for x in fields[1:9]]  # user nice system idle iowait irq softirq steal
+        busy = (v[0] + v[1] + v[2] + v[5] + v[6] + v[7]) / self._hz
+        t = os.times()
+        return time.monotonic(), busy, t.user + t.system
+
+    def other_cores(self) -> float | None:
+        """Cores' worth of CPU that other processes used since the previous call (None on the first call or
+        where /proc/stat is missing); intervals under 20 ms return the previous value (jiffies are 10 ms)."""
+        now = self._sample()
+        if now is None:
+            return None
+        if self._last is None:
+            self._last = now
+            return None
+        dt = now[0] - self._last[0]
+        if dt < 0.02:
+            return self._value
+        self._value = max(0.0, (now[1] - self._last[1]) - (now[2] - self._last[2])) / dt
+        self._last = now
+        return self._value
+
+
+_PROBE = LoadProbe()
+_IN_FLIGHT: dict = {}  # thread id -> depth of thread_limits(None) blocks it is inside right now
+_IN_FLIGHT_LOCK = threading.Lock()
+
+#: Other processes' CPU use (cores) below which the measured rule takes every core.
+IDLE_BELOW = 0.5
+
+
+def measured_threads(*, probe: LoadProbe | None = None) -> int:
+    """The thread count ``threads=None`` means on each call: $DEPTHFILL_THREADS if set; on machines with more
+    than 4 cores :func:`default_threads`; else every core when, since the previous call, other processes used
+    under IDLE_BELOW cores and no other thread of this process is completing a frame, and 1 otherwise (also
+    on the first call). Measured on 2 cores: 2 threads are 15-20% faster on an idle machine, and 2-13x slower
+    than 1 when other work keeps the cores busy."""
+    if os.environ.get(ENV):
+        return resolve_threads(os.environ[ENV], name=ENV)
+    cores = available_cores()
+    if cores > 4 or cores == 1:
+        return default_threads()
+    other = (probe or _PROBE).other_cores()
+    with _IN_FLIGHT_LOCK:
+        busy_here = any(k != threading.get_ident() for k in _IN_FLIGHT)
+    return cores if (other is not None and other < IDLE_BELOW and not busy_here) else 1
 
 
 def resolve_threads(threads, *, name: str = "threads") -> int:
@@ -86,9 +156,15 @@ def thread_limits(threads=None):
     """Run the block with ``threads`` torch intra-op threads and OpenCV threads (each when imported) and one
     BLAS thread; the previous settings are restored afterwards.
 
-    torch.set_num_threads is only called when the count differs, so a loop of calls with the same setting
-    pays nothing after the first."""
-    n = resolve_threads(threads)
+    ``threads`` None: :func:`measured_threads`, decided per call. torch.set_num_threads is only called when
+    the count differs, so a loop of calls with the same setting pays nothing after the first."""
+    me = threading.get_ident()
+    if threads is None:
+        n = measured_threads()
+        with _IN_FLIGHT_LOCK:
+            _IN_FLIGHT[me] = _IN_FLIGHT.get(me, 0) + 1
+    else:
+        n = resolve_threads(threads)
     torch = sys.modules.get("torch")
     previous = None
     if torch is not None:
@@ -108,6 +184,12 @@ def thread_limits(threads=None):
         with one_blas_thread():
             yield n
     finally:
+        if threads is None:
+            with _IN_FLIGHT_LOCK:
+                if _IN_FLIGHT.get(me, 0) <= 1:
+                    _IN_FLIGHT.pop(me, None)
+                else:
+                    _IN_FLIGHT[me] -= 1
         torch = sys.modules.get("torch")
         if torch is not None and previous is not None and torch.get_num_threads() != previous:
             torch.set_num_threads(previous)

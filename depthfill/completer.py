@@ -102,8 +102,9 @@ class Completer:
         predictor: an already loaded depthfill.model.Predictor (overrides model and device).
         device: "auto" (CUDA when torch sees a GPU, else CPU), "cpu" or "cuda[:N]"; an InputError at
             construction when CUDA is asked for and torch sees none.
-        threads: torch intra-op threads (None = depthfill._threads.default_threads(): 1 on machines with up to
-            4 cores, so a busy machine slows gracefully; $DEPTHFILL_THREADS overrides). BLAS runs on one.
+        threads: torch intra-op threads; None = measured per call (depthfill._threads.measured_threads): on
+            machines with up to 4 cores every core when the machine was idle since the previous call, else 1,
+            so a busy machine slows gracefully; $DEPTHFILL_THREADS overrides. BLAS runs on one.
         depth_scale: units per metre of integer depth arrays (Open3D's meaning: 1000 for uint16 millimetres);
             None = depth must be float metres.
         solve_workers: threads solving a batch's frames (None = min(batch, cores)).
@@ -126,7 +127,7 @@ class Completer:
         self.size = None if size is None else (int(size[0]), int(size[1]))
         if self.size is not None:
             self.intrinsics = fit_intrinsics(self.intrinsics, *self.size, what="size=")
-        self.threads = resolve_threads(threads)
+        self.threads = None if threads is None else resolve_threads(threads)  # None: measured per call
         self.depth_scale = depth_scale
         self.solve_workers = solve_workers
         self.sequence_disagreement: float | None = None  # set by adapt_to_sequence

@@ -64,9 +64,10 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
             depth->depth network). Loaded once per path and device, then cached.
         device: "auto" (CUDA when torch sees a GPU, else CPU), "cpu" or "cuda[:N]" (an InputError where
             torch sees no GPU).
-        threads: torch intra-op threads; None = 1 on machines with up to 4 cores ($DEPTHFILL_THREADS
-            overrides): with more threads than idle cores one network call took 5-17x longer. BLAS runs on one
-            thread throughout.
+        threads: torch intra-op threads; None = measured per call: on machines with up to 4 cores every core
+            when other processes left them idle since the previous call, else 1 (the first call: 1); with more
+            threads than idle cores one network call took 5-17x longer ($DEPTHFILL_THREADS overrides). BLAS
+            runs on one thread throughout.
         depth_scale: units per metre of integer depth (Open3D's meaning: 1000 for uint16 millimetres, 5000
             for TUM); None = ``raw_depth`` must be float metres.
         output_size: (width, height) of the solve and the output; default the input size. Inputs are

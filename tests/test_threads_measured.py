@@ -1,0 +1,73 @@
+"""depthfill._threads.measured_threads: every core only when the machine was idle, else one thread."""
+import os
+import threading
+
+import pytest
+
+from depthfill import _threads
+
+
+class FakeProbe:
+    def __init__(self, value):
+        self.value = value
+
+    def other_cores(self):
+        return self.value
+
+
+@pytest.fixture
+def two_cores(monkeypatch):
+    monkeypatch.setattr(_threads, "available_cores", lambda: 2)
+    monkeypatch.delenv(_threads.ENV, raising=False)
+
+
+def test_idle_machine_gets_every_core_busy_one_gets_one(two_cores):
+    assert _threads.measured_threads(probe=FakeProbe(0.1)) == 2
+    assert _threads.measured_threads(probe=FakeProbe(1.5)) == 1
+    assert _threads.measured_threads(probe=FakeProbe(None)) == 1  # first call: no history
+
+
+def test_env_overrides_and_big_machines_keep_their_rule(two_cores, monkeypatch):
+    monkeypatch.setenv(_threads.ENV, "3")
+    assert _threads.measured_threads(probe=FakeProbe(0.0)) == 3
+    monkeypatch.delenv(_threads.ENV)
+    monkeypatch.setattr(_threads, "available_cores", lambda: 32)
+    assert _threads.measured_threads(probe=FakeProbe(0.0)) == _threads.default_threads() == 8
+
+
+def test_another_frame_in_flight_in_this_process_means_one_thread(two_cores, monkeypatch):
+    monkeypatch.setattr(_threads, "_PROBE", FakeProbe(0.0))
+    inside, release = threading.Event(), threading.Event()
+
+    def other():
+        with _threads.thread_limits(None):
+            inside.set()
+            release.wait(5)
+
+    t = threading.Thread(target=other)
+    t.start()
+    try:
+        assert inside.wait(5)
+        assert _threads.measured_threads() == 1
+        with _threads.thread_limits(None) as n:  # this thread's own nesting does not count
+            assert n == 1
+    finally:
+        release.set()
+        t.join(5)
+    assert _threads.measured_threads() == 2
+    with _threads.thread_limits(None) as n:
+        with _threads.thread_limits(None) as inner:
+            assert n == inner == 2
+    assert _threads._IN_FLIGHT == {}
+
+
+def test_probe_reads_this_machine():
+    probe = _threads.LoadProbe()
+    assert probe.other_cores() is None  # the first look has nothing to compare with
+    import time
+
+    time.sleep(0.05)
+    value = probe.other_cores()
+    if not os.path.exists("/proc/stat"):
+        pytest.skip("no /proc/stat here: the probe reports None")
+    assert isinstance(value, float) and value >= 0.0
