@@ -94,8 +94,8 @@ def measured_threads(*, probe: LoadProbe | None = None) -> int:
     """The thread count ``threads=None`` means on each call: $DEPTHFILL_THREADS if set; on machines with more
     than 4 cores :func:`default_threads`; else every core when, since the previous call, other processes used
     under IDLE_BELOW cores and no other thread of this process is completing a frame, and 1 otherwise (also
-    on the first call). Measured on 2 cores: 2 threads are 15-20% faster on an idle machine, and 2-13x slower
-    than 1 when other work keeps the cores busy."""
+    on the first call). Measured on 2 cores (benchmarks/bench_complete.py): 2 threads 7-18% faster than 1 on the
+    idle machine, 1.4-7.5x slower with a busy process on every core."""
     if os.environ.get(ENV):
         return resolve_threads(os.environ[ENV], name=ENV)
     cores = available_cores()
