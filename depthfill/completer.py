@@ -225,6 +225,7 @@ class Completer:
         if isinstance(frames, Sequence):  # a list (of arrays or of lazy loaders' items): read only the frames used
             n = len(frames)
             frames = [frames[int(i)] for i in evenly_spaced(n, max_frames)]
+        max_range = self.options.get("max_range")
         with thread_limits(self.threads):
             pairs: list = []
             stride = 1  # an iterable of unknown length: keep every stride-th frame, at most 2 x max_frames of them
@@ -240,7 +241,6 @@ class Completer:
                     raise InputError(f"sequence adaptation takes single frames (H, W, 3) and (H, W), got "
                                      f"{color.shape} and {depth.shape}")
                 self._check_size(*depth.shape)
-                max_range = self.options.get("max_range")
                 seen = depth > 0 if max_range is None else (depth > 0) & (depth <= max_range)
                 if not np.any(seen):  # nothing observed: no targets (a dropped frame of the sensor)
                     continue
