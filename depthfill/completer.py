@@ -319,7 +319,9 @@ class Completer:
 
         ``workers`` > 1 completes frames in that many processes, each with its own copy of the network (started
         once, with the spawn method: a few seconds), so on a machine with that many free cores a sequence runs
-        up to ``workers`` times faster; the results equal ``completer(color, depth)`` frame by frame. One worker
+        up to ``workers`` times faster; the results equal ``completer(color, depth)`` frame by frame (bit for bit
+        at the same thread count; an fp32 network, as on CPUs without bf16, rounds ~1e-7 m differently with
+        another, and ``threads=None`` measures it per call). One worker
         (the default) completes the frames here, one after the other. A network on a GPU always runs here.
         """
         if workers < 1:

@@ -29,6 +29,20 @@ def _restore_kernel_switch():
     _kernels.HAVE_NUMBA = flag
 
 
+def _bf16_runs() -> bool:
+    try:
+        from depthfill.model import bf16_supported
+    except ImportError:  # no torch: the tests that use it skip on their own
+        return False
+    return bf16_supported("cpu")
+
+
+#: For the tests that run the network in bf16: oneDNN refuses bf16 convolutions on CPUs without AVX-512 BF16,
+#: AMX or AVX-NE-CONVERT (an AVX2-only CPU runs everything in fp32; test_precision checks what it says there).
+needs_bf16 = pytest.mark.skipif(not _bf16_runs(), reason="bf16 convolutions need a CPU with AVX-512 BF16, AMX or "
+                                                         "AVX-NE-CONVERT; this one has none (fp32 is tested)")
+
+
 #: The size of the tiny frame on disk (``frame``), pixels.
 H, W = 48, 64
 

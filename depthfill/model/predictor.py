@@ -26,6 +26,26 @@ def bf16_supported(device: str | torch.device = "cpu") -> bool:
     return False
 
 
+def use_bf16(precision: str, device: str | torch.device = "cpu") -> bool:
+    """Whether ``precision`` ("auto", "bf16" or "fp32") runs the network in bf16 on ``device``.
+
+    "auto" is bf16 where :func:`bf16_supported`, else fp32. An explicit "bf16" where it is not supported (a CPU
+    without AVX-512 BF16, AMX or AVX-NE-CONVERT, where oneDNN's bf16 convolutions refuse to run) is an InputError
+    naming the fix, not a RuntimeError from inside the first convolution."""
+    if precision not in ("auto", "bf16", "fp32"):
+        raise InputError(f"precision must be 'auto', 'bf16' or 'fp32', got {precision!r}")
+    if precision == "fp32":
+        return False
+    supported = bf16_supported(device)
+    if precision == "bf16" and not supported:
+        kind = torch.device(device).type
+        what = ("this CPU lacks the AVX-512 BF16 / AMX / AVX-NE-CONVERT instructions oneDNN needs" if kind == "cpu"
+                else f"{kind} does not support it here")
+        raise InputError(f"precision 'bf16' is not available: {what}; use precision 'auto' (bf16 where it runs, "
+                         "else fp32) or 'fp32'")
+    return supported
+
+
 class Predictor:
     """Normals and boundary probabilities for color (and optionally depth) images.
 
@@ -33,18 +53,16 @@ class Predictor:
         model: a network from depthfill.model.build_model / load_model.
         config: its ModelConfig.
         device: where to run ("cpu", "cuda", ...); the caller decides.
-        precision: "bf16" (autocast), "fp32", or "auto" = bf16 where supported on the device, else fp32
-            (with channels_last memory on the CPU).
+        precision: "bf16" (autocast; an InputError where the device cannot run it), "fp32", or "auto" = bf16
+            where supported on the device, else fp32 (with channels_last memory on the CPU).
     """
 
     def __init__(self, model: torch.nn.Module, config: ModelConfig, *, device: str | torch.device = "cpu",
                  precision: str = "auto", meta: dict | None = None) -> None:
-        if precision not in ("auto", "bf16", "fp32"):
-            raise InputError(f"precision must be 'auto', 'bf16' or 'fp32', got {precision!r}")
         self.device = torch.device(device)
+        self.bf16 = use_bf16(precision, self.device)
         self.config = config
         self.meta = dict(meta or {})
-        self.bf16 = bf16_supported(self.device) if precision == "auto" else precision == "bf16"
         self.model = model.to(self.device).eval().to(memory_format=torch.channels_last)
         self._inference: torch.nn.Module | None = None
         self._inference_key: tuple = ()

@@ -25,7 +25,8 @@ import yaml
 
 from ..errors import InputError
 from ..io.atomic import atomic_open, temporary_output, write_text
-from ..model import ModelConfig, Predictor, bf16_supported, build_model, save_model
+from ..model import ModelConfig, Predictor, build_model, save_model
+from ..model.predictor import use_bf16
 from ..model.checkpoint import read_checkpoint
 from ..solve import OFFSETS8
 from . import distributed
@@ -193,7 +194,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
     net = distributed.wrap(model, dist, device)  # DDP under torchrun; `model` is what is saved
     opt = make_optimizer(model.parameters(), oc)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: lr_factor(s, oc))
-    bf16 = bf16_supported(device) if tc["precision"] == "auto" else tc["precision"] == "bf16"
+    bf16 = use_bf16(str(tc["precision"]), device)  # an explicit bf16 the device cannot run: InputError
     state = _State(model, mconfig, opt, sched, cfg, t_start)
     if resume:
         state.resume(out / "last.pt")

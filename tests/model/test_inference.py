@@ -5,6 +5,7 @@ import torch
 
 from depthfill.model import ModelConfig, Predictor, build_model
 from depthfill.model.inference import ConvReLU, fused_conv_relu_available, inference_copy
+from tests.conftest import needs_bf16
 
 
 def _trained_like(arch: str, seed: int = 0) -> torch.nn.Module:
@@ -62,6 +63,7 @@ def test_predictor_uses_the_copy_and_rebuilds_it_after_in_place_changes():
     np.testing.assert_allclose(second, ref["normals"][0].permute(1, 2, 0).numpy(), atol=1e-4)
 
 
+@needs_bf16
 def test_bf16_prediction_stays_close_to_fp32():
     model = _trained_like("compact")
     color = np.random.default_rng(2).integers(0, 256, (16, 32, 3), dtype=np.uint8)
@@ -72,7 +74,7 @@ def test_bf16_prediction_stays_close_to_fp32():
     np.testing.assert_allclose(bf16["boundary_probs"].sum(-1), 1, atol=1e-3)
 
 
-@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+@pytest.mark.parametrize("precision", ["fp32", pytest.param("bf16", marks=needs_bf16)])
 def test_paper_network_folds_too(precision):
     model = _trained_like("paper")
     x = torch.rand(1, 3, 32, 32, generator=torch.Generator().manual_seed(3)) - 0.5

@@ -5,6 +5,7 @@ import torch
 
 from depthfill.errors import InputError
 from depthfill.model import DEFAULT_CHECKPOINT, ModelConfig, Predictor, build_model, count_parameters
+from tests.conftest import needs_bf16
 
 
 def _run(cfg, h=32, w=48, seed=0):
@@ -54,7 +55,7 @@ def test_bad_configs_and_inputs_raise():
         m(torch.zeros(1, 5, 32, 32))
 
 
-@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+@pytest.mark.parametrize("precision", ["fp32", pytest.param("bf16", marks=needs_bf16)])
 def test_predictor_resizes_back_to_input(precision):
     torch.manual_seed(0)
     cfg = ModelConfig(native_width=64)

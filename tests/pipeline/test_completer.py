@@ -156,7 +156,9 @@ def test_stream_equals_frame_by_frame_in_one_or_two_processes():
                                       K0, (320, 240), interpolation="nearest")
     frames = [(color, depth), (color[:, ::-1].copy(), depth[:, ::-1].copy()), (color[::-1].copy(), depth[::-1].copy()),
               (color[::-1, ::-1].copy(), depth[::-1, ::-1].copy()), (color, depth), (color[:, ::-1].copy(), depth)]
-    c = Completer(K, device="cpu", max_range=6.0)
+    # one thread everywhere: in fp32 (CPUs without bf16) oneDNN's convolutions round differently with another
+    # thread count (~1 ulp of the normals, 2e-7 m of depth), and the measured default may pick 1 or 2 per call
+    c = Completer(K, device="cpu", max_range=6.0, threads=1)
     singles = [c(col, dep).depth for col, dep in frames]
     read = []
 

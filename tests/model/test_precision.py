@@ -1,0 +1,57 @@
+"""precision="bf16" where the device cannot run it: a one-line InputError naming the fix (Predictor, training),
+"auto" falls back to fp32. bf16_supported is patched, so this runs the same on every CPU."""
+from __future__ import annotations
+
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from depthfill.errors import InputError  # noqa: E402
+from depthfill.model import ModelConfig, Predictor, build_model, predictor  # noqa: E402
+
+
+@pytest.fixture
+def no_bf16(monkeypatch):
+    monkeypatch.setattr(predictor, "bf16_supported", lambda device="cpu": False)
+
+
+@pytest.fixture
+def with_bf16(monkeypatch):
+    monkeypatch.setattr(predictor, "bf16_supported", lambda device="cpu": True)
+
+
+def _tiny():
+    cfg = ModelConfig(native_width=32)
+    return build_model(cfg), cfg
+
+
+def test_explicit_bf16_without_support_is_an_input_error(no_bf16):
+    model, cfg = _tiny()
+    with pytest.raises(InputError, match="precision 'bf16' is not available.*AVX-512.*'auto'.*'fp32'"):
+        Predictor(model, cfg, precision="bf16")
+    assert Predictor(model, cfg, precision="auto").precision == "fp32"
+    assert Predictor(model, cfg, precision="fp32").precision == "fp32"
+
+
+def test_auto_is_bf16_where_supported(with_bf16):
+    model, cfg = _tiny()
+    assert Predictor(model, cfg, precision="auto").precision == "bf16"
+    assert Predictor(model, cfg, precision="fp32").precision == "fp32"
+
+
+def test_unknown_precision_is_an_input_error():
+    model, cfg = _tiny()
+    with pytest.raises(InputError, match="precision must be"):
+        Predictor(model, cfg, precision="fp16")
+
+
+def test_training_with_bf16_without_support_stops_before_training(no_bf16, tmp_path, capsys):
+    from depthfill.cli import main
+
+    from tests.conftest import REPO
+
+    cfg = tmp_path / "bf16.yaml"  # the debug config, explicitly in bf16
+    cfg.write_text(f"base: {REPO / 'configs' / 'train' / 'debug.yaml'}\nname: bf16\ntrain: {{precision: bf16}}\n")
+    assert main(["train", str(cfg), "--out", str(tmp_path / "run"), "--iterations", "2", "--quiet"]) == 2
+    assert "precision 'bf16' is not available" in capsys.readouterr().err
+    assert not (tmp_path / "run" / "model.pt").exists()
