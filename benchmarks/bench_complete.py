@@ -40,6 +40,7 @@ from depthfill.geometry import resize_with_intrinsics
 from depthfill.io import camera_preset, read_color
 from depthfill.io.depth import read_raw_uint16
 from depthfill.io.atomic import write_text
+from depthfill.model.device import cpu_summary
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data" / "7scenes-redkitchen"
@@ -203,7 +204,7 @@ def main():
                                      / row["median_ms"][f"idle_threads{label[t]}"] for t in thread_settings}
         rows.append(row)
         print(json.dumps(row), flush=True)
-    result = {"meta": {"machine": platform.processor() or platform.machine(), "cores": cores,
+    result = {"meta": {"machine": platform.processor() or platform.machine(), "cores": cores, "cpu": cpu_summary(),
                        "default_threads": "measured per call (auto)", "loadavg_at_start": loadavg_start,
                        "loadavg_at_end": os.getloadavg(),
                        "note": "wall time around Completer(...)(color, depth) on distinct real frames, model warm; "
@@ -235,6 +236,9 @@ def main():
         lines.append(f"\nSingle-frame CLI at 640x480 (fresh process, start-up included): {c['median_s']:.2f} s "
                      f"median of {len(c['runs_s'])}; `import torch` alone: {c['import_torch_s']:.2f} s.")
     la0, la1 = result["meta"]["loadavg_at_start"], result["meta"]["loadavg_at_end"]
+    cpu = result["meta"]["cpu"]
+    lines.append(f"\nCPU: {cpu['cpu']} ({cpu['capability']}; network in {cpu['precision']}"
+                 + ("" if cpu["bf16"] else ": no bf16 on this CPU") + ").")
     lines.append(f"\n{cores} cores; 1-minute load average {la0[0]:.1f} at the start, {la1[0]:.1f} at the end "
                  "(other users' work included: 'idle' means no hog started by this benchmark).")
     write_text(out / "complete.md", "\n".join(lines) + "\n")

@@ -20,6 +20,7 @@ import time
 import numpy as np
 import torch
 
+from depthfill.model.device import cpu_summary
 from depthfill.model import DEFAULT_CHECKPOINT, ModelConfig, Predictor, bf16_supported, build_model, count_parameters
 
 
@@ -74,9 +75,11 @@ def main(argv=None) -> int:
             print(f"{row['arch']:8s} {row['params'] / 1e6:5.1f}M  {prec}  plain {t['plain']:7.1f} ms  network "
                   f"{t['network']:7.1f} ms ({t['plain'] / t['network']:.2f}x)  predict {t['predict']:7.1f} ms  "
                   f"(median of {a.repeats}, batch 1, 320x256, {a.threads} threads)")
+    cpu = cpu_summary()
+    print(f"CPU: {cpu['cpu']} ({cpu['capability']}, bf16 {'yes' if cpu['bf16'] else 'no'})")
     if a.json:
         with open(a.json, "w") as fh:
-            json.dump(rows, fh, indent=1)
+            json.dump({"cpu": cpu, "rows": rows}, fh, indent=1)
     return 0
 
 

@@ -22,6 +22,7 @@ from depthfill.solve import assemble_system, available_backends, solve_spd
 from depthfill.types import SOLVE_DEFAULTS
 from depthfill.samples import load_d2d_reference
 from depthfill.io.atomic import write_text
+from depthfill.model.device import cpu_summary
 
 SIZES = ((320, 256), (640, 480), (1280, 720))
 
@@ -80,7 +81,7 @@ def main():
         print(json.dumps(row))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    meta = {"machine": platform.processor() or platform.machine(), "repeats": args.repeats,
+    meta = {"machine": platform.processor() or platform.machine(), "cpu": cpu_summary()["cpu"], "repeats": args.repeats,
             "note": "medians of interleaved runs; the solve columns exclude assembly (the same system "
                     "for every method); cells: median (speed-up vs spsolve, max |x - x_spsolve|)"}
     write_text(out / "solver.json", json.dumps({"meta": meta, "rows": rows}, indent=2))
@@ -92,6 +93,7 @@ def main():
         lines.append(f"| {r['size']} | {100 * r['missing']:.0f}% | {r['assemble_s'] * 1e3:.0f} ms | "
                      f"{r['median_s']['spsolve'] * 1e3:.0f} ms | "
                      + " | ".join(cells) + " |")
+    lines.append(f"\nCPU: {meta['cpu']}.")
     write_text(out / "solver.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 

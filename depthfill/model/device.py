@@ -32,3 +32,35 @@ def resolve_device(device="auto") -> torch.device:
             raise InputError(f"device {text!r} requested, but torch sees {torch.cuda.device_count()} GPU(s)")
         return dev
     raise InputError(f"device must be 'auto', 'cpu' or 'cuda[:N]', got {device!r}")
+
+
+def cpu_summary() -> dict:
+    """What decides the network's speed on this CPU, for benchmark records and bug reports.
+
+    Returns:
+        {"cpu": the model name from /proc/cpuinfo (or platform.processor()), "cores": logical cores,
+        "capability": torch's vector ISA ("AVX2", "AVX512", ...), "bf16": whether oneDNN runs bf16 here,
+        "precision": what precision="auto" gives on the CPU ("bf16" or "fp32")}. On CPUs without bf16 the
+        network runs in fp32, several times slower than in bf16 (measured: docs/results/README.md, Speed).
+    """
+    import os
+    import platform
+
+    from .predictor import bf16_supported
+
+    name = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.lower().startswith("model name"):
+                    name = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        capability = torch.backends.cpu.get_cpu_capability()
+    except (AttributeError, RuntimeError):
+        capability = "unknown"
+    bf16 = bool(bf16_supported("cpu"))
+    return {"cpu": name, "cores": os.cpu_count() or 1, "capability": capability, "bf16": bf16,
+            "precision": "bf16" if bf16 else "fp32"}

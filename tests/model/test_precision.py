@@ -55,3 +55,18 @@ def test_training_with_bf16_without_support_stops_before_training(no_bf16, tmp_p
     assert main(["train", str(cfg), "--out", str(tmp_path / "run"), "--iterations", "2", "--quiet"]) == 2
     assert "precision 'bf16' is not available" in capsys.readouterr().err
     assert not (tmp_path / "run" / "model.pt").exists()
+
+
+def test_cpu_summary_says_what_auto_runs_in(no_bf16):
+    from depthfill.model.device import cpu_summary
+
+    s = cpu_summary()
+    assert set(s) == {"cpu", "cores", "capability", "bf16", "precision"}
+    assert isinstance(s["cpu"], str) and s["cpu"] and s["cores"] >= 1
+    assert s["bf16"] is False and s["precision"] == "fp32"  # patched: a CPU without bf16
+
+
+def test_cpu_summary_with_bf16(with_bf16):
+    from depthfill.model.device import cpu_summary
+
+    assert cpu_summary()["precision"] == "bf16"
