@@ -11,6 +11,7 @@ A dataset is one room built by `depthfill make-dataset fuse` (D* rendered from t
     ours+bandF                       ... with no tangent term at the missing pixels within F x the image width of the
                                      image's edge (border_band=F; ours+hole0.1+band0.05 = complete()'s default)
     ours+adaptK[+rel]                the network adapted to each frame for K Adam steps first (a fresh copy per frame)
+    ours+adaptdecK                   ... its decoder and heads only (the encoder's features computed once)
     ours+onlineK[+rel]               adapted online along the room's frames in order, K steps per frame
     ours+seqS[+adaptK]               the network adapted first to all the split's frames for S steps (raw depth only,
                                      adapt_to_sequence), then used as is or adapted per frame
@@ -65,6 +66,8 @@ def parse_method(name: str) -> dict:
             spec["rel"] = True
         elif p.startswith("seq"):
             spec["seq"] = int(p[3:])
+        elif p.startswith("adaptdec"):  # the decoder and heads alone (adapt_predictor(layers="decoder"))
+            spec["adapt"], spec["layers"] = int(p[8:]), "decoder"
         elif p.startswith("adapt"):
             spec["adapt"] = int(p[5:])
         elif p.startswith("online"):
@@ -82,7 +85,7 @@ def parse_method(name: str) -> dict:
 
 def network_key(spec: dict) -> str:
     if spec["adapt"]:
-        key = f"adapt{spec['adapt']}"
+        key = f"adapt{'dec' if spec.get('layers') == 'decoder' else ''}{spec['adapt']}"
     elif spec["online"]:
         key = f"online{spec['online']}"
     else:
@@ -156,8 +159,10 @@ def main(argv=None) -> int:
             if k.split("+")[0] == "base":
                 p = net
             elif k.startswith("adapt"):
-                p, _ = adapt_predictor(net, color, raw, K, steps=int(k.split("+")[0][5:]), lr=args.lr,
-                                       boundary_weight=args.adapt_boundary_weight)
+                dec = k.startswith("adaptdec")
+                p, _ = adapt_predictor(net, color, raw, K, steps=int(k.split("+")[0][8 if dec else 5:]), lr=args.lr,
+                                       boundary_weight=args.adapt_boundary_weight,
+                                       layers="decoder" if dec else "all")
             else:
                 if "+" in k:
                     raise SystemExit("online adaptation after sequence adaptation is not offered")

@@ -83,7 +83,7 @@ def raw_normal_disagreement(normals, raw_depth, intrinsics) -> float:
 
 def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20, lr: float = 3e-4,
                     boundary_weight: float = 0.0, inplace: bool = False, optimizer: torch.optim.Optimizer | None = None,
-                    targets: RawTargets | None = None):
+                    targets: RawTargets | None = None, layers: str = "all"):
     """Fine-tune ``predictor``'s network on one frame's raw-depth normals (and optionally edges).
 
     Args:
@@ -99,6 +99,9 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
             a deep copy and leaves the input model untouched.
         optimizer: an Adam over the adapted model's parameters to continue (online use); None = a fresh one.
         targets: precomputed :func:`raw_depth_targets` at the network's size (None = computed here).
+        layers: "all" (every weight moves) or "decoder" (the compact network's decoder and heads only: the
+            encoder's features are computed once and reused by every step; measured 1.4x less time per frame
+            for the same completion in the two TUM rooms, docs/model.md).
 
     Returns:
         (adapted Predictor, AdaptInfo). BatchNorm layers keep their running statistics (the model runs in
@@ -142,14 +145,26 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
         em = torch.from_numpy(targets.edge_mask)[None].to(dev).float()
     else:
         lab = em = None
+    if layers not in ("all", "decoder"):
+        raise InputError(f"layers must be 'all' or 'decoder', got {layers!r}")
+    if layers == "decoder" and not hasattr(model, "decode"):
+        raise InputError(f"layers='decoder' needs a network with an encode/decode split (the compact one), "
+                         f"not {cfg.arch!r}")
     model.eval()  # BatchNorm statistics stay as trained
+    skips = None
+    if layers == "decoder":
+        with torch.no_grad(), torch.autocast(dev.type, dtype=torch.bfloat16, enabled=predictor.bf16):
+            skips = model.encode(x)
+        params = [p for name, p in model.named_parameters() if not name.startswith("enc.")]
+    else:
+        params = list(model.parameters())
     if optimizer is None:
-        optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+        optimizer = torch.optim.Adam(params, lr=lr)
     adapted.adapt_optimizer = optimizer
     with torch.enable_grad():
         for _ in range(steps):
             with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=predictor.bf16):
-                out = model(x)
+                out = model(x) if skips is None else model.decode(skips)
             loss = _adapt_loss(out, tn, tm, lab, em, boundary_weight if use_edges else 0.0)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()

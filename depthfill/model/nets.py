@@ -124,11 +124,20 @@ class CompactNet(nn.Module):
         self.heads = nn.ModuleDict({name: _head(name, ch[0], ch[0], paper=False) for name in config.outputs})
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
+        return self.decode(self.encode(x))
+
+    def encode(self, x: torch.Tensor) -> list[torch.Tensor]:
+        """The encoder's features at every level, full resolution first (what :meth:`decode` reads)."""
         _check_input(x, self.config.in_channels, self.config.multiple)
         skips = []
         for i, block in enumerate(self.enc):
             x = block(x if i == 0 else F.max_pool2d(x, 2))
             skips.append(x)
+        return skips
+
+    def decode(self, skips: list[torch.Tensor]) -> dict[str, torch.Tensor]:
+        """The outputs from :meth:`encode`'s features (scene adaptation of the decoder alone reuses them)."""
+        x = skips[-1]
         for i in reversed(range(len(self.dec))):
             # bilinear up-sampling in float32 (measured: the same outputs as in bf16 on a 320x256 forward), which is
             # twice as fast as torch's bf16 kernel on the CPU: ~1 ms of a 320x256 forward

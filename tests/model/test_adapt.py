@@ -171,3 +171,26 @@ def test_the_cli_default_threshold_is_the_library_default():
 
     args = build_parser().parse_args(["complete", "--color", "c", "--depth", "d", "-o", "o"])
     assert args.adapt_threshold == ADAPT_THRESHOLD_DEG
+
+
+def test_decoder_only_adaptation_keeps_the_encoder_and_still_fits():
+    color, raw = _frame()
+    pred = _predictor()
+    x = torch.rand(1, 3, 48, 64, generator=torch.Generator().manual_seed(1)) - 0.5
+    with torch.no_grad():  # the split is the network: decode(encode(x)) == forward(x)
+        whole, split = pred.model(x), pred.model.decode(pred.model.encode(x))
+    for k in whole:
+        torch.testing.assert_close(whole[k], split[k], rtol=0, atol=0)
+    a0 = _observed_angle(pred, color, raw)
+    adapted, info = adapt_predictor(pred, color, raw, K, steps=30, lr=3e-3, layers="decoder")
+    assert info.losses[-1] < 0.5 * info.losses[0]
+    assert _observed_angle(adapted, color, raw) < 0.5 * a0
+    old, new = pred.model.state_dict(), adapted.model.state_dict()
+    assert all(torch.equal(old[k], new[k]) for k in old if k.startswith("enc."))
+    assert any(not torch.equal(old[k], new[k]) for k in old if k.startswith("dec."))
+    with pytest.raises(InputError, match="layers must be"):
+        adapt_predictor(pred, color, raw, K, steps=1, layers="encoder")
+    cfg = ModelConfig(arch="paper", native_width=64)
+    paper = Predictor(build_model(cfg), cfg, precision="fp32")
+    with pytest.raises(InputError, match="encode/decode split"):
+        adapt_predictor(paper, color, raw, K, steps=1, layers="decoder")
