@@ -85,6 +85,8 @@ class Completion:
         n_clamped: pixels whose solved depth fell outside the bounds and was clamped.
         timings: seconds per stage ("network", "solve", "total", ...).
         solver: the SolverInfo of the main solve (None for baselines without a solve record).
+        network: what predicted the cues: Predictor.describe() plus "adapted" (bool) and "adapt_steps"; None
+            for the baselines and for cues passed in.
     """
 
     depth: np.ndarray
@@ -98,6 +100,7 @@ class Completion:
     n_clamped: int = 0
     timings: dict = dataclasses.field(default_factory=dict)
     solver: SolverInfo | None = None
+    network: dict | None = None
 
     def record(self) -> dict:
         """JSON-serialisable summary (no arrays)."""
@@ -105,7 +108,7 @@ class Completion:
                 "intrinsics": dataclasses.asdict(self.intrinsics),
                 "underconstrained_pixels": int(self.underconstrained.sum()) if self.underconstrained is not None else 0,
                 "clamped_pixels": int(self.n_clamped), "timings_s": dict(self.timings),
-                "solver": self.solver.to_dict() if self.solver is not None else None}
+                "solver": self.solver.to_dict() if self.solver is not None else None, "network": self.network}
 
 
 @functools.lru_cache(maxsize=4)
@@ -334,9 +337,10 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
 
     if method == Method.FCN:
         t = time.perf_counter()
-        depth = np.maximum(_load_fcn(predictor).predict(color, raw)["depth"], 0).astype(np.float32)
+        fcn = _load_fcn(predictor)
+        depth = np.maximum(fcn.predict(color, raw)["depth"], 0).astype(np.float32)
         timings["network"] = time.perf_counter() - t
-        return direct(depth, Method.FCN.value)
+        return dataclasses.replace(direct(depth, Method.FCN.value), network=_network_record(fcn, 0))
     if method != Method.OURS:
         from .baselines import get_baseline
 
@@ -346,9 +350,10 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
         timings["solve"] = time.perf_counter() - t
         return direct(depth, method)
     adapting = False
+    network = None if predictor is None else _network_record(predictor, 0)  # cues from a batch: its network
     if cues is None:
-        cues, adapting = _network_cues(color, raw, K, predictor=predictor, adapt=adapt, adapt_lr=adapt_lr,
-                                       adapt_threshold=adapt_threshold, timings=timings)
+        cues, adapting, network = _network_cues(color, raw, K, predictor=predictor, adapt=adapt, adapt_lr=adapt_lr,
+                                                adapt_threshold=adapt_threshold, timings=timings)
     if border_band is None:
         border_band = BORDER_BAND_ADAPTED if adapting else BORDER_BAND
     if cues.normals is None:
@@ -359,9 +364,17 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
     timings["resample"] = time.perf_counter() - t  # the weight stage: complete_from_cues adds its own part
     opts = SolveOptions(data_weight=data_weight, smoothness_weight=smoothness_weight,
                         tangent_weight=tangent_weight, backend=backend)
-    return complete_from_cues(raw, cues, K, opts, method=Method.OURS.value, occlusion_weighting=occlusion_weighting,
-                              tangent_factors=factors, output_size=output_size, bound_margin=bound_margin,
-                              max_range=max_range, preserve_observed=preserve_observed, timings=timings, t0=t0)
+    result = complete_from_cues(raw, cues, K, opts, method=Method.OURS.value, occlusion_weighting=occlusion_weighting,
+                                tangent_factors=factors, output_size=output_size, bound_margin=bound_margin,
+                                max_range=max_range, preserve_observed=preserve_observed, timings=timings, t0=t0)
+    return result if network is None else dataclasses.replace(result, network=network)
+
+
+def _network_record(predictor, adapt_steps: int) -> dict:
+    """Completion.network: the predictor's describe() (a stand-in without one: its class name) + adaptation."""
+    describe = getattr(predictor, "describe", None)
+    rec = describe() if callable(describe) else {"arch": type(predictor).__name__}
+    return {**rec, "adapted": adapt_steps > 0, "adapt_steps": int(adapt_steps)}
 
 
 def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, anchor_depth, bound_margin
@@ -388,10 +401,11 @@ def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, ancho
     return raw, K, bound_margin
 
 
-def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold, timings) -> tuple[Cues, bool]:
-    """The network stage of "ours" (at its native size inside the predictor; outputs at the input size), and
-    whether the network was adapted to the frame (asked for, and its normals disagree with the raw depth's by
-    more than ``adapt_threshold`` degrees; then ``timings`` has "adapt")."""
+def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold, timings
+                  ) -> tuple[Cues, bool, dict]:
+    """The network stage of "ours" (at its native size inside the predictor; outputs at the input size), whether
+    the network was adapted to the frame (asked for, and its normals disagree with the raw depth's by more than
+    ``adapt_threshold`` degrees; then ``timings`` has "adapt"), and Completion.network's record."""
     from .model.predictor import predict_frame
 
     t = time.perf_counter()
@@ -416,7 +430,8 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold,
             timings["adapt"] = time.perf_counter() - t
             adapted = True
     timings["network"] = time.perf_counter() - t
-    return Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs")), adapted
+    return (Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs")), adapted,
+            _network_record(predictor, steps if adapted else 0))
 
 
 def _tangent_factors(raw, normals, K, *, hole_tangent_scale: float, hole_reliability: bool,

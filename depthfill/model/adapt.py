@@ -228,7 +228,10 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
         labs.append(t.edges)  # bool; the class index (0 none / 1 occlusion) per batch
         ems.append(t.edge_mask)
     model = copy.deepcopy(predictor.model)
-    adapted = Predictor(model, cfg, device=predictor.device, precision=predictor.precision, meta=predictor.meta)
+    adapted = Predictor(model, cfg, device=predictor.device, precision=predictor.precision,
+                        meta=dict(predictor.meta, adapt_steps=steps, adapt_frames=len(frames)))
+    adapted.checkpoint = predictor.checkpoint
+    adapted.sequence_adapted = True
     info = AdaptInfo(losses=[], seconds=0.0, pixels=int(sum(m.sum() for m in tms)))
     dev = predictor.device
     use_edges = boundary_weight > 0 and "boundaries" in cfg.outputs

@@ -63,6 +63,9 @@ class Predictor:
         self.bf16 = use_bf16(precision, self.device)
         self.config = config
         self.meta = dict(meta or {})
+        self.checkpoint: str | None = None  # the file it was loaded from (Predictor.load)
+        # fitted to a sequence's raw depth: by adapt_to_sequence, or saved so by `complete --adapt-sequence`
+        self.sequence_adapted = "adapted_to" in self.meta
         self.model = model.to(self.device).eval().to(memory_format=torch.channels_last)
         self._inference: torch.nn.Module | None = None
         self._inference_key: tuple = ()
@@ -75,7 +78,18 @@ class Predictor:
         if path is None:
             path = DEFAULT_CHECKPOINT
         model, config, meta = load_model(path, device=device)
-        return cls(model, config, device=device, precision=precision, meta=meta)
+        pred = cls(model, config, device=device, precision=precision, meta=meta)
+        pred.checkpoint = str(path)
+        return pred
+
+    def describe(self) -> dict:
+        """What ran the network, for records: {"arch", "checkpoint" (its file name, None when built in memory),
+        "device", "precision" (bf16 and fp32 give normals within ~2° of each other, so a record says which),
+        "sequence_adapt_steps" (0 unless the network was fitted to a sequence)}."""
+        path = self.checkpoint
+        return {"arch": self.config.arch, "checkpoint": None if path is None else Path(path).name,
+                "device": str(self.device), "precision": self.precision,
+                "sequence_adapt_steps": int(self.meta.get("adapt_steps", 0)) if self.sequence_adapted else 0}
 
     @property
     def precision(self) -> str:

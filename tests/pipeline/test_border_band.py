@@ -104,7 +104,8 @@ def test_default_band_and_the_adapted_default(monkeypatch):
                 boundary_probs=np.stack([np.ones(depth.shape), np.zeros(depth.shape), np.zeros(depth.shape)],
                                         -1).astype(np.float32))
     # no network, no adaptation run: "adapted" whenever asked and the threshold lets it (0), skipped otherwise
-    monkeypatch.setattr(core, "_network_cues", lambda *a, **k: (cues, bool(k["adapt"]) and k["adapt_threshold"] == 0))
+    monkeypatch.setattr(core, "_network_cues",
+                        lambda *a, **k: (cues, bool(k["adapt"]) and k["adapt_threshold"] == 0, None))
     W = depth.shape[1]
 
     def zero_cols(c):  # row 20: only the right strip is missing
