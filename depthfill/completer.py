@@ -62,9 +62,13 @@ class _Precomputed:
     def __init__(self, predictor, outputs: dict):
         self.config = predictor.config
         self._outputs = outputs
+        self._predictor = predictor
 
     def predict(self, color, depth=None, **kw) -> dict:
         return self._outputs
+
+    def describe(self) -> dict:
+        return self._predictor.describe()
 
 
 _STREAM: dict = {}

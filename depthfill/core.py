@@ -350,7 +350,7 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
         timings["solve"] = time.perf_counter() - t
         return direct(depth, method)
     adapting = False
-    network = None if predictor is None else _network_record(predictor, 0)  # cues from a batch: its network
+    network = None  # cues passed in: no network's
     if cues is None:
         cues, adapting, network = _network_cues(color, raw, K, predictor=predictor, adapt=adapt, adapt_lr=adapt_lr,
                                                 adapt_threshold=adapt_threshold, timings=timings)

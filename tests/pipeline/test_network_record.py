@@ -47,3 +47,18 @@ def test_checkpoints_and_sequence_fits_are_named():
     fitted, _ = adapt_to_sequence(_tiny(), [(color, raw, K)] * 2, steps=2, batch_size=1)
     assert fitted.describe()["sequence_adapt_steps"] == 2
     assert _tiny().describe()["sequence_adapt_steps"] == 0
+
+
+def test_batches_name_their_network_and_given_cues_name_none():
+    from depthfill import Completer
+    from depthfill.core import Cues
+
+    color, raw = _frame()
+    p = _tiny()
+    c = Completer(K, (64, 48), predictor=p, threads=1)
+    batch = c.complete_batch(np.stack([color, color]), np.stack([raw, raw]))
+    assert [f.network for f in batch.frames] == [c(color, raw).network] * 2
+    assert batch.frames[0].network["arch"] == "compact"
+    out = p.predict(color)
+    given = c(color, raw, cues=Cues(normals=out["normals"], boundary_probs=out["boundary_probs"]))
+    assert given.network is None
