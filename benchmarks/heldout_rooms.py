@@ -41,6 +41,7 @@ from depthfill._sampling import evenly_spaced
 from depthfill.io.atomic import write_text
 from depthfill.model import Predictor
 from depthfill.model.adapt import adapt_predictor, adapt_to_sequence
+from depthfill.model.device import cpu_summary
 from depthfill.model.predictor import predict_frame
 from depthfill.pipeline import complete
 from depthfill.train.data import DatasetFrames
@@ -207,7 +208,7 @@ def main(argv=None) -> int:
            "every": args.every, "normals": {k: nacc[k].result() for k in nets},
            "boundaries": {k: bacc[k].result() for k in nets},
            "network_seconds_median": {k: float(np.median(v)) for k, v in net_seconds.items() if v},
-           "sequence_adaptation_seconds": seq_seconds,
+           "sequence_adaptation_seconds": seq_seconds, "cpu": cpu_summary(),  # the seconds depend on it
            "completion": {}, "per_frame_rel": per_frame}
     for name, (p_, g_, u_) in parts.items():
         p_, g_, u_ = np.concatenate(p_), np.concatenate(g_), np.concatenate(u_)
