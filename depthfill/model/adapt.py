@@ -113,7 +113,12 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
         raise InputError(f"adapt steps must be >= 0, got {steps}")
     if not lr > 0:
         raise InputError(f"adapt lr must be > 0, got {lr}")
+    if layers not in ("all", "decoder"):
+        raise InputError(f"layers must be 'all' or 'decoder', got {layers!r}")
     cfg = predictor.config
+    if layers == "decoder" and not hasattr(predictor.model, "decode"):
+        raise InputError(f"layers='decoder' needs a network with an encode/decode split (the compact one), "
+                         f"not {cfg.arch!r}")
     if "normals" not in cfg.outputs or cfg.inputs not in ("color", "color+rawnormals"):
         raise InputError("scene adaptation needs a color-input network with a normal head")
     t0 = time.perf_counter()
@@ -145,11 +150,6 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
         em = torch.from_numpy(targets.edge_mask)[None].to(dev).float()
     else:
         lab = em = None
-    if layers not in ("all", "decoder"):
-        raise InputError(f"layers must be 'all' or 'decoder', got {layers!r}")
-    if layers == "decoder" and not hasattr(model, "decode"):
-        raise InputError(f"layers='decoder' needs a network with an encode/decode split (the compact one), "
-                         f"not {cfg.arch!r}")
     model.eval()  # BatchNorm statistics stay as trained
     skips = None
     if layers == "decoder":
@@ -229,9 +229,9 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
         ems.append(t.edge_mask)
     model = copy.deepcopy(predictor.model)
     adapted = Predictor(model, cfg, device=predictor.device, precision=predictor.precision,
-                        meta=dict(predictor.meta, adapt_steps=steps, adapt_frames=len(frames)))
+                        meta=dict(predictor.meta, adapted_to="a sequence (in memory)", adapt_steps=steps,
+                                  adapt_frames=len(frames)))  # `complete --adapt-sequence` names its folder
     adapted.checkpoint = predictor.checkpoint
-    adapted.sequence_adapted = True
     info = AdaptInfo(losses=[], seconds=0.0, pixels=int(sum(m.sum() for m in tms)))
     dev = predictor.device
     use_edges = boundary_weight > 0 and "boundaries" in cfg.outputs

@@ -64,8 +64,6 @@ class Predictor:
         self.config = config
         self.meta = dict(meta or {})
         self.checkpoint: str | None = None  # the file it was loaded from (Predictor.load)
-        # fitted to a sequence's raw depth: by adapt_to_sequence, or saved so by `complete --adapt-sequence`
-        self.sequence_adapted = "adapted_to" in self.meta
         self.model = model.to(self.device).eval().to(memory_format=torch.channels_last)
         self._inference: torch.nn.Module | None = None
         self._inference_key: tuple = ()
@@ -89,7 +87,8 @@ class Predictor:
         path = self.checkpoint
         return {"arch": self.config.arch, "checkpoint": None if path is None else Path(path).name,
                 "device": str(self.device), "precision": self.precision,
-                "sequence_adapt_steps": int(self.meta.get("adapt_steps", 0)) if self.sequence_adapted else 0}
+                # meta "adapted_to": fitted by adapt_to_sequence (or saved so by `complete --adapt-sequence`)
+                "sequence_adapt_steps": int(self.meta.get("adapt_steps", 0)) if "adapted_to" in self.meta else 0}
 
     @property
     def precision(self) -> str:
