@@ -84,8 +84,11 @@ def init_from_checkpoint(model: torch.nn.Module, path) -> list[str]:
 
     A convolution that reads more input channels than the checkpoint's (a color network extended with more
     inputs, e.g. "color+rawnormals") takes the checkpoint's weights for the first channels and zeros for the
-    new ones, so the extended network starts out computing exactly what the checkpoint's did."""
-    state = read_checkpoint(path)["state_dict"]
+    new ones, so the extended network starts out computing exactly what the checkpoint's did. A compact network
+    narrower than the checkpoint's (``model.width`` smaller, all else the same) starts from the checkpoint's most
+    important channels (depthfill.model.narrow.narrow_compact)."""
+    ckpt = read_checkpoint(path)
+    state = _narrowed(ckpt, model) or ckpt["state_dict"]
     own = model.state_dict()
     loaded = {k: v.to(own[k].dtype) for k, v in state.items() if k in own and own[k].shape == v.shape}
     for k, v in state.items():
@@ -98,6 +101,25 @@ def init_from_checkpoint(model: torch.nn.Module, path) -> list[str]:
     own.update(loaded)
     model.load_state_dict(own)
     return sorted(set(own) - set(loaded))
+
+
+def _narrowed(ckpt: dict, model: torch.nn.Module) -> dict | None:
+    """The checkpoint's weights narrowed to ``model``'s width when ``model`` is the same compact network but
+    narrower; None otherwise."""
+    cfg = getattr(model, "config", None)
+    try:
+        src = ModelConfig.from_dict(ckpt["config"])
+    except (InputError, TypeError, KeyError, AttributeError):
+        return None
+    if not isinstance(cfg, ModelConfig) or cfg.arch != "compact" or src.arch != "compact" or cfg.width >= src.width:
+        return None
+    if dataclasses.replace(src, width=cfg.width) != cfg:
+        return None
+    from ..model.narrow import narrow_compact
+
+    wide = build_model(src)
+    wide.load_state_dict({k: (v.float() if v.is_floating_point() else v) for k, v in ckpt["state_dict"].items()})
+    return narrow_compact(wide.eval(), cfg.width)[0].state_dict()
 
 
 def _step_of(row: dict) -> int | None:
