@@ -102,7 +102,8 @@ class Completer:
             same aspect ratio are rescaled to the frames' (:func:`depthfill.geometry.fit_intrinsics`, the rule
             of the ``complete`` command too); another aspect ratio is an InputError.
         size: (width, height) of the frames; None = the first frame's. Frames of another size are an InputError.
-        model: network checkpoint path; None = the bundled model ("ours") or the bundled FCN ("fcn").
+        model: network checkpoint path or a bundled network's name ("compact", "fast": docs/model.md); None = the
+            bundled default ("ours") or the bundled FCN ("fcn").
         predictor: an already loaded depthfill.model.Predictor (overrides model and device).
         device: "auto" (CUDA when torch sees a GPU, else CPU), "cpu" or "cuda[:N]"; an InputError at
             construction when CUDA is asked for and torch sees none.

@@ -60,8 +60,9 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
         method: "ours" (network + solve), "fcn" (the FCN depth->depth baseline: a network's depth used
             directly) or a baseline name of depthfill.baselines.BASELINES.
         predictor: a loaded depthfill.model.Predictor (overrides model and device).
-        model: network checkpoint path; None = the bundled default model (for "fcn": the bundled
-            depth->depth network). Loaded once per path and device, then cached.
+        model: network checkpoint path or a bundled network's name ("compact", the default; "fast", a quarter of the
+            FLOPs: docs/model.md); None = the default (for "fcn": the bundled depth->depth network). Loaded once
+            per path and device, then cached.
         device: "auto" (CUDA when torch sees a GPU, else CPU), "cpu" or "cuda[:N]" (an InputError where
             torch sees no GPU).
         threads: torch intra-op threads; None = measured per call: on machines with up to 4 cores every core

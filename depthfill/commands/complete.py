@@ -496,7 +496,8 @@ def register(sub) -> None:
     m = p.add_argument_group("method")
     m.add_argument("--method", default="ours", choices=("ours",) + tuple(BASELINES) + ("fcn",),
                    help="ours (network + global solve, default), a baseline, or fcn (depth->depth network)")
-    m.add_argument("--model", help="network checkpoint (default: the bundled model)")
+    m.add_argument("--model", help="network checkpoint, or a bundled network: compact (the default) or fast "
+                                    "(a quarter of the FLOPs; docs/model.md)")
     m.add_argument("--output-size", help="WIDTHxHEIGHT of the solve/output (default: the input's)")
     m.add_argument("--preserve-observed", action="store_true", help="keep observed depth exactly")
     m.add_argument("--max-range", type=float, help="metres: farther raw depth is dropped, output clamped")

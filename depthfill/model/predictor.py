@@ -12,8 +12,27 @@ from .checkpoint import load_model
 from .config import ModelConfig
 from .encoding import check_color, encode_input, native_size, raw_normal_input, resize_color, resize_depth
 
+_MODELS = Path(__file__).resolve().parent.parent / "assets" / "models"
 #: The default checkpoint shipped with the package (see docs/model.md for how it was trained).
-DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "assets" / "models" / "compact.pt"
+DEFAULT_CHECKPOINT = _MODELS / "compact.pt"
+#: The networks shipped with the package, by the name ``model=`` / ``--model`` accepts (docs/model.md):
+#: "compact", the default; "fast", the same network narrowed to width 8 (a quarter of the FLOPs: for CPUs without
+#: bf16 and for cheaper scene adaptation; worse in the room it was trained in).
+BUNDLED_MODELS = {"compact": DEFAULT_CHECKPOINT, "fast": _MODELS / "compact-w8.pt"}
+
+
+def resolve_checkpoint(model=None) -> Path:
+    """The checkpoint file for ``model``: None = the default, a name of BUNDLED_MODELS, or a path. A path that does
+    not exist is an InputError that names the bundled networks."""
+    if model is None:
+        return DEFAULT_CHECKPOINT
+    path = Path(model)
+    if isinstance(model, str) and model in BUNDLED_MODELS and not path.exists():
+        return BUNDLED_MODELS[model]
+    if not path.exists():
+        raise InputError(f"checkpoint {model} does not exist (a path to a .pt file, or a bundled network: "
+                         f"{', '.join(repr(n) for n in BUNDLED_MODELS)})")
+    return path
 
 
 def bf16_supported(device: str | torch.device = "cpu") -> bool:
@@ -72,9 +91,9 @@ class Predictor:
 
     @classmethod
     def load(cls, path=None, device: str | torch.device = "cpu", *, precision: str = "auto") -> "Predictor":
-        """Load a checkpoint; ``path=None`` loads the default model bundled in depthfill/assets/models."""
-        if path is None:
-            path = DEFAULT_CHECKPOINT
+        """Load a checkpoint: a path, a bundled network's name (BUNDLED_MODELS: "compact", "fast"), or None for
+        the default ("compact")."""
+        path = resolve_checkpoint(path)
         model, config, meta = load_model(path, device=device)
         pred = cls(model, config, device=device, precision=precision, meta=meta)
         pred.checkpoint = str(path)
