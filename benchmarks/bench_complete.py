@@ -114,12 +114,12 @@ def spsolve_times(frames, K, completer):
     return out
 
 
-def cli_wall(repeats: int = 3):
-    """Median wall time of a fresh single-frame `python -m depthfill complete` at 640x480."""
+def cli_wall(repeats: int = 3, model=None):
+    """Median wall time of a fresh single-frame `python -m depthfill complete` at 640x480 (``--model`` when given)."""
     walls = []
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "depthfill", "complete", "--color", str(DATA / "frame-000500.color.jpg"),
-               "--depth", str(DATA / "frame-000500.depth.png"), "--camera", "kinect-v1", "-o", f"{tmp}/out.png"]
+               "--depth", str(DATA / "frame-000500.depth.png"), "--camera", "kinect-v1", "-o", f"{tmp}/out.png"] + ([] if model is None else ["--model", str(model)])
         for _ in range(repeats):
             t0 = time.perf_counter()
             subprocess.run(cmd, check=True, capture_output=True, cwd=REPO)
@@ -132,7 +132,7 @@ def cli_wall(repeats: int = 3):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--model", default=None)
+    ap.add_argument("--model", default=None, help="checkpoint or bundled network name (default: the default network)")
     ap.add_argument("--sizes", default="320x256,640x480")
     ap.add_argument("--frames", default="500:600:5", help="START:STOP:STEP of 7-Scenes frames (default 20 frames)")
     ap.add_argument("--rounds", type=int, default=3,
@@ -205,6 +205,7 @@ def main():
         rows.append(row)
         print(json.dumps(row), flush=True)
     result = {"meta": {"machine": platform.processor() or platform.machine(), "cores": cores, "cpu": cpu_summary(),
+                       "model": args.model or "compact (the default)",
                        "default_threads": "measured per call (auto)", "loadavg_at_start": loadavg_start,
                        "loadavg_at_end": os.getloadavg(),
                        "note": "wall time around Completer(...)(color, depth) on distinct real frames, model warm; "
@@ -212,7 +213,7 @@ def main():
                                "controlled), 'load' = one busy process per core"},
               "rows": rows}
     if not args.no_cli:
-        result["cli_640x480"] = cli_wall()
+        result["cli_640x480"] = cli_wall(model=args.model)
         print(json.dumps(result["cli_640x480"]))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -100,8 +100,8 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
         optimizer: an Adam over the adapted model's parameters to continue (online use); None = a fresh one.
         targets: precomputed :func:`raw_depth_targets` at the network's size (None = computed here).
         layers: "all" (every weight moves) or "decoder" (the compact network's decoder and heads only: the
-            encoder's features are computed once and reused by every step; measured 1.4x less time per frame
-            for the same completion in the two TUM rooms, docs/model.md).
+            encoder's features are computed once and reused by every step; measured 1.4x less time per frame,
+            the same completion over three held-out rooms and normals 0.2-1.4° worse, docs/model.md).
 
     Returns:
         (adapted Predictor, AdaptInfo). BatchNorm layers keep their running statistics (the model runs in

@@ -58,7 +58,8 @@ def test_narrow_network_is_exact_when_the_dropped_channels_are_silent():
     wide = _wide()
     _silence_all_but(wide, 2)
     narrow, cfg = narrow_compact(wide, 2)
-    assert cfg.width == 2 and sum(p.numel() for p in narrow.parameters()) < sum(p.numel() for p in wide.parameters()) / 3
+    assert cfg.width == 2
+    assert sum(p.numel() for p in narrow.parameters()) < sum(p.numel() for p in wide.parameters()) / 3
     x = torch.randn(2, 3, 32, 48, generator=torch.Generator().manual_seed(2))
     a, b = wide(x), narrow(x)
     for k in a:

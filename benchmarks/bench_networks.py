@@ -1,0 +1,94 @@
+"""The bundled networks side by side end to end: model="compact" (the default) against model="fast" (width 8).
+
+The same 20 distinct 7-Scenes frames (500-599, every 5th) resampled to each size, one Completer per network (the
+default threads: measured per call), model warm; the two networks take turns frame by frame, 3 passes, idle and
+with a CPU hog on every core (bench_complete.py's); wall time around the call, medians, and the network / solve
+stage medians.
+
+    .venv/bin/python benchmarks/bench_networks.py [--sizes 320x256,640x480] [--out out/bench_networks]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from bench_complete import Hog, read_frame
+from depthfill import Completer
+from depthfill._threads import available_cores
+from depthfill.geometry import resize_with_intrinsics
+from depthfill.io.atomic import write_text
+from depthfill.model.device import cpu_summary
+
+K = (585.0, 585.0, 320.0, 240.0)  # 7-Scenes' registered depth at 640x480
+MODELS = ("compact", "fast")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", default="320x256,640x480")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "out" / "bench_networks"))
+    args = ap.parse_args()
+    raw = [read_frame(i) for i in range(500, 600, 5)]
+    rows = []
+    for size in args.sizes.split(","):
+        w, h = (int(v) for v in size.split("x"))
+        frames = []
+        for c, d in raw:
+            if (w, h) == (640, 480):
+                frames.append((c, d))
+                K2 = K
+            else:
+                d2, K2 = resize_with_intrinsics(d, K, (w, h), interpolation="nearest")
+                frames.append((cv2.resize(c, (w, h), interpolation=cv2.INTER_AREA), d2))
+        comps = {m: Completer(K2, (w, h), model=m, device="cpu") for m in MODELS}
+        for cp in comps.values():
+            cp(*frames[0])
+        for cond in ("idle", "load"):
+            walls = {m: [] for m in MODELS}
+            stages = {m: [] for m in MODELS}
+            hog = Hog(available_cores()) if cond == "load" else None
+            if hog:
+                hog.__enter__()
+            try:
+                for _ in range(args.rounds):
+                    for c, d in frames:
+                        for m, cp in comps.items():
+                            t0 = time.perf_counter()
+                            res = cp(c, d)
+                            walls[m].append(time.perf_counter() - t0)
+                            stages[m].append((res.timings["network"], res.timings["solve"]))
+            finally:
+                if hog:
+                    hog.__exit__(None, None, None)
+            for m in MODELS:
+                net, solve = np.median(np.array(stages[m]), axis=0)
+                rows.append({"size": size, "condition": cond, "model": m, "calls": len(walls[m]),
+                             "median_ms": 1e3 * float(np.median(walls[m])), "network_ms": 1e3 * float(net),
+                             "solve_ms": 1e3 * float(solve)})
+                print(json.dumps(rows[-1]), flush=True)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_text(out / "networks.json", json.dumps({"meta": {"cpu": cpu_summary(), "rounds": args.rounds}, "rows": rows},
+                                                 indent=2))
+    by = {(r["size"], r["condition"], r["model"]): r for r in rows}
+    lines = ["| size | network | idle | network / solve (idle) | under load (x idle) |", "|---|---|---|---|---|"]
+    for size in args.sizes.split(","):
+        for m in MODELS:
+            i, ld = by[(size, "idle", m)], by[(size, "load", m)]
+            lines.append(f"| {size} | {m} | {i['median_ms']:.0f} ms | {i['network_ms']:.0f} / {i['solve_ms']:.0f} ms | "
+                         f"{ld['median_ms']:.0f} ms ({ld['median_ms'] / i['median_ms']:.1f}x) |")
+    c = cpu_summary()
+    lines += ["", f"CPU: {c['cpu']} ({c['capability']}; network in {c['precision']}), {c['cores']} cores; "
+              f"the networks take turns frame by frame ({args.rounds} passes over 20 frames)."]
+    write_text(out / "networks.md", "\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
