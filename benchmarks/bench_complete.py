@@ -53,6 +53,17 @@ def read_frame(i: int):
     return color, np.where(raw == 65535, 0, raw).astype(np.float32) / 1000.0
 
 
+def frames_at(frames, K, size):
+    """(color, depth) frames and their intrinsics ``K`` resampled to ``size`` = (width, height): colour by area,
+    depth nearest (no mixed depths). Returns (frames, intrinsics at ``size``)."""
+    out = []
+    for c, d in frames:
+        c2, K2 = resize_with_intrinsics(c, K, size, interpolation="area")
+        d2, _ = resize_with_intrinsics(d, K, size, interpolation="nearest")
+        out.append((c2, d2))
+    return out, K2
+
+
 def _hog(stop):
     os.environ["OPENBLAS_NUM_THREADS"] = "1"
     from threadpoolctl import threadpool_limits
@@ -154,11 +165,7 @@ def main():
     rows = []
     for text in args.sizes.split(","):
         w, h = (int(v) for v in text.split("x"))
-        fr = []
-        for c, d in raw_frames + [warm]:
-            c2, K2 = resize_with_intrinsics(c, K, (w, h), interpolation="area")
-            d2, _ = resize_with_intrinsics(d, K, (w, h), interpolation="nearest")
-            fr.append((c2, d2))
+        fr, K2 = frames_at(raw_frames + [warm], K, (w, h))
         frames, warm_frame = fr[:-1], fr[-1]
         completers = {t: Completer(K2, (w, h), model=args.model, device="cpu", threads=t) for t in thread_settings}
         label = {t: "auto" if t is None else str(t) for t in thread_settings}

@@ -14,17 +14,16 @@ import json
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from bench_complete import Hog, read_frame
+from bench_complete import Hog, frames_at, read_frame
 from depthfill import Completer
 from depthfill._threads import available_cores
-from depthfill.geometry import resize_with_intrinsics
+from depthfill.io import camera_preset
 from depthfill.io.atomic import write_text
 from depthfill.model.device import cpu_summary
 
-K = (585.0, 585.0, 320.0, 240.0)  # 7-Scenes' registered depth at 640x480
+K = camera_preset("kinect-v1")  # the 7-Scenes frames, as bench_complete.py reads them
 MODELS = ("compact", "fast")
 
 
@@ -38,14 +37,7 @@ def main():
     rows = []
     for size in args.sizes.split(","):
         w, h = (int(v) for v in size.split("x"))
-        frames = []
-        for c, d in raw:
-            if (w, h) == (640, 480):
-                frames.append((c, d))
-                K2 = K
-            else:
-                d2, K2 = resize_with_intrinsics(d, K, (w, h), interpolation="nearest")
-                frames.append((cv2.resize(c, (w, h), interpolation=cv2.INTER_AREA), d2))
+        frames, K2 = frames_at(raw, K, (w, h))
         comps = {m: Completer(K2, (w, h), model=m, device="cpu") for m in MODELS}
         for cp in comps.values():
             cp(*frames[0])

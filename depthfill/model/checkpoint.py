@@ -63,6 +63,13 @@ def load_model(path, *, device: str | torch.device = "cpu") -> tuple[nn.Module, 
     """Build the network stored in a checkpoint; weights are cast to float32. Returns (model in eval mode,
     config, meta)."""
     ckpt = read_checkpoint(path)
+    model, config = model_from_checkpoint(ckpt, path)
+    return model.to(device).eval(), config, dict(ckpt.get("meta", {}) or {})
+
+
+def model_from_checkpoint(ckpt: dict, path="checkpoint") -> tuple[nn.Module, ModelConfig]:
+    """The network (on the CPU, float32 weights) and config of a :func:`read_checkpoint` dict; InputError naming
+    ``path`` when its weights do not fit the network its config describes."""
     try:
         config = ModelConfig.from_dict(ckpt["config"])
         model = build_model(config)
@@ -74,4 +81,4 @@ def load_model(path, *, device: str | torch.device = "cpu") -> tuple[nn.Module, 
         first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
         raise InputError(f"checkpoint {path}: its weights do not match the network its config describes "
                          f"({type(exc).__name__}: {first})") from None
-    return model.to(device).eval(), config, dict(ckpt.get("meta", {}) or {})
+    return model, config

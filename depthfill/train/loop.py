@@ -27,7 +27,7 @@ from ..errors import InputError
 from ..io.atomic import atomic_open, temporary_output, write_text
 from ..model import ModelConfig, Predictor, build_model, save_model
 from ..model.predictor import use_bf16
-from ..model.checkpoint import read_checkpoint
+from ..model.checkpoint import model_from_checkpoint, read_checkpoint
 from ..solve import OFFSETS8
 from . import distributed
 from .data import BatchSampler, FramePool, open_source
@@ -111,14 +111,12 @@ def _narrowed(ckpt: dict, model: torch.nn.Module) -> dict | None:
         src = ModelConfig.from_dict(ckpt["config"])
     except (InputError, TypeError, KeyError, AttributeError):
         return None
-    if not isinstance(cfg, ModelConfig) or cfg.arch != "compact" or src.arch != "compact" or cfg.width >= src.width:
-        return None
-    if dataclasses.replace(src, width=cfg.width) != cfg:
+    if src.arch != "compact" or not isinstance(cfg, ModelConfig) or cfg.width >= src.width \
+            or dataclasses.replace(src, width=cfg.width) != cfg:
         return None
     from ..model.narrow import narrow_compact
 
-    wide = build_model(src)
-    wide.load_state_dict({k: (v.float() if v.is_floating_point() else v) for k, v in ckpt["state_dict"].items()})
+    wide, _ = model_from_checkpoint(ckpt)
     return narrow_compact(wide.eval(), cfg.width)[0].state_dict()
 
 
