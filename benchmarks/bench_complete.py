@@ -125,12 +125,13 @@ def spsolve_times(frames, K, completer):
     return out
 
 
-def cli_wall(repeats: int = 3, model=None):
-    """Median wall time of a fresh single-frame `python -m depthfill complete` at 640x480 (``--model`` when given)."""
+def cli_wall(repeats: int = 3, model=None, runtime: str = "auto"):
+    """Median wall time of a fresh single-frame `python -m depthfill complete` at 640x480 (``--model`` when given,
+    ``--runtime``)."""
     walls = []
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "depthfill", "complete", "--color", str(DATA / "frame-000500.color.jpg"),
-               "--depth", str(DATA / "frame-000500.depth.png"), "--camera", "kinect-v1", "-o", f"{tmp}/out.png"] + ([] if model is None else ["--model", str(model)])
+               "--depth", str(DATA / "frame-000500.depth.png"), "--camera", "kinect-v1", "-o", f"{tmp}/out.png", "--runtime", runtime] + ([] if model is None else ["--model", str(model)])
         for _ in range(repeats):
             t0 = time.perf_counter()
             subprocess.run(cmd, check=True, capture_output=True, cwd=REPO)
@@ -144,6 +145,8 @@ def cli_wall(repeats: int = 3, model=None):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default=None, help="checkpoint or bundled network name (default: the default network)")
+    ap.add_argument("--runtime", default="auto", choices=("auto", "torch", "onnx"),
+                    help="what runs the network (default auto, what complete() does)")
     ap.add_argument("--sizes", default="320x256,640x480")
     ap.add_argument("--frames", default="500:600:5", help="START:STOP:STEP of 7-Scenes frames (default 20 frames)")
     ap.add_argument("--rounds", type=int, default=3,
@@ -167,12 +170,15 @@ def main():
         w, h = (int(v) for v in text.split("x"))
         fr, K2 = frames_at(raw_frames + [warm], K, (w, h))
         frames, warm_frame = fr[:-1], fr[-1]
-        completers = {t: Completer(K2, (w, h), model=args.model, device="cpu", threads=t) for t in thread_settings}
+        completers = {t: Completer(K2, (w, h), model=args.model, device="cpu", threads=t, runtime=args.runtime)
+                      for t in thread_settings}
         label = {t: "auto" if t is None else str(t) for t in thread_settings}
         for comp in completers.values():
             comp(*warm_frame)
         row = {"size": text, "frames": len(frames), "rounds": args.rounds, "missing_mean": float(np.mean([(d == 0).mean() for _, d in frames])),
-               "precision": completers[thread_settings[0]].predictor.precision, "batch": 1, "median_ms": {}}
+               "precision": completers[thread_settings[0]].predictor.precision,
+               "runtime": completers[thread_settings[0]].predictor.describe().get("engine", "torch"),
+               "batch": 1, "median_ms": {}}
         conditions = [("idle", None)] + ([] if args.no_load else [("load", cores)])
         for cond, hog in conditions:
             ctx = Hog(hog) if hog else None
@@ -212,7 +218,7 @@ def main():
         rows.append(row)
         print(json.dumps(row), flush=True)
     result = {"meta": {"machine": platform.processor() or platform.machine(), "cores": cores, "cpu": cpu_summary(),
-                       "model": args.model or "compact (the default)",
+                       "model": args.model or "compact (the default)", "runtime": args.runtime,
                        "default_threads": "measured per call (auto)", "loadavg_at_start": loadavg_start,
                        "loadavg_at_end": os.getloadavg(),
                        "note": "wall time around Completer(...)(color, depth) on distinct real frames, model warm; "
@@ -220,7 +226,7 @@ def main():
                                "controlled), 'load' = one busy process per core"},
               "rows": rows}
     if not args.no_cli:
-        result["cli_640x480"] = cli_wall(model=args.model)
+        result["cli_640x480"] = cli_wall(model=args.model, runtime=args.runtime)
         print(json.dumps(result["cli_640x480"]))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,11 +1,13 @@
-"""The bundled networks side by side end to end: model="compact" (the default) against model="fast" (width 8).
+"""The bundled networks and runtimes side by side end to end: model="compact" (the default) and model="fast"
+(width 8), each on torch and on ONNX Runtime (runtime="torch" / "onnx").
 
-The same 20 distinct 7-Scenes frames (500-599, every 5th) resampled to each size, one Completer per network (the
-default threads: measured per call), model warm; the two networks take turns frame by frame, 3 passes, idle and
-with a CPU hog on every core (bench_complete.py's); wall time around the call, medians, and the network / solve
-stage medians.
+The same 20 distinct 7-Scenes frames (500-599, every 5th) resampled to each size, one Completer per network and
+runtime (the default threads: measured per call), model warm; the configurations take turns frame by frame, 3
+passes, idle and with a CPU hog on every core (bench_complete.py's); wall time around the call, medians, and the
+network / solve stage medians.
 
-    .venv/bin/python benchmarks/bench_networks.py [--sizes 320x256,640x480] [--out out/bench_networks]
+    .venv/bin/python benchmarks/bench_networks.py [--sizes 320x256,640x480] [--configs compact:torch,fast:onnx]
+        [--out out/bench_networks]
 """
 from __future__ import annotations
 
@@ -24,21 +26,24 @@ from depthfill.io.atomic import write_text
 from depthfill.model.device import cpu_summary
 
 K = camera_preset("kinect-v1")  # the 7-Scenes frames, as bench_complete.py reads them
-MODELS = ("compact", "fast")
+CONFIGS = "compact:torch,compact:onnx,fast:torch,fast:onnx"  # network:runtime
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="320x256,640x480")
+    ap.add_argument("--configs", default=CONFIGS, help=f"network:runtime pairs (default {CONFIGS})")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "out" / "bench_networks"))
     args = ap.parse_args()
+    MODELS = tuple(args.configs.split(","))
     raw = [read_frame(i) for i in range(500, 600, 5)]
     rows = []
     for size in args.sizes.split(","):
         w, h = (int(v) for v in size.split("x"))
         frames, K2 = frames_at(raw, K, (w, h))
-        comps = {m: Completer(K2, (w, h), model=m, device="cpu") for m in MODELS}
+        comps = {m: Completer(K2, (w, h), model=m.split(":")[0], runtime=m.split(":")[1], device="cpu")
+                 for m in MODELS}
         for cp in comps.values():
             cp(*frames[0])
         for cond in ("idle", "load"):
@@ -69,7 +74,7 @@ def main():
     write_text(out / "networks.json", json.dumps({"meta": {"cpu": cpu_summary(), "rounds": args.rounds}, "rows": rows},
                                                  indent=2))
     by = {(r["size"], r["condition"], r["model"]): r for r in rows}
-    lines = ["| size | network | idle | network / solve (idle) | under load (x idle) |", "|---|---|---|---|---|"]
+    lines = ["| size | network:runtime | idle | network / solve (idle) | under load (x idle) |", "|---|---|---|---|---|"]
     for size in args.sizes.split(","):
         for m in MODELS:
             i, ld = by[(size, "idle", m)], by[(size, "load", m)]
@@ -77,7 +82,7 @@ def main():
                          f"{ld['median_ms']:.0f} ms ({ld['median_ms'] / i['median_ms']:.1f}x) |")
     c = cpu_summary()
     lines += ["", f"CPU: {c['cpu']} ({c['capability']}; network in {c['precision']}), {c['cores']} cores; "
-              f"the networks take turns frame by frame ({args.rounds} passes over 20 frames)."]
+              f"the configurations take turns frame by frame ({args.rounds} passes over 20 frames)."]
     write_text(out / "networks.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -151,6 +151,16 @@ def with_one_blas_thread(func):
     return wrapper
 
 
+_CURRENT = threading.local()
+
+
+def current_threads() -> int:
+    """The thread count of the innermost :func:`thread_limits` block on this thread (what a network engine
+    other than torch, e.g. ONNX Runtime, should use), else :func:`default_threads`."""
+    n = getattr(_CURRENT, "n", None)
+    return default_threads() if n is None else int(n)
+
+
 @contextlib.contextmanager
 def thread_limits(threads=None):
     """Run the block with ``threads`` torch intra-op threads and OpenCV threads (each when imported) and one
@@ -180,10 +190,13 @@ def thread_limits(threads=None):
         cv2_previous = cv2.getNumThreads()
         if cv2_previous != n:
             cv2.setNumThreads(n)
+    outer = getattr(_CURRENT, "n", None)
+    _CURRENT.n = n
     try:
         with one_blas_thread():
             yield n
     finally:
+        _CURRENT.n = outer
         if threads is None:
             with _IN_FLIGHT_LOCK:
                 if _IN_FLIGHT.get(me, 0) <= 1:

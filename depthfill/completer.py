@@ -77,7 +77,11 @@ _STREAM: dict = {}
 def _stream_worker_init(intrinsics, net, threads, options) -> None:
     """A :meth:`Completer.stream` worker process: rebuild the network from its config and weights, once."""
     predictor = None
-    if net is not None:
+    if net is not None and net[0] == "onnx":
+        from .model.ort import OrtPredictor
+
+        predictor = OrtPredictor(net[1], checkpoint=net[2])
+    elif net is not None:
         from .model import Predictor, build_model
 
         config, state, precision = net
@@ -107,6 +111,9 @@ class Completer:
         predictor: an already loaded depthfill.model.Predictor (overrides model and device).
         device: "auto" (CUDA when torch sees a GPU, else CPU), "cpu" or "cuda[:N]"; an InputError at
             construction when CUDA is asked for and torch sees none.
+        runtime: what runs the network: "auto" (ONNX Runtime on a CPU without bf16 when onnxruntime is
+            installed and the checkpoint has its exported .onnx, else torch: depthfill.model.ort.choose_runtime),
+            "torch" or "onnx". Scene adaptation (``adapt``, :meth:`adapt_to_sequence`) trains, so it runs on torch.
         threads: torch intra-op threads; None = measured per call (depthfill._threads.measured_threads): on
             machines with up to 4 cores every core when the machine was idle since the previous call, else 1,
             so a busy machine slows gracefully; $DEPTHFILL_THREADS overrides. BLAS runs on one.
@@ -123,8 +130,8 @@ class Completer:
     """
 
     def __init__(self, intrinsics, size: tuple[int, int] | None = None, *, model=None, predictor=None,
-                 device: str = "auto", threads: int | None = None, depth_scale: float | None = None,
-                 solve_workers: int | None = None, **options):
+                 device: str = "auto", runtime: str = "auto", threads: int | None = None,
+                 depth_scale: float | None = None, solve_workers: int | None = None, **options):
         unknown = sorted(set(options) - set(OPTION_NAMES))
         if unknown:
             raise TypeError(f"Completer got unknown option(s) {unknown}; the options are {', '.join(OPTION_NAMES)}")
@@ -141,6 +148,11 @@ class Completer:
         self.model = model
         self._predictor = predictor
         self._device = device
+        from .model.ort import RUNTIMES
+
+        if runtime not in RUNTIMES:
+            raise InputError(f"runtime must be one of {', '.join(RUNTIMES)}, got {runtime!r}")
+        self.runtime = runtime
         if predictor is None and not (isinstance(device, str) and device in ("auto", "cpu")):
             from .model.device import resolve_device
 
@@ -155,13 +167,24 @@ class Completer:
         """The network (loaded on first use; None for methods without one)."""
         if self._predictor is None and self.method in tuple(core.Method):
             path = self.model
-            if self.method == core.Method.FCN and path is None:
-                path = core.FCN_CHECKPOINT
-            from .model.device import resolve_device
-
+            runtime = self.runtime
+            if self.method == core.Method.FCN:
+                path = core.FCN_CHECKPOINT if path is None else path
+                runtime = "torch"
+            if self.options.get("adapt"):
+                runtime = "torch"  # adaptation trains the network
             with thread_limits(self.threads):
-                self._predictor = core.load_predictor(path, device=str(resolve_device(self._device)))
+                self._predictor = core.load_predictor(path, device=self._device, runtime=runtime)
         return self._predictor
+
+    def _torch_predictor(self):
+        """The network on torch (what scene adaptation trains): the loaded one, or a torch copy of the same
+        checkpoint where ONNX Runtime runs it."""
+        predictor = self.predictor
+        if predictor is not None and not hasattr(predictor, "model"):
+            with thread_limits(self.threads):
+                predictor = core.load_predictor(self.model, device=self._device, runtime="torch")
+        return predictor
 
     @property
     def device(self) -> str:
@@ -222,7 +245,7 @@ class Completer:
         if threshold is not None and not threshold >= 0:
             raise InputError(f"threshold must be >= 0 degrees (0 = adapt always), got {threshold}")
         from .model.adapt import adapt_to_sequence, raw_normal_disagreement
-        from .model.predictor import predict_frame
+        from .model.encoding import predict_frame
 
         if threshold is None:
             threshold = self.options.get("adapt_threshold", core.ADAPT_THRESHOLD_DEG)
@@ -255,7 +278,7 @@ class Completer:
             if not pairs:
                 raise InputError("adapt_to_sequence needs at least one frame with observed depth")
             pairs = [pairs[int(i)] for i in evenly_spaced(len(pairs), max_frames)]
-            predictor = self.predictor
+            predictor = self._torch_predictor()
             angles = [raw_normal_disagreement(predict_frame(predictor, c, d, k)["normals"], d, k) for c, d, k in pairs]
             self.sequence_disagreement = float(np.nanmedian(angles)) if np.any(np.isfinite(angles)) else float("nan")
             self.adapted_to_sequence = False
@@ -341,7 +364,12 @@ class Completer:
         from collections import deque
         from concurrent.futures import ProcessPoolExecutor
 
-        net = None if predictor is None else (predictor.config, predictor.model.state_dict(), predictor.precision)
+        if predictor is None:
+            net = None
+        elif hasattr(predictor, "model"):
+            net = (predictor.config, predictor.model.state_dict(), predictor.precision)
+        else:  # ONNX Runtime: each worker opens the same graph
+            net = ("onnx", str(predictor.path), predictor.checkpoint)
         init = (self.intrinsics, net, self.threads, self.options)
         with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                  initializer=_stream_worker_init, initargs=init) as pool:

@@ -112,15 +112,25 @@ class Completion:
 
 
 @functools.lru_cache(maxsize=4)
-def _default_predictor(path, device: str):
+def _default_predictor(path, device: str, runtime: str):
+    from .model.ort import OrtPredictor, choose_runtime
+
+    chosen, onnx_path = choose_runtime(runtime, device=device, checkpoint=path)
+    if chosen == "onnx":
+        from .model.bundled import resolve_checkpoint
+
+        return OrtPredictor(onnx_path, checkpoint=resolve_checkpoint(path))
+    from .model.device import resolve_device
     from .model.predictor import Predictor
 
-    return Predictor.load(path, device=device)
+    return Predictor.load(path, device=str(resolve_device(device)))
 
 
-def load_predictor(path=None, *, device: str = "cpu"):
-    """The network (cached per path): ``path=None`` = the default model bundled with the package."""
-    return _default_predictor(None if path is None else str(path), device)
+def load_predictor(path=None, *, device: str = "cpu", runtime: str = "torch"):
+    """The network (cached per path, device and runtime): ``path=None`` = the default model bundled with the
+    package; ``runtime`` "torch", "onnx" or "auto" (depthfill.model.ort.choose_runtime: ONNX Runtime on CPUs
+    without bf16 where the checkpoint has its exported graph); ``device`` "auto", "cpu" or "cuda[:N]"."""
+    return _default_predictor(None if path is None else str(path), str(device), runtime)
 
 
 def _check_options(*, method, output_size, max_range, anchor_depth, bound_margin, data_weight, smoothness_weight,
@@ -406,7 +416,7 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold,
     """The network stage of "ours" (at its native size inside the predictor; outputs at the input size), whether
     the network was adapted to the frame (asked for, and its normals disagree with the raw depth's by more than
     ``adapt_threshold`` degrees; then ``timings`` has "adapt"), and Completion.network's record."""
-    from .model.predictor import predict_frame
+    from .model.encoding import predict_frame
 
     t = time.perf_counter()
     if predictor is None:
@@ -418,6 +428,10 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold,
     adapted = False
     if steps and pred.get("normals") is not None:
         from .model.adapt import adapt_predictor, raw_normal_disagreement
+
+        if not hasattr(predictor, "model"):
+            raise InputError("scene adaptation trains the network: it needs a torch Predictor, not "
+                             f"{type(predictor).__name__} (runtime 'torch')")
 
         # a network that already agrees with the frame's depth knows the room: adapting it would cost
         if adapt_threshold <= 0 or raw_normal_disagreement(pred["normals"], raw, K) > adapt_threshold:

@@ -33,7 +33,7 @@ __all__ = ["ADAPT_BOUNDARY_WEIGHT", "ADAPT_THRESHOLD_DEG", "BORDER_BAND", "BORDE
 @limit_threads
 def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrinsics: IntrinsicsLike | Any = None, *,
              method: str = "ours", predictor=None, model=None,
-             device: str = "auto", threads: int | None = None, depth_scale: float | None = None,
+             device: str = "auto", runtime: str = "auto", threads: int | None = None, depth_scale: float | None = None,
              output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
              preserve_observed: bool = False, max_range: float | None = None, depth_trunc: float | None = None,
              anchor_depth: float | None = None, bound_margin: float | None = 0.5,
@@ -65,6 +65,9 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
             per path and device, then cached.
         device: "auto" (CUDA when torch sees a GPU, else CPU), "cpu" or "cuda[:N]" (an InputError where
             torch sees no GPU).
+        runtime: what runs the network: "auto" (ONNX Runtime on CPUs without bf16, where onnxruntime is installed
+            and the network has its exported graph: 1.2-1.3x faster there and no torch import; else torch),
+            "torch" or "onnx" (depthfill.model.ort). ``adapt`` always runs on torch.
         threads: torch intra-op threads; None = measured per call: on machines with up to 4 cores every core
             when other processes left them idle since the previous call, else 1 (the first call: 1); with more
             threads than idle cores one network call took 5-17x longer ($DEPTHFILL_THREADS overrides). BLAS
@@ -123,7 +126,8 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
         if max_range is not None and max_range != depth_trunc:
             raise InputError(f"depth_trunc ({depth_trunc}) is max_range ({max_range}) under Open3D's name: give one")
         max_range = depth_trunc
-    completer = Completer(intrinsics, predictor=predictor, model=model, device=device, threads=threads,
+    completer = Completer(intrinsics, predictor=predictor, model=model, device=device, runtime=runtime,
+                          threads=threads,
                           depth_scale=depth_scale, method=method, output_size=output_size,
                           occlusion_weighting=occlusion_weighting, preserve_observed=preserve_observed,
                           max_range=max_range, anchor_depth=anchor_depth, bound_margin=bound_margin,

@@ -34,6 +34,9 @@ C="-c constraints.txt"
 # numba (the jit extra): the solve's compiled kernels; optional, the numpy path runs without it
 "$VENV/bin/python" -m pip install -q $C "numba" \
   || echo "[setup] numba failed to install: the solve uses its numpy path"
+# onnxruntime (the onnx extra): the network on CPUs without bf16; optional, torch runs it without
+"$VENV/bin/python" -m pip install -q $C "onnxruntime" \
+  || echo "[setup] onnxruntime failed to install: the network runs on torch"
 "$VENV/bin/python" -m pip install -q $C "open3d" \
   || echo "[setup] open3d failed to install: make-dataset and the render tests are unavailable"
 # Ray (the ray extra): --engine ray and its tests (about a minute of the suite); optional, like open3d

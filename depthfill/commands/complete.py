@@ -126,6 +126,11 @@ def _loads_network(args) -> bool:
     return args.method == Method.OURS or (args.method == Method.FCN and bool(args.model))
 
 
+def _runtime(args) -> str:
+    """--runtime for the folder workers: torch where they adapt (or run the FCN), which trains or needs torch."""
+    return "torch" if args.adapt or args.method != "ours" else args.runtime
+
+
 def _hole_scale(args) -> float:
     from ..pipeline import HOLE_TANGENT_SCALE
 
@@ -207,7 +212,8 @@ def run_single(args) -> int:
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
     color, raw = read_frame(color_path, depth_path, depth_scale=scale, rig=_rig(args), resize=args.resize)
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
-    result = complete(color, raw, K, model=args.model, device=args.device, threads=args.threads, **_options(args))
+    result = complete(color, raw, K, model=args.model, device=args.device, runtime=args.runtime, threads=args.threads,
+                      **_options(args))
     out_scale = args.out_scale if args.out_scale is not None else scale
     write_outputs(result, outputs, color=color, raw=raw, depth_scale=out_scale,
                   ply_min_confidence=args.ply_min_confidence)
@@ -224,16 +230,17 @@ def run_single(args) -> int:
 _WORKER: dict = {}
 
 
-def _init_worker(model, threads, device="cpu", network: bool = True):
-    """A folder worker: its torch threads (kept for every frame) and, with ``network``, its network (``model``:
-    a checkpoint path, None = the bundled one), loaded once."""
-    import torch
+def _init_worker(model, threads, device="cpu", network: bool = True, runtime: str = "torch"):
+    """A folder worker: its threads (kept for every frame) and, with ``network``, its network (``model``:
+    a checkpoint path, None = the bundled one; ``runtime`` as --runtime), loaded once."""
+    import sys
 
-    torch.set_num_threads(threads)
     from ..pipeline import load_predictor
 
     _WORKER["threads"] = threads
-    _WORKER["predictor"] = load_predictor(model, device=device) if network else None
+    _WORKER["predictor"] = load_predictor(model, device=device, runtime=runtime) if network else None
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(threads)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -403,7 +410,7 @@ def run_folder(args) -> int:
         failures += _run_ray(jobs, args, device, network)
         remove_stale_temporaries(out_dir)  # of a worker killed mid-write (every worker is done now)
     elif args.workers <= 1:
-        _init_worker(args.model, resolve_threads(args.threads), device, network)
+        _init_worker(args.model, resolve_threads(args.threads), device, network, _runtime(args))
         results = map(_do_frame, jobs)
         for name, err, _ in tqdm(results, total=len(jobs), unit="frame"):
             if err:
@@ -413,7 +420,7 @@ def run_folder(args) -> int:
 
         ctx = mp.get_context("spawn")
         with ctx.Pool(args.workers, initializer=_init_worker,
-                      initargs=(args.model, args.threads or 1, device, network)) as pool:
+                      initargs=(args.model, args.threads or 1, device, network, _runtime(args))) as pool:
             for name, err, _ in tqdm(pool.imap(_do_frame, jobs), total=len(jobs), unit="frame"):
                 if err:
                     failures.append((name, err))
@@ -527,6 +534,9 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes in --input mode")
     p.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
                    help="where the network runs: auto = CUDA when torch sees a GPU, else CPU (default auto)")
+    p.add_argument("--runtime", default="auto", choices=("auto", "torch", "onnx"),
+                   help="what runs the network: auto = ONNX Runtime on CPUs without bf16 when onnxruntime is "
+                        "installed (faster there, and no torch import), else torch (default auto); --adapt uses torch")
     p.add_argument("--threads", type=int, default=None,
                    help="torch threads per process (default: 1 on machines with up to 4 cores, which keeps a busy "
                         "machine from slowing 5-17x; $DEPTHFILL_THREADS overrides; in --input mode with "

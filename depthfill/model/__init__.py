@@ -6,12 +6,29 @@
 - save_model / load_model: fp16 checkpoints with their config.
 - Predictor: ``Predictor.load(path=None).predict(color)`` -> normals (OpenCV frame) and boundary probabilities.
 """
-from .checkpoint import load_model, read_checkpoint, save_model
-from .config import INPUTS, OUTPUT_CHANNELS, ModelConfig
-from .encoding import encode_input, native_size
-from .nets import CompactNet, PaperNet, build_model, count_parameters
-from .predictor import DEFAULT_CHECKPOINT, Predictor, bf16_supported
+import importlib
+
+#: public name -> the submodule defining it; imported on first use, so that ``depthfill.model.ort`` and
+#: ``depthfill.model.encoding`` can be used without importing torch
+_EXPORTS = {"load_model": "checkpoint", "read_checkpoint": "checkpoint", "save_model": "checkpoint",
+            "INPUTS": "config", "OUTPUT_CHANNELS": "config", "ModelConfig": "config",
+            "encode_input": "encoding", "native_size": "encoding",
+            "CompactNet": "nets", "PaperNet": "nets", "build_model": "nets", "count_parameters": "nets",
+            "DEFAULT_CHECKPOINT": "predictor", "Predictor": "predictor", "bf16_supported": "predictor"}
 
 __all__ = ["ModelConfig", "INPUTS", "OUTPUT_CHANNELS", "build_model", "count_parameters", "CompactNet", "PaperNet",
            "save_model", "load_model", "read_checkpoint", "Predictor", "DEFAULT_CHECKPOINT", "bf16_supported",
            "encode_input", "native_size"]
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -96,3 +96,51 @@ def resize_depth(depth: np.ndarray, size_hw: tuple[int, int]) -> np.ndarray:
     if depth.shape[:2] == tuple(size_hw):
         return depth
     return cv2.resize(depth, (size_hw[1], size_hw[0]), interpolation=cv2.INTER_NEAREST)
+
+
+def decode_outputs(out: dict, hw: tuple[int, int], HW: tuple[int, int]) -> dict[str, np.ndarray]:
+    """One frame's raw network outputs as the predictors return them, at the input size.
+
+    Args:
+        out: {head: (C, h, w) float array} ("normals", "boundaries" = logits, "depth", "derivatives").
+        hw: (h, w) the network ran at; HW: (H, W) of the input frame (bilinear resize when they differ).
+
+    Returns:
+        {"normals": (H, W, 3) float32 unit vectors, "boundary_probs": (H, W, 3) float32 softmax summing to 1,
+        "depth": (H, W) float32, "derivatives": (H, W, 8) float32 per input pixel step}, for the heads present.
+    """
+    (h, w), (H, W) = hw, HW
+    resized = (h, w) != (H, W)
+    result: dict[str, np.ndarray] = {}
+    for name, y in out.items():
+        y = np.asarray(y, dtype=np.float32)
+        if name == "boundaries":
+            e = np.exp(y - y.max(axis=0, keepdims=True))
+            y = e / e.sum(axis=0, keepdims=True)
+        arr = np.ascontiguousarray(y.transpose(1, 2, 0), dtype=np.float32)
+        if resized:
+            arr = cv2.resize(arr, (W, H), interpolation=cv2.INTER_LINEAR)
+            if arr.ndim == 2:
+                arr = arr[..., None]
+        # the network's normals are unit and its softmax sums to 1: only interpolation needs renormalising
+        if name == "normals":
+            if resized:
+                arr /= np.maximum(np.sqrt(np.einsum("ijk,ijk->ij", arr, arr)), 1e-6)[..., None]
+            result["normals"] = arr
+        elif name == "boundaries":
+            if resized:
+                arr /= np.maximum(arr[..., 0] + arr[..., 1] + arr[..., 2], 1e-6)[..., None]
+            result["boundary_probs"] = arr
+        elif name == "depth":
+            result["depth"] = arr[..., 0]
+        else:  # derivatives: metres per network pixel step -> per input pixel step
+            result["derivatives"] = arr * np.float32(w / W)
+    return result
+
+
+def predict_frame(predictor, color, depth, intrinsics) -> dict[str, np.ndarray]:
+    """``predictor.predict(color, depth)``, with ``intrinsics=`` added where the network needs them (inputs
+    "color+rawnormals"), so that duck-typed predictors with ``predict(color, depth)`` keep working."""
+    if getattr(getattr(predictor, "config", None), "uses_raw_normals", False):
+        return predictor.predict(color, depth, intrinsics=intrinsics)
+    return predictor.predict(color, depth)

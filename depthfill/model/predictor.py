@@ -3,36 +3,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
 import torch
 
 from ..errors import InputError
+from .bundled import BUNDLED_MODELS, DEFAULT_CHECKPOINT, resolve_checkpoint  # noqa: F401  (the API's names)
 from .checkpoint import load_model
 from .config import ModelConfig
-from .encoding import check_color, encode_input, native_size, raw_normal_input, resize_color, resize_depth
-
-_MODELS = Path(__file__).resolve().parent.parent / "assets" / "models"
-#: The default checkpoint shipped with the package (see docs/model.md for how it was trained).
-DEFAULT_CHECKPOINT = _MODELS / "compact.pt"
-#: The networks shipped with the package, by the name ``model=`` / ``--model`` accepts (docs/model.md):
-#: "compact", the default; "fast", the same network narrowed to width 8 (a quarter of the FLOPs: for CPUs without
-#: bf16 and for cheaper scene adaptation; worse in the room it was trained in).
-BUNDLED_MODELS = {"compact": DEFAULT_CHECKPOINT, "fast": _MODELS / "compact-w8.pt"}
-
-
-def resolve_checkpoint(model=None) -> Path:
-    """The checkpoint file for ``model``: None = the default, a name of BUNDLED_MODELS, or a path. A path that does
-    not exist is an InputError that names the bundled networks."""
-    if model is None:
-        return DEFAULT_CHECKPOINT
-    path = Path(model)
-    if isinstance(model, str) and model in BUNDLED_MODELS and not path.exists():
-        return BUNDLED_MODELS[model]
-    if not path.exists():
-        raise InputError(f"checkpoint {model} does not exist (a path to a .pt file, or a bundled network: "
-                         f"{', '.join(repr(n) for n in BUNDLED_MODELS)})")
-    return path
+from .encoding import (check_color, decode_outputs, encode_input, native_size, predict_frame,  # noqa: F401
+                       raw_normal_input, resize_color, resize_depth)
 
 
 def bf16_supported(device: str | torch.device = "cpu") -> bool:
@@ -211,37 +190,4 @@ class Predictor:
     @staticmethod
     def _to_numpy(out: dict, hw: tuple[int, int], HW: tuple[int, int]) -> dict[str, np.ndarray]:
         """One frame's raw outputs (C, h, w) as :meth:`predict`'s dict at the input size (H, W)."""
-        (h, w), (H, W) = hw, HW
-        result: dict[str, np.ndarray] = {}
-        for name, y in out.items():
-            y = y.float()
-            if name == "boundaries":
-                y = torch.softmax(y, dim=0)
-            arr = np.ascontiguousarray(y.permute(1, 2, 0).cpu().numpy(), dtype=np.float32)
-            resized = (h, w) != (H, W)
-            if resized:
-                arr = cv2.resize(arr, (W, H), interpolation=cv2.INTER_LINEAR)
-                if arr.ndim == 2:
-                    arr = arr[..., None]
-            # the network's normals are unit and its softmax sums to 1: only interpolation needs renormalising
-            if name == "normals":
-                if resized:
-                    arr /= np.maximum(np.sqrt(np.einsum("ijk,ijk->ij", arr, arr)), 1e-6)[..., None]
-                result["normals"] = arr
-            elif name == "boundaries":
-                if resized:
-                    arr /= np.maximum(arr[..., 0] + arr[..., 1] + arr[..., 2], 1e-6)[..., None]
-                result["boundary_probs"] = arr
-            elif name == "depth":
-                result["depth"] = arr[..., 0]
-            else:  # derivatives: metres per network pixel step -> per input pixel step
-                result["derivatives"] = arr * np.float32(w / W)
-        return result
-
-
-def predict_frame(predictor, color, depth, intrinsics) -> dict[str, np.ndarray]:
-    """``predictor.predict(color, depth)``, with ``intrinsics=`` added where the network needs them (inputs
-    "color+rawnormals"), so that duck-typed predictors with ``predict(color, depth)`` keep working."""
-    if getattr(getattr(predictor, "config", None), "uses_raw_normals", False):
-        return predictor.predict(color, depth, intrinsics=intrinsics)
-    return predictor.predict(color, depth)
+        return decode_outputs({k: v.float().cpu().numpy() for k, v in out.items()}, hw, HW)

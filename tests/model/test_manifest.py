@@ -20,3 +20,12 @@ def test_every_bundled_checkpoint_is_in_the_manifest_with_its_hash():
         for cfg in entry["configs"]:
             assert (REPO / cfg).is_file(), cfg
         assert entry["attribution"] and (REPO / entry["card"]).is_file()
+
+
+def test_every_bundled_onnx_graph_is_listed_with_its_checkpoint_and_hash():
+    manifest = json.loads((MODELS / "MANIFEST.json").read_text())
+    listed = {e["onnx"]["file"]: e["onnx"] for e in manifest.values() if "onnx" in e}
+    assert sorted(listed) == sorted(p.name for p in MODELS.glob("*.onnx"))
+    for name, entry in listed.items():
+        data = (MODELS / name).read_bytes()
+        assert len(data) == entry["bytes"] and hashlib.sha256(data).hexdigest() == entry["sha256"], name
