@@ -90,15 +90,17 @@ def export_onnx(checkpoint, out=None, *, opset: int = 17) -> Path:
     h, w = native_size(config.native_width * 3 // 4, config.native_width, config)
     x = torch.zeros(1, 3, h, w)
     tmp = out.with_suffix(".tmp.onnx")
-    with warnings.catch_warnings():  # the tracer's notes on the network's shape checks (constant at export)
-        warnings.simplefilter("ignore")
-        torch.onnx.export(Heads(model), (x,), str(tmp), input_names=["x"], output_names=heads,
-                          dynamic_axes={"x": {0: "batch", 2: "height", 3: "width"},
-                                        **{k: {0: "batch", 2: "height", 3: "width"} for k in heads}},
-                          opset_version=opset, dynamo=False,
-                          do_constant_folding=False)  # no BatchNorm folding: the weights stay the fp16 values
-    graph_model = onnx.load(str(tmp))
-    tmp.unlink()
+    try:
+        with warnings.catch_warnings():  # the tracer's notes on the network's shape checks (constant at export)
+            warnings.simplefilter("ignore")
+            torch.onnx.export(Heads(model), (x,), str(tmp), input_names=["x"], output_names=heads,
+                              dynamic_axes={"x": {0: "batch", 2: "height", 3: "width"},
+                                            **{k: {0: "batch", 2: "height", 3: "width"} for k in heads}},
+                              opset_version=opset, dynamo=False,
+                              do_constant_folding=False)  # no BatchNorm folding: the weights stay the fp16 values
+        graph_model = onnx.load(str(tmp))
+    finally:
+        tmp.unlink(missing_ok=True)
     graph = graph_model.graph
     kept, casts = [], []
     for init in graph.initializer:
@@ -127,11 +129,15 @@ def export_onnx(checkpoint, out=None, *, opset: int = 17) -> Path:
 
 
 def onnx_sibling(checkpoint) -> Path | None:
-    """The .onnx beside ``checkpoint`` if it exists and was exported from this very file (sha256), else None."""
+    """The .onnx beside ``checkpoint`` if it exists, ONNX Runtime reads it and it was exported from this very
+    file (sha256), else None (so ``runtime="auto"`` falls back to torch)."""
     path = Path(checkpoint).with_suffix(".onnx")
     if not path.is_file():
         return None
-    meta = _read_metadata(path)
+    try:
+        meta = _read_metadata(path)
+    except Exception:  # onnxruntime raises its own types for a truncated or foreign file
+        return None
     return path if meta.get(META_SHA256) == file_sha256(checkpoint) else None
 
 
@@ -166,7 +172,12 @@ class OrtPredictor:
         self.path = Path(path)
         self.checkpoint = None if checkpoint is None else str(checkpoint)
         self.threads = threads
-        meta = _read_metadata(self.path)
+        if not self.path.is_file():
+            raise InputError(f"ONNX graph {self.path} does not exist")
+        try:
+            meta = _read_metadata(self.path)
+        except Exception as exc:  # onnxruntime's own exception types
+            raise InputError(f"{self.path} cannot be read by ONNX Runtime: {exc}") from None
         if META_CONFIG not in meta:
             raise InputError(f"{self.path} is not a depthfill ONNX graph (no {META_CONFIG} metadata)")
         self.config = ModelConfig.from_dict(json.loads(meta[META_CONFIG]))
@@ -280,5 +291,6 @@ def choose_runtime(runtime: str = "auto", *, device="auto", checkpoint=None) -> 
     path = onnx_sibling(ckpt)
     if path is None:
         raise InputError(f"runtime 'onnx' needs {ckpt.with_suffix('.onnx')} exported from {ckpt.name} "
-                         "(depthfill.model.ort.export_onnx); none, or one exported from another file, is there")
+                         "(depthfill.model.ort.export_onnx); none is there, or it is unreadable or exported from "
+                         "another file")
     return "onnx", path

@@ -7,6 +7,8 @@ Output folder (``out``, default runs/train/<name>)::
     val.csv       validation metrics per step  last.pt    training state (model fp32 + optimizer), for --resume
     best.pt       fp16 model with the best validation median angle (all pixels)
     model.pt      fp16 model at the end        summary.json  iterations, wall time, final metrics
+    model.onnx    model.pt as an ONNX graph (color-only networks, where the onnx package is installed), for
+                  runtime="auto" / "onnx" (depthfill.model.ort)
 """
 from __future__ import annotations
 
@@ -257,10 +259,12 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
     if bar:
         bar.close()
     wall = state.elapsed()
+    onnx_note = None
     if main:
         save_model(out / "model.pt", model, mconfig,
                    meta={"step": state.step, "name": cfg["name"], "wall_s": round(wall, 1)})
-    summary = {"name": cfg["name"], "iterations": state.step, "wall_s": round(wall, 1),
+        onnx_note = _export_onnx(out / "model.pt", mconfig)
+    summary = {"name": cfg["name"], "iterations": state.step, "wall_s": round(wall, 1), "onnx": onnx_note,
                "precision": "bf16" if bf16 else "fp32", "train_frames": len(pool), "val_frames": len(val_frames),
                "init_missing": missing, "best_val_median_all": state.best, "final_val": last_val,
                "world_size": dist.world_size}
@@ -270,6 +274,25 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
     distributed.barrier(dist)  # the other ranks end once rank 0 has written everything
     distributed.cleanup(dist)
     return summary
+
+
+def _export_onnx(checkpoint: Path, mconfig: ModelConfig) -> str:
+    """model.onnx beside the final model.pt (depthfill.model.ort.export_onnx), so that runtime="auto" can run the
+    trained network on ONNX Runtime; returns the file name, or why there is none (a network that reads depth,
+    the ``onnx`` package not installed, an architecture the exporter cannot trace)."""
+    if mconfig.inputs != "color":
+        return f"not exported: the network reads {mconfig.inputs!r} (ONNX export takes color-only networks)"
+    try:
+        import onnx  # noqa: F401
+    except ImportError:
+        return "not exported: the onnx package is not installed (pip install onnx)"
+    from ..model.ort import export_onnx
+
+    try:
+        return export_onnx(checkpoint).name
+    except Exception as exc:  # an optional extra: the trained model.pt stands either way
+        # (the paper's VGG SegNet: torch.onnx's tracing exporter cannot express its max-unpooling)
+        return f"not exported: {type(exc).__name__}: {str(exc).splitlines()[0][:200]}"
 
 
 @dataclasses.dataclass

@@ -62,6 +62,13 @@ def test_export_round_trip_fp16_weights_and_a_retrained_checkpoint_makes_the_gra
     with pytest.raises(InputError, match="export_onnx"):
         ort.choose_runtime("onnx", device="cpu", checkpoint=ckpt)
     assert ort.choose_runtime("auto", device="cpu", checkpoint=ckpt) == ("torch", None)
+    path.write_bytes(path.read_bytes()[:1000])  # truncated: auto falls back to torch, onnx says what is wrong
+    assert ort.onnx_sibling(ckpt) is None
+    assert ort.choose_runtime("auto", device="cpu", checkpoint=ckpt) == ("torch", None)
+    with pytest.raises(InputError, match="unreadable"):
+        ort.choose_runtime("onnx", device="cpu", checkpoint=ckpt)
+    with pytest.raises(InputError, match="cannot be read by ONNX Runtime"):
+        ort.OrtPredictor(path)
 
 
 def test_choose_runtime_follows_the_cpu_and_the_device(monkeypatch):

@@ -140,10 +140,13 @@ def test_completer_over_a_sequence_equals_complete_per_frame():
     assert completer.device == "cpu"
 
 
-def test_stream_equals_frame_by_frame_in_one_or_two_processes():
-    """The real bundled network: a stream over two worker processes gives exactly the per-frame answers, in
-    order, and reads its frames lazily (at most 2 x workers ahead)."""
+@pytest.mark.parametrize("runtime", ["torch", "onnx"])
+def test_stream_equals_frame_by_frame_in_one_or_two_processes(runtime):
+    """The real bundled network (on torch and on ONNX Runtime): a stream over two worker processes gives exactly
+    the per-frame answers, in order, and reads its frames lazily (at most 2 x workers ahead)."""
     pytest.importorskip("torch")
+    if runtime == "onnx":
+        pytest.importorskip("onnxruntime")
     from depthfill.io import camera_preset, read_color, read_depth
     from depthfill.samples import SAMPLES
 
@@ -158,8 +161,9 @@ def test_stream_equals_frame_by_frame_in_one_or_two_processes():
               (color[::-1, ::-1].copy(), depth[::-1, ::-1].copy()), (color, depth), (color[:, ::-1].copy(), depth)]
     # one thread everywhere: in fp32 (CPUs without bf16) oneDNN's convolutions round differently with another
     # thread count (~1 ulp of the normals, 2e-7 m of depth), and the measured default may pick 1 or 2 per call
-    c = Completer(K, device="cpu", max_range=6.0, threads=1)
+    c = Completer(K, device="cpu", max_range=6.0, threads=1, runtime=runtime)
     singles = [c(col, dep).depth for col, dep in frames]
+    assert (c.predictor.describe().get("engine") == "onnxruntime") == (runtime == "onnx")
     read = []
 
     def lazy():

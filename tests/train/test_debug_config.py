@@ -27,6 +27,24 @@ def test_debug_config_end_to_end_and_resume(tmp_path):
     assert pred.predict(__import__("numpy").zeros((64, 80, 3), "uint8"))["normals"].shape == (64, 80, 3)
 
 
+def test_training_exports_the_final_model_for_onnx_runtime(tmp_path):
+    import numpy as np
+    import pytest
+
+    pytest.importorskip("onnx")
+    pytest.importorskip("onnxruntime")
+    from depthfill.model.ort import OrtPredictor, onnx_sibling
+
+    out = tmp_path / "debug"
+    assert main(["train", "configs/train/debug.yaml", "--out", str(out), "--quiet", "--iterations", "2"]) == 0
+    assert json.loads((out / "summary.json").read_text())["onnx"] == "model.onnx"
+    assert onnx_sibling(out / "model.pt") == out / "model.onnx"  # exported from this very model.pt
+    color = np.random.default_rng(0).integers(0, 255, (64, 80, 3), dtype=np.uint8)
+    a = OrtPredictor(out / "model.onnx", threads=1).predict(color)["normals"]
+    b = Predictor.load(out / "model.pt", precision="fp32").predict(color)["normals"]
+    assert np.abs(a - b).max() < 1e-4
+
+
 def test_bad_config_is_an_input_error(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("base: missing.yaml\n")
