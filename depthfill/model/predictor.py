@@ -81,12 +81,14 @@ class Predictor:
     def describe(self) -> dict:
         """What ran the network, for records: {"arch", "checkpoint" (its file name, None when built in memory),
         "device", "precision" (bf16 and fp32 give normals within ~2° of each other, so a record says which),
-        "sequence_adapt_steps" (0 unless the network was fitted to a sequence)}."""
+        "sequence_adapt_steps" (0 unless the network was fitted to a sequence), "engine": "torch" (ONNX Runtime's
+        predictor says "onnxruntime")}."""
         path = self.checkpoint
         return {"arch": self.config.arch, "checkpoint": None if path is None else Path(path).name,
                 "device": str(self.device), "precision": self.precision,
                 # meta "adapted_to": fitted by adapt_to_sequence (or saved so by `complete --adapt-sequence`)
-                "sequence_adapt_steps": int(self.meta.get("adapt_steps", 0)) if "adapted_to" in self.meta else 0}
+                "sequence_adapt_steps": int(self.meta.get("adapt_steps", 0)) if "adapted_to" in self.meta else 0,
+                "engine": "torch"}
 
     @property
     def precision(self) -> str:

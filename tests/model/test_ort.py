@@ -94,7 +94,7 @@ def test_complete_on_either_runtime_gives_the_same_depth_and_adapt_runs_on_torch
     color, raw, K = _color(5), holed(plane()), (60.0, 60.0, 31.5, 23.5)
     a = depthfill.complete(color, raw, K, runtime="onnx", threads=1)
     b = depthfill.complete(color, raw, K, runtime="torch", threads=1)
-    assert a.network["engine"] == "onnxruntime" and "engine" not in b.network
+    assert (a.network["engine"], b.network["engine"]) == ("onnxruntime", "torch")
     assert np.abs(a.depth - b.depth).max() < 1e-4  # metres
     c = depthfill.Completer(K, runtime="onnx", adapt=2, adapt_threshold=0, threads=1)
     assert hasattr(c.predictor, "model")  # adaptation trains: torch

@@ -163,7 +163,7 @@ def test_stream_equals_frame_by_frame_in_one_or_two_processes(runtime):
     # thread count (~1 ulp of the normals, 2e-7 m of depth), and the measured default may pick 1 or 2 per call
     c = Completer(K, device="cpu", max_range=6.0, threads=1, runtime=runtime)
     singles = [c(col, dep).depth for col, dep in frames]
-    assert (c.predictor.describe().get("engine") == "onnxruntime") == (runtime == "onnx")
+    assert c.predictor.describe()["engine"] == {"torch": "torch", "onnx": "onnxruntime"}[runtime]
     read = []
 
     def lazy():

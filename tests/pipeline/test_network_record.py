@@ -33,7 +33,7 @@ def test_the_record_names_the_network_and_its_adaptation():
     p = _tiny()
     r = depthfill.complete(color, raw, K, predictor=p, threads=1)
     assert r.network == {"arch": "compact", "checkpoint": None, "device": "cpu", "precision": "fp32",
-                         "sequence_adapt_steps": 0, "adapted": False, "adapt_steps": 0}
+                         "sequence_adapt_steps": 0, "engine": "torch", "adapted": False, "adapt_steps": 0}
     assert json.loads(json.dumps(r.record()))["network"] == r.network
     a = depthfill.complete(color, raw, K, predictor=p, threads=1, adapt=3, adapt_threshold=0)
     assert a.network["adapted"] is True and a.network["adapt_steps"] == 3
