@@ -10,10 +10,14 @@ def occlusion_weight_from_probabilities(probabilities, *, power: float = 3.0) ->
     """W = (1 - P_occlusion)^power from (H, W, 3) probabilities (none, occlusion, crease).
 
     Returns (H, W) float32 in [0, 1]; the paper uses power 3."""
-    p = np.asarray(probabilities, dtype=np.float64)
+    p = np.asarray(probabilities)
     if p.ndim != 3 or p.shape[2] != 3:
         raise InputError(f"boundary probabilities must be (H, W, 3), got {p.shape}")
-    return np.clip(1.0 - p[..., 1], 0.0, 1.0).__pow__(power).astype(np.float32)
+    # the occlusion channel alone, in float64 (the other two channels are not read or converted)
+    w = np.clip(1.0 - p[..., 1].astype(np.float64), 0.0, 1.0)
+    if power == 3.0:
+        return (w * w * w).astype(np.float32)
+    return w.__pow__(power).astype(np.float32)
 
 
 def rim_agreement(raw_depth, predicted_normals, raw_normals, *, rim_px: int = 3) -> tuple[np.ndarray, np.ndarray]:
