@@ -14,6 +14,7 @@ This module imports neither torch nor onnx at the top: :class:`OrtPredictor` nee
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -142,12 +143,19 @@ def onnx_sibling(checkpoint) -> Path | None:
 
 
 def _read_metadata(path) -> dict:
+    """The graph's custom metadata (read once per file version)."""
+    st = os.stat(path)
+    return dict(_metadata(str(path), st.st_mtime_ns, st.st_size))
+
+
+@functools.lru_cache(maxsize=16)
+def _metadata(path: str, mtime_ns: int, size: int) -> tuple:
     import onnxruntime as ort
 
     opts = ort.SessionOptions()
     opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_DISABLE_ALL
-    sess = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
-    return dict(sess.get_modelmeta().custom_metadata_map)
+    sess = ort.InferenceSession(path, opts, providers=["CPUExecutionProvider"])
+    return tuple(sorted(sess.get_modelmeta().custom_metadata_map.items()))
 
 
 class OrtPredictor:
