@@ -66,7 +66,7 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
         device: "auto" (CUDA when torch sees a GPU, else CPU), "cpu" or "cuda[:N]" (an InputError where
             torch sees no GPU).
         runtime: what runs the network: "auto" (ONNX Runtime on CPUs without bf16, where onnxruntime is installed
-            and the network has its exported graph: 1.2-1.3x faster there and no torch import; else torch),
+            and the network has its exported graph: 1.15-1.2x faster there and no torch import; else torch),
             "torch" or "onnx" (depthfill.model.ort). ``adapt`` always runs on torch.
         threads: torch intra-op threads; None = measured per call: on machines with up to 4 cores every core
             when other processes left them idle since the previous call, else 1 (the first call: 1); with more
