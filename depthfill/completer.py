@@ -167,12 +167,9 @@ class Completer:
         """The network (loaded on first use; None for methods without one)."""
         if self._predictor is None and self.method in tuple(core.Method):
             path = self.model
-            runtime = self.runtime
-            if self.method == core.Method.FCN:
-                path = core.FCN_CHECKPOINT if path is None else path
-                runtime = "torch"
-            if self.options.get("adapt"):
-                runtime = "torch"  # adaptation trains the network
+            if self.method == core.Method.FCN and path is None:
+                path = core.FCN_CHECKPOINT
+            runtime = core.network_runtime(self.runtime, method=self.method, adapt=self.options.get("adapt"))
             with thread_limits(self.threads):
                 self._predictor = core.load_predictor(path, device=self._device, runtime=runtime)
         return self._predictor

@@ -111,15 +111,19 @@ class Completion:
                 "solver": self.solver.to_dict() if self.solver is not None else None, "network": self.network}
 
 
+def network_runtime(runtime: str, *, method: str, adapt) -> str:
+    """The runtime that loads a method's network: ``runtime`` as asked, but torch where the network trains
+    (``adapt``) and for the FCN baseline (no exported graph)."""
+    return "torch" if adapt or method == Method.FCN else runtime
+
+
 @functools.lru_cache(maxsize=4)
 def _default_predictor(path, device: str, runtime: str):
     from .model.ort import OrtPredictor, choose_runtime
 
     chosen, onnx_path = choose_runtime(runtime, device=device, checkpoint=path)
-    if chosen == "onnx":
-        from .model.bundled import resolve_checkpoint
-
-        return OrtPredictor(onnx_path, checkpoint=resolve_checkpoint(path))
+    if chosen == "onnx" and onnx_path is not None:  # the graph was found beside its checkpoint: X.onnx for X.pt
+        return OrtPredictor(onnx_path, checkpoint=onnx_path.with_suffix(".pt"))
     from .model.device import resolve_device
     from .model.predictor import Predictor
 

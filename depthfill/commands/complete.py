@@ -127,8 +127,10 @@ def _loads_network(args) -> bool:
 
 
 def _runtime(args) -> str:
-    """--runtime for the folder workers: torch where they adapt (or run the FCN), which trains or needs torch."""
-    return "torch" if args.adapt or args.method != "ours" else args.runtime
+    """--runtime for the folder workers (core.network_runtime: torch where they adapt or run the FCN)."""
+    from ..core import network_runtime
+
+    return network_runtime(args.runtime, method=args.method, adapt=args.adapt)
 
 
 def _hole_scale(args) -> float:
