@@ -47,6 +47,8 @@ def main():
     args = ap.parse_args()
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     methods = ["spsolve"] + [m for m in ("schur", "cholmod", "superlu") if m in available_backends()]
+    if "schur" in methods:  # the same backend on the split sparse blocks (no stencil: what 9-point systems get)
+        methods.insert(methods.index("schur") + 1, "schur-blocks")
     rows = []
     for size in sizes:
         d, n, w, K = inputs_at(size)
@@ -56,9 +58,14 @@ def main():
             S = assemble_system(d, n, w, K)
             asm.append(time.perf_counter() - t0)
         hole = (d == 0).ravel()
+        def ours(m, S=S, hole=hole, d=d):
+            # the system as assembled: its 5-point stencil lets "schur" run on the image grid
+            return solve_spd(S.A, S.b, backend=m.removesuffix("-blocks"), pattern_key=S.pattern.key, split=hole,
+                             x0=d.ravel(), rtol=SOLVE_DEFAULTS.rtol, depth_tol=SOLVE_DEFAULTS.depth_tol,
+                             stencil=None if m.endswith("-blocks") else S.stencil)[0]
+
         for m in methods[1:]:  # warm-up: numba's kernels load (or compile) on their first call
-            solve_spd(S.A, S.b, backend=m, pattern_key=S.pattern.key, split=hole, x0=d.ravel(),
-                      rtol=SOLVE_DEFAULTS.rtol, depth_tol=SOLVE_DEFAULTS.depth_tol)
+            ours(m)
         times = {m: [] for m in methods}
         answers = {}
         for _rep in range(args.repeats):
@@ -67,8 +74,7 @@ def main():
                 if m == "spsolve":
                     x = spla.spsolve(S.A, S.b)
                 else:
-                    x, _ = solve_spd(S.A, S.b, backend=m, pattern_key=S.pattern.key, split=hole, x0=d.ravel(),
-                                     rtol=SOLVE_DEFAULTS.rtol, depth_tol=SOLVE_DEFAULTS.depth_tol)
+                    x = ours(m)
                 times[m].append(time.perf_counter() - t0)
                 answers[m] = x
         med = {m: float(np.median(v)) for m, v in times.items()}

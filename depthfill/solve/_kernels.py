@@ -123,28 +123,12 @@ def cg_step(alpha, x, r, p, Sp, inv_d, z):  # pragma: no cover - compiled
 
 
 @_njit
-def cg_direction(p, z, beta):  # pragma: no cover - compiled
-    """p = z + beta p, in place."""
-    for i in range(p.size):
-        p[i] = z[i] + beta * p[i]
-
-
-@_njit
-def sub_dot(a, b, p):  # pragma: no cover - compiled
-    """a -= b in place; returns p . a."""
-    acc = 0.0
-    for i in range(a.size):
-        ai = a[i] - b[i]
-        a[i] = ai
-        acc += p[i] * ai
-    return acc
-
-
-@_njit
 def split_symmetric(indptr, indices, data, hole):  # pragma: no cover - compiled
     """Split a symmetric CSR matrix by ``hole`` (n,) bool into its blocks A_HH, A_HO, A_OO, each returned as
     CSR (indptr, indices, data) with the unknowns of each set numbered in ascending order (column indices stay
-    sorted when they were). Returns (hi, oi, hh, ho, oo), hi / oi the original indices of each set."""
+    sorted when they were). Returns (hi, oi, hh, ho, oo), hi / oi the original indices of each set. A counting
+    pass sizes every block exactly (no allocation of the worst case: at 640x480 those were 54 MB of fresh pages
+    per frame)."""
     n = hole.size
     pos = np.empty(n, np.int64)
     nh = 0
@@ -155,19 +139,30 @@ def split_symmetric(indptr, indices, data, hole):  # pragma: no cover - compiled
         else:
             pos[i] = i - nh
     no = n - nh
+    n_hh = 0
+    n_ho = 0
+    n_oo = 0
+    for i in range(n):
+        hi_row = hole[i]
+        for k in range(indptr[i], indptr[i + 1]):
+            if hole[indices[k]]:
+                if hi_row:
+                    n_hh += 1
+            elif hi_row:
+                n_ho += 1
+            else:
+                n_oo += 1
     hi = np.empty(nh, np.int64)
     oi = np.empty(no, np.int64)
-    nnz = indptr[n]
-    # one pass: rows of each block come in ascending order, so each block is appended to (sized for the worst)
     hh_ptr = np.zeros(nh + 1, indptr.dtype)  # the input's index type (scipy: int32 below 2^31 nonzeros)
     ho_ptr = np.zeros(nh + 1, indptr.dtype)
     oo_ptr = np.zeros(no + 1, indptr.dtype)
-    hh_idx = np.empty(nnz, indices.dtype)
-    hh_val = np.empty(nnz, data.dtype)
-    ho_idx = np.empty(nnz, indices.dtype)
-    ho_val = np.empty(nnz, data.dtype)
-    oo_idx = np.empty(nnz, indices.dtype)
-    oo_val = np.empty(nnz, data.dtype)
+    hh_idx = np.empty(n_hh, indices.dtype)
+    hh_val = np.empty(n_hh, data.dtype)
+    ho_idx = np.empty(n_ho, indices.dtype)
+    ho_val = np.empty(n_ho, data.dtype)
+    oo_idx = np.empty(n_oo, indices.dtype)
+    oo_val = np.empty(n_oo, data.dtype)
     a = 0
     b = 0
     c = 0
@@ -196,8 +191,25 @@ def split_symmetric(indptr, indices, data, hole):  # pragma: no cover - compiled
                     oo_val[c] = data[k]
                     c += 1
             oo_ptr[r + 1] = c
-    return (hi, oi, (hh_ptr, hh_idx[:a], hh_val[:a]), (ho_ptr, ho_idx[:b], ho_val[:b]),
-            (oo_ptr, oo_idx[:c], oo_val[:c]))  # views: no copy
+    return hi, oi, (hh_ptr, hh_idx, hh_val), (ho_ptr, ho_idx, ho_val), (oo_ptr, oo_idx, oo_val)
+
+
+@_njit
+def cg_direction(p, z, beta):  # pragma: no cover - compiled
+    """p = z + beta p, in place."""
+    for i in range(p.size):
+        p[i] = z[i] + beta * p[i]
+
+
+@_njit
+def sub_dot(a, b, p):  # pragma: no cover - compiled
+    """a -= b in place; returns p . a."""
+    acc = 0.0
+    for i in range(a.size):
+        ai = a[i] - b[i]
+        a[i] = ai
+        acc += p[i] * ai
+    return acc
 
 
 @_njit
@@ -259,3 +271,186 @@ def tied_to_observed(missing, strong):  # pragma: no cover - compiled
                 stack[top] = qv * W + qu
                 top += 1
     return seen
+
+
+# --- the Schur CG on the image grid (5-point systems): vectors are (H, W) arrays, A_OO applied as its stencil ---
+
+
+@_njit
+def grid_hole_blocks(diag, er, ed, hole):  # pragma: no cover - compiled
+    """The missing pixels' blocks of the symmetric 5-point matrix with diagonal ``diag`` (H, W) and entries
+    A[p, p + (0, 1)] = ``er`` (H, W-1), A[p, p + (1, 0)] = ``ed`` (H-1, W); ``hole`` (H, W) bool.
+
+    Returns (hi, hh, nb_idx, nb_val): hi (nh,) the missing pixels' flat indices in row-major order; hh = A_HH
+    as CSC (indptr, indices, data) in that order (rows sorted); nb_idx (nh, 4) the flat indices of each missing
+    pixel's observed 4-neighbours (-1: none) and nb_val (nh, 4) their entries: the coupling A_HO."""
+    H, W = diag.shape
+    rank = np.full(H * W, -1, np.int64)
+    nh = 0
+    for v in range(H):
+        for u in range(W):
+            if hole[v, u]:
+                rank[v * W + u] = nh
+                nh += 1
+    hi = np.empty(nh, np.int64)
+    indptr = np.zeros(nh + 1, np.int32)
+    indices = np.empty(5 * nh, np.int32)
+    data = np.empty(5 * nh, np.float64)
+    nb_idx = np.full((nh, 4), -1, np.int64)
+    nb_val = np.zeros((nh, 4), np.float64)
+    k = 0
+    j = 0
+    for v in range(H):
+        for u in range(W):
+            if not hole[v, u]:
+                continue
+            p = v * W + u
+            hi[j] = p
+            m = 0
+            # by increasing index: up, left, self, right, down
+            if v > 0:
+                q = p - W
+                if hole[v - 1, u]:
+                    indices[k] = rank[q]
+                    data[k] = ed[v - 1, u]
+                    k += 1
+                else:
+                    nb_idx[j, m] = q
+                    nb_val[j, m] = ed[v - 1, u]
+                    m += 1
+            if u > 0:
+                q = p - 1
+                if hole[v, u - 1]:
+                    indices[k] = rank[q]
+                    data[k] = er[v, u - 1]
+                    k += 1
+                else:
+                    nb_idx[j, m] = q
+                    nb_val[j, m] = er[v, u - 1]
+                    m += 1
+            indices[k] = j
+            data[k] = diag[v, u]
+            k += 1
+            if u + 1 < W:
+                q = p + 1
+                if hole[v, u + 1]:
+                    indices[k] = rank[q]
+                    data[k] = er[v, u]
+                    k += 1
+                else:
+                    nb_idx[j, m] = q
+                    nb_val[j, m] = er[v, u]
+                    m += 1
+            if v + 1 < H:
+                q = p + W
+                if hole[v + 1, u]:
+                    indices[k] = rank[q]
+                    data[k] = ed[v, u]
+                    k += 1
+                else:
+                    nb_idx[j, m] = q
+                    nb_val[j, m] = ed[v, u]
+                    m += 1
+            j += 1
+            indptr[j] = k
+    return hi, (indptr, indices[:k], data[:k]), nb_idx, nb_val
+
+
+@_njit
+def grid_matvec(diag, er, ed, x, y):  # pragma: no cover - compiled
+    """y = A x for the symmetric 5-point matrix (``diag``, ``er``, ``ed`` as in grid_hole_blocks); x, y (H, W)."""
+    H, W = diag.shape
+    for v in range(H):
+        for u in range(W):
+            s = diag[v, u] * x[v, u]
+            if u > 0:
+                s += er[v, u - 1] * x[v, u - 1]
+            if u + 1 < W:
+                s += er[v, u] * x[v, u + 1]
+            if v > 0:
+                s += ed[v - 1, u] * x[v - 1, u]
+            if v + 1 < H:
+                s += ed[v, u] * x[v + 1, u]
+            y[v, u] = s
+
+
+@_njit
+def grid_direction_matvec(diag, er, ed, inv_d, r, p, beta, Sp):  # pragma: no cover - compiled
+    """One pass: p = inv_d r + beta p (the new CG direction; inv_d = 0 at the missing pixels keeps p = 0 there),
+    then Sp = A_OO p at the observed pixels (0 at the missing ones), p updated one row ahead of the rows that
+    read it. Returns p . Sp."""
+    H, W = diag.shape
+    acc = 0.0
+    for u in range(W):
+        p[0, u] = inv_d[0, u] * r[0, u] + beta * p[0, u]
+    for v in range(H):
+        if v + 1 < H:
+            for u in range(W):
+                p[v + 1, u] = inv_d[v + 1, u] * r[v + 1, u] + beta * p[v + 1, u]
+        for u in range(W):
+            if inv_d[v, u] == 0.0:
+                Sp[v, u] = 0.0
+                continue
+            s = diag[v, u] * p[v, u]
+            if u > 0:
+                s += er[v, u - 1] * p[v, u - 1]
+            if u + 1 < W:
+                s += er[v, u] * p[v, u + 1]
+            if v > 0:
+                s += ed[v - 1, u] * p[v - 1, u]
+            if v + 1 < H:
+                s += ed[v, u] * p[v + 1, u]
+            Sp[v, u] = s
+            acc += s * p[v, u]
+    return acc
+
+
+@_njit
+def grid_cg_step(alpha, x, r, p, Sp, inv_d):  # pragma: no cover - compiled
+    """x += alpha p, r -= alpha Sp in one pass (all (H, W)); returns (r . z, ||r||, max |z|) for z = inv_d r,
+    which is not stored (grid_direction_matvec recomputes it)."""
+    xf = x.reshape(-1)
+    rf = r.reshape(-1)
+    pf = p.reshape(-1)
+    sf = Sp.reshape(-1)
+    df = inv_d.reshape(-1)
+    rz = 0.0
+    rr = 0.0
+    zmax = 0.0
+    for i in range(xf.size):
+        xf[i] += alpha * pf[i]
+        ri = rf[i] - alpha * sf[i]
+        rf[i] = ri
+        zi = df[i] * ri
+        rz += ri * zi
+        rr += ri * ri
+        if abs(zi) > zmax:
+            zmax = abs(zi)
+    return rz, np.sqrt(rr), zmax
+
+
+@_njit
+def hole_gather(nb_idx, nb_val, x, out):  # pragma: no cover - compiled
+    """out = A_HO x: each missing pixel's sum over its observed neighbours (x (H, W), out (nh,))."""
+    xf = x.reshape(-1)
+    for j in range(nb_idx.shape[0]):
+        s = 0.0
+        for m in range(4):
+            q = nb_idx[j, m]
+            if q < 0:
+                break
+            s += nb_val[j, m] * xf[q]
+        out[j] = s
+
+
+@_njit
+def hole_scatter(nb_idx, nb_val, w, y):  # pragma: no cover - compiled
+    """y -= A_OH w: each missing pixel's value w (nh,) times its entries, taken from its observed neighbours
+    in y (H, W)."""
+    yf = y.reshape(-1)
+    for j in range(nb_idx.shape[0]):
+        for m in range(4):
+            q = nb_idx[j, m]
+            if q < 0:
+                break
+            yf[q] -= nb_val[j, m] * w[j]

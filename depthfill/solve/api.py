@@ -99,12 +99,13 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
     t1 = time.perf_counter()
     x, sinfo = solve_spd(system.A, system.b, backend=backend,
                          pattern_key=system.pattern.key if reuse_symbolic else None,
-                         split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol, depth_tol=depth_tol)
+                         split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol, depth_tol=depth_tol,
+                         stencil=system.stencil)
     if not np.all(np.isfinite(x)):
         raise SolverError(f"the {sinfo['backend']} solve returned {int((~np.isfinite(x)).sum())} non-finite "
                           "depths (a singular or badly scaled system); try backend='spsolve'")
     bnorm = float(np.linalg.norm(system.b))
-    Ax = system.A @ x  # one product for both the residual and the energy
+    Ax = system.matvec(x)  # one product for both the residual and the energy
     residual = float(np.linalg.norm(Ax - system.b)) / max(bnorm, 1e-300)
     energy = float(x @ Ax - 2.0 * system.b @ x + system.c)
     info = SolverInfo(backend=sinfo["backend"], n_unknowns=int(x.size), n_observed=system.n_observed,
@@ -126,6 +127,8 @@ def warm_up_kernels() -> bool:
     normals = np.zeros((4, 5, 3))
     normals[...] = (0.6, 0.0, -0.8)  # tilted against the flat raw depth: CG has to iterate
     system = assemble_system(raw, normals, None, (5.0, 5.0, 2.0, 1.5))
-    schur_cg_solve(system.A, system.b, (raw == 0).ravel(), x0=raw.ravel(), rtol=1e-12)
+    for stencil in (None, system.stencil):  # the sparse blocks' CG and the grid's
+        schur_cg_solve(system.A, system.b, (raw == 0).ravel(), x0=raw.ravel(), rtol=1e-12, stencil=stencil)
+    system.matvec(raw)
     underconstrained_regions(raw, normals, None)
     return True

@@ -136,6 +136,8 @@ class DepthSystem:
         c: constant of the energy.
         pattern: the fixed sparsity pattern A uses (for cached symbolic factorisations).
         n_observed, n_tangent, n_derivative: counts of data, tangent and derivative residuals.
+        stencil: for the 5-point pattern, A as (diag (H, W), er (H, W-1), ed (H-1, W)) float64: its diagonal and
+            the entries A[p, p + (0, 1)], A[p, p + (1, 0)] (what the grid solver reads); None for 9 points.
     """
 
     A: sp.csc_matrix
@@ -145,14 +147,24 @@ class DepthSystem:
     n_observed: int
     n_tangent: int
     n_derivative: int
+    stencil: tuple | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
         return (self.pattern.height, self.pattern.width)
 
+    def matvec(self, x: np.ndarray) -> np.ndarray:
+        """A x for x (n,): the stencil's compiled pass where there is one, else the sparse product."""
+        x = np.asarray(x, dtype=np.float64).ravel()
+        if self.stencil is not None and _kernels.HAVE_NUMBA:
+            y = np.empty(self.shape)
+            _kernels.grid_matvec(*self.stencil, np.ascontiguousarray(x.reshape(self.shape)), y)
+            return y.reshape(-1)
+        return self.A @ x
+
     def energy(self, x: np.ndarray) -> float:
         x = np.asarray(x, dtype=np.float64).ravel()
-        return float(x @ (self.A @ x) - 2.0 * self.b @ x + self.c)
+        return float(x @ self.matvec(x) - 2.0 * self.b @ x + self.c)
 
 
 def assemble_system(raw_depth, normals=None, occlusion_weight=None, intrinsics=None, *,
@@ -221,7 +233,8 @@ def assemble_system(raw_depth, normals=None, occlusion_weight=None, intrinsics=N
     if dd is not None and derivative_weight > 0:
         n_derivative = _add_derivative_term(eq, pattern, dd, derivative_weight, dpw2)
     A = pattern.matrix(eq.diag, [eq.edge[e] for e in pattern.edges])
-    return DepthSystem(A, eq.b.ravel(), eq.c, pattern, int(obs.sum()), n_tangent, n_derivative)
+    stencil = (eq.diag, eq.edge[(0, 1)], eq.edge[(1, 0)]) if pattern.edges == _EDGES5 else None
+    return DepthSystem(A, eq.b.ravel(), eq.c, pattern, int(obs.sum()), n_tangent, n_derivative, stencil)
 
 
 @dataclasses.dataclass

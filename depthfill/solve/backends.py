@@ -75,7 +75,7 @@ def clear_caches() -> None:
 @with_one_blas_thread
 def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern_key=None,
               ordering: str = "metis", split: np.ndarray | None = None, x0: np.ndarray | None = None,
-              rtol: float = 1e-8, depth_tol: float = 0.0) -> tuple[np.ndarray, dict]:
+              rtol: float = 1e-8, depth_tol: float = 0.0, stencil=None) -> tuple[np.ndarray, dict]:
     """Solve A x = b for symmetric positive-definite sparse A (BLAS limited to one thread).
 
     Args:
@@ -89,6 +89,8 @@ def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern
         x0: initial guess for the "schur" backend's CG (e.g. the raw depth).
         rtol: the "schur" backend's CG tolerance (relative residual of the Schur system).
         depth_tol: the "schur" backend's second stopping rule, in the unknowns' units (see schur_cg_solve).
+        stencil: A as a 5-point stencil (DepthSystem.stencil): the "schur" backend then runs on the image grid
+            (schur_cg_solve's ``stencil``).
 
     Returns:
         (x, info) with info = {"backend", "factor_s", "solve_s", "symbolic_reused"}.
@@ -101,7 +103,7 @@ def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern
             raise InputError("backend 'schur' needs split= (the unknowns to eliminate directly)")
         try:
             return schur_cg_solve(A, b, split, x0=x0, rtol=rtol, depth_tol=depth_tol,
-                                  block_solver="cholmod" if HAVE_CHOLMOD else "superlu")
+                                  block_solver="cholmod" if HAVE_CHOLMOD else "superlu", stencil=stencil)
         except SolverError:
             if backend != "auto":
                 raise

@@ -98,7 +98,7 @@ def _preconditioner(Aoo: sp.csr_matrix, kind: str):
 
 def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None = None, rtol: float = 1e-8,
                    depth_tol: float = 0.0, maxiter: int = 500, callback=None, preconditioner: str = "jacobi",
-                   block_solver: str = "auto") -> tuple[np.ndarray, dict]:
+                   block_solver: str = "auto", stencil=None) -> tuple[np.ndarray, dict]:
     """Solve SPD A x = b by direct elimination of the ``split`` unknowns and PCG on the rest.
 
     Args:
@@ -121,10 +121,19 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
             each dearer; falls back to "jacobi" when pyamg is not installed).
         block_solver: the missing pixels' factorisation: "cholmod", "superlu" or "auto" (CHOLMOD when
             scikit-sparse imports).
+        stencil: ``A`` as a 5-point stencil on an (H, W) grid, (diag (H, W), er (H, W-1), ed (H-1, W)): the
+            diagonal and the entries A[p, p + (0, 1)], A[p, p + (1, 0)] (DepthSystem.stencil). Given, with numba
+            and the Jacobi preconditioner, CG runs on the image grid: A_OO is applied as the stencil, with the
+            new direction in the same pass, and only the missing pixels' blocks are extracted (640x480, 7%
+            missing: 2-3 ms an iteration instead of 5-6, and no split of A_OO); the same iterates up to the
+            order of additions. ``A`` is then not read.
 
     Returns:
         (x, info) with info = {"backend": "schur", "factor_s", "solve_s", "iterations", "residuals"}.
     """
+    if stencil is not None and _kernels.HAVE_NUMBA and preconditioner == "jacobi":
+        return _schur_cg_grid(stencil, b, split, x0=x0, rtol=rtol, depth_tol=depth_tol, maxiter=maxiter,
+                              callback=callback, block_solver=block_solver)
     t0 = time.perf_counter()
     b = np.asarray(b, dtype=np.float64)
     hole = np.asarray(split, dtype=bool).ravel()
@@ -190,4 +199,77 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     x[hi] = xh
     t2 = time.perf_counter()
     return x, {"backend": "schur", "block_factorizer": factorizer, "preconditioner": prec_name, "factor_s": t1 - t0,
+               "solve_s": t2 - t1, "iterations": it, "residuals": residuals, "symbolic_reused": False}
+
+
+def _schur_cg_grid(stencil, b, split, *, x0, rtol, depth_tol, maxiter, callback, block_solver):
+    """schur_cg_solve on the image grid (see its ``stencil``): every vector is (H, W), 0 at the missing pixels
+    where it belongs to the observed unknowns; the missing pixels' depths are kept in ``xh``."""
+    t0 = time.perf_counter()
+    diag, er, ed = (np.ascontiguousarray(a, dtype=np.float64) for a in stencil)
+    H, W = diag.shape
+    if er.shape != (H, W - 1) or ed.shape != (H - 1, W):
+        raise ValueError(f"stencil must be (H, W), (H, W-1), (H-1, W) arrays, got {diag.shape}, {er.shape}, "
+                         f"{ed.shape}")
+    hole = np.ascontiguousarray(np.asarray(split, dtype=bool).reshape(H, W))
+    hi, hh, nb_idx, nb_val = _kernels.grid_hole_blocks(diag, er, ed, hole)
+    nh = hi.size
+    factorizer = "none"
+    solve_h = None
+    if nh:
+        Ahh = sp.csc_matrix((hh[2], hh[1], hh[0]), shape=(nh, nh))
+        solve_h, factorizer = _factorize_block(Ahh, block_solver)
+    t1 = time.perf_counter()
+    d_obs = np.where(hole, 1.0, diag)
+    if np.any(d_obs <= 0):
+        raise SolverError("an observed pixel has no positive diagonal: the system is singular")
+    inv_d = np.where(hole, 0.0, 1.0 / d_obs)
+    B = np.asarray(b, dtype=np.float64).reshape(H, W)
+    X = np.zeros((H, W)) if x0 is None else np.array(x0, dtype=np.float64).reshape(H, W)
+    X[hole] = 0.0
+    ph = np.empty(nh)
+    xh = np.zeros(0)
+    if nh:  # the missing pixels' depths for the observed ones: A_HH^-1 (b_H - A_HO x_O)
+        _kernels.hole_gather(nb_idx, nb_val, X, ph)
+        xh = solve_h(B.reshape(-1)[hi] - ph)
+        X.reshape(-1)[hi] = xh
+    r = np.empty((H, W))
+    _kernels.grid_matvec(diag, er, ed, X, r)
+    r = B - r  # the Schur residual at the observed pixels: b_O - A_OO x_O - A_OH x_H
+    r[hole] = 0.0
+    X.reshape(-1)[hi] = 0.0
+    rz = float(np.dot(r.reshape(-1), (inv_d * r).reshape(-1)))
+    zmax = float(np.abs(inv_d * r).max(initial=0.0))
+    bo = B[~hole]
+    bnorm = max(float(np.sqrt(bo @ bo)), 1e-300)
+    residuals = [float(np.sqrt(np.dot(r.reshape(-1), r.reshape(-1))))]
+    p = np.zeros((H, W))
+    Sp = np.empty((H, W))
+    beta = 0.0
+    it = 0
+    while not (residuals[-1] <= rtol * bnorm or (depth_tol > 0 and zmax <= depth_tol)):
+        if it >= maxiter:
+            raise SolverError(f"Schur-complement CG did not converge in {maxiter} iterations "
+                              f"(relative residual {residuals[-1] / bnorm:.2e})")
+        pSp = _kernels.grid_direction_matvec(diag, er, ed, inv_d, r, p, beta, Sp)
+        w = None
+        if nh:  # Sp -= A_OH A_HH^-1 A_HO p; p . Sp changes by -(A_HO p) . w
+            _kernels.hole_gather(nb_idx, nb_val, p, ph)
+            w = solve_h(ph)
+            _kernels.hole_scatter(nb_idx, nb_val, w, Sp)
+            pSp -= float(ph @ w)
+        alpha = rz / pSp
+        rz_new, rnorm, zmax = _kernels.grid_cg_step(alpha, X, r, p, Sp, inv_d)
+        beta = rz_new / rz
+        residuals.append(float(rnorm))
+        if w is not None:
+            xh -= alpha * w
+        rz = rz_new
+        it += 1
+        if callback is not None:
+            callback(residuals[-1])
+    x = X.reshape(-1)
+    x[hi] = xh
+    t2 = time.perf_counter()
+    return x, {"backend": "schur", "block_factorizer": factorizer, "preconditioner": "jacobi", "factor_s": t1 - t0,
                "solve_s": t2 - t1, "iterations": it, "residuals": residuals, "symbolic_reused": False}

@@ -105,7 +105,8 @@ def test_warm_up_runs_every_kernel(monkeypatch):
     monkeypatch.setattr(_kernels, "_COMPILED", {})
     assert warm_up_kernels() is True
     assert set(_kernels._COMPILED) == {"tangent_term", "stencil5_csc_data", "split_symmetric", "sub_dot", "cg_step",
-                                       "cg_direction", "tied_to_observed"}
+                                       "cg_direction", "tied_to_observed", "grid_hole_blocks", "grid_matvec",
+                                       "grid_direction_matvec", "grid_cg_step", "hole_gather", "hole_scatter"}
     monkeypatch.setattr(_kernels, "HAVE_NUMBA", False)
     assert warm_up_kernels() is False
 
@@ -123,3 +124,51 @@ def test_flood_fill_matches_the_graph_components(monkeypatch, seed):
     ref, fast = both_paths(monkeypatch, lambda: underconstrained_regions(raw, normals, weight))
     assert ref.any() and not ref.all()
     assert np.array_equal(ref, fast)
+
+
+@pytest.mark.parametrize("seed", [4, 5])
+def test_grid_cg_matches_the_sparse_blocks_cg_and_a_direct_solve(seed):
+    """The CG on the image grid (A_OO as its stencil) takes the same iterates as the CG on the split sparse
+    blocks, and both reach the direct solve."""
+    raw, n, w, K = frame(seed, H=40, W=52)
+    raw[:, :3] = 0.0  # a hole along the image border: every edge case of the stencil at the missing pixels
+    S = assemble_system(raw, n, w, K)
+    assert S.stencil is not None and S.stencil[0].shape == (40, 52)
+    hole = (raw == 0).ravel()
+    exact = spla.spsolve(S.A, S.b)
+    kw = dict(x0=raw.ravel(), rtol=1e-12)
+    x_csr, info_csr = schur_mod.schur_cg_solve(S.A, S.b, hole, **kw)
+    x_grid, info_grid = schur_mod.schur_cg_solve(None, S.b, hole, stencil=S.stencil, **kw)  # A is not read
+    assert info_grid["iterations"] == info_csr["iterations"] > 1
+    assert np.allclose(info_grid["residuals"], info_csr["residuals"], rtol=1e-6, atol=0)
+    assert np.abs(x_grid - x_csr).max() < 1e-9  # metres
+    assert np.abs(x_grid - exact).max() < 1e-7
+
+
+def test_grid_hole_blocks_are_the_split_blocks():
+    raw, n, w, K = frame(6)
+    S = assemble_system(raw, n, w, K)
+    hole = raw == 0
+    hi, hh, nb_idx, nb_val = _kernels.grid_hole_blocks(*S.stencil, hole)
+    A = S.A.tocsr()
+    assert np.array_equal(hi, np.flatnonzero(hole))
+    Ahh = A[hi][:, hi].toarray()
+    import scipy.sparse as sp
+
+    got = sp.csc_matrix((hh[2], hh[1], hh[0]), shape=Ahh.shape)
+    assert got.has_sorted_indices and np.array_equal(got.toarray(), Ahh)
+    Aho = A[hi].toarray()  # each missing pixel's row, restricted to observed columns below
+    Aho[:, hi] = 0.0
+    dense = np.zeros_like(Aho)
+    for j in range(hi.size):
+        for q, a in zip(nb_idx[j], nb_val[j]):
+            if q >= 0:
+                dense[j, q] = a
+    assert np.array_equal(dense, Aho)
+
+
+def test_grid_matvec_is_the_sparse_product():
+    raw, n, w, K = frame(7)
+    S = assemble_system(raw, n, w, K)
+    x = np.random.default_rng(0).normal(size=raw.size)
+    assert np.allclose(S.matvec(x), S.A @ x, rtol=1e-13, atol=1e-9)
