@@ -12,7 +12,9 @@ same minimiser as a direct solve of the full system, up to the CG tolerance (< 1
 Notes:
     Unknowns keep the row-major order of depthfill.solve.assemble. ``split`` marks the pixels to eliminate
     directly (normally D0 == 0). The hole block's fill-reducing ordering (AMD) is recomputed per image
-    because the holes change; it costs a few milliseconds.
+    because the holes change; it costs a few milliseconds. Two implementations of the same iteration: on the
+    split sparse blocks (any SPD matrix) and, for the depth systems' 5-point stencil with numba, on the image
+    grid (``stencil=``: A_OO applied as the stencil, no split of A_OO; docs/solver.md has the timings).
 """
 from __future__ import annotations
 
