@@ -454,3 +454,35 @@ def hole_scatter(nb_idx, nb_val, w, y):  # pragma: no cover - compiled
             if q < 0:
                 break
             yf[q] -= nb_val[j, m] * w[j]
+
+
+@_njit
+def grid_cg_start(diag, hole, b, Ax, r, inv_d):  # pragma: no cover - compiled
+    """The grid CG's start in one pass: inv_d = 1 / diag at the observed pixels (0 at the missing ones), r = b - Ax
+    there (0 at the missing ones). Returns (ok, r . z, max |z|, ||r||, ||b_O||) for z = inv_d r; ok = False (and
+    zeros) as soon as an observed pixel's diagonal is not positive."""
+    H, W = diag.shape
+    rz = 0.0
+    zmax = 0.0
+    rr = 0.0
+    bb = 0.0
+    for v in range(H):
+        for u in range(W):
+            if hole[v, u]:
+                inv_d[v, u] = 0.0
+                r[v, u] = 0.0
+                continue
+            d = diag[v, u]
+            if not d > 0.0:
+                return False, 0.0, 0.0, 0.0, 0.0
+            di = 1.0 / d
+            inv_d[v, u] = di
+            ri = b[v, u] - Ax[v, u]
+            r[v, u] = ri
+            zi = di * ri
+            rz += ri * zi
+            rr += ri * ri
+            bb += b[v, u] * b[v, u]
+            if abs(zi) > zmax:
+                zmax = abs(zi)
+    return True, rz, zmax, np.sqrt(rr), np.sqrt(bb)

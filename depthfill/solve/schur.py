@@ -222,11 +222,7 @@ def _schur_cg_grid(stencil, b, split, *, x0, rtol, depth_tol, maxiter, callback,
         Ahh = sp.csc_matrix((hh[2], hh[1], hh[0]), shape=(nh, nh))
         solve_h, factorizer = _factorize_block(Ahh, block_solver)
     t1 = time.perf_counter()
-    d_obs = np.where(hole, 1.0, diag)
-    if np.any(d_obs <= 0):
-        raise SolverError("an observed pixel has no positive diagonal: the system is singular")
-    inv_d = np.where(hole, 0.0, 1.0 / d_obs)
-    B = np.asarray(b, dtype=np.float64).reshape(H, W)
+    B = np.ascontiguousarray(np.asarray(b, dtype=np.float64).reshape(H, W))
     X = np.zeros((H, W)) if x0 is None else np.array(x0, dtype=np.float64).reshape(H, W)
     X[hole] = 0.0
     ph = np.empty(nh)
@@ -235,16 +231,17 @@ def _schur_cg_grid(stencil, b, split, *, x0, rtol, depth_tol, maxiter, callback,
         _kernels.hole_gather(nb_idx, nb_val, X, ph)
         xh = solve_h(B.reshape(-1)[hi] - ph)
         X.reshape(-1)[hi] = xh
-    r = np.empty((H, W))
-    _kernels.grid_matvec(diag, er, ed, X, r)
-    r = B - r  # the Schur residual at the observed pixels: b_O - A_OO x_O - A_OH x_H
-    r[hole] = 0.0
+    AX = np.empty((H, W))
+    _kernels.grid_matvec(diag, er, ed, X, AX)
     X.reshape(-1)[hi] = 0.0
-    rz = float(np.dot(r.reshape(-1), (inv_d * r).reshape(-1)))
-    zmax = float(np.abs(inv_d * r).max(initial=0.0))
-    bo = B[~hole]
-    bnorm = max(float(np.sqrt(bo @ bo)), 1e-300)
-    residuals = [float(np.sqrt(np.dot(r.reshape(-1), r.reshape(-1))))]
+    # the Schur residual at the observed pixels, b_O - A_OO x_O - A_OH x_H, and the Jacobi preconditioner
+    r = np.empty((H, W))
+    inv_d = np.empty((H, W))
+    ok, rz, zmax, rnorm, bnorm = _kernels.grid_cg_start(diag, hole, B, AX, r, inv_d)
+    if not ok:
+        raise SolverError("an observed pixel has no positive diagonal: the system is singular")
+    bnorm = max(bnorm, 1e-300)
+    residuals = [float(rnorm)]
     p = np.zeros((H, W))
     Sp = np.empty((H, W))
     beta = 0.0

@@ -106,7 +106,8 @@ def test_warm_up_runs_every_kernel(monkeypatch):
     assert warm_up_kernels() is True
     assert set(_kernels._COMPILED) == {"tangent_term", "stencil5_csc_data", "split_symmetric", "sub_dot", "cg_step",
                                        "cg_direction", "tied_to_observed", "grid_hole_blocks", "grid_matvec",
-                                       "grid_direction_matvec", "grid_cg_step", "hole_gather", "hole_scatter"}
+                                       "grid_direction_matvec", "grid_cg_step", "hole_gather", "hole_scatter",
+                                       "grid_cg_start"}
     monkeypatch.setattr(_kernels, "HAVE_NUMBA", False)
     assert warm_up_kernels() is False
 
@@ -172,3 +173,14 @@ def test_grid_matvec_is_the_sparse_product():
     S = assemble_system(raw, n, w, K)
     x = np.random.default_rng(0).normal(size=raw.size)
     assert np.allclose(S.matvec(x), S.A @ x, rtol=1e-13, atol=1e-9)
+
+
+def test_grid_cg_refuses_an_observed_pixel_without_a_positive_diagonal():
+    from depthfill.errors import SolverError
+
+    raw, n, w, K = frame(8)
+    S = assemble_system(raw, n, w, K)
+    diag = S.stencil[0].copy()
+    diag[np.unravel_index(np.flatnonzero(raw.ravel() > 0)[3], raw.shape)] = 0.0
+    with pytest.raises(SolverError, match="no positive diagonal"):
+        schur_mod.schur_cg_solve(None, S.b, (raw == 0).ravel(), stencil=(diag, *S.stencil[1:]))
