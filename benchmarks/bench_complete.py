@@ -191,20 +191,22 @@ def main():
             finally:
                 if ctx:
                     ctx.__exit__(None, None, None)
-        # a sequence through Completer.stream with one worker process per core: per-frame cost from the first
-        # result to the last (the workers' start-up excluded), the 20 frames twice over
+        # per-stage medians (idle, default threads), before the stream's worker processes run (their exit would
+        # share the cores with these frames)
         comp = completers[None]
-        seq = []
-        for _ in range(2):
-            stamps = [time.perf_counter() for _ in comp.stream(frames * 2, workers=cores)]
-            seq.append((stamps[-1] - stamps[0]) / (len(stamps) - 1))
-        row["stream_ms_per_frame_idle"] = 1e3 * float(np.median(seq))
-        # per-stage medians (idle, default threads) and the spsolve reference on every 4th frame
         stages = {}
         for c, d in frames:
             for k, v in comp(c, d).timings.items():
                 stages.setdefault(k, []).append(1e3 * v)
         row["stages_idle_ms"] = {k: float(np.median(v)) for k, v in stages.items()}
+        # a sequence through Completer.stream with one worker process per core: per-frame cost from the first
+        # result to the last (the workers' start-up excluded), the 20 frames twice over
+        seq = []
+        for _ in range(2):
+            stamps = [time.perf_counter() for _ in comp.stream(frames * 2, workers=cores)]
+            seq.append((stamps[-1] - stamps[0]) / (len(stamps) - 1))
+        row["stream_ms_per_frame_idle"] = 1e3 * float(np.median(seq))
+        # the spsolve reference on every 4th frame
         sp = spsolve_times(frames[::4], K2, comp)
         ours_solve = [comp(c, d).timings["solve"] for c, d in frames[::4]]
         row["spsolve_ms"] = 1e3 * float(np.median(sp))
