@@ -17,6 +17,7 @@ data:
   crop: null             # [height, width] random crop; null = whole frames
   flip: true
   color_jitter: 0.2
+  photometric: 0.0     # another camera's look (white balance, gamma, blur, noise, JPEG), strength; 0 = off
   cache: true
   val_max_frames: null
 loss:

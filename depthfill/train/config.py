@@ -34,6 +34,7 @@ DEFAULTS: dict = {
         "crop": None,            # [height, width] random training crop; None = whole frames
         "flip": True,            # random left-right flips (normal x negated)
         "color_jitter": 0.2,     # brightness/contrast/saturation jitter amplitude; 0 = off
+        "photometric": 0.0,      # another camera's look (white balance, gamma, blur, noise, JPEG), strength; 0 = off
         "cache": True,           # keep decoded training frames in memory
         "val_max_frames": None,  # validate on at most this many frames (evenly spaced)
     },

@@ -94,9 +94,10 @@ def prepare_frame(frame: dict, *, size=None, normal_target: str = "rendered", ra
 
 
 def augment(f: dict, rng: np.random.Generator, *, flip: bool = True, color_jitter: float = 0.0,
-            crop=None) -> dict:
+            crop=None, photometric: float = 0.0) -> dict:
     """Random crop (to ``crop`` = (h, w)), left-right flip (the x of normals and raw normals negated), color
-    jitter (brightness, contrast, saturation, each by a factor in [1 - a, 1 + a])."""
+    jitter (brightness, contrast, saturation, each by a factor in [1 - a, 1 + a]) and, with ``photometric`` = p > 0,
+    another camera's look (:func:`photometric_augment`). Only the color changes with the last two."""
     out = dict(f)
     if crop is not None:
         H, W = out["color"].shape[:2]
@@ -121,6 +122,40 @@ def augment(f: dict, rng: np.random.Generator, *, flip: bool = True, color_jitte
         gray = c.mean(-1, keepdims=True)
         c = (c - gray) * rng.uniform(1 - a, 1 + a) + gray
         out["color"] = (np.clip(c, 0, 1) * 255 + 0.5).astype(np.uint8)
+    if photometric > 0:
+        out["color"] = photometric_augment(out["color"], rng, strength=photometric)
+    return out
+
+
+def photometric_augment(color: np.ndarray, rng: np.random.Generator, *, strength: float = 0.3) -> np.ndarray:
+    """Another camera's rendering of the same scene: per-channel gains (white balance) in [1 - s, 1 + s], a gamma
+    in [1 / (1 + s), 1 + s], and each with probability 0.3 a Gaussian blur (sigma 0.3-1.5 px), sensor noise (sigma up
+    to s / 10 of the range) and JPEG re-encoding (quality 30-90).
+
+    Args:
+        color: (H, W, 3) uint8 RGB.
+        rng: the random generator (the result is a function of it).
+        strength: s in (0, 1).
+
+    Returns:
+        (H, W, 3) uint8 RGB.
+    """
+    import cv2
+
+    s = float(strength)
+    c = color.astype(np.float32) / 255.0
+    c = c * rng.uniform(1 - s, 1 + s, size=3).astype(np.float32)
+    c = np.clip(c, 0, 1) ** np.float32(rng.uniform(1 / (1 + s), 1 + s))
+    if rng.random() < 0.3:
+        c = cv2.GaussianBlur(c, (0, 0), sigmaX=float(rng.uniform(0.3, 1.5)))
+    if rng.random() < 0.3:
+        c = c + rng.normal(0.0, rng.uniform(0.0, s / 10), size=c.shape).astype(np.float32)
+    out = (np.clip(c, 0, 1) * 255 + 0.5).astype(np.uint8)
+    if rng.random() < 0.3:
+        ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(out[..., ::-1]),
+                               [cv2.IMWRITE_JPEG_QUALITY, int(rng.integers(30, 91))])
+        if ok:
+            out = np.ascontiguousarray(cv2.imdecode(buf, cv2.IMREAD_COLOR)[..., ::-1])
     return out
 
 
@@ -171,9 +206,12 @@ class BatchSampler:
     """Endless random batches (epochs of shuffled frames), reproducible from a seed and resumable by step."""
 
     def __init__(self, pool: FramePool, *, batch_size: int, seed: int, inputs: str = "color", flip: bool = True,
-                 color_jitter: float = 0.0, crop=None) -> None:
+                 color_jitter: float = 0.0, crop=None, photometric: float = 0.0) -> None:
         self.pool, self.batch_size, self.seed, self.inputs = pool, int(batch_size), int(seed), inputs
         self.flip, self.color_jitter, self.crop = flip, float(color_jitter), crop
+        if not 0 <= float(photometric) < 1:
+            raise InputError(f"data.photometric must be in [0, 1), got {photometric!r}")
+        self.photometric = float(photometric)
 
     def batch(self, step: int, part: tuple[int, int] | None = None) -> dict:
         """The batch for training step ``step`` (a pure function of seed and step, so resume is exact).
@@ -190,8 +228,8 @@ class BatchSampler:
         else:
             ids = np.resize(order, self.batch_size)
         rng = np.random.default_rng([self.seed, 7919, step])
-        frames = [augment(self.pool[int(k)], rng, flip=self.flip, color_jitter=self.color_jitter, crop=self.crop)
-                  for k in ids]
+        frames = [augment(self.pool[int(k)], rng, flip=self.flip, color_jitter=self.color_jitter, crop=self.crop,
+                          photometric=self.photometric) for k in ids]
         if part is not None:
             r, n = part
             b = self.batch_size // n

@@ -61,3 +61,28 @@ def test_batches_are_reproducible_by_step():
     assert a["boundaries"].dtype.is_floating_point is False
     c = collate([pool[0]], inputs="both")
     assert c["input"].shape == (1, 5, 16, 16)
+
+
+def test_photometric_augmentation_changes_only_the_color_and_is_reproducible():
+    from depthfill.train.data import photometric_augment
+
+    f = toy_frame(2, height=32, width=40)
+    f = {k: f[k] for k in ("color", "raw_depth", "depth", "normals", "boundaries")}
+    plain = augment(f, np.random.default_rng(5), flip=False, color_jitter=0.2)
+    again = augment(f, np.random.default_rng(5), flip=False, color_jitter=0.2, photometric=0.0)
+    assert np.array_equal(plain["color"], again["color"])  # off = the old augmentation, draw for draw
+    g = augment(f, np.random.default_rng(5), flip=False, photometric=0.3)
+    h = augment(f, np.random.default_rng(5), flip=False, photometric=0.3)
+    assert g["color"].dtype == np.uint8 and g["color"].shape == f["color"].shape
+    assert np.array_equal(g["color"], h["color"]) and not np.array_equal(g["color"], f["color"])
+    for k in ("raw_depth", "depth", "normals", "boundaries"):
+        assert np.array_equal(g[k], f[k]), k
+    # every branch (blur, noise, JPEG) over a few draws, and the output stays a valid image
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        out = photometric_augment(f["color"], rng, strength=0.3)
+        assert out.dtype == np.uint8 and out.shape == f["color"].shape
+    pool = FramePool([ToyFrames(3, height=16, width=16)])
+    with pytest.raises(InputError, match="photometric"):
+        BatchSampler(pool, batch_size=2, seed=0, photometric=1.5)
+    assert load_config("configs/train/rooms/fast_holdout_kitchen_photo.yaml")["data"]["photometric"] == 0.3
