@@ -1,4 +1,5 @@
-# Not trained yet (~50-60 min with 2 fp32 threads on the 2-core AVX2 VM): the bundled compact.pt fine-tuned on its
+# Trained only for 300 of its 600 steps so far (--iterations 300, 17 min with 2 fp32 threads on the 2-core AVX2 VM;
+# unadapted results in docs/model.md, "The fast network"): the bundled compact.pt fine-tuned on its
 # kitchen frames 0-499 with another camera's look as augmentation (data.photometric), the change that carried the
 # fast network better into rooms it never saw (docs/model.md, "The fast network"). Score it with
 # benchmarks/heldout_rooms.py on tum-fr1-rpy (every 6) and tum-fr3-cabinet (every 1) against compact.pt, and its
