@@ -98,6 +98,25 @@ def _preconditioner(Aoo: sp.csr_matrix, kind: str):
     return (lambda r: inv_d * r), "jacobi", inv_d
 
 
+def _converged(residuals: list, bnorm: float, zmax: float, *, rtol: float, depth_tol: float, it: int,
+               maxiter: int) -> bool:
+    """CG's stopping rule (schur_cg_solve's ``rtol`` / ``depth_tol``), the same for both implementations; a
+    SolverError once ``maxiter`` iterations have not reached it."""
+    if residuals[-1] <= rtol * bnorm or (depth_tol > 0 and zmax <= depth_tol):
+        return True
+    if it >= maxiter:
+        raise SolverError(f"Schur-complement CG did not converge in {maxiter} iterations "
+                          f"(relative residual {residuals[-1] / bnorm:.2e})")
+    return False
+
+
+def _info(factorizer: str, preconditioner: str, factor_s: float, solve_s: float, it: int, residuals: list) -> dict:
+    """schur_cg_solve's info dict."""
+    return {"backend": "schur", "block_factorizer": factorizer, "preconditioner": preconditioner,
+            "factor_s": factor_s, "solve_s": solve_s, "iterations": it, "residuals": residuals,
+            "symbolic_reused": False}
+
+
 def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None = None, rtol: float = 1e-8,
                    depth_tol: float = 0.0, maxiter: int = 500, callback=None, preconditioner: str = "jacobi",
                    block_solver: str = "auto", stencil=None) -> tuple[np.ndarray, dict]:
@@ -166,10 +185,7 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     zmax = float(np.abs(z).max(initial=0.0))  # the largest remaining change, estimated (depth_tol)
     fused = _kernels.HAVE_NUMBA and inv_d is not None
 
-    while not (residuals[-1] <= rtol * bnorm or (depth_tol > 0 and zmax <= depth_tol)):
-        if it >= maxiter:
-            raise SolverError(f"Schur-complement CG did not converge in {maxiter} iterations "
-                              f"(relative residual {residuals[-1] / bnorm:.2e})")
+    while not _converged(residuals, bnorm, zmax, rtol=rtol, depth_tol=depth_tol, it=it, maxiter=maxiter):
         Sp = Aoo @ p
         w = solve_h(Aho @ p) if hi.size else None
         if fused:  # the same recurrences, each a single compiled pass over the observed pixels
@@ -200,8 +216,7 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     x[oi] = xo
     x[hi] = xh
     t2 = time.perf_counter()
-    return x, {"backend": "schur", "block_factorizer": factorizer, "preconditioner": prec_name, "factor_s": t1 - t0,
-               "solve_s": t2 - t1, "iterations": it, "residuals": residuals, "symbolic_reused": False}
+    return x, _info(factorizer, prec_name, t1 - t0, t2 - t1, it, residuals)
 
 
 def _schur_cg_grid(stencil, b, split, *, x0, rtol, depth_tol, maxiter, callback, block_solver):
@@ -246,10 +261,7 @@ def _schur_cg_grid(stencil, b, split, *, x0, rtol, depth_tol, maxiter, callback,
     Sp = np.empty((H, W))
     beta = 0.0
     it = 0
-    while not (residuals[-1] <= rtol * bnorm or (depth_tol > 0 and zmax <= depth_tol)):
-        if it >= maxiter:
-            raise SolverError(f"Schur-complement CG did not converge in {maxiter} iterations "
-                              f"(relative residual {residuals[-1] / bnorm:.2e})")
+    while not _converged(residuals, bnorm, zmax, rtol=rtol, depth_tol=depth_tol, it=it, maxiter=maxiter):
         pSp = _kernels.grid_direction_matvec(diag, er, ed, inv_d, r, p, beta, Sp)
         w = None
         if nh:  # Sp -= A_OH A_HH^-1 A_HO p; p . Sp changes by -(A_HO p) . w
@@ -270,5 +282,4 @@ def _schur_cg_grid(stencil, b, split, *, x0, rtol, depth_tol, maxiter, callback,
     x = X.reshape(-1)
     x[hi] = xh
     t2 = time.perf_counter()
-    return x, {"backend": "schur", "block_factorizer": factorizer, "preconditioner": "jacobi", "factor_s": t1 - t0,
-               "solve_s": t2 - t1, "iterations": it, "residuals": residuals, "symbolic_reused": False}
+    return x, _info(factorizer, "jacobi", t1 - t0, t2 - t1, it, residuals)
