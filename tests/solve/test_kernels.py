@@ -184,3 +184,14 @@ def test_grid_cg_refuses_an_observed_pixel_without_a_positive_diagonal():
     diag[np.unravel_index(np.flatnonzero(raw.ravel() > 0)[3], raw.shape)] = 0.0
     with pytest.raises(SolverError, match="no positive diagonal"):
         schur_mod.schur_cg_solve(None, S.b, (raw == 0).ravel(), stencil=(diag, *S.stencil[1:]))
+
+
+@pytest.mark.parametrize("grid", [False, True])
+def test_both_cg_implementations_stop_at_maxiter_with_a_solver_error(grid):
+    from depthfill.errors import SolverError
+
+    raw, n, w, K = frame(9, H=40, W=52)
+    S = assemble_system(raw, n, w, K)
+    with pytest.raises(SolverError, match="did not converge in 1 iterations"):
+        schur_mod.schur_cg_solve(S.A, S.b, (raw == 0).ravel(), x0=raw.ravel(), rtol=1e-14, maxiter=1,
+                                 stencil=S.stencil if grid else None)
