@@ -30,6 +30,24 @@ def available_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+#: Where the CPU's model name and instruction-set flags are read (Linux).
+CPUINFO = "/proc/cpuinfo"
+
+
+def cpuinfo_field(key: str) -> str | None:
+    """The value of the first ``key`` line of /proc/cpuinfo ("model name", "flags", ...), stripped; None where
+    the file cannot be read (not Linux) or has no such line. Read without importing torch."""
+    try:
+        with open(CPUINFO) as fh:
+            for line in fh:
+                name, sep, value = line.partition(":")
+                if sep and name.strip().lower() == key.lower():
+                    return value.strip()
+    except OSError:
+        pass
+    return None
+
+
 def default_threads() -> int:
     """torch intra-op threads used when none are asked for: $DEPTHFILL_THREADS, else 1 on machines with up
     to 4 cores (measured: degrades gracefully when other work shares the cores), else cores // 4 (1..8)."""

@@ -1,4 +1,5 @@
-"""depthfill._threads.measured_threads: every core only when the machine was idle, else one thread."""
+"""depthfill._threads: measured_threads (every core only when the machine was idle, else one thread) and the
+/proc/cpuinfo reader."""
 import os
 import threading
 
@@ -71,3 +72,21 @@ def test_probe_reads_this_machine():
     if not os.path.exists("/proc/stat"):
         pytest.skip("no /proc/stat here: the probe reports None")
     assert isinstance(value, float) and value >= 0.0
+
+
+def test_cpuinfo_field_reads_the_first_matching_line(tmp_path, monkeypatch):
+    from depthfill import _threads
+    from depthfill.model import ort
+
+    info = tmp_path / "cpuinfo"
+    info.write_text("processor\t: 0\nmodel name\t: Test CPU 9000\nflags\t\t: fpu avx2 avx512_bf16\n\n"
+                    "processor\t: 1\nmodel name\t: Other\nflags\t\t: fpu\n")
+    monkeypatch.setattr(_threads, "CPUINFO", str(info))
+    assert _threads.cpuinfo_field("model name") == "Test CPU 9000"
+    assert _threads.cpuinfo_field("Flags") == "fpu avx2 avx512_bf16"
+    assert _threads.cpuinfo_field("microcode") is None
+    assert ort.cpu_has_bf16()
+    info.write_text("flags\t\t: fpu avx2 fma\n")
+    assert not ort.cpu_has_bf16()
+    monkeypatch.setattr(_threads, "CPUINFO", str(tmp_path / "absent"))
+    assert _threads.cpuinfo_field("flags") is None and not ort.cpu_has_bf16()

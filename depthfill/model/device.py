@@ -48,15 +48,9 @@ def cpu_summary() -> dict:
 
     from .predictor import bf16_supported
 
-    name = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.lower().startswith("model name"):
-                    name = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
+    from .._threads import cpuinfo_field
+
+    name = cpuinfo_field("model name") or platform.processor() or platform.machine()
     try:
         capability = torch.backends.cpu.get_cpu_capability()
     except (AttributeError, RuntimeError):

@@ -247,15 +247,10 @@ class OrtPredictor:
 def cpu_has_bf16() -> bool:
     """Whether this CPU has the instructions oneDNN's bf16 kernels use (AVX-512 BF16, AMX-BF16 or
     AVX-NE-CONVERT), read from /proc/cpuinfo without importing torch; False where it cannot be read."""
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("flags"):
-                    flags = set(line.split(":", 1)[1].split())
-                    return bool(flags & {"avx512_bf16", "amx_bf16", "avx_ne_convert"})
-    except OSError:
-        pass
-    return False
+    from .._threads import cpuinfo_field
+
+    flags = set((cpuinfo_field("flags") or "").split())
+    return bool(flags & {"avx512_bf16", "amx_bf16", "avx_ne_convert"})
 
 
 def cuda_possible() -> bool:
