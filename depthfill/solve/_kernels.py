@@ -378,7 +378,8 @@ def grid_matvec(diag, er, ed, x, y):  # pragma: no cover - compiled
 def grid_direction_matvec(diag, er, ed, inv_d, r, p, beta, Sp):  # pragma: no cover - compiled
     """One pass: p = inv_d r + beta p (the new CG direction; inv_d = 0 at the missing pixels keeps p = 0 there),
     then Sp = A_OO p at the observed pixels (0 at the missing ones), p updated one row ahead of the rows that
-    read it. Returns p . Sp."""
+    read it. Returns p . Sp. The stencil's row sum is written out here as in grid_matvec on purpose: the same sum
+    as a shared numba function (inline="always") made both kernels 6-10x slower at 640x480."""
     H, W = diag.shape
     acc = 0.0
     for u in range(W):
