@@ -7,7 +7,7 @@ Each NAME labels a (model, room) run. Per run: the normals (median angle, all pi
 occlusion boundary precision / recall of each network variant (unadapted, adapted), then the completion of
 the unobserved pixels for every method (Rel, change vs Smooth, true RMSE, MAE, frames worse than Smooth).
 ``--chart PNG`` also draws each run's completion as bars of Rel vs Smooth (%) per method, with the issue's target
-(35% below Smooth) and Smooth itself (0) marked.
+(35% below Smooth) and Smooth itself (0) marked; runs given the same NAME (scored on the same frames) share a group.
 """
 from __future__ import annotations
 
@@ -55,14 +55,30 @@ def rel_vs_smooth(r: dict) -> dict[str, float]:
     return {m: 100.0 * (c["rel"] / ref - 1.0) for m, c in comp.items() if m != "smooth"}
 
 
+def chart_groups(runs: list[tuple[str, dict]]) -> list[tuple[str, dict[str, float]]]:
+    """[(NAME, {method: Rel vs Smooth in %})]: runs of one NAME scored on the same frames (e.g. one run per method)
+    merged into one group, in order; runs without a smooth row are left out."""
+    merged: dict[str, dict[str, float]] = {}
+    frames: dict[str, tuple] = {}
+    for name, r in runs:  # runs of one NAME on the same frames are one group (e.g. a run per method)
+        if "smooth" not in r["completion"]:
+            continue
+        key = (r["data"], r["split"], r["every"], r["frames"])
+        if frames.setdefault(name, key) != key:
+            raise SystemExit(f"--chart: the runs named {name!r} were scored on different frames: {frames[name]} vs {key}")
+        merged.setdefault(name, {}).update(rel_vs_smooth(r))
+    return list(merged.items())
+
+
 def chart(runs: list[tuple[str, dict]], path: Path, *, target: float = -35.0) -> None:
-    """Horizontal bars: one group per run (its NAME), one bar per method, Rel vs Smooth in %, to ``path``."""
+    """Horizontal bars: one group per NAME (:func:`chart_groups`), one bar per method, Rel vs Smooth in %, to
+    ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    groups = [(name, rel_vs_smooth(r)) for name, r in runs if "smooth" in r["completion"]]
+    groups = chart_groups(runs)
     if not groups:
         raise SystemExit("--chart needs runs with a smooth row (the reference)")
     methods = list(dict.fromkeys(m for _, g in groups for m in g))

@@ -48,3 +48,19 @@ def test_chart_is_written(tmp_path):
     png = tmp_path / "c.png"
     assert mod.main([f"a={paths[0]}", f"b={paths[1]}", "--out", str(tmp_path / "t.md"), "--chart", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
+
+
+def test_chart_merges_runs_of_one_name_only_on_the_same_frames(tmp_path):
+    pytest.importorskip("matplotlib")
+    mod = load()
+    a, b = result({"smooth": 0.04, "tgv": 0.03}), result({"smooth": 0.04, "ours+hole0.1+band0.05": 0.02})
+    pa, pb = tmp_path / "a.json", tmp_path / "b.json"
+    pa.write_text(json.dumps(a))
+    pb.write_text(json.dumps(b))
+    groups = mod.chart_groups([("r", a), ("r", b)])
+    assert groups == [("r", pytest.approx({"tgv": -25.0, "ours+hole0.1+band0.05": -50.0}))]
+    assert mod.main([f"r={pa}", f"r={pb}", "--out", str(tmp_path / "t.md"), "--chart", str(tmp_path / "c.png")]) == 0
+    b["every"] = 2
+    pb.write_text(json.dumps(b))
+    with pytest.raises(SystemExit, match="different frames"):
+        mod.main([f"r={pa}", f"r={pb}", "--out", str(tmp_path / "t.md"), "--chart", str(tmp_path / "c.png")])
