@@ -43,8 +43,8 @@ def run_section(name: str, r: dict) -> list[str]:
 
 
 #: What the chart calls the methods that are what a command does (others keep heldout_rooms.py's names).
-LABELS = {"ours+hole0.1+band0.05": "ours, as shipped", "ours+adapt20+hole0.1+band0.03": "ours --adapt",
-          "ours+seq600+hole0.1+band0.03": "ours --adapt-sequence", "tgv": "TGV",
+LABELS = {"tgv": "TGV", "ours": "ours, the paper's energy", "ours+hole0.1+band0.05": "ours, as shipped",
+          "ours+adapt20+hole0.1+band0.03": "ours --adapt", "ours+seq600+hole0.1+band0.03": "ours --adapt-sequence",
           "oracle": "true normals + boundaries (bound)"}
 
 
@@ -67,7 +67,9 @@ def chart_groups(runs: list[tuple[str, dict]]) -> list[tuple[str, dict[str, floa
         if frames.setdefault(name, key) != key:
             raise SystemExit(f"--chart: the runs named {name!r} were scored on different frames: {frames[name]} vs {key}")
         merged.setdefault(name, {}).update(rel_vs_smooth(r))
-    return list(merged.items())
+    order = {m: i for i, m in enumerate(LABELS)}  # the named methods in LABELS' order, then the others as given
+    return [(name, dict(sorted(g.items(), key=lambda kv: order.get(kv[0], len(order)))))
+            for name, g in merged.items()]
 
 
 def chart(runs: list[tuple[str, dict]], path: Path, *, target: float = -35.0) -> None:
@@ -83,7 +85,7 @@ def chart(runs: list[tuple[str, dict]], path: Path, *, target: float = -35.0) ->
         raise SystemExit("--chart needs runs with a smooth row (the reference)")
     methods = list(dict.fromkeys(m for _, g in groups for m in g))
     colors = {m: plt.get_cmap("tab10")(i % 10) for i, m in enumerate(methods)}
-    fig, ax = plt.subplots(figsize=(9, 0.4 * sum(len(g) for _, g in groups) + 0.5 * len(groups) + 0.3 * len(methods)
+    fig, ax = plt.subplots(figsize=(9, 0.3 * sum(len(g) for _, g in groups) + 0.5 * len(groups) + 0.3 * len(methods)
                                     + 1.5))
     y, ticks, labels = 0.0, [], []
     for name, g in groups:
