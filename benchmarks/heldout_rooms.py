@@ -117,6 +117,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seq-max-frames", type=int, default=10 ** 6,
                     help="+seqS: fit to at most this many of the split's frames, evenly spaced (default: all; "
                          "--adapt-sequence uses 200)")
+    ap.add_argument("--seq-seed", type=int, default=0,
+                    help="+seqS: the seed of the frames each step draws (default 0, adapt_to_sequence's)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default=None, help="JSON output (default: print only)")
     args = ap.parse_args(argv)
@@ -137,7 +139,8 @@ def main(argv=None) -> int:
                       for g in (frames[int(i)] for i in pick)]
         sources[f"seq{S}"], seq_info = adapt_to_sequence(base, seq_frames, steps=S, lr=args.seq_lr,
                                                          lr_final=args.seq_lr_final,
-                                                         boundary_weight=args.adapt_boundary_weight)
+                                                         boundary_weight=args.adapt_boundary_weight,
+                                                         seed=args.seq_seed)
         seq_seconds[f"seq{S}"] = time.perf_counter() - t
         print(f"sequence adaptation, {S} steps on {len(seq_frames)} frames: {seq_seconds[f'seq{S}']:.0f} s, "
               f"loss {seq_info.losses[0]:.3f} -> {np.mean(seq_info.losses[-10:]):.3f}", flush=True)
