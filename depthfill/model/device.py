@@ -46,9 +46,8 @@ def cpu_summary() -> dict:
     import os
     import platform
 
-    from .predictor import bf16_supported
-
     from .._threads import cpuinfo_field
+    from .predictor import bf16_supported
 
     name = cpuinfo_field("model name") or platform.processor() or platform.machine()
     try:
