@@ -12,7 +12,7 @@ import re
 from pathlib import Path
 
 from ..errors import InputError
-from ..types import Intrinsics
+from ..types import Intrinsics, as_intrinsics
 from .intrinsics import CAMERA_PRESETS, read_intrinsics_txt
 
 LAYOUTS = ("auto", "tum", "7scenes", "scannet", "redwood", "pairs")
@@ -142,6 +142,16 @@ def seven_scenes_intrinsics(root) -> Intrinsics:
     (``CAMERA_PRESETS["kinect-v1"]``). Fit them to the images with ``depthfill.geometry.fit_intrinsics``."""
     txt = Path(root) / "camera-intrinsics.txt"
     return read_intrinsics_txt(txt) if txt.is_file() else CAMERA_PRESETS["kinect-v1"]
+
+
+def seven_scenes_camera(intrinsics) -> bool:
+    """True when ``intrinsics`` (pixels, any image size) are 7-Scenes' own Kinect v1 (fx = fy = 585, cx = 320,
+    cy = 240 at 640x480, to 1% after scaling), the camera whose color and depth are not registered. Frames of
+    other sensors in the 7-Scenes layout (e.g. TUM's, registered by their driver) carry their own
+    ``camera-intrinsics.txt``."""
+    K, ref = as_intrinsics(intrinsics), CAMERA_PRESETS["kinect-v1"]
+    s = K.cx / ref.cx
+    return s > 0 and all(abs(a - s * b) <= 0.01 * s * b for a, b in ((K.fx, ref.fx), (K.fy, ref.fy), (K.cy, ref.cy)))
 
 
 def _7scenes(root: Path) -> FolderLayout:

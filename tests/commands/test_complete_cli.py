@@ -123,6 +123,21 @@ def test_folder_mode_7scenes_layout_on_real_frames(tmp_path):
     assert out.shape == (120, 160) and np.all(out > 0)
 
 
+@pytest.mark.parametrize("K, note", [("58.5 0 32\n0 58.5 24\n0 0 1\n", True),  # 7-Scenes' Kinect, 64x48
+                                     ("51.73 0 31.86\n0 51.65 25.53\n0 0 1\n", False)])  # TUM fr1
+def test_folder_in_7scenes_layout_notes_the_missing_registration_only_for_7scenes_camera(frame, capsys, K, note):
+    d, _ = frame
+    seq = d / "seq7"
+    seq.mkdir()
+    (seq / "camera-intrinsics.txt").write_text(K)
+    for i in range(2):
+        (seq / f"frame-{i:06d}.color.png").write_bytes((d / "c.png").read_bytes())
+        (seq / f"frame-{i:06d}.depth.png").write_bytes((d / "d.png").read_bytes())
+    assert main(["complete", "--input", str(seq), "--out", str(d / "o7"), "--method", "smooth", "--workers", "1"]) == 0
+    assert ("--rig 7scenes" in capsys.readouterr().err) == note
+    assert (d / "o7" / "frame-000001.depth.png").is_file()
+
+
 def test_single_frame_with_a_rig_is_completed_in_the_color_camera(tmp_path):
     """An unregistered pair: 64x48 depth camera, a color camera with another focal length and a 5 cm baseline.
     A wall at 2 m comes out at 2 m over the whole color image (outside the depth camera's view as well)."""

@@ -129,3 +129,12 @@ def test_7scenes_frame_without_color_skipped_by_folders_refused_by_sequences(tmp
     assert [f.name for f in detect_layout(root).frames] == ["frame-000000", "frame-000002"]
     with pytest.raises(InputError, match="frame-000001 lacks its color image"):
         read_7scenes(root)
+
+
+def test_seven_scenes_camera_is_told_by_its_intrinsics_at_any_size():
+    from depthfill.io.layouts import seven_scenes_camera
+
+    assert seven_scenes_camera((585, 585, 320, 240))
+    assert seven_scenes_camera((292.5, 292.5, 160, 120))  # the same camera at 320x240
+    assert not seven_scenes_camera((517.3, 516.5, 318.6, 255.3))  # TUM fr1, registered by its driver
+    assert not seven_scenes_camera((585, 585, 320, 260))
