@@ -94,11 +94,16 @@ def prepare_frame(frame: dict, *, size=None, normal_target: str = "rendered", ra
 
 
 def augment(f: dict, rng: np.random.Generator, *, flip: bool = True, color_jitter: float = 0.0,
-            crop=None, photometric: float = 0.0) -> dict:
-    """Random crop (to ``crop`` = (h, w)), left-right flip (the x of normals and raw normals negated), color
-    jitter (brightness, contrast, saturation, each by a factor in [1 - a, 1 + a]) and, with ``photometric`` = p > 0,
-    another camera's look (:func:`photometric_augment`). Only the color changes with the last two."""
+            crop=None, photometric: float = 0.0, roll: float = 0.0) -> dict:
+    """With ``roll`` = R > 0 degrees, half of the frames rolled about the optical axis by an angle uniform in
+    [-R, R] (:func:`roll_frame`: images, targets and normals alike); then a random crop (to ``crop`` = (h, w)),
+    left-right flip (the x of normals and raw normals negated), color jitter (brightness, contrast, saturation,
+    each by a factor in [1 - a, 1 + a]) and, with ``photometric`` = p > 0, another camera's look
+    (:func:`photometric_augment`). Only the color changes with the last two. Without ``roll`` no random number
+    is drawn for it (older configs draw the same augmentations as before)."""
     out = dict(f)
+    if roll > 0 and rng.random() < 0.5:
+        out = roll_frame(out, rng.uniform(-roll, roll))
     if crop is not None:
         H, W = out["color"].shape[:2]
         h, w = crop
@@ -124,6 +129,46 @@ def augment(f: dict, rng: np.random.Generator, *, flip: bool = True, color_jitte
         out["color"] = (np.clip(c, 0, 1) * 255 + 0.5).astype(np.uint8)
     if photometric > 0:
         out["color"] = photometric_augment(out["color"], rng, strength=photometric)
+    return out
+
+
+def roll_frame(f: dict, angle_deg: float) -> dict:
+    """The frame as a camera rolled about its optical axis would see it: every image rotated by ``angle_deg``
+    (counter-clockwise as displayed) about the image centre, and the normals' (x, y) rotated alike (z, depth
+    unchanged: a roll moves no point along the axis).
+
+    Exact for a principal point at the centre and fx = fy; off-centre by c pixels, the rotation also pans the
+    view by about c / f radians (< 2 degrees for Kinect-like cameras). Color takes the mirrored image
+    outside the source (no black corners the network would learn); depth, raw depth, normals and boundary
+    labels are 0 there (no target: ``target_valid`` and ``normal_valid`` drop those pixels).
+
+    Args:
+        f: a prepared frame: color (H, W, 3) uint8, raw_depth and depth (H, W) float32 metres (0 = missing),
+            normals (H, W, 3) unit vectors (OpenCV camera frame), boundaries (H, W) uint8, optionally
+            raw_normals (H, W, 3).
+        angle_deg: the rotation, degrees.
+
+    Returns:
+        A new frame dict with the same keys, shapes and dtypes.
+    """
+    import cv2
+
+    H, W = f["color"].shape[:2]
+    M = cv2.getRotationMatrix2D(((W - 1) / 2.0, (H - 1) / 2.0), float(angle_deg), 1.0)
+    A = M[:, :2].astype(np.float32)  # maps source pixel offsets to destination ones, and so the (x, y) of vectors
+
+    def warp(a, flags, border):
+        return cv2.warpAffine(np.ascontiguousarray(a), M, (W, H), flags=flags, borderMode=border, borderValue=0)
+
+    out = dict(f)
+    out["color"] = warp(f["color"], cv2.INTER_LINEAR, cv2.BORDER_REFLECT_101)
+    for key in ("raw_depth", "depth", "boundaries"):
+        out[key] = warp(f[key], cv2.INTER_NEAREST, cv2.BORDER_CONSTANT)
+    for key in ("normals", "raw_normals"):
+        if key in f:
+            n = warp(np.asarray(f[key], np.float32), cv2.INTER_NEAREST, cv2.BORDER_CONSTANT)
+            n[..., :2] = n[..., :2] @ A.T
+            out[key] = n.astype(np.asarray(f[key]).dtype)
     return out
 
 
@@ -206,12 +251,15 @@ class BatchSampler:
     """Endless random batches (epochs of shuffled frames), reproducible from a seed and resumable by step."""
 
     def __init__(self, pool: FramePool, *, batch_size: int, seed: int, inputs: str = "color", flip: bool = True,
-                 color_jitter: float = 0.0, crop=None, photometric: float = 0.0) -> None:
+                 color_jitter: float = 0.0, crop=None, photometric: float = 0.0, roll: float = 0.0) -> None:
         self.pool, self.batch_size, self.seed, self.inputs = pool, int(batch_size), int(seed), inputs
         self.flip, self.color_jitter, self.crop = flip, float(color_jitter), crop
         if not 0 <= float(photometric) < 1:
             raise InputError(f"data.photometric must be in [0, 1), got {photometric!r}")
         self.photometric = float(photometric)
+        if not 0 <= float(roll) <= 180:
+            raise InputError(f"data.roll must be in [0, 180] degrees, got {roll!r}")
+        self.roll = float(roll)
 
     def batch(self, step: int, part: tuple[int, int] | None = None) -> dict:
         """The batch for training step ``step`` (a pure function of seed and step, so resume is exact).
@@ -229,7 +277,7 @@ class BatchSampler:
             ids = np.resize(order, self.batch_size)
         rng = np.random.default_rng([self.seed, 7919, step])
         frames = [augment(self.pool[int(k)], rng, flip=self.flip, color_jitter=self.color_jitter, crop=self.crop,
-                          photometric=self.photometric) for k in ids]
+                          photometric=self.photometric, roll=self.roll) for k in ids]
         if part is not None:
             r, n = part
             b = self.batch_size // n

@@ -86,3 +86,49 @@ def test_photometric_augmentation_changes_only_the_color_and_is_reproducible():
     with pytest.raises(InputError, match="photometric"):
         BatchSampler(pool, batch_size=2, seed=0, photometric=1.5)
     assert load_config("configs/train/rooms/fast_holdout_kitchen_photo.yaml")["data"]["photometric"] == 0.3
+
+
+def _plane_frame(n, d, *, H=48, W=64, f=60.0):
+    """A plane n . X = d seen by a camera with fx = fy = f and the principal point at the image centre: its depth
+    (H, W) metres, constant normals n and a gradient color."""
+    v, u = np.mgrid[0:H, 0:W].astype(np.float64)
+    rays = np.stack([(u - (W - 1) / 2) / f, (v - (H - 1) / 2) / f, np.ones_like(u)], -1)
+    depth = (d / (rays @ n)).astype(np.float32)
+    color = (np.stack([u * 3, v * 4, u + v], -1) + 10).clip(0, 255).astype(np.uint8)
+    return {"color": color, "raw_depth": depth.copy(), "depth": depth, "boundaries": np.zeros((H, W), np.uint8),
+            "normals": np.broadcast_to(n, (H, W, 3)).astype(np.float32)}, rays
+
+
+def test_roll_turns_the_images_and_the_normals_alike():
+    """A rolled plane frame is the frame of the rolled plane: its normals are the rotated normal exactly, and
+    its depth is that plane's depth (to the nearest-pixel resampling)."""
+    from depthfill.train.data import roll_frame
+
+    n = np.array([0.5, -0.3, -0.8])
+    n /= np.linalg.norm(n)
+    fr, rays = _plane_frame(n, -2.0)
+    assert np.array_equal(roll_frame(fr, 0.0)["depth"], fr["depth"])
+    g = roll_frame(fr, 40.0)
+    a = np.radians(40.0)  # counter-clockwise as displayed (y down): (x, y) -> (cos x + sin y, -sin x + cos y)
+    n2 = np.array([np.cos(a) * n[0] + np.sin(a) * n[1], -np.sin(a) * n[0] + np.cos(a) * n[1], n[2]])
+    inside = g["depth"] > 0
+    assert 0.6 < inside.mean() < 0.95  # the corners left the view: no target there
+    np.testing.assert_allclose(g["normals"][inside], np.broadcast_to(n2, (inside.sum(), 3)), atol=1e-6)
+    assert not np.any(g["normals"][~inside]) and not np.any(g["raw_depth"][~inside])
+    want = -2.0 / (rays @ n2)
+    rel = np.abs(g["depth"][inside] - want[inside]) / want[inside]
+    assert np.median(rel) < 0.005 and rel.max() < 0.03  # the other sign of the angle gives ~20% off
+    assert g["color"].dtype == np.uint8 and g["color"].min() > 0  # mirrored, not black, outside the source
+
+
+def test_roll_augmentation_rolls_about_half_the_frames_and_is_off_by_default():
+    fr, _ = _plane_frame(np.array([0.0, 0.0, -1.0]), -2.0)
+    rng = np.random.default_rng(1)
+    rolled = sum(np.any(augment(fr, rng, flip=False, roll=60.0)["depth"] == 0) for _ in range(40))
+    assert 12 <= rolled <= 28
+    plain = augment(fr, np.random.default_rng(5), flip=True, color_jitter=0.2)
+    again = augment(fr, np.random.default_rng(5), flip=True, color_jitter=0.2, roll=0.0)
+    assert np.array_equal(plain["color"], again["color"])  # off = the old augmentation, draw for draw
+    pool = FramePool([ToyFrames(3, height=16, width=16)])
+    with pytest.raises(InputError, match="roll"):
+        BatchSampler(pool, batch_size=2, seed=0, roll=-5)
