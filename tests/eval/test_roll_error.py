@@ -1,0 +1,43 @@
+"""benchmarks/roll_error.py: the camera roll it reads from a pose, and that roll_frame by it turns a frame upright."""
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "roll_error.py"
+
+
+def load():
+    pytest.importorskip("torch")
+    spec = importlib.util.spec_from_file_location("roll_error", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def rolled_camera(theta_deg):
+    """Camera-to-world of a camera looking along world +y with world z up, rolled by theta about its axis."""
+    upright = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # columns: camera x, y (down), z in the world
+    t = np.radians(theta_deg)
+    rz = np.array([[np.cos(t), -np.sin(t), 0], [np.sin(t), np.cos(t), 0], [0, 0, 1]])
+    T = np.eye(4)
+    T[:3, :3] = upright @ rz
+    return T
+
+
+@pytest.mark.parametrize("theta", [0.0, 25.0, -70.0, 120.0])
+def test_roll_read_from_the_pose_and_undone_by_roll_frame(theta):
+    from depthfill.train.data import roll_frame
+
+    mod = load()
+    T = rolled_camera(theta)
+    roll = mod.camera_roll_deg(T, [0, 0, 1])
+    assert abs(abs(roll) - abs(theta)) < 1e-9
+    up_cam = T[:3, :3].T @ np.array([0.0, 0, 1])  # the world's up as the rolled camera sees it
+    H, W = 8, 10
+    f = {"color": np.zeros((H, W, 3), np.uint8), "raw_depth": np.ones((H, W), np.float32),
+         "depth": np.ones((H, W), np.float32), "boundaries": np.zeros((H, W), np.uint8),
+         "normals": np.broadcast_to(up_cam.astype(np.float32), (H, W, 3)).copy()}
+    g = roll_frame(f, roll)
+    np.testing.assert_allclose(g["normals"][H // 2, W // 2], [0, -1, 0], atol=1e-6)  # up is the image's up again
