@@ -46,6 +46,7 @@ from depthfill.model.predictor import predict_frame
 from depthfill.pipeline import complete
 from depthfill.train.data import DatasetFrames
 from depthfill.train.metrics import BoundaryAccumulator, NormalAccumulator, depth_metrics
+from heldout_table import completion_table  # benchmarks/, beside this script
 
 
 class Cached:
@@ -216,22 +217,13 @@ def main(argv=None) -> int:
     for name, (p_, g_, u_) in parts.items():
         p_, g_, u_ = np.concatenate(p_), np.concatenate(g_), np.concatenate(u_)
         out["completion"][name] = depth_metrics(p_, g_, u_)
-    sm = per_frame.get("smooth")
     print(f"\n{args.data} ({args.split}, {len(idx)} frames)\n")
     for k in nets:
         n = out["normals"][k]
         b = out["boundaries"][k]["occlusion"]
         print(f"normals [{k}]: all {n['all']['median']:.1f} deg, holes {n['holes']['median']:.1f} deg; "
               f"occlusion P/R {b['precision']:.2f}/{b['recall']:.2f}; net {out['network_seconds_median'][k]:.2f} s")
-    print("\n| method | Rel | vs Smooth | RMSE | MAE | frames worse than Smooth |\n|---|---|---|---|---|---|")
-    ref = out["completion"].get("smooth", {}).get("rel")
-    for name, c in out["completion"].items():
-        worse = ""
-        if sm is not None and name != "smooth":
-            pairs = [(a, b) for a, b in zip(per_frame[name], sm) if a is not None and b is not None]
-            worse = f"{sum(a > b for a, b in pairs)} / {len(pairs)}"
-        vs = f"{100 * (c['rel'] / ref - 1):+.0f}%" if ref else ""
-        print(f"| {name} | {c['rel']:.4f} | {vs} | {c['rmse']:.3f} | {c['mae']:.3f} | {worse} |")
+    print("\n" + "\n".join(completion_table(out)))
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         write_text(Path(args.out), json.dumps(out, indent=1))

@@ -28,31 +28,52 @@ def run_section(name: str, r: dict) -> list[str]:
                      f"{b['precision']:.2f} / {b['recall']:.2f} | {r['network_seconds_median'][k]:.2f} |")
     for k, sec in r.get("sequence_adaptation_seconds", {}).items():
         lines += ["", f"Sequence adaptation `{k}` (once, before the frames; not in the seconds per frame): {sec:.0f} s."]
-    lines += ["", "| method | Rel | vs Smooth | RMSE | MAE | frames worse than Smooth |", "|---|---|---|---|---|---|"]
+    return lines + [""] + completion_table(r) + [""]
+
+
+def change_vs_smooth(r: dict) -> dict[str, float]:
+    """{method: 100 (Rel / Rel_Smooth - 1)} of one heldout_rooms.py result (Smooth itself 0); {} without a
+    smooth row."""
     comp = r["completion"]
     ref = comp.get("smooth", {}).get("rel")
+    return {m: 100.0 * (c["rel"] / ref - 1.0) for m, c in comp.items()} if ref else {}
+
+
+def frames_worse_than_smooth(r: dict) -> dict[str, tuple[int, int]]:
+    """{method: (frames whose Rel is above Smooth's, frames scored by both)}; {} without a smooth row."""
     sm = r["per_frame_rel"].get("smooth")
-    for m, c in comp.items():
-        worse = ""
-        if sm is not None and m != "smooth":
-            pairs = [(a, b) for a, b in zip(r["per_frame_rel"][m], sm) if a is not None and b is not None]
-            worse = f"{sum(a > b for a, b in pairs)} / {len(pairs)}"
-        vs = f"{100 * (c['rel'] / ref - 1):+.0f}%" if ref else ""
-        lines.append(f"| {m} | {c['rel']:.4f} | {vs} | {c['rmse']:.3f} | {c['mae']:.3f} | {worse} |")
-    return lines + [""]
+    if sm is None:
+        return {}
+    out = {}
+    for m, rels in r["per_frame_rel"].items():
+        pairs = [(a, b) for a, b in zip(rels, sm) if a is not None and b is not None]
+        out[m] = (sum(a > b for a, b in pairs), len(pairs))
+    return out
+
+
+def completion_table(r: dict) -> list[str]:
+    """The markdown table of one heldout_rooms.py result's completion rows (Rel, change vs Smooth, RMSE, MAE,
+    frames worse than Smooth); the last two columns empty without a smooth row."""
+    vs, worse = change_vs_smooth(r), frames_worse_than_smooth(r)
+    lines = ["| method | Rel | vs Smooth | RMSE | MAE | frames worse than Smooth |", "|---|---|---|---|---|---|"]
+    for m, c in r["completion"].items():
+        v = f"{vs[m]:+.0f}%" if m in vs else ""
+        w = f"{worse[m][0]} / {worse[m][1]}" if m in worse and m != "smooth" else ""
+        lines.append(f"| {m} | {c['rel']:.4f} | {v} | {c['rmse']:.3f} | {c['mae']:.3f} | {w} |")
+    return lines
+
+
+def rel_vs_smooth(r: dict) -> dict[str, float]:
+    """{method: 100 (Rel / Rel_Smooth - 1)} of one heldout_rooms.py result, Smooth left out (it is the 0)."""
+    if "smooth" not in r["completion"]:
+        raise KeyError("smooth")
+    return {m: v for m, v in change_vs_smooth(r).items() if m != "smooth"}
 
 
 #: What the chart calls the methods that are what a command does (others keep heldout_rooms.py's names).
 LABELS = {"tgv": "TGV", "ours": "ours, the paper's energy", "ours+hole0.1+band0.05": "ours, as shipped",
           "ours+adapt20+hole0.1+band0.03": "ours --adapt", "ours+seq600+hole0.1+band0.03": "ours --adapt-sequence",
           "oracle": "true normals + boundaries (bound)"}
-
-
-def rel_vs_smooth(r: dict) -> dict[str, float]:
-    """{method: 100 (Rel / Rel_Smooth - 1)} of one heldout_rooms.py result, Smooth left out (it is the 0)."""
-    comp = r["completion"]
-    ref = comp["smooth"]["rel"]
-    return {m: 100.0 * (c["rel"] / ref - 1.0) for m, c in comp.items() if m != "smooth"}
 
 
 def chart_groups(runs: list[tuple[str, dict]]) -> list[tuple[str, dict[str, float]]]:

@@ -38,6 +38,17 @@ def test_rel_vs_smooth_and_the_table(tmp_path):
     assert "| tgv | 0.0500 | +25% |" in text
 
 
+def test_completion_table_counts_worse_frames_and_leaves_the_smooth_columns_empty_without_smooth():
+    mod = load()
+    r = result({"smooth": 0.04, "tgv": 0.05})
+    r["per_frame_rel"] = {"smooth": [0.04, 0.03, None], "tgv": [0.05, 0.02, 0.01]}
+    rows = mod.completion_table(r)
+    assert "| smooth | 0.0400 | +0% | 0.100 | 0.050 |  |" in rows
+    assert "| tgv | 0.0500 | +25% | 0.100 | 0.050 | 1 / 2 |" in rows  # the frame Smooth lacks is not counted
+    bare = result({"ours": 0.02})
+    assert mod.completion_table(bare)[-1] == "| ours | 0.0200 |  | 0.100 | 0.050 |  |"
+
+
 def test_chart_is_written(tmp_path):
     pytest.importorskip("matplotlib")
     mod = load()
