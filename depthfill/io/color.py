@@ -7,6 +7,7 @@ import numpy as np
 
 from .._checks import input_file
 from ..errors import InputError
+from .depth import PNG_COMPRESSION
 
 
 def read_color(path) -> np.ndarray:
@@ -40,6 +41,6 @@ def write_color(path, rgb: np.ndarray) -> None:
 
     with temporary_output(path) as tmp:
         try:
-            Image.fromarray(rgb).save(tmp)
+            Image.fromarray(rgb).save(tmp, compress_level=PNG_COMPRESSION)  # other formats ignore it
         except (KeyError, ValueError) as exc:  # PIL: unknown extension
             raise InputError(f"{path}: cannot write a color image in format {path.suffix!r} ({exc})") from None

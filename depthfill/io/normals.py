@@ -15,7 +15,7 @@ from .._checks import input_file
 from ..errors import InputError
 from ..frames import d2d_channels_to_opencv, from_opencv, opencv_to_d2d_channels, to_opencv
 from .atomic import temporary_output
-from .depth import read_raw_uint16, write_uint16_png
+from .depth import PNG_COMPRESSION, read_raw_uint16, write_uint16_png
 
 BOUNDARY_NONE, BOUNDARY_OCCLUSION, BOUNDARY_CREASE = 0, 1, 2
 
@@ -115,7 +115,7 @@ def write_boundary_labels(path, labels: np.ndarray) -> None:
     if labels.ndim != 2 or labels.max(initial=0) > 2:
         raise InputError("boundary labels must be (H, W) in {0, 1, 2}")
     with temporary_output(path) as tmp:
-        Image.fromarray(labels.astype(np.uint8)).save(tmp, format="PNG")
+        Image.fromarray(labels.astype(np.uint8)).save(tmp, format="PNG", compress_level=PNG_COMPRESSION)
 
 
 def read_boundary_probabilities(path) -> np.ndarray:
