@@ -4,6 +4,9 @@
 # Why: the kitchen was filmed upright (roll within about +-10 degrees) and a hand-held camera is not: on the office
 # desk (TUM fr1/rpy) the network's normal error grows with the frame's roll (correlation 0.82; 33 degrees upright,
 # 52 beyond 60 degrees of roll), and the rolled frames turned upright before the network get 32 degrees instead of 47.
+# Trained (55 min on one fp32 thread), not shipped: roll-invariant (the most rolled frames 52 -> 39 degrees) but the
+# upright prior lost: office desk -29% vs Smooth as before, cabinet -0% -> +4%, kitchen val 0.0122 -> 0.0127
+# (docs/model.md, "The camera's roll").
 # To rerun without compact_photo_ft's output:
 #   mkdir -p runs/train/compact_photo_ft && git show ea00178:depthfill/assets/models/compact.pt > runs/train/compact_photo_ft/model.pt
 base: compact_photo_ft.yaml

@@ -1,6 +1,7 @@
 # The kitchen-free counterpart of ../compact_roll_ft.yaml: the fr1 + cabinet model with the photometric
 # augmentation (holdout_kitchen_photo.yaml's output) fine-tuned 600 steps x 8 at lr 1e-4 on its two rooms with
-# the roll augmentation (data.roll: 90) beside another camera's look; scored on the kitchen it never saw.
+# the roll augmentation (data.roll: 90) beside another camera's look; scored on the kitchen it never saw (every 4th
+# val frame): -29% vs Smooth as shipped (holdout_kitchen_photo: -21%), -34% adapted (-34%); 55 min on one fp32 thread.
 base: holdout_kitchen_photo.yaml
 name: rooms_holdout_kitchen_roll
 init_from: runs/train/rooms_holdout_kitchen_photo/model.pt
