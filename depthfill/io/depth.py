@@ -280,7 +280,8 @@ def write_depth(path, depth: np.ndarray, *, scale: float = 1000.0, clip: bool = 
 
 
 #: zlib level of the PNGs depthfill writes (OpenCV's default): a 640x480 depth PNG in 17-33 ms and a 5-tile
-#: panel in 112 ms, against 118-131 / 440-470 ms at PIL's default 6, for files 11% / 24% larger.
+#: panel in 112 ms, against 118-131 / 440-470 ms at PIL's default 6, for files 11% / 24% larger (medians of 7,
+#: the 2-core VM beside two training runs; a folder run's outputs idle: docs/usage.md).
 PNG_COMPRESSION = 1
 
 
