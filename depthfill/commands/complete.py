@@ -373,7 +373,7 @@ def run_folder(args) -> int:
             print(f"[complete] {name}: error: {err}", file=sys.stderr)
         raise InputError(f"{root}: none of the {len(frames)} frames could be read (reasons above)")
     K = _intrinsics(args, first_raw.shape[1], first_raw.shape[0], layout.intrinsics)
-    if layout.layout == "7scenes" and not args.rig and seven_scenes_camera(layout.intrinsics):
+    if layout.layout == "7scenes" and not args.rig and seven_scenes_camera(K):
         print("[complete] note: 7-Scenes color and depth images are not registered (up to ~30 px apart at the "
               "border); pass --rig 7scenes to register the depth into the color camera", file=sys.stderr)
     options = _options(args)

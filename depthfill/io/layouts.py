@@ -145,13 +145,21 @@ def seven_scenes_intrinsics(root) -> Intrinsics:
 
 
 def seven_scenes_camera(intrinsics) -> bool:
-    """True when ``intrinsics`` (pixels, any image size) are 7-Scenes' own Kinect v1 (fx = fy = 585, cx = 320,
-    cy = 240 at 640x480, to 1% after scaling), the camera whose color and depth are not registered. Frames of
-    other sensors in the 7-Scenes layout (e.g. TUM's, registered by their driver) carry their own
+    """True when ``intrinsics`` (pixels, of the image size they state; unsized = 640x480) are 7-Scenes' own Kinect
+    v1 (``CAMERA_PRESETS["kinect-v1"]`` fitted to that size by :func:`depthfill.geometry.fit_intrinsics`; focal
+    lengths to 1%, the principal point to 1% of the image), the camera whose color and depth are not registered.
+    Frames of other sensors in the 7-Scenes layout (e.g. TUM's, registered by their driver) carry their own
     ``camera-intrinsics.txt``."""
-    K, ref = as_intrinsics(intrinsics), CAMERA_PRESETS["kinect-v1"]
-    s = K.cx / ref.cx
-    return s > 0 and all(abs(a - s * b) <= 0.01 * s * b for a, b in ((K.fx, ref.fx), (K.fy, ref.fy), (K.cy, ref.cy)))
+    from ..geometry import fit_intrinsics
+
+    K = as_intrinsics(intrinsics)
+    w, h = K.width or 640, K.height or 480
+    try:
+        ref = fit_intrinsics(CAMERA_PRESETS["kinect-v1"], w, h)
+    except InputError:  # another aspect ratio: another camera
+        return False
+    return (abs(K.fx - ref.fx) <= 0.01 * ref.fx and abs(K.fy - ref.fy) <= 0.01 * ref.fy
+            and abs(K.cx - ref.cx) <= 0.01 * w and abs(K.cy - ref.cy) <= 0.01 * h)
 
 
 def _7scenes(root: Path) -> FolderLayout:
