@@ -64,6 +64,26 @@ def _depth_scale(arg: str, path: Path, default: float) -> float:
     return v
 
 
+def seven_scenes_camera(intrinsics) -> bool:
+    """True when ``intrinsics`` (pixels, of the image size they state; unsized = 640x480) are 7-Scenes' own Kinect
+    v1 (``CAMERA_PRESETS["kinect-v1"]`` fitted to that size by :func:`depthfill.geometry.fit_intrinsics`; focal
+    lengths to 1%, the principal point to 1% of the image), the camera whose color and depth are not registered.
+    Frames of other sensors in the 7-Scenes layout (e.g. TUM's, registered by their driver) carry their own
+    ``camera-intrinsics.txt``."""
+    from ..geometry import fit_intrinsics
+    from ..io import CAMERA_PRESETS
+    from ..types import as_intrinsics
+
+    K = as_intrinsics(intrinsics)
+    w, h = K.width or 640, K.height or 480
+    try:
+        ref = fit_intrinsics(CAMERA_PRESETS["kinect-v1"], w, h)
+    except InputError:  # another aspect ratio: another camera
+        return False
+    return (abs(K.fx - ref.fx) <= 0.01 * ref.fx and abs(K.fy - ref.fy) <= 0.01 * ref.fy
+            and abs(K.cx - ref.cx) <= 0.01 * w and abs(K.cy - ref.cy) <= 0.01 * h)
+
+
 def _check_flags(args) -> None:
     """Numeric flags, before anything is read or computed."""
     if args.out_scale is not None and not (np.isfinite(args.out_scale) and args.out_scale > 0):
@@ -341,7 +361,7 @@ def _run_ray(jobs, args, device, network) -> list[tuple[str, str]]:
 def run_folder(args) -> int:
     from tqdm import tqdm
 
-    from ..io.layouts import detect_layout, seven_scenes_camera
+    from ..io.layouts import detect_layout
 
     from ..io.atomic import remove_stale_temporaries
 

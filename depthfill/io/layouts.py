@@ -12,7 +12,7 @@ import re
 from pathlib import Path
 
 from ..errors import InputError
-from ..types import Intrinsics, as_intrinsics
+from ..types import Intrinsics
 from .intrinsics import CAMERA_PRESETS, read_intrinsics_txt
 
 LAYOUTS = ("auto", "tum", "7scenes", "scannet", "redwood", "pairs")
@@ -142,24 +142,6 @@ def seven_scenes_intrinsics(root) -> Intrinsics:
     (``CAMERA_PRESETS["kinect-v1"]``). Fit them to the images with ``depthfill.geometry.fit_intrinsics``."""
     txt = Path(root) / "camera-intrinsics.txt"
     return read_intrinsics_txt(txt) if txt.is_file() else CAMERA_PRESETS["kinect-v1"]
-
-
-def seven_scenes_camera(intrinsics) -> bool:
-    """True when ``intrinsics`` (pixels, of the image size they state; unsized = 640x480) are 7-Scenes' own Kinect
-    v1 (``CAMERA_PRESETS["kinect-v1"]`` fitted to that size by :func:`depthfill.geometry.fit_intrinsics`; focal
-    lengths to 1%, the principal point to 1% of the image), the camera whose color and depth are not registered.
-    Frames of other sensors in the 7-Scenes layout (e.g. TUM's, registered by their driver) carry their own
-    ``camera-intrinsics.txt``."""
-    from ..geometry import fit_intrinsics
-
-    K = as_intrinsics(intrinsics)
-    w, h = K.width or 640, K.height or 480
-    try:
-        ref = fit_intrinsics(CAMERA_PRESETS["kinect-v1"], w, h)
-    except InputError:  # another aspect ratio: another camera
-        return False
-    return (abs(K.fx - ref.fx) <= 0.01 * ref.fx and abs(K.fy - ref.fy) <= 0.01 * ref.fy
-            and abs(K.cx - ref.cx) <= 0.01 * w and abs(K.cy - ref.cy) <= 0.01 * h)
 
 
 def _7scenes(root: Path) -> FolderLayout:

@@ -123,6 +123,17 @@ def test_folder_mode_7scenes_layout_on_real_frames(tmp_path):
     assert out.shape == (120, 160) and np.all(out > 0)
 
 
+def test_seven_scenes_camera_is_told_by_its_intrinsics_at_any_size():
+    from depthfill.commands.complete import seven_scenes_camera
+    from depthfill.types import Intrinsics
+
+    assert seven_scenes_camera((585, 585, 320, 240))
+    assert seven_scenes_camera(Intrinsics(292.5, 292.5, 159.75, 119.75, 320, 240))  # the same camera at 320x240
+    assert not seven_scenes_camera(Intrinsics(292.5, 292.5, 159.75, 119.75, 320, 180))  # another aspect ratio
+    assert not seven_scenes_camera((517.3, 516.5, 318.6, 255.3))  # TUM fr1, registered by its driver
+    assert not seven_scenes_camera((585, 585, 320, 260))
+
+
 @pytest.mark.parametrize("K, note", [("58.5 0 32\n0 58.5 24\n0 0 1\n", True),  # 7-Scenes' Kinect, 64x48
                                      ("51.73 0 31.86\n0 51.65 25.53\n0 0 1\n", False)])  # TUM fr1
 def test_folder_in_7scenes_layout_notes_the_missing_registration_only_for_7scenes_camera(frame, capsys, K, note):

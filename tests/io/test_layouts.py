@@ -130,13 +130,3 @@ def test_7scenes_frame_without_color_skipped_by_folders_refused_by_sequences(tmp
     with pytest.raises(InputError, match="frame-000001 lacks its color image"):
         read_7scenes(root)
 
-
-def test_seven_scenes_camera_is_told_by_its_intrinsics_at_any_size():
-    from depthfill.io.layouts import seven_scenes_camera
-    from depthfill.types import Intrinsics
-
-    assert seven_scenes_camera((585, 585, 320, 240))
-    assert seven_scenes_camera(Intrinsics(292.5, 292.5, 159.75, 119.75, 320, 240))  # the same camera at 320x240
-    assert not seven_scenes_camera(Intrinsics(292.5, 292.5, 159.75, 119.75, 320, 180))  # another aspect ratio
-    assert not seven_scenes_camera((517.3, 516.5, 318.6, 255.3))  # TUM fr1, registered by its driver
-    assert not seven_scenes_camera((585, 585, 320, 260))
