@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from depthfill.geometry import camera_roll_deg, up_vector
 from depthfill.io.atomic import write_text
 from depthfill.model import Predictor
 from depthfill.model.predictor import predict_frame
@@ -26,14 +27,6 @@ from depthfill.train.data import DatasetFrames, roll_frame
 from depthfill.train.metrics import angles_deg
 
 BUCKETS = ((0, 15), (15, 30), (30, 60), (60, 181))
-
-
-def camera_roll_deg(cam_to_world: np.ndarray, up_world: np.ndarray) -> float:
-    """The camera's roll about its optical axis, degrees: the angle of the world's up direction in the image
-    plane from the image's up (-y, OpenCV camera frame), positive when up leans towards +x (image right).
-    Rolling the image by this angle with ``roll_frame`` (counter-clockwise as displayed) turns it upright."""
-    u = np.asarray(cam_to_world, np.float64)[:3, :3].T @ np.asarray(up_world, np.float64)
-    return float(np.degrees(np.arctan2(u[0], -u[1])))
 
 
 def main(argv=None) -> int:
@@ -57,7 +50,7 @@ def main(argv=None) -> int:
         first = poses[sorted(poses)[0]]
         up = first[:3, :3] @ np.array([0.0, -1.0, 0.0])
     else:
-        up = {"x": [1, 0, 0], "y": [0, 1, 0], "-y": [0, -1, 0], "z": [0, 0, 1]}[args.up]
+        up = up_vector(args.up)
     frames = DatasetFrames(args.data, args.split)
     pred = Predictor.load(args.model)
     rows = []

@@ -172,3 +172,36 @@ def shift_intrinsics(intrinsics, dx: float, dy: float) -> Intrinsics:
     principal point moves with it, cx + dx, cy + dy. For a render, the same as a small rotation of the camera."""
     K = as_intrinsics(intrinsics)
     return Intrinsics(K.fx, K.fy, K.cx + float(dx), K.cy + float(dy), K.width, K.height)
+
+
+#: World up axes by name: TUM's motion-capture world has z up.
+UP_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+
+
+def up_vector(up) -> np.ndarray:
+    """The world's up direction as a unit (3,) float64 vector: a name of :data:`UP_AXES` or any 3-vector."""
+    if isinstance(up, str):
+        if up not in UP_AXES:
+            raise InputError(f"unknown up axis {up!r} (one of {', '.join(UP_AXES)} or a 3-vector)")
+        return np.asarray(UP_AXES[up], np.float64)
+    u = np.asarray(up, np.float64).reshape(-1)
+    n = float(np.linalg.norm(u)) if u.shape == (3,) else 0.0
+    if not np.isfinite(n) or n == 0:
+        raise InputError(f"an up direction must be a non-zero 3-vector, got {up!r}")
+    return u / n
+
+
+def camera_roll_deg(cam_to_world: np.ndarray, up_world) -> float:
+    """The camera's roll about its optical axis, degrees in (-180, 180]: the angle of the world's up direction in
+    the image plane from the image's up (-y, OpenCV camera frame), positive when up leans towards +x (image right).
+
+    Args:
+        cam_to_world: (4, 4) or (3, 3) camera-to-world pose (OpenCV camera frame: x right, y down, z forward).
+        up_world: the world's up direction (:func:`up_vector`: "z" for TUM, or a 3-vector).
+
+    Rotating the image by this angle counter-clockwise as displayed (``depthfill.train.data.roll_frame``) turns
+    the frame upright. A camera looking straight up or down has no roll (0 returned)."""
+    u = np.asarray(cam_to_world, np.float64)[:3, :3].T @ up_vector(up_world)
+    if np.hypot(u[0], u[1]) < 1e-9:
+        return 0.0
+    return float(np.degrees(np.arctan2(u[0], -u[1])))

@@ -21,7 +21,12 @@ from .toy import ToyFrames
 class DatasetFrames:
     """Frames of one split of a dataset folder (manifest.json + per-kind image folders)."""
 
-    def __init__(self, path, split: str | None = None, *, first: int | None = None, last: int | None = None) -> None:
+    def __init__(self, path, split: str | None = None, *, first: int | None = None, last: int | None = None,
+                 upright=None) -> None:
+        """``upright``: the world's up axis ("z" for TUM, or a 3-vector; None = frames as recorded): every frame
+        is turned upright first (:func:`roll_frame` by the roll of its manifest pose about the optical axis,
+        :func:`depthfill.geometry.camera_roll_deg`), so that a network trained on it sees gravity pointing down
+        the image; an InputError names the frames without a pose."""
         from ..data.format import read_manifest  # the dataset package is optional for the model
 
         self.path = path
@@ -36,6 +41,17 @@ class DatasetFrames:
         self.names = names[first:last]
         if not self.names:
             raise InputError(f"dataset {path}: no samples in split {split!r}")
+        self.rolls: dict[str, float] | None = None
+        if upright is not None:
+            from ..geometry import camera_roll_deg, up_vector
+
+            up = up_vector(upright)
+            poses = {s["name"]: s.get("pose") for s in samples}
+            missing = [n for n in self.names if poses.get(n) is None]
+            if missing:
+                raise InputError(f"dataset {path}: upright needs a pose per frame; {len(missing)} frames have none "
+                                 f"(first: {missing[0]})")
+            self.rolls = {n: camera_roll_deg(np.asarray(poses[n], np.float64), up) for n in self.names}
 
     def __len__(self) -> int:
         return len(self.names)
@@ -44,19 +60,24 @@ class DatasetFrames:
         from ..data.format import read_sample
 
         s = read_sample(self.path, self.names[i], color_ext=self.color_ext)
-        return {"color": s["color"], "raw_depth": s["depth_raw"], "depth": s["depth"], "normals": s["normals"],
-                "boundaries": s["boundary"], "intrinsics": self.intrinsics, "name": self.names[i]}
+        f = {"color": s["color"], "raw_depth": s["depth_raw"], "depth": s["depth"], "normals": s["normals"],
+             "boundaries": s["boundary"], "intrinsics": self.intrinsics, "name": self.names[i]}
+        if self.rolls is not None:
+            f = roll_frame(f, self.rolls[self.names[i]])
+        return f
 
 
 def open_source(spec: dict):
-    """A frame sequence from a config entry: {kind: dataset, path, split[, first, last]} or
+    """A frame sequence from a config entry: {kind: dataset, path, split[, first, last, upright]} (``upright``:
+    the world's up axis, every frame turned upright by its pose: :class:`DatasetFrames`) or
     {kind: toy, n[, seed, height, width]}."""
     spec = dict(spec)
     kind = spec.pop("kind", "dataset")
     if kind == "dataset":
         if "path" not in spec:
             raise InputError("a dataset source needs a path")
-        return DatasetFrames(spec["path"], spec.get("split"), first=spec.get("first"), last=spec.get("last"))
+        return DatasetFrames(spec["path"], spec.get("split"), first=spec.get("first"), last=spec.get("last"),
+                             upright=spec.get("upright"))
     if kind == "toy":
         return ToyFrames(spec.get("n", 8), seed=spec.get("seed", 0), height=spec.get("height", 64),
                          width=spec.get("width", 80))

@@ -132,3 +132,33 @@ def test_roll_augmentation_rolls_about_half_the_frames_and_is_off_by_default():
     pool = FramePool([ToyFrames(3, height=16, width=16)])
     with pytest.raises(InputError, match="roll"):
         BatchSampler(pool, batch_size=2, seed=0, roll=-5)
+
+
+def test_an_upright_dataset_source_turns_each_frame_by_its_pose(tmp_path):
+    """A camera rolled by 30 degrees sees a plane facing world up; ``upright: z`` turns its frame so that the
+    plane's normal points up the image (the pose's roll undone), the unrolled source keeps it as recorded, and
+    a frame without a pose is named."""
+    from depthfill.data.format import write_manifest, write_sample
+    from depthfill.train.data import DatasetFrames, open_source
+    from depthfill.types import Intrinsics
+
+    from ..geometry.test_camera_roll import rolled_camera
+
+    H, W = 12, 16
+    K = Intrinsics(20.0, 20.0, (W - 1) / 2, (H - 1) / 2, W, H)
+    T = rolled_camera(30.0)
+    up_cam = (T[:3, :3].T @ np.array([0.0, 0, 1])).astype(np.float32)
+    ones = np.ones((H, W), np.float32)
+    write_sample(tmp_path, "a", color_ext="png", color=np.full((H, W, 3), 90, np.uint8), raw=ones, depth=ones,
+                 normals=np.broadcast_to(up_cam, (H, W, 3)).copy(), boundary=np.zeros((H, W), np.uint8))
+    write_manifest(tmp_path, kind="fuse", intrinsics=K, color_ext="png",
+                   samples=[{"name": "a", "split": "train", "pose": T.tolist()}])
+    as_recorded = DatasetFrames(tmp_path, "train")[0]
+    np.testing.assert_allclose(as_recorded["normals"][H // 2, W // 2], up_cam, atol=1e-3)  # stored as fp16
+    f = open_source({"kind": "dataset", "path": str(tmp_path), "split": "train", "upright": "z"})[0]
+    np.testing.assert_allclose(f["normals"][H // 2, W // 2], [0, -1, 0], atol=1e-3)
+    assert f["depth"][0, 0] == 0 and f["depth"][H // 2, W // 2] == 1  # the corners turned out of view: no target
+    assert f["intrinsics"] == K and f["color"].shape == (H, W, 3)
+    write_manifest(tmp_path, kind="fuse", intrinsics=K, color_ext="png", samples=[{"name": "a", "split": "train"}])
+    with pytest.raises(InputError, match="pose per frame"):
+        DatasetFrames(tmp_path, "train", upright="z")

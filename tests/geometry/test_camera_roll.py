@@ -1,19 +1,10 @@
-"""benchmarks/roll_error.py: the camera roll it reads from a pose, and that roll_frame by it turns a frame upright."""
-import importlib.util
-from pathlib import Path
-
+"""depthfill.geometry.camera_roll_deg: the camera roll it reads from a pose, and that roll_frame by it turns a
+frame upright (what benchmarks/roll_error.py and the training sources' ``upright`` rely on)."""
 import numpy as np
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "roll_error.py"
-
-
-def load():
-    pytest.importorskip("torch")
-    spec = importlib.util.spec_from_file_location("roll_error", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from depthfill.errors import InputError
+from depthfill.geometry import camera_roll_deg, up_vector
 
 
 def rolled_camera(theta_deg):
@@ -30,10 +21,10 @@ def rolled_camera(theta_deg):
 def test_roll_read_from_the_pose_and_undone_by_roll_frame(theta):
     from depthfill.train.data import roll_frame
 
-    mod = load()
     T = rolled_camera(theta)
-    roll = mod.camera_roll_deg(T, [0, 0, 1])
+    roll = camera_roll_deg(T, "z")
     assert abs(abs(roll) - abs(theta)) < 1e-9
+    assert camera_roll_deg(T, [0, 0, 2.0]) == pytest.approx(roll)  # any length of up
     up_cam = T[:3, :3].T @ np.array([0.0, 0, 1])  # the world's up as the rolled camera sees it
     H, W = 8, 10
     f = {"color": np.zeros((H, W, 3), np.uint8), "raw_depth": np.ones((H, W), np.float32),
@@ -41,3 +32,16 @@ def test_roll_read_from_the_pose_and_undone_by_roll_frame(theta):
          "normals": np.broadcast_to(up_cam.astype(np.float32), (H, W, 3)).copy()}
     g = roll_frame(f, roll)
     np.testing.assert_allclose(g["normals"][H // 2, W // 2], [0, -1, 0], atol=1e-6)  # up is the image's up again
+
+
+def test_a_camera_looking_along_up_has_no_roll_and_bad_up_axes_are_refused():
+    T = np.eye(4)  # OpenCV camera = world: looking along world z
+    assert camera_roll_deg(T, "z") == 0.0
+    assert camera_roll_deg(T, "-y") == 0.0  # world -y is the image's up
+    assert camera_roll_deg(T, "x") == pytest.approx(90.0)  # up points to the image's right
+    with pytest.raises(InputError, match="up axis"):
+        up_vector("up")
+    with pytest.raises(InputError, match="non-zero 3-vector"):
+        up_vector([0, 0, 0])
+    with pytest.raises(InputError, match="non-zero 3-vector"):
+        up_vector([1, 0])
