@@ -1,7 +1,7 @@
 """How a network's normals depend on the camera's roll, in a posed room: per frame, the roll of the camera about
 its optical axis (from the dataset's camera-to-world poses and the world's up axis) and the median angle of the
 predicted normals to the rendered ones; medians per roll bucket, and the same frames turned upright before the
-network (the pose's roll undone with depthfill.train.data.roll_frame, the normals turned back): what a network
+network (the pose's roll undone with depthfill.data.augment.roll, the normals turned back): what a network
 that knew the roll would get.
 
     .venv/bin/python benchmarks/roll_error.py --model depthfill/assets/models/compact.pt \\
@@ -19,11 +19,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from depthfill.data import augment as aug
 from depthfill.geometry import camera_roll_deg, up_vector
 from depthfill.io.atomic import write_text
 from depthfill.model import Predictor
 from depthfill.model.predictor import predict_frame
-from depthfill.train.data import DatasetFrames, roll_frame
+from depthfill.train.data import DatasetFrames
 from depthfill.train.metrics import angles_deg
 
 BUCKETS = ((0, 15), (15, 30), (30, 60), (60, 181))
@@ -66,10 +67,10 @@ def main(argv=None) -> int:
         if not args.no_upright:
             H, W = raw.shape
             ones = np.ones((H, W), np.float32)
-            up_f = roll_frame({"color": f["color"], "raw_depth": raw, "depth": ones, "normals": np.zeros_like(gt),
-                               "boundaries": np.zeros((H, W), np.uint8)}, roll)
+            up_f, _ = aug.roll({"color": f["color"], "raw_depth": raw, "depth": ones, "normals": np.zeros_like(gt),
+                               "boundaries": np.zeros((H, W), np.uint8)}, None, roll)
             n = predict_frame(pred, up_f["color"], up_f["raw_depth"], f["intrinsics"])["normals"]
-            back = roll_frame({**up_f, "normals": n}, -roll)
+            back, _ = aug.roll({**up_f, "normals": n}, None, -roll)
             a2 = np.where(back["depth"] > 0, angles_deg(back["normals"], gt), np.nan)
             row["upright_normals_median"] = float(np.nanmedian(a2))
         rows.append(row)

@@ -24,7 +24,13 @@ class DepthCompletionDataset:
         size: (width, height) to resize every sample to (intrinsics follow), or None to keep it.
         hflip: probability of a left-right flip (normals' x negated, cx mirrored).
         crop: (width, height) random crop after resizing, or None.
-        color_jitter: strength of brightness / contrast / saturation jitter (0 = none).
+        color_jitter: strength of brightness / contrast / saturation jitter in [0, 1) (0 = none).
+        photometric: strength in [0, 1) of another camera's look (per-channel gains, gamma, blur, noise,
+            JPEG: :func:`depthfill.data.augment.photometric`; 0 = none).
+        roll: R in [0, 180] degrees: half the samples rolled about the optical axis by an angle uniform in
+            [-R, R] (:func:`depthfill.data.augment.roll`; 0 = none).
+        The augmentations are those of training (:func:`depthfill.data.augment.augment`: roll, crop, flip,
+        jitter, photometric, in that order).
         seed: augmentation seed; item i of epoch e uses ``default_rng([seed, e, i])`` (call :meth:`set_epoch`).
         as_tensors: return torch tensors (channels first) instead of numpy arrays.
 
@@ -41,7 +47,7 @@ class DepthCompletionDataset:
 
     def __init__(self, root, split: str | None = "train", *, size: tuple[int, int] | None = None,
                  hflip: float = 0.0, crop: tuple[int, int] | None = None, color_jitter: float = 0.0,
-                 seed: int = 0, as_tensors: bool = True):
+                 photometric: float = 0.0, roll: float = 0.0, seed: int = 0, as_tensors: bool = True):
         self.root = Path(root)
         self.manifest = read_manifest(self.root)
         samples = self.manifest["samples"]
@@ -54,9 +60,11 @@ class DepthCompletionDataset:
         self.intrinsics = as_intrinsics(self.manifest["intrinsics"])
         self.color_ext = self.manifest.get("color_ext", "jpg")
         self.size = None if size is None else (int(size[0]), int(size[1]))
+        aug.check_strengths(hflip=hflip, color_jitter=color_jitter, photometric=photometric, roll=roll)
         self.hflip = float(hflip)
         self.crop = None if crop is None else (int(crop[0]), int(crop[1]))
         self.color_jitter = float(color_jitter)
+        self.photometric, self.roll = float(photometric), float(roll)
         self.seed = int(seed)
         self.epoch = 0
         self.as_tensors = bool(as_tensors)
@@ -78,13 +86,8 @@ class DepthCompletionDataset:
         if self.size is not None:
             s, K = aug.resize(s, K, self.size)
         rng = np.random.default_rng([self.seed, self.epoch, i % len(self)])
-        if self.crop is not None:
-            s, K = aug.random_crop(s, K, self.crop, rng)
-        if self.hflip > 0 and rng.random() < self.hflip:
-            s, K = aug.hflip(s, K)
-        if self.color_jitter > 0:
-            j = self.color_jitter
-            s["color"] = aug.color_jitter(s["color"], rng, brightness=j, contrast=j, saturation=j)
+        s, K = aug.augment(s, K, rng, roll_deg=self.roll, crop_size=self.crop, hflip_p=self.hflip,
+                           jitter=self.color_jitter, photometric_strength=self.photometric)
         return s, K
 
     def __getitem__(self, i: int) -> dict:

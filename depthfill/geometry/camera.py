@@ -199,7 +199,7 @@ def camera_roll_deg(cam_to_world: np.ndarray, up_world) -> float:
         cam_to_world: (4, 4) or (3, 3) camera-to-world pose (OpenCV camera frame: x right, y down, z forward).
         up_world: the world's up direction (:func:`up_vector`: "z" for TUM, or a 3-vector).
 
-    Rotating the image by this angle counter-clockwise as displayed (``depthfill.train.data.roll_frame``) turns
+    Rotating the image by this angle counter-clockwise as displayed (``depthfill.data.augment.roll``) turns
     the frame upright. A camera looking straight up or down has no roll (0 returned)."""
     u = np.asarray(cam_to_world, np.float64)[:3, :3].T @ up_vector(up_world)
     if np.hypot(u[0], u[1]) < 1e-9:

@@ -27,7 +27,8 @@ DEFAULTS: dict = {
               "levels": 4, "native_width": 320},
     "init_from": None,           # checkpoint whose weights start the run (fine-tuning); heads that differ are new
     "data": {
-        "train": [],             # list of sources: {kind: dataset, path, split} or {kind: toy, n, seed, height, width}
+        # sources: {kind: dataset, path, split[, first, last, upright: z]} or {kind: toy, n, seed, height, width}
+        "train": [],
         "val": [],
         "normal_target": "rendered",   # "rendered" (dataset normals) or "raw" (normals of the raw depth)
         "size": None,            # [height, width] to resize frames to at load (multiples of 16); None = as stored

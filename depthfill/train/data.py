@@ -24,9 +24,9 @@ class DatasetFrames:
     def __init__(self, path, split: str | None = None, *, first: int | None = None, last: int | None = None,
                  upright=None) -> None:
         """``upright``: the world's up axis ("z" for TUM, or a 3-vector; None = frames as recorded): every frame
-        is turned upright first (:func:`roll_frame` by the roll of its manifest pose about the optical axis,
-        :func:`depthfill.geometry.camera_roll_deg`), so that a network trained on it sees gravity pointing down
-        the image; an InputError names the frames without a pose."""
+        is turned upright first (:func:`depthfill.data.augment.roll` by the roll of its manifest pose about the
+        optical axis, :func:`depthfill.geometry.camera_roll_deg`), so that a network trained on it sees gravity
+        pointing down the image; an InputError names the frames without a pose."""
         from ..data.format import read_manifest  # the dataset package is optional for the model
 
         self.path = path
@@ -63,7 +63,9 @@ class DatasetFrames:
         f = {"color": s["color"], "raw_depth": s["depth_raw"], "depth": s["depth"], "normals": s["normals"],
              "boundaries": s["boundary"], "intrinsics": self.intrinsics, "name": self.names[i]}
         if self.rolls is not None:
-            f = roll_frame(f, self.rolls[self.names[i]])
+            from ..data.augment import roll
+
+            f, _ = roll(f, None, self.rolls[self.names[i]])
         return f
 
 
@@ -116,112 +118,22 @@ def prepare_frame(frame: dict, *, size=None, normal_target: str = "rendered", ra
 
 def augment(f: dict, rng: np.random.Generator, *, flip: bool = True, color_jitter: float = 0.0,
             crop=None, photometric: float = 0.0, roll: float = 0.0) -> dict:
-    """With ``roll`` = R > 0 degrees, half of the frames rolled about the optical axis by an angle uniform in
-    [-R, R] (:func:`roll_frame`: images, targets and normals alike); then a random crop (to ``crop`` = (h, w)),
-    left-right flip (the x of normals and raw normals negated), color jitter (brightness, contrast, saturation,
-    each by a factor in [1 - a, 1 + a]) and, with ``photometric`` = p > 0, another camera's look
-    (:func:`photometric_augment`). Only the color changes with the last two. Without ``roll`` no random number
-    is drawn for it (older configs draw the same augmentations as before)."""
-    out = dict(f)
-    if roll > 0 and rng.random() < 0.5:
-        out = roll_frame(out, rng.uniform(-roll, roll))
-    if crop is not None:
-        H, W = out["color"].shape[:2]
-        h, w = crop
-        if h > H or w > W:
-            raise InputError(f"crop {crop} is larger than the frame {(H, W)}")
-        y0, x0 = rng.integers(0, H - h + 1), rng.integers(0, W - w + 1)
-        out = {k: v[y0:y0 + h, x0:x0 + w] for k, v in out.items()}
-    if flip and rng.random() < 0.5:
-        out = {k: v[:, ::-1] for k, v in out.items()}
-        for key in ("normals", "raw_normals"):
-            if key in out:
-                n = out[key].copy()
-                n[..., 0] = -n[..., 0]
-                out[key] = n
-    if color_jitter > 0:
-        c = out["color"].astype(np.float32) / 255.0
-        a = color_jitter
-        c = c * rng.uniform(1 - a, 1 + a)
-        mean = c.mean()
-        c = (c - mean) * rng.uniform(1 - a, 1 + a) + mean
-        gray = c.mean(-1, keepdims=True)
-        c = (c - gray) * rng.uniform(1 - a, 1 + a) + gray
-        out["color"] = (np.clip(c, 0, 1) * 255 + 0.5).astype(np.uint8)
-    if photometric > 0:
-        out["color"] = photometric_augment(out["color"], rng, strength=photometric)
-    return out
+    """A prepared frame augmented by :func:`depthfill.data.augment.augment` (the one augmentation of training
+    and of DepthCompletionDataset): with ``roll`` = R > 0 degrees half of the frames rolled about the optical
+    axis by an angle uniform in [-R, R] (images, targets and normals alike); then a random crop (to ``crop`` =
+    (h, w)), a left-right flip with probability 0.5 where ``flip`` (the x of normals and raw normals negated),
+    color jitter (brightness, contrast, saturation, each by a factor in [1 - a, 1 + a]) and, with
+    ``photometric`` = p > 0, another camera's look. Only the color changes with the last two. An augmentation
+    that is off draws no random number (older configs draw the same augmentations as before). The frame's
+    ``intrinsics``, where it has them, follow the crop and the flip."""
+    from ..data import augment as aug
 
-
-def roll_frame(f: dict, angle_deg: float) -> dict:
-    """The frame as a camera rolled about its optical axis would see it: every image rotated by ``angle_deg``
-    (counter-clockwise as displayed) about the image centre, and the normals' (x, y) rotated alike (z, depth
-    unchanged: a roll moves no point along the axis).
-
-    Exact for a principal point at the centre and fx = fy; off-centre by c pixels, the rotation also pans the
-    view by about c / f radians (< 2 degrees for Kinect-like cameras). Color takes the mirrored image
-    outside the source (no black corners the network would learn); depth, raw depth, normals and boundary
-    labels are 0 there (no target: ``target_valid`` and ``normal_valid`` drop those pixels).
-
-    Args:
-        f: a prepared frame: color (H, W, 3) uint8, raw_depth and depth (H, W) float32 metres (0 = missing),
-            normals (H, W, 3) unit vectors (OpenCV camera frame), boundaries (H, W) uint8, optionally
-            raw_normals (H, W, 3).
-        angle_deg: the rotation, degrees.
-
-    Returns:
-        A new frame dict with the same keys, shapes and dtypes.
-    """
-    import cv2
-
-    H, W = f["color"].shape[:2]
-    M = cv2.getRotationMatrix2D(((W - 1) / 2.0, (H - 1) / 2.0), float(angle_deg), 1.0)
-    A = M[:, :2].astype(np.float32)  # maps source pixel offsets to destination ones, and so the (x, y) of vectors
-
-    def warp(a, flags, border):
-        return cv2.warpAffine(np.ascontiguousarray(a), M, (W, H), flags=flags, borderMode=border, borderValue=0)
-
-    out = dict(f)
-    out["color"] = warp(f["color"], cv2.INTER_LINEAR, cv2.BORDER_REFLECT_101)
-    for key in ("raw_depth", "depth", "boundaries"):
-        out[key] = warp(f[key], cv2.INTER_NEAREST, cv2.BORDER_CONSTANT)
-    for key in ("normals", "raw_normals"):
-        if key in f:
-            n = warp(np.asarray(f[key], np.float32), cv2.INTER_NEAREST, cv2.BORDER_CONSTANT)
-            n[..., :2] = n[..., :2] @ A.T
-            out[key] = n.astype(np.asarray(f[key]).dtype)
-    return out
-
-
-def photometric_augment(color: np.ndarray, rng: np.random.Generator, *, strength: float = 0.3) -> np.ndarray:
-    """Another camera's rendering of the same scene: per-channel gains (white balance) in [1 - s, 1 + s], a gamma
-    in [1 / (1 + s), 1 + s], and each with probability 0.3 a Gaussian blur (sigma 0.3-1.5 px), sensor noise (sigma up
-    to s / 10 of the range) and JPEG re-encoding (quality 30-90).
-
-    Args:
-        color: (H, W, 3) uint8 RGB.
-        rng: the random generator (the result is a function of it).
-        strength: s in (0, 1).
-
-    Returns:
-        (H, W, 3) uint8 RGB.
-    """
-    import cv2
-
-    s = float(strength)
-    c = color.astype(np.float32) / 255.0
-    c = c * rng.uniform(1 - s, 1 + s, size=3).astype(np.float32)
-    c = np.clip(c, 0, 1) ** np.float32(rng.uniform(1 / (1 + s), 1 + s))
-    if rng.random() < 0.3:
-        c = cv2.GaussianBlur(c, (0, 0), sigmaX=float(rng.uniform(0.3, 1.5)))
-    if rng.random() < 0.3:
-        c = c + rng.normal(0.0, rng.uniform(0.0, s / 10), size=c.shape).astype(np.float32)
-    out = (np.clip(c, 0, 1) * 255 + 0.5).astype(np.uint8)
-    if rng.random() < 0.3:
-        ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(out[..., ::-1]),
-                               [cv2.IMWRITE_JPEG_QUALITY, int(rng.integers(30, 91))])
-        if ok:
-            out = np.ascontiguousarray(cv2.imdecode(buf, cv2.IMREAD_COLOR)[..., ::-1])
+    K = f.get("intrinsics")
+    sample = {k: v for k, v in f.items() if k != "intrinsics"}
+    out, K = aug.augment(sample, K, rng, roll_deg=roll, crop_size=None if crop is None else (crop[1], crop[0]),
+                         hflip_p=0.5 if flip else 0.0, jitter=color_jitter, photometric_strength=photometric)
+    if K is not None:
+        out["intrinsics"] = K
     return out
 
 
@@ -274,13 +186,14 @@ class BatchSampler:
     def __init__(self, pool: FramePool, *, batch_size: int, seed: int, inputs: str = "color", flip: bool = True,
                  color_jitter: float = 0.0, crop=None, photometric: float = 0.0, roll: float = 0.0) -> None:
         self.pool, self.batch_size, self.seed, self.inputs = pool, int(batch_size), int(seed), inputs
+        from ..data.augment import check_strengths
+
+        try:
+            check_strengths(color_jitter=color_jitter, photometric=photometric, roll=roll)
+        except InputError as e:
+            raise InputError(f"data.{e}") from None
         self.flip, self.color_jitter, self.crop = flip, float(color_jitter), crop
-        if not 0 <= float(photometric) < 1:
-            raise InputError(f"data.photometric must be in [0, 1), got {photometric!r}")
-        self.photometric = float(photometric)
-        if not 0 <= float(roll) <= 180:
-            raise InputError(f"data.roll must be in [0, 180] degrees, got {roll!r}")
-        self.roll = float(roll)
+        self.photometric, self.roll = float(photometric), float(roll)
 
     def batch(self, step: int, part: tuple[int, int] | None = None) -> dict:
         """The batch for training step ``step`` (a pure function of seed and step, so resume is exact).

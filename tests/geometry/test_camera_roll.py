@@ -1,5 +1,5 @@
-"""depthfill.geometry.camera_roll_deg: the camera roll it reads from a pose, and that roll_frame by it turns a
-frame upright (what benchmarks/roll_error.py and the training sources' ``upright`` rely on)."""
+"""depthfill.geometry.camera_roll_deg: the camera roll it reads from a pose, and that depthfill.data.augment.roll by it
+turns a frame upright (what benchmarks/roll_error.py and the training sources' ``upright`` rely on)."""
 import numpy as np
 import pytest
 
@@ -18,19 +18,19 @@ def rolled_camera(theta_deg):
 
 
 @pytest.mark.parametrize("theta", [0.0, 25.0, -70.0, 120.0])
-def test_roll_read_from_the_pose_and_undone_by_roll_frame(theta):
-    from depthfill.train.data import roll_frame
+def test_roll_read_from_the_pose_and_undone_by_roll(theta):
+    from depthfill.data.augment import roll
 
     T = rolled_camera(theta)
-    roll = camera_roll_deg(T, "z")
-    assert abs(abs(roll) - abs(theta)) < 1e-9
-    assert camera_roll_deg(T, [0, 0, 2.0]) == pytest.approx(roll)  # any length of up
+    roll_deg = camera_roll_deg(T, "z")
+    assert abs(abs(roll_deg) - abs(theta)) < 1e-9
+    assert camera_roll_deg(T, [0, 0, 2.0]) == pytest.approx(roll_deg)  # any length of up
     up_cam = T[:3, :3].T @ np.array([0.0, 0, 1])  # the world's up as the rolled camera sees it
     H, W = 8, 10
     f = {"color": np.zeros((H, W, 3), np.uint8), "raw_depth": np.ones((H, W), np.float32),
          "depth": np.ones((H, W), np.float32), "boundaries": np.zeros((H, W), np.uint8),
          "normals": np.broadcast_to(up_cam.astype(np.float32), (H, W, 3)).copy()}
-    g = roll_frame(f, roll)
+    g, _ = roll(f, None, roll_deg)
     np.testing.assert_allclose(g["normals"][H // 2, W // 2], [0, -1, 0], atol=1e-6)  # up is the image's up again
 
 

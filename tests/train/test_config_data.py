@@ -64,7 +64,7 @@ def test_batches_are_reproducible_by_step():
 
 
 def test_photometric_augmentation_changes_only_the_color_and_is_reproducible():
-    from depthfill.train.data import photometric_augment
+    from depthfill.data.augment import photometric as photometric_augment
 
     f = toy_frame(2, height=32, width=40)
     f = {k: f[k] for k in ("color", "raw_depth", "depth", "normals", "boundaries")}
@@ -102,7 +102,10 @@ def _plane_frame(n, d, *, H=48, W=64, f=60.0):
 def test_roll_turns_the_images_and_the_normals_alike():
     """A rolled plane frame is the frame of the rolled plane: its normals are the rotated normal exactly, and
     its depth is that plane's depth (to the nearest-pixel resampling)."""
-    from depthfill.train.data import roll_frame
+    from depthfill.data.augment import roll
+
+    def roll_frame(frame, angle):
+        return roll(frame, None, angle)[0]
 
     n = np.array([0.5, -0.3, -0.8])
     n /= np.linalg.norm(n)
@@ -130,8 +133,47 @@ def test_roll_augmentation_rolls_about_half_the_frames_and_is_off_by_default():
     again = augment(fr, np.random.default_rng(5), flip=True, color_jitter=0.2, roll=0.0)
     assert np.array_equal(plain["color"], again["color"])  # off = the old augmentation, draw for draw
     pool = FramePool([ToyFrames(3, height=16, width=16)])
-    with pytest.raises(InputError, match="roll"):
+    with pytest.raises(InputError, match="data.roll"):
         BatchSampler(pool, batch_size=2, seed=0, roll=-5)
+
+
+def test_training_and_the_dataset_reader_augment_alike(tmp_path):
+    """One augmentation: a training frame and the same sample read by DepthCompletionDataset, with the same
+    generator and strengths, come out the same (color, depth, normals, labels), and the reader's intrinsics
+    follow the crop and the flip as geometry says."""
+    from depthfill.data import augment as aug
+    from depthfill.data.dataset import DepthCompletionDataset
+    from depthfill.data.format import read_sample, write_manifest, write_sample
+    from depthfill.types import Intrinsics
+
+    fr, _ = _plane_frame(np.array([0.3, -0.2, -0.9]) / np.linalg.norm([0.3, -0.2, -0.9]), -2.0, H=24, W=32)
+    fr["raw_depth"][5:9, 4:12] = 0
+    K = Intrinsics(30.0, 30.0, 15.5, 11.5, 32, 24)
+    write_sample(tmp_path, "a", color_ext="png", color=fr["color"], raw=fr["raw_depth"], depth=fr["depth"],
+                 normals=fr["normals"], boundary=fr["boundaries"])
+    write_manifest(tmp_path, kind="synth", intrinsics=K, color_ext="png", samples=[{"name": "a", "split": "train"}])
+    s = read_sample(tmp_path, "a", color_ext="png")
+    frame = {"color": s["color"], "raw_depth": s["depth_raw"], "depth": s["depth"], "normals": s["normals"],
+             "boundaries": s["boundary"], "intrinsics": K}
+    kw = dict(color_jitter=0.3, photometric=0.3, roll=40.0)
+    ds = DepthCompletionDataset(tmp_path, "train", hflip=0.5, crop=(20, 16), seed=4, as_tensors=False, **kw)
+    rolled = 0
+    for epoch in range(6):
+        ds.set_epoch(epoch)
+        item, Ki = ds.load(0)
+        rolled += bool(np.any(item["depth"] == 0))  # the plane's depth is complete: zeros are rolled-out corners
+        t = augment(frame, np.random.default_rng([4, epoch, 0]), flip=True, crop=(16, 20), **kw)
+        for a, b in (("color", "color"), ("raw_depth", "depth_raw"), ("depth", "depth"), ("normals", "normals"),
+                     ("boundaries", "boundary")):
+            assert np.array_equal(t[a], item[b]), (epoch, a)
+        assert t["intrinsics"] == Ki and Ki.width == 20 and Ki.height == 16
+    assert 0 < rolled < 6  # both branches of the roll were taken
+    with pytest.raises(InputError, match="photometric"):
+        DepthCompletionDataset(tmp_path, "train", photometric=1.0)
+    with pytest.raises(InputError, match="hflip"):
+        DepthCompletionDataset(tmp_path, "train", hflip=2)
+    flipped, Kf = aug.hflip({"depth": s["depth"]}, K)
+    assert Kf.cx == 31 - K.cx and np.array_equal(flipped["depth"], s["depth"][:, ::-1])
 
 
 def test_an_upright_dataset_source_turns_each_frame_by_its_pose(tmp_path):
