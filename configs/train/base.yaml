@@ -11,6 +11,7 @@ model:
 init_from: null          # checkpoint to start from (fine-tuning)
 data:
   train: []              # sources: {kind: dataset, path: DIR, split: train} | {kind: toy, n: 16, height: 64, width: 80}
+                         # a dataset source may add first/last and upright: z (frames turned upright by their poses)
   val: []
   normal_target: rendered   # rendered | raw
   size: null             # [height, width] resize at load; null = as stored
@@ -18,6 +19,7 @@ data:
   flip: true
   color_jitter: 0.2
   photometric: 0.0     # another camera's look (white balance, gamma, blur, noise, JPEG), strength; 0 = off
+  roll: 0.0            # half the frames rolled about the optical axis by up to this many degrees; 0 = off
   cache: true
   val_max_frames: null
 loss:
