@@ -21,6 +21,7 @@ import torch
 
 from depthfill.data import augment as aug
 from depthfill.geometry import camera_roll_deg, up_vector
+from depthfill.geometry.camera import UP_AXES
 from depthfill.io.atomic import write_text
 from depthfill.model import Predictor
 from depthfill.model.predictor import predict_frame
@@ -36,7 +37,7 @@ def main(argv=None) -> int:
     ap.add_argument("--data", required=True, help="dataset folder whose manifest has poses (make-dataset fuse)")
     ap.add_argument("--split", default="train")
     ap.add_argument("--every", type=int, default=1)
-    ap.add_argument("--up", choices=("x", "y", "z", "-y", "first-camera"), default="z",
+    ap.add_argument("--up", choices=(*UP_AXES, "first-camera"), default="z",
                     help="the world's up axis (default z: TUM)")
     ap.add_argument("--no-upright", action="store_true", help="skip the upright-first column (half the time)")
     ap.add_argument("--threads", type=int, default=1)

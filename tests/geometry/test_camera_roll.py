@@ -45,3 +45,16 @@ def test_a_camera_looking_along_up_has_no_roll_and_bad_up_axes_are_refused():
         up_vector([0, 0, 0])
     with pytest.raises(InputError, match="non-zero 3-vector"):
         up_vector([1, 0])
+
+
+def test_the_roll_benchmark_loads_and_uses_the_library_roll():
+    """benchmarks/roll_error.py imports (its dependencies exist) and reads the roll with this function."""
+    import importlib.util
+    from pathlib import Path
+
+    pytest.importorskip("torch")
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "roll_error.py"
+    spec = importlib.util.spec_from_file_location("roll_error", script)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.camera_roll_deg is camera_roll_deg and mod.up_vector is up_vector
