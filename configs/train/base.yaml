@@ -20,6 +20,7 @@ data:
   color_jitter: 0.2
   photometric: 0.0     # another camera's look (white balance, gamma, blur, noise, JPEG), strength; 0 = off
   roll: 0.0            # half the frames rolled about the optical axis by up to this many degrees; 0 = off
+  hue: 0.0             # probability of a frame's hues rotated by a random angle (the grey axis kept); 0 = off
   cache: true
   val_max_frames: null
 loss:

@@ -174,8 +174,20 @@ def photometric(color: np.ndarray, rng: np.random.Generator, *, strength: float 
     return out
 
 
+def hue_rotate(color: np.ndarray, angle_deg: float) -> np.ndarray:
+    """(H, W, 3) uint8 RGB with every colour turned by ``angle_deg`` about the grey axis (R = G = B) of RGB space:
+    the hues rotated, each pixel's mean of R, G, B and its distance from grey kept (before clipping to [0, 255]).
+    120 degrees maps pure red to green, green to blue, blue to red; grey pixels do not change."""
+    t = np.radians(float(angle_deg))
+    k = np.full(3, 1 / np.sqrt(3.0))
+    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    R = np.cos(t) * np.eye(3) + np.sin(t) * cross + (1 - np.cos(t)) * np.outer(k, k)
+    c = color.astype(np.float32) @ R.T.astype(np.float32)
+    return (np.clip(c, 0, 255) + 0.5).astype(np.uint8)
+
+
 def check_strengths(*, hflip: float = 0.0, color_jitter: float = 0.0, photometric: float = 0.0,
-                    roll: float = 0.0) -> None:
+                    roll: float = 0.0, hue: float = 0.0) -> None:
     """An InputError naming the first augmentation strength out of its range."""
     if not 0 <= float(hflip) <= 1:
         raise InputError(f"hflip must be a probability in [0, 1], got {hflip!r}")
@@ -185,11 +197,13 @@ def check_strengths(*, hflip: float = 0.0, color_jitter: float = 0.0, photometri
         raise InputError(f"photometric must be in [0, 1), got {photometric!r}")
     if not 0 <= float(roll) <= 180:
         raise InputError(f"roll must be in [0, 180] degrees, got {roll!r}")
+    if not 0 <= float(hue) <= 1:
+        raise InputError(f"hue must be a probability in [0, 1], got {hue!r}")
 
 
 def augment(sample: dict, intrinsics, rng: np.random.Generator, *, roll_deg: float = 0.0,
             crop_size: tuple[int, int] | None = None, hflip_p: float = 0.5, jitter: float = 0.0,
-            photometric_strength: float = 0.0) -> tuple[dict, Intrinsics | None]:
+            photometric_strength: float = 0.0, hue_p: float = 0.0) -> tuple[dict, Intrinsics | None]:
     """The augmentation of a training sample, in this order, each drawn from ``rng`` only where it is on (so a
     config without it draws the others as before):
 
@@ -197,9 +211,11 @@ def augment(sample: dict, intrinsics, rng: np.random.Generator, *, roll_deg: flo
     2. ``crop_size`` = (width, height): a :func:`random_crop`;
     3. ``hflip_p`` > 0: a left-right :func:`hflip` with that probability;
     4. ``jitter`` > 0: :func:`color_jitter` with brightness, contrast and saturation all ``jitter``;
-    5. ``photometric_strength`` > 0: :func:`photometric` (another camera's look).
+    5. ``hue_p`` > 0: with that probability a :func:`hue_rotate` by an angle uniform in [-180, 180] degrees (colours
+       the rooms trained on never had);
+    6. ``photometric_strength`` > 0: :func:`photometric` (another camera's look).
 
-    Only the color changes in 4 and 5. Returns ``(sample, intrinsics)`` (None where ``intrinsics`` is None).
+    Only the color changes in 4 to 6. Returns ``(sample, intrinsics)`` (None where ``intrinsics`` is None).
     """
     out, K = dict(sample), intrinsics
     if roll_deg > 0 and rng.random() < 0.5:
@@ -210,6 +226,8 @@ def augment(sample: dict, intrinsics, rng: np.random.Generator, *, roll_deg: flo
         out, K = hflip(out, K)
     if jitter > 0:
         out["color"] = color_jitter(out["color"], rng, brightness=jitter, contrast=jitter, saturation=jitter)
+    if hue_p > 0 and rng.random() < hue_p:
+        out["color"] = hue_rotate(out["color"], rng.uniform(-180.0, 180.0))
     if photometric_strength > 0:
         out["color"] = photometric(out["color"], rng, strength=photometric_strength)
     return out, K

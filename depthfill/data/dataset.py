@@ -29,8 +29,10 @@ class DepthCompletionDataset:
             JPEG: :func:`depthfill.data.augment.photometric`; 0 = none).
         roll: R in [0, 180] degrees: half the samples rolled about the optical axis by an angle uniform in
             [-R, R] (:func:`depthfill.data.augment.roll`; 0 = none).
+        hue: probability in [0, 1] of the colours turned about the grey axis by an angle uniform in
+            [-180, 180] degrees (:func:`depthfill.data.augment.hue_rotate`; 0 = none).
         The augmentations are those of training (:func:`depthfill.data.augment.augment`: roll, crop, flip,
-        jitter, photometric, in that order).
+        jitter, hue, photometric, in that order).
         seed: augmentation seed; item i of epoch e uses ``default_rng([seed, e, i])`` (call :meth:`set_epoch`).
         as_tensors: return torch tensors (channels first) instead of numpy arrays.
 
@@ -47,7 +49,8 @@ class DepthCompletionDataset:
 
     def __init__(self, root, split: str | None = "train", *, size: tuple[int, int] | None = None,
                  hflip: float = 0.0, crop: tuple[int, int] | None = None, color_jitter: float = 0.0,
-                 photometric: float = 0.0, roll: float = 0.0, seed: int = 0, as_tensors: bool = True):
+                 photometric: float = 0.0, roll: float = 0.0, hue: float = 0.0, seed: int = 0,
+                 as_tensors: bool = True):
         self.root = Path(root)
         self.manifest = read_manifest(self.root)
         samples = self.manifest["samples"]
@@ -60,11 +63,11 @@ class DepthCompletionDataset:
         self.intrinsics = as_intrinsics(self.manifest["intrinsics"])
         self.color_ext = self.manifest.get("color_ext", "jpg")
         self.size = None if size is None else (int(size[0]), int(size[1]))
-        aug.check_strengths(hflip=hflip, color_jitter=color_jitter, photometric=photometric, roll=roll)
+        aug.check_strengths(hflip=hflip, color_jitter=color_jitter, photometric=photometric, roll=roll, hue=hue)
         self.hflip = float(hflip)
         self.crop = None if crop is None else (int(crop[0]), int(crop[1]))
         self.color_jitter = float(color_jitter)
-        self.photometric, self.roll = float(photometric), float(roll)
+        self.photometric, self.roll, self.hue = float(photometric), float(roll), float(hue)
         self.seed = int(seed)
         self.epoch = 0
         self.as_tensors = bool(as_tensors)
@@ -87,7 +90,7 @@ class DepthCompletionDataset:
             s, K = aug.resize(s, K, self.size)
         rng = np.random.default_rng([self.seed, self.epoch, i % len(self)])
         s, K = aug.augment(s, K, rng, roll_deg=self.roll, crop_size=self.crop, hflip_p=self.hflip,
-                           jitter=self.color_jitter, photometric_strength=self.photometric)
+                           jitter=self.color_jitter, photometric_strength=self.photometric, hue_p=self.hue)
         return s, K
 
     def __getitem__(self, i: int) -> dict:

@@ -37,6 +37,7 @@ DEFAULTS: dict = {
         "color_jitter": 0.2,     # brightness/contrast/saturation jitter amplitude; 0 = off
         "photometric": 0.0,      # another camera's look (white balance, gamma, blur, noise, JPEG), strength; 0 = off
         "roll": 0.0,             # half the frames rolled about the optical axis by up to this many degrees; 0 = off
+        "hue": 0.0,              # probability of a frame's hues rotated by a random angle (the grey axis kept); 0 = off
         "cache": True,           # keep decoded training frames in memory
         "val_max_frames": None,  # validate on at most this many frames (evenly spaced)
     },

@@ -117,13 +117,14 @@ def prepare_frame(frame: dict, *, size=None, normal_target: str = "rendered", ra
 
 
 def augment(f: dict, rng: np.random.Generator, *, flip: bool = True, color_jitter: float = 0.0,
-            crop=None, photometric: float = 0.0, roll: float = 0.0) -> dict:
+            crop=None, photometric: float = 0.0, roll: float = 0.0, hue: float = 0.0) -> dict:
     """A prepared frame augmented by :func:`depthfill.data.augment.augment` (the one augmentation of training
     and of DepthCompletionDataset): with ``roll`` = R > 0 degrees half of the frames rolled about the optical
     axis by an angle uniform in [-R, R] (images, targets and normals alike); then a random crop (to ``crop`` =
     (h, w)), a left-right flip with probability 0.5 where ``flip`` (the x of normals and raw normals negated),
-    color jitter (brightness, contrast, saturation, each by a factor in [1 - a, 1 + a]) and, with
-    ``photometric`` = p > 0, another camera's look. Only the color changes with the last two. An augmentation
+    color jitter (brightness, contrast, saturation, each by a factor in [1 - a, 1 + a]), with probability ``hue``
+    the hues rotated by a random angle and, with ``photometric`` = p > 0, another camera's look. Only the color
+    changes with the last three. An augmentation
     that is off draws no random number (older configs draw the same augmentations as before). The frame's
     ``intrinsics``, where it has them, follow the crop and the flip."""
     from ..data import augment as aug
@@ -131,7 +132,8 @@ def augment(f: dict, rng: np.random.Generator, *, flip: bool = True, color_jitte
     K = f.get("intrinsics")
     sample = {k: v for k, v in f.items() if k != "intrinsics"}
     out, K = aug.augment(sample, K, rng, roll_deg=roll, crop_size=None if crop is None else (crop[1], crop[0]),
-                         hflip_p=0.5 if flip else 0.0, jitter=color_jitter, photometric_strength=photometric)
+                         hflip_p=0.5 if flip else 0.0, jitter=color_jitter, photometric_strength=photometric,
+                         hue_p=hue)
     if K is not None:
         out["intrinsics"] = K
     return out
@@ -184,16 +186,17 @@ class BatchSampler:
     """Endless random batches (epochs of shuffled frames), reproducible from a seed and resumable by step."""
 
     def __init__(self, pool: FramePool, *, batch_size: int, seed: int, inputs: str = "color", flip: bool = True,
-                 color_jitter: float = 0.0, crop=None, photometric: float = 0.0, roll: float = 0.0) -> None:
+                 color_jitter: float = 0.0, crop=None, photometric: float = 0.0, roll: float = 0.0,
+                 hue: float = 0.0) -> None:
         self.pool, self.batch_size, self.seed, self.inputs = pool, int(batch_size), int(seed), inputs
         from ..data.augment import check_strengths
 
         try:
-            check_strengths(color_jitter=color_jitter, photometric=photometric, roll=roll)
+            check_strengths(color_jitter=color_jitter, photometric=photometric, roll=roll, hue=hue)
         except InputError as e:
             raise InputError(f"data.{e}") from None
         self.flip, self.color_jitter, self.crop = flip, float(color_jitter), crop
-        self.photometric, self.roll = float(photometric), float(roll)
+        self.photometric, self.roll, self.hue = float(photometric), float(roll), float(hue)
 
     def batch(self, step: int, part: tuple[int, int] | None = None) -> dict:
         """The batch for training step ``step`` (a pure function of seed and step, so resume is exact).
@@ -211,7 +214,7 @@ class BatchSampler:
             ids = np.resize(order, self.batch_size)
         rng = np.random.default_rng([self.seed, 7919, step])
         frames = [augment(self.pool[int(k)], rng, flip=self.flip, color_jitter=self.color_jitter, crop=self.crop,
-                          photometric=self.photometric, roll=self.roll) for k in ids]
+                          photometric=self.photometric, roll=self.roll, hue=self.hue) for k in ids]
         if part is not None:
             r, n = part
             b = self.batch_size // n

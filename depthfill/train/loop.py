@@ -356,7 +356,7 @@ def _training_data(cfg: dict, mconfig: ModelConfig) -> tuple[FramePool, list, Ba
         val_frames += [src[i] for i in range(len(src))]
     sampler = BatchSampler(pool, batch_size=tc["batch_size"], seed=int(cfg["seed"]), inputs=mconfig.inputs,
                            flip=dc["flip"], color_jitter=dc["color_jitter"], crop=crop,
-                           photometric=dc["photometric"], roll=dc["roll"])
+                           photometric=dc["photometric"], roll=dc["roll"], hue=dc["hue"])
     return pool, val_frames, sampler
 
 

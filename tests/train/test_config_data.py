@@ -69,7 +69,7 @@ def test_photometric_augmentation_changes_only_the_color_and_is_reproducible():
     f = toy_frame(2, height=32, width=40)
     f = {k: f[k] for k in ("color", "raw_depth", "depth", "normals", "boundaries")}
     plain = augment(f, np.random.default_rng(5), flip=False, color_jitter=0.2)
-    again = augment(f, np.random.default_rng(5), flip=False, color_jitter=0.2, photometric=0.0)
+    again = augment(f, np.random.default_rng(5), flip=False, color_jitter=0.2, photometric=0.0, hue=0.0)
     assert np.array_equal(plain["color"], again["color"])  # off = the old augmentation, draw for draw
     g = augment(f, np.random.default_rng(5), flip=False, photometric=0.3)
     h = augment(f, np.random.default_rng(5), flip=False, photometric=0.3)
@@ -86,6 +86,39 @@ def test_photometric_augmentation_changes_only_the_color_and_is_reproducible():
     with pytest.raises(InputError, match="photometric"):
         BatchSampler(pool, batch_size=2, seed=0, photometric=1.5)
     assert load_config("configs/train/rooms/fast_holdout_kitchen_photo.yaml")["data"]["photometric"] == 0.3
+
+
+def test_hue_rotation_turns_colours_about_the_grey_axis():
+    from depthfill.data.augment import hue_rotate
+
+    primaries = np.array([[[255, 0, 0], [0, 255, 0], [0, 0, 255], [90, 90, 90]]], np.uint8)
+    assert np.array_equal(hue_rotate(primaries, 120.0), primaries[:, [1, 2, 0, 3]])  # R -> G -> B -> R, grey stays
+    assert np.array_equal(hue_rotate(primaries, -120.0), primaries[:, [2, 0, 1, 3]])
+    assert np.array_equal(hue_rotate(primaries, 0.0), primaries)
+    assert np.array_equal(hue_rotate(primaries, 360.0), primaries)
+    # away from the clip: each pixel's mean and its distance from grey are kept, its hue turned by the angle
+    c = np.array([[[100, 120, 150], [60, 80, 70]]], np.uint8)
+    r = hue_rotate(c, 37.0).astype(np.float64)
+    c = c.astype(np.float64)
+    assert np.allclose(r.mean(-1), c.mean(-1), atol=0.7)
+    dc, dr = c - c.mean(-1, keepdims=True), r - r.mean(-1, keepdims=True)
+    assert np.allclose(np.linalg.norm(dr, axis=-1), np.linalg.norm(dc, axis=-1), atol=1.0)
+    cos = (dc * dr).sum(-1) / np.linalg.norm(dc, axis=-1) / np.linalg.norm(dr, axis=-1)
+    assert np.allclose(np.degrees(np.arccos(cos)), 37.0, atol=2.0)
+
+
+def test_hue_augmentation_changes_only_the_color_and_is_reproducible():
+    f = toy_frame(3, height=32, width=40)
+    f = {k: f[k] for k in ("color", "raw_depth", "depth", "normals", "boundaries")}
+    g = augment(f, np.random.default_rng(2), flip=False, hue=1.0)
+    h = augment(f, np.random.default_rng(2), flip=False, hue=1.0)
+    assert np.array_equal(g["color"], h["color"]) and not np.array_equal(g["color"], f["color"])
+    for k in ("raw_depth", "depth", "normals", "boundaries"):
+        assert np.array_equal(g[k], f[k]), k
+    pool = FramePool([ToyFrames(3, height=16, width=16)])
+    with pytest.raises(InputError, match="data.hue"):
+        BatchSampler(pool, batch_size=2, seed=0, hue=-0.1)
+    assert load_config("configs/train/compact_hue_ft.yaml")["data"]["hue"] == 0.5
 
 
 def _plane_frame(n, d, *, H=48, W=64, f=60.0):
@@ -155,7 +188,7 @@ def test_training_and_the_dataset_reader_augment_alike(tmp_path):
     s = read_sample(tmp_path, "a", color_ext="png")
     frame = {"color": s["color"], "raw_depth": s["depth_raw"], "depth": s["depth"], "normals": s["normals"],
              "boundaries": s["boundary"], "intrinsics": K}
-    kw = dict(color_jitter=0.3, photometric=0.3, roll=40.0)
+    kw = dict(color_jitter=0.3, photometric=0.3, roll=40.0, hue=0.5)
     ds = DepthCompletionDataset(tmp_path, "train", hflip=0.5, crop=(20, 16), seed=4, as_tensors=False, **kw)
     rolled = 0
     for epoch in range(6):
@@ -172,6 +205,8 @@ def test_training_and_the_dataset_reader_augment_alike(tmp_path):
         DepthCompletionDataset(tmp_path, "train", photometric=1.0)
     with pytest.raises(InputError, match="hflip"):
         DepthCompletionDataset(tmp_path, "train", hflip=2)
+    with pytest.raises(InputError, match="hue"):
+        DepthCompletionDataset(tmp_path, "train", hue=1.5)
     flipped, Kf = aug.hflip({"depth": s["depth"]}, K)
     assert Kf.cx == 31 - K.cx and np.array_equal(flipped["depth"], s["depth"][:, ::-1])
 
