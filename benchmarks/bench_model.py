@@ -4,6 +4,10 @@ Usage (from the repository root):
     .venv/bin/python benchmarks/bench_model.py [--checkpoint PATH] [--arch compact paper] [--repeats 20]
         [--threads 2] [--json OUT]
 
+Each network's line also gives its convolution FLOPs at 320x256 and the rate its forward achieves (those FLOPs
+over the "network" time), beside the rate of a 2048x2048 fp32 matmul with the same threads (median of the
+repeats), to compare CPUs.
+
 Times the network forward alone (input already 320x256) and Predictor.predict end to end (uint8 in,
 resized numpy out, here for a 320x256 image so no resizing) in fp32 (channels_last) and bf16 autocast where
 the CPU supports it. "plain" is the trained module itself, "network" the inference copy prediction runs
@@ -38,6 +42,32 @@ def _round_robin_ms(fns: dict, repeats: int, warmup: int = 3) -> dict:
     return {k: statistics.median(v) for k, v in times.items()}
 
 
+def conv_flops(model: torch.nn.Module, x: torch.Tensor) -> int:
+    """Floating-point operations (2 per multiply-add) of ``model``'s Conv2d layers on input ``x``, by forward
+    hooks: 2 * C_in / groups * k_h * k_w * C_out * H_out * W_out per layer."""
+    total = [0]
+
+    def hook(m, _inp, out):
+        kh, kw = m.kernel_size
+        total[0] += 2 * (m.in_channels // m.groups) * kh * kw * out.numel()
+
+    handles = [m.register_forward_hook(hook) for m in model.modules() if isinstance(m, torch.nn.Conv2d)]
+    try:
+        with torch.no_grad():
+            model(x)
+    finally:
+        for h in handles:
+            h.remove()
+    return total[0]
+
+
+def matmul_gflops(repeats: int, n: int = 2048) -> float:
+    """The median fp32 rate of an n x n matmul, GFLOP/s (torch's current thread count)."""
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    ms = _round_robin_ms({"mm": lambda: a @ b}, repeats)["mm"]
+    return 2 * n ** 3 / (ms * 1e-3) / 1e9
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--checkpoint", default=None, help="checkpoint to time (default: bundled compact, if any)")
@@ -49,6 +79,8 @@ def main(argv=None) -> int:
     torch.set_num_threads(a.threads)
     color = np.random.default_rng(0).integers(0, 256, (256, 320, 3), dtype=np.uint8)
     precisions = ["fp32"] + (["bf16"] if bf16_supported() else [])
+    gflops = matmul_gflops(a.repeats)
+    print(f"fp32 matmul (2048x2048, {a.threads} threads): {gflops:.0f} GFLOP/s")
     rows = []
     for arch in a.arch:
         path = a.checkpoint if a.checkpoint else (DEFAULT_CHECKPOINT if arch == "compact" and DEFAULT_CHECKPOINT.is_file() else None)
@@ -71,15 +103,18 @@ def main(argv=None) -> int:
                    "batch": 1, "size": "320x256", "threads": a.threads, "plain_ms": round(t["plain"], 1),
                    "network_ms": round(t["network"], 1), "predict_ms": round(t["predict"], 1),
                    "checkpoint": str(path) if path else None}
+            flops = conv_flops(pred.model, x)
+            row.update(conv_gflops=round(flops / 1e9, 2), achieved_gflops_per_s=round(flops / t["network"] / 1e6, 1))
             rows.append(row)
             print(f"{row['arch']:8s} {row['params'] / 1e6:5.1f}M  {prec}  plain {t['plain']:7.1f} ms  network "
                   f"{t['network']:7.1f} ms ({t['plain'] / t['network']:.2f}x)  predict {t['predict']:7.1f} ms  "
-                  f"(median of {a.repeats}, batch 1, 320x256, {a.threads} threads)")
+                  f"(median of {a.repeats}, batch 1, 320x256, {a.threads} threads); {flops / 1e9:.2f} GFLOPs, "
+                  f"{row['achieved_gflops_per_s']:.0f} GFLOP/s")
     cpu = cpu_summary()
     print(f"CPU: {cpu['cpu']} ({cpu['capability']}, bf16 {'yes' if cpu['bf16'] else 'no'})")
     if a.json:
         with open(a.json, "w") as fh:
-            json.dump({"cpu": cpu, "rows": rows}, fh, indent=1)
+            json.dump({"cpu": cpu, "matmul_gflops": round(gflops, 1), "rows": rows}, fh, indent=1)
     return 0
 
 

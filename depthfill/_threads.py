@@ -62,7 +62,8 @@ class LoadProbe:
     """The CPU time other processes used since the previous look, in cores, from /proc/stat (all CPUs' busy
     time, steal included) minus this process's own CPU time (os.times). Linux only; elsewhere ``None``."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, min_interval: float = 0.25) -> None:
+        self.min_interval = float(min_interval)
         self._last: tuple[float, float, float] | None = None
         self._value: float | None = None
         try:
@@ -84,8 +85,11 @@ class LoadProbe:
         return time.monotonic(), busy, t.user + t.system
 
     def other_cores(self) -> float | None:
-        """Cores' worth of CPU that other processes used since the previous call (None on the first call or
-        where /proc/stat is missing); intervals under 20 ms return the previous value (jiffies are 10 ms)."""
+        """Cores' worth of CPU that other processes used since the last measurement (None until the first one or
+        where /proc/stat is missing). A measurement spans at least ``min_interval`` seconds (default 0.25): a
+        call sooner returns the previous value. Both counters tick every 10 ms, so over the ~50 ms of one frame
+        one tick is 0.2 cores of noise (measured on the idle 2-core VM, 40 frames at 320x256: up to 0.25 cores
+        with 20 ms windows, at most 0.04 with 250 ms), two ticks would cross IDLE_BELOW."""
         now = self._sample()
         if now is None:
             return None
@@ -93,7 +97,7 @@ class LoadProbe:
             self._last = now
             return None
         dt = now[0] - self._last[0]
-        if dt < 0.02:
+        if dt < self.min_interval:
             return self._value
         self._value = max(0.0, (now[1] - self._last[1]) - (now[2] - self._last[2])) / dt
         self._last = now

@@ -63,11 +63,11 @@ def test_another_frame_in_flight_in_this_process_means_one_thread(two_cores, mon
 
 
 def test_probe_reads_this_machine():
-    probe = _threads.LoadProbe()
+    probe = _threads.LoadProbe(min_interval=0.05)
     assert probe.other_cores() is None  # the first look has nothing to compare with
     import time
 
-    time.sleep(0.05)
+    time.sleep(0.06)
     value = probe.other_cores()
     if not os.path.exists("/proc/stat"):
         pytest.skip("no /proc/stat here: the probe reports None")
@@ -90,3 +90,16 @@ def test_cpuinfo_field_reads_the_first_matching_line(tmp_path, monkeypatch):
     assert not ort.cpu_has_bf16()
     monkeypatch.setattr(_threads, "CPUINFO", str(tmp_path / "absent"))
     assert _threads.cpuinfo_field("flags") is None and not ort.cpu_has_bf16()
+
+
+def test_probe_measures_over_at_least_its_interval():
+    """Samples (seconds, all CPUs' busy seconds, this process's CPU seconds): a call within min_interval of the
+    last measurement returns that measurement, not the noise of a few clock ticks."""
+    probe = _threads.LoadProbe(min_interval=0.25)
+    samples = iter([(0.0, 0.0, 0.0), (0.05, 0.09, 0.05), (0.30, 0.55, 0.50), (0.35, 0.70, 0.52), (0.70, 1.25, 1.20)])
+    probe._sample = lambda: next(samples)
+    assert probe.other_cores() is None  # the first look
+    assert probe.other_cores() is None  # 50 ms later: too soon for a first measurement
+    assert abs(probe.other_cores() - 0.05 / 0.30) < 1e-9  # other processes: 0.55 - 0.50 busy seconds in 0.3 s
+    assert abs(probe.other_cores() - 0.05 / 0.30) < 1e-9  # 50 ms later: the previous measurement again
+    assert abs(probe.other_cores() - (0.70 - 0.70) / 0.40) < 1e-9  # measured from 0.30, not from 0.35

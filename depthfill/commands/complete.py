@@ -218,6 +218,20 @@ def _single_outputs(args) -> dict[str, Path]:
     return {k: Path(v) for k, v in named.items() if v}
 
 
+def _single_runtime(args) -> str:
+    """--runtime for one frame: "auto" becomes ONNX Runtime wherever it can run the network (choose_runtime's
+    one_frame: a fresh process pays more for importing torch than bf16 saves on one frame); torch where the
+    network trains (--adapt) or has no graph (the FCN)."""
+    from ..core import network_runtime
+
+    runtime = network_runtime(args.runtime, method=args.method, adapt=args.adapt)
+    if runtime != "auto" or not _loads_network(args):
+        return runtime
+    from ..model.ort import choose_runtime
+
+    return choose_runtime("auto", device=args.device, checkpoint=args.model, one_frame=True)[0]
+
+
 def run_single(args) -> int:
     from ..pipeline import complete
     from ..solve import compiled_kernels
@@ -234,8 +248,8 @@ def run_single(args) -> int:
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
     color, raw = read_frame(color_path, depth_path, depth_scale=scale, rig=_rig(args), resize=args.resize)
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
-    result = complete(color, raw, K, model=args.model, device=args.device, runtime=args.runtime, threads=args.threads,
-                      **_options(args))
+    result = complete(color, raw, K, model=args.model, device=args.device, runtime=_single_runtime(args),
+                      threads=args.threads, **_options(args))
     out_scale = args.out_scale if args.out_scale is not None else scale
     write_outputs(result, outputs, color=color, raw=raw, depth_scale=out_scale,
                   ply_min_confidence=args.ply_min_confidence)
@@ -558,7 +572,9 @@ def register(sub) -> None:
                    help="where the network runs: auto = CUDA when torch sees a GPU, else CPU (default auto)")
     p.add_argument("--runtime", default="auto", choices=("auto", "torch", "onnx"),
                    help="what runs the network: auto = ONNX Runtime on CPUs without bf16 when onnxruntime is "
-                        "installed (faster there, and no torch import), else torch (default auto); --adapt uses torch")
+                        "installed (faster there, and no torch import), and for a single --color/--depth frame on "
+                        "any CPU (importing torch costs more than bf16 saves on one frame), else torch (default "
+                        "auto); --adapt uses torch")
     p.add_argument("--threads", type=int, default=None,
                    help="torch threads per process (default: 1 on machines with up to 4 cores, which keeps a busy "
                         "machine from slowing 5-17x; $DEPTHFILL_THREADS overrides; in --input mode with "

@@ -262,7 +262,8 @@ def cuda_possible() -> bool:
 RUNTIMES = ("auto", "torch", "onnx")
 
 
-def choose_runtime(runtime: str = "auto", *, device="auto", checkpoint=None) -> tuple[str, Path | None]:
+def choose_runtime(runtime: str = "auto", *, device="auto", checkpoint=None,
+                   one_frame: bool = False) -> tuple[str, Path | None]:
     """Which runtime runs a checkpoint's predictions: ("torch", None) or ("onnx", the .onnx path).
 
     Args:
@@ -272,6 +273,9 @@ def choose_runtime(runtime: str = "auto", *, device="auto", checkpoint=None) -> 
             network is 2-3x faster than any fp32 one), else "torch".
         device: the ``device=`` option ("auto", "cpu", "cuda[:N]" or a torch.device).
         checkpoint: the checkpoint file (None = the bundled default).
+        one_frame: the process predicts one frame and exits (the single-frame CLI): "auto" then takes ONNX
+            Runtime wherever it can run, bf16 or not, since importing torch (1.2-1.6 s) costs more than its
+            bf16 network saves on one frame (tens of milliseconds).
     """
     from .bundled import resolve_checkpoint
 
@@ -283,7 +287,7 @@ def choose_runtime(runtime: str = "auto", *, device="auto", checkpoint=None) -> 
     cpu = text == "cpu" or (text == "auto" and not cuda_possible())
     ckpt = resolve_checkpoint(checkpoint)
     if runtime == "auto":
-        if not cpu or cpu_has_bf16() or not have_onnxruntime():
+        if not cpu or (cpu_has_bf16() and not one_frame) or not have_onnxruntime():
             return "torch", None
         path = onnx_sibling(ckpt)
         return ("onnx", path) if path is not None else ("torch", None)

@@ -79,6 +79,8 @@ def test_choose_runtime_follows_the_cpu_and_the_device(monkeypatch):
     assert ort.choose_runtime("torch") == ("torch", None)
     monkeypatch.setattr(ort, "cpu_has_bf16", lambda: True)  # torch's bf16 network is faster there
     assert ort.choose_runtime("auto") == ("torch", None)
+    assert ort.choose_runtime("auto", one_frame=True) == ("onnx", onnx_path)  # but not worth importing torch for
+    assert ort.choose_runtime("auto", device="cuda", one_frame=True) == ("torch", None)
     assert ort.choose_runtime("onnx", device="cpu") == ("onnx", onnx_path)  # asked for: used anyway
     assert ort.choose_runtime("auto", device="cuda") == ("torch", None)
     with pytest.raises(InputError, match="GPU"):
@@ -88,12 +90,28 @@ def test_choose_runtime_follows_the_cpu_and_the_device(monkeypatch):
     monkeypatch.setattr(ort, "have_onnxruntime", lambda: False)
     with pytest.raises(InputError, match="pip install onnxruntime"):
         ort.choose_runtime("onnx", device="cpu")
+    assert ort.choose_runtime("auto", one_frame=True) == ("torch", None)
+
+
+def test_the_single_frame_cli_runs_the_network_on_onnx_runtime_unless_it_trains(monkeypatch):
+    from depthfill.cli import build_parser
+    from depthfill.commands.complete import _single_runtime
+
+    monkeypatch.setattr(ort, "cuda_possible", lambda: False)
+    monkeypatch.setattr(ort, "cpu_has_bf16", lambda: True)
+    base = ["complete", "--color", "c.png", "--depth", "d.png", "-o", "o.png"]
+    parse = build_parser().parse_args
+    assert _single_runtime(parse(base)) == "onnx"
+    assert _single_runtime(parse(base + ["--runtime", "torch"])) == "torch"
+    assert _single_runtime(parse(base + ["--adapt"])) == "torch"  # adaptation trains the network
+    assert _single_runtime(parse(base + ["--method", "smooth", "--model", "missing.pt"])) == "auto"  # no network
 
 
 def test_complete_on_either_runtime_gives_the_same_depth_and_adapt_runs_on_torch():
     color, raw, K = _color(5), holed(plane()), (60.0, 60.0, 31.5, 23.5)
     a = depthfill.complete(color, raw, K, runtime="onnx", threads=1)
-    b = depthfill.complete(color, raw, K, runtime="torch", threads=1)
+    fp32 = Predictor.load(BUNDLED_MODELS["compact"], precision="fp32")  # torch in bf16 differs by ~2 mm
+    b = depthfill.complete(color, raw, K, predictor=fp32, threads=1)
     assert (a.network["engine"], b.network["engine"]) == ("onnxruntime", "torch")
     assert np.abs(a.depth - b.depth).max() < 1e-4  # metres
     c = depthfill.Completer(K, runtime="onnx", adapt=2, adapt_threshold=0, threads=1)
