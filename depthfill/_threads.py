@@ -3,7 +3,7 @@
 Why: on 2 cores shared with other work, 2 torch intra-op threads made one network call take 424-1707 ms
 against 75-100 ms with 1 thread, because an OpenMP team that waits on a descheduled thread stalls as a
 whole. OpenBLAS's spinning workers did the same to the solve and to the network call after it. So on small
-machines a frame takes every core only when the machine was measured idle since the previous frame
+machines a frame takes every core only when the machine was measured idle over the last quarter second or more
 (:func:`measured_threads`, what ``threads=None`` means for ``complete()`` and ``Completer``), else one thread;
 larger machines get a quarter of their cores (at most 8) for torch, and BLAS stays on one thread in the solve.
 """
@@ -114,10 +114,11 @@ IDLE_BELOW = 0.5
 
 def measured_threads(*, probe: LoadProbe | None = None) -> int:
     """The thread count ``threads=None`` means on each call: $DEPTHFILL_THREADS if set; on machines with more
-    than 4 cores :func:`default_threads`; else every core when, since the previous call, other processes used
-    under IDLE_BELOW cores and no other thread of this process is completing a frame, and 1 otherwise (also
-    on the first call). Measured on 2 cores (benchmarks/bench_complete.py): 2 threads 7-18% faster than 1 on the
-    idle machine, 1.4-7.5x slower with a busy process on every core."""
+    than 4 cores :func:`default_threads`; else every core when, over the probe's last measurement (at least its
+    ``min_interval``, 0.25 s), other processes used under IDLE_BELOW cores and no other thread of this process is
+    completing a frame, and 1 otherwise (also before the first measurement). Measured on 2 cores
+    (benchmarks/bench_complete.py): 2 threads 7-18% faster than 1 on the idle machine, 1.4-7.5x slower with a
+    busy process on every core."""
     if os.environ.get(ENV):
         return resolve_threads(os.environ[ENV], name=ENV)
     cores = available_cores()

@@ -115,7 +115,7 @@ class Completer:
             installed and the checkpoint has its exported .onnx, else torch: depthfill.model.ort.choose_runtime),
             "torch" or "onnx". Scene adaptation (``adapt``, :meth:`adapt_to_sequence`) trains, so it runs on torch.
         threads: torch intra-op threads; None = measured per call (depthfill._threads.measured_threads): on
-            machines with up to 4 cores every core when the machine was idle since the previous call, else 1,
+            machines with up to 4 cores every core when the machine was idle over the last >= 0.25 s, else 1,
             so a busy machine slows gracefully; $DEPTHFILL_THREADS overrides. BLAS runs on one.
         depth_scale: units per metre of integer depth arrays (Open3D's meaning: 1000 for uint16 millimetres);
             None = depth must be float metres.

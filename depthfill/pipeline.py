@@ -69,7 +69,7 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
             and the network has its exported graph: 1.15-1.2x faster there and no torch import; else torch),
             "torch" or "onnx" (depthfill.model.ort). ``adapt`` always runs on torch.
         threads: torch intra-op threads; None = measured per call: on machines with up to 4 cores every core
-            when other processes left them idle since the previous call, else 1 (the first call: 1); with more
+            when other processes left them idle over the last >= 0.25 s, else 1 (the first calls: 1); with more
             threads than idle cores one network call took 5-17x longer ($DEPTHFILL_THREADS overrides). BLAS
             runs on one thread throughout.
         depth_scale: units per metre of integer depth (Open3D's meaning: 1000 for uint16 millimetres, 5000
