@@ -47,6 +47,17 @@ needs_bf16 = pytest.mark.skipif(not _bf16_runs(), reason="bf16 convolutions need
 H, W = 48, 64
 
 
+def load_benchmark(name: str):
+    """The script benchmarks/NAME.py imported as a module (they are scripts, not a package)."""
+    import importlib.util
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, script)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def plane(h=H, w=W) -> np.ndarray:
     """(h, w) float32 metres: a tilted plane 1.5-2.4 m (the smooth fill recovers it to < 1 cm)."""
     yy, xx = np.mgrid[0:h, 0:w]

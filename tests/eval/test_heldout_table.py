@@ -1,18 +1,13 @@
 """benchmarks/heldout_table.py: the change vs Smooth it tabulates and draws."""
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "heldout_table.py"
+from tests.conftest import load_benchmark
 
 
 def load():
-    spec = importlib.util.spec_from_file_location("heldout_table", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("heldout_table")
 
 
 def result(rels: dict) -> dict:

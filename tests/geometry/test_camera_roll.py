@@ -49,12 +49,8 @@ def test_a_camera_looking_along_up_has_no_roll_and_bad_up_axes_are_refused():
 
 def test_the_roll_benchmark_loads_and_uses_the_library_roll():
     """benchmarks/roll_error.py imports (its dependencies exist) and reads the roll with this function."""
-    import importlib.util
-    from pathlib import Path
+    from tests.conftest import load_benchmark
 
     pytest.importorskip("torch")
-    script = Path(__file__).resolve().parents[2] / "benchmarks" / "roll_error.py"
-    spec = importlib.util.spec_from_file_location("roll_error", script)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_benchmark("roll_error")
     assert mod.camera_roll_deg is camera_roll_deg and mod.up_vector is up_vector

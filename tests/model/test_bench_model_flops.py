@@ -1,17 +1,13 @@
 """benchmarks/bench_model.py: the convolution FLOPs it reports with each network's time."""
-import importlib.util
-from pathlib import Path
+import pytest
 
-import torch
+from tests.conftest import load_benchmark
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_model.py"
+torch = pytest.importorskip("torch")
 
 
 def load():
-    spec = importlib.util.spec_from_file_location("bench_model", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("bench_model")
 
 
 def test_conv_flops_counts_two_per_multiply_add_of_every_convolution():
