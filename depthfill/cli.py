@@ -17,7 +17,14 @@ COMMANDS = ("complete", "depth2depth", "demo", "make_dataset", "calibrate_rig", 
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="depthfill", description="Complete the holes of RGB-D depth images.")
+    parser = argparse.ArgumentParser(
+        prog="depthfill", description="Complete the holes of RGB-D depth images.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  depthfill demo                       # the bundled frames -> out/demo/\n"
+               "  depthfill complete --color color.png --depth depth.png --camera kinect-v1 -o completed.png\n"
+               "  depthfill complete --input SEQUENCE_DIR --out OUT_DIR --save panel,ply,json\n"
+               "  depthfill COMMAND --help             # every command's options and examples")
     parser.add_argument("--version", action="version", version=f"depthfill {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:

@@ -258,6 +258,25 @@ def test_python_m_depthfill_help():
     assert out.returncode == 0 and "examples:" in out.stdout and "--threads" in out.stdout
 
 
+def test_every_help_has_examples():
+    import argparse
+
+    from depthfill.cli import COMMANDS, build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert "examples:" in parser.format_help()
+    assert set(sub.choices) == {name.replace("_", "-") for name in COMMANDS}
+    for name, command in sub.choices.items():
+        text = command.format_help()
+        assert "examples:" in text or "\n    depthfill " in text, f"depthfill {name} --help shows no example"
+        if isinstance(command._subparsers, argparse._ArgumentGroup):  # make-dataset fuse / synth / ...
+            for action in command._actions:
+                if isinstance(action, argparse._SubParsersAction):
+                    for inner_name, inner in action.choices.items():
+                        assert "examples:" in inner.format_help(), f"depthfill {name} {inner_name} --help"
+
+
 def test_intrinsics_of_another_resolution_follow_one_rule_in_the_api_and_the_cli(frame, capsys):
     """A preset's 640x480 intrinsics on a 64x48 frame: complete(), Completer and `depthfill complete --camera`
     all rescale them (geometry.fit_intrinsics) and give the same depth; on a frame of another aspect ratio all
