@@ -134,7 +134,33 @@ def _color_intrinsics_for(rig: Rig, size) -> Intrinsics:
     return fit_intrinsics(rig.color, int(size[0]), int(size[1]), what="the output grid")
 
 
-def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None) -> np.ndarray:
+def _opencv_register():
+    """OpenCV's registerDepth (cv2.registerDepth in OpenCV 5, cv2.rgbd.registerDepth in 4.x contrib), or None."""
+    try:
+        import cv2
+    except ImportError:  # pragma: no cover - OpenCV is a dependency
+        return None
+    fn = getattr(cv2, "registerDepth", None)
+    return fn if fn is not None else getattr(getattr(cv2, "rgbd", None), "registerDepth", None)
+
+
+def _all_in_front(depth: np.ndarray, rig: Rig) -> bool:
+    """Whether every observed pixel of ``depth`` lands in front of the color camera (z > 1e-6 there).
+
+    A depth pixel (u, v) at z lands at z' = z * f(u, v) + t_z with f affine in (u, v), so the image's corners
+    bound f, and the nearest and farthest observed depths bound z'."""
+    valid = depth[depth > 0]
+    if valid.size == 0:
+        return True
+    K, T = rig.depth, rig.color_from_depth
+    H, W = depth.shape
+    f = [T[2, 0] * (u - K.cx) / K.fx + T[2, 1] * (v - K.cy) / K.fy + T[2, 2]
+         for u in (0.0, W - 1.0) for v in (0.0, H - 1.0)]
+    lo = min(float(z) * fi for z in (valid.min(), valid.max()) for fi in f)
+    return lo + float(T[2, 3]) > 1e-6
+
+
+def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, backend: str = "auto") -> np.ndarray:
     """Warp a depth image of the rig's depth camera into its color camera (forward warp with a z-buffer).
 
     Each observed depth pixel is back-projected, moved into the color camera and splatted to the nearest
@@ -147,19 +173,39 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None) -> n
         rig: the :class:`Rig`.
         size: (width, height) of the output grid; default the rig's color image size. The color
             intrinsics are rescaled with :func:`fit_intrinsics` (another aspect ratio is an InputError).
+        backend: "opencv" (OpenCV's registerDepth without dilation: the same rule, 3.3x faster: 7.7 vs 25.2 ms
+            at 640x480), "numpy", or "auto" (OpenCV where its registerDepth exists, i.e. the contrib build
+            depthfill depends on, and no observed point can land behind the color camera, which OpenCV
+            would splat with a negative depth). On 20 real 7-Scenes frames with the bundled rig the two keep
+            the same pixels but for at most 1 of ~224,000 per frame and give the same depths but for at most
+            5 (ties between two surfaces at a pixel's edge, decided by float32 vs float64 rounding;
+            ``benchmarks/bench_register.py``, benchmarks/results/register.md).
 
     Returns:
         (H_c, W_c) float32 z-depth in the color camera's frame, metres, 0 = missing.
     """
+    if backend not in ("auto", "opencv", "numpy"):
+        raise InputError(f"backend must be 'auto', 'opencv' or 'numpy', got {backend!r}")
     d = as_depth(depth)
     rig.depth.check_image(d.shape, name="depth")
     Kc = _color_intrinsics_for(rig, size)
     W, H = Kc.width, Kc.height
     if rig.is_identity and (W, H) == (d.shape[1], d.shape[0]):
         return d.copy()
+    T = rig.color_from_depth
+    fn = _opencv_register() if backend != "numpy" else None
+    if backend == "opencv" and fn is None:
+        raise InputError("backend='opencv' needs OpenCV's registerDepth (opencv-contrib-python-headless)")
+    if fn is not None and _all_in_front(d, rig):  # OpenCV would project points behind the color camera too
+        Kd = rig.depth
+        out = fn(np.array([[Kd.fx, 0, Kd.cx], [0, Kd.fy, Kd.cy], [0, 0, 1]], dtype=np.float64),
+                 np.array([[Kc.fx, 0, Kc.cx], [0, Kc.fy, Kc.cy], [0, 0, 1]], dtype=np.float64), None,
+                 np.ascontiguousarray(T, dtype=np.float64), np.ascontiguousarray(d, dtype=np.float32), (W, H))
+        out = np.asarray(out, dtype=np.float32)
+        out[~np.isfinite(out) | (out < 0)] = 0.0
+        return out
     v, u = np.nonzero(d > 0)
     pts = backproject(d, rig.depth)[v, u].astype(np.float64)
-    T = rig.color_from_depth
     pc = pts @ T[:3, :3].T + T[:3, 3]
     z = pc[:, 2]
     front = z > 1e-6

@@ -22,17 +22,19 @@ def test_identity_rig_returns_the_same_depth():
     np.testing.assert_array_equal(register_depth(d, identity_rig(K)), d)
 
 
-def test_translation_shifts_a_plane_by_f_t_over_z():
+@pytest.mark.parametrize("backend", ["opencv", "numpy"])
+def test_translation_shifts_a_plane_by_f_t_over_z(backend):
     d = np.full((48, 64), 2.0, np.float32)
-    out = register_depth(d, _shift_rig(0.1))  # u_c = u + fx * tx / Z = u + 5
+    out = register_depth(d, _shift_rig(0.1), backend=backend)  # u_c = u + fx * tx / Z = u + 5
     assert np.all(out[:, :5] == 0)
     np.testing.assert_allclose(out[:, 5:], 2.0)
 
 
-def test_nearest_surface_wins_and_the_parallax_shadow_is_on_the_far_side():
+@pytest.mark.parametrize("backend", ["opencv", "numpy"])
+def test_nearest_surface_wins_and_the_parallax_shadow_is_on_the_far_side(backend):
     d = np.full((48, 64), 2.0, np.float32)
     d[10:30, 20:40] = 1.0
-    out = register_depth(d, _shift_rig(0.1))
+    out = register_depth(d, _shift_rig(0.1), backend=backend)
     # the square moves by 10 px, the background by 5: square at columns 30..49, shadow at columns 25..29
     np.testing.assert_allclose(out[12:28, 30:50], 1.0)
     assert np.all(out[12:28, 25:30] == 0)
@@ -151,3 +153,37 @@ def test_in_depth_view_marks_the_border_the_depth_camera_cannot_see():
     reg = register_depth(np.full((48, 64), 2.0, np.float32), rig)
     assert view[reg > 0].all()
     assert not in_depth_view(np.zeros((48, 64), np.float32), rig).any()
+
+
+def test_opencv_and_numpy_backends_agree_on_a_kinect_rig():
+    """The bundled 7-Scenes rig at 640x480 on a scene of slanted planes, steps and holes: OpenCV's registerDepth
+    and the numpy warp keep the same pixels and depths but for ties at a pixel's edge (float32 vs float64)."""
+    rig = load_rig("7scenes")
+    rng = np.random.default_rng(3)
+    v, u = np.mgrid[0:480, 0:640]
+    d = (1.5 + 0.002 * u + 0.001 * v).astype(np.float32)
+    d[100:300, 200:380] = 0.8  # a box in front: parallax shadows and occlusions
+    d[rng.random(d.shape) < 0.2] = 0  # sensor dropouts
+    d[350:, :100] = 0
+    a = register_depth(d, rig, backend="opencv")
+    b = register_depth(d, rig, backend="numpy")
+    assert a.dtype == b.dtype == np.float32 and a.shape == b.shape == (480, 640)
+    assert np.count_nonzero((a > 0) != (b > 0)) <= 0.0001 * a.size
+    both = (a > 0) & (b > 0)
+    assert both.sum() > 0.5 * a.size
+    assert np.count_nonzero(np.abs(a[both] - b[both]) > 1e-5) <= 0.0001 * a.size
+    np.testing.assert_array_equal(register_depth(d, rig), a)  # "auto" is OpenCV here
+
+
+def test_points_behind_the_color_camera_are_dropped_with_either_backend():
+    T = np.eye(4)
+    T[2, 3] = -3.0  # the color camera 3 m in front of the depth camera
+    rig = Rig(K, K, T, "ahead")
+    d = np.full((48, 64), 2.0, np.float32)
+    d[:, 32:] = 5.0  # the right half 2 m in front of the color camera, the left half 1 m behind it
+    for backend in ("auto", "numpy"):
+        out = register_depth(d, rig, backend=backend)
+        assert np.all(out[:, :32] == 0) and np.any(out > 0)
+        np.testing.assert_allclose(out[out > 0], 2.0, atol=1e-6)
+    with pytest.raises(InputError, match="backend"):
+        register_depth(d, rig, backend="cuda")
