@@ -176,10 +176,10 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
         backend: "opencv" (OpenCV's registerDepth without dilation: the same rule, 3.3x faster: 7.7 vs 25.2 ms
             at 640x480), "numpy", or "auto" (OpenCV where its registerDepth exists, i.e. the contrib build
             depthfill depends on, and no observed point can land behind the color camera, which OpenCV
-            would splat with a negative depth). On 20 real 7-Scenes frames with the bundled rig the two keep
-            the same pixels but for at most 1 of ~224,000 per frame and give the same depths but for at most
-            5 (ties between two surfaces at a pixel's edge, decided by float32 vs float64 rounding;
-            ``benchmarks/bench_register.py``, benchmarks/results/register.md).
+            would splat with a negative depth; "opencv" is then an InputError). On 20 real 7-Scenes frames
+            with the bundled rig the two keep the same pixels but for at most 1 of ~224,000 per frame and give
+            the same depths but for at most 5 (ties between two surfaces at a pixel's edge, decided by float32
+            vs float64 rounding; ``benchmarks/bench_register.py``, benchmarks/results/register.md).
 
     Returns:
         (H_c, W_c) float32 z-depth in the color camera's frame, metres, 0 = missing.
@@ -196,7 +196,11 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
     fn = _opencv_register() if backend != "numpy" else None
     if backend == "opencv" and fn is None:
         raise InputError("backend='opencv' needs OpenCV's registerDepth (opencv-contrib-python-headless)")
-    if fn is not None and _all_in_front(d, rig):  # OpenCV would project points behind the color camera too
+    in_front = fn is None or _all_in_front(d, rig)  # OpenCV would splat points behind the color camera too
+    if backend == "opencv" and not in_front:
+        raise InputError("backend='opencv': some depth pixels land behind the color camera, which OpenCV's "
+                         "registerDepth does not drop; use backend='auto' or 'numpy'")
+    if fn is not None and in_front:
         Kd = rig.depth
         out = fn(np.array([[Kd.fx, 0, Kd.cx], [0, Kd.fy, Kd.cy], [0, 0, 1]], dtype=np.float64),
                  np.array([[Kc.fx, 0, Kc.cx], [0, Kc.fy, Kc.cy], [0, 0, 1]], dtype=np.float64), None,

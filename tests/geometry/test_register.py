@@ -185,5 +185,7 @@ def test_points_behind_the_color_camera_are_dropped_with_either_backend():
         out = register_depth(d, rig, backend=backend)
         assert np.all(out[:, :32] == 0) and np.any(out > 0)
         np.testing.assert_allclose(out[out > 0], 2.0, atol=1e-6)
+    with pytest.raises(InputError, match="behind the color camera"):
+        register_depth(d, rig, backend="opencv")
     with pytest.raises(InputError, match="backend"):
         register_depth(d, rig, backend="cuda")
