@@ -201,10 +201,8 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
         raise InputError("backend='opencv': some depth pixels land behind the color camera, which OpenCV's "
                          "registerDepth does not drop; use backend='auto' or 'numpy'")
     if fn is not None and in_front:
-        Kd = rig.depth
-        out = fn(np.array([[Kd.fx, 0, Kd.cx], [0, Kd.fy, Kd.cy], [0, 0, 1]], dtype=np.float64),
-                 np.array([[Kc.fx, 0, Kc.cx], [0, Kc.fy, Kc.cy], [0, 0, 1]], dtype=np.float64), None,
-                 np.ascontiguousarray(T, dtype=np.float64), np.ascontiguousarray(d, dtype=np.float32), (W, H))
+        out = fn(rig.depth.K, Kc.K, None, np.ascontiguousarray(T, dtype=np.float64),
+                 np.ascontiguousarray(d, dtype=np.float32), (W, H))
         out = np.asarray(out, dtype=np.float32)
         out[~np.isfinite(out) | (out < 0)] = 0.0
         return out

@@ -270,11 +270,10 @@ def test_every_help_has_examples():
     for name, command in sub.choices.items():
         text = command.format_help()
         assert "examples:" in text or "\n    depthfill " in text, f"depthfill {name} --help shows no example"
-        if isinstance(command._subparsers, argparse._ArgumentGroup):  # make-dataset fuse / synth / ...
-            for action in command._actions:
-                if isinstance(action, argparse._SubParsersAction):
-                    for inner_name, inner in action.choices.items():
-                        assert "examples:" in inner.format_help(), f"depthfill {name} {inner_name} --help"
+        for action in command._actions:  # make-dataset fuse / synth / ...
+            if isinstance(action, argparse._SubParsersAction):
+                for inner_name, inner in action.choices.items():
+                    assert "examples:" in inner.format_help(), f"depthfill {name} {inner_name} --help"
 
 
 def test_intrinsics_of_another_resolution_follow_one_rule_in_the_api_and_the_cli(frame, capsys):
