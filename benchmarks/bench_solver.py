@@ -2,7 +2,9 @@
 
 The systems come from the bundled depth2depth reference frame (real holes: 41.9% missing, the original's
 normals and occlusion weights) resampled to 320x256, 640x480 and 1280x720 (intrinsics rescaled with it).
-Methods run interleaved, round-robin, so machine noise hits them alike; medians are reported.
+Methods run interleaved, round-robin, so machine noise hits them alike; medians are reported. ``schur`` is
+what ``solve_depth`` runs (the image-grid CG, the hole block's red-black half factored); ``schur-whole`` the
+same with the whole hole block factored; ``schur-blocks`` the CG on split sparse blocks (9-point systems).
 
     .venv/bin/python benchmarks/bench_solver.py [--repeats 5] [--out out/bench_solver]
 """
@@ -23,6 +25,10 @@ from depthfill.types import SOLVE_DEFAULTS
 from depthfill.samples import load_d2d_reference
 from depthfill.io.atomic import write_text
 from depthfill.model.device import cpu_summary
+from depthfill.solve.schur import schur_cg_solve
+from depthfill._threads import with_one_blas_thread
+
+whole_block_schur = with_one_blas_thread(schur_cg_solve)  # what solve_spd(backend="schur") runs, as before
 
 SIZES = ((320, 256), (640, 480), (1280, 720))
 
@@ -47,8 +53,9 @@ def main():
     args = ap.parse_args()
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     methods = ["spsolve"] + [m for m in ("schur", "cholmod", "superlu") if m in available_backends()]
-    if "schur" in methods:  # the same backend on the split sparse blocks (no stencil: what 9-point systems get)
-        methods.insert(methods.index("schur") + 1, "schur-blocks")
+    if "schur" in methods:  # the same backend factoring the whole hole block (no red-black split), and on the
+        # split sparse blocks (no stencil: what 9-point systems get; the whole block too)
+        methods[methods.index("schur") + 1:methods.index("schur") + 1] = ["schur-whole", "schur-blocks"]
     rows = []
     for size in sizes:
         d, n, w, K = inputs_at(size)
@@ -60,6 +67,9 @@ def main():
         hole = (d == 0).ravel()
         def ours(m, S=S, hole=hole, d=d):
             # the system as assembled: its 5-point stencil lets "schur" run on the image grid
+            if m == "schur-whole":
+                return whole_block_schur(S.A, S.b, hole, x0=d.ravel(), rtol=SOLVE_DEFAULTS.rtol,
+                                         depth_tol=SOLVE_DEFAULTS.depth_tol, stencil=S.stencil, redblack=False)[0]
             return solve_spd(S.A, S.b, backend=m.removesuffix("-blocks"), pattern_key=S.pattern.key, split=hole,
                              x0=d.ravel(), rtol=SOLVE_DEFAULTS.rtol, depth_tol=SOLVE_DEFAULTS.depth_tol,
                              stencil=None if m.endswith("-blocks") else S.stencil)[0]

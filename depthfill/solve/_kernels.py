@@ -277,13 +277,14 @@ def tied_to_observed(missing, strong):  # pragma: no cover - compiled
 
 
 @_njit
-def grid_hole_blocks(diag, er, ed, hole):  # pragma: no cover - compiled
+def grid_hole_blocks(diag, er, ed, hole, with_block=True):  # pragma: no cover - compiled
     """The missing pixels' blocks of the symmetric 5-point matrix with diagonal ``diag`` (H, W) and entries
     A[p, p + (0, 1)] = ``er`` (H, W-1), A[p, p + (1, 0)] = ``ed`` (H-1, W); ``hole`` (H, W) bool.
 
     Returns (hi, hh, nb_idx, nb_val): hi (nh,) the missing pixels' flat indices in row-major order; hh = A_HH
     as CSC (indptr, indices, data) in that order (rows sorted); nb_idx (nh, 4) the flat indices of each missing
-    pixel's observed 4-neighbours (-1: none) and nb_val (nh, 4) their entries: the coupling A_HO."""
+    pixel's observed 4-neighbours (-1: none) and nb_val (nh, 4) their entries: the coupling A_HO.
+    ``with_block`` False: hh is left empty (the red-black path builds its own block)."""
     H, W = diag.shape
     rank = np.full(H * W, -1, np.int64)
     nh = 0
@@ -311,9 +312,10 @@ def grid_hole_blocks(diag, er, ed, hole):  # pragma: no cover - compiled
             if v > 0:
                 q = p - W
                 if hole[v - 1, u]:
-                    indices[k] = rank[q]
-                    data[k] = ed[v - 1, u]
-                    k += 1
+                    if with_block:
+                        indices[k] = rank[q]
+                        data[k] = ed[v - 1, u]
+                        k += 1
                 else:
                     nb_idx[j, m] = q
                     nb_val[j, m] = ed[v - 1, u]
@@ -321,22 +323,25 @@ def grid_hole_blocks(diag, er, ed, hole):  # pragma: no cover - compiled
             if u > 0:
                 q = p - 1
                 if hole[v, u - 1]:
-                    indices[k] = rank[q]
-                    data[k] = er[v, u - 1]
-                    k += 1
+                    if with_block:
+                        indices[k] = rank[q]
+                        data[k] = er[v, u - 1]
+                        k += 1
                 else:
                     nb_idx[j, m] = q
                     nb_val[j, m] = er[v, u - 1]
                     m += 1
-            indices[k] = j
-            data[k] = diag[v, u]
-            k += 1
+            if with_block:
+                indices[k] = j
+                data[k] = diag[v, u]
+                k += 1
             if u + 1 < W:
                 q = p + 1
                 if hole[v, u + 1]:
-                    indices[k] = rank[q]
-                    data[k] = er[v, u]
-                    k += 1
+                    if with_block:
+                        indices[k] = rank[q]
+                        data[k] = er[v, u]
+                        k += 1
                 else:
                     nb_idx[j, m] = q
                     nb_val[j, m] = er[v, u]
@@ -344,9 +349,10 @@ def grid_hole_blocks(diag, er, ed, hole):  # pragma: no cover - compiled
             if v + 1 < H:
                 q = p + W
                 if hole[v + 1, u]:
-                    indices[k] = rank[q]
-                    data[k] = ed[v, u]
-                    k += 1
+                    if with_block:
+                        indices[k] = rank[q]
+                        data[k] = ed[v, u]
+                        k += 1
                 else:
                     nb_idx[j, m] = q
                     nb_val[j, m] = ed[v, u]
@@ -354,6 +360,184 @@ def grid_hole_blocks(diag, er, ed, hole):  # pragma: no cover - compiled
             j += 1
             indptr[j] = k
     return hi, (indptr, indices[:k], data[:k]), nb_idx, nb_val
+
+
+@_njit
+def grid_hole_redblack(diag, er, ed, hole, parity):  # pragma: no cover - compiled
+    """The missing pixels' block of the 5-point matrix (``diag``, ``er``, ``ed``, ``hole`` as in grid_hole_blocks)
+    with its checkerboard half eliminated. Pixels (v, u) with (v + u) % 2 == ``parity`` ("red") have only
+    neighbours of the other colour ("black"), so A_RR is diagonal and A_HH's Cholesky can take the red pixels
+    first at no cost (``parity`` -1: the colour with more missing pixels): the black pixels' Schur complement
+    S = A_BB - A_BR A_RR^-1 A_RB is what is left to factor (half the unknowns; each black pixel couples with the
+    black pixels 2 steps away, (+-2, 0), (0, +-2) and (+-1, +-1), through their common red neighbours).
+
+    Returns (black, red, s, lists): black (nb,) and red (nr,) the flat indices of the black / red missing pixels
+    in row-major order; s = S as CSC (indptr, indices, data) over the black pixels in that order (rows sorted;
+    both triangles); lists = (bpos, bnb, bcoef, rpos, rinv, rnb, rcoef), what redblack_reduce / redblack_expand
+    read: each black pixel's place in grid_hole_blocks' order of all the missing pixels, its red missing
+    neighbours' places (nb, 4; -1: none) and A[b, r] / A[r, r]; each red pixel's place, 1 / A[r, r], its black
+    missing neighbours' ranks among the black pixels (nr, 4; -1: none) and A[r, b]."""
+    H, W = diag.shape
+    pos = np.full((H, W), -1, np.int64)  # place among all the missing pixels
+    crank = np.empty((H, W), np.int64)  # rank among the missing pixels of the same colour
+    n0 = 0
+    n1 = 0
+    for v in range(H):
+        for u in range(W):
+            if hole[v, u]:
+                pos[v, u] = n0 + n1
+                if (v + u) % 2:
+                    crank[v, u] = n1
+                    n1 += 1
+                else:
+                    crank[v, u] = n0
+                    n0 += 1
+    if parity < 0:  # eliminate the colour with more missing pixels
+        parity = 1 if n1 > n0 else 0
+    nr = n1 if parity == 1 else n0
+    nb = n0 + n1 - nr
+    black = np.empty(nb, np.int64)
+    red = np.empty(nr, np.int64)
+    bpos = np.empty(nb, np.int64)
+    bnb = np.full((nb, 4), -1, np.int64)
+    bcoef = np.zeros((nb, 4))
+    rpos = np.empty(nr, np.int64)
+    rinv = np.empty(nr)
+    rnb = np.full((nr, 4), -1, np.int64)
+    rcoef = np.zeros((nr, 4))
+    indptr = np.zeros(nb + 1, np.int32)
+    indices = np.empty(9 * nb, np.int32)
+    data = np.empty(9 * nb, np.float64)
+    k = 0
+    j = 0
+    i = 0
+    for v in range(H):
+        for u in range(W):
+            if not hole[v, u]:
+                continue
+            if (v + u) % 2 == parity:  # red: its black missing neighbours (up, left, right, down)
+                red[i] = v * W + u
+                rpos[i] = pos[v, u]
+                rinv[i] = 1.0 / diag[v, u]
+                m = 0
+                if v > 0 and hole[v - 1, u]:
+                    rnb[i, m] = crank[v - 1, u]
+                    rcoef[i, m] = ed[v - 1, u]
+                    m += 1
+                if u > 0 and hole[v, u - 1]:
+                    rnb[i, m] = crank[v, u - 1]
+                    rcoef[i, m] = er[v, u - 1]
+                    m += 1
+                if u + 1 < W and hole[v, u + 1]:
+                    rnb[i, m] = crank[v, u + 1]
+                    rcoef[i, m] = er[v, u]
+                    m += 1
+                if v + 1 < H and hole[v + 1, u]:
+                    rnb[i, m] = crank[v + 1, u]
+                    rcoef[i, m] = ed[v, u]
+                    m += 1
+                i += 1
+                continue
+            black[j] = v * W + u
+            bpos[j] = pos[v, u]
+            # the red missing neighbours U, L, R, D and g = A[b, r] / A[r, r] (0 where there is none)
+            hu = v > 0 and hole[v - 1, u]
+            hl = u > 0 and hole[v, u - 1]
+            hr = u + 1 < W and hole[v, u + 1]
+            hd = v + 1 < H and hole[v + 1, u]
+            gu = ed[v - 1, u] / diag[v - 1, u] if hu else 0.0
+            gl = er[v, u - 1] / diag[v, u - 1] if hl else 0.0
+            gr = er[v, u] / diag[v, u + 1] if hr else 0.0
+            gd = ed[v, u] / diag[v + 1, u] if hd else 0.0
+            m = 0
+            if hu:
+                bnb[j, m] = pos[v - 1, u]
+                bcoef[j, m] = gu
+                m += 1
+            if hl:
+                bnb[j, m] = pos[v, u - 1]
+                bcoef[j, m] = gl
+                m += 1
+            if hr:
+                bnb[j, m] = pos[v, u + 1]
+                bcoef[j, m] = gr
+                m += 1
+            if hd:
+                bnb[j, m] = pos[v + 1, u]
+                bcoef[j, m] = gd
+                m += 1
+            # S's column, by increasing flat index: (-2, 0), (-1, -1), (-1, 1), (0, -2), (0, 0), (0, 2), (1, -1),
+            # (1, 1), (2, 0); each entry -sum over the paths b - r - b2 of g(r) A[r, b2], present where b2 is
+            # missing and a path exists
+            if hu and v > 1 and hole[v - 2, u]:
+                indices[k] = crank[v - 2, u]
+                data[k] = -gu * ed[v - 2, u]
+                k += 1
+            if (hu or hl) and v > 0 and u > 0 and hole[v - 1, u - 1]:
+                indices[k] = crank[v - 1, u - 1]
+                data[k] = -(gu * er[v - 1, u - 1] + gl * ed[v - 1, u - 1])
+                k += 1
+            if (hu or hr) and v > 0 and u + 1 < W and hole[v - 1, u + 1]:
+                indices[k] = crank[v - 1, u + 1]
+                data[k] = -(gu * er[v - 1, u] + gr * ed[v - 1, u + 1])
+                k += 1
+            if hl and u > 1 and hole[v, u - 2]:
+                indices[k] = crank[v, u - 2]
+                data[k] = -gl * er[v, u - 2]
+                k += 1
+            indices[k] = crank[v, u]
+            data[k] = diag[v, u] - (gu * (ed[v - 1, u] if hu else 0.0) + gl * (er[v, u - 1] if hl else 0.0)
+                                    + gr * (er[v, u] if hr else 0.0) + gd * (ed[v, u] if hd else 0.0))
+            k += 1
+            if hr and u + 2 < W and hole[v, u + 2]:
+                indices[k] = crank[v, u + 2]
+                data[k] = -gr * er[v, u + 1]
+                k += 1
+            if (hd or hl) and v + 1 < H and u > 0 and hole[v + 1, u - 1]:
+                indices[k] = crank[v + 1, u - 1]
+                data[k] = -(gd * er[v + 1, u - 1] + gl * ed[v, u - 1])
+                k += 1
+            if (hd or hr) and v + 1 < H and u + 1 < W and hole[v + 1, u + 1]:
+                indices[k] = crank[v + 1, u + 1]
+                data[k] = -(gd * er[v + 1, u] + gr * ed[v, u + 1])
+                k += 1
+            if hd and v + 2 < H and hole[v + 2, u]:
+                indices[k] = crank[v + 2, u]
+                data[k] = -gd * ed[v + 1, u]
+                k += 1
+            j += 1
+            indptr[j] = k
+    return black, red, (indptr, indices[:k], data[:k]), (bpos, bnb, bcoef, rpos, rinv, rnb, rcoef)
+
+
+@_njit
+def redblack_reduce(bpos, bnb, bcoef, rhs, t):  # pragma: no cover - compiled
+    """t = r_B - A_BR A_RR^-1 r_R: the right-hand side ``rhs`` (nh,), in grid_hole_blocks' order of the missing
+    pixels, brought to the black pixels of grid_hole_redblack (t (nb,); its lists bpos, bnb, bcoef)."""
+    for j in range(bpos.shape[0]):
+        s = rhs[bpos[j]]
+        for m in range(4):
+            q = bnb[j, m]
+            if q < 0:
+                break
+            s -= bcoef[j, m] * rhs[q]
+        t[j] = s
+
+
+@_njit
+def redblack_expand(bpos, rpos, rinv, rnb, rcoef, rhs, y, out):  # pragma: no cover - compiled
+    """A_HH^-1 rhs from the black pixels' solution y (nb,) of S y = t: out (nh,), in the order of redblack_reduce,
+    gets y at the black pixels and A_RR^-1 (r_R - A_RB y) at the red ones (grid_hole_redblack's lists)."""
+    for j in range(bpos.shape[0]):
+        out[bpos[j]] = y[j]
+    for i in range(rpos.shape[0]):
+        s = rhs[rpos[i]]
+        for m in range(4):
+            k = rnb[i, m]
+            if k < 0:
+                break
+            s -= rcoef[i, m] * y[k]
+        out[rpos[i]] = s * rinv[i]
 
 
 @_njit

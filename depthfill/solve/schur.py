@@ -119,7 +119,7 @@ def _info(factorizer: str, preconditioner: str, factor_s: float, solve_s: float,
 
 def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None = None, rtol: float = 1e-8,
                    depth_tol: float = 0.0, maxiter: int = 500, callback=None, preconditioner: str = "jacobi",
-                   block_solver: str = "auto", stencil=None) -> tuple[np.ndarray, dict]:
+                   block_solver: str = "auto", stencil=None, redblack: bool = True) -> tuple[np.ndarray, dict]:
     """Solve SPD A x = b by direct elimination of the ``split`` unknowns and PCG on the rest.
 
     Args:
@@ -148,13 +148,16 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
             new direction in the same pass, and only the missing pixels' blocks are extracted (640x480, 7%
             missing: 2-3 ms an iteration instead of 5-6, and no split of A_OO); the same iterates up to the
             order of additions. ``A`` is then not read.
+        redblack: on the image grid, factor only the checkerboard half of the missing pixels and eliminate
+            the other half by division (exact: a 5-point stencil couples a pixel only with the other colour;
+            a Cholesky of A_HH with those pixels ordered first). False: factor the whole block.
 
     Returns:
         (x, info) with info = {"backend": "schur", "factor_s", "solve_s", "iterations", "residuals"}.
     """
     if stencil is not None and _kernels.HAVE_NUMBA and preconditioner == "jacobi":
         return _schur_cg_grid(stencil, b, split, x0=x0, rtol=rtol, depth_tol=depth_tol, maxiter=maxiter,
-                              callback=callback, block_solver=block_solver)
+                              callback=callback, block_solver=block_solver, redblack=redblack)
     t0 = time.perf_counter()
     b = np.asarray(b, dtype=np.float64)
     hole = np.asarray(split, dtype=bool).ravel()
@@ -219,7 +222,35 @@ def schur_cg_solve(A, b: np.ndarray, split: np.ndarray, *, x0: np.ndarray | None
     return x, _info(factorizer, prec_name, t1 - t0, t2 - t1, it, residuals)
 
 
-def _schur_cg_grid(stencil, b, split, *, x0, rtol, depth_tol, maxiter, callback, block_solver):
+def _factorize_redblack(diag, er, ed, hole, nh: int, block_solver: str):
+    """A solve with the missing pixels' block A_HH (nh, in grid_hole_blocks' order) that factors only its
+    checkerboard half: the other half has only neighbours of the first colour, so it is eliminated exactly
+    by a division (_kernels.grid_hole_redblack). Its Cholesky factor is a Cholesky factor of A_HH in an order
+    that takes those pixels first; at 640x480 on the reference frame the half's AMD ordering and factor cost
+    about half / 0.85x of the whole block's and have 0.84x its fill (docs/solver.md)."""
+    black, _red, s, lists = _kernels.grid_hole_redblack(diag, er, ed, hole, -1)
+    bpos, bnb, bcoef, rpos, rinv, rnb, rcoef = lists
+    nb = black.size
+    solve_s = None
+    factorizer = "redblack"
+    if nb:
+        solve_s, factorizer = _factorize_block(sp.csc_matrix((s[2], s[1], s[0]), shape=(nb, nb)), block_solver)
+    t = np.empty(nb)
+    y = np.zeros(nb)
+
+    def solve_h(rhs):
+        rhs = np.ascontiguousarray(rhs, dtype=np.float64)
+        out = np.empty(nh)
+        if nb:
+            _kernels.redblack_reduce(bpos, bnb, bcoef, rhs, t)
+            y[:] = solve_s(t)
+        _kernels.redblack_expand(bpos, rpos, rinv, rnb, rcoef, rhs, y, out)
+        return out
+
+    return solve_h, f"{factorizer}+redblack" if nb else "redblack"
+
+
+def _schur_cg_grid(stencil, b, split, *, x0, rtol, depth_tol, maxiter, callback, block_solver, redblack=True):
     """schur_cg_solve on the image grid (see its ``stencil``): every vector is (H, W), 0 at the missing pixels
     where it belongs to the observed unknowns; the missing pixels' depths are kept in ``xh``."""
     t0 = time.perf_counter()
@@ -229,11 +260,13 @@ def _schur_cg_grid(stencil, b, split, *, x0, rtol, depth_tol, maxiter, callback,
         raise ValueError(f"stencil must be (H, W), (H, W-1), (H-1, W) arrays, got {diag.shape}, {er.shape}, "
                          f"{ed.shape}")
     hole = np.ascontiguousarray(np.asarray(split, dtype=bool).reshape(H, W))
-    hi, hh, nb_idx, nb_val = _kernels.grid_hole_blocks(diag, er, ed, hole)
+    hi, hh, nb_idx, nb_val = _kernels.grid_hole_blocks(diag, er, ed, hole, not redblack)
     nh = hi.size
     factorizer = "none"
     solve_h = None
-    if nh:
+    if nh and redblack:
+        solve_h, factorizer = _factorize_redblack(diag, er, ed, hole, nh, block_solver)
+    elif nh:
         Ahh = sp.csc_matrix((hh[2], hh[1], hh[0]), shape=(nh, nh))
         solve_h, factorizer = _factorize_block(Ahh, block_solver)
     t1 = time.perf_counter()

@@ -107,7 +107,8 @@ def test_warm_up_runs_every_kernel(monkeypatch):
     assert set(_kernels._COMPILED) == {"tangent_term", "stencil5_csc_data", "split_symmetric", "sub_dot", "cg_step",
                                        "cg_direction", "tied_to_observed", "grid_hole_blocks", "grid_matvec",
                                        "grid_direction_matvec", "grid_cg_step", "hole_gather", "hole_scatter",
-                                       "grid_cg_start"}
+                                       "grid_cg_start", "grid_hole_redblack", "redblack_reduce",
+                                       "redblack_expand"}
     monkeypatch.setattr(_kernels, "HAVE_NUMBA", False)
     assert warm_up_kernels() is False
 
@@ -166,6 +167,78 @@ def test_grid_hole_blocks_are_the_split_blocks():
             if q >= 0:
                 dense[j, q] = a
     assert np.array_equal(dense, Aho)
+
+
+@pytest.mark.parametrize("parity", [-1, 0, 1])
+def test_grid_hole_redblack_is_the_red_pixels_schur_complement(parity):
+    """S = A_BB - A_BR A_RR^-1 A_RB over the black missing pixels, A_RR diagonal, against scipy's products."""
+    import scipy.sparse as sp
+
+    raw, n, w, K = frame(10)
+    raw[:, :4] = 0.0  # holes along the border
+    S = assemble_system(raw, n, w, K)
+    hole = raw == 0
+    black, red, s, (bpos, bnb, bcoef, rpos, rinv, rnb, rcoef) = _kernels.grid_hole_redblack(*S.stencil, hole, parity)
+    H, W = hole.shape
+    colour = (np.add.outer(np.arange(H), np.arange(W)) % 2).ravel()
+    flat = hole.ravel()
+    if parity < 0:  # the colour with more missing pixels is eliminated
+        parity = int(np.count_nonzero(flat & (colour == 1)) > np.count_nonzero(flat & (colour == 0)))
+    assert np.array_equal(red, np.flatnonzero(flat & (colour == parity)))
+    assert np.array_equal(black, np.flatnonzero(flat & (colour != parity)))
+    place = np.cumsum(flat) - 1  # each missing pixel's place among all of them
+    assert np.array_equal(bpos, place[black]) and np.array_equal(rpos, place[red])
+    A = S.A.tocsr()
+    Arr = A[red][:, red].toarray()
+    assert np.array_equal(Arr, np.diag(np.diag(Arr)))  # the red pixels do not touch each other
+    assert np.array_equal(rinv, 1.0 / np.diag(Arr))
+    Abr = A[black][:, red].toarray()
+    # the neighbour lists: A_BR / A_RR from the black side (places among all missing pixels), A_RB from the red
+    dense_b = np.zeros_like(Abr)
+    for j in range(black.size):
+        for q, c in zip(bnb[j], bcoef[j]):
+            if q >= 0:
+                dense_b[j, np.searchsorted(red, np.flatnonzero(flat)[q])] = c
+    assert np.allclose(dense_b, Abr / np.diag(Arr)[None, :], rtol=1e-15, atol=0)
+    dense_r = np.zeros_like(Abr.T)
+    for i in range(red.size):
+        for kk, c in zip(rnb[i], rcoef[i]):
+            if kk >= 0:
+                dense_r[i, kk] = c
+    assert np.array_equal(dense_r, Abr.T)
+    expect = A[black][:, black].toarray() - Abr @ np.diag(1.0 / np.diag(Arr)) @ Abr.T
+    got = sp.csc_matrix((s[2], s[1], s[0]), shape=expect.shape)
+    assert got.has_sorted_indices
+    assert np.abs(got.toarray() - expect).max() <= 1e-12 * np.abs(expect).max()
+    assert np.array_equal(got.toarray() != 0, expect != 0)  # no entry left out, none stored needlessly
+
+
+@pytest.mark.parametrize("pattern", ["random", "checkerboard", "one_pixel", "border"])
+def test_redblack_hole_solve_is_the_whole_block_solve(pattern):
+    """Factoring only the black half of the missing pixels gives the answer of factoring all of them: on random
+    holes, on holes of one colour only (nothing left to factor), one missing pixel, a band along the border."""
+    raw, n, w, K = frame(11, H=30, W=37)
+    H, W = raw.shape
+    depth = 1.5 + 0.01 * np.arange(W)[None, :] + 0.02 * np.arange(H)[:, None]
+    if pattern == "checkerboard":
+        raw = np.where(np.add.outer(np.arange(H), np.arange(W)) % 2 == 0, 0.0, depth)
+    elif pattern == "one_pixel":
+        raw = depth.copy()
+        raw[7, 9] = 0.0
+    elif pattern == "border":
+        raw = depth.copy()
+        raw[:, :5] = 0.0
+        raw[-3:] = 0.0
+    S = assemble_system(raw, n, w, K)
+    hole = (raw == 0).ravel()
+    kw = dict(x0=raw.ravel(), rtol=1e-13, stencil=S.stencil)
+    x_all, info_all = schur_mod.schur_cg_solve(None, S.b, hole, redblack=False, **kw)
+    x_rb, info_rb = schur_mod.schur_cg_solve(None, S.b, hole, **kw)
+    assert info_all["block_factorizer"] == "cholmod" if schur_mod.HAVE_CHOLMOD else "superlu"
+    assert info_rb["block_factorizer"].endswith("redblack")
+    assert info_rb["iterations"] == info_all["iterations"]
+    assert np.abs(x_rb - x_all).max() < 1e-9  # metres
+    assert np.abs(x_rb - spla.spsolve(S.A, S.b)).max() < 1e-7
 
 
 def test_grid_matvec_is_the_sparse_product():
