@@ -34,12 +34,22 @@ META_SHA256 = "depthfill_checkpoint_sha256"
 OUTPUTS = ("normals", "boundaries", "depth", "derivatives")
 
 
+_SHA256_CACHE: dict = {}
+
+
 def file_sha256(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+    """The file's sha256 (hex), remembered per (path, size, modification time): a process that checks a
+    checkpoint against its graph more than once reads it once."""
+    st = os.stat(path)
+    key = (os.path.realpath(path), st.st_size, st.st_mtime_ns)
+    digest = _SHA256_CACHE.get(key)
+    if digest is None:
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        digest = _SHA256_CACHE[key] = h.hexdigest()
+    return digest
 
 
 def have_onnxruntime() -> bool:

@@ -11,6 +11,7 @@ import dataclasses
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.register import rotation_z
 from .furniture import _add_clutter, _add_furniture, _add_picture
 from .meshes import (TEX_CHECKER, TEX_NOISE, TEX_PLAIN, TEX_PLANKS, TEX_STRIPES, Material, MeshBuilder,
                      _random_material, box_mesh, cylinder_mesh, quad_mesh, sphere_mesh)
@@ -237,9 +238,7 @@ def sample_camera_poses(scene: Scene, rng: np.random.Generator, n: int, *, caste
             if np.linalg.norm(target[:2] - eye[:2]) < 0.5:
                 continue
             T = look_at(eye, target)
-            roll = rng.normal(0, np.radians(3))
-            c, s = np.cos(roll), np.sin(roll)
-            T[:3, :3] = T[:3, :3] @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+            T[:3, :3] = T[:3, :3] @ rotation_z(rng.normal(0, np.radians(3)))  # a little camera roll
             if caster is not None and intrinsics is not None:
                 from ..geometry import scale_intrinsics
 

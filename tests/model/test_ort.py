@@ -130,3 +130,19 @@ def test_a_prediction_only_process_never_imports_torch():
             "print('torch' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=True)
     assert out.stdout.strip() == "False", out.stderr
+
+
+def test_file_sha256_is_remembered_per_file_state_and_sees_a_rewrite(tmp_path, monkeypatch):
+    import builtins
+    import hashlib
+    import os
+
+    f = tmp_path / "ckpt.pt"
+    f.write_bytes(b"first")
+    assert ort.file_sha256(f) == hashlib.sha256(b"first").hexdigest()
+    reads = []
+    monkeypatch.setattr(ort, "open", lambda *a, **k: reads.append(a) or builtins.open(*a, **k), raising=False)
+    assert ort.file_sha256(f) == hashlib.sha256(b"first").hexdigest() and reads == []  # not read again
+    f.write_bytes(b"second!")  # another size and time: read again
+    os.utime(f, ns=(1, 1))
+    assert ort.file_sha256(f) == hashlib.sha256(b"second!").hexdigest() and len(reads) == 1
