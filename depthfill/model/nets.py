@@ -110,7 +110,7 @@ class CompactNet(nn.Module):
     channels width * 2**level (capped at 16 * width); bilinear 2x up-sampling, concatenation with the
     same-scale encoder features, two conv + BN + ReLU; both heads read the full-resolution decoder features.
 
-    width 16, levels 4: 1.9M parameters.
+    width 16, levels 4: 1.97M parameters; width 12 (the bundled compact.pt): 1.11M; width 8 (the fast one): 0.49M.
     """
 
     def __init__(self, config: ModelConfig) -> None:

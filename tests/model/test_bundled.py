@@ -26,8 +26,8 @@ def test_names_resolve_to_the_bundled_files_and_paths_stay_paths(tmp_path):
 
 def test_the_fast_network_is_the_narrow_one_and_predicts():
     fast, full = Predictor.load("fast", precision="fp32"), Predictor.load(precision="fp32")
-    assert (fast.config.width, full.config.width) == (8, 16)
-    assert count_parameters(fast.model) < count_parameters(full.model) / 3
+    assert (fast.config.width, full.config.width) == (8, 12)
+    assert count_parameters(fast.model) < count_parameters(full.model) / 2
     color = np.random.default_rng(0).integers(0, 255, (48, 64, 3), dtype=np.uint8)
     out = fast.predict(color)
     assert out["normals"].shape == (48, 64, 3)
