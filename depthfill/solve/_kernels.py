@@ -371,8 +371,9 @@ def grid_hole_redblack(diag, er, ed, hole, parity):  # pragma: no cover - compil
     S = A_BB - A_BR A_RR^-1 A_RB is what is left to factor (half the unknowns; each black pixel couples with the
     black pixels 2 steps away, (+-2, 0), (0, +-2) and (+-1, +-1), through their common red neighbours).
 
-    Returns (black, red, s, lists): black (nb,) and red (nr,) the flat indices of the black / red missing pixels
-    in row-major order; s = S as CSC (indptr, indices, data) over the black pixels in that order (rows sorted;
+    Returns (ok, black, red, s, lists); ok False (and the rest empty) where a missing pixel's diagonal is not
+    positive (the block is then not positive definite). black (nb,) and red (nr,) the flat indices of the black /
+    red missing pixels in row-major order; s = S as CSC (indptr, indices, data) over the black pixels in that order (rows sorted;
     both triangles); lists = (bpos, bnb, bcoef, rpos, rinv, rnb, rcoef), what redblack_reduce / redblack_expand
     read: each black pixel's place in grid_hole_blocks' order of all the missing pixels, its red missing
     neighbours' places (nb, 4; -1: none) and A[b, r] / A[r, r]; each red pixel's place, 1 / A[r, r], its black
@@ -385,6 +386,8 @@ def grid_hole_redblack(diag, er, ed, hole, parity):  # pragma: no cover - compil
     for v in range(H):
         for u in range(W):
             if hole[v, u]:
+                if not diag[v, u] > 0.0:  # not positive definite: nothing to factor (the caller raises)
+                    return False, pos.ravel()[:0], pos.ravel()[:0], None, None
                 pos[v, u] = n0 + n1
                 if (v + u) % 2:
                     crank[v, u] = n1
@@ -507,7 +510,7 @@ def grid_hole_redblack(diag, er, ed, hole, parity):  # pragma: no cover - compil
                 k += 1
             j += 1
             indptr[j] = k
-    return black, red, (indptr, indices[:k], data[:k]), (bpos, bnb, bcoef, rpos, rinv, rnb, rcoef)
+    return True, black, red, (indptr, indices[:k], data[:k]), (bpos, bnb, bcoef, rpos, rinv, rnb, rcoef)
 
 
 @_njit

@@ -228,7 +228,10 @@ def _factorize_redblack(diag, er, ed, hole, nh: int, block_solver: str):
     by a division (_kernels.grid_hole_redblack). Its Cholesky factor is a Cholesky factor of A_HH in an order
     that takes those pixels first; at 640x480 on the reference frame the half's AMD ordering and factor cost
     about half / 0.85x of the whole block's and have 0.84x its fill (docs/solver.md)."""
-    black, _red, s, lists = _kernels.grid_hole_redblack(diag, er, ed, hole, -1)
+    ok, black, _red, s, lists = _kernels.grid_hole_redblack(diag, er, ed, hole, -1)
+    if not ok:
+        raise SolverError("the missing pixels' block is not positive definite (a missing pixel has no positive "
+                          "diagonal)")
     bpos, bnb, bcoef, rpos, rinv, rnb, rcoef = lists
     nb = black.size
     solve_s = None

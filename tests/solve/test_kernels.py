@@ -178,7 +178,9 @@ def test_grid_hole_redblack_is_the_red_pixels_schur_complement(parity):
     raw[:, :4] = 0.0  # holes along the border
     S = assemble_system(raw, n, w, K)
     hole = raw == 0
-    black, red, s, (bpos, bnb, bcoef, rpos, rinv, rnb, rcoef) = _kernels.grid_hole_redblack(*S.stencil, hole, parity)
+    ok, black, red, s, (bpos, bnb, bcoef, rpos, rinv, rnb, rcoef) = _kernels.grid_hole_redblack(*S.stencil, hole,
+                                                                                             parity)
+    assert ok
     H, W = hole.shape
     colour = (np.add.outer(np.arange(H), np.arange(W)) % 2).ravel()
     flat = hole.ravel()
@@ -257,6 +259,21 @@ def test_grid_cg_refuses_an_observed_pixel_without_a_positive_diagonal():
     diag[np.unravel_index(np.flatnonzero(raw.ravel() > 0)[3], raw.shape)] = 0.0
     with pytest.raises(SolverError, match="no positive diagonal"):
         schur_mod.schur_cg_solve(None, S.b, (raw == 0).ravel(), stencil=(diag, *S.stencil[1:]))
+
+
+@pytest.mark.parametrize("redblack", [False, True])
+def test_grid_cg_refuses_a_missing_pixel_without_a_positive_diagonal(redblack):
+    from depthfill.errors import SolverError
+
+    raw, n, w, K = frame(12)
+    S = assemble_system(raw, n, w, K)
+    diag = S.stencil[0].copy()
+    hole = raw == 0
+    for k in (0, 1):  # one missing pixel of each colour
+        v, u = np.argwhere(hole & (np.add.outer(np.arange(raw.shape[0]), np.arange(raw.shape[1])) % 2 == k))[2]
+        diag[v, u] = 0.0
+    with pytest.raises(SolverError, match="not positive definite"):
+        schur_mod.schur_cg_solve(None, S.b, hole.ravel(), stencil=(diag, *S.stencil[1:]), redblack=redblack)
 
 
 @pytest.mark.parametrize("grid", [False, True])
