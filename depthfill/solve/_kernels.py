@@ -373,11 +373,11 @@ def grid_hole_redblack(diag, er, ed, hole, parity):  # pragma: no cover - compil
 
     Returns (ok, black, red, s, lists); ok False (and the rest empty) where a missing pixel's diagonal is not
     positive (the block is then not positive definite). black (nb,) and red (nr,) the flat indices of the black /
-    red missing pixels in row-major order; s = S as CSC (indptr, indices, data) over the black pixels in that
-    order (rows sorted; both triangles); lists = (bpos, bnb, bcoef, rpos, rinv, rnb, rcoef), what redblack_reduce / redblack_expand
-    read: each black pixel's place in grid_hole_blocks' order of all the missing pixels, its red missing
-    neighbours' places (nb, 4; -1: none) and A[b, r] / A[r, r]; each red pixel's place, 1 / A[r, r], its black
-    missing neighbours' ranks among the black pixels (nr, 4; -1: none) and A[r, b]."""
+    red missing pixels in row-major order; s = S as CSC (indptr, indices, data) over the black pixels in that order
+    (rows sorted; both triangles); lists = (bpos, bnb, bcoef, rpos, rinv, rnb, rcoef), what redblack_reduce /
+    redblack_expand read: each black pixel's place in grid_hole_blocks' order of all the missing pixels, its red
+    missing neighbours' places (nb, 4; -1: none) and A[b, r] / A[r, r]; each red pixel's place, 1 / A[r, r], its
+    black missing neighbours' ranks among the black pixels (nr, 4; -1: none) and A[r, b]."""
     H, W = diag.shape
     pos = np.full((H, W), -1, np.int64)  # place among all the missing pixels
     crank = np.empty((H, W), np.int64)  # rank among the missing pixels of the same colour
