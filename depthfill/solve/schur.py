@@ -14,7 +14,9 @@ Notes:
     directly (normally D0 == 0). The hole block's fill-reducing ordering (AMD) is recomputed per image
     because the holes change; it costs a few milliseconds. Two implementations of the same iteration: on the
     split sparse blocks (any SPD matrix) and, for the depth systems' 5-point stencil with numba, on the image
-    grid (``stencil=``: A_OO applied as the stencil, no split of A_OO; docs/solver.md has the timings).
+    grid (``stencil=``: A_OO applied as the stencil, no split of A_OO; docs/solver.md has the timings). On the
+    grid the hole block is factored by halves: its checkerboard colour with more missing pixels touches only
+    the other colour, so it is eliminated by division and CHOLMOD factors the rest (``redblack``).
 """
 from __future__ import annotations
 
