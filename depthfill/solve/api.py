@@ -47,7 +47,7 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
         scale_tangent_by_fx: multiply tangent residuals by fx (depth2depth's default).
         backend: "auto", "schur", "cholmod", "superlu" or "spsolve" (see depthfill.solve.backends).
             "auto" uses "schur" (direct elimination of the missing pixels + CG on the observed ones, exact to
-            ``rtol`` / ``depth_tol``) when under 70% of the pixels are missing, else a direct Cholesky of the
+            ``rtol`` / ``depth_tol``) when under 85% of the pixels are missing, else a direct Cholesky of the
             whole system.
         reuse_symbolic: cache the symbolic factorisation per image size for the direct backends.
         rtol: CG tolerance of the "schur" backend (relative residual), in (0, 1).

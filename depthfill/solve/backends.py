@@ -7,7 +7,7 @@
 - "spsolve": plain ``scipy.sparse.linalg.spsolve`` (the reference the benchmark compares against).
 - "schur": the missing pixels eliminated by sparse Cholesky (CHOLMOD, else SuperLU), conjugate gradients on
   the observed pixels' Schur complement (depthfill.solve.schur); needs ``split`` (the missing pixels).
-- "auto": "schur" when ``split`` is given and holds under 70% of the unknowns, else cholmod when
+- "auto": "schur" when ``split`` is given and holds under 85% of the unknowns (SCHUR_MAX_MISSING), else cholmod when
   scikit-sparse imports, else superlu; if the Schur path fails it falls back to the direct solve.
 """
 from __future__ import annotations
@@ -48,6 +48,12 @@ class _LRU(collections.OrderedDict):
 _CHOLMOD_CACHE = _LRU()
 
 
+
+#: "auto" takes the Schur path below this fraction of missing pixels. Measured on the reference frame with its holes
+#: grown (320x256 and 640x480, CHOLMOD's whole-system analysis cached): Schur 2x faster at 80% missing, even at 90%
+#: (143 vs 233 ms, 897 vs 917 ms), the whole-system Cholesky faster from 95% at 640x480 (docs/solver.md).
+SCHUR_MAX_MISSING = 0.85
+
 def available_backends() -> list[str]:
     """Names of the solvers usable in this environment."""
     return [b for b in BACKENDS if b != "cholmod" or HAVE_CHOLMOD]
@@ -57,7 +63,7 @@ def resolve_backend(name: str, split_fraction: float | None = None) -> str:
     if name not in BACKENDS:
         raise InputError(f"solver backend must be one of {BACKENDS}, got {name!r}")
     if name == "auto":
-        if split_fraction is not None and split_fraction < 0.7:
+        if split_fraction is not None and split_fraction < SCHUR_MAX_MISSING:
             return "schur"
         return "cholmod" if HAVE_CHOLMOD else "superlu"
     if name == "cholmod" and not HAVE_CHOLMOD:

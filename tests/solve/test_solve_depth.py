@@ -264,3 +264,12 @@ def test_depth2depth_cli_reads_derivatives_in_the_originals_convention(tmp_path)
                  "-input_derivatives", str(tmp_path / "dd.h5")]) == 0
     out = read_depth(tmp_path / "out.png", scale=4000)
     assert np.abs(out - depth).max() < 1e-3
+
+
+def test_auto_takes_the_schur_path_below_85_percent_missing():
+    from depthfill.solve.backends import HAVE_CHOLMOD, SCHUR_MAX_MISSING, resolve_backend
+
+    direct = "cholmod" if HAVE_CHOLMOD else "superlu"
+    assert SCHUR_MAX_MISSING == 0.85
+    assert [resolve_backend("auto", f) for f in (0.0, 0.42, 0.84)] == ["schur"] * 3
+    assert [resolve_backend("auto", f) for f in (0.85, 0.99, None)] == [direct] * 3
