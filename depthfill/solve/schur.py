@@ -237,9 +237,10 @@ def _factorize_redblack(diag, er, ed, hole, nh: int, block_solver: str):
     bpos, bnb, bcoef, rpos, rinv, rnb, rcoef = lists
     nb = black.size
     solve_s = None
-    factorizer = "redblack"
+    factorizer = "redblack"  # every missing pixel eliminated by division: nothing left to factor
     if nb:
-        solve_s, factorizer = _factorize_block(sp.csc_matrix((s[2], s[1], s[0]), shape=(nb, nb)), block_solver)
+        solve_s, name = _factorize_block(sp.csc_matrix((s[2], s[1], s[0]), shape=(nb, nb)), block_solver)
+        factorizer = f"{name}+redblack"
     t = np.empty(nb)
     y = np.zeros(nb)
 
@@ -252,7 +253,7 @@ def _factorize_redblack(diag, er, ed, hole, nh: int, block_solver: str):
         _kernels.redblack_expand(bpos, rpos, rinv, rnb, rcoef, rhs, y, out)
         return out
 
-    return solve_h, f"{factorizer}+redblack" if nb else "redblack"
+    return solve_h, factorizer
 
 
 def _schur_cg_grid(stencil, b, split, *, x0, rtol, depth_tol, maxiter, callback, block_solver, redblack=True):
