@@ -34,8 +34,8 @@ INVALID_DEPTH = 65535
 
 
 def read_frame(color_path, depth_path, *, depth_scale: float | None = None,
-               invalid_value: int | None = INVALID_DEPTH, rig=None,
-               resize: bool = False) -> tuple[np.ndarray, np.ndarray]:
+               invalid_value: int | None = INVALID_DEPTH, rig=None, resize: bool = False,
+               depth_encoding: str = "linear") -> tuple[np.ndarray, np.ndarray]:
     """Read one RGB-D frame: its color image and its depth image, on one pixel grid.
 
     Args:
@@ -52,6 +52,9 @@ def read_frame(color_path, depth_path, *, depth_scale: float | None = None,
             camera; the frame's intrinsics are then ``fit_intrinsics(rig.color, W, H)``.
         resize: when the color and depth sizes differ, resample the color to the depth's size (area
             interpolation); the depth, and so its intrinsics, are kept. False: a size mismatch is an InputError.
+        depth_encoding: how integer depth stores metres (:func:`depthfill.io.read_depth`'s ``encoding``):
+            "linear" (value / ``depth_scale``), "sun-rgbd" (SUN RGB-D's bit-rotated mm) or "nyu-raw" (NYU Depth
+            v2's raw Kinect disparity PGM, in the depth camera: ``depth_scale`` is not used).
 
     Returns:
         (color, depth): (H, W, 3) uint8 RGB and (H, W) float32 z-depth in metres, 0 = missing, same H and W.
@@ -72,7 +75,7 @@ def read_frame(color_path, depth_path, *, depth_scale: float | None = None,
     """
     color_path, depth_path = Path(color_path), Path(depth_path)
     color = read_color(color_path)
-    depth = read_depth(depth_path, scale=depth_scale, invalid_value=invalid_value)
+    depth = read_depth(depth_path, scale=depth_scale, invalid_value=invalid_value, encoding=depth_encoding)
     if rig is not None:
         depth = _register(color, depth, load_rig(rig), color_path.name, depth_path.name)
     if color.shape[:2] != depth.shape:

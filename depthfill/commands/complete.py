@@ -12,12 +12,17 @@ examples:
   depthfill complete --input SEQUENCE_DIR --out OUT_DIR --adapt-sequence
   # the same on a Ray cluster (pip install 'depthfill[ray]'): 64 workers, resumable, frames retried
   depthfill complete --input SEQUENCE_DIR --out OUT_DIR --engine ray --address auto --workers 64
+  # a SUN RGB-D frame (bit-rotated mm PNG) / an NYU Depth v2 raw frame (disparity PGM, in the depth camera)
+  depthfill complete --color image.jpg --depth depth.png --depth-encoding sun-rgbd --intrinsics FX,FY,CX,CY -o out.png
+  depthfill complete --color r.ppm --depth d.pgm --depth-encoding nyu-raw --camera nyu-depth -o out.png
   # on a GPU, or with 2 torch threads on an idle machine
   depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --device cuda
   depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --threads 2
 
-The completed depth is written in the input's format and scale unless --out-scale says otherwise. Nothing
-is written when anything fails, and no input is ever overwritten.
+The completed depth is written in the input's format and scale (mm for the sun-rgbd and nyu-raw encodings)
+unless --out-scale says otherwise. A depth whose median is beyond what RGB-D sensors measure (10 m) is completed
+with a warning that names the likely fix (--depth-scale, --depth-encoding). Nothing is written when anything
+fails, and no input is ever overwritten.
 """
 from __future__ import annotations
 
@@ -33,6 +38,7 @@ from .._sampling import evenly_spaced
 from .._threads import resolve_threads
 from ..errors import InputError
 from ..frame_io import INVALID_DEPTH, check_outputs, frame_outputs, read_frame, write_outputs
+from ..io.depth import ENCODINGS, depth_scale_warning
 
 
 def _parse_size(text: str | None):
@@ -62,6 +68,20 @@ def _depth_scale(arg: str, path: Path, default: float) -> float:
     if not np.isfinite(v) or v <= 0:
         raise InputError(f"--depth-scale must be a finite positive number (units per metre), got {arg}")
     return v
+
+
+def _out_scale(scale: float, encoding: str) -> float:
+    """The written depth's units per metre when --out-scale is not given: the input's, or mm where the input's
+    encoding is not linear (the output is always linear)."""
+    return scale if encoding == "linear" else 1000.0
+
+
+def _warn_depth_scale(raw, scale: float, path: Path, encoding: str) -> None:
+    """Print depthfill.io.depth_scale_warning's warning (a depth no RGB-D sensor measures: a wrong
+    --depth-scale or --depth-encoding, most likely) to stderr; the frame is completed all the same."""
+    msg = depth_scale_warning(raw, scale=scale, path=path, encoding=encoding)
+    if msg:
+        print(f"[complete] warning: {msg}", file=sys.stderr)
 
 
 def seven_scenes_camera(intrinsics) -> bool:
@@ -190,7 +210,8 @@ def _adapt_to_folder(args, frames, K, rig, invalid, layout, out_dir: Path, devic
         fr = frames[int(i)]
         try:
             pairs.append(read_frame(fr.color, fr.depth, invalid_value=invalid, rig=rig, resize=args.resize,
-                                    depth_scale=_depth_scale(args.depth_scale, fr.depth, layout.depth_scale)))
+                                    depth_scale=_depth_scale(args.depth_scale, fr.depth, layout.depth_scale),
+                                    depth_encoding=args.depth_encoding))
         except InputError:  # reported with the frame's own job
             continue
     print(f"[complete] adapting the network to {len(pairs)} frames of the sequence ({args.adapt_sequence} steps)")
@@ -246,11 +267,13 @@ def run_single(args) -> int:
     labels = {k: "-o" if k == "depth" else f"--{k}" for k in outputs}
     check_outputs(outputs, inputs=[color_path, depth_path], labels=labels)  # before anything is computed
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
-    color, raw = read_frame(color_path, depth_path, depth_scale=scale, rig=_rig(args), resize=args.resize)
+    color, raw = read_frame(color_path, depth_path, depth_scale=scale, rig=_rig(args), resize=args.resize,
+                            depth_encoding=args.depth_encoding)
+    _warn_depth_scale(raw, scale, depth_path, args.depth_encoding)
     K = _intrinsics(args, raw.shape[1], raw.shape[0])
     result = complete(color, raw, K, model=args.model, device=args.device, runtime=_single_runtime(args),
                       threads=args.threads, **_options(args))
-    out_scale = args.out_scale if args.out_scale is not None else scale
+    out_scale = args.out_scale if args.out_scale is not None else _out_scale(scale, args.depth_encoding)
     write_outputs(result, outputs, color=color, raw=raw, depth_scale=out_scale,
                   ply_min_confidence=args.ply_min_confidence)
     t = result.timings
@@ -295,6 +318,7 @@ class FrameJob:
         out_scale: depth units per metre of the written depth.
         rig: the Rig registering depth into the color camera, or None.
         min_confidence: the PLY's confidence threshold (None = every pixel).
+        encoding: the depth files' encoding (read_frame's ``depth_encoding``).
     """
 
     name: str
@@ -309,6 +333,7 @@ class FrameJob:
     out_scale: float | None
     rig: object = None
     min_confidence: float | None = None
+    encoding: str = "linear"
 
 
 def _do_frame(job: FrameJob):
@@ -319,7 +344,7 @@ def _do_frame(job: FrameJob):
     K = job.intrinsics
     try:
         color, raw = read_frame(job.color_path, job.depth_path, depth_scale=job.scale, invalid_value=job.invalid,
-                                rig=job.rig, resize=job.resize)
+                                rig=job.rig, resize=job.resize, depth_encoding=job.encoding)
         if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
             raise InputError(f"{job.depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame "
                              f"(and its intrinsics) is {K.width}x{K.height}: complete differently sized frames "
@@ -396,8 +421,10 @@ def run_folder(args) -> int:
     first_raw = None
     for fr in frames:
         try:
+            first_scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
             _, first_raw = read_frame(fr.color, fr.depth, invalid_value=invalid, rig=rig, resize=args.resize,
-                                      depth_scale=_depth_scale(args.depth_scale, fr.depth, layout.depth_scale))
+                                      depth_scale=first_scale, depth_encoding=args.depth_encoding)
+            _warn_depth_scale(first_raw, first_scale, fr.depth, args.depth_encoding)  # the first frame stands for all
             break
         except InputError as exc:
             failures.append((fr.name, str(exc)))
@@ -421,8 +448,9 @@ def run_folder(args) -> int:
             continue
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
         jobs.append(FrameJob(fr.name, fr.color, fr.depth, scale, invalid, K, options, outputs,
-                             args.resize, args.out_scale if args.out_scale is not None else scale, rig,
-                             args.ply_min_confidence))
+                             args.resize, args.out_scale if args.out_scale is not None
+                             else _out_scale(scale, args.depth_encoding), rig, args.ply_min_confidence,
+                             args.depth_encoding))
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -508,6 +536,11 @@ def register(sub) -> None:
     src.add_argument("--depth-scale", default="auto",
                      help="PNG units per metre: 1000, 4000, 5000 or auto (default: the layout's, else 1000; "
                           "EXR/PFM/NPY hold metres)")
+    src.add_argument("--depth-encoding", default="linear", choices=ENCODINGS,
+                     help="how integer depth stores metres: linear (value / --depth-scale; default), sun-rgbd "
+                          "(SUN RGB-D's bit-rotated mm PNGs) or nyu-raw (NYU Depth v2's raw disparity PGMs, in "
+                          "the depth camera: --camera nyu-depth); the output is then linear, in mm unless "
+                          "--out-scale says otherwise")
     src.add_argument("--intrinsics", help="fx,fy,cx,cy in pixels of the depth image")
     src.add_argument("--intrinsics-json", help="Open3D PinholeCameraIntrinsic JSON")
     src.add_argument("--camera", choices=sorted(CAMERA_PRESETS), help="a sensor's factory intrinsics")

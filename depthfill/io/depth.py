@@ -231,6 +231,56 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
     return check_depth_values(depth, name=f"{path} (at scale {float(scale):g} per metre)").astype(np.float32)
 
 
+#: Above this median of the observed depth (metres) an integer depth file was most likely read with the wrong
+#: scale or encoding: the Kinect / RealSense / Structure class of sensors measures up to 8-10 m.
+PLAUSIBLE_MEDIAN_M = 10.0
+
+
+def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding: str = "linear") -> str | None:
+    """A one-line warning when an integer depth file's decoded depth is not what an RGB-D sensor measures, with
+    the likely fix; None when it looks right.
+
+    Args:
+        depth: (H, W) float metres as read (0 = missing), from an integer file read with ``scale``.
+        scale: the units per metre it was read with.
+        path: the file (its suffix picks the hint; float formats, which hold metres, are not checked; None = no
+            file).
+        encoding: the encoding it was read with; only "linear" reads are checked (the others fix their units).
+
+    Returns:
+        None where the median observed depth is at most PLAUSIBLE_MEDIAN_M (10 m) or nothing is observed; else
+        a message naming the median and the likely cause: SUN RGB-D's bit-rotated PNGs (at least 90% of the
+        stored values, of 8 or more distinct ones, multiples of 8, against 1/8 in a linear file; the depth then
+        reads 8x too far), NYU's raw disparity PGMs, or another scale (those of 1000, 4000 and 5000 units per
+        metre that bring the median within range)."""
+    if encoding != "linear" or (path is not None and _suffix(path) in FLOAT_SUFFIXES):
+        return None
+    d = np.asarray(depth, np.float64)
+    obs = d[d > 0]
+    if obs.size == 0:
+        return None
+    med = float(np.median(obs))
+    if med <= PLAUSIBLE_MEDIAN_M:
+        return None
+    name = Path(path).name if path is not None else "the depth"
+    suffix = _suffix(path) if path is not None else ""
+    head = (f"{name}: the median observed depth is {med:.1f} m at {float(scale):g} units per metre, more than an "
+            f"RGB-D sensor measures")
+    stored = np.rint(obs * scale).astype(np.int64)
+    if suffix == ".png" and np.unique(stored).size >= 8 and np.mean(stored % 8 == 0) >= 0.9:  # 1/8 if linear
+        return head + ("; its stored values are multiples of 8, as in SUN RGB-D's bit-rotated PNGs: read it with "
+                       "encoding 'sun-rgbd' (--depth-encoding sun-rgbd)")
+    if suffix == ".pgm":
+        return head + ("; if this is NYU Depth v2's raw Kinect disparity, read it with encoding 'nyu-raw' "
+                       "(--depth-encoding nyu-raw)")
+    known = {1000.0: "mm", 4000.0: "the paper's files", 5000.0: "TUM"}
+    fits = [s for s in known if s > scale and med * scale / s <= PLAUSIBLE_MEDIAN_M]
+    if not fits:
+        return head + "; check the depth scale (--depth-scale)"
+    at = ", ".join(f"{med * scale / s:.2f} m at {s:g} ({known[s]}: --depth-scale {s:g})" for s in fits)
+    return head + f"; the median would be {at}"
+
+
 def write_depth(path, depth: np.ndarray, *, scale: float = 1000.0, clip: bool = False) -> None:
     """Write (H, W) metres (0 = missing), atomically (temporary file, fsync, rename): no partial output.
 

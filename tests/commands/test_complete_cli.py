@@ -108,6 +108,57 @@ def test_folder_mode_pairs_resumable(frame):
     assert (d / "res" / "f0.depth.png").stat().st_mtime_ns == mtime
 
 
+def _write_sun_png(path, depth_m):
+    """``depth_m`` as SUN RGB-D stores it: mm, bit-rotated ((v << 3) | (v >> 13))."""
+    from depthfill.io import write_uint16_png
+
+    mm = np.rint(depth_m * 1000).astype(np.uint16)
+    write_uint16_png(path, ((mm << 3) | (mm >> 13)).astype(np.uint16))
+
+
+def test_sun_rgbd_encoding_reads_as_the_mm_png_and_a_linear_read_warns(frame, capsys):
+    d, _ = frame
+    _write_sun_png(d / "sun.png", read_depth(d / "d.png", scale=1000))
+    common = ["complete", "--color", str(d / "c.png"), "--intrinsics", "60,60,31.5,23.5", "--method", "smooth"]
+    assert main([*common, "--depth", str(d / "d.png"), "-o", str(d / "mm.png")]) == 0
+    assert main([*common, "--depth", str(d / "sun.png"), "--depth-encoding", "sun-rgbd", "-o", str(d / "s.png")]) == 0
+    assert "warning" not in capsys.readouterr().err  # plausible depths (1.5-2.4 m): no warning
+    # written as linear mm, the same completion as the mm PNG's
+    np.testing.assert_array_equal(read_depth(d / "s.png", scale=1000), read_depth(d / "mm.png", scale=1000))
+    assert main([*common, "--depth", str(d / "sun.png"), "-o", str(d / "wrong.png")]) == 0  # completed all the same
+    err = capsys.readouterr().err
+    assert "median observed depth is 15" in err and "--depth-encoding sun-rgbd" in err
+
+
+def test_folder_mode_takes_the_encoding_and_warns_once_about_a_wrong_scale(frame, capsys):
+    d, _ = frame
+    seq = pair_folder(d)
+    raw = read_depth(d / "d.png", scale=1000)
+    for i in range(3):
+        _write_sun_png(seq / f"f{i}_depth.png", raw)
+    base = ["complete", "--input", str(seq), "--intrinsics", "60,60,31.5,23.5", "--method", "smooth",
+            "--workers", "1"]
+    assert main([*base, "--out", str(d / "a"), "--depth-encoding", "sun-rgbd"]) == 0
+    assert "warning" not in capsys.readouterr().err
+    np.testing.assert_allclose(read_depth(d / "a" / "f1.depth.png", scale=1000)[raw > 0], raw[raw > 0], atol=1e-3)
+    assert main([*base, "--out", str(d / "b")]) == 0
+    assert capsys.readouterr().err.count("--depth-encoding sun-rgbd") == 1  # the first frame's, not every frame's
+
+
+def test_nyu_raw_frame_through_the_cli(tmp_path, capsys):
+    from tests.conftest import shared_data
+
+    base = shared_data("rgbd-samples") / "other_formats"
+    common = ["complete", "--color", str(base / "NYU_color.ppm"), "--depth", str(base / "NYU_depth.pgm"),
+              "--camera", "nyu-depth", "--method", "smooth"]
+    assert main([*common, "--depth-encoding", "nyu-raw", "-o", str(tmp_path / "n.png")]) == 0
+    out = capsys.readouterr()
+    assert "7.2% missing" in out.out and "warning" not in out.err  # SOURCE.txt: 7.23% invalid disparity
+    assert abs(float(np.median(read_depth(tmp_path / "n.png", scale=1000))) - 3.27) < 0.1  # mm, median ~3.27 m
+    assert main([*common, "-o", str(tmp_path / "linear.png")]) == 0
+    assert "--depth-encoding nyu-raw" in capsys.readouterr().err
+
+
 def test_folder_mode_7scenes_layout_on_real_frames(tmp_path):
     from tests.conftest import shared_data
 

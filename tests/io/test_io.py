@@ -72,6 +72,26 @@ def test_nyu_raw_disparity_little_endian(tmp_path):
     np.testing.assert_allclose(d, expected, rtol=1e-6)
 
 
+def test_depth_scale_warning_names_the_likely_fix():
+    from depthfill.io import depth_scale_warning
+
+    rng = np.random.default_rng(3)
+    metres = rng.uniform(1.0, 4.0, (20, 30)).astype(np.float32)
+    metres[:5] = 0
+    assert depth_scale_warning(metres, scale=1000, path="d.png") is None  # plausible
+    assert depth_scale_warning(np.zeros((4, 4), np.float32), scale=1000, path="d.png") is None  # nothing observed
+    tum_at_mm = np.rint(metres * 5000) / 1000  # a TUM file (5000 per metre) read as mm: 5x too far
+    msg = depth_scale_warning(tum_at_mm, scale=1000, path="d.png")
+    assert msg.startswith("d.png: the median observed depth is 1") and "--depth-scale 5000" in msg
+    assert depth_scale_warning(tum_at_mm, scale=1000, path="d.exr") is None  # float files hold metres
+    assert depth_scale_warning(tum_at_mm, scale=1000, path="d.png", encoding="sun-rgbd") is None
+    sun_at_mm = (np.rint(metres * 1000).astype(np.int64) << 3) / 1000  # SUN's rotation, read linearly
+    assert "sun-rgbd" in depth_scale_warning(sun_at_mm, scale=1000, path="d.png")
+    assert "sun-rgbd" not in depth_scale_warning(tum_at_mm, scale=1000, path="d.png")  # 1/8 multiples of 8
+    assert "nyu-raw" in depth_scale_warning(tum_at_mm, scale=1000, path="d.pgm")
+    assert "check the depth scale" in depth_scale_warning(tum_at_mm * 100, scale=1000, path="d.png")
+
+
 def test_real_samples_decode_to_plausible_metres():
     base = shared_data("rgbd-samples") / "other_formats"
     tum = read_depth(base / "TUM_depth.png", scale=5000)
