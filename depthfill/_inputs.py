@@ -1,8 +1,9 @@
 """The forms users already have, converted at the edge of complete() / Completer (torch and Open3D are never
 imported here: objects are recognised by their type's module and attributes).
 
-- intrinsics: Intrinsics, (fx, fy, cx, cy), a 3x3 K (numpy or torch), a mapping, or
-  ``open3d.camera.PinholeCameraIntrinsic`` (its width and height are kept).
+- intrinsics: Intrinsics, (fx, fy, cx, cy), a 3x3 K (numpy or torch), a mapping,
+  ``open3d.camera.PinholeCameraIntrinsic`` (its width and height are kept), or a camera preset's name
+  (``depthfill.io.CAMERA_PRESETS``: "kinect-v1", "tum", "primesense", ...; the CLI's ``--camera``).
 - color: (H, W, 3) uint8 RGB; a torch tensor (3, H, W) or (B, 3, H, W) float in [0, 1] (kornia's convention).
 - depth: (H, W) float metres; an integer array (uint16 sensor units) with ``depth_scale`` units per metre
   (Open3D's meaning); a torch tensor (H, W), (1, H, W), (B, H, W) or (B, 1, H, W) float metres.
@@ -40,6 +41,13 @@ def to_intrinsics(value, *, name: str = "intrinsics") -> Intrinsics:
     if hasattr(value, "intrinsic_matrix") and hasattr(value, "width") and hasattr(value, "height"):
         K = np.asarray(value.intrinsic_matrix, dtype=np.float64)  # Open3D PinholeCameraIntrinsic
         return Intrinsics.from_matrix(K, int(value.width), int(value.height))
+    if isinstance(value, str):
+        from .io.intrinsics import CAMERA_PRESETS
+
+        if value in CAMERA_PRESETS:
+            return CAMERA_PRESETS[value]
+        raise InputError(f"{name}: {value!r} is not a camera preset ({', '.join(sorted(CAMERA_PRESETS))}); "
+                         "otherwise give Intrinsics, a 3x3 camera matrix or (fx, fy, cx, cy) numbers")
     if is_tensor(value):
         value = _numpy(value)
     return as_intrinsics(value, name=name)

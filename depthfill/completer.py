@@ -101,8 +101,9 @@ class Completer:
     """Complete frame after frame with one camera, one network and one set of options.
 
     Args:
-        intrinsics: the frames' camera: Intrinsics, (fx, fy, cx, cy), a 3x3 K (numpy or torch) or an
-            ``open3d.camera.PinholeCameraIntrinsic``, pixels. Intrinsics stated for another resolution of the
+        intrinsics: the frames' camera: Intrinsics, (fx, fy, cx, cy), a 3x3 K (numpy or torch), an
+            ``open3d.camera.PinholeCameraIntrinsic``, pixels, or a camera preset's name ("kinect-v1", "tum", ...:
+            ``depthfill.io.CAMERA_PRESETS``). Intrinsics stated for another resolution of the
             same aspect ratio are rescaled to the frames' (:func:`depthfill.geometry.fit_intrinsics`, the rule
             of the ``complete`` command too); another aspect ratio is an InputError.
         size: (width, height) of the frames; None = the first frame's. Frames of another size are an InputError.

@@ -53,10 +53,12 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
             (B, 3, H, W) or (3, H, W) float in [0, 1] (kornia's convention).
         raw_depth: (H, W) float metres, 0 = missing (any sparsity: a few hundred LiDAR-like points work);
             integer sensor units with ``depth_scale``; (B, H, W) for a batch; a tensor (B, 1, H, W).
-        intrinsics: Intrinsics, (fx, fy, cx, cy), a 3x3 K (numpy or torch) or an
-            ``open3d.camera.PinholeCameraIntrinsic`` of the (H, W) images, pixels; intrinsics stated for another
-            resolution of the same aspect ratio are rescaled (:func:`depthfill.geometry.fit_intrinsics`, as the
-            ``complete`` command does), another aspect ratio is an InputError.
+        intrinsics: Intrinsics, (fx, fy, cx, cy), a 3x3 K (numpy or torch), an
+            ``open3d.camera.PinholeCameraIntrinsic`` of the (H, W) images, pixels, or a camera preset's name
+            ("kinect-v1", "tum", ...: ``depthfill.io.CAMERA_PRESETS``, the CLI's ``--camera``); intrinsics
+            stated for another resolution of the same aspect ratio are rescaled
+            (:func:`depthfill.geometry.fit_intrinsics`, as the ``complete`` command does), another aspect ratio
+            is an InputError.
         method: "ours" (network + solve), "fcn" (the FCN depth->depth baseline: a network's depth used
             directly) or a baseline name of depthfill.baselines.BASELINES.
         predictor: a loaded depthfill.model.Predictor (overrides model and device).
@@ -120,8 +122,8 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
     if is_rgbd_image(color) and intrinsics is None and raw_depth is not None and not _looks_like_depth(raw_depth):
         intrinsics, raw_depth = raw_depth, None  # complete(rgbd, K)
     if intrinsics is None:
-        raise InputError("intrinsics are required: Intrinsics, (fx, fy, cx, cy), a 3x3 K or an Open3D "
-                         "PinholeCameraIntrinsic")
+        raise InputError("intrinsics are required: Intrinsics, (fx, fy, cx, cy), a 3x3 K, an Open3D "
+                         "PinholeCameraIntrinsic or a camera preset's name (e.g. 'kinect-v1', 'tum')")
     if depth_trunc is not None:
         if max_range is not None and max_range != depth_trunc:
             raise InputError(f"depth_trunc ({depth_trunc}) is max_range ({max_range}) under Open3D's name: give one")

@@ -43,6 +43,19 @@ def test_every_intrinsics_form_gives_the_same_depth(room):
                                    err_msg=f"intrinsics as {type(form).__name__}")
 
 
+def test_a_camera_presets_name_is_its_intrinsics_fitted_to_the_frame(room):
+    from depthfill.geometry import fit_intrinsics
+    from depthfill.io import CAMERA_PRESETS
+
+    color, raw, _, net = room  # 64x48: the 640x480 presets are rescaled to it
+    for name in ("kinect-v1", "tum"):
+        ref = complete(color, raw, fit_intrinsics(CAMERA_PRESETS[name], 64, 48), predictor=net).depth
+        np.testing.assert_array_equal(complete(color, raw, name, predictor=net).depth, ref)
+        np.testing.assert_array_equal(Completer(name, predictor=net)(color, raw).depth, ref)
+    with pytest.raises(InputError, match="not a camera preset.*kinect-v1"):
+        complete(color, raw, "kinect", predictor=net)
+
+
 def test_open3d_intrinsics_and_rgbd_image(room):
     o3d = pytest.importorskip("open3d", reason="open3d (the render extra) is not installed")
     color, raw, K, net = room
