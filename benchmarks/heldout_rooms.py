@@ -40,6 +40,7 @@ import torch
 from depthfill._sampling import evenly_spaced
 from depthfill.io.atomic import write_text
 from depthfill.model import Predictor
+from depthfill.core import adapt_width
 from depthfill.model.adapt import adapt_predictor, adapt_to_sequence
 from depthfill.model.device import cpu_summary
 from depthfill.model.predictor import predict_frame
@@ -99,6 +100,13 @@ def uses_network(spec: dict) -> bool:
     return spec["base"] in ("ours", "oraclen", "oracleb")
 
 
+def _width(arg: str, config):
+    """--adapt-width / --seq-width: pixels, "auto" (complete()'s adaptation width) or "native" (None)."""
+    if arg == "auto":
+        return adapt_width(config)
+    return None if arg == "native" else int(arg)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", required=True, help="checkpoint")
@@ -120,6 +128,11 @@ def main(argv=None) -> int:
                          "--adapt-sequence uses 200)")
     ap.add_argument("--seq-seed", type=int, default=0,
                     help="+seqS: the seed of the frames each step draws (default 0, adapt_to_sequence's)")
+    ap.add_argument("--adapt-width", default="auto",
+                    help="width (px) of the images the per-frame adaptation's steps see: auto = complete()'s "
+                         "(depthfill.core.adapt_width: 224 for the 320-wide networks), native = the network's")
+    ap.add_argument("--seq-width", default="native",
+                    help="+seqS: the same for the sequence fit: native (default, adapt_to_sequence's) or pixels")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default=None, help="JSON output (default: print only)")
     args = ap.parse_args(argv)
@@ -129,6 +142,7 @@ def main(argv=None) -> int:
     idx = list(range(0, len(frames), max(1, args.every)))
     specs = [parse_method(m) for m in args.methods.split(",") if m]
     base = Predictor.load(args.model)
+    width, seq_width = (_width(w, base.config) for w in (args.adapt_width, args.seq_width))
     nets = sorted({network_key(s) for s in specs if uses_network(s)} | {"base"}, key=lambda k: k != "base")
     sources = {"": base}
     seq_seconds = {}
@@ -141,7 +155,7 @@ def main(argv=None) -> int:
         sources[f"seq{S}"], seq_info = adapt_to_sequence(base, seq_frames, steps=S, lr=args.seq_lr,
                                                          lr_final=args.seq_lr_final,
                                                          boundary_weight=args.adapt_boundary_weight,
-                                                         seed=args.seq_seed)
+                                                         seed=args.seq_seed, width=seq_width)
         seq_seconds[f"seq{S}"] = time.perf_counter() - t
         print(f"sequence adaptation, {S} steps on {len(seq_frames)} frames: {seq_seconds[f'seq{S}']:.0f} s, "
               f"loss {seq_info.losses[0]:.3f} -> {np.mean(seq_info.losses[-10:]):.3f}", flush=True)
@@ -167,12 +181,13 @@ def main(argv=None) -> int:
                 dec = k.startswith("adaptdec")
                 p, _ = adapt_predictor(net, color, raw, K, steps=int(k.split("+")[0][8 if dec else 5:]), lr=args.lr,
                                        boundary_weight=args.adapt_boundary_weight,
-                                       layers="decoder" if dec else "all")
+                                       layers="decoder" if dec else "all", width=width)
             else:
                 if "+" in k:
                     raise SystemExit("online adaptation after sequence adaptation is not offered")
                 p, opt = online[k]
                 p, _ = adapt_predictor(p, color, raw, K, steps=int(k[6:]), lr=args.lr, inplace=True, optimizer=opt,
+                                       width=width,
                                        boundary_weight=args.adapt_boundary_weight)
                 online[k] = (p, p.adapt_optimizer)
             preds[k] = predict_frame(p, color, raw, K)

@@ -41,6 +41,11 @@ class Method(enum.StrEnum):
 METHODS_NETWORK = (Method.OURS,)
 #: Adam steps of scene adaptation for ``complete(adapt=True)`` (docs/model.md: its gain and cost).
 DEFAULT_ADAPT_STEPS = 20
+#: Scene adaptation's steps see the frame at this fraction of the network's width (224 of the bundled networks'
+#: 320 px): half the time per frame and the same completion in the rooms the network never saw (at 320 / 224 px:
+#: office desk -37% / -37% vs Smooth, kitchen -30% / -29%, cabinet +10% / +10%; docs/model.md). The adapted
+#: network still predicts at its native width.
+ADAPT_WIDTH_FRACTION = 0.7
 #: Weight of the adaptation's boundary term (raw depth jumps = occlusion, flat observed pixels = none).
 ADAPT_BOUNDARY_WEIGHT = 0.1
 #: Adaptation runs only where the network's normals are on median more than this many degrees from the raw depth's
@@ -384,6 +389,13 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
     return result if network is None else dataclasses.replace(result, network=network)
 
 
+def adapt_width(config, fraction: float = ADAPT_WIDTH_FRACTION) -> int:
+    """The width (pixels, a multiple of 2**levels, at least one such multiple) that scene adaptation's steps
+    run at for a network of ``config`` (a ModelConfig): ``fraction`` of its native width, rounded."""
+    m = config.multiple
+    return max(m, int(round(config.native_width * fraction / m)) * m)
+
+
 def _network_record(predictor, adapt_steps: int) -> dict:
     """Completion.network: the predictor's describe() (a stand-in without one: its class name) + adaptation."""
     describe = getattr(predictor, "describe", None)
@@ -443,7 +455,7 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold,
             # depth jumps (without that term the boundary head erodes: occlusion recall 0.08 -> 0.01 on a held-out
             # room; with it 0.08 -> 0.71)
             model, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr,
-                                       boundary_weight=ADAPT_BOUNDARY_WEIGHT)
+                                       boundary_weight=ADAPT_BOUNDARY_WEIGHT, width=adapt_width(predictor.config))
             pred = predict_frame(model, color, raw, K)
             timings["adapt"] = time.perf_counter() - t
             adapted = True

@@ -83,7 +83,7 @@ def raw_normal_disagreement(normals, raw_depth, intrinsics) -> float:
 
 def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20, lr: float = 3e-4,
                     boundary_weight: float = 0.0, inplace: bool = False, optimizer: torch.optim.Optimizer | None = None,
-                    targets: RawTargets | None = None, layers: str = "all"):
+                    targets: RawTargets | None = None, layers: str = "all", width: int | None = None):
     """Fine-tune ``predictor``'s network on one frame's raw-depth normals (and optionally edges).
 
     Args:
@@ -98,10 +98,13 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
         inplace: adapt ``predictor`` itself (for online adaptation along a sequence); default False works on
             a deep copy and leaves the input model untouched.
         optimizer: an Adam over the adapted model's parameters to continue (online use); None = a fresh one.
-        targets: precomputed :func:`raw_depth_targets` at the network's size (None = computed here).
+        targets: precomputed :func:`raw_depth_targets` at the adaptation's size (``width``; None = computed here).
         layers: "all" (every weight moves) or "decoder" (the compact network's decoder and heads only: the
             encoder's features are computed once and reused by every step; measured 1.4x less time per frame,
             the same completion over three held-out rooms and normals 0.2-1.4° worse, docs/model.md).
+        width: the width, in pixels, of the images the adaptation's steps see (a multiple of 2**levels; the
+            height keeps the aspect ratio); None = the network's native width. The adapted network still
+            predicts at its native width; a narrower adaptation costs less per step (224 of 320: about half).
 
     Returns:
         (adapted Predictor, AdaptInfo). BatchNorm layers keep their running statistics (the model runs in
@@ -124,7 +127,7 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
     t0 = time.perf_counter()
     color = np.asarray(color)
     H, W = color.shape[:2]
-    h, w = native_size(H, W, cfg)
+    h, w = native_size(H, W, cfg, net_width=width)
     if targets is None:
         targets = raw_depth_targets(raw_depth, intrinsics, (h, w))
     if inplace:
@@ -176,7 +179,8 @@ def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20,
 
 
 def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 4, lr: float = 1e-3,
-                      lr_final: float | None = 1e-4, boundary_weight: float = 0.1, seed: int = 0, progress=None):
+                      lr_final: float | None = 1e-4, boundary_weight: float = 0.1, seed: int = 0, progress=None,
+                      width: int | None = None):
     """Fine-tune a copy of ``predictor``'s network on the raw depth of a whole sequence of one room.
 
     Where :func:`adapt_predictor` fits one frame, this fits all of them at once: a surface missing in one frame's
@@ -199,6 +203,7 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
         boundary_weight: weight of the boundary term (0 = normals only).
         seed: the frame sampling's seed.
         progress: optional callable(step, loss) after every step.
+        width: the width of the images the steps see (:func:`adapt_predictor`'s ``width``); None = native.
 
     Returns:
         (adapted Predictor, AdaptInfo).
@@ -215,7 +220,7 @@ def adapt_to_sequence(predictor, frames, *, steps: int = 600, batch_size: int = 
         raise InputError("scene adaptation needs a color-input network with a normal head")
     t0 = time.perf_counter()
     H, W = np.asarray(frames[0][0]).shape[:2]
-    h, w = native_size(H, W, cfg)
+    h, w = native_size(H, W, cfg, net_width=width)
     xs, tns, tms, labs, ems = [], [], [], [], []
     for color, raw, K in frames:
         if np.asarray(color).shape[:2] != (H, W):

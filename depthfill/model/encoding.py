@@ -75,11 +75,14 @@ def encode_input(color, depth=None, *, inputs: str = "color", raw_normals=None) 
     return np.ascontiguousarray(np.concatenate(chans, 0))
 
 
-def native_size(height: int, width: int, config: ModelConfig) -> tuple[int, int]:
+def native_size(height: int, width: int, config: ModelConfig, *, net_width: int | None = None) -> tuple[int, int]:
     """(height, width) the network runs at for an input image of height x width: width =
-    config.native_width, height scaled to keep the aspect ratio and rounded to a multiple of 2**levels."""
+    config.native_width (or ``net_width``, a multiple of 2**levels: scene adaptation's steps), height scaled to
+    keep the aspect ratio and rounded to a multiple of 2**levels."""
     m = config.multiple
-    w = config.native_width
+    w = config.native_width if net_width is None else int(net_width)
+    if w < m or w % m:
+        raise InputError(f"the network's width must be a positive multiple of {m}, got {w}")
     h = max(m, int(round(height * w / width / m)) * m)
     return h, w
 

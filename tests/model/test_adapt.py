@@ -194,3 +194,37 @@ def test_decoder_only_adaptation_keeps_the_encoder_and_still_fits():
     paper = Predictor(build_model(cfg), cfg, precision="fp32")
     with pytest.raises(InputError, match="encode/decode split"):
         adapt_predictor(paper, color, raw, K, steps=1, layers="decoder")
+
+
+def test_adaptation_at_a_narrower_width_fits_the_native_prediction():
+    from depthfill.model.adapt import adapt_to_sequence
+
+    color, raw = _frame()
+    pred = _predictor()  # native width 64, sizes in multiples of 4
+    a0 = _observed_angle(pred, color, raw)
+    full, info_full = adapt_predictor(pred, color, raw, K, steps=30, lr=3e-3)
+    narrow, info = adapt_predictor(pred, color, raw, K, steps=30, lr=3e-3, width=32)
+    assert info.pixels < 0.3 * info_full.pixels  # its steps saw 32x24 images, a quarter of the pixels
+    assert info.losses[-1] < 0.5 * info.losses[0]
+    assert _observed_angle(narrow, color, raw) < 0.5 * a0  # judged at the native width the network predicts at
+    assert narrow.predict(color)["normals"].shape == (48, 64, 3)
+    with pytest.raises(InputError, match="multiple of 4"):
+        adapt_predictor(pred, color, raw, K, steps=1, width=30)
+    seq, sinfo = adapt_to_sequence(pred, [(color, raw, K)] * 2, steps=3, batch_size=2, width=32)
+    assert sinfo.pixels < 0.3 * 2 * info_full.pixels and len(sinfo.losses) == 3
+
+
+def test_complete_adapts_at_the_adaptation_width(monkeypatch):
+    import depthfill.model.adapt as adapt_module
+    from depthfill.core import ADAPT_WIDTH_FRACTION, adapt_width
+    from depthfill.pipeline import complete
+
+    assert adapt_width(ModelConfig()) == 224  # 0.7 of the bundled networks' 320 px
+    assert adapt_width(ModelConfig(width=4, levels=2, native_width=64)) == 44 and ADAPT_WIDTH_FRACTION == 0.7
+    assert adapt_width(ModelConfig(width=4, levels=2, native_width=64), 0.01) == 4  # never below one multiple
+    seen = []
+    real = adapt_module.adapt_predictor
+    monkeypatch.setattr(adapt_module, "adapt_predictor", lambda *a, **kw: seen.append(kw["width"]) or real(*a, **kw))
+    color, raw = _frame()
+    complete(color, raw, K, predictor=_predictor(), adapt=2, adapt_threshold=0)
+    assert seen == [44]
