@@ -581,12 +581,12 @@ def register(sub) -> None:
     m.add_argument("--no-occlusion-weight", action="store_true", help="B = 1 (no boundary weighting)")
     m.add_argument("--adapt", type=int, nargs="?", const=20, default=0, metavar="STEPS",
                    help="scene adaptation: fine-tune the network on each frame's raw-depth normals first "
-                        "(STEPS Adam steps, default 20 when given; ~3-5 s per frame on 2 cores)")
+                        "(STEPS Adam steps, default 20 when given; ~1.6 s per frame on one bf16 core)")
     m.add_argument("--adapt-sequence", type=int, nargs="?", const=600, default=0, metavar="STEPS",
                    help="--input mode: first fit the network to the whole sequence's raw depth (STEPS Adam steps "
                         "of 4 frames, default 600 when given: 6-7 min on one core whatever the length), saved as "
                         "OUT/adapted-model.pt and used for every frame; in rooms the network never saw as good as "
-                        "--adapt or better, and cheaper from ~85 frames on")
+                        "--adapt or better, and cheaper from ~250 frames on")
     m.add_argument("--adapt-threshold", type=float, default=27.0, metavar="DEG",
                    help="--adapt / --adapt-sequence adapt only where the network's normals are on median more than "
                         "DEG degrees from the raw depth's (a room it does not know; 19-24 measured in rooms it was "
