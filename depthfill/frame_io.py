@@ -22,7 +22,7 @@ import numpy as np
 
 from .errors import InputError
 from .geometry import backproject, fit_intrinsics
-from .geometry.register import load_rig, register_depth
+from .geometry.register import load_rig, register_depth, undistort_color
 from .io import (read_color, read_depth, write_color, write_depth, write_normals_png, write_occlusion_weight,
                  write_uint16_png)
 from .io.atomic import check_output_path, make_parent, write_text
@@ -47,9 +47,10 @@ def read_frame(color_path, depth_path, *, depth_scale: float | None = None,
         invalid_value: an integer depth value that also means missing (default 65535, Kinect / 7-Scenes);
             None = only 0.
         rig: for a sensor whose color and depth are not registered: a :class:`depthfill.Rig`, a bundled rig's
-            name ("7scenes") or a rig JSON path. The depth (of the rig's depth-camera size) is registered into
+            name ("7scenes", "nyu") or a rig JSON path. The depth (of the rig's depth-camera size) is registered into
             the color camera at the color image's size, which must have the aspect ratio of the rig's color
-            camera; the frame's intrinsics are then ``fit_intrinsics(rig.color, W, H)``.
+            camera; the frame's intrinsics are then ``fit_intrinsics(rig.color, W, H)``. A rig that states lens
+            distortion ("nyu") undistorts both images: the color returned is the undistorted color camera's.
         resize: when the color and depth sizes differ, resample the color to the depth's size (area
             interpolation); the depth, and so its intrinsics, are kept. False: a size mismatch is an InputError.
         depth_encoding: how integer depth stores metres (:func:`depthfill.io.read_depth`'s ``encoding``):
@@ -77,7 +78,9 @@ def read_frame(color_path, depth_path, *, depth_scale: float | None = None,
     color = read_color(color_path)
     depth = read_depth(depth_path, scale=depth_scale, invalid_value=invalid_value, encoding=depth_encoding)
     if rig is not None:
-        depth = _register(color, depth, load_rig(rig), color_path.name, depth_path.name)
+        rig = load_rig(rig)
+        depth = _register(color, depth, rig, color_path.name, depth_path.name)
+        color = undistort_color(color, rig)  # the depth is in the undistorted color camera (a no-op without)
     if color.shape[:2] != depth.shape:
         if not resize:
             raise InputError(f"{color_path.name} is {color.shape[1]}x{color.shape[0]} but {depth_path.name} is "

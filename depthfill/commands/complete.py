@@ -12,9 +12,10 @@ examples:
   depthfill complete --input SEQUENCE_DIR --out OUT_DIR --adapt-sequence
   # the same on a Ray cluster (pip install 'depthfill[ray]'): 64 workers, resumable, frames retried
   depthfill complete --input SEQUENCE_DIR --out OUT_DIR --engine ray --address auto --workers 64
-  # a SUN RGB-D frame (bit-rotated mm PNG) / an NYU Depth v2 raw frame (disparity PGM, in the depth camera)
+  # a SUN RGB-D frame (bit-rotated mm PNG) / an NYU Depth v2 raw frame (disparity PGM in the depth camera,
+  # registered into the undistorted color camera by the bundled NYU rig)
   depthfill complete --color image.jpg --depth depth.png --depth-encoding sun-rgbd --intrinsics FX,FY,CX,CY -o out.png
-  depthfill complete --color r.ppm --depth d.pgm --depth-encoding nyu-raw --camera nyu-depth -o out.png
+  depthfill complete --color r.ppm --depth d.pgm --depth-encoding nyu-raw --rig nyu -o out.png
   # on a GPU, or with 2 torch threads on an idle machine
   depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --device cuda
   depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --threads 2
@@ -539,14 +540,16 @@ def register(sub) -> None:
     src.add_argument("--depth-encoding", default="linear", choices=ENCODINGS,
                      help="how integer depth stores metres: linear (value / --depth-scale; default), sun-rgbd "
                           "(SUN RGB-D's bit-rotated mm PNGs) or nyu-raw (NYU Depth v2's raw disparity PGMs, in "
-                          "the depth camera: --camera nyu-depth); the output is then linear, in mm unless "
+                          "the depth camera: --rig nyu registers them); the output is then linear, in mm unless "
                           "--out-scale says otherwise")
     src.add_argument("--intrinsics", help="fx,fy,cx,cy in pixels of the depth image")
     src.add_argument("--intrinsics-json", help="Open3D PinholeCameraIntrinsic JSON")
     src.add_argument("--camera", choices=sorted(CAMERA_PRESETS), help="a sensor's factory intrinsics")
-    src.add_argument("--rig", help="for sensors whose color and depth are not registered: a bundled rig (7scenes) or "
-                                   "a rig JSON from `depthfill calibrate-rig`; the depth is registered into the "
-                                   "color camera and everything is output in the color camera's frame")
+    src.add_argument("--rig", help="for sensors whose color and depth are not registered: a bundled rig (7scenes; nyu, "
+                                   "for NYU Depth v2's raw dumps with --depth-encoding nyu-raw: its lens distortion "
+                                   "is undone in both images) or a rig JSON from `depthfill calibrate-rig`; the depth "
+                                   "is registered into the color camera and everything is output in the color "
+                                   "camera's frame")
     src.add_argument("--resize", action="store_true", help="resample color to the depth's size when they differ")
     out = p.add_argument_group("output")
     out.add_argument("-o", "--output", help="completed depth (one frame); same format/scale as the input")

@@ -34,6 +34,17 @@ def _rigid(T, *, name: str = "color_from_depth") -> np.ndarray:
     return T
 
 
+def _distortion(coeffs, side: str) -> tuple | None:
+    """OpenCV distortion coefficients as a tuple of floats (None for none or all zero)."""
+    if coeffs is None:
+        return None
+    c = np.asarray(coeffs, dtype=np.float64).reshape(-1)
+    if c.size not in (4, 5, 8) or not np.all(np.isfinite(c)):
+        raise InputError(f"rig {side}_distortion must be 4, 5 or 8 finite OpenCV coefficients "
+                         f"(k1, k2, p1, p2[, k3[, k4, k5, k6]]), got {np.asarray(coeffs).tolist()}")
+    return None if not np.any(c) else tuple(float(x) for x in c)
+
+
 def rotation_z(angle: float) -> np.ndarray:
     """(3, 3) rotation by ``angle`` radians about the optical (z) axis."""
     c, s = np.cos(angle), np.sin(angle)
@@ -51,6 +62,12 @@ class Rig:
         name: a label for records (e.g. "7scenes").
         common_view: optional (left, top, width, height) box of the color image, pixels, that the depth camera
             sees at every depth from 1 m on (the crop ``make-dataset fuse --crop rig`` uses); None = not stated.
+        depth_distortion, color_distortion: optional lens distortion of each camera's recorded image, OpenCV's
+            coefficients (k1, k2, p1, p2[, k3[, k4, k5, k6]]), dimensionless (normalised image coordinates, so
+            they hold at any image size); None = a pinhole image. With distortion stated,
+            :func:`register_depth` undistorts the depth first and registers it into the *undistorted* color
+            camera: pair it with :func:`undistort_color` (``read_frame(..., rig=)`` does both), as NYU Depth
+            v2's toolbox does.
     """
 
     depth: Intrinsics
@@ -58,6 +75,8 @@ class Rig:
     color_from_depth: np.ndarray
     name: str = ""
     common_view: tuple | None = None
+    depth_distortion: tuple | None = None
+    color_distortion: tuple | None = None
 
     def __post_init__(self) -> None:
         for side in ("depth", "color"):
@@ -73,11 +92,19 @@ class Rig:
                 raise InputError(f"rig common_view {self.common_view} is not a box inside the "
                                  f"{self.color.width}x{self.color.height} color image")
             object.__setattr__(self, "common_view", box)
+        for side in ("depth", "color"):
+            object.__setattr__(self, f"{side}_distortion", _distortion(getattr(self, f"{side}_distortion"), side))
+
+    @property
+    def has_distortion(self) -> bool:
+        """True when either camera's image is stated to be distorted."""
+        return self.depth_distortion is not None or self.color_distortion is not None
 
     @property
     def is_identity(self) -> bool:
         """True when depth pixel (u, v) already is color pixel (u, v) (a registered sensor)."""
-        return self.depth == self.color and np.allclose(self.color_from_depth, np.eye(4))
+        return (self.depth == self.color and np.allclose(self.color_from_depth, np.eye(4))
+                and not self.has_distortion)
 
     def color_pose(self, depth_cam_to_world: np.ndarray) -> np.ndarray:
         """The color camera's camera-to-world pose, given the depth camera's (both (4, 4), metres)."""
@@ -86,16 +113,21 @@ class Rig:
     def to_dict(self) -> dict:
         def k(K: Intrinsics) -> dict:
             return {"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy, "width": K.width, "height": K.height}
-        return {"name": self.name, "depth": k(self.depth), "color": k(self.color),
-                "color_from_depth": np.round(self.color_from_depth, 9).tolist(),
-                "common_view": list(self.common_view) if self.common_view is not None else None}
+        out = {"name": self.name, "depth": k(self.depth), "color": k(self.color),
+               "color_from_depth": np.round(self.color_from_depth, 9).tolist(),
+               "common_view": list(self.common_view) if self.common_view is not None else None}
+        for side in ("depth", "color"):
+            coeffs = getattr(self, f"{side}_distortion")
+            if coeffs is not None:
+                out[f"{side}_distortion"] = list(coeffs)
+        return out
 
     @classmethod
     def from_dict(cls, data: dict) -> "Rig":
         try:
             return cls(Intrinsics(**data["depth"]), Intrinsics(**data["color"]),
                        np.asarray(data["color_from_depth"], np.float64), str(data.get("name", "")),
-                       data.get("common_view"))
+                       data.get("common_view"), data.get("depth_distortion"), data.get("color_distortion"))
         except (KeyError, TypeError) as exc:
             raise InputError(f"not a rig record (needs depth, color, color_from_depth): {exc}") from None
 
@@ -132,6 +164,65 @@ def _color_intrinsics_for(rig: Rig, size) -> Intrinsics:
     if size is None:
         return rig.color
     return fit_intrinsics(rig.color, int(size[0]), int(size[1]), what="the output grid")
+
+
+_MAPS: dict = {}
+
+
+def _undistort(image: np.ndarray, K: Intrinsics, coeffs: tuple, *, nearest: bool) -> np.ndarray:
+    """``image`` (recorded through a lens with OpenCV ``coeffs``) resampled onto the pinhole camera ``K``."""
+    import cv2
+
+    h, w = image.shape[:2]
+    key = (K.fx, K.fy, K.cx, K.cy, w, h, coeffs)
+    if key not in _MAPS:
+        if len(_MAPS) > 8:
+            _MAPS.clear()
+        _MAPS[key] = cv2.initUndistortRectifyMap(K.K, np.asarray(coeffs, np.float64), None, K.K, (w, h),
+                                                 cv2.CV_32FC1)
+    m1, m2 = _MAPS[key]
+    return cv2.remap(np.ascontiguousarray(image), m1, m2, cv2.INTER_NEAREST if nearest else cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+
+
+def undistort_color(color, rig: Rig) -> np.ndarray:
+    """The color image as the rig's undistorted (pinhole) color camera sees it: what :func:`register_depth`
+    registers into when the rig states ``color_distortion``.
+
+    Args:
+        color: (H, W, 3) uint8 RGB (or (H, W) gray) as recorded, at the rig's color size or another size of its
+            aspect ratio (the intrinsics are rescaled; distortion coefficients hold at any size).
+        rig: the :class:`Rig` (or a preset name / JSON path, :func:`load_rig`).
+
+    Returns:
+        the same shape and dtype, bilinearly resampled; pixels whose lens ray leaves the recorded image are 0.
+        The input itself where the rig states no color distortion.
+    """
+    rig = load_rig(rig)
+    img = np.asarray(color)
+    if rig.color_distortion is None:
+        return img
+    K = fit_intrinsics(rig.color, img.shape[1], img.shape[0], what="the color image")
+    return _undistort(img, K, rig.color_distortion, nearest=False)
+
+
+def undistort_depth(depth, rig: Rig) -> np.ndarray:
+    """The depth image as the rig's undistorted (pinhole) depth camera sees it (nearest neighbour: depths are
+    never blended across an edge; 0 = missing stays 0).
+
+    Args:
+        depth: (H_d, W_d) float32 metres, 0 = missing, at the rig's depth image size.
+        rig: the :class:`Rig` (or a preset name / JSON path).
+
+    Returns:
+        (H_d, W_d) float32 metres, 0 = missing; the input itself where the rig states no depth distortion.
+    """
+    rig = load_rig(rig)
+    d = as_depth(depth)
+    if rig.depth_distortion is None:
+        return d
+    rig.depth.check_image(d.shape, name="depth")
+    return _undistort(d.astype(np.float32, copy=False), rig.depth, rig.depth_distortion, nearest=True)
 
 
 def _opencv_register():
@@ -182,12 +273,15 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
             vs float64 rounding; ``benchmarks/bench_register.py``, benchmarks/results/register.md).
 
     Returns:
-        (H_c, W_c) float32 z-depth in the color camera's frame, metres, 0 = missing.
+        (H_c, W_c) float32 z-depth in the color camera's frame, metres, 0 = missing. Where the rig states lens
+        distortion, the depth is undistorted first (:func:`undistort_depth`) and the result is in the
+        *undistorted* color camera (:func:`undistort_color` gives the color image that goes with it).
     """
     if backend not in ("auto", "opencv", "numpy"):
         raise InputError(f"backend must be 'auto', 'opencv' or 'numpy', got {backend!r}")
     d = as_depth(depth)
     rig.depth.check_image(d.shape, name="depth")
+    d = undistort_depth(d, rig)
     Kc = _color_intrinsics_for(rig, size)
     W, H = Kc.width, Kc.height
     if rig.is_identity and (W, H) == (d.shape[1], d.shape[0]):

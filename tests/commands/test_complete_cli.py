@@ -157,6 +157,13 @@ def test_nyu_raw_frame_through_the_cli(tmp_path, capsys):
     assert abs(float(np.median(read_depth(tmp_path / "n.png", scale=1000))) - 3.27) < 0.1  # mm, median ~3.27 m
     assert main([*common, "-o", str(tmp_path / "linear.png")]) == 0
     assert "--depth-encoding nyu-raw" in capsys.readouterr().err
+    # registered into the undistorted color camera by the bundled rig: NYU's own crop box keeps the depth
+    rigged = [a for a in common if a not in ("--camera", "nyu-depth")]
+    assert main([*rigged, "--depth-encoding", "nyu-raw", "--rig", "nyu", "-o", str(tmp_path / "r.png")]) == 0
+    out = capsys.readouterr()
+    assert "warning" not in out.err and "(640x480" in out.out
+    done = read_depth(tmp_path / "r.png", scale=1000)
+    assert done.shape == (480, 640) and abs(float(np.median(done[45:471, 41:601])) - 3.27) < 0.15
 
 
 def test_folder_mode_7scenes_layout_on_real_frames(tmp_path):

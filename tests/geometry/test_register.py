@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 
 from depthfill.errors import InputError
-from depthfill.geometry.register import (Rig, estimate_rig, identity_rig, load_rig, read_rig_json, register_depth,
-                                         rig_presets, rotation_z, write_rig_json)
+from depthfill.geometry.register import (Rig, edge_alignment_score, estimate_rig, identity_rig, load_rig,
+                                         read_rig_json, register_depth, rig_presets, rotation_z, undistort_color,
+                                         undistort_depth, write_rig_json)
 from depthfill.types import Intrinsics
 
 K = Intrinsics(100.0, 100.0, 31.5, 23.5, 64, 48)
@@ -189,3 +190,104 @@ def test_points_behind_the_color_camera_are_dropped_with_either_backend():
         register_depth(d, rig, backend="opencv")
     with pytest.raises(InputError, match="backend"):
         register_depth(d, rig, backend="cuda")
+
+
+# ------------------------------------------------------------------------------------------- lens distortion
+DIST = (-0.1, 0.39, 0.002, -0.002, -0.5)  # NYU's depth camera's coefficients, strong at the corners
+
+
+def _distorted_position(K_, coeffs, u, v):
+    """Where pinhole pixel (u, v) of camera K_ lies in the image recorded through the lens (OpenCV's model)."""
+    import cv2
+
+    rays = np.stack([(u - K_.cx) / K_.fx, (v - K_.cy) / K_.fy, np.ones_like(u, float)], -1).reshape(-1, 1, 3)
+    pts, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), K_.K, np.asarray(coeffs, float))
+    return pts.reshape(u.shape + (2,))
+
+
+def test_undistort_depth_takes_each_pixel_from_its_lens_position_and_never_blends():
+    H, W = K.height, K.width
+    vs, us = np.mgrid[0:H, 0:W]
+    recorded = (1.0 + (vs * W + us) * 1e-4).astype(np.float32)  # every pixel's depth names the pixel
+    recorded[::7, ::5] = 0.0
+    rig = Rig(K, K, np.eye(4), "lens", depth_distortion=DIST)
+    out = undistort_depth(recorded, rig)
+    assert out.shape == (H, W) and out.dtype == np.float32
+    got = out > 0
+    src = np.rint((out[got] - 1.0) / 1e-4).astype(int)     # which recorded pixel each output pixel came from
+    np.testing.assert_array_equal(np.isin(out[got], recorded[recorded > 0]), True)  # copied, never blended
+    pos = _distorted_position(K, DIST, us.astype(float), vs.astype(float))[got]
+    assert np.abs(pos[:, 0] - src % W).max() <= 0.5 + 1e-3 and np.abs(pos[:, 1] - src // W).max() <= 0.5 + 1e-3
+    allpos = np.rint(_distorted_position(K, DIST, us.astype(float), vs.astype(float))).astype(int)
+    ok = (allpos[..., 0] >= 0) & (allpos[..., 0] < W) & (allpos[..., 1] >= 0) & (allpos[..., 1] < H)
+    from_hole = np.zeros_like(ok)
+    from_hole[ok] = recorded[allpos[..., 1][ok], allpos[..., 0][ok]] == 0
+    assert from_hole.sum() > 20 and np.all(out[from_hole] == 0)  # the recorded holes stay holes
+    np.testing.assert_array_equal(undistort_depth(recorded, Rig(K, K, np.eye(4))), recorded)
+
+
+def test_register_depth_undistorts_first_and_color_follows():
+    rig = Rig(K, K, np.eye(4), "lens", depth_distortion=DIST, color_distortion=DIST)
+    assert rig.has_distortion and not rig.is_identity
+    d = np.full((48, 64), 2.0, np.float32)
+    d[20:28, 30:40] = 1.0
+    np.testing.assert_array_equal(register_depth(d, rig, backend="numpy"), undistort_depth(d, rig))
+    gray = np.repeat(np.linspace(0, 255, 64, dtype=np.float32)[None], 48, 0).astype(np.uint8)
+    color = np.repeat(gray[..., None], 3, -1)
+    out = undistort_color(color, rig)
+    assert out.shape == color.shape and out.dtype == np.uint8
+    vs, us = np.mgrid[0:48, 0:64]
+    pos = _distorted_position(K, DIST, us.astype(float), vs.astype(float))
+    inside = (pos[..., 0] >= 0) & (pos[..., 0] <= 63) & (pos[..., 1] >= 0) & (pos[..., 1] <= 47)
+    expect = np.interp(pos[..., 0], np.arange(64), np.linspace(0, 255, 64))  # a horizontal ramp, bilinear
+    assert np.abs(out[..., 0][inside].astype(float) - expect[inside]).max() <= 2.0
+    half = undistort_color(color[::2, ::2], rig)  # another size of the same aspect: the same lens
+    assert half.shape == (24, 32, 3)
+    assert undistort_color(color, Rig(K, K, np.eye(4))) is color
+
+
+def test_distortion_in_rig_json_and_bad_coefficients(tmp_path):
+    rig = Rig(K, K, np.eye(4), "lens", depth_distortion=DIST, color_distortion=[0, 0, 0, 0, 0])
+    assert rig.color_distortion is None  # all zero is a pinhole
+    write_rig_json(tmp_path / "r.json", rig)
+    back = read_rig_json(tmp_path / "r.json")
+    assert back.depth_distortion == DIST and back.color_distortion is None
+    with pytest.raises(InputError, match="4, 5 or 8"):
+        Rig(K, K, np.eye(4), depth_distortion=(0.1, 0.2, 0.3))
+    with pytest.raises(InputError, match="finite"):
+        Rig(K, K, np.eye(4), color_distortion=(np.nan, 0, 0, 0))
+
+
+def test_fuse_refuses_a_rig_with_distortion():
+    from types import SimpleNamespace
+
+    from depthfill.data.build_fused import _cameras
+
+    rig = Rig(K, K, np.eye(4), "lens", depth_distortion=DIST)
+    with pytest.raises(InputError, match="distortion"):
+        _cameras(SimpleNamespace(intrinsics=K), rig, None)
+
+
+def test_bundled_nyu_rig_aligns_the_nyu_raw_frame():
+    from PIL import Image
+
+    from depthfill.frame_io import read_frame
+    from depthfill.io import read_depth
+    from tests.conftest import shared_data
+
+    base = shared_data("rgbd-samples") / "other_formats"
+    rig = load_rig("nyu")
+    assert "nyu" in rig_presets() and rig.has_distortion
+    assert 0.024 < -rig.color_from_depth[0, 3] < 0.026   # the toolbox's t_x, 2.5 cm
+    raw = read_depth(base / "NYU_depth.pgm", encoding="nyu-raw")
+    color = np.asarray(Image.open(base / "NYU_color.ppm").convert("RGB"))
+    pinhole = Rig(rig.depth, rig.color, rig.color_from_depth)
+    unregistered = edge_alignment_score(Rig(rig.color, rig.color, np.eye(4)), [(color, raw)])
+    no_lens = edge_alignment_score(pinhole, [(color, raw)])
+    with_lens = edge_alignment_score(pinhole, [(undistort_color(color, rig), undistort_depth(raw, rig))])
+    assert unregistered < no_lens < with_lens  # measured 1.76 < 2.82 < 3.29
+    c, d = read_frame(base / "NYU_color.ppm", base / "NYU_depth.pgm", depth_encoding="nyu-raw", rig="nyu")
+    assert c.shape == (480, 640, 3) and d.shape == (480, 640)
+    rows, cols = np.nonzero((d > 0).mean(1) > 0.5)[0], np.nonzero((d > 0).mean(0) > 0.5)[0]
+    # the depth covers the box NYU's own registered frames are cropped to (rows 45-470, columns 41-600)
+    assert abs(rows[0] - 45) <= 3 and abs(rows[-1] - 470) <= 3 and abs(cols[0] - 41) <= 3 and cols[-1] >= 598
