@@ -34,19 +34,19 @@ def _numpy(x) -> np.ndarray:
     return np.asarray(x)
 
 
-def to_intrinsics(value, *, name: str = "intrinsics") -> Intrinsics:
-    """Any supported intrinsics form as Intrinsics (see the module docstring)."""
+def to_intrinsics(value, *, name: str = "intrinsics", presets=None) -> Intrinsics:
+    """Any supported intrinsics form as Intrinsics (see the module docstring); a string is looked up in
+    ``presets`` (name -> Intrinsics: the caller's camera presets, as this bottom layer reads no files)."""
     if isinstance(value, Intrinsics):
         return value
     if hasattr(value, "intrinsic_matrix") and hasattr(value, "width") and hasattr(value, "height"):
         K = np.asarray(value.intrinsic_matrix, dtype=np.float64)  # Open3D PinholeCameraIntrinsic
         return Intrinsics.from_matrix(K, int(value.width), int(value.height))
     if isinstance(value, str):
-        from .io.intrinsics import CAMERA_PRESETS
-
-        if value in CAMERA_PRESETS:
-            return CAMERA_PRESETS[value]
-        raise InputError(f"{name}: {value!r} is not a camera preset ({', '.join(sorted(CAMERA_PRESETS))}); "
+        presets = presets or {}
+        if value in presets:
+            return presets[value]
+        raise InputError(f"{name}: {value!r} is not a camera preset ({', '.join(sorted(presets))}); "
                          "otherwise give Intrinsics, a 3x3 camera matrix or (fx, fy, cx, cy) numbers")
     if is_tensor(value):
         value = _numpy(value)

@@ -136,7 +136,9 @@ class Completer:
         unknown = sorted(set(options) - set(OPTION_NAMES))
         if unknown:
             raise TypeError(f"Completer got unknown option(s) {unknown}; the options are {', '.join(OPTION_NAMES)}")
-        self.intrinsics = to_intrinsics(intrinsics)
+        from .io.intrinsics import CAMERA_PRESETS
+
+        self.intrinsics = to_intrinsics(intrinsics, presets=CAMERA_PRESETS)
         self.size = None if size is None else (int(size[0]), int(size[1]))
         if self.size is not None:
             self.intrinsics = fit_intrinsics(self.intrinsics, *self.size, what="size=")

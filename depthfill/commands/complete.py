@@ -16,6 +16,7 @@ examples:
   # registered into the undistorted color camera by the bundled NYU rig)
   depthfill complete --color image.jpg --depth depth.png --depth-encoding sun-rgbd --intrinsics FX,FY,CX,CY -o out.png
   depthfill complete --color r.ppm --depth d.pgm --depth-encoding nyu-raw --rig nyu -o out.png
+  depthfill complete --input NYU_SCENE_DIR --out OUT_DIR     # a raw NYU scene folder: nyu-raw + the nyu rig
   # on a GPU, or with 2 torch threads on an idle machine
   depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --device cuda
   depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --threads 2
@@ -414,6 +415,7 @@ def run_folder(args) -> int:
 
     check_output_path(out_dir / "x", what="--out folder")
     layout = detect_layout(root, args.layout)
+    _layout_defaults(args, layout)
     frames = list(layout.frames)[: args.limit or None]
     rig = _rig(args)  # read once; the jobs carry the Rig itself
     invalid = layout.invalid_value if layout.invalid_value is not None else INVALID_DEPTH
@@ -519,7 +521,22 @@ def run(args) -> int:
         return run_folder(args)
     if not (args.color and args.depth):
         raise InputError("give --color and --depth (one frame) or --input DIR (a folder)")
+    args.depth_encoding = args.depth_encoding or "linear"
+    if args.rig == "none":
+        args.rig = None
     return run_single(args)
+
+
+def _layout_defaults(args, layout) -> None:
+    """The folder layout's depth encoding and rig where the flags give none (NYU's raw dumps: nyu-raw, the
+    bundled nyu rig); ``--rig none`` keeps the depth camera's images as they are."""
+    args.depth_encoding = args.depth_encoding or layout.encoding
+    if args.rig is None and layout.rig and not (args.intrinsics or args.intrinsics_json or args.camera):
+        args.rig = layout.rig
+        print(f"[complete] layout {layout.layout}: the depth is registered into the color camera with the bundled "
+              f"rig {layout.rig} (--rig none to keep the depth camera's images)", file=sys.stderr)
+    if args.rig == "none":
+        args.rig = None
 
 
 def register(sub) -> None:
@@ -537,8 +554,9 @@ def register(sub) -> None:
     src.add_argument("--depth-scale", default="auto",
                      help="PNG units per metre: 1000, 4000, 5000 or auto (default: the layout's, else 1000; "
                           "EXR/PFM/NPY hold metres)")
-    src.add_argument("--depth-encoding", default="linear", choices=ENCODINGS,
-                     help="how integer depth stores metres: linear (value / --depth-scale; default), sun-rgbd "
+    src.add_argument("--depth-encoding", default=None, choices=ENCODINGS,
+                     help="how integer depth stores metres: linear (value / --depth-scale; the default, but for "
+                          "NYU raw folders: nyu-raw), sun-rgbd "
                           "(SUN RGB-D's bit-rotated mm PNGs) or nyu-raw (NYU Depth v2's raw disparity PGMs, in "
                           "the depth camera: --rig nyu registers them); the output is then linear, in mm unless "
                           "--out-scale says otherwise")
@@ -549,7 +567,8 @@ def register(sub) -> None:
                                    "for NYU Depth v2's raw dumps with --depth-encoding nyu-raw: its lens distortion "
                                    "is undone in both images) or a rig JSON from `depthfill calibrate-rig`; the depth "
                                    "is registered into the color camera and everything is output in the color "
-                                   "camera's frame")
+                                   "camera's frame; NYU raw folders get --rig nyu unless intrinsics are given "
+                                   "or --rig none")
     src.add_argument("--resize", action="store_true", help="resample color to the depth's size when they differ")
     out = p.add_argument_group("output")
     out.add_argument("-o", "--output", help="completed depth (one frame); same format/scale as the input")

@@ -1,4 +1,5 @@
-"""RGB-D folder layouts for batch completion: TUM, 7-Scenes, ScanNet, Open3D/Redwood and plain pairs.
+"""RGB-D folder layouts for batch completion: TUM, 7-Scenes, ScanNet, Open3D/Redwood, NYU Depth v2 raw dumps
+and plain pairs.
 
 Each layout yields frames (name, color path, depth path) with the depth scale and default intrinsics of its
 sensor; nothing is decoded here. The TUM and 7-Scenes rules (list parsing, association in time, file names,
@@ -15,7 +16,7 @@ from ..errors import InputError
 from ..types import Intrinsics
 from .intrinsics import CAMERA_PRESETS, read_intrinsics_txt
 
-LAYOUTS = ("auto", "tum", "7scenes", "scannet", "redwood", "pairs")
+LAYOUTS = ("auto", "tum", "7scenes", "scannet", "redwood", "nyu", "pairs")
 _IMG = (".png", ".jpg", ".jpeg", ".ppm")
 
 
@@ -38,6 +39,8 @@ class FolderLayout:
     depth_scale: float
     intrinsics: Intrinsics | None
     invalid_value: int | None = None  # stored value meaning 'missing' besides 0 (7-Scenes: 65535)
+    encoding: str = "linear"  # how the depth files store metres (depthfill.io.read_depth's encoding)
+    rig: str | None = None  # a bundled rig registering the depth into the color camera (unregistered sensors)
 
 
 # ---- TUM RGB-D: rgb.txt, depth.txt (and groundtruth.txt), associated by time -----------------------------------
@@ -178,6 +181,37 @@ def _redwood(root: Path) -> FolderLayout:
     return FolderLayout("redwood", tuple(frames), 1000.0, CAMERA_PRESETS["primesense"])
 
 
+# ---- NYU Depth v2 raw dumps: d-TIME-N.pgm (Kinect disparity), r-TIME-N.ppm (color), a-TIME-N.dump -----------------
+#: NYU's raw pairing: every depth frame with the color frame nearest in time (the toolbox's get_synched_frames.m),
+#: here only when at most this many seconds apart (the Kinect runs at 30 Hz; a longer gap is a dropped frame).
+NYU_MAX_DT = 0.05
+_NYU = re.compile(r"^(?P<kind>[dr])-(?P<t>\d+(?:\.\d+)?)-\d+\.(?P<ext>pgm|ppm)$")
+
+
+def nyu_frames(root, *, max_dt: float = NYU_MAX_DT) -> tuple[FrameFiles, ...]:
+    """The frames of an NYU Depth v2 raw scene folder: each ``d-TIME-N.pgm`` with the ``r-TIME-N.ppm`` nearest in
+    time (at most ``max_dt`` seconds apart), in time order, named by the depth file (without ``d-``);
+    ``FrameFiles.timestamp`` is the depth's time (seconds). Accelerometer dumps and other files are ignored."""
+    depth, color = [], []
+    for p in Path(root).iterdir():
+        m = _NYU.match(p.name)
+        if m and (m["kind"], m["ext"]) in (("d", "pgm"), ("r", "ppm")):
+            (depth if m["kind"] == "d" else color).append((float(m["t"]), p))
+    depth.sort()
+    color.sort()
+    times = [t for t, _ in color]
+    frames = []
+    for t, d in depth:
+        i = nearest_in_time(times, t, max_dt)
+        if i is not None:
+            frames.append(FrameFiles(d.stem[2:], color[i][1], d, t))
+    return tuple(frames)
+
+
+def _nyu(root: Path) -> FolderLayout:
+    return FolderLayout("nyu", nyu_frames(root), 1000.0, CAMERA_PRESETS["nyu-color"], encoding="nyu-raw", rig="nyu")
+
+
 _PAIR = re.compile(r"^(?P<stem>.+?)[._-](?P<kind>color|rgb|depth)$", re.IGNORECASE)
 
 
@@ -210,11 +244,14 @@ def detect_layout(root, layout: str = "auto") -> FolderLayout:
             layout = "scannet"
         elif ((root / "color").is_dir() or (root / "image").is_dir()) and (root / "depth").is_dir():
             layout = "redwood"
+        elif any(root.glob("d-*.pgm")) and any(root.glob("r-*.ppm")):
+            layout = "nyu"
         else:
             layout = "pairs"
-    found = {"tum": _tum, "7scenes": _7scenes, "scannet": _scannet, "redwood": _redwood, "pairs": _pairs}[layout](root)
+    found = {"tum": _tum, "7scenes": _7scenes, "scannet": _scannet, "redwood": _redwood, "nyu": _nyu,
+             "pairs": _pairs}[layout](root)
     if not found.frames:
         raise InputError(f"{root}: no color/depth frame pairs found for layout {layout!r} (TUM rgb.txt/depth.txt, "
                          "7-Scenes frame-N.color.jpg/.depth.png, ScanNet color/ depth/ intrinsic/, Redwood "
-                         "color/ depth/, or pairs NAME_color.png + NAME_depth.png)")
+                         "color/ depth/, NYU raw d-*.pgm + r-*.ppm, or pairs NAME_color.png + NAME_depth.png)")
     return found

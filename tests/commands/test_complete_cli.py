@@ -337,3 +337,24 @@ def test_single_frame_does_not_load_the_compiled_kernels(frame, monkeypatch):
     assert main(["complete", "--color", str(d / "c.png"), "--depth", str(d / "d.png"), "--intrinsics",
                  "60,60,31.5,23.5", "-o", str(d / "out_nokernels.png"), "--method", "smooth"]) == 0
     assert _kernels.HAVE_NUMBA is False and _kernels._COMPILED == {}
+
+
+def test_nyu_raw_folder_reads_registers_and_writes_mm(tmp_path, capsys):
+    from tests.conftest import shared_data
+
+    base = shared_data("rgbd-samples") / "other_formats"
+    seq = tmp_path / "bedroom_0001"
+    seq.mkdir()
+    (seq / "d-1294439283.372279-2428839145.pgm").write_bytes((base / "NYU_depth.pgm").read_bytes())
+    (seq / "r-1294439283.380000-2429523497.ppm").write_bytes((base / "NYU_color.ppm").read_bytes())
+    common = ["complete", "--input", str(seq), "--method", "smooth", "--workers", "1"]
+    assert main([*common, "--out", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err
+    assert "rig nyu" in err and "warning" not in err  # the layout's encoding and rig, said once
+    done = read_depth(tmp_path / "o" / "1294439283.372279-2428839145.depth.png", scale=1000)
+    assert done.shape == (480, 640) and abs(float(np.median(done[45:471, 41:601])) - 3.27) < 0.15
+    # --rig none: the depth camera's images as they are (NYU's depth intrinsics then needed)
+    assert main([*common, "--out", str(tmp_path / "n"), "--rig", "none", "--camera", "nyu-depth"]) == 0
+    assert "rig nyu" not in capsys.readouterr().err
+    raw = read_depth(tmp_path / "n" / "1294439283.372279-2428839145.depth.png", scale=1000)
+    assert raw.shape == (480, 640) and not np.array_equal(raw, done)

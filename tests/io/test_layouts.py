@@ -130,3 +130,23 @@ def test_7scenes_frame_without_color_skipped_by_folders_refused_by_sequences(tmp
     with pytest.raises(InputError, match="frame-000001 lacks its color image"):
         read_7scenes(root)
 
+
+
+def test_nyu_raw_dump_pairs_each_depth_with_the_nearest_color_in_time(tmp_path):
+    from depthfill.io.layouts import NYU_MAX_DT, detect_layout, nyu_frames
+
+    names = ["d-1294439283.372279-2428839145.pgm",
+             "r-1294439283.360000-2429523497.ppm",            # 12 ms before the first depth: nearer than
+             "r-1294439283.390000-2429600000.ppm",            # this one, 18 ms after it
+             "d-1294439283.405000-2428900000.pgm",            # 15 ms before the second color
+             "d-1294439284.000000-2429000000.pgm",            # 0.61 s from any color: a dropped color frame
+             "a-1294439283.372000-2428839100.dump", "INDEX.txt", "r-notatime-1.ppm"]
+    for n in names:
+        (tmp_path / n).write_bytes(b"")
+    frames = nyu_frames(tmp_path)
+    assert [(f.name, f.color.name) for f in frames] == [
+        ("1294439283.372279-2428839145", "r-1294439283.360000-2429523497.ppm"),
+        ("1294439283.405000-2428900000", "r-1294439283.390000-2429600000.ppm")]
+    assert frames[0].timestamp == 1294439283.372279 and NYU_MAX_DT < 0.61
+    layout = detect_layout(tmp_path)
+    assert (layout.layout, layout.encoding, layout.rig, len(layout.frames)) == ("nyu", "nyu-raw", "nyu", 2)
