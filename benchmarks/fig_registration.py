@@ -1,7 +1,9 @@
-"""The registration figure of docs/registration.md: depth discontinuities drawn on a 7-Scenes color image,
-before (depth pixel = color pixel) and after registering the depth with the bundled 7scenes rig.
+"""The registration figures of docs/registration.md: depth discontinuities drawn on the color image, before
+(depth pixel = color pixel) and after registering the depth with a bundled rig: a 7-Scenes frame with the 7scenes
+rig, or the NYU Depth v2 raw sample with the nyu rig (without and with its lens distortion).
 
     .venv/bin/python benchmarks/fig_registration.py [--frame 550] [--out docs/img/registration_7scenes.jpg]
+    .venv/bin/python benchmarks/fig_registration.py --rig nyu [--out docs/img/registration_nyu.jpg]
 """
 from __future__ import annotations
 
@@ -11,7 +13,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from depthfill.geometry.register import edge_alignment_score, load_rig, register_depth
+from depthfill.geometry.register import (Rig, edge_alignment_score, load_rig, register_depth, undistort_color,
+                                         undistort_depth)
 from depthfill.io import read_color, read_depth
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,27 +27,47 @@ def depth_edges(z: np.ndarray) -> np.ndarray:
     return cv2.dilate(e.astype(np.uint8), np.ones((2, 2), np.uint8)) > 0
 
 
+def _panel(color: np.ndarray, z: np.ndarray, title: str) -> np.ndarray:
+    im = color[..., ::-1].copy()
+    im[z == 0] = im[z == 0] // 2
+    im[depth_edges(z)] = (0, 0, 255)
+    cv2.putText(im, title, (10, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (0, 255, 255), 2)
+    return im
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--data", default=str(ROOT.parent / "shared/data/7scenes-redkitchen"))
-    ap.add_argument("--frame", type=int, default=550)
-    ap.add_argument("--out", default=str(ROOT / "docs/img/registration_7scenes.jpg"))
+    ap.add_argument("--rig", choices=("7scenes", "nyu"), default="7scenes")
+    ap.add_argument("--data", default=None, help="default: ../shared/data/7scenes-redkitchen, or the NYU raw sample "
+                                                 "in ../shared/data/rgbd-samples/other_formats")
+    ap.add_argument("--frame", type=int, default=550, help="7-Scenes frame number")
+    ap.add_argument("--out", default=None, help="default: docs/img/registration_RIG.jpg")
     args = ap.parse_args()
-    rig = load_rig("7scenes")
-    color = read_color(Path(args.data) / f"frame-{args.frame:06d}.color.jpg")
-    raw = read_depth(Path(args.data) / f"frame-{args.frame:06d}.depth.png", scale=1000, invalid_value=65535)
-    reg = register_depth(raw, rig)
-    panels = []
-    for z, title in ((raw, "depth pixel = color pixel (as stored)"), (reg, "registered: --rig 7scenes")):
-        im = color[..., ::-1].copy()
-        im[z == 0] = im[z == 0] // 2
-        im[depth_edges(z)] = (0, 0, 255)
-        cv2.putText(im, title, (10, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (0, 255, 255), 2)
-        panels.append(im)
-    cv2.imwrite(args.out, np.concatenate(panels, 1), [cv2.IMWRITE_JPEG_QUALITY, 80])
-    ident = load_rig("7scenes").__class__(rig.depth, rig.depth, np.eye(4))
-    print(f"wrote {args.out}; edge alignment on this frame: stored {edge_alignment_score(ident, [(color, raw)]):.2f}, "
-          f"registered {edge_alignment_score(rig, [(color, raw)]):.2f}")
+    rig = load_rig(args.rig)
+    out = args.out or str(ROOT / f"docs/img/registration_{args.rig}.jpg")
+    if args.rig == "nyu":
+        data = Path(args.data or ROOT.parent / "shared/data/rgbd-samples/other_formats")
+        color = read_color(data / "NYU_color.ppm")
+        raw = read_depth(data / "NYU_depth.pgm", encoding="nyu-raw")
+    else:
+        data = Path(args.data or ROOT.parent / "shared/data/7scenes-redkitchen")
+        color = read_color(data / f"frame-{args.frame:06d}.color.jpg")
+        raw = read_depth(data / f"frame-{args.frame:06d}.depth.png", scale=1000, invalid_value=65535)
+    ident = Rig(rig.depth, rig.depth, np.eye(4))
+    pinhole = Rig(rig.depth, rig.color, rig.color_from_depth)
+    panels = [_panel(color, raw, "depth pixel = color pixel (as stored)")]
+    scores = [f"stored {edge_alignment_score(ident, [(color, raw)]):.2f}"]
+    if rig.has_distortion:
+        panels.append(_panel(color, register_depth(raw, pinhole), "registered, lenses ignored"))
+        scores.append(f"registered without the lenses {edge_alignment_score(pinhole, [(color, raw)]):.2f}")
+        c_u, d_u = undistort_color(color, rig), undistort_depth(raw, rig)
+        panels.append(_panel(c_u, register_depth(raw, rig), f"registered: --rig {args.rig}"))
+        scores.append(f"registered {edge_alignment_score(pinhole, [(c_u, d_u)]):.2f}")
+    else:
+        panels.append(_panel(color, register_depth(raw, rig), f"registered: --rig {args.rig}"))
+        scores.append(f"registered {edge_alignment_score(rig, [(color, raw)]):.2f}")
+    cv2.imwrite(out, np.concatenate(panels, 1), [cv2.IMWRITE_JPEG_QUALITY, 80])
+    print(f"wrote {out}; edge alignment on this frame: {', '.join(scores)}")
 
 
 if __name__ == "__main__":
