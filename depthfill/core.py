@@ -42,9 +42,9 @@ METHODS_NETWORK = (Method.OURS,)
 #: Adam steps of scene adaptation for ``complete(adapt=True)`` (docs/model.md: its gain and cost).
 DEFAULT_ADAPT_STEPS = 20
 #: Scene adaptation's steps see the frame at this fraction of the network's width (224 of the bundled networks'
-#: 320 px): half the time per frame and the same completion in the rooms the network never saw (at 320 / 224 px:
-#: office desk -37% / -37% vs Smooth, kitchen -30% / -29%, cabinet +10% / +10%; docs/model.md). The adapted
-#: network still predicts at its native width.
+#: 320 px): half the time per frame, and within 0-3 points of the completion at 320 px in the rooms the network
+#: never saw (320 / 224 px: office desk -37% / -36% vs Smooth, cabinet +8% / +8%, the kitchen -31% / -28%;
+#: docs/model.md). The adapted network still predicts at its native width.
 ADAPT_WIDTH_FRACTION = 0.7
 #: Weight of the adaptation's boundary term (raw depth jumps = occlusion, flat observed pixels = none).
 ADAPT_BOUNDARY_WEIGHT = 0.1
