@@ -209,7 +209,8 @@ def nyu_frames(root, *, max_dt: float = NYU_MAX_DT) -> tuple[FrameFiles, ...]:
 
 
 def _nyu(root: Path) -> FolderLayout:
-    return FolderLayout("nyu", nyu_frames(root), 1000.0, CAMERA_PRESETS["nyu-color"], encoding="nyu-raw", rig="nyu")
+    # the intrinsics are the depth images' as stored (--rig none); the nyu rig's color camera replaces them
+    return FolderLayout("nyu", nyu_frames(root), 1000.0, CAMERA_PRESETS["nyu-depth"], encoding="nyu-raw", rig="nyu")
 
 
 _PAIR = re.compile(r"^(?P<stem>.+?)[._-](?P<kind>color|rgb|depth)$", re.IGNORECASE)

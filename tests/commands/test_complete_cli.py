@@ -353,8 +353,10 @@ def test_nyu_raw_folder_reads_registers_and_writes_mm(tmp_path, capsys):
     assert "rig nyu" in err and "warning" not in err  # the layout's encoding and rig, said once
     done = read_depth(tmp_path / "o" / "1294439283.372279-2428839145.depth.png", scale=1000)
     assert done.shape == (480, 640) and abs(float(np.median(done[45:471, 41:601])) - 3.27) < 0.15
-    # --rig none: the depth camera's images as they are (NYU's depth intrinsics then needed)
-    assert main([*common, "--out", str(tmp_path / "n"), "--rig", "none", "--camera", "nyu-depth"]) == 0
+    # --rig none: the depth camera's images as they are, with its intrinsics
+    assert main([*common, "--out", str(tmp_path / "n"), "--rig", "none", "--save", "json"]) == 0
     assert "rig nyu" not in capsys.readouterr().err
     raw = read_depth(tmp_path / "n" / "1294439283.372279-2428839145.depth.png", scale=1000)
     assert raw.shape == (480, 640) and not np.array_equal(raw, done)
+    record = json.loads((tmp_path / "n" / "1294439283.372279-2428839145.json").read_text())
+    assert abs(record["intrinsics"]["fx"] - 582.62) < 0.01, record["intrinsics"]  # NYU's depth camera
