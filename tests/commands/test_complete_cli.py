@@ -296,6 +296,21 @@ def test_folder_mode_adapt_sequence_saves_and_reuses_the_adapted_network(frame, 
     assert adapted.stat().st_mtime_ns == mtime and (out / "f0.depth.png").exists()
 
 
+def test_folder_mode_adapt_sequence_then_each_frame(frame, tiny_model):
+    """--adapt-sequence with --adapt: every frame adapted again, starting from the sequence-fitted network."""
+    d, _ = frame
+    seq = pair_folder(d)
+    out = d / "res"
+    assert main(["complete", "--input", str(seq), "--out", str(out), "--intrinsics", "60,60,31.5,23.5",
+                 "--model", str(tiny_model), "--adapt-sequence", "3", "--adapt", "2", "--adapt-threshold", "0",
+                 "--workers", "1", "--save", "json"]) == 0
+    assert (out / "adapted-model.pt").exists()
+    for i in range(3):
+        net = json.loads((out / f"f{i}.json").read_text())["network"]
+        assert net["adapted"] and net["adapt_steps"] == 2 and net["sequence_adapt_steps"] == 3, net
+        assert net["checkpoint"] == "adapted-model.pt"
+
+
 def test_folder_mode_adapt_sequence_leaves_a_network_that_knows_the_room(frame, tiny_model, capsys):
     d, _ = frame
     seq = pair_folder(d)
