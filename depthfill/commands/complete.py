@@ -17,6 +17,7 @@ examples:
   depthfill complete --color image.jpg --depth depth.png --depth-encoding sun-rgbd --intrinsics FX,FY,CX,CY -o out.png
   depthfill complete --color r.ppm --depth d.pgm --depth-encoding nyu-raw --rig nyu -o out.png
   depthfill complete --input NYU_SCENE_DIR --out OUT_DIR     # a raw NYU scene folder: nyu-raw + the nyu rig
+  depthfill complete --input SUNRGBD/kv2 --out OUT_DIR      # SUN RGB-D frame folders, each with its own camera
   # on a GPU, or with 2 torch threads on an idle machine
   depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --device cuda
   depthfill complete --color c.png --depth d.png --camera kinect-v1 -o out.png --threads 2
@@ -321,6 +322,8 @@ class FrameJob:
         rig: the Rig registering depth into the color camera, or None.
         min_confidence: the PLY's confidence threshold (None = every pixel).
         encoding: the depth files' encoding (read_frame's ``depth_encoding``).
+        own_intrinsics: ``intrinsics`` is this frame's own camera (a folder of frames from many cameras, SUN RGB-D):
+            taken at the frame's size instead of being checked against the folder's first frame.
     """
 
     name: str
@@ -336,6 +339,7 @@ class FrameJob:
     rig: object = None
     min_confidence: float | None = None
     encoding: str = "linear"
+    own_intrinsics: bool = False  # the frame's own camera (SUN RGB-D): ``intrinsics`` is taken at the frame's size
 
 
 def _do_frame(job: FrameJob):
@@ -347,6 +351,8 @@ def _do_frame(job: FrameJob):
     try:
         color, raw = read_frame(job.color_path, job.depth_path, depth_scale=job.scale, invalid_value=job.invalid,
                                 rig=job.rig, resize=job.resize, depth_encoding=job.encoding)
+        if job.own_intrinsics:
+            K = K.with_size(raw.shape[1], raw.shape[0]) if not (K.width and K.height) else K
         if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
             raise InputError(f"{job.depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame "
                              f"(and its intrinsics) is {K.width}x{K.height}: complete differently sized frames "
@@ -436,7 +442,13 @@ def run_folder(args) -> int:
         for name, err in failures:
             print(f"[complete] {name}: error: {err}", file=sys.stderr)
         raise InputError(f"{root}: none of the {len(frames)} frames could be read (reasons above)")
-    K = _intrinsics(args, first_raw.shape[1], first_raw.shape[0], layout.intrinsics)
+    # frames with their own cameras (SUN RGB-D) keep them unless the flags give one camera for all
+    own = all(fr.intrinsics is not None for fr in frames) and not (
+        args.intrinsics or args.intrinsics_json or args.camera or args.rig)
+    if own and args.adapt_sequence:
+        raise InputError(f"--adapt-sequence fits the network to one room's sequence; {root} holds frames of many "
+                         f"cameras (layout {layout.layout}): complete them without it, or adapt per frame (--adapt)")
+    K = None if own else _intrinsics(args, first_raw.shape[1], first_raw.shape[0], layout.intrinsics)
     if layout.layout == "7scenes" and not args.rig and seven_scenes_camera(K):
         print("[complete] note: 7-Scenes color and depth images are not registered (up to ~30 px apart at the "
               "border); pass --rig 7scenes to register the depth into the color camera", file=sys.stderr)
@@ -450,10 +462,10 @@ def run_folder(args) -> int:
             skipped += 1
             continue
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
-        jobs.append(FrameJob(fr.name, fr.color, fr.depth, scale, invalid, K, options, outputs,
-                             args.resize, args.out_scale if args.out_scale is not None
+        jobs.append(FrameJob(fr.name, fr.color, fr.depth, scale, invalid, fr.intrinsics if own else K, options,
+                             outputs, args.resize, args.out_scale if args.out_scale is not None
                              else _out_scale(scale, args.depth_encoding), rig, args.ply_min_confidence,
-                             args.depth_encoding))
+                             args.depth_encoding, own_intrinsics=own))
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -556,7 +568,7 @@ def register(sub) -> None:
                           "EXR/PFM/NPY hold metres)")
     src.add_argument("--depth-encoding", default=None, choices=ENCODINGS,
                      help="how integer depth stores metres: linear (value / --depth-scale; the default, but for "
-                          "NYU raw folders: nyu-raw), sun-rgbd "
+                          "NYU raw and SUN RGB-D folders: nyu-raw, sun-rgbd), sun-rgbd "
                           "(SUN RGB-D's bit-rotated mm PNGs) or nyu-raw (NYU Depth v2's raw disparity PGMs, in "
                           "the depth camera: --rig nyu registers them); the output is then linear, in mm unless "
                           "--out-scale says otherwise")

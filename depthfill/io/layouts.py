@@ -1,5 +1,5 @@
-"""RGB-D folder layouts for batch completion: TUM, 7-Scenes, ScanNet, Open3D/Redwood, NYU Depth v2 raw dumps
-and plain pairs.
+"""RGB-D folder layouts for batch completion: TUM, 7-Scenes, ScanNet, Open3D/Redwood, NYU Depth v2 raw dumps,
+SUN RGB-D frame folders and plain pairs.
 
 Each layout yields frames (name, color path, depth path) with the depth scale and default intrinsics of its
 sensor; nothing is decoded here. The TUM and 7-Scenes rules (list parsing, association in time, file names,
@@ -16,7 +16,7 @@ from ..errors import InputError
 from ..types import Intrinsics
 from .intrinsics import CAMERA_PRESETS, read_intrinsics_txt
 
-LAYOUTS = ("auto", "tum", "7scenes", "scannet", "redwood", "nyu", "pairs")
+LAYOUTS = ("auto", "tum", "7scenes", "scannet", "redwood", "nyu", "sunrgbd", "pairs")
 _IMG = (".png", ".jpg", ".jpeg", ".ppm")
 
 
@@ -28,6 +28,7 @@ class FrameFiles:
     color: Path
     depth: Path
     timestamp: float | None = None  # TUM: the depth image's timestamp, seconds
+    intrinsics: Intrinsics | None = None  # the frame's own camera (SUN RGB-D), pixels; None = the folder's
 
 
 @dataclasses.dataclass(frozen=True)
@@ -213,6 +214,54 @@ def _nyu(root: Path) -> FolderLayout:
     return FolderLayout("nyu", nyu_frames(root), 1000.0, CAMERA_PRESETS["nyu-depth"], encoding="nyu-raw", rig="nyu")
 
 
+# ---- SUN RGB-D: one folder per frame, image/NAME.jpg, depth/NAME.png (bit-rotated mm), intrinsics.txt ------------
+def _sun_frame_dir(d: Path) -> bool:
+    return (d / "intrinsics.txt").is_file() and (d / "image").is_dir() and (d / "depth").is_dir()
+
+
+def _first_file(d: Path, suffixes) -> Path | None:
+    return next((p for p in sorted(d.iterdir()) if p.suffix.lower() in suffixes), None)
+
+
+def read_sun_intrinsics(path) -> Intrinsics:
+    """A SUN RGB-D ``intrinsics.txt``: the frame's 3x3 camera matrix (three rows, or its nine numbers on one line),
+    pixels of the frame's image and depth (no size stated)."""
+    import numpy as np
+
+    try:
+        K = np.loadtxt(path, ndmin=1).reshape(-1)
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: unreadable intrinsics ({exc})") from None
+    if K.size != 9:
+        raise InputError(f"{path}: expected a 3x3 camera matrix (9 numbers), got {K.size}")
+    try:
+        return Intrinsics.from_matrix(K.reshape(3, 3))
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+
+
+def sun_rgbd_frames(root) -> tuple[FrameFiles, ...]:
+    """The frames of a SUN RGB-D folder: ``root`` itself when it is one frame's folder (``image/``, ``depth/``,
+    ``intrinsics.txt``), else every such folder below it, in path order; each frame's color is the first image in
+    ``image/``, its depth the first PNG in ``depth/`` (``depth_bfx/``, the dataset's own filled depth, is not
+    read), its intrinsics its ``intrinsics.txt``. Named by the folder's path below ``root`` ("/" -> "__")."""
+    root = Path(root)
+    dirs = [root] if _sun_frame_dir(root) else sorted(p.parent for p in root.rglob("intrinsics.txt")
+                                                      if _sun_frame_dir(p.parent))
+    frames = []
+    for d in dirs:
+        color, depth = _first_file(d / "image", _IMG), _first_file(d / "depth", (".png",))
+        if color is None or depth is None:
+            continue
+        name = "__".join(d.relative_to(root).parts) or d.name
+        frames.append(FrameFiles(name, color, depth, intrinsics=read_sun_intrinsics(d / "intrinsics.txt")))
+    return tuple(frames)
+
+
+def _sunrgbd(root: Path) -> FolderLayout:
+    return FolderLayout("sunrgbd", sun_rgbd_frames(root), 1000.0, None, encoding="sun-rgbd")
+
+
 _PAIR = re.compile(r"^(?P<stem>.+?)[._-](?P<kind>color|rgb|depth)$", re.IGNORECASE)
 
 
@@ -243,6 +292,9 @@ def detect_layout(root, layout: str = "auto") -> FolderLayout:
             layout = "7scenes"
         elif (root / "color").is_dir() and (root / "depth").is_dir() and (root / "intrinsic").is_dir():
             layout = "scannet"
+        elif _sun_frame_dir(root) or (not (root / "depth").is_dir() and any(
+                _sun_frame_dir(p.parent) for p in root.rglob("intrinsics.txt"))):
+            layout = "sunrgbd"
         elif ((root / "color").is_dir() or (root / "image").is_dir()) and (root / "depth").is_dir():
             layout = "redwood"
         elif any(root.glob("d-*.pgm")) and any(root.glob("r-*.ppm")):
@@ -250,9 +302,10 @@ def detect_layout(root, layout: str = "auto") -> FolderLayout:
         else:
             layout = "pairs"
     found = {"tum": _tum, "7scenes": _7scenes, "scannet": _scannet, "redwood": _redwood, "nyu": _nyu,
-             "pairs": _pairs}[layout](root)
+             "sunrgbd": _sunrgbd, "pairs": _pairs}[layout](root)
     if not found.frames:
         raise InputError(f"{root}: no color/depth frame pairs found for layout {layout!r} (TUM rgb.txt/depth.txt, "
                          "7-Scenes frame-N.color.jpg/.depth.png, ScanNet color/ depth/ intrinsic/, Redwood "
-                         "color/ depth/, NYU raw d-*.pgm + r-*.ppm, or pairs NAME_color.png + NAME_depth.png)")
+                         "color/ depth/, NYU raw d-*.pgm + r-*.ppm, SUN RGB-D image/ depth/ intrinsics.txt, or pairs "
+                         "NAME_color.png + NAME_depth.png)")
     return found

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from depthfill.cli import main
-from depthfill.io import read_depth, write_color, write_depth
+from depthfill.io import read_color, read_depth, write_color, write_depth
 from tests.conftest import pair_folder
 
 
@@ -375,3 +375,36 @@ def test_nyu_raw_folder_reads_registers_and_writes_mm(tmp_path, capsys):
     assert raw.shape == (480, 640) and not np.array_equal(raw, done)
     record = json.loads((tmp_path / "n" / "1294439283.372279-2428839145.json").read_text())
     assert abs(record["intrinsics"]["fx"] - 582.62) < 0.01, record["intrinsics"]  # NYU's depth camera
+
+
+def test_sun_rgbd_folder_each_frame_with_its_own_camera_and_size(frame, capsys):
+    """Frames of two cameras and sizes in one SUN RGB-D tree: each completed with its intrinsics.txt, as one
+    frame would be; the depth read as bit-rotated mm, written as linear mm."""
+    import cv2
+
+    from depthfill import complete, read_frame
+
+    d, _ = frame
+    root = d / "SUNRGBD"
+    color = read_color(d / "c.png")
+    raw = read_depth(d / "d.png", scale=1000)
+    small_c = cv2.resize(color, (32, 24), interpolation=cv2.INTER_AREA)
+    small_d = raw[::2, ::2]
+    for sub, c, z, K in (("kv1/NYU0001", color, raw, (60, 60, 31.5, 23.5)),
+                         ("xtion/F2", small_c, small_d, (30, 30, 15.75, 11.75))):
+        f = root / sub
+        (f / "image").mkdir(parents=True)
+        (f / "depth").mkdir()
+        write_color(f / "image" / "x.jpg", c)  # JPEG, as SUN ships its color
+        _write_sun_png(f / "depth" / "x.png", z)
+        (f / "intrinsics.txt").write_text(f"{K[0]} 0 {K[2]}\n0 {K[1]} {K[3]}\n0 0 1\n")
+    assert main(["complete", "--input", str(root), "--out", str(d / "o"), "--method", "smooth", "--workers", "1"]) == 0
+    for sub, K, shape in (("kv1/NYU0001", (60, 60, 31.5, 23.5), (48, 64)), ("xtion/F2", (30, 30, 15.75, 11.75),
+                                                                          (24, 32))):
+        got = read_depth(d / "o" / f"{sub.replace('/', '__')}.depth.png", scale=1000)
+        c, z = read_frame(root / sub / "image" / "x.jpg", root / sub / "depth" / "x.png", depth_encoding="sun-rgbd")
+        want = complete(c, z, K, method="smooth").depth
+        assert got.shape == shape
+        np.testing.assert_allclose(got, want, atol=1e-3)  # mm PNG rounding
+    assert main(["complete", "--input", str(root), "--out", str(d / "a"), "--adapt-sequence", "3"]) == 2
+    assert "many cameras" in capsys.readouterr().err

@@ -150,3 +150,34 @@ def test_nyu_raw_dump_pairs_each_depth_with_the_nearest_color_in_time(tmp_path):
     assert frames[0].timestamp == 1294439283.372279 and NYU_MAX_DT < 0.61
     layout = detect_layout(tmp_path)
     assert (layout.layout, layout.encoding, layout.rig, len(layout.frames)) == ("nyu", "nyu-raw", "nyu", 2)
+
+
+def _sun_frame(d, name, K_text, *, depth=True):
+    (d / "image").mkdir(parents=True)
+    (d / "depth").mkdir()
+    (d / "image" / f"{name}.jpg").write_bytes(b"")
+    if depth:
+        (d / "depth" / f"{name}.png").write_bytes(b"")
+    (d / "intrinsics.txt").write_text(K_text)
+
+
+def test_sun_rgbd_tree_lists_every_frame_folder_with_its_own_camera(tmp_path):
+    from depthfill.io.layouts import sun_rgbd_frames
+
+    root = tmp_path / "SUNRGBD"
+    _sun_frame(root / "kv1" / "NYUdata" / "NYU0001", "NYU0001",
+               "518.857901 0 284.582449\n0 519.469611 208.736166\n0 0 1\n")
+    _sun_frame(root / "kv2" / "kinect2data" / "000002", "0000103", "529.5 0 365 0 529.5 265 0 0 1")  # one line
+    _sun_frame(root / "xtion" / "broken", "b", "1 0 0\n0 1 0\n0 0 1\n", depth=False)  # no depth image: skipped
+    (root / "kv1" / "NYUdata" / "NYU0001" / "depth_bfx").mkdir()  # the dataset's own filled depth: not read
+    layout = detect_layout(root)
+    assert (layout.layout, layout.encoding, layout.rig, layout.intrinsics) == ("sunrgbd", "sun-rgbd", None, None)
+    assert [f.name for f in layout.frames] == ["kv1__NYUdata__NYU0001", "kv2__kinect2data__000002"]
+    K1, K2 = (f.intrinsics for f in layout.frames)
+    assert (K1.fx, K1.cy, K2.fx, K2.cx, K2.width) == (518.857901, 208.736166, 529.5, 365.0, 0)
+    assert layout.frames[0].depth.name == "NYU0001.png" and layout.frames[0].depth.parent.name == "depth"
+    one = sun_rgbd_frames(root / "kv2" / "kinect2data" / "000002")  # one frame's own folder
+    assert [f.name for f in one] == ["000002"]
+    (root / "kv2" / "kinect2data" / "000002" / "intrinsics.txt").write_text("1 2 3\n")
+    with pytest.raises(InputError, match="000002/intrinsics.txt.*9 numbers"):
+        sun_rgbd_frames(root)
