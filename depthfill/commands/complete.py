@@ -533,17 +533,16 @@ def run(args) -> int:
         return run_folder(args)
     if not (args.color and args.depth):
         raise InputError("give --color and --depth (one frame) or --input DIR (a folder)")
-    args.depth_encoding = args.depth_encoding or "linear"
-    if args.rig == "none":
-        args.rig = None
+    _layout_defaults(args)
     return run_single(args)
 
 
-def _layout_defaults(args, layout) -> None:
-    """The folder layout's depth encoding and rig where the flags give none (NYU's raw dumps: nyu-raw, the
-    bundled nyu rig); ``--rig none`` keeps the depth camera's images as they are."""
-    args.depth_encoding = args.depth_encoding or layout.encoding
-    if args.rig is None and layout.rig and not (args.intrinsics or args.intrinsics_json or args.camera):
+def _layout_defaults(args, layout=None) -> None:
+    """The depth encoding and rig where the flags give none: the folder layout's (NYU's raw dumps: nyu-raw, the
+    bundled nyu rig), else linear and none; ``--rig none`` keeps the depth camera's images as they are."""
+    args.depth_encoding = args.depth_encoding or (layout.encoding if layout is not None else "linear")
+    if (args.rig is None and layout is not None and layout.rig
+            and not (args.intrinsics or args.intrinsics_json or args.camera)):
         args.rig = layout.rig
         print(f"[complete] layout {layout.layout}: the depth is registered into the color camera with the bundled "
               f"rig {layout.rig} (--rig none to keep the depth camera's images)", file=sys.stderr)

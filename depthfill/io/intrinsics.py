@@ -77,7 +77,8 @@ def write_intrinsics_json(path, intrinsics: Intrinsics) -> None:
 
 
 def read_intrinsics_txt(path, *, width: int = 0, height: int = 0) -> Intrinsics:
-    """A 3x3 matrix in a whitespace-separated text file (7-Scenes camera-intrinsics.txt style)."""
+    """A 3x3 matrix in a whitespace-separated text file (7-Scenes camera-intrinsics.txt style; ScanNet's 4x4; SUN
+    RGB-D's intrinsics.txt, three rows or its nine numbers on one line)."""
     if Path(path).is_dir():
         raise InputError(f"{path}: is a directory, not a matrix text file")
     try:
@@ -88,6 +89,10 @@ def read_intrinsics_txt(path, *, width: int = 0, height: int = 0) -> Intrinsics:
         raise InputError(f"{path}: not a 3x3 matrix ({exc})") from None
     if K.shape == (4, 4):  # ScanNet writes 4x4 matrices
         K = K[:3, :3]
+    elif K.size == 9:  # three rows, or nine numbers on one line
+        K = K.reshape(3, 3)
+    else:
+        raise InputError(f"{path}: expected a 3x3 camera matrix (9 numbers), got {K.size}")
     try:
         return Intrinsics.from_matrix(K, width, height)
     except InputError as exc:

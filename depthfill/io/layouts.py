@@ -223,23 +223,6 @@ def _first_file(d: Path, suffixes) -> Path | None:
     return next((p for p in sorted(d.iterdir()) if p.suffix.lower() in suffixes), None)
 
 
-def read_sun_intrinsics(path) -> Intrinsics:
-    """A SUN RGB-D ``intrinsics.txt``: the frame's 3x3 camera matrix (three rows, or its nine numbers on one line),
-    pixels of the frame's image and depth (no size stated)."""
-    import numpy as np
-
-    try:
-        K = np.loadtxt(path, ndmin=1).reshape(-1)
-    except (OSError, ValueError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: unreadable intrinsics ({exc})") from None
-    if K.size != 9:
-        raise InputError(f"{path}: expected a 3x3 camera matrix (9 numbers), got {K.size}")
-    try:
-        return Intrinsics.from_matrix(K.reshape(3, 3))
-    except InputError as exc:
-        raise InputError(f"{path}: {exc}") from None
-
-
 def sun_rgbd_frames(root) -> tuple[FrameFiles, ...]:
     """The frames of a SUN RGB-D folder: ``root`` itself when it is one frame's folder (``image/``, ``depth/``,
     ``intrinsics.txt``), else every such folder below it, in path order; each frame's color is the first image in
@@ -254,7 +237,7 @@ def sun_rgbd_frames(root) -> tuple[FrameFiles, ...]:
         if color is None or depth is None:
             continue
         name = "__".join(d.relative_to(root).parts) or d.name
-        frames.append(FrameFiles(name, color, depth, intrinsics=read_sun_intrinsics(d / "intrinsics.txt")))
+        frames.append(FrameFiles(name, color, depth, intrinsics=read_intrinsics_txt(d / "intrinsics.txt")))
     return tuple(frames)
 
 

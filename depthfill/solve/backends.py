@@ -47,12 +47,11 @@ class _LRU(collections.OrderedDict):
 
 _CHOLMOD_CACHE = _LRU()
 
-
-
 #: "auto" takes the Schur path below this fraction of missing pixels. Measured on the reference frame with its holes
 #: grown (320x256 and 640x480, CHOLMOD's whole-system analysis cached): Schur 2x faster at 80% missing, even at 90%
 #: (143 vs 233 ms, 897 vs 917 ms), the whole-system Cholesky faster from 95% at 640x480 (docs/solver.md).
 SCHUR_MAX_MISSING = 0.85
+
 
 def available_backends() -> list[str]:
     """Names of the solvers usable in this environment."""
