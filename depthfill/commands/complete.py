@@ -127,8 +127,9 @@ def _check_flags(args) -> None:
         raise InputError(f"--adapt-sequence adapts the network of --method ours, not {args.method!r}")
 
 
-def _intrinsics(args, width: int, height: int, default=None):
-    """The intrinsics the flags give (or ``default``, the folder layout's), fitted to a width x height depth."""
+def _intrinsics(args, width: int, height: int, default=None, rig=None):
+    """The intrinsics the flags give (or ``default``, the folder layout's), fitted to a width x height depth;
+    ``rig``: the --rig already loaded (``_rig(args)``), so that its file is read once."""
     from ..geometry import fit_intrinsics
     from ..io import camera_preset, parse_intrinsics, read_intrinsics_json
 
@@ -136,9 +137,7 @@ def _intrinsics(args, width: int, height: int, default=None):
     if len(given) > 1:
         raise InputError("give only one of --intrinsics, --intrinsics-json, --camera, --rig")
     if getattr(args, "rig", None):
-        from ..geometry.register import load_rig
-
-        K = load_rig(args.rig).color  # the depth is registered into the color camera
+        K = (rig if rig is not None else _rig(args)).color  # the depth is registered into the color camera
     elif args.intrinsics:
         K = parse_intrinsics(args.intrinsics, width=width, height=height)
     elif args.intrinsics_json:
@@ -270,10 +269,11 @@ def run_single(args) -> int:
     labels = {k: "-o" if k == "depth" else f"--{k}" for k in outputs}
     check_outputs(outputs, inputs=[color_path, depth_path], labels=labels)  # before anything is computed
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
-    color, raw = read_frame(color_path, depth_path, depth_scale=scale, rig=_rig(args), resize=args.resize,
+    rig = _rig(args)
+    color, raw = read_frame(color_path, depth_path, depth_scale=scale, rig=rig, resize=args.resize,
                             depth_encoding=args.depth_encoding)
     _warn_depth_scale(raw, scale, depth_path, args.depth_encoding)
-    K = _intrinsics(args, raw.shape[1], raw.shape[0])
+    K = _intrinsics(args, raw.shape[1], raw.shape[0], rig=rig)
     result = complete(color, raw, K, model=args.model, device=args.device, runtime=_single_runtime(args),
                       threads=args.threads, **_options(args))
     out_scale = args.out_scale if args.out_scale is not None else _out_scale(scale, args.depth_encoding)
@@ -448,7 +448,7 @@ def run_folder(args) -> int:
     if own and args.adapt_sequence:
         raise InputError(f"--adapt-sequence fits the network to one room's sequence; {root} holds frames of many "
                          f"cameras (layout {layout.layout}): complete them without it, or adapt per frame (--adapt)")
-    K = None if own else _intrinsics(args, first_raw.shape[1], first_raw.shape[0], layout.intrinsics)
+    K = None if own else _intrinsics(args, first_raw.shape[1], first_raw.shape[0], layout.intrinsics, rig=rig)
     if layout.layout == "7scenes" and not args.rig and seven_scenes_camera(K):
         print("[complete] note: 7-Scenes color and depth images are not registered (up to ~30 px apart at the "
               "border); pass --rig 7scenes to register the depth into the color camera", file=sys.stderr)
