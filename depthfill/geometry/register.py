@@ -266,8 +266,9 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
             intrinsics are rescaled with :func:`fit_intrinsics` (another aspect ratio is an InputError).
         backend: "opencv" (OpenCV's registerDepth without dilation: the same rule, 3.3x faster: 7.7 vs 25.2 ms
             at 640x480), "numpy", or "auto" (OpenCV where its registerDepth exists, i.e. the contrib build
-            depthfill depends on, and no observed point can land behind the color camera, which OpenCV
-            would splat with a negative depth; "opencv" is then an InputError). On 20 real 7-Scenes frames
+            depthfill depends on, no observed point can land behind the color camera, which OpenCV
+            would splat with a negative depth, and the output grid is at least the depth image's width and
+            height, below which OpenCV's function overruns a buffer; "opencv" is otherwise an InputError). On 20 real 7-Scenes frames
             with the bundled rig the two keep the same pixels but for at most 1 of ~224,000 per frame and give
             the same depths but for at most 5 (ties between two surfaces at a pixel's edge, decided by float32
             vs float64 rounding; ``benchmarks/bench_register.py``, benchmarks/results/register.md).
@@ -290,11 +291,17 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
     fn = _opencv_register() if backend != "numpy" else None
     if backend == "opencv" and fn is None:
         raise InputError("backend='opencv' needs OpenCV's registerDepth (opencv-contrib-python-headless)")
-    in_front = fn is None or _all_in_front(d, rig)  # OpenCV would splat points behind the color camera too
+    # OpenCV's registerDepth sizes a depth-sized buffer by the output grid (opencv_contrib issue 3761): an output
+    # narrower or shorter than the depth image overruns it (a segfault or heap corruption), so it is not used there
+    fits = W >= d.shape[1] and H >= d.shape[0]
+    if backend == "opencv" and not fits:
+        raise InputError(f"backend='opencv': OpenCV's registerDepth overruns memory when the output grid ({W}x{H}) is "
+                         f"smaller than the depth image ({d.shape[1]}x{d.shape[0]}); use backend='auto' or 'numpy'")
+    in_front = fn is None or not fits or _all_in_front(d, rig)  # OpenCV would splat points behind the camera too
     if backend == "opencv" and not in_front:
         raise InputError("backend='opencv': some depth pixels land behind the color camera, which OpenCV's "
                          "registerDepth does not drop; use backend='auto' or 'numpy'")
-    if fn is not None and in_front:
+    if fn is not None and fits and in_front:
         out = fn(rig.depth.K, Kc.K, None, np.ascontiguousarray(T, dtype=np.float64),
                  np.ascontiguousarray(d, dtype=np.float32), (W, H))
         out = np.asarray(out, dtype=np.float32)

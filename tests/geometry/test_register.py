@@ -176,6 +176,22 @@ def test_opencv_and_numpy_backends_agree_on_a_kinect_rig():
     np.testing.assert_array_equal(register_depth(d, rig), a)  # "auto" is OpenCV here
 
 
+def test_output_smaller_than_the_depth_image_does_not_use_opencv():
+    """OpenCV's registerDepth overruns a buffer when the output grid is narrower or shorter than the depth image
+    (opencv_contrib issue 3761: a segfault at 320x240 from 640x480): "auto" takes the numpy warp there and
+    "opencv" is refused. Run in this process, the old code crashed the test run."""
+    rig = load_rig("7scenes")
+    v, u = np.mgrid[0:480, 0:640]
+    d = (1.5 + 0.002 * u + 0.001 * v).astype(np.float32)
+    d[100:300, 200:380] = 0.8
+    for size in ((320, 240), (600, 450), (639, 479)):
+        out = register_depth(d, rig, size=size)
+        np.testing.assert_array_equal(out, register_depth(d, rig, size=size, backend="numpy"))
+        assert out.shape == (size[1], size[0]) and np.count_nonzero(out) > 0.5 * out.size
+        with pytest.raises(InputError, match="smaller than the depth image"):
+            register_depth(d, rig, size=size, backend="opencv")
+
+
 def test_points_behind_the_color_camera_are_dropped_with_either_backend():
     T = np.eye(4)
     T[2, 3] = -3.0  # the color camera 3 m in front of the depth camera
