@@ -26,6 +26,18 @@ MAX_DEPTH_M = 1e4
 BYTES_PER_PIXEL = 500
 
 
+def as_array(x) -> np.ndarray:
+    """``x`` as a numpy array; a torch tensor (on any device, with or without requires_grad) is detached and
+    copied to the CPU first (torch is not imported here)."""
+    if type(x).__module__.startswith("torch") and hasattr(x, "detach"):
+        x = x.detach().cpu()
+        try:
+            return x.numpy()
+        except TypeError:  # a dtype numpy lacks (bfloat16)
+            return x.float().numpy()
+    return np.asarray(x)
+
+
 def input_file(path, kind: str = "a file") -> Path:
     """``path`` as a Path when it names a file to read; else InputError "PATH: no such file", "PATH: is a
     directory, not KIND" or "PATH: not a regular file"."""
@@ -74,7 +86,7 @@ def as_depth(depth, *, name: str = "depth", allow_negative: bool = False) -> np.
     Raises InputError for integer dtypes (raw sensor units), infinite values, negative values and observed
     depth outside [MIN_DEPTH_M, MAX_DEPTH_M]. ``allow_negative`` (predictions, differences): any finite value,
     NaN included in the error."""
-    arr = np.asarray(depth)
+    arr = as_array(depth)
     if arr.ndim != 2:
         raise InputError(f"{name} must be a (H, W) array in metres, got shape {arr.shape}")
     if arr.shape[0] < 1 or arr.shape[1] < 1:
@@ -143,7 +155,7 @@ def check_fits_in_memory(width: int, height: int, *, what: str = "the solve") ->
 def as_normals(normals, shape: tuple[int, int], *, name: str = "normals", tol: float = 0.01) -> np.ndarray:
     """Check (H, W, 3) normals matching ``shape``; return float64. Zero vectors mean 'no normal'; every other
     vector must have unit length within ``tol`` (an unnormalised normal scales its tangent residuals)."""
-    arr = np.asarray(normals)
+    arr = as_array(normals)
     if arr.ndim != 3 or arr.shape[2] != 3:
         raise InputError(f"{name} must be (H, W, 3), got shape {arr.shape}")
     if arr.shape[:2] != tuple(shape):
@@ -169,7 +181,7 @@ def as_normals(normals, shape: tuple[int, int], *, name: str = "normals", tol: f
 
 def as_weight(weight, shape: tuple[int, int], *, name: str = "occlusion_weight") -> np.ndarray:
     """Check a (H, W) weight in [0, 1] matching ``shape``; return float64."""
-    arr = np.asarray(weight)
+    arr = as_array(weight)
     if arr.ndim != 2:
         raise InputError(f"{name} must be (H, W), got shape {arr.shape}")
     if arr.shape != tuple(shape):

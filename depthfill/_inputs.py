@@ -12,10 +12,17 @@ imported here: objects are recognised by their type's module and attributes).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from ._checks import as_array
 from .errors import InputError
 from .types import Intrinsics, as_intrinsics
+
+
+#: How far outside [0, 1] a float color tensor may stray (rounding in the user's own processing; clipped).
+COLOR_TOLERANCE = 1e-3
 
 
 def is_tensor(x) -> bool:
@@ -29,9 +36,7 @@ def is_rgbd_image(x) -> bool:
 
 
 def _numpy(x) -> np.ndarray:
-    if is_tensor(x):
-        return x.detach().cpu().numpy()
-    return np.asarray(x)
+    return as_array(x)
 
 
 def to_intrinsics(value, *, name: str = "intrinsics", presets=None) -> Intrinsics:
@@ -63,15 +68,25 @@ def color_from_tensor(color) -> np.ndarray:
         if arr.dtype == np.uint8:
             return np.ascontiguousarray(np.moveaxis(arr, -3, -1))
         raise InputError(f"a color tensor must be float in [0, 1] (or uint8), got dtype {arr.dtype}")
+    if arr.size:
+        lo, hi = float(arr.min()), float(arr.max())  # NaN when any value is
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise InputError(f"a color tensor has {int((~np.isfinite(arr)).sum())} non-finite values (NaN/inf)")
+        if lo < -COLOR_TOLERANCE or hi > 1 + COLOR_TOLERANCE:
+            hint = ": 0-255 values? divide the tensor by 255" if 1 < hi <= 255 and lo >= 0 else ""
+            raise InputError(f"a float color tensor must lie in [0, 1] (kornia's convention), got values in "
+                             f"[{lo:g}, {hi:g}]{hint}")
     arr = np.clip(np.rint(np.moveaxis(arr.astype(np.float32), -3, -1) * 255.0), 0, 255)
     return np.ascontiguousarray(arr.astype(np.uint8))
 
 
 def depth_to_metres(depth, depth_scale: float | None, *, name: str = "raw_depth") -> np.ndarray:
     """Depth as float32 metres: integer arrays are divided by ``depth_scale`` (units per metre, e.g. 1000
-    for millimetres); float arrays are metres already (``depth_scale`` must then be None or 1). Tensors
-    (H, W), (1, H, W), (B, H, W), (B, 1, H, W) become numpy (channel axis dropped). Values are not checked
-    here (the solve's entry check does)."""
+    for millimetres), and an unsigned array's largest value (65535 in uint16: the "no depth" of Kinect-era
+    sensors and 7-Scenes, as the file readers take it) is missing (0); 8-bit arrays are refused (255 levels
+    are not a depth map: a color or mask image given as depth). Float arrays are metres already
+    (``depth_scale`` must then be None or 1). Tensors (H, W), (1, H, W), (B, H, W), (B, 1, H, W) become
+    numpy (channel axis dropped). Values are not checked here (the solve's entry check does)."""
     tensor = is_tensor(depth)
     arr = _numpy(depth)
     if tensor and arr.ndim == 4:
@@ -80,11 +95,18 @@ def depth_to_metres(depth, depth_scale: float | None, *, name: str = "raw_depth"
         arr = arr[:, 0]
     elif tensor and arr.ndim == 3 and arr.shape[0] == 1:
         arr = arr[0]
+    if np.issubdtype(arr.dtype, np.integer) and arr.dtype.itemsize == 1:
+        raise InputError(f"{name} is 8-bit ({arr.dtype}): 255 levels are not a depth map (a color or mask image "
+                         "given as depth?); give uint16 sensor units with depth_scale, or float metres")
     if depth_scale is not None:
-        if not (np.isfinite(depth_scale) and depth_scale > 0):
+        if isinstance(depth_scale, (bool, np.bool_)) or not isinstance(depth_scale, (int, float, np.number)) \
+                or not (np.isfinite(depth_scale) and depth_scale > 0):
             raise InputError(f"depth_scale must be a positive number of units per metre, got {depth_scale!r}")
         if np.issubdtype(arr.dtype, np.integer):
-            return (arr.astype(np.float32) / np.float32(depth_scale))
+            metres = arr.astype(np.float32) / np.float32(depth_scale)
+            if np.issubdtype(arr.dtype, np.unsignedinteger):
+                metres[arr == np.iinfo(arr.dtype).max] = 0  # the sensors' "no depth" (read_depth's invalid_value)
+            return metres
         if depth_scale != 1:
             raise InputError(f"{name} is float ({arr.dtype}), taken as metres; depth_scale={depth_scale} applies "
                              "only to integer sensor units (e.g. uint16 millimetres)")

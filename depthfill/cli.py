@@ -58,6 +58,9 @@ def main(argv=None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    from .commands import cli_warnings
+
+    cli_warnings(args.command)
     try:
         return int(args.func(args) or 0)
     except (InputError, SolverError) as exc:

@@ -23,6 +23,7 @@ from . import core
 from ._sampling import evenly_spaced
 from ._inputs import color_from_tensor, depth_to_metres, is_rgbd_image, is_tensor, split_rgbd, to_intrinsics
 from ._threads import available_cores, resolve_threads, thread_limits
+from ._checks import check_number
 from .errors import InputError
 from .geometry import fit_intrinsics
 from .types import Cues
@@ -40,7 +41,8 @@ class BatchCompletion:
     Attributes:
         frames: one Completion per input frame (numpy arrays).
         depth: the completed depths stacked: (B, H, W) float32 numpy for numpy input, a (B, 1, H, W) tensor
-            on the input's device (float dtype of the color tensor) for torch input.
+            on the input's device for torch input: float32, or float64 for a float64 color tensor (never half
+            precision, which would round the depth to millimetres).
     """
 
     frames: tuple
@@ -97,6 +99,18 @@ def _stream_worker_frame(color, depth):
                                    **_STREAM["options"])
 
 
+def _frame_size(size) -> tuple[int, int]:
+    """``size=`` as (width, height) ints: InputError for anything but two whole numbers >= 1."""
+    try:
+        w, h = size
+        ok = all(not isinstance(v, (bool, np.bool_, str)) and float(v) == int(v) and int(v) >= 1 for v in (w, h))
+    except (TypeError, ValueError):
+        ok = False
+    if isinstance(size, str) or not ok:
+        raise InputError(f"size must be (width, height) in whole pixels, got {size!r}")
+    return int(w), int(h)
+
+
 class Completer:
     """Complete frame after frame with one camera, one network and one set of options.
 
@@ -121,8 +135,8 @@ class Completer:
         depth_scale: units per metre of integer depth arrays (Open3D's meaning: 1000 for uint16 millimetres);
             None = depth must be float metres.
         solve_workers: threads solving a batch's frames (None = min(batch, cores)).
-        **options: the keyword options of :func:`depthfill.complete` (method, output_size, max_range, ...),
-            fixed for every frame.
+        **options: the per-frame keyword options of :func:`depthfill.complete` (method, output_size, max_range
+            or its Open3D name depth_trunc, adapt, ...: ``OPTION_NAMES``), fixed for every frame and checked here.
 
     Notes:
         The network is loaded on the first frame that needs it (or at construction with ``warm_up()``); the
@@ -133,21 +147,32 @@ class Completer:
     def __init__(self, intrinsics, size: tuple[int, int] | None = None, *, model=None, predictor=None,
                  device: str = "auto", runtime: str = "auto", threads: int | None = None,
                  depth_scale: float | None = None, solve_workers: int | None = None, **options):
+        if "depth_trunc" in options:  # Open3D's name for max_range
+            trunc = options.pop("depth_trunc")
+            if options.get("max_range") is not None and trunc is not None and options["max_range"] != trunc:
+                raise InputError(f"depth_trunc ({trunc}) is max_range ({options['max_range']}) under Open3D's "
+                                 "name: give one")
+            if trunc is not None:
+                options["max_range"] = trunc
         unknown = sorted(set(options) - set(OPTION_NAMES))
         if unknown:
             raise TypeError(f"Completer got unknown option(s) {unknown}; the options are {', '.join(OPTION_NAMES)}")
         from .io.intrinsics import CAMERA_PRESETS
 
         self.intrinsics = to_intrinsics(intrinsics, presets=CAMERA_PRESETS)
-        self.size = None if size is None else (int(size[0]), int(size[1]))
+        self.size = None if size is None else _frame_size(size)
         if self.size is not None:
             self.intrinsics = fit_intrinsics(self.intrinsics, *self.size, what="size=")
         self.threads = None if threads is None else resolve_threads(threads)  # None: measured per call
+        if depth_scale is not None:
+            check_number(depth_scale, "depth_scale (units per metre)", low=0, low_open=True)
         self.depth_scale = depth_scale
+        if solve_workers is not None and not (isinstance(solve_workers, (int, np.integer)) and solve_workers >= 1):
+            raise InputError(f"solve_workers must be a whole number >= 1 (or None), got {solve_workers!r}")
         self.solve_workers = solve_workers
         self.sequence_disagreement: float | None = None  # set by adapt_to_sequence
         self.adapted_to_sequence = False
-        self.options = dict(options)
+        self.options = core.check_options(options)  # an InputError now, not at the first frame
         self.model = model
         self._predictor = predictor
         self._device = device
@@ -204,7 +229,10 @@ class Completer:
         depth[::8, ::8] = 2.0
         if self.depth_scale is not None:
             depth = np.rint(depth * self.depth_scale).astype(np.uint16)
+        fixed = self.size, self.intrinsics
         self(color, depth)
+        if fixed[0] is None:  # a size the user never gave stays open: the first real frame fixes it
+            self.size, self.intrinsics = fixed
         return self
 
     def adapt_to_sequence(self, frames: Iterable, *, steps: int = core.SEQUENCE_ADAPT_STEPS,
@@ -268,7 +296,7 @@ class Completer:
                 if color.ndim != 3 or depth.ndim != 2:
                     raise InputError(f"sequence adaptation takes single frames (H, W, 3) and (H, W), got "
                                      f"{color.shape} and {depth.shape}")
-                self._check_size(*depth.shape)
+                self._check_size(color, depth)
                 seen = depth > 0 if max_range is None else (depth > 0) & (depth <= max_range)
                 if not np.any(seen):  # nothing observed: no targets (a dropped frame of the sensor)
                     continue
@@ -301,7 +329,14 @@ class Completer:
         self.options.setdefault("border_band", core.BORDER_BAND_ADAPTED)
         return self
 
-    def _check_size(self, H: int, W: int) -> None:
+    def _check_size(self, color: np.ndarray, depth: np.ndarray) -> None:
+        """Check a frame's (or a batch's: leading axis) color and depth against each other and this Completer's
+        size; the first frame whose color and depth agree fixes the size when none was given."""
+        H, W = depth.shape[-2:]
+        if color.ndim == depth.ndim + 1 and color.shape[-3:-1] != (H, W):
+            raise InputError(f"color is {color.shape[-2]}x{color.shape[-3]} but depth is {W}x{H}: they must be "
+                             "registered at the same size (read_frame(resize=True), the CLI's --resize, resamples "
+                             "the color)")
         if self.size is None:
             self.intrinsics = fit_intrinsics(self.intrinsics, W, H, what="the frame")
             self.size = (W, H)
@@ -336,7 +371,7 @@ class Completer:
         with thread_limits(self.threads):
             color, depth, _ = self._inputs(color, depth)
             if depth.ndim == 2:
-                self._check_size(*depth.shape)
+                self._check_size(color, depth)
             predictor = self.predictor if cues is None else self._predictor
             return core.complete_frame(color, depth, self.intrinsics, predictor=predictor, cues=cues,
                                       **self.options)
@@ -358,6 +393,9 @@ class Completer:
         on_cpu = predictor is None or str(getattr(predictor, "device", "cpu")) == "cpu"
         if workers == 1 or not on_cpu:
             for color, depth in frames:
+                if is_tensor(color) or np.ndim(color) == 4:
+                    raise InputError(f"stream takes single frames (H, W, 3) and (H, W), got {np.shape(color)}: "
+                                     "use complete_batch for batches")
                 yield self(color, depth)
             return
         import multiprocessing as mp
@@ -379,7 +417,7 @@ class Completer:
                 if color.ndim != 3 or depth.ndim != 2:
                     raise InputError(f"stream takes single frames (H, W, 3) and (H, W), got {color.shape} and "
                                      f"{depth.shape}: use complete_batch for batches")
-                self._check_size(*depth.shape)
+                self._check_size(color, depth)
                 pending.append(pool.submit(_stream_worker_frame, color, depth))
                 if len(pending) >= 2 * workers:
                     yield pending.popleft().result()
@@ -399,7 +437,12 @@ class Completer:
         """
         ref = colors if is_tensor(colors) else None
         with thread_limits(self.threads):
-            c, d, _ = self._inputs(colors, depths)
+            try:
+                c, d, _ = self._inputs(colors, depths)
+            except ValueError as exc:  # numpy on a list of frames of different sizes
+                if isinstance(exc, InputError):
+                    raise
+                raise InputError(f"a batch's frames must share one size (a Completer per size): {exc}") from None
             if c.ndim == 3:
                 c = c[None]
             if d.ndim == 2:
@@ -407,7 +450,9 @@ class Completer:
             if c.ndim != 4 or c.shape[-1] != 3 or d.ndim != 3 or c.shape[0] != d.shape[0]:
                 raise InputError(f"a batch needs colors (B, H, W, 3) and depths (B, H, W) of one B, got "
                                  f"{c.shape} and {d.shape}")
-            self._check_size(*d.shape[1:])
+            if c.shape[0] == 0:
+                raise InputError("an empty batch (B = 0): nothing to complete")
+            self._check_size(c, d)
             B = c.shape[0]
             predictor = self.predictor
             outputs = None
@@ -419,7 +464,10 @@ class Completer:
 
             def one(i):
                 p = predictor if outputs is None else _Precomputed(predictor, outputs[i])
-                return core.complete_frame(c[i], d[i], self.intrinsics, predictor=p, **self.options)
+                try:
+                    return core.complete_frame(c[i], d[i], self.intrinsics, predictor=p, **self.options)
+                except InputError as exc:
+                    raise InputError(f"frame {i} of the batch: {exc}") from None
 
             workers = self.solve_workers or min(B, available_cores())
             if workers <= 1 or B == 1 or outputs is None:
@@ -432,6 +480,6 @@ class Completer:
         if ref is not None:
             import torch
 
-            dtype = ref.dtype if ref.is_floating_point() else torch.float32
+            dtype = torch.float64 if ref.dtype == torch.float64 else torch.float32  # never half: mm would round
             depth = torch.from_numpy(stacked)[:, None].to(device=ref.device, dtype=dtype)
         return BatchCompletion(frames=tuple(frames), depth=depth)

@@ -82,7 +82,10 @@ class Completion:
         method: "ours" or a baseline name.
         normals: (H, W, 3) float32 predicted unit normals, OpenCV frame; None for baselines.
         boundary_probs: (H, W, 3) float32 (none, occlusion, crease) probabilities; None for baselines.
-        weight: (H, W) float32 occlusion weight used in the solve (1 = full tangent weight); None if unused.
+        weight: (H, W) float32 weight of the tangent term in the solve (1 = full weight): the occlusion weight
+            (1 - P_occlusion)^3 times the hole rules' factors (``hole_tangent_scale`` at missing pixels, 0 in the
+            image-border band); None if unused. The occlusion weight alone:
+            ``depthfill.solve.occlusion_weight_from_probabilities(boundary_probs)``.
         confidence: (H, W) float32 in [0, 1]: 1 on observed pixels, decaying with the distance to the nearest
             observed pixel inside holes, 0 where the solve is underconstrained. A heuristic, not a probability.
         underconstrained: (H, W) bool: missing pixels in regions that occlusion boundaries cut off from every
@@ -142,35 +145,60 @@ def load_predictor(path=None, *, device: str = "cpu", runtime: str = "torch"):
     return _default_predictor(None if path is None else str(path), str(device), runtime)
 
 
-def _check_options(*, method, output_size, max_range, anchor_depth, bound_margin, data_weight, smoothness_weight,
-                   tangent_weight, backend, method_options) -> None:
-    """complete()'s option checks, before anything is computed: InputError naming the option."""
+def check_options(options) -> dict:
+    """The keyword options of :func:`complete_frame` (any subset of them, as ``complete()`` and
+    :class:`depthfill.Completer` take them), checked before anything is computed: InputError naming the option.
+    Returns the options with ``output_size`` as a (width, height) tuple of ints."""
     from .baselines import BASELINES
     from .solve.backends import BACKENDS
 
-    methods = tuple(m.value for m in Method) + tuple(BASELINES)
-    if not isinstance(method, str) or method not in methods:
-        raise InputError(f"method must be one of {', '.join(methods)}, got {method!r}")
-    if output_size is not None:
+    o = dict(options)
+    if "method" in o:
+        methods = tuple(m.value for m in Method) + tuple(BASELINES)
+        if not isinstance(o["method"], str) or o["method"] not in methods:
+            raise InputError(f"method must be one of {', '.join(methods)}, got {o['method']!r}")
+    if o.get("output_size") is not None:
+        size = o["output_size"]
         try:
-            w, h = output_size
-            ok = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in (w, h))
+            w, h = size
+            ok = all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)) for v in (w, h))
         except (TypeError, ValueError):
             ok = False
         if not ok:
-            raise InputError(f"output_size must be (width, height) integers, got {output_size!r}")
+            raise InputError(f"output_size must be (width, height) integers, got {size!r}")
         if w < 16 or h < 16:
             raise InputError(f"output_size must be at least 16x16, got {w}x{h}")
-    check_number(max_range, "max_range (metres)", low=0, low_open=True, allow_none=True)
-    check_number(anchor_depth, "anchor_depth (metres)", low=0, low_open=True, allow_none=True)
-    check_number(bound_margin, "bound_margin", low=0, allow_none=True)
-    check_number(data_weight, "data_weight", low=0, low_open=True)
-    check_number(smoothness_weight, "smoothness_weight", low=0)
-    check_number(tangent_weight, "tangent_weight", low=0)
-    if backend not in BACKENDS:
-        raise InputError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-    if method_options is not None and not isinstance(method_options, dict):
-        raise InputError(f"method_options must be a dict of keyword arguments, got {type(method_options).__name__}")
+        o["output_size"] = (int(w), int(h))
+    numbers = {  # name: (label, low, low_open, high, allow_none)
+        "max_range": ("max_range (metres)", 0, True, None, True),
+        "anchor_depth": ("anchor_depth (metres)", 0, True, None, True),
+        "bound_margin": ("bound_margin", 0, False, None, True),
+        "data_weight": ("data_weight", 0, True, None, False),
+        "smoothness_weight": ("smoothness_weight", 0, True, None, False),  # 0: a singular system off the data
+        "tangent_weight": ("tangent_weight", 0, False, None, False),
+        "adapt_lr": ("adapt_lr", 0, True, None, False),
+        "adapt_threshold": ("adapt_threshold (degrees)", 0, False, 180, False),
+        "hole_tangent_scale": ("hole_tangent_scale (a factor on the tangent weight)", 0, False, 1, False),
+    }
+    for name, (label, low, low_open, high, allow_none) in numbers.items():
+        if name in o:
+            check_number(o[name], label, low=low, low_open=low_open, high=high, allow_none=allow_none)
+    if "border_band" in o:
+        check_number(o["border_band"], "border_band (a fraction of the image width)", low=0, high=0.5,
+                     high_open=True, allow_none=True)
+    if "adapt" in o:
+        adapt = o["adapt"]
+        if not (isinstance(adapt, (bool, np.bool_, int, np.integer)) and int(adapt) >= 0):
+            raise InputError(f"adapt must be True/False or a whole number of steps >= 0, got {adapt!r}")
+    for name in ("occlusion_weighting", "preserve_observed", "hole_reliability"):
+        if name in o and not isinstance(o[name], (bool, np.bool_)):
+            raise InputError(f"{name} must be True or False, got {o[name]!r}")
+    if "backend" in o and o["backend"] not in BACKENDS:
+        raise InputError(f"backend must be one of {', '.join(BACKENDS)}, got {o['backend']!r}")
+    if o.get("method_options") is not None and not isinstance(o["method_options"], dict):
+        raise InputError("method_options must be a dict of keyword arguments, got "
+                         f"{type(o['method_options']).__name__}")
+    return o
 
 
 def _check_color(color) -> np.ndarray:
@@ -312,6 +340,11 @@ def complete_from_cues(raw_depth: np.ndarray, cues: Cues, intrinsics: Intrinsics
     t = time.perf_counter()
     depth, under, n_clamped = refill_and_bound(depth, raw_s, normals_s, weight_s, bound_margin=bound_margin,
                                                max_range=max_range)
+    if n_clamped > 0.5 * depth.size:
+        from .errors import warn_input
+
+        warn_input(f"{n_clamped} of {depth.size} pixels were clamped to the observed depth range: the solve is "
+                   "degenerate (weights far from the defaults, e.g. a tangent_weight that outweighs the data term?)")
     if preserve_observed:
         depth = np.where(raw_s > 0, raw_s, depth)
     confidence = confidence_map(raw_s, under)
@@ -339,12 +372,13 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
     every keyword is documented on :func:`depthfill.complete`, except ``cues``: the frame's normals and boundary
     probabilities when they are known already (the oracle), in place of the network's."""
     t0 = time.perf_counter()
-    _check_options(method=method, output_size=output_size, max_range=max_range, anchor_depth=anchor_depth,
-                   bound_margin=bound_margin, data_weight=data_weight, smoothness_weight=smoothness_weight,
-                   tangent_weight=tangent_weight, backend=backend, method_options=method_options)
-    check_number(border_band, "border_band (a fraction of the image width)", low=0, high=0.5, high_open=True,
-                 allow_none=True)
-    check_number(adapt_threshold, "adapt_threshold (degrees)", low=0, high=180)
+    output_size = check_options(dict(
+        method=method, output_size=output_size, occlusion_weighting=occlusion_weighting,
+        preserve_observed=preserve_observed, max_range=max_range, anchor_depth=anchor_depth,
+        bound_margin=bound_margin, data_weight=data_weight, smoothness_weight=smoothness_weight,
+        tangent_weight=tangent_weight, backend=backend, method_options=method_options, adapt=adapt,
+        adapt_lr=adapt_lr, adapt_threshold=adapt_threshold, hole_tangent_scale=hole_tangent_scale,
+        hole_reliability=hole_reliability, border_band=border_band))["output_size"]
     raw, K, bound_margin = _frame_inputs(color, raw_depth, intrinsics, output_size=output_size,
                                          max_range=max_range, anchor_depth=anchor_depth, bound_margin=bound_margin)
     color = np.asarray(color)
@@ -419,12 +453,41 @@ def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, ancho
     if not K.principal_point_inside(W, H):
         raise InputError(f"the principal point ({K.cx:g}, {K.cy:g}) lies outside the {W}x{H} image: "
                          "wrong intrinsics (or intrinsics of another resolution)")
+    warn_unlikely_inputs(raw, K)
     if max_range is not None:
         raw = np.where(raw > max_range, 0, raw).astype(np.float32)
     if not np.any(raw > 0):
         raw = anchored(raw, anchor_depth)
         bound_margin = None  # one anchor pixel says nothing about the scene's depth range
     return raw, K, bound_margin
+
+
+def warn_unlikely_inputs(raw: np.ndarray, K: Intrinsics) -> None:
+    """An InputWarning for inputs that are used as given but are likely mistakes: a principal point outside the
+    middle half of the image (real cameras have it within a few percent of the centre; at the corner (W - 0.5,
+    H - 0.5) it is the intrinsics of an image twice the size), or a median observed depth beyond
+    depthfill.io.depth.PLAUSIBLE_MEDIAN_M (10 m, more than RGB-D sensors measure: millimetres given as metres).
+    ``raw``: (H, W) float metres, 0 = missing; ``K``: its intrinsics, pixels. The messages are the same for
+    every frame of a sequence, so Python shows each once."""
+    from .errors import warn_input
+    from .io.depth import PLAUSIBLE_MEDIAN_M
+
+    H, W = raw.shape
+    if not (0.25 * W <= K.cx + 0.5 <= 0.75 * W and 0.25 * H <= K.cy + 0.5 <= 0.75 * H):
+        double = abs(K.cx + 0.5 - W) <= 0.02 * W and abs(K.cy + 0.5 - H) <= 0.02 * H
+        warn_input(f"the principal point ({K.cx:g}, {K.cy:g}) is far from the centre of the {W}x{H} image"
+                   + (": these look like the intrinsics of a 2x larger image; state the size they belong to "
+                      "(Intrinsics(..., width=, height=), an Open3D intrinsics JSON for --intrinsics-json) and they "
+                      "are rescaled" if double else
+                      ": check the intrinsics (a crop of a larger image is fine)"))
+    sample = raw[::4, ::4]  # a median of 1/16 of the pixels: 0.2 ms at 640x480 instead of 4
+    sample = sample[sample > 0]
+    if sample.size == 0:
+        sample = raw[raw > 0]
+    if sample.size and float(np.median(sample)) > PLAUSIBLE_MEDIAN_M:
+        warn_input(f"raw_depth's median observed depth is beyond {PLAUSIBLE_MEDIAN_M:g} m, more than an RGB-D "
+                   "sensor measures: millimetres given as metres? (float depth is metres; give integer units "
+                   "with depth_scale=, e.g. 1000 for uint16 millimetres)")
 
 
 def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold, timings
@@ -437,9 +500,7 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold,
     t = time.perf_counter()
     if predictor is None:
         predictor = load_predictor()
-    steps = DEFAULT_ADAPT_STEPS if adapt is True else int(adapt or 0)
-    if steps < 0:
-        raise InputError(f"adapt must be True/False or a number of steps >= 0, got {adapt!r}")
+    steps = DEFAULT_ADAPT_STEPS if adapt is True else int(adapt or 0)  # checked by check_options
     pred = predict_frame(predictor, color, raw, K)
     adapted = False
     if steps and pred.get("normals") is not None:

@@ -79,7 +79,9 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
         output_size: (width, height) of the solve and the output; default the input size. Inputs are
             resampled (depth nearest, normals/weights bilinear) and the intrinsics rescaled with them.
         occlusion_weighting: use W = (1 - P_occlusion)^3 (the paper); False = B = 1 (ablation).
-        preserve_observed: copy observed depths to the output exactly (the solve moves them slightly).
+        preserve_observed: copy observed depths to the output exactly. Without it the solve moves them by its
+            trade-off between the data term and the others: ~1 mm on median, but up to metres at a depth jump the
+            network's boundaries missed (an observed pixel pulled towards the surface next to it).
         max_range: metres; raw depth beyond it is treated as missing and the output is clamped to it.
         depth_trunc: Open3D's name for ``max_range`` (give one of them).
         anchor_depth: metres; with no observed pixel, pin the centre pixel to this depth (the paper's

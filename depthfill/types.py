@@ -36,10 +36,19 @@ class Intrinsics:
     height: int = 0
 
     def __post_init__(self) -> None:
+        # stored as Python float / int (numpy scalars would not serialise to JSON)
         for name in ("fx", "fy", "cx", "cy"):
             value = getattr(self, name)
-            if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(float(value)):
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                    or not math.isfinite(float(value)):
                 raise InputError(f"intrinsics: {name} must be a finite number, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            ok = not isinstance(value, (bool, np.bool_)) and isinstance(value, (int, float, np.integer, np.floating))
+            if not ok or not math.isfinite(float(value)) or float(value) != int(value):
+                raise InputError(f"intrinsics: {name} must be a whole number of pixels (0 = not stated), got {value!r}")
+            object.__setattr__(self, name, int(value))
         if self.fx <= 0 or self.fy <= 0:
             raise InputError(f"intrinsics: focal lengths must be positive, got fx={self.fx}, fy={self.fy}")
         if self.width < 0 or self.height < 0:
@@ -59,6 +68,16 @@ class Intrinsics:
             raise InputError(f"intrinsics: camera matrix must be 3x3 numbers ({exc})") from None
         if K.shape != (3, 3):
             raise InputError(f"intrinsics: camera matrix must be 3x3, got shape {K.shape}")
+        if not np.all(np.isfinite(K)):
+            raise InputError("intrinsics: the camera matrix has non-finite entries")
+        if np.any(np.abs(K[2] - (0.0, 0.0, 1.0)) > 1e-6) or abs(K[1, 0]) > 1e-6:
+            hint = (" (it looks transposed: the principal point is in the bottom row)"
+                    if abs(K[2, 2] - 1) <= 1e-6 and (K[2, 0] or K[2, 1]) and not (K[0, 2] or K[1, 2]) else "")
+            raise InputError("intrinsics: a camera matrix is [[fx, s, cx], [0, fy, cy], [0, 0, 1]]; got "
+                             f"{[[float(f'{v:.6g}') for v in row] for row in K.tolist()]}{hint}")
+        if abs(K[0, 1]) > 1e-6 * abs(K[0, 0]):
+            raise InputError(f"intrinsics: the camera matrix has skew K[0, 1] = {K[0, 1]:g}, which the pinhole model "
+                             "here does not have; set it to 0 if it is negligible")
         return cls(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), int(width), int(height))
 
     def with_size(self, width: int, height: int) -> "Intrinsics":

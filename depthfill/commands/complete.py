@@ -298,7 +298,9 @@ def _init_worker(model, threads, device="cpu", network: bool = True, runtime: st
     import sys
 
     from ..pipeline import load_predictor
+    from . import cli_warnings
 
+    cli_warnings("complete")
     _WORKER["threads"] = threads
     _WORKER["predictor"] = load_predictor(model, device=device, runtime=runtime) if network else None
     if "torch" in sys.modules:

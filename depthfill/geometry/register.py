@@ -268,10 +268,11 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
             at 640x480), "numpy", or "auto" (OpenCV where its registerDepth exists, i.e. the contrib build
             depthfill depends on, no observed point can land behind the color camera, which OpenCV
             would splat with a negative depth, and the output grid is at least the depth image's width and
-            height, below which OpenCV's function overruns a buffer; "opencv" is otherwise an InputError). On 20 real 7-Scenes frames
-            with the bundled rig the two keep the same pixels but for at most 1 of ~224,000 per frame and give
-            the same depths but for at most 5 (ties between two surfaces at a pixel's edge, decided by float32
-            vs float64 rounding; ``benchmarks/bench_register.py``, benchmarks/results/register.md).
+            height, below which OpenCV's function overruns a buffer; "opencv" is otherwise an InputError).
+            On 20 real 7-Scenes frames with the bundled rig the two keep the same pixels but for at most 1 of
+            ~224,000 per frame and give the same depths but for at most 5 (ties between two surfaces at a
+            pixel's edge, decided by float32 vs float64 rounding; ``benchmarks/bench_register.py``,
+            benchmarks/results/register.md).
 
     Returns:
         (H_c, W_c) float32 z-depth in the color camera's frame, metres, 0 = missing. Where the rig states lens

@@ -237,14 +237,14 @@ PLAUSIBLE_MEDIAN_M = 10.0
 
 
 def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding: str = "linear") -> str | None:
-    """A one-line warning when an integer depth file's decoded depth is not what an RGB-D sensor measures, with
-    the likely fix; None when it looks right.
+    """A one-line warning when a depth file's decoded depth is not what an RGB-D sensor measures, with the likely
+    fix; None when it looks right.
 
     Args:
         depth: (H, W) float metres as read (0 = missing), from an integer file read with ``scale``.
         scale: the units per metre it was read with.
-        path: the file (its suffix picks the hint; float formats, which hold metres, are not checked; None = no
-            file).
+        path: the file (its suffix picks the hint: float formats hold metres, so theirs names millimetres; None =
+            no file).
         encoding: the encoding it was read with; only "linear" reads are checked (the others fix their units).
 
     Returns:
@@ -253,7 +253,7 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
         stored values, of 8 or more distinct ones, multiples of 8, against 1/8 in a linear file; the depth then
         reads 8x too far), NYU's raw disparity PGMs, or another scale (those of 1000, 4000 and 5000 units per
         metre that bring the median within range)."""
-    if encoding != "linear" or (path is not None and _suffix(path) in FLOAT_SUFFIXES):
+    if encoding != "linear":
         return None
     d = np.asarray(depth, np.float64)
     obs = d[d > 0]
@@ -264,6 +264,10 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
         return None
     name = Path(path).name if path is not None else "the depth"
     suffix = _suffix(path) if path is not None else ""
+    if suffix in FLOAT_SUFFIXES:  # metres as stored: no scale to fix
+        return (f"{name}: the median observed depth is {med:.1f} m, more than an RGB-D sensor measures; a {suffix} "
+                "depth file is read as metres: does it hold millimetres? (convert it, or save uint16 mm as PNG "
+                "and use --depth-scale 1000)")
     head = (f"{name}: the median observed depth is {med:.1f} m at {float(scale):g} units per metre, more than an "
             f"RGB-D sensor measures")
     stored = np.rint(obs * scale).astype(np.int64)

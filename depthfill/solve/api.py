@@ -5,10 +5,10 @@ import time
 
 import numpy as np
 
-from .._checks import as_depth, check_fits_in_memory, check_number
+from .._checks import as_array, as_depth, check_fits_in_memory, check_number
 from ..errors import InputError, SolverError
 from ..types import SOLVE_DEFAULTS as _D
-from ..types import IntrinsicsLike, SolverInfo
+from ..types import IntrinsicsLike, SolverInfo, as_intrinsics
 from . import _kernels
 from .assemble import assemble_system
 from .backends import solve_spd
@@ -87,6 +87,13 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
     check_number(depth_tol, "depth_tol", low=0)
     d0 = as_depth(raw_depth, name="raw_depth")
     check_fits_in_memory(d0.shape[1], d0.shape[0], what="the solve")
+    if intrinsics is not None:
+        intrinsics = as_intrinsics(as_array(intrinsics) if type(intrinsics).__module__.startswith("torch")
+                                   else intrinsics)
+        if not intrinsics.principal_point_inside(d0.shape[1], d0.shape[0]):
+            raise InputError(f"the principal point ({intrinsics.cx:g}, {intrinsics.cy:g}) lies outside the "
+                             f"{d0.shape[1]}x{d0.shape[0]} image: wrong intrinsics (or intrinsics of another "
+                             "resolution: depthfill.geometry.fit_intrinsics rescales them)")
     if not np.any(d0 > 0):
         what = "with a normal term present " if normals is not None else ""
         raise InputError("raw_depth has no observed pixel (all zeros): " + what +

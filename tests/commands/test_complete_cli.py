@@ -116,6 +116,21 @@ def _write_sun_png(path, depth_m):
     write_uint16_png(path, ((mm << 3) | (mm >> 13)).astype(np.uint16))
 
 
+def test_input_warnings_are_one_line_each_and_said_once(frame, capsys):
+    """The API's InputWarnings on the command line: "depthfill complete: warning: ...", one line; a float depth file
+    in millimetres gets the command's own warning (naming the file), not the API's as well."""
+    d, _ = frame
+    common = ["complete", "--color", str(d / "c.png"), "--method", "smooth"]
+    assert main([*common, "--depth", str(d / "d.png"), "--intrinsics", "120,120,63.5,47.5", "-o", str(d / "a.png")]) == 0
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if "warning" in ln]
+    assert len(lines) == 1 and lines[0].startswith("depthfill complete: warning: the principal point (63.5, 47.5)")
+    assert "2x larger image" in lines[0]
+    np.save(d / "mm.npy", read_depth(d / "d.png", scale=1000) * 1000)
+    assert main([*common, "--depth", str(d / "mm.npy"), "--intrinsics", "60,60,31.5,23.5", "-o", str(d / "b.npy")]) == 0
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if "warning" in ln]
+    assert len(lines) == 1 and "mm.npy" in lines[0] and "millimetres" in lines[0]
+
+
 def test_sun_rgbd_encoding_reads_as_the_mm_png_and_a_linear_read_warns(frame, capsys):
     d, _ = frame
     _write_sun_png(d / "sun.png", read_depth(d / "d.png", scale=1000))

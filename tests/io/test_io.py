@@ -83,7 +83,8 @@ def test_depth_scale_warning_names_the_likely_fix():
     tum_at_mm = np.rint(metres * 5000) / 1000  # a TUM file (5000 per metre) read as mm: 5x too far
     msg = depth_scale_warning(tum_at_mm, scale=1000, path="d.png")
     assert msg.startswith("d.png: the median observed depth is 1") and "--depth-scale 5000" in msg
-    assert depth_scale_warning(tum_at_mm, scale=1000, path="d.exr") is None  # float files hold metres
+    assert "millimetres" in depth_scale_warning(tum_at_mm * 1000, scale=1, path="d.exr")  # float files: metres
+    assert depth_scale_warning(metres, scale=1, path="d.exr") is None
     assert depth_scale_warning(tum_at_mm, scale=1000, path="d.png", encoding="sun-rgbd") is None
     sun_at_mm = (np.rint(metres * 1000).astype(np.int64) << 3) / 1000  # SUN's rotation, read linearly
     assert "sun-rgbd" in depth_scale_warning(sun_at_mm, scale=1000, path="d.png")

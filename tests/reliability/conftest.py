@@ -44,8 +44,8 @@ def cli(capsys):
 
 
 def assert_clear_error(rc, err, match):
-    """Exit status 2 and one line 'depthfill CMD: error: ...' containing ``match``."""
-    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+    """Exit status 2 and one line 'depthfill CMD: error: ...' containing ``match`` (besides warning lines)."""
+    lines = [ln for ln in err.strip().splitlines() if ln.strip() and "warning: " not in ln]
     assert rc == 2, err
     assert len(lines) == 1 and ": error: " in lines[0], err
     assert match in lines[0], err
