@@ -121,7 +121,8 @@ def test_input_warnings_are_one_line_each_and_said_once(frame, capsys):
     in millimetres gets the command's own warning (naming the file), not the API's as well."""
     d, _ = frame
     common = ["complete", "--color", str(d / "c.png"), "--method", "smooth"]
-    assert main([*common, "--depth", str(d / "d.png"), "--intrinsics", "120,120,63.5,47.5", "-o", str(d / "a.png")]) == 0
+    double = ["--intrinsics", "120,120,63.5,47.5"]  # a centred 128x96 camera for the 64x48 frame
+    assert main([*common, "--depth", str(d / "d.png"), *double, "-o", str(d / "a.png")]) == 0
     lines = [ln for ln in capsys.readouterr().err.splitlines() if "warning" in ln]
     assert len(lines) == 1 and lines[0].startswith("depthfill complete: warning: the principal point (63.5, 47.5)")
     assert "2x larger image" in lines[0]
