@@ -118,6 +118,10 @@ def as_intrinsics(value: Any, *, name: str = "intrinsics") -> Intrinsics:
     expected = "expected depthfill.Intrinsics, a 3x3 camera matrix or (fx, fy, cx, cy) numbers"
     if isinstance(value, (str, bytes)) or value is None:
         raise InputError(f"{name}: {expected}, got {value!r}")
+    if type(value).__module__.startswith("torch"):  # a tensor K, on any device, with or without grad
+        from ._checks import as_array
+
+        value = as_array(value)
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError, OverflowError) as exc:

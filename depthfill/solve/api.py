@@ -5,7 +5,7 @@ import time
 
 import numpy as np
 
-from .._checks import as_array, as_depth, check_fits_in_memory, check_number
+from .._checks import as_depth, check_fits_in_memory, check_number
 from ..errors import InputError, SolverError
 from ..types import SOLVE_DEFAULTS as _D
 from ..types import IntrinsicsLike, SolverInfo, as_intrinsics
@@ -88,8 +88,7 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
     d0 = as_depth(raw_depth, name="raw_depth")
     check_fits_in_memory(d0.shape[1], d0.shape[0], what="the solve")
     if intrinsics is not None:
-        intrinsics = as_intrinsics(as_array(intrinsics) if type(intrinsics).__module__.startswith("torch")
-                                   else intrinsics)
+        intrinsics = as_intrinsics(intrinsics)
         if not intrinsics.principal_point_inside(d0.shape[1], d0.shape[0]):
             raise InputError(f"the principal point ({intrinsics.cx:g}, {intrinsics.cy:g}) lies outside the "
                              f"{d0.shape[1]}x{d0.shape[0]} image: wrong intrinsics (or intrinsics of another "

@@ -162,6 +162,7 @@ def test_solve_depth_checks_the_principal_point_and_takes_tensors_with_grad(room
     out, _ = depthfill.solve_depth(torch.from_numpy(raw).requires_grad_(), r.normals, r.weight,
                                    torch.tensor(K.K, requires_grad=True))
     np.testing.assert_array_equal(out, ref)
+    assert depthfill.as_intrinsics(torch.tensor(K.K, requires_grad=True)) == Intrinsics(K.fx, K.fy, K.cx, K.cy)
 
 
 def test_weights_that_clamp_most_pixels_warn(room):
