@@ -301,6 +301,13 @@ def _init_worker(model, threads, device="cpu", network: bool = True, runtime: st
     from . import cli_warnings
 
     cli_warnings("complete")
+    import multiprocessing
+    import warnings
+
+    from ..errors import InputWarning
+
+    if multiprocessing.parent_process() is not None:  # a pool's worker: the folder's camera was checked already
+        warnings.filterwarnings("ignore", message="the principal point", category=InputWarning)
     _WORKER["threads"] = threads
     _WORKER["predictor"] = load_predictor(model, device=device, runtime=runtime) if network else None
     if "torch" in sys.modules:
@@ -451,6 +458,10 @@ def run_folder(args) -> int:
         raise InputError(f"--adapt-sequence fits the network to one room's sequence; {root} holds frames of many "
                          f"cameras (layout {layout.layout}): complete them without it, or adapt per frame (--adapt)")
     K = None if own else _intrinsics(args, first_raw.shape[1], first_raw.shape[0], layout.intrinsics, rig=rig)
+    if K is not None:  # said here once for the folder (worker processes leave it to this one)
+        from ..core import warn_unlikely_inputs
+
+        warn_unlikely_inputs(first_raw, K)
     if layout.layout == "7scenes" and not args.rig and seven_scenes_camera(K):
         print("[complete] note: 7-Scenes color and depth images are not registered (up to ~30 px apart at the "
               "border); pass --rig 7scenes to register the depth into the color camera", file=sys.stderr)
