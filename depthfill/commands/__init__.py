@@ -13,14 +13,20 @@ def cli_warnings(command: str = "") -> None:
 
     previous = warnings.showwarning
     if getattr(previous, "depthfill_cli", False):  # installed already (main() called again in this process)
-        previous = previous.previous
+        previous.shown.clear()  # a new run: its warnings are said again
+        return
+
+    shown: set[str] = set()
 
     def show(message, category, filename, lineno, file=None, line=None):
         if issubclass(category, InputWarning):
-            print(f"depthfill{' ' + command if command else ''}: warning: {message}", file=sys.stderr)
+            if str(message) not in shown:  # a message once per run, wherever it is raised from
+                shown.add(str(message))
+                print(f"depthfill{' ' + command if command else ''}: warning: {message}", file=sys.stderr)
         else:
             previous(message, category, filename, lineno, file, line)
 
-    show.depthfill_cli, show.previous = True, previous  # type: ignore[attr-defined]
+    show.depthfill_cli, show.shown = True, shown  # type: ignore[attr-defined]
     warnings.showwarning = show
+    warnings.filterwarnings("always", category=InputWarning)  # show() says each message once
     warnings.filterwarnings("ignore", message="raw_depth's median observed depth", category=InputWarning)

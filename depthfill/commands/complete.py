@@ -300,13 +300,14 @@ def _init_worker(model, threads, device="cpu", network: bool = True, runtime: st
     from ..pipeline import load_predictor
     from . import cli_warnings
 
-    cli_warnings("complete")
     import multiprocessing
     import warnings
 
     from ..errors import InputWarning
 
-    if multiprocessing.parent_process() is not None:  # a pool's worker: the folder's camera was checked already
+    if multiprocessing.parent_process() is not None:  # a pool's worker (the main process has them already)
+        cli_warnings("complete")
+        # the folder's camera was checked by the main process already
         warnings.filterwarnings("ignore", message="the principal point", category=InputWarning)
     _WORKER["threads"] = threads
     _WORKER["predictor"] = load_predictor(model, device=device, runtime=runtime) if network else None

@@ -130,6 +130,11 @@ def test_input_warnings_are_one_line_each_and_said_once(frame, capsys):
     assert main([*common, "--depth", str(d / "mm.npy"), "--intrinsics", "60,60,31.5,23.5", "-o", str(d / "b.npy")]) == 0
     lines = [ln for ln in capsys.readouterr().err.splitlines() if "warning" in ln]
     assert len(lines) == 1 and "mm.npy" in lines[0] and "millimetres" in lines[0]
+    # a folder: once for the whole run, not once per frame
+    seq = pair_folder(d)
+    assert main(["complete", "--input", str(seq), "--out", str(d / "o"), "--workers", "1", "--method", "smooth",
+                 *double]) == 0
+    assert capsys.readouterr().err.count("warning: the principal point") == 1
 
 
 def test_sun_rgbd_encoding_reads_as_the_mm_png_and_a_linear_read_warns(frame, capsys):
