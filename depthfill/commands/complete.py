@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from .._sampling import evenly_spaced
+from .._threads import ENV as THREADS_ENV
 from .._threads import resolve_threads
 from ..errors import InputError
 from ..frame_io import INVALID_DEPTH, check_outputs, frame_outputs, read_frame, write_outputs
@@ -292,6 +293,20 @@ def run_single(args) -> int:
 _WORKER: dict = {}
 
 
+class WorkerStartError(RuntimeError):
+    """A folder worker could not start (its network or threads): raised by every frame it is given, so that the
+    run stops with the reason instead of the pool restarting the worker without end."""
+
+
+def _init_worker_safe(*args):
+    """:func:`_init_worker` in a pool's worker process: a failure is kept (``_WORKER["start_error"]``) and raised
+    by :func:`_do_frame`, since a multiprocessing.Pool restarts workers whose initializer raised, for ever."""
+    try:
+        _init_worker(*args)
+    except Exception as exc:  # noqa: BLE001 - reported by the first frame, in the main process
+        _WORKER["start_error"] = str(exc) if isinstance(exc, InputError) else f"{type(exc).__name__}: {exc}"
+
+
 def _init_worker(model, threads, device="cpu", network: bool = True, runtime: str = "torch"):
     """A folder worker: its threads (kept for every frame) and, with ``network``, its network (``model``:
     a checkpoint path, None = the bundled one; ``runtime`` as --runtime), loaded once."""
@@ -356,6 +371,9 @@ def _do_frame(job: FrameJob):
     """Complete one folder frame in this worker: (name, error message or None, seconds)."""
     from ..errors import SolverError
     from ..pipeline import complete
+
+    if "start_error" in _WORKER:
+        raise WorkerStartError(_WORKER["start_error"])
 
     K = job.intrinsics
     try:
@@ -499,10 +517,14 @@ def run_folder(args) -> int:
             if args.border_band is None:
                 jobs = [dataclasses.replace(j, options=dict(j.options, border_band=BORDER_BAND_ADAPTED))
                         for j in jobs]
+    # threads per worker process: --threads or $DEPTHFILL_THREADS as given (checked here, not in each worker),
+    # else 1 (the workers share the cores)
+    worker_threads = resolve_threads(args.threads) if args.threads or os.environ.get(THREADS_ENV) else 1
     if getattr(args, "engine", "local") == "ray":  # the same jobs and worker function on Ray actors
+        args.threads = worker_threads
         failures += _run_ray(jobs, args, device, network)
         remove_stale_temporaries(out_dir)  # of a worker killed mid-write (every worker is done now)
-    elif args.workers <= 1:
+    elif args.workers <= 1 or len(jobs) <= 1:
         _init_worker(args.model, resolve_threads(args.threads), device, network, _runtime(args))
         results = map(_do_frame, jobs)
         for name, err, _ in tqdm(results, total=len(jobs), unit="frame"):
@@ -512,11 +534,15 @@ def run_folder(args) -> int:
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn")
-        with ctx.Pool(args.workers, initializer=_init_worker,
-                      initargs=(args.model, args.threads or 1, device, network, _runtime(args))) as pool:
-            for name, err, _ in tqdm(pool.imap(_do_frame, jobs), total=len(jobs), unit="frame"):
-                if err:
-                    failures.append((name, err))
+        with ctx.Pool(min(args.workers, len(jobs)), initializer=_init_worker_safe,
+                      initargs=(args.model, worker_threads, device, network, _runtime(args))) as pool:
+            try:
+                for name, err, _ in tqdm(pool.imap(_do_frame, jobs), total=len(jobs), unit="frame"):
+                    if err:
+                        failures.append((name, err))
+            except WorkerStartError as exc:
+                pool.terminate()
+                raise InputError(f"a worker could not start: {exc}") from None
     for name, err in failures:
         print(f"[complete] {name}: error: {err}", file=sys.stderr)
     done = len(jobs) - (len(failures) - len(unreadable))
@@ -657,8 +683,8 @@ def register(sub) -> None:
                         "auto); --adapt uses torch")
     p.add_argument("--threads", type=int, default=None,
                    help="torch threads per process (default: 1 on machines with up to 4 cores, which keeps a busy "
-                        "machine from slowing 5-17x; $DEPTHFILL_THREADS overrides; in --input mode with "
-                        "--workers > 1: 1 per worker)")
+                        "machine from slowing 5-17x; $DEPTHFILL_THREADS sets the default; in --input mode each "
+                        "worker gets N, or 1 when not given)")
     p.add_argument("--limit", type=int, default=0, help="--input mode: only the first N frames")
     e = p.add_argument_group("engine (--input mode)")
     e.add_argument("--engine", default="local", choices=("local", "ray"),

@@ -53,7 +53,14 @@ def read_checkpoint(path) -> dict:
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises several types for corrupt files
-        raise InputError(f"checkpoint {path} cannot be read: {exc}") from None
+        import pickle
+
+        if isinstance(exc, pickle.UnpicklingError):  # its message advises weights_only=False: not for us
+            raise InputError(f"checkpoint {path} cannot be read: torch.load(weights_only=True) refused it (not a "
+                             ".pt file, a corrupt one, or one holding objects other than tensors, numbers and "
+                             "strings; depthfill never runs a file's code)") from None
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"checkpoint {path} cannot be read: {first}") from None
     if not isinstance(ckpt, dict) or "config" not in ckpt or "state_dict" not in ckpt:
         raise InputError(f"{path} is not a depthfill checkpoint (no config/state_dict)")
     return ckpt

@@ -103,3 +103,22 @@ def test_out_that_is_a_file(frame, cli):
     (d / "res").write_text("x")
     rc, _, err = _run(cli, seq, d / "res", "--workers", "1")
     assert rc == 2 and "is a file, not a folder" in err
+
+
+def test_a_worker_that_cannot_start_stops_the_run_with_its_reason(frame):
+    """A multiprocessing.Pool restarts a worker whose initializer raised, for ever (each printing a traceback): the
+    worker keeps its start error and the first frame it is given stops the run with it, one line, exit 2."""
+    d, _ = frame
+    seq = _seq(d)
+    (d / "bad.pt").write_text("not a checkpoint")
+    r = subprocess.run([sys.executable, "-m", "depthfill.cli", "complete", "--input", str(seq), "--out",
+                        str(d / "res"), *K_ARGS, "--model", str(d / "bad.pt"), "--workers", "2"],
+                       capture_output=True, text=True, timeout=120, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr
+    assert "error: a worker could not start: checkpoint" in r.stderr and "bad.pt cannot be read" in r.stderr
+    assert "weights_only=False" not in r.stderr  # torch's advice to run the file's code is not passed on
+    r = subprocess.run([sys.executable, "-m", "depthfill.cli", "complete", "--input", str(seq), "--out",
+                        str(d / "res"), *K_ARGS, "--method", "smooth", "--threads", "-3", "--workers", "2"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "threads must be a positive integer" in r.stderr and "Traceback" not in r.stderr
