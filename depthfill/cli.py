@@ -66,6 +66,10 @@ def main(argv=None) -> int:
     except (InputError, SolverError) as exc:
         print(f"depthfill {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a path the user gave: an existing file where a folder goes, no permission, no space
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"depthfill {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

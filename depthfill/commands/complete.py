@@ -450,6 +450,11 @@ def run_folder(args) -> int:
     check_output_path(out_dir / "x", what="--out folder")
     layout = detect_layout(root, args.layout)
     _layout_defaults(args, layout)
+    if layout.unpaired:
+        names = ", ".join(layout.unpaired[:5]) + (f" and {len(layout.unpaired) - 5} more" if len(layout.unpaired) > 5
+                                                  else "")
+        print(f"[complete] note: {len(layout.unpaired)} file(s) of {root} have no partner (layout {layout.layout}) "
+              f"and are not completed: {names}", file=sys.stderr)
     frames = list(layout.frames)[: args.limit or None]
     rig = _rig(args)  # read once; the jobs carry the Rig itself
     invalid = layout.invalid_value if layout.invalid_value is not None else INVALID_DEPTH

@@ -297,11 +297,36 @@ def load_method(method, *, predictor=None) -> Method:
     return run_baseline
 
 
+def _check_option_names(spec: MethodSpec) -> None:
+    """InputError naming the valid options when a spec's option is not a keyword of what it runs (complete() for
+    "ours" and "oracle", the baseline's fill function for a baseline); "net" and "fcn" check their own."""
+    import inspect
+
+    if spec.base in (NET, FCN) or not spec.options:
+        return
+    if spec.base in (OURS, ORACLE):
+        target, extra = complete, {"checkpoint", "device"} if spec.base == OURS else set()
+        skip = {"color", "raw_depth", "intrinsics", "method", "predictor", "cues", "model"}
+    else:
+        from ..baselines import get_baseline
+
+        target, extra, skip = get_baseline(spec.base), set(), {"color", "raw", "raw_depth", "intrinsics"}
+    params = inspect.signature(target).parameters
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    valid = sorted((set(params) - skip) | extra)
+    unknown = sorted(k for k, _ in spec.options if k not in valid)
+    if unknown:
+        raise InputError(f"method {spec.spec!r}: unknown option(s) {', '.join(unknown)}; {spec.base}'s options: "
+                         f"{', '.join(valid) or 'none'} (and keep, seed, name, estimation)")
+
+
 def check_available(method) -> None:
     """Fail early (InputError) when a method cannot run here: "ours", "net" or "fcn" given a network file
     that does not exist (the message of "fcn" names the command that trains one; without ``ckpt=`` it uses the
     bundled FCN), or a network without the heads the method needs."""
     spec = as_spec(method)
+    _check_option_names(spec)
     if spec.base == OURS:
         checkpoint = dict(spec.options).get("checkpoint")
         if checkpoint and not Path(checkpoint).is_file():

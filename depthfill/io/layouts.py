@@ -42,6 +42,9 @@ class FolderLayout:
     invalid_value: int | None = None  # stored value meaning 'missing' besides 0 (7-Scenes: 65535)
     encoding: str = "linear"  # how the depth files store metres (depthfill.io.read_depth's encoding)
     rig: str | None = None  # a bundled rig registering the depth into the color camera (unregistered sensors)
+    #: files of the folder's frames that have no partner (a color image without its depth, or the other way
+    #: round, or beyond the layout's time rule), by name: not completed, and said so
+    unpaired: tuple[str, ...] = ()
 
 
 # ---- TUM RGB-D: rgb.txt, depth.txt (and groundtruth.txt), associated by time -----------------------------------
@@ -119,7 +122,10 @@ def tum_frames(root, *, max_dt: float = TUM_MAX_DT) -> tuple[FrameFiles, ...]:
 
 
 def _tum(root: Path) -> FolderLayout:
-    return FolderLayout("tum", tum_frames(root), TUM_DEPTH_SCALE, CAMERA_PRESETS["tum"])
+    frames = tum_frames(root)
+    paired = {f.depth for f in frames}
+    unpaired = tuple(rel for _, (rel, *_r) in read_tum_list(root / "depth.txt") if root / rel not in paired)
+    return FolderLayout("tum", frames, TUM_DEPTH_SCALE, CAMERA_PRESETS["tum"], unpaired=unpaired)
 
 
 # ---- 7-Scenes: frame-N.color.png|jpg, frame-N.depth.png (and frame-N.pose.txt) -----------------------------------
@@ -149,37 +155,46 @@ def seven_scenes_intrinsics(root) -> Intrinsics:
 
 
 def _7scenes(root: Path) -> FolderLayout:
-    frames = tuple(FrameFiles(stem, color, d) for stem, color, d in seven_scenes_files(root) if color is not None)
+    files = seven_scenes_files(root)
+    frames = tuple(FrameFiles(stem, color, d) for stem, color, d in files if color is not None)
+    stems = {stem for stem, _, _ in files}
+    unpaired = [d.name for _, color, d in files if color is None]
+    unpaired += [c.name for c in sorted(root.glob("frame-*.color.*"))
+                 if c.suffix.lower() in _IMG and c.name[: -len(".color" + c.suffix)] not in stems]
     return FolderLayout("7scenes", frames, SEVEN_SCENES_DEPTH_SCALE, seven_scenes_intrinsics(root),
-                        invalid_value=SEVEN_SCENES_INVALID)
+                        invalid_value=SEVEN_SCENES_INVALID, unpaired=tuple(sorted(unpaired)))
 
 
-def _paired_dirs(root: Path, color_dir: str, depth_dir: str) -> list[FrameFiles]:
-    colors = {p.stem: p for p in sorted((root / color_dir).iterdir()) if p.suffix.lower() in _IMG}
-    frames = []
-    for d in sorted((root / depth_dir).iterdir()):
-        if d.suffix.lower() == ".png" and d.stem in colors:
-            frames.append(FrameFiles(d.stem, colors[d.stem], d))
-    if not frames:  # Redwood numbers color and depth files independently: pair them in order
-        cs = [p for p in sorted((root / color_dir).iterdir()) if p.suffix.lower() in _IMG]
-        ds = [p for p in sorted((root / depth_dir).iterdir()) if p.suffix.lower() == ".png"]
-        if len(cs) == len(ds):
-            frames = [FrameFiles(d.stem, c, d) for c, d in zip(cs, ds)]
-    return frames
+def _paired_dirs(root: Path, color_dir: str, depth_dir: str, layout: str) -> tuple[list[FrameFiles], list[str]]:
+    """(frames, unpaired file names) of a folder with ``color_dir`` and ``depth_dir``: files paired by stem, or, when
+    no stem pairs (Redwood numbers them independently), in order when both hold as many."""
+    for sub in (color_dir, depth_dir):
+        if not (root / sub).is_dir():
+            raise InputError(f"{root}: layout {layout!r} needs a {sub}/ folder, and there is none")
+    cs = [p for p in sorted((root / color_dir).iterdir()) if p.suffix.lower() in _IMG]
+    ds = [p for p in sorted((root / depth_dir).iterdir()) if p.suffix.lower() == ".png"]
+    colors = {p.stem: p for p in cs}
+    frames = [FrameFiles(d.stem, colors[d.stem], d) for d in ds if d.stem in colors]
+    if not frames and len(cs) == len(ds):
+        return [FrameFiles(d.stem, c, d) for c, d in zip(cs, ds)], []
+    depths = {d.stem for d in ds}
+    unpaired = [f"{color_dir}/{c.name}" for c in cs if c.stem not in depths]
+    unpaired += [f"{depth_dir}/{d.name}" for d in ds if d.stem not in colors]
+    return frames, unpaired
 
 
 def _scannet(root: Path) -> FolderLayout:
-    frames = _paired_dirs(root, "color", "depth")
+    frames, unpaired = _paired_dirs(root, "color", "depth", "scannet")
     K = None
     f = root / "intrinsic" / "intrinsic_depth.txt"
     if f.is_file():
         K = read_intrinsics_txt(f, width=640, height=480)
-    return FolderLayout("scannet", tuple(frames), 1000.0, K or CAMERA_PRESETS["scannet"])
+    return FolderLayout("scannet", tuple(frames), 1000.0, K or CAMERA_PRESETS["scannet"], unpaired=tuple(unpaired))
 
 
 def _redwood(root: Path) -> FolderLayout:
-    frames = _paired_dirs(root, "color" if (root / "color").is_dir() else "image", "depth")
-    return FolderLayout("redwood", tuple(frames), 1000.0, CAMERA_PRESETS["primesense"])
+    frames, unpaired = _paired_dirs(root, "color" if (root / "color").is_dir() else "image", "depth", "redwood")
+    return FolderLayout("redwood", tuple(frames), 1000.0, CAMERA_PRESETS["primesense"], unpaired=tuple(unpaired))
 
 
 # ---- NYU Depth v2 raw dumps: d-TIME-N.pgm (Kinect disparity), r-TIME-N.ppm (color), a-TIME-N.dump -----------------
@@ -211,7 +226,11 @@ def nyu_frames(root, *, max_dt: float = NYU_MAX_DT) -> tuple[FrameFiles, ...]:
 
 def _nyu(root: Path) -> FolderLayout:
     # the intrinsics are the depth images' as stored (--rig none); the nyu rig's color camera replaces them
-    return FolderLayout("nyu", nyu_frames(root), 1000.0, CAMERA_PRESETS["nyu-depth"], encoding="nyu-raw", rig="nyu")
+    frames = nyu_frames(root)
+    paired = {f.depth.name for f in frames}
+    unpaired = tuple(sorted(p.name for p in root.glob("d-*.pgm") if _NYU.match(p.name) and p.name not in paired))
+    return FolderLayout("nyu", frames, 1000.0, CAMERA_PRESETS["nyu-depth"], encoding="nyu-raw", rig="nyu",
+                        unpaired=unpaired)
 
 
 # ---- SUN RGB-D: one folder per frame, image/NAME.jpg, depth/NAME.png (bit-rotated mm), intrinsics.txt ------------
@@ -258,7 +277,8 @@ def _pairs(root: Path) -> FolderLayout:
             kind = "depth" if m["kind"].lower() == "depth" else "color"
             groups.setdefault(m["stem"], {})[kind] = p
     frames = [FrameFiles(s, g["color"], g["depth"]) for s, g in sorted(groups.items()) if len(g) == 2]
-    return FolderLayout("pairs", tuple(frames), 1000.0, None)
+    unpaired = tuple(p.name for g in groups.values() if len(g) == 1 for p in g.values())
+    return FolderLayout("pairs", tuple(frames), 1000.0, None, unpaired=tuple(sorted(unpaired)))
 
 
 def detect_layout(root, layout: str = "auto") -> FolderLayout:

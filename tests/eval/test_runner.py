@@ -250,3 +250,15 @@ def test_benchmark_cli_bad_input(dataset, tmp_path, capsys):
                  "--out", str(out)]) == 2
     assert "no.pt, which does not exist" in capsys.readouterr().err
     assert not (out / "pde").exists()
+
+
+def test_an_unknown_method_option_is_refused_before_anything_runs():
+    from depthfill.errors import InputError
+    from depthfill.eval.methods import check_available
+
+    for spec, valid in (("smooth:foo=bar", "smoothness_weight"), ("tgv:iters=1", "n_iter"),
+                        ("ours:hole_scale=1", "hole_tangent_scale"), ("oracle:checkpoint=x.pt", "border_band")):
+        with pytest.raises(InputError, match=f"unknown option.*{valid}"):
+            check_available(spec)
+    for spec in ("smooth:smoothness_weight=0.01", "ours:hole_tangent_scale=1:keep=200", "oracle:border_band=0"):
+        check_available(spec)

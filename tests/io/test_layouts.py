@@ -181,3 +181,32 @@ def test_sun_rgbd_tree_lists_every_frame_folder_with_its_own_camera(tmp_path):
     (root / "kv2" / "kinect2data" / "000002" / "intrinsics.txt").write_text("1 2 3\n")
     with pytest.raises(InputError, match="000002/intrinsics.txt.*9 numbers"):
         sun_rgbd_frames(root)
+
+
+def test_files_without_a_partner_are_listed_and_said(tmp_path, capsys):
+    from depthfill.cli import main
+    from depthfill.io import write_color, write_depth
+
+    rng = np.random.default_rng(0)
+    pairs = tmp_path / "pairs"
+    pairs.mkdir()
+    for stem in ("a", "b"):
+        write_color(pairs / f"{stem}_color.png", rng.integers(0, 255, (24, 32, 3), dtype=np.uint8))
+        write_depth(pairs / f"{stem}_depth.png", np.full((24, 32), 1.5, np.float32), scale=1000)
+    write_color(pairs / "c_color.png", rng.integers(0, 255, (24, 32, 3), dtype=np.uint8))  # its depth is missing
+    layout = detect_layout(pairs)
+    assert [f.name for f in layout.frames] == ["a", "b"] and layout.unpaired == ("c_color.png",)
+    assert main(["complete", "--input", str(pairs), "--out", str(tmp_path / "o"), "--intrinsics", "30,30,15.5,11.5",
+                 "--method", "smooth", "--workers", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "1 file(s)" in err and "no partner" in err and "c_color.png" in err
+    seven = tmp_path / "seven"  # a depth without its color, a color without its depth
+    seven.mkdir()
+    for i in range(3):
+        if i != 1:
+            write_color(seven / f"frame-{i:06d}.color.png", rng.integers(0, 255, (24, 32, 3), dtype=np.uint8))
+        if i != 2:
+            write_depth(seven / f"frame-{i:06d}.depth.png", np.full((24, 32), 1.5, np.float32), scale=1000)
+    assert detect_layout(seven).unpaired == ("frame-000001.depth.png", "frame-000002.color.png")
+    with pytest.raises(InputError, match="layout 'scannet' needs a color/ folder"):
+        detect_layout(pairs, "scannet")
