@@ -108,6 +108,10 @@ def seven_scenes_camera(intrinsics) -> bool:
             and abs(K.cx - ref.cx) <= 0.01 * w and abs(K.cy - ref.cy) <= 0.01 * h)
 
 
+#: The most scene-adaptation steps a frame takes (--adapt): 1000 are ~70 s a frame on one bf16 core.
+MAX_ADAPT_STEPS = 1000
+
+
 def _check_flags(args) -> None:
     """Numeric flags, before anything is read or computed."""
     if args.out_scale is not None and not (np.isfinite(args.out_scale) and args.out_scale > 0):
@@ -126,6 +130,30 @@ def _check_flags(args) -> None:
                          "a single frame)")
     if args.adapt_sequence and args.method != "ours":
         raise InputError(f"--adapt-sequence adapts the network of --method ours, not {args.method!r}")
+    if not 0 <= args.adapt <= MAX_ADAPT_STEPS:
+        raise InputError(f"--adapt takes 0 to {MAX_ADAPT_STEPS} steps a frame (20 by default, ~0.07 s a step), got "
+                         f"{args.adapt}; to fit the network longer, fit it to the whole sequence (--adapt-sequence)")
+    if not (np.isfinite(args.ply_min_confidence) and 0 <= args.ply_min_confidence <= 1):
+        raise InputError("--ply-min-confidence must lie in [0, 1] (0 = keep every point), got "
+                         f"{args.ply_min_confidence}")
+    single = {"-o": args.output, "--normals": args.normals, "--boundaries": args.boundaries, "--weight": args.weight,
+              "--confidence": args.confidence, "--panel": args.panel, "--ply": args.ply, "--json": args.json}
+    if args.input:
+        given = [flag for flag, v in single.items() if v]
+        if given:
+            raise InputError(f"{', '.join(given)} name one frame's outputs; with --input each frame's go to --out: "
+                             "choose them with --save (e.g. --save panel,ply,json)")
+        wanted = set(args.save)
+    else:
+        given = [flag for flag, v in (("--save", args.save), ("--overwrite", args.overwrite)) if v]
+        if given:
+            raise InputError(f"{', '.join(given)} apply to --input folders; one frame's outputs are named by -o, "
+                             "--panel, --ply, --json, --normals, --boundaries, --weight, --confidence")
+        wanted = {k for k in ("normals", "boundaries", "weight") if single[f"--{k}"]}
+    missing = sorted(wanted & {"normals", "boundaries", "weight"})
+    if missing and args.method != "ours":
+        raise InputError(f"--method {args.method} predicts no normals, boundaries or occlusion weights: it cannot "
+                         f"write {', '.join(missing)}")
 
 
 def _intrinsics(args, width: int, height: int, default=None, rig=None):

@@ -122,12 +122,27 @@ def test_depth_beyond_the_png_range_is_an_error_not_saturated(frame, cli):
     (["--depth-scale", "0"], "--depth-scale"),
     (["--output-size", "100000x100000"], "GiB of memory"),
     (["--workers", "0"], "--workers"),
+    (["--ply-min-confidence", "2"], "--ply-min-confidence"),
+    (["--ply-min-confidence", "nan"], "--ply-min-confidence"),
+    (["--adapt", "100000000"], "--adapt takes 0 to 1000 steps"),
+    (["--save", "panel,ply"], "--save apply to --input folders"),
+    (["--method", "smooth", "--normals", "n.png"], "cannot write normals"),
 ])
 def test_bad_numeric_flags_exit_2_without_output(frame, cli, flags, match):
     d, _ = frame
     (rc, _, err), out = _complete(cli, d, d / "d.png", *flags)
     assert_clear_error(rc, err, match)
     assert not out.exists()
+
+
+def test_one_frames_output_flags_in_folder_mode_are_refused_before_any_frame(frame, cli):
+    d, _ = frame
+    seq = pair_folder(d)
+    for flags, match in ((["--panel", d / "p.png"], "--panel name one frame's outputs"),
+                         (["--method", "smooth", "--save", "normals"], "cannot write normals")):
+        rc, _, err = cli("complete", "--input", seq, "--out", d / "res", *K_ARGS, "--workers", "1", *flags)
+        assert_clear_error(rc, err, match)
+        assert not (d / "res").exists()
 
 
 def test_negative_limit_is_refused_not_dropping_frames(frame, cli):
