@@ -296,6 +296,8 @@ def run_single(args) -> int:
         raise InputError("-o/--output is required with --color/--depth")
     outputs = _single_outputs(args)
     labels = {k: "-o" if k == "depth" else f"--{k}" for k in outputs}
+    if color_path.resolve() == depth_path.resolve():
+        raise InputError(f"--color and --depth name the same file ({color_path}): give the frame's color image")
     check_outputs(outputs, inputs=[color_path, depth_path], labels=labels)  # before anything is computed
     scale = _depth_scale(args.depth_scale, depth_path, 1000.0)
     rig = _rig(args)

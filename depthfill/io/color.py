@@ -12,7 +12,8 @@ from .depth import PNG_COMPRESSION
 
 def read_color(path) -> np.ndarray:
     """Read JPG/PNG/PPM/... as (H, W, 3) uint8 RGB. Grey images are replicated; alpha is dropped;
-    16-bit color is scaled to 8 bits."""
+    16-bit color is scaled to 8 bits (a single-channel 16-bit image, more likely a depth map, with an
+    InputWarning)."""
     path = input_file(path, "a color image file")
     from PIL import Image
 
@@ -20,6 +21,10 @@ def read_color(path) -> np.ndarray:
         with Image.open(path) as im:
             im.load()
             if im.mode in ("I;16", "I;16B", "I;16L", "I"):
+                from ..errors import warn_input
+
+                warn_input(f"{path.name} is a single-channel 16-bit image, read as a grey color image: is it a depth "
+                           "map given as the color?")
                 arr = (np.array(im).astype(np.float64) / 257.0).round().clip(0, 255).astype(np.uint8)
                 return np.repeat(arr[..., None], 3, axis=2)
             return np.array(im.convert("RGB"))

@@ -135,6 +135,16 @@ def test_bad_numeric_flags_exit_2_without_output(frame, cli, flags, match):
     assert not out.exists()
 
 
+def test_a_depth_map_given_as_the_color(frame, cli):
+    d, _ = frame
+    rc, _, err = cli("complete", "--color", d / "d.png", "--depth", d / "d.png", *K_ARGS, "-o", d / "o.png")
+    assert_clear_error(rc, err, "--color and --depth name the same file")
+    (d / "d2.png").write_bytes((d / "d.png").read_bytes())
+    rc, _, err = cli("complete", "--color", d / "d2.png", "--depth", d / "d.png", *K_ARGS, "--method", "smooth",
+                     "-o", d / "o.png")
+    assert rc == 0 and "warning: d2.png is a single-channel 16-bit image" in err
+
+
 def test_one_frames_output_flags_in_folder_mode_are_refused_before_any_frame(frame, cli):
     d, _ = frame
     seq = pair_folder(d)
