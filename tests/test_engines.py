@@ -103,7 +103,7 @@ def test_engine_ray_equals_local_and_resumes(tmp_path, tiny_model, ray_cluster, 
     assert main(_args(seq, tmp_path / "ray", tiny_model, "--engine", "ray")) == 0
     assert f"{N_FRAMES} done, 0 skipped (already done), 0 failed" in capsys.readouterr().out
     local, ray_files = _files(tmp_path / "local"), _files(tmp_path / "ray")
-    assert len(local) == 3 * N_FRAMES and local == ray_files  # byte for byte (json: less the timings)
+    assert len(local) == 3 * N_FRAMES + 1 and local == ray_files  # byte for byte (json: less the timings), + settings
     # resumable: remove two frames' outputs, run again: only those are redone
     for p in (tmp_path / "ray").glob("f0[37].*"):
         p.unlink()
@@ -141,7 +141,7 @@ def test_engine_ray_killed_worker_frames_are_retried(tmp_path, tiny_model, ray_c
     assert main(_args(seq, out, tiny_model, "--engine", "ray")) == 0
     assert killed, "the worker was not killed"
     assert "16 frame(s): 16 done, 0 skipped (already done), 0 failed" in capsys.readouterr().out
-    names = sorted(p.name for p in out.iterdir())
+    names = sorted(p.name for p in out.glob("f*"))
     assert names == sorted(f"f{i:02d}.{k}" for i in range(16) for k in ("depth.png", "confidence.png", "json"))
     monkeypatch.setattr(engines, "map_jobs", real)
     assert main(_args(seq, tmp_path / "local", tiny_model)) == 0

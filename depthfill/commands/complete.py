@@ -219,6 +219,47 @@ def _options(args) -> dict:
 
 
 ADAPTED_MODEL_NAME = "adapted-model.pt"
+#: A folder run's settings, in its --out folder: a later run into the same folder (a resume) must match them.
+RUN_SETTINGS_NAME = "depthfill-run.json"
+
+
+def _run_settings(args, K, layout) -> dict:
+    """What a folder run's outputs depend on besides each frame's files (JSON-serialisable): the method and its
+    options, the network, the camera, how depth is read and written."""
+    model = None
+    if _loads_network(args) or args.method == "fcn":
+        path = Path(args.model) if args.model else None
+        model = str(path.resolve()) if path is not None and path.exists() else args.model  # None: the bundled one
+    return {"options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in _options(args).items()},
+            "model": model, "adapt_sequence": args.adapt_sequence,
+            "intrinsics": dataclasses.asdict(K) if K is not None else "per frame",
+            "depth_scale": args.depth_scale if args.depth_scale is not None else layout.depth_scale,
+            "depth_encoding": args.depth_encoding, "rig": args.rig, "resize": bool(args.resize),
+            "out_scale": args.out_scale, "out_ext": args.out_ext}
+
+
+def _check_or_write_run_settings(out_dir: Path, settings: dict, *, overwrite: bool) -> None:
+    """A resumed run (finished frames are skipped) only with the settings that made them: InputError naming
+    those that differ, unless --overwrite (which redoes every frame). Writes the settings for the next run."""
+    import json
+
+    from ..io.atomic import write_text
+
+    path = out_dir / RUN_SETTINGS_NAME
+    if path.is_file() and not overwrite:
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, ValueError):
+            old = None
+        if not isinstance(old, dict):
+            raise InputError(f"{path} is unreadable: remove it, or --overwrite to redo every frame")
+        diff = sorted(({k for k in settings if old.get(k) != settings[k]} - {"options"})
+                      | {f"options.{k}" for k in settings["options"]
+                         if (old.get("options") or {}).get(k) != settings["options"][k]})
+        if diff:
+            raise InputError(f"--out {out_dir} holds frames completed with other settings ({', '.join(diff)} "
+                             "differ): use another --out, or --overwrite to redo them all")
+    write_text(path, json.dumps(settings, indent=1, sort_keys=True) + "\n")
 
 
 def _adapt_to_folder(args, frames, K, rig, invalid, layout, out_dir: Path, device: str) -> Path | None:
@@ -538,6 +579,7 @@ def run_folder(args) -> int:
     except OSError as exc:
         raise InputError(f"--out {out_dir}: cannot create the folder ({exc.strerror})") from None
     remove_stale_temporaries(out_dir)  # left by a run killed with SIGKILL
+    _check_or_write_run_settings(out_dir, _run_settings(args, K, layout), overwrite=args.overwrite)
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
     network = _loads_network(args)

@@ -102,7 +102,8 @@ def test_folder_mode_pairs_resumable(frame):
             "--method", "pde", "--save", "panel,json", "--workers", "1"]
     assert main(args) == 0
     outs = sorted(p.name for p in (d / "res").iterdir())
-    assert outs == sorted([f"f{i}.{k}" for i in range(3) for k in ("depth.png", "panel.png", "json")])
+    assert outs == sorted([f"f{i}.{k}" for i in range(3) for k in ("depth.png", "panel.png", "json")]
+                          + ["depthfill-run.json"])  # the run's settings, for a resume
     mtime = (d / "res" / "f0.depth.png").stat().st_mtime_ns
     assert main(args) == 0  # resumed: nothing redone
     assert (d / "res" / "f0.depth.png").stat().st_mtime_ns == mtime

@@ -26,7 +26,7 @@ def test_bad_first_frame_does_not_abort_the_run(frame, cli):
     rc, out, err = _run(cli, seq, d / "res", "--workers", "1")
     assert rc == 1
     assert "f0: error:" in err and "unreadable" in err
-    assert sorted(p.name for p in (d / "res").iterdir()) == [f"f{i}.depth.png" for i in (1, 2, 3)]
+    assert sorted(p.name for p in (d / "res").glob("f*")) == [f"f{i}.depth.png" for i in (1, 2, 3)]
     assert "4 frame(s): 3 done, 0 skipped (already done), 1 failed" in out
 
 
@@ -47,7 +47,7 @@ def test_unexpected_error_in_one_frame_does_not_end_the_run(frame, cli, monkeypa
     rc, out, err = _run(cli, seq, d / "res", "--workers", "1")
     assert rc == 1
     assert "f1: error: unexpected ZeroDivisionError: a bug" in err
-    assert sorted(p.name for p in (d / "res").iterdir()) == [f"f{i}.depth.png" for i in (0, 2, 3)]
+    assert sorted(p.name for p in (d / "res").glob("f*")) == [f"f{i}.depth.png" for i in (0, 2, 3)]
     assert "3 done, 0 skipped (already done), 1 failed" in out
 
 
@@ -69,7 +69,7 @@ def test_bad_pfm_in_a_worker_pool_is_reported_and_later_frames_done(frame):
                        capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert r.returncode == 1, r.stderr
     assert "Traceback" not in r.stderr and "f1: error:" in r.stderr and "malformed PFM size line" in r.stderr
-    assert sorted(p.name for p in (d / "res").iterdir()) == [f"f{i}.depth.png" for i in (0, 2, 3)]
+    assert sorted(p.name for p in (d / "res").glob("f*")) == [f"f{i}.depth.png" for i in (0, 2, 3)]
 
 
 def test_stale_temporary_of_a_killed_run_is_removed(frame, cli):
@@ -86,7 +86,7 @@ def test_stale_temporary_of_a_killed_run_is_removed(frame, cli):
     rc, out, err = _run(cli, seq, res, "--workers", "1")
     assert rc == 0, err
     assert not stale.exists() and keep.exists()
-    assert sorted(p.name for p in res.iterdir()) == ["f0.depth.png", "f1.depth.png", "notes.txt"]
+    assert sorted(p.name for p in res.iterdir()) == ["depthfill-run.json", "f0.depth.png", "f1.depth.png", "notes.txt"]
 
 
 def test_resumed_run_counts_skipped_frames(frame, cli):
@@ -119,6 +119,25 @@ def test_a_worker_that_cannot_start_stops_the_run_with_its_reason(frame):
     assert "error: a worker could not start: checkpoint" in r.stderr and "bad.pt cannot be read" in r.stderr
     assert "weights_only=False" not in r.stderr  # torch's advice to run the file's code is not passed on
     r = subprocess.run([sys.executable, "-m", "depthfill.cli", "complete", "--input", str(seq), "--out",
-                        str(d / "res"), *K_ARGS, "--method", "smooth", "--threads", "-3", "--workers", "2"],
+                        str(d / "res2"), *K_ARGS, "--method", "smooth", "--threads", "-3", "--workers", "2"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "threads must be a positive integer" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_resume_with_other_settings_is_refused_not_mixed(frame, cli):
+    """Finished frames are skipped on a resume, so a resume with other settings would leave the old results beside
+    new ones: refused, naming what differs, unless --overwrite (which redoes every frame)."""
+    d, _ = frame
+    seq, res = _seq(d), d / "res"
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--limit", "2")
+    assert rc == 0, err
+    rc, out, err = _run(cli, seq, res, "--workers", "1")  # the same settings, more frames: resumed
+    assert rc == 0 and "2 skipped (already done)" in out, err
+    mtime = (res / "f0.depth.png").stat().st_mtime_ns
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--max-range", "2")
+    assert rc == 2 and "holds frames completed with other settings (options.max_range differ)" in err
+    assert (res / "f0.depth.png").stat().st_mtime_ns == mtime
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--max-range", "2", "--overwrite")
+    assert rc == 0 and "4 done" in out and (res / "f0.depth.png").stat().st_mtime_ns != mtime
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--max-range", "2")  # the new settings were recorded
+    assert rc == 0 and "4 skipped" in out
