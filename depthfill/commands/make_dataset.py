@@ -67,6 +67,39 @@ def _fuse_sequence(job) -> tuple[str, str | None, dict | None]:
         return str(seq_dir), str(exc), None
 
 
+def prepare_out_dir(out, *, overwrite: bool, resume: bool = False) -> bool:
+    """Make a dataset's output folder ready: a non-empty folder is refused (InputError naming --overwrite and
+    --resume) unless ``resume`` (its complete parts are kept) or ``overwrite`` (a depthfill dataset, one with a
+    manifest.json, is removed first; any other folder's files are never deleted). Returns whether the folder
+    existed before, so that a failed build can remove a folder it created."""
+    import shutil
+    from pathlib import Path
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out} is a file, not a dataset folder")
+    existed = out.is_dir()
+    if existed and any(out.iterdir()) and not resume:
+        is_dataset = (out / "manifest.json").is_file()
+        if not overwrite:
+            raise InputError(f"{out} is not empty{' (a depthfill dataset)' if is_dataset else ''}: --overwrite "
+                             "replaces it, --resume keeps what is complete in it; or choose another folder")
+        if not is_dataset:
+            raise InputError(f"{out} holds files but no manifest.json (not a depthfill dataset): --overwrite only "
+                             "replaces datasets; choose another folder")
+        shutil.rmtree(out)
+    return existed
+
+
+def _cleanup_failed(out, existed: bool) -> None:
+    """Remove the output folder of a failed build when this run created it (nothing of it is usable)."""
+    import shutil
+    from pathlib import Path
+
+    if not existed and Path(out).is_dir():
+        shutil.rmtree(out, ignore_errors=True)
+
+
 def _run_fuse(args) -> int:
     import sys
     from pathlib import Path
@@ -74,9 +107,11 @@ def _run_fuse(args) -> int:
     options = _fuse_options(args)
     seqs = [Path(d) for d in args.sequence_dir]
     if len(seqs) == 1 and args.engine == "local":  # one sequence, here: as always, errors end the command
+        existed = prepare_out_dir(args.out_dir, overwrite=args.overwrite)
         name, err, stats = _fuse_sequence((seqs[0], args.out_dir, args.frames, args.val_frames, options,
                                            not args.quiet))
         if err:
+            _cleanup_failed(args.out_dir, existed)
             raise InputError(err)
         print(json.dumps(stats, indent=1))
         return 0
@@ -87,6 +122,8 @@ def _run_fuse(args) -> int:
     outs = [Path(args.out_dir) / n for n in names] if len(seqs) > 1 else [Path(args.out_dir)]
     jobs = [(s, o, args.frames, args.val_frames, options, False) for s, o in zip(seqs, outs)
             if not (args.resume and (o / "manifest.json").is_file() and (o / "stats.json").is_file())]
+    for job in jobs:  # each sequence's own folder (the parent holds the others)
+        prepare_out_dir(job[1], overwrite=args.overwrite)
     skipped = len(seqs) - len(jobs)
     from ..engines import map_jobs
 
@@ -117,12 +154,18 @@ def _run_synth(args) -> int:
         raise InputError(f"--workers must be positive, got {args.workers}")
     if not 0 <= args.val_scenes < args.scenes:
         raise InputError(f"--val-scenes must be in [0, --scenes), got {args.val_scenes}")
-    stats = build_synth_dataset(args.out_dir, n_scenes=args.scenes, views_per_scene=args.views_per_scene,
-                                seed=args.seed, size=size, sensor=args.sensor, workers=args.workers,
-                                val_scenes=args.val_scenes, resume=args.resume, progress=not args.quiet,
-                                engine=args.engine, address=args.address,
-                                photo_textures=args.photo_textures.split(",") if args.photo_textures else None,
-                                photo_fraction=args.photo_fraction, photo_patches=args.photo_patches)
+    existed = prepare_out_dir(args.out_dir, overwrite=args.overwrite, resume=args.resume)
+    try:
+        stats = build_synth_dataset(args.out_dir, n_scenes=args.scenes, views_per_scene=args.views_per_scene,
+                                    seed=args.seed, size=size, sensor=args.sensor, workers=args.workers,
+                                    val_scenes=args.val_scenes, resume=args.resume, progress=not args.quiet,
+                                    engine=args.engine, address=args.address,
+                                    photo_textures=args.photo_textures.split(",") if args.photo_textures else None,
+                                    photo_fraction=args.photo_fraction, photo_patches=args.photo_patches)
+    except (InputError, KeyboardInterrupt):
+        if not args.resume:  # a --resume run keeps what it made: the next one continues from it
+            _cleanup_failed(args.out_dir, existed)
+        raise
     print(json.dumps(stats, indent=1))
     return 0
 
@@ -180,6 +223,8 @@ def register(subparsers) -> None:
     f.add_argument("--workers", type=int, default=1, help="sequences fused at once (default 1)")
     f.add_argument("--resume", action="store_true",
                    help="several sequences: skip those whose OUT_DIR/<name> already holds manifest.json and stats.json")
+    f.add_argument("--overwrite", action="store_true",
+                   help="replace an existing dataset in the output folder (default: a non-empty folder is an error)")
     _engine_flags(f)
     f.set_defaults(func=_run_fuse)
 
@@ -195,6 +240,8 @@ def register(subparsers) -> None:
     s.add_argument("--val-scenes", type=int, default=0, help="the last this many scenes form the val split (default 0)")
     s.add_argument("--resume", action="store_true",
                    help="keep the scenes already complete in OUT_DIR (an interrupted run with the same arguments)")
+    s.add_argument("--overwrite", action="store_true",
+                   help="replace an existing dataset in OUT_DIR (default: a non-empty folder is an error)")
     s.add_argument("--photo-textures", metavar="DIR[,DIR...]", default=None,
                    help="folders of real color frames (or depthfill datasets) to cut photo textures from; never "
                         "the frames of a room a model will be scored on (default: procedural textures only)")

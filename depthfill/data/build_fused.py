@@ -138,11 +138,15 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     from ..render.fusion import write_mesh_ply
     from ..render.raycast import MeshRaycaster
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     n = len(sequence)
     frames = list(range(n)) if frames is None else list(frames)
     fuse_idx = frames if fuse_frames is None else list(fuse_frames)
+    if len(fuse_idx) < min_frames:
+        raise InputError(f"{sequence.root}: {len(fuse_idx)} frame(s) to fuse, but a surface is kept only where at "
+                         f"least min_frames = {min_frames} frames saw it (--min-frames): give more frames, or "
+                         "--min-frames 1")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     val = set(val_frames or [])
     W, H = int(size[0]), int(size[1])
     K0, rig, crop, K_native = _cameras(sequence, rig, crop)
@@ -202,7 +206,8 @@ def _fuse(sequence: Sequence, indices: list[int], K0, *, voxel_size: float, dept
         fusion.integrate(sequence.depth(i), K0, sequence.frames[i].pose)
     mesh = fusion.extract_mesh(min_frames=min_frames)
     if len(mesh.triangles) == 0:
-        raise InputError(f"{sequence.root}: fusion produced an empty mesh (check poses and depth scale)")
+        raise InputError(f"{sequence.root}: fusion produced an empty mesh: no surface was seen by {min_frames} "
+                         "frames (check the poses and the depth scale)")
     return mesh, fusion.trunc_voxels
 
 

@@ -262,3 +262,29 @@ def test_tum_rooms_in_the_frame_layout(name, n, K):
     assert seq.color(0).shape == (480, 640, 3)
     T = seq.frames[0].pose
     np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6)
+
+
+def test_make_dataset_refuses_a_non_empty_folder_and_overwrite_replaces_a_dataset(tmp_path, capsys):
+    """A second build into a dataset's folder would leave the first one's files beside the new manifest: refused
+    unless --overwrite, which replaces a depthfill dataset (never another folder's files); a failed build removes
+    the folder it created."""
+    pytest.importorskip("open3d")
+    args = ["--views-per-scene", "1", "--size", "64x48", "--workers", "1", "--quiet"]
+    out = tmp_path / "st"
+    assert main(["make-dataset", "synth", str(out), "--scenes", "3", "--seed", "0", *args]) == 0
+    first = sorted(p.name for p in (out / "color").iterdir())
+    assert main(["make-dataset", "synth", str(out), "--scenes", "2", "--seed", "1", *args]) == 2
+    assert "is not empty (a depthfill dataset): --overwrite" in capsys.readouterr().err
+    assert sorted(p.name for p in (out / "color").iterdir()) == first  # untouched
+    assert main(["make-dataset", "synth", str(out), "--scenes", "2", "--seed", "1", "--overwrite", *args]) == 0
+    assert len(list((out / "color").iterdir())) == 2 and json.loads((out / "manifest.json").read_text())[
+        "seeds"]["master"] == 1  # no file of the first build is left
+    other = tmp_path / "mine"
+    other.mkdir()
+    (other / "notes.txt").write_text("keep")
+    assert main(["make-dataset", "synth", str(other), "--scenes", "1", "--seed", "0", "--overwrite", *args]) == 2
+    assert "not a depthfill dataset" in capsys.readouterr().err and (other / "notes.txt").read_text() == "keep"
+    _fake_7scenes(tmp_path / "seq")  # one frame fused where a surface needs two: said so, no folder left behind
+    assert main(["make-dataset", "fuse", str(tmp_path / "seq"), str(tmp_path / "one"), "--frames", "0",
+                 "--size", "128x96", "--quiet"]) == 2
+    assert "--min-frames" in capsys.readouterr().err and not (tmp_path / "one").exists()
