@@ -455,7 +455,11 @@ def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, ancho
                          "wrong intrinsics (or intrinsics of another resolution)")
     warn_unlikely_inputs(raw, K)
     if max_range is not None:
+        uncut = raw
         raw = np.where(raw > max_range, 0, raw).astype(np.float32)
+        if anchor_depth is None and np.any(uncut > 0) and not np.any(raw > 0):
+            raise InputError(f"max_range = {max_range:g} m drops every observed pixel (the nearest is "
+                             f"{float(uncut[uncut > 0].min()):.3g} m away; the CLI's --max-range)")
     if not np.any(raw > 0):
         raw = anchored(raw, anchor_depth)
         bound_margin = None  # one anchor pixel says nothing about the scene's depth range

@@ -23,6 +23,9 @@ def run(args) -> int:
         specs = runner.expand_sparse(specs, runner.parse_counts(args.sparse))
     if args.frames is not None and args.frames < 1:
         raise InputError("--frames must be >= 1")
+    from ..io.atomic import check_output_folder
+
+    check_output_folder(args.out, what="--out")
     result = runner.run_benchmark(args.dataset, specs, args.out, split=args.split, frames=args.frames,
                                   step=args.step, fmt=args.format, overwrite=args.overwrite,
                                   progress=not args.quiet, plots=not args.no_plots, panels=args.panels,

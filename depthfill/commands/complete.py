@@ -514,11 +514,9 @@ def run_folder(args) -> int:
     root, out_dir = Path(args.input), Path(args.out)
     if out_dir.resolve() == root.resolve():
         raise InputError("--out must differ from --input (inputs are never overwritten)")
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(f"--out {out_dir} is a file, not a folder")
-    from ..io.atomic import check_output_path
+    from ..io.atomic import check_output_folder
 
-    check_output_path(out_dir / "x", what="--out folder")
+    check_output_folder(out_dir, what="--out")
     layout = detect_layout(root, args.layout)
     _layout_defaults(args, layout)
     if layout.unpaired:

@@ -73,11 +73,10 @@ def prepare_out_dir(out, *, overwrite: bool, resume: bool = False) -> bool:
     manifest.json, is removed first; any other folder's files are never deleted). Returns whether the folder
     existed before, so that a failed build can remove a folder it created."""
     import shutil
-    from pathlib import Path
 
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{out} is a file, not a dataset folder")
+    from ..io.atomic import check_output_folder
+
+    out = check_output_folder(out, what="the output folder")
     existed = out.is_dir()
     if existed and any(out.iterdir()) and not resume:
         is_dataset = (out / "manifest.json").is_file()

@@ -205,7 +205,8 @@ def read_manifest(root) -> dict:
     """Read and check ``manifest.json`` of a dataset folder."""
     path = Path(root) / "manifest.json"
     if not path.is_file():
-        raise InputError(f"{root}: no manifest.json (not a depthfill dataset folder)")
+        raise InputError(f"{root}: no manifest.json (not a depthfill dataset folder: build one from a posed "
+                         "RGB-D sequence with 'depthfill make-dataset fuse SEQUENCE_DIR OUT_DIR', docs/dataset.md)")
     try:
         m = json.loads(path.read_text())
     except json.JSONDecodeError as exc:

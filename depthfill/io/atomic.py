@@ -148,6 +148,24 @@ def check_output_path(path, *, suffixes=None, what: str = "output") -> Path:
     return path
 
 
+def check_output_folder(folder, *, what: str = "--out folder") -> Path:
+    """Check, before any computation, that files can be written into ``folder`` (existing or to be created):
+    not a file, and its nearest existing ancestor a writable folder. Returns it as a Path; InputError naming
+    ``what`` and ``folder`` otherwise."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"{what} {folder} is a file, not a folder")
+    probe = folder.absolute()
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise InputError(f"cannot write {what} {folder}: {probe} is a file, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise InputError(f"cannot write {what} {folder}: folder {probe} is not writable (permission denied or "
+                         "read-only file system)")
+    return folder
+
+
 def remove_stale_temporaries(folder) -> list[Path]:
     """Remove the temporary files (see :func:`temporary_path`) that dead processes left in ``folder`` (a run
     killed by SIGKILL); files of live processes are kept. Returns the removed paths."""

@@ -171,3 +171,9 @@ def test_weights_that_clamp_most_pixels_warn(room):
     with pytest.warns(InputWarning, match="3072 of 3072 pixels were clamped"):
         complete(color, raw, K, predictor=AnyNetwork(seed=0), data_weight=1e-12, tangent_weight=1e9)
     _no_warning(lambda: complete(color, raw, K, predictor=AnyNetwork(seed=0)))
+
+
+def test_a_max_range_that_drops_every_observed_pixel_says_so(room):
+    color, raw, K, net = room
+    with pytest.raises(InputError, match="max_range = 0.1 m drops every observed pixel"):
+        complete(color, raw, K, predictor=net, max_range=0.1)
