@@ -51,6 +51,20 @@ def _join_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+def _with_flag(parser: argparse.ArgumentParser, command: str, message: str) -> str:
+    """A library message that opens with an option's Python name ("adapt_threshold (degrees) must be ...") with
+    the command's flag for it in front ("--adapt-threshold: adapt_threshold ..."), so the user sees what to change."""
+    sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+    cmd = sub.choices.get(command) if sub is not None else None
+    if cmd is None:
+        return message
+    head = message.split(" ", 1)[0].rstrip(":")
+    for action in cmd._actions:
+        if action.dest == head and action.option_strings and not message.startswith("-"):
+            return f"{action.option_strings[-1]}: {message}"
+    return message
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
@@ -64,7 +78,7 @@ def main(argv=None) -> int:
     try:
         return int(args.func(args) or 0)
     except (InputError, SolverError) as exc:
-        print(f"depthfill {args.command}: error: {exc}", file=sys.stderr)
+        print(f"depthfill {args.command}: error: {_with_flag(parser, args.command, str(exc))}", file=sys.stderr)
         return 2
     except OSError as exc:  # a path the user gave: an existing file where a folder goes, no permission, no space
         where = f"{exc.filename}: " if exc.filename else ""

@@ -125,6 +125,8 @@ def test_depth_beyond_the_png_range_is_an_error_not_saturated(frame, cli):
     (["--ply-min-confidence", "2"], "--ply-min-confidence"),
     (["--ply-min-confidence", "nan"], "--ply-min-confidence"),
     (["--adapt", "100000000"], "--adapt takes 0 to 1000 steps"),
+    (["--adapt-threshold", "-3"], "--adapt-threshold: adapt_threshold (degrees) must be >= 0"),  # the flag named
+    (["--threads", "-2"], "--threads: threads must be a positive integer"),
     (["--save", "panel,ply"], "--save apply to --input folders"),
     (["--method", "smooth", "--normals", "n.png"], "cannot write normals"),
 ])
