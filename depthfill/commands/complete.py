@@ -595,29 +595,39 @@ def run_folder(args) -> int:
     # threads per worker process: --threads or $DEPTHFILL_THREADS as given (checked here, not in each worker),
     # else 1 (the workers share the cores)
     worker_threads = resolve_threads(args.threads) if args.threads or os.environ.get(THREADS_ENV) else 1
-    if getattr(args, "engine", "local") == "ray":  # the same jobs and worker function on Ray actors
+    if not jobs:
+        pass  # every frame done already (or unreadable): nothing to start
+    elif getattr(args, "engine", "local") == "ray":  # the same jobs and worker function on Ray actors
         args.threads = worker_threads
         failures += _run_ray(jobs, args, device, network)
         remove_stale_temporaries(out_dir)  # of a worker killed mid-write (every worker is done now)
-    elif args.workers <= 1 or len(jobs) <= 1:
-        _init_worker(args.model, resolve_threads(args.threads), device, network, _runtime(args))
-        results = map(_do_frame, jobs)
-        for name, err, _ in tqdm(results, total=len(jobs), unit="frame"):
-            if err:
-                failures.append((name, err))
     else:
-        import multiprocessing as mp
-
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(min(args.workers, len(jobs)), initializer=_init_worker_safe,
-                      initargs=(args.model, worker_threads, device, network, _runtime(args))) as pool:
-            try:
-                for name, err, _ in tqdm(pool.imap(_do_frame, jobs), total=len(jobs), unit="frame"):
+        finished = 0
+        try:
+            if args.workers <= 1 or len(jobs) <= 1:
+                _init_worker(args.model, resolve_threads(args.threads), device, network, _runtime(args))
+                for name, err, _ in tqdm(map(_do_frame, jobs), total=len(jobs), unit="frame"):
+                    finished += 1
                     if err:
                         failures.append((name, err))
-            except WorkerStartError as exc:
-                pool.terminate()
-                raise InputError(f"a worker could not start: {exc}") from None
+            else:
+                import multiprocessing as mp
+
+                ctx = mp.get_context("spawn")
+                with ctx.Pool(min(args.workers, len(jobs)), initializer=_init_worker_safe,
+                              initargs=(args.model, worker_threads, device, network, _runtime(args))) as pool:
+                    try:
+                        for name, err, _ in tqdm(pool.imap(_do_frame, jobs), total=len(jobs), unit="frame"):
+                            finished += 1
+                            if err:
+                                failures.append((name, err))
+                    except WorkerStartError as exc:
+                        pool.terminate()
+                        raise InputError(f"a worker could not start: {exc}") from None
+        except KeyboardInterrupt:
+            print(f"\n[complete] interrupted: {finished} of {len(jobs)} frames finished in this run, {skipped} "
+                  f"before it; the same command resumes (finished frames are skipped)", file=sys.stderr)
+            raise
     for name, err in failures:
         print(f"[complete] {name}: error: {err}", file=sys.stderr)
     done = len(jobs) - (len(failures) - len(unreadable))
