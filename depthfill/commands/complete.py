@@ -715,7 +715,9 @@ def register(sub) -> None:
                      help="depth format in --input mode (default .png)")
     for name, what in (("normals", "predicted normals, 16-bit PNG"),
                        ("boundaries", "boundary probabilities, 16-bit PNG"),
-                       ("weight", "occlusion weight PNG (1000 x W)"), ("confidence", "confidence map, 16-bit PNG"),
+                       ("weight", "the tangent term's weight in the solve, 16-bit PNG (1000 x W): the occlusion "
+                                  "weight times the hole rules' factors"),
+                       ("confidence", "confidence map, 16-bit PNG"),
                        ("panel", "side-by-side picture: color | raw | completed | normals"),
                        ("ply", "point cloud of the completed depth: colour, normals, per-point confidence"),
                        ("json", "record: time per stage, hole fraction, solver info")):
