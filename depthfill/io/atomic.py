@@ -137,15 +137,21 @@ def check_output_path(path, *, suffixes=None, what: str = "output") -> Path:
     if suffixes is not None and path.suffix.lower() not in suffixes:
         raise InputError(f"{what} {path}: unknown format {path.suffix or '(no suffix)'!r}; use one of "
                          f"{', '.join(suffixes)}")
-    parent = path.absolute().parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise InputError(f"cannot write {what} {path}: {parent} is a file, not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise InputError(f"cannot write {what} {path}: folder {parent} is not writable (permission denied or "
-                         "read-only file system)")
+    _check_writable_ancestor(path.absolute().parent, f"{what} {path}")
     return path
+
+
+def _check_writable_ancestor(folder: Path, shown: str) -> None:
+    """InputError "cannot write SHOWN: ..." unless the nearest existing ancestor of ``folder`` (itself included)
+    is a writable folder (the writers create the missing ones)."""
+    probe = folder
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise InputError(f"cannot write {shown}: {probe} is a file, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise InputError(f"cannot write {shown}: folder {probe} is not writable (permission denied or "
+                         "read-only file system)")
 
 
 def check_output_folder(folder, *, what: str = "--out folder") -> Path:
@@ -155,14 +161,7 @@ def check_output_folder(folder, *, what: str = "--out folder") -> Path:
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise InputError(f"{what} {folder} is a file, not a folder")
-    probe = folder.absolute()
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir():
-        raise InputError(f"cannot write {what} {folder}: {probe} is a file, not a folder")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise InputError(f"cannot write {what} {folder}: folder {probe} is not writable (permission denied or "
-                         "read-only file system)")
+    _check_writable_ancestor(folder.absolute(), f"{what} {folder}")
     return folder
 
 
