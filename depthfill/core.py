@@ -49,11 +49,12 @@ ADAPT_WIDTH_FRACTION = 0.7
 #: Weight of the adaptation's boundary term (raw depth jumps = occlusion, flat observed pixels = none).
 ADAPT_BOUNDARY_WEIGHT = 0.1
 #: Adaptation runs only where the network's normals are on median more than this many degrees from the raw depth's
-#: (:func:`depthfill.model.adapt.raw_normal_disagreement`): 19-24 degrees in the rooms a network was trained on,
-#: where adapting costs (kitchen val Rel -63% -> -55%), 30-58 in the rooms it never saw, where it gains. 0 = always.
+#: (:func:`depthfill.model.adapt.raw_normal_disagreement`): on median 14-24 degrees in the rooms a network was trained
+#: on, where adapting costs (kitchen val Rel -63% -> -55%), 31-39 in the rooms it never saw, where it gains
+#: (docs/model.md, "Which frames are adapted"). 0 = always.
 ADAPT_THRESHOLD_DEG = 27.0
 #: Adam steps (4 frames each) of sequence adaptation (``Completer.adapt_to_sequence``, ``--adapt-sequence``):
-#: 6-7 min on one core here, whatever the sequence's length (docs/model.md: its gain and cost).
+#: 6-11 min on one bf16 core here, whatever the sequence's length (docs/model.md: its gain and cost).
 SEQUENCE_ADAPT_STEPS = 600
 #: At most this many frames of a sequence (evenly spaced) are held in memory for sequence adaptation.
 SEQUENCE_ADAPT_MAX_FRAMES = 200

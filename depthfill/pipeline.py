@@ -99,8 +99,8 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
             Costs ~0.15-0.3 s per step at 320x240 on 2 CPU cores; docs/model.md has its measured gain.
         adapt_lr: the adaptation's learning rate.
         adapt_threshold: degrees: ``adapt`` fine-tunes only when the network's normals are on median more than
-            this from the frame's raw-depth normals (a room it does not know: 30-58 degrees measured, against
-            19-24 in rooms it was trained on, where adapting costs); 0 = always (ADAPT_THRESHOLD_DEG = 27).
+            this from the frame's raw-depth normals (a room it does not know: on median 31-39 degrees measured,
+            against 14-24 in rooms it was trained on, where adapting costs); 0 = always (ADAPT_THRESHOLD_DEG = 27).
         hole_tangent_scale: factor on the tangent term's weight at missing pixels (default 0.1, measured better
             in held-out rooms; 1 = the paper's energy).
         hole_reliability: scale each hole's tangent weight by how well the predicted normals agree with the

@@ -85,7 +85,7 @@ def _warn_depth_scale(raw, scale: float, path: Path, encoding: str) -> None:
     --depth-scale or --depth-encoding, most likely) to stderr; the frame is completed all the same."""
     msg = depth_scale_warning(raw, scale=scale, path=path, encoding=encoding)
     if msg:
-        print(f"[complete] warning: {msg}", file=sys.stderr)
+        print(f"depthfill complete: warning: {msg}", file=sys.stderr)  # the form of every CLI warning
 
 
 def seven_scenes_camera(intrinsics) -> bool:
@@ -733,7 +733,7 @@ def register(sub) -> None:
     m.add_argument("--method", default="ours", choices=("ours",) + tuple(BASELINES) + ("fcn",),
                    help="ours (network + global solve, default), a baseline, or fcn (depth->depth network)")
     m.add_argument("--model", help="network checkpoint, or a bundled network: compact (the default) or fast "
-                                    "(a quarter of the FLOPs; docs/model.md)")
+                                    "(0.45x the default's FLOPs; docs/model.md)")
     m.add_argument("--output-size", help="WIDTHxHEIGHT of the solve/output (default: the input's)")
     m.add_argument("--preserve-observed", action="store_true", help="keep observed depth exactly")
     m.add_argument("--max-range", type=float, help="metres: farther raw depth is dropped, output clamped")
@@ -744,13 +744,13 @@ def register(sub) -> None:
                         "(STEPS Adam steps, default 20 when given; ~1.6 s per frame on one bf16 core)")
     m.add_argument("--adapt-sequence", type=int, nargs="?", const=600, default=0, metavar="STEPS",
                    help="--input mode: first fit the network to the whole sequence's raw depth (STEPS Adam steps "
-                        "of 4 frames, default 600 when given: 6-7 min on one core whatever the length), saved as "
+                        "of 4 frames, default 600 when given: 6-11 min on one bf16 core whatever the length), saved as "
                         "OUT/adapted-model.pt and used for every frame; in rooms the network never saw as good as "
                         "--adapt or better, and cheaper from ~250 frames on")
     m.add_argument("--adapt-threshold", type=float, default=27.0, metavar="DEG",
                    help="--adapt / --adapt-sequence adapt only where the network's normals are on median more than "
-                        "DEG degrees from the raw depth's (a room it does not know; 19-24 measured in rooms it was "
-                        "trained on, where adapting costs, 30-58 in new rooms); 0 = always (default 27)")
+                        "DEG degrees from the raw depth's (a room it does not know; on median 14-24 measured in rooms "
+                        "it was trained on, where adapting costs, 31-39 in new rooms); 0 = always (default 27)")
     m.add_argument("--hole-tangent-scale", type=float, default=None, metavar="S",
                    help="factor on the tangent term inside holes (default 0.1, better in rooms the network never "
                         "saw; 1 = the paper's energy)")
