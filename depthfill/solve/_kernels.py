@@ -46,7 +46,11 @@ def _njit(fn):
         if kernel is None:
             import numba  # type: ignore[import-not-found, import-untyped, unused-ignore]
 
-            kernel = _COMPILED[name] = numba.njit(cache=True, nogil=True)(fn)
+            try:
+                kernel = numba.njit(cache=True, nogil=True)(fn)
+            except RuntimeError:  # "cannot cache function ...: no locator available": no writable cache folder
+                kernel = numba.njit(cache=False, nogil=True)(fn)  # (a read-only install, no writable $HOME)
+            _COMPILED[name] = kernel
         return kernel(*args)
 
     call.__name__ = name

@@ -285,3 +285,22 @@ def test_both_cg_implementations_stop_at_maxiter_with_a_solver_error(grid):
     with pytest.raises(SolverError, match="did not converge in 1 iterations"):
         schur_mod.schur_cg_solve(S.A, S.b, (raw == 0).ravel(), x0=raw.ravel(), rtol=1e-14, maxiter=1,
                                  stencil=S.stencil if grid else None)
+
+
+def test_kernels_compile_without_a_disk_cache_where_none_is_writable(monkeypatch):
+    """numba's cache=True raises "cannot cache function ...: no locator available" at compile time when neither the
+    install folder nor $HOME is writable (a read-only install, docker --user): the kernel is compiled uncached."""
+    numba = pytest.importorskip("numba")
+    real = numba.njit
+
+    def njit(*args, cache=False, **kw):
+        if cache:
+            raise RuntimeError("cannot cache function 'k': no locator available for file 'x.py'")
+        return real(*args, cache=cache, **kw)
+
+    def k(x):
+        return x + 1
+
+    monkeypatch.setattr(numba, "njit", njit)
+    monkeypatch.setattr(_kernels, "_COMPILED", {})
+    assert _kernels._njit(k)(41) == 42
