@@ -28,7 +28,8 @@ def _run_torchrun(args) -> int:
 
     if args.nproc < 1:
         raise InputError("--nproc must be >= 1")
-    argv = ["train", args.config] + (["--resume"] if args.resume else []) + (["--quiet"] if args.quiet else [])
+    argv = (["train", args.config] + (["--resume"] if args.resume else []) + (["--overwrite"] if args.overwrite else [])
+            + (["--quiet"] if args.quiet else []))
     for flag, value in (("--out", args.out), ("--iterations", args.iterations), ("--threads", args.threads),
                         ("--device", args.device)):
         if value is not None:
@@ -51,7 +52,10 @@ def run(args) -> int:
             raise InputError("--threads must be >= 1")
         overrides.setdefault("train", {})["threads"] = args.threads
     cfg = load_config(args.config, overrides)
-    summary = train(cfg, out=args.out, resume=args.resume, quiet=args.quiet, device=args.device)
+    if args.resume and args.overwrite:
+        raise InputError("give --resume (continue the run in --out) or --overwrite (start it over), not both")
+    summary = train(cfg, out=args.out, resume=args.resume, overwrite=args.overwrite, quiet=args.quiet,
+                    device=args.device)
     if int(__import__("os").environ.get("RANK", "0")) != 0:  # torchrun: rank 0 reports
         return 0
     final = summary.get("final_val") or {}
@@ -66,7 +70,11 @@ def register(subparsers) -> None:
                                           "model.pt) go to --out (default: runs/train/<config name>).",
                               epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("config", help="YAML training config (configs/train/*.yaml; 'base:' inheritance)")
-    p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt (default: start fresh)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in OUT from its last.pt (its config may change only in how long it runs "
+                        "and how it logs); default: start a new run, in a folder that holds none")
+    p.add_argument("--overwrite", action="store_true", help="start over in an OUT that holds a run (its files are "
+                                                              "replaced)")
     p.add_argument("--out", default=None, help="output folder (default: the config's out, else runs/train/NAME)")
     p.add_argument("--iterations", type=int, default=None, help="override train.iterations (default: the config's)")
     p.add_argument("--threads", type=int, default=None,
@@ -74,7 +82,8 @@ def register(subparsers) -> None:
                         "shares a 2-core machine)")
     p.add_argument("--device", default="cpu", choices=("auto", "cpu", "cuda"),
                    help="where to train: cpu (default), cuda, or auto = CUDA when torch sees a GPU")
-    p.add_argument("--quiet", action="store_true", help="no progress bar (default: show it)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar or validation lines (default: the config's train.progress for the bar)")
     p.add_argument("--nproc", type=int, default=None, metavar="N",
                    help="train data-parallel on N local processes (runs torchrun --standalone --nproc_per_node N; "
                         "train.batch_size stays the global batch). Several machines: torchrun --nnodes ... "

@@ -86,9 +86,93 @@ def _read_yaml(path: Path, seen: tuple) -> dict:
 def _check_keys(cfg: dict, ref: dict, where: str) -> None:
     for k, v in cfg.items():
         if k not in ref:
-            raise InputError(f"unknown config key {where}{k!r}")
-        if isinstance(ref[k], dict) and k not in ("weights",) and isinstance(v, dict):
+            raise InputError(f"unknown config key {where}{k!r} (the keys there: {', '.join(ref)})")
+        if isinstance(ref[k], dict) and isinstance(v, dict):
             _check_keys(v, ref[k], f"{where}{k}.")
+
+
+#: The keys of a data source, by kind (depthfill.train.data.open_source).
+SOURCE_KEYS = {"dataset": ("kind", "path", "split", "first", "last", "upright"),
+               "toy": ("kind", "n", "seed", "height", "width")}
+#: Numbers that must be positive (> 0) or at least 1 (whole numbers), by dotted key; the others only >= 0.
+_POSITIVE = ("optim.lr", "optim.decay_factor", "optim.eps")
+_AT_LEAST_1 = ("train.iterations", "train.batch_size", "train.log_every", "train.val_every", "train.ckpt_every",
+               "train.threads", "optim.decay_every", "model.width", "model.levels", "model.native_width")
+
+
+def _type_error(where: str, want: str, value) -> InputError:
+    hint = ""
+    if isinstance(value, str):
+        try:
+            float(value)
+            hint = " (YAML reads a number like 1e-3 as text: write 1.0e-3)"
+        except ValueError:
+            pass
+    return InputError(f"config {where} must be {want}, got {value!r}{hint}")
+
+
+def _check_value(value, default, where: str) -> None:
+    """``value`` has the type of its ``default`` (a number where the default is one, a whole number where it is an
+    int, True/False, a list, text) and the range of its key."""
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise _type_error(where, "true or false", value)
+    elif isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise _type_error(where, "a whole number", value)
+    elif isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value:
+            raise _type_error(where, "a number", value)
+    elif isinstance(default, str):
+        if not isinstance(value, str):
+            raise _type_error(where, "text", value)
+    elif isinstance(default, list) and not isinstance(value, list):
+        raise _type_error(where, "a list", value)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        if where in _POSITIVE and not value > 0:
+            raise InputError(f"config {where} must be > 0, got {value!r}")
+        if where in _AT_LEAST_1 and value < 1:
+            raise InputError(f"config {where} must be >= 1, got {value!r}")
+        if value < 0:
+            raise InputError(f"config {where} must be >= 0, got {value!r}")
+
+
+def check_values(cfg: dict, ref: dict = DEFAULTS, where: str = "") -> None:
+    """The merged config's values: each of the type of its default and in its range, the data sources mappings
+    with the keys of their kind, sizes [height, width] pairs of positive whole numbers; InputError naming the
+    dotted key."""
+    for k, default in ref.items():
+        key, value = f"{where}{k}", cfg.get(k)
+        if isinstance(default, dict):
+            if not isinstance(value, dict):
+                raise _type_error(key, "a mapping", value)
+            check_values(value, default, key + ".")
+        elif default is not None or value is not None:
+            if default is not None:
+                _check_value(value, default, key)
+    for split in ("train", "val"):  # (lists: checked above)
+        for i, src in enumerate(cfg.get(split) or []) if where == "data." else ():
+            at = f"data.{split}[{i}]"
+            if not isinstance(src, dict):
+                raise _type_error(at, "a source mapping ({kind: dataset, path: DIR, split: train})", src)
+            kind = src.get("kind", "dataset")
+            unknown = [k for k in src if k not in SOURCE_KEYS.get(kind, ("kind",))]
+            if kind in SOURCE_KEYS and unknown:
+                raise InputError(f"unknown key(s) {', '.join(map(repr, unknown))} in {at} (a {kind} source has "
+                                 f"{', '.join(SOURCE_KEYS[kind])})")
+            if kind == "dataset" and "split" not in src:
+                raise InputError(f"{at} names no split: give split: train or split: val (a dataset folder holds "
+                                 "both, and without it the source reads every frame)")
+    if where == "data.":
+        for k in ("size", "crop"):
+            v = cfg.get(k)
+            if v is not None and not (isinstance(v, list) and len(v) == 2 and all(
+                    isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in v)):
+                raise _type_error(f"data.{k}", "[height, width] in whole pixels (or null)", v)
+    if where == "loss.":
+        cw = cfg.get("class_weights")
+        if len(cw) != 3 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in cw):
+            raise _type_error("loss.class_weights", "three positive numbers (none, occlusion, crease)", cw)
 
 
 _ENV = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)(:-([^}]*))?\}")
@@ -125,10 +209,14 @@ def load_config(path, overrides: dict | None = None, *, environ=None) -> dict:
     if overrides:
         cfg = deep_merge(cfg, overrides)
     _check_keys(cfg, DEFAULTS, "")
-    return expand_env(deep_merge(DEFAULTS, cfg), environ)
+    merged = expand_env(deep_merge(DEFAULTS, cfg), environ)
+    check_values(merged)
+    return merged
 
 
 def config_from_dict(d: dict) -> dict:
     """DEFAULTS merged with a dict (for library use and tests)."""
     _check_keys(d, DEFAULTS, "")
-    return deep_merge(DEFAULTS, d)
+    merged = deep_merge(DEFAULTS, d)
+    check_values(merged)
+    return merged

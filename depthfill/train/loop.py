@@ -18,6 +18,7 @@ import json
 import math
 import os
 import random
+import sys
 import time
 from pathlib import Path
 
@@ -184,13 +185,75 @@ def validate(model: torch.nn.Module, mconfig: ModelConfig, frames, *, bf16: bool
     return res
 
 
-def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, device: str = "cpu") -> dict:
+#: The files a training run writes into its folder (``overwrite`` removes them).
+RUN_FILES = ("last.pt", "best.pt", "model.pt", "model.onnx", "summary.json", "train.csv", "val.csv", "config.yaml")
+#: Settings a resumed run may change (how it logs, validates and checkpoints, how long it runs); any other
+#: difference from the run's config.yaml would not apply to the state it resumes (the optimiser's learning rate,
+#: the data it samples), so it is refused.
+RESUMABLE_CHANGES = ("name", "out", "train.iterations", "train.threads", "train.progress", "train.tensorboard",
+                     "train.log_every", "train.val_every", "train.ckpt_every", "data.cache", "data.val_max_frames")
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _check_out(out: Path, cfg: dict, *, resume: bool, overwrite: bool) -> dict | None:
+    """The output folder's state against what is asked: a folder holding a run is refused without ``resume`` or
+    ``overwrite`` (which removes the run's files first); a resume whose config differs from the run's beyond
+    :data:`RESUMABLE_CHANGES` is refused; a resume of a run already at ``train.iterations`` does nothing and
+    returns its summary (None otherwise: train)."""
+    from ..io.atomic import check_output_folder
+
+    check_output_folder(out, what="the training output folder")
+    ran = (out / "last.pt").is_file() or (out / "model.pt").is_file()
+    if overwrite:
+        for name in RUN_FILES:
+            (out / name).unlink(missing_ok=True)
+        return None
+    if ran and not resume:
+        raise InputError(f"{out} holds a training run: --resume continues it, --overwrite starts over (replacing "
+                         "its files), or give another --out")
+    if not resume or not (out / "config.yaml").is_file():
+        return None
+    try:
+        old = yaml.safe_load((out / "config.yaml").read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        return None
+    a, b = _flat(old), _flat(json.loads(json.dumps(cfg)))  # (tuples as lists, as YAML reads them back)
+    diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k) and k not in RESUMABLE_CHANGES)
+    if diff:
+        raise InputError(f"--resume continues {out}'s run as it was configured, and these settings differ from its "
+                         f"config.yaml: {', '.join(diff)}; train a new run (another --out, init_from: "
+                         f"{out / 'last.pt'} to start from its weights) or --overwrite")
+    summary = out / "summary.json"
+    if summary.is_file() and (out / "model.pt").is_file():
+        done = json.loads(summary.read_text())
+        if int(done.get("iterations", 0)) >= int(cfg["train"]["iterations"]):
+            print(f"[train] {out}: the run is complete at step {done['iterations']} (train.iterations "
+                  f"{cfg['train']['iterations']}): nothing to do; raise --iterations to train further",
+                  file=sys.stderr)
+            return done
+    return None
+
+
+def train(cfg: dict, *, out=None, resume: bool = False, overwrite: bool = False, quiet: bool = False,
+          device: str = "cpu") -> dict:
     """Train a network as ``cfg`` (a dict from depthfill.train.config.load_config) says.
 
     Args:
         cfg: full config (defaults merged).
         out: output folder (overrides cfg["out"]; default runs/train/<name>).
-        resume: continue from out/last.pt (exactly: same batches, optimizer state, lr).
+        resume: continue from out/last.pt (exactly: same batches, optimizer state, lr); the config may differ
+            from the run's only in :data:`RESUMABLE_CHANGES` (InputError otherwise); a complete run is left as it is.
+        overwrite: remove a run already in ``out`` and start over (without it, or ``resume``, a folder holding a
+            run is an InputError).
         quiet: no progress bar.
         device: "cpu", "cuda[:N]" or "auto" (CUDA when torch sees a GPU); InputError for CUDA without one.
 
@@ -199,6 +262,9 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
     """
     t_start = time.perf_counter()
     out = Path(out or cfg.get("out") or Path("runs/train") / cfg["name"])
+    done = _check_out(out, cfg, resume=resume, overwrite=overwrite)
+    if done is not None:
+        return done
     out.mkdir(parents=True, exist_ok=True)
     tc, oc, lc = cfg["train"], cfg["optim"], cfg["loss"]
     torch.set_num_threads(int(tc["threads"]))
@@ -206,6 +272,11 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
     mconfig = ModelConfig.from_dict(cfg["model"])
     model = build_model(mconfig)
     missing = init_from_checkpoint(model, cfg["init_from"]) if cfg.get("init_from") and not resume else []
+    n_tensors = len(model.state_dict())
+    if missing and len(missing) > n_tensors // 2:
+        print(f"[train] warning: init_from {cfg['init_from']} gave only {n_tensors - len(missing)} of {n_tensors} "
+              "weights (the others do not match this config's network in name or shape): the run starts mostly "
+              "from scratch", file=sys.stderr)
     from ..model.device import resolve_device
 
     device = resolve_device(device)
@@ -249,10 +320,14 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
             if val_frames and main:
                 last_val = _validate(state, val_frames, logs, out=out, bf16=bf16, device=device,
                                      max_frames=cfg["data"]["val_max_frames"])
-            if last_val and bar:
+            if last_val and last_val.get("normals") and not quiet and main:
                 n = last_val["normals"]
-                bar.write(f"step {state.step}: val median {n['all']['median']:.2f} deg all, "
-                          f"{n['holes']['median']:.2f} deg in holes")
+                line = (f"step {state.step}: val median {n['all']['median']:.2f} deg all, "
+                        f"{n['holes']['median']:.2f} deg in holes")
+                if bar:
+                    bar.write(line)
+                else:  # train.progress: false (the recipes' setting) still says how validation goes
+                    print(f"[train] {line}", file=sys.stderr, flush=True)
             meter.restart_clock()  # validation time is not training time
         if main and (state.step % tc["ckpt_every"] == 0 or final):
             state.checkpoint(out / "last.pt")
@@ -260,6 +335,10 @@ def train(cfg: dict, *, out=None, resume: bool = False, quiet: bool = False, dev
         bar.close()
     wall = state.elapsed()
     onnx_note = None
+    if main and not all(bool(torch.isfinite(t).all()) for t in model.state_dict().values() if t.is_floating_point()):
+        raise InputError(f"training diverged: the network's weights are not finite at step {state.step} (the loss "
+                         f"stayed finite); lower optim.lr (now {oc['lr']:g}). No model.pt was written; {out}/last.pt "
+                         "holds the diverged state (--overwrite starts over)")
     if main:
         save_model(out / "model.pt", model, mconfig,
                    meta={"step": state.step, "name": cfg["name"], "wall_s": round(wall, 1)})
@@ -370,7 +449,7 @@ def _train_step(net: torch.nn.Module, loss_fn: MultiTaskLoss, opt: torch.optim.O
         outputs = net(x)
     total, parts = loss_fn(outputs, batch)
     if not torch.isfinite(total):
-        raise FloatingPointError(f"loss is {total.item()} at step {step}; lower optim.lr")
+        raise InputError(f"training diverged: the loss is {total.item()} at step {step}; lower optim.lr")
     opt.zero_grad(set_to_none=True)
     total.backward()
     opt.step()

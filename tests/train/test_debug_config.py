@@ -56,3 +56,56 @@ def test_bad_thread_count_is_an_input_error(tmp_path, capsys):
     assert main(["train", "configs/train/debug.yaml", "--out", str(tmp_path / "o"), "--quiet",
                  "--threads", "0"]) == 2
     assert "--threads" in capsys.readouterr().err
+
+
+def _cfg(tmp_path, name, text):
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(f"base: {__import__('pathlib').Path('configs/train/debug.yaml').resolve()}\n" + text)
+    return str(path)
+
+
+def test_a_folder_holding_a_run_is_never_overwritten_silently(tmp_path, capsys):
+    """A second run into a run's folder (a forgotten --resume) is refused; --overwrite starts over; a resume with a
+    changed optimiser is refused (the state it resumes would keep the old one); a complete run is left as it is."""
+    out = tmp_path / "run"
+    args = ["train", "configs/train/debug.yaml", "--out", str(out), "--quiet", "--iterations", "4", "--threads", "1"]
+    assert main(args) == 0
+    mtime = (out / "last.pt").stat().st_mtime_ns
+    assert main(args) == 2
+    assert "holds a training run: --resume continues it, --overwrite starts over" in capsys.readouterr().err
+    assert (out / "last.pt").stat().st_mtime_ns == mtime
+    summary = (out / "summary.json").read_text()
+    assert main(args + ["--resume"]) == 0  # complete at step 4: nothing to do, the summary stays
+    assert "nothing to do" in capsys.readouterr().err and (out / "summary.json").read_text() == summary
+    lr = _cfg(tmp_path, "lr", "optim: {lr: 1.0e-5}\n")
+    assert main(["train", lr, "--out", str(out), "--quiet", "--iterations", "6", "--resume"]) == 2
+    assert "these settings differ from its config.yaml: optim.lr" in capsys.readouterr().err
+    assert main(args + ["--overwrite", "--iterations", "3"]) == 0
+    assert json.loads((out / "summary.json").read_text())["iterations"] == 3
+
+
+def test_config_values_and_data_sources_are_checked_before_training(tmp_path, capsys):
+    cases = [("optim: {lr: 1e-3}\n", "optim.lr must be a number, got '1e-3' (YAML reads a number like 1e-3 as text"),
+             ("train: {iterations: '5'}\n", "train.iterations must be a whole number"),
+             ("train: {val_every: 0}\n", "train.val_every must be >= 1"),
+             ("optim: {lr: -1.0}\n", "optim.lr must be > 0"),
+             ("data: {size: 64}\n", "data.size must be [height, width]"),
+             ("data: {flip: 'no'}\n", "data.flip must be true or false"),
+             ("loss: {class_weights: [1.0, 100.0]}\n", "loss.class_weights must be three positive numbers"),
+             ("loss: {weights: {normal: 0.0}}\n", "unknown config key loss.weights.'normal'"),
+             ("data: {val: [{kind: toy, n: 2, sed: 3}]}\n", "unknown key(s) 'sed' in data.val[0]"),
+             ("data: {val: [{kind: dataset, path: x}]}\n", "data.val[0] names no split"),
+             ("data: {train: {kind: toy, n: 4}}\n", "data.train must be a list")]
+    for i, (text, match) in enumerate(cases):
+        assert main(["train", _cfg(tmp_path, f"c{i}", text), "--out", str(tmp_path / f"o{i}"), "--quiet"]) == 2, text
+        err = capsys.readouterr().err
+        assert match in err and "Traceback" not in err, (text, err)
+        assert not (tmp_path / f"o{i}").exists()
+
+
+def test_a_diverging_run_is_an_error_and_writes_no_model(tmp_path, capsys):
+    out = tmp_path / "nan"
+    cfg = _cfg(tmp_path, "nan", "optim: {lr: 1.0e+30}\n")
+    assert main(["train", cfg, "--out", str(out), "--quiet", "--iterations", "3", "--threads", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "training diverged" in err and "lower optim.lr" in err and not (out / "model.pt").exists()
