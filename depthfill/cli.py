@@ -68,7 +68,11 @@ def _with_flag(parser: argparse.ArgumentParser, command: str, message: str) -> s
 def main(argv=None) -> int:
     parser = build_parser()
     argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # said by the command's own parser (its usage line, not the top level's)
+        sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+        cmd = sub.choices.get(args.command) if sub is not None and getattr(args, "command", None) else None
+        (cmd or parser).error(f"unrecognized arguments: {' '.join(extra)}")
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

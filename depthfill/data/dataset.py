@@ -15,6 +15,19 @@ from . import augment as aug
 from .format import read_manifest, read_sample
 
 
+def _pixels_pair(value, name: str) -> tuple[int, int]:
+    """Two whole numbers of pixels >= 1 (a tuple or list); InputError naming ``name`` otherwise."""
+    try:
+        a, b = value
+        ok = not isinstance(value, str) and all(
+            not isinstance(v, (bool, str)) and float(v) == int(v) and int(v) >= 1 for v in (a, b))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InputError(f"{name} must be two whole numbers of pixels, got {value!r}")
+    return int(a), int(b)
+
+
 class DepthCompletionDataset:
     """Samples of one split of a dataset folder, optionally resized and augmented.
 
@@ -62,10 +75,16 @@ class DepthCompletionDataset:
         self.samples = samples
         self.intrinsics = as_intrinsics(self.manifest["intrinsics"])
         self.color_ext = self.manifest.get("color_ext", "jpg")
-        self.size = None if size is None else (int(size[0]), int(size[1]))
+        self.size = None if size is None else _pixels_pair(size, "size (width, height)")
+        if self.size is not None:
+            W0, H0 = self.intrinsics.width, self.intrinsics.height
+            if W0 and H0 and abs(self.size[0] / self.size[1] - W0 / H0) > 0.1 * W0 / H0:
+                raise InputError(f"size={self.size} is (width, height) here and changes the frames' aspect ratio "
+                                 f"({W0}x{H0} stored); a training config's data.size is [height, width]: give "
+                                 f"size=({self.size[1]}, {self.size[0]})?")
         aug.check_strengths(hflip=hflip, color_jitter=color_jitter, photometric=photometric, roll=roll, hue=hue)
         self.hflip = float(hflip)
-        self.crop = None if crop is None else (int(crop[0]), int(crop[1]))
+        self.crop = None if crop is None else _pixels_pair(crop, "crop")
         self.color_jitter = float(color_jitter)
         self.photometric, self.roll, self.hue = float(photometric), float(roll), float(hue)
         self.seed = int(seed)

@@ -181,3 +181,12 @@ def test_fast_png_writer_stores_the_same_pixels(tmp_path, rng, level):
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     with pytest.raises(InputError, match="png_compression"):
         write_sample(tmp_path / "bad", "a", color_ext="png", png_compression=12, **s)
+
+
+def test_dataset_size_is_width_height_and_checked(tmp_path, rng):
+    write_tiny_dataset(tmp_path, rng)  # 32x24 frames
+    for bad in ("32x24", 32, (16.5, 12), (0, 12)):
+        with pytest.raises(InputError, match="two whole numbers of pixels"):
+            DepthCompletionDataset(tmp_path, "train", size=bad)
+    with pytest.raises(InputError, match=r"is \(width, height\) here.*give size=\(16, 12\)"):
+        DepthCompletionDataset(tmp_path, "train", size=(12, 16))  # a training config's [height, width] order
