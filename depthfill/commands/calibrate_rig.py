@@ -2,8 +2,19 @@
 from __future__ import annotations
 
 import json
+import sys
 
 from ..errors import InputError
+
+#: Fewer frames than this give an unstable rig estimate (measured: TUM fr3 cabinet, 3 frames: fy/fx 1.088, a 38 mm
+#: y-baseline; all 58: 1.035, a 17 mm x-baseline).
+MIN_GOOD_FRAMES = 10
+
+
+def auto_frames(n: int) -> list[int]:
+    """--frames auto for a sequence of ``n`` frames: every 20th of the first 600 (the bundled 7scenes rig's), or for
+    a shorter sequence about 30 frames spread over all of it (every frame below 60)."""
+    return list(range(0, 600, 20)) if n >= 600 else list(range(0, n, max(1, n // 30)))
 
 
 def _run(args) -> int:
@@ -15,9 +26,15 @@ def _run(args) -> int:
     from ..io.atomic import check_output_path
 
     check_output_path(args.output, suffixes=(".json",), what="-o")
-    idx = parse_frame_ranges(args.frames, len(seq))
+    if args.frames == "auto":
+        idx = auto_frames(len(seq))
+    else:
+        idx = parse_frame_ranges(args.frames, len(seq))
     if len(idx) < 3:
         raise InputError(f"--frames selects {len(idx)} frames; use at least 3 from different viewpoints")
+    if len(idx) < MIN_GOOD_FRAMES:
+        print(f"[calibrate-rig] warning: fitting on {len(idx)} frames; with fewer than {MIN_GOOD_FRAMES} the "
+              "estimate is unstable (give more with --frames)", file=sys.stderr)
     c0 = seq.color(idx[0])
     d0 = seq.depth(idx[0])
     K = seq.intrinsics if seq.intrinsics.width else seq.intrinsics.with_size(d0.shape[1], d0.shape[0])
@@ -26,7 +43,13 @@ def _run(args) -> int:
         from tqdm import tqdm
 
         frames = tqdm(frames, total=len(idx), desc="read", unit="frame")
-    rig, info = estimate_rig(frames, K, color_size=(c0.shape[1], c0.shape[0]), name=args.name)
+    try:
+        rig, info = estimate_rig(frames, K, color_size=(c0.shape[1], c0.shape[0]), name=args.name)
+    except InputError as exc:
+        if not str(exc).startswith("intrinsics:"):
+            raise
+        raise InputError(f"the rig fit diverged on these {len(idx)} frames ({exc}): use more frames, from "
+                         "different viewpoints (--frames)") from None
     write_rig_json(args.output, rig, extra={"estimated_from": str(seq.root), "frames": idx, "fit": info})
     print(json.dumps({"rig": rig.to_dict(), "fit": info}, indent=1))
     if info["score"] < info["score_identity"] * 1.05:
@@ -51,7 +74,9 @@ def register(subparsers) -> None:
                     "Writes a rig JSON for `complete --rig` and `make-dataset fuse --rig`.")
     p.add_argument("sequence_dir", help="sequence folder (7-Scenes or TUM layout)")
     p.add_argument("-o", "--output", required=True, help="rig JSON to write")
-    p.add_argument("--frames", default="0:600:20", help="frames to fit on (default 0:600:20, clipped to the sequence)")
+    p.add_argument("--frames", default="auto",
+                   help="frames to fit on: 'auto' (default: every 20th of the first 600, or ~30 spread over a "
+                        "shorter sequence), or ranges as '0:600:20', '0-99', '1,5,9'")
     p.add_argument("--name", default="estimated", help="label stored in the rig")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)

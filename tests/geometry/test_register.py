@@ -307,3 +307,11 @@ def test_bundled_nyu_rig_aligns_the_nyu_raw_frame():
     rows, cols = np.nonzero((d > 0).mean(1) > 0.5)[0], np.nonzero((d > 0).mean(0) > 0.5)[0]
     # the depth covers the box NYU's own registered frames are cropped to (rows 45-470, columns 41-600)
     assert abs(rows[0] - 45) <= 3 and abs(rows[-1] - 470) <= 3 and abs(cols[0] - 41) <= 3 and cols[-1] >= 598
+
+
+def test_calibrate_rig_frames_auto_spreads_over_a_short_sequence():
+    from depthfill.commands.calibrate_rig import MIN_GOOD_FRAMES, auto_frames
+
+    assert auto_frames(600) == auto_frames(1000) == list(range(0, 600, 20))  # the bundled 7scenes rig's frames
+    assert auto_frames(58) == list(range(58))  # TUM fr3 cabinet: all of them, not the 3 that 0:600:20 leaves
+    assert 30 <= len(auto_frames(358)) <= 33 and auto_frames(358)[-1] >= 348 and len(auto_frames(58)) >= MIN_GOOD_FRAMES
