@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+from pathlib import Path
 
 from ..errors import InputError
 
@@ -54,13 +56,29 @@ def run(args) -> int:
     cfg = load_config(args.config, overrides)
     if args.resume and args.overwrite:
         raise InputError("give --resume (continue the run in --out) or --overwrite (start it over), not both")
-    summary = train(cfg, out=args.out, resume=args.resume, overwrite=args.overwrite, quiet=args.quiet,
-                    device=args.device)
+    out = Path(args.out or cfg.get("out") or Path("runs/train") / cfg["name"])
+    existed = out.is_dir()
+    try:
+        summary = train(cfg, out=out, resume=args.resume, overwrite=args.overwrite, quiet=args.quiet,
+                        device=args.device)
+    except KeyboardInterrupt:
+        if (out / "last.pt").is_file():
+            print(f"\n[train] interrupted: {out}/last.pt holds the last checkpoint (one every train.ckpt_every = "
+                  f"{cfg['train']['ckpt_every']} steps); the same command with --resume continues from it",
+                  file=sys.stderr)
+        raise
+    except InputError:
+        if not existed and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # nothing of a run that failed before its first file
+        raise
     if int(__import__("os").environ.get("RANK", "0")) != 0:  # torchrun: rank 0 reports
         return 0
     final = summary.get("final_val") or {}
+    # the validation of the heads the network has: normals (median angles) or, for a depth network, its depth
+    heads = {f"val_{k}": final[k] for k in ("normals", "depth")
+             if final.get(k) and (final[k].get("all") or {}).get("n", 1)}  # (a depth network scores no normals)
     print(json.dumps({"name": summary["name"], "iterations": summary["iterations"], "wall_s": summary["wall_s"],
-                      "val_normals": final.get("normals")}, indent=1))
+                      **(heads or {"val_normals": None})}, indent=1))
     return 0
 
 

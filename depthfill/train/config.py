@@ -66,8 +66,11 @@ def deep_merge(base: dict, over: dict) -> dict:
 def _read_yaml(path: Path, seen: tuple) -> dict:
     if path in seen:
         raise InputError(f"config {path}: circular base: chain {[str(p) for p in seen]}")
+    if path.is_dir():
+        raise InputError(f"config {path} is a folder, not a YAML file")
     if not path.is_file():
-        raise InputError(f"config {path} does not exist")
+        via = f" (the base: of {seen[-1]})" if seen else ""
+        raise InputError(f"config {path}{via} does not exist")
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as exc:

@@ -90,6 +90,9 @@ def init_from_checkpoint(model: torch.nn.Module, path) -> list[str]:
     new ones, so the extended network starts out computing exactly what the checkpoint's did. A compact network
     narrower than the checkpoint's (``model.width`` smaller, all else the same) starts from the checkpoint's most
     important channels (depthfill.model.narrow.narrow_compact)."""
+    if not Path(path).is_file():
+        raise InputError(f"init_from: checkpoint {path} does not exist (train the run that makes it first, or set "
+                         "init_from: null)")
     ckpt = read_checkpoint(path)
     state = _narrowed(ckpt, model) or ckpt["state_dict"]
     own = model.state_dict()
