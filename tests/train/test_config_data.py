@@ -1,4 +1,6 @@
 """Config inheritance and the training data path (augmentation, batches)."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -24,9 +26,15 @@ def test_base_inheritance(tmp_path):
 
 
 def test_shipped_configs_load():
-    for name in ("base", "debug", "compact_synth", "compact_7scenes"):
-        cfg = load_config(f"configs/train/{name}.yaml")
-        assert cfg["optim"]["name"] in ("rmsprop", "adam")
+    """Every config in configs/train passes the key, type and range checks, and every dataset source names its
+    split (without one a source would read the val frames into training)."""
+    paths = sorted(Path("configs/train").rglob("*.yaml"))
+    assert len(paths) > 40
+    for path in paths:
+        cfg = load_config(path)
+        assert cfg["optim"]["name"] in ("rmsprop", "adam"), path
+        for src in cfg["data"]["train"] + cfg["data"]["val"]:
+            assert src.get("kind", "dataset") != "dataset" or src["split"] in ("train", "val"), path
 
 
 def test_toy_frame_contract():
