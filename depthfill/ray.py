@@ -22,9 +22,10 @@ class DepthCompleter:
     """The ``map_batches`` callable: one per Ray actor, the network loaded once in ``__init__``.
 
     A batch is a dict of numpy arrays (``batch_format="numpy"``): ``color`` (B, H, W, 3) uint8 RGB,
-    ``depth`` (B, H, W) float32 metres (0 = missing) and ``intrinsics`` (B, 4) fx, fy, cx, cy in pixels of
-    the depth image (or the ``intrinsics=`` given to :func:`complete_dataset` for every row). It is returned
-    with ``completed_depth`` (B, H, W) float32 metres and ``confidence`` (B, H, W) float32 in [0, 1] added.
+    ``depth`` (B, H, W) float32 metres (0 = missing; integer units with the ``depth_scale`` option) and
+    ``intrinsics`` (B, 4) fx, fy, cx, cy in pixels of the depth image (or the ``intrinsics=`` given to
+    :func:`complete_dataset` for every row). It is returned with ``completed_depth`` (B, H, W) float32 metres,
+    ``confidence`` (B, H, W) float32 in [0, 1] and ``error`` (B,) text ("" or the row's InputError) added.
     Rows of different sizes come as object arrays and are completed one by one the same way.
     """
 
@@ -45,8 +46,12 @@ class DepthCompleter:
 
         if row_k is None:  # rescaled when stated for another resolution of the same aspect, as complete() does
             return fit_intrinsics(self.intrinsics, width, height)
-        fx, fy, cx, cy = (float(v) for v in np.asarray(row_k, np.float64).reshape(-1)[:4])
-        return Intrinsics(fx, fy, cx, cy, width, height)
+        from .errors import InputError
+
+        k = np.asarray(row_k, np.float64).reshape(-1)
+        if k.size != 4:
+            raise InputError(f"a row's intrinsics must be fx, fy, cx, cy (4 numbers), got {k.size}")
+        return Intrinsics(*(float(v) for v in k), width, height)
 
     def __call__(self, batch: dict) -> dict:
         from .errors import InputError
@@ -57,16 +62,24 @@ class DepthCompleter:
         ks = batch.get("intrinsics")
         if ks is None and self.intrinsics is None:
             raise InputError("complete_dataset: give intrinsics= or an 'intrinsics' column (fx, fy, cx, cy)")
-        depths, confs = [], []
+        depths, confs, errors = [], [], []
         for j in range(len(batch["depth"])):
             color = np.asarray(batch["color"][j])
-            raw = np.asarray(batch["depth"][j], np.float32)
-            K = self._K(None if ks is None else ks[j], raw.shape[0], raw.shape[1])
-            res = complete(color, raw, K, method=self.method, predictor=self.predictor, threads=self.threads,
-                           **self.options)
+            raw = np.asarray(batch["depth"][j])  # its own dtype: integer units need depth_scale, as in complete()
+            try:
+                K = self._K(None if ks is None else ks[j], raw.shape[0], raw.shape[1])
+                res = complete(color, raw, K, method=self.method, predictor=self.predictor, threads=self.threads,
+                               **self.options)
+            except InputError as exc:  # this row's bad input: said in its "error" column, the others go on
+                errors.append(str(exc))
+                depths.append(np.zeros(raw.shape[:2], np.float32))
+                confs.append(np.zeros(raw.shape[:2], np.float32))
+                continue
+            errors.append("")
             depths.append(res.depth.astype(np.float32))
             confs.append(np.zeros_like(depths[-1]) if res.confidence is None else res.confidence.astype(np.float32))
         out = dict(batch)
+        out["error"] = np.array(errors, dtype=object)
         if len({d.shape for d in depths}) <= 1:
             out["completed_depth"], out["confidence"] = np.stack(depths), np.stack(confs)
         else:  # ragged: one object per row
@@ -82,24 +95,40 @@ def complete_dataset(ds, *, model=None, method: str = "ours", intrinsics=None, w
 
     Args:
         ds: a ``ray.data.Dataset`` whose rows have ``color`` (H, W, 3) uint8 RGB, ``depth`` (H, W) float32
-            metres (0 = missing) and, unless ``intrinsics`` is given, ``intrinsics`` (4,) fx, fy, cx, cy.
+            metres (0 = missing; or integer sensor units with ``depth_scale=``) and, unless ``intrinsics`` is
+            given, ``intrinsics`` (4,) fx, fy, cx, cy.
         model: network checkpoint (default: the bundled model); method: "ours" or a baseline name.
         intrinsics: an Intrinsics (or fx, fy, cx, cy) for every row, when the rows carry none.
         workers: actors (each loads the network once and takes 1 CPU, ``threads`` torch threads).
         batch_size: rows per call; device, num_gpus: where the network runs (num_gpus per actor).
-        options: any keyword option of :func:`depthfill.complete` (output_size, preserve_observed, ...).
+        options: any keyword option of :func:`depthfill.complete` (output_size, preserve_observed, depth_scale,
+            ...), checked here (InputError / TypeError before anything runs).
 
     Returns:
-        the lazy Dataset with ``completed_depth`` and ``confidence`` columns added. Rows may come back
+        the lazy Dataset with ``completed_depth``, ``confidence`` and ``error`` columns added: a row whose input
+        is bad (no observed depth, a grey image, ...) gets its InputError's message in ``error`` and zeros (=
+        missing) as its completed depth; the other rows are completed all the same. Every other row has
+        ``error`` "". Rows may come back
         in another order (Ray Data's default): key them by an id column, or set
         ``ray.data.DataContext.get_current().execution_options.preserve_order = True`` first.
     """
     ray = require_ray()
-    if intrinsics is not None and not hasattr(intrinsics, "fx"):
-        from .types import Intrinsics
+    from ._inputs import to_intrinsics
+    from .completer import OPTION_NAMES
+    from .core import check_options
+    from .io.intrinsics import CAMERA_PRESETS
 
-        fx, fy, cx, cy = (float(v) for v in intrinsics)
-        intrinsics = Intrinsics(fx, fy, cx, cy)
+    if intrinsics is not None:  # any form complete() takes, a preset's name included; checked here, not per row
+        intrinsics = to_intrinsics(intrinsics, presets=CAMERA_PRESETS)
+    unknown = sorted(set(options) - set(OPTION_NAMES) - {"depth_scale", "depth_trunc"})
+    if unknown:
+        raise TypeError(f"complete_dataset got unknown option(s) {unknown}; the options are {', '.join(OPTION_NAMES)}"
+                        ", depth_scale, depth_trunc")
+    check_options({"method": method, **{k: v for k, v in options.items() if k in OPTION_NAMES}})
+    if options.get("depth_scale") is not None:
+        from ._checks import check_number
+
+        check_number(options["depth_scale"], "depth_scale (units per metre)", low=0, low_open=True)
     return ds.map_batches(DepthCompleter, batch_format="numpy", batch_size=int(batch_size),
                           compute=ray.data.ActorPoolStrategy(size=int(workers)), num_cpus=1, num_gpus=num_gpus,
                           fn_constructor_kwargs=dict(model=model, method=method, intrinsics=intrinsics,

@@ -171,4 +171,19 @@ def test_complete_dataset_on_a_ray_dataset(ray_cluster, tiny_model):
         ref = depthfill.complete(src["color"], src["depth"], Intrinsics(60.0, 60.0, 31.5, 23.5, W, H),
                                  model=tiny_model, threads=1)
         np.testing.assert_array_equal(r["completed_depth"], ref.depth)
-        assert r["confidence"].shape == (H, W)
+        assert r["confidence"].shape == (H, W) and r["error"] == ""
+    # integer millimetres with depth_scale (they used to be cast to float and read as metres), a preset's name as
+    # the intrinsics, and one bad row (no observed depth) reported in its own "error" column, the others completed
+    mm = [dict(r, depth=np.rint(r["depth"] * 1000).astype(np.uint16)) for r in rows[:2]]
+    mm[1] = dict(mm[1], depth=np.zeros((H, W), np.uint16))
+    got = depthfill.ray.complete_dataset(ray_cluster.data.from_items(mm), model=tiny_model, workers=1, batch_size=2,
+                                         depth_scale=1000).take_all()
+    got = sorted(got, key=lambda r: int(r["id"]))
+    ref = depthfill.complete(rows[0]["color"], mm[0]["depth"], Intrinsics(60.0, 60.0, 31.5, 23.5, W, H),
+                             model=tiny_model, threads=1, depth_scale=1000)
+    np.testing.assert_array_equal(got[0]["completed_depth"], ref.depth)
+    assert got[0]["error"] == "" and "no observed pixel" in got[1]["error"] and not got[1]["completed_depth"].any()
+    with pytest.raises(InputError, match="smoothness_weight"):
+        depthfill.ray.complete_dataset(ds, model=tiny_model, smoothness_weight=-1)
+    with pytest.raises(InputError, match="not a camera preset"):
+        depthfill.ray.complete_dataset(ds, model=tiny_model, intrinsics="tumm")
