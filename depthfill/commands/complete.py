@@ -304,6 +304,12 @@ def _adapt_to_folder(args, frames, K, rig, invalid, layout, out_dir: Path, devic
     return path
 
 
+def _raw_used(raw: np.ndarray, max_range: float | None) -> np.ndarray:
+    """The raw depth (H, W) metres as the solve used it: beyond ``max_range`` missing (0), so that the panel's raw
+    tile and the JSON's hole fraction describe the input that was completed."""
+    return raw if max_range is None else np.where(raw > max_range, 0, raw).astype(raw.dtype)
+
+
 def _single_outputs(args) -> dict[str, Path]:
     """Output paths of one frame, from the flags."""
     named = {"depth": args.output, "normals": args.normals, "boundaries": args.boundaries, "weight": args.weight,
@@ -349,10 +355,11 @@ def run_single(args) -> int:
     result = complete(color, raw, K, model=args.model, device=args.device, runtime=_single_runtime(args),
                       threads=args.threads, **_options(args))
     out_scale = args.out_scale if args.out_scale is not None else _out_scale(scale, args.depth_encoding)
-    write_outputs(result, outputs, color=color, raw=raw, depth_scale=out_scale,
+    write_outputs(result, outputs, color=color, raw=_raw_used(raw, args.max_range), depth_scale=out_scale,
                   ply_min_confidence=args.ply_min_confidence)
     t = result.timings
-    print(f"[complete] {depth_path.name}: {100 * (raw == 0).mean():.1f}% missing -> {outputs['depth']} "
+    missing = float((_raw_used(raw, args.max_range) == 0).mean())
+    print(f"[complete] {depth_path.name}: {100 * missing:.1f}% missing -> {outputs['depth']} "
           f"({result.depth.shape[1]}x{result.depth.shape[0]}, {t.get('total', 0) * 1e3:.0f} ms"
           + (f"; network {t['network'] * 1e3:.0f} ms" if "network" in t else "")
           + (f", solve {t['solve'] * 1e3:.0f} ms" if "network" in t and "solve" in t else "")
@@ -458,8 +465,8 @@ def _do_frame(job: FrameJob):
                              "separately")
         result = complete(color, raw, K, predictor=_WORKER.get("predictor"), threads=_WORKER.get("threads"),
                           **job.options)
-        write_outputs(result, job.outputs, color=color, raw=raw, depth_scale=job.out_scale,
-                      ply_min_confidence=job.min_confidence or 0.0)
+        write_outputs(result, job.outputs, color=color, raw=_raw_used(raw, job.options.get("max_range")),
+                      depth_scale=job.out_scale, ply_min_confidence=job.min_confidence or 0.0)
         return job.name, None, result.timings.get("total", 0.0)
     except (InputError, SolverError) as exc:
         return job.name, str(exc), 0.0

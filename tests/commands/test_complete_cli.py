@@ -430,3 +430,19 @@ def test_sun_rgbd_folder_each_frame_with_its_own_camera_and_size(frame, capsys):
         np.testing.assert_allclose(got, want, atol=1e-3)  # mm PNG rounding
     assert main(["complete", "--input", str(root), "--out", str(d / "a"), "--adapt-sequence", "3"]) == 2
     assert "many cameras" in capsys.readouterr().err
+
+
+def test_max_range_outputs_describe_the_raw_depth_the_solve_used(frame, capsys):
+    """Raw depth beyond --max-range is dropped from the solve: the JSON's hole fraction and the printed line count
+    it as missing (the panel's raw tile shows it so too)."""
+    d, depth = frame
+    common = ["complete", "--color", str(d / "c.png"), "--depth", str(d / "d.png"), "--intrinsics", "60,60,31.5,23.5",
+              "--method", "smooth"]
+    assert main([*common, "-o", str(d / "a.png"), "--json", str(d / "a.json")]) == 0
+    cut = float(np.median(depth))
+    assert main([*common, "-o", str(d / "b.png"), "--json", str(d / "b.json"), "--max-range", f"{cut}"]) == 0
+    raw = read_depth(d / "d.png", scale=1000)
+    want = float(((raw == 0) | (raw > cut)).mean())
+    assert json.loads((d / "b.json").read_text())["hole_fraction"] == pytest.approx(want)
+    assert json.loads((d / "a.json").read_text())["hole_fraction"] == pytest.approx(float((raw == 0).mean()))
+    assert f"{100 * want:.1f}% missing" in capsys.readouterr().out
