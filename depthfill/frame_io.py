@@ -20,6 +20,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from ._checks import check_number
 from .errors import InputError
 from .geometry import backproject, fit_intrinsics
 from .geometry.register import load_rig, register_depth, undistort_color
@@ -302,6 +303,7 @@ def write_outputs(result, paths: Mapping[str, str | Path], *, color: np.ndarray,
         already are removed: no partial output is left.
     """
     _check_kinds(paths)
+    check_number(ply_min_confidence, "ply_min_confidence", low=0, high=1, allow_none=True)  # > 1 drops every point
     for kind in paths:
         field = WRITERS[kind].needs
         if field is not None and getattr(result, field, None) is None:

@@ -185,6 +185,10 @@ def test_write_outputs_ply_min_confidence_drops_points(tmp_path, completion):
     write_outputs(res, {"ply": tmp_path / "x.ply"}, color=color, raw=raw, ply_min_confidence=0.5)
     pts, _ = read_ply(tmp_path / "x.ply")
     assert len(pts) == int((res.confidence >= 0.5).sum())
+    for bad in (1.5, -1, float("nan")):  # above 1 every point would go: an empty cloud without a word
+        with pytest.raises(InputError, match="ply_min_confidence"):
+            write_outputs(res, {"ply": tmp_path / "y.ply"}, color=color, raw=raw, ply_min_confidence=bad)
+    assert not (tmp_path / "y.ply").exists()
 
 
 def test_write_outputs_resamples_a_color_of_another_size(tmp_path, completion):

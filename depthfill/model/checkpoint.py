@@ -59,8 +59,9 @@ def read_checkpoint(path) -> dict:
             raise InputError(f"checkpoint {path} cannot be read: torch.load(weights_only=True) refused it (not a "
                              ".pt file, a corrupt one, or one holding objects other than tensors, numbers and "
                              "strings; depthfill never runs a file's code)") from None
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"checkpoint {path} cannot be read: {first}") from None
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        raise InputError(f"checkpoint {path} cannot be read: not a torch checkpoint ({type(exc).__name__}"
+                         f"{': ' + first if first else ''})") from None
     if not isinstance(ckpt, dict) or "config" not in ckpt or "state_dict" not in ckpt:
         raise InputError(f"{path} is not a depthfill checkpoint (no config/state_dict)")
     return ckpt

@@ -13,6 +13,23 @@ def check_color(color, *, name: str = "color") -> np.ndarray:
     arr = np.asarray(color)
     if arr.ndim != 3 or arr.shape[2] != 3 or arr.dtype != np.uint8:
         raise InputError(f"{name} must be an (H, W, 3) uint8 RGB image, got shape {arr.shape} dtype {arr.dtype}")
+    if arr.shape[0] < 1 or arr.shape[1] < 1:
+        raise InputError(f"{name} is empty (shape {arr.shape})")
+    return arr
+
+
+def check_color_batch(colors, *, name: str = "colors") -> np.ndarray:
+    """Check a (B, H, W, 3) uint8 RGB batch of one frame size, B >= 1; InputError naming the problem (a list of
+    frames of different sizes included)."""
+    try:
+        arr = np.asarray(colors)
+    except ValueError:  # numpy on a list of frames of different sizes
+        raise InputError(f"{name}: a batch's frames must share one size (predict them one by one)") from None
+    if arr.ndim != 4:
+        raise InputError(f"{name} must be (B, H, W, 3), got shape {arr.shape}")
+    if arr.shape[0] == 0:
+        raise InputError(f"{name}: an empty batch (B = 0), nothing to predict")
+    check_color(arr[0], name=f"{name}[0]")
     return arr
 
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 from .config import ModelConfig
-from .encoding import check_color, decode_outputs, encode_input, native_size, resize_color
+from .encoding import check_color, check_color_batch, decode_outputs, encode_input, native_size, resize_color
 
 #: The metadata keys of an exported graph.
 META_CONFIG = "depthfill_config"
@@ -83,6 +83,10 @@ def export_onnx(checkpoint, out=None, *, opset: int = 17) -> Path:
 
     checkpoint = Path(checkpoint)
     out = checkpoint.with_suffix(".onnx") if out is None else Path(out)
+    from ..io.atomic import check_output_path
+
+    check_output_path(out, suffixes=(".onnx",), what="the ONNX graph")  # missing folders are created
+    out.parent.mkdir(parents=True, exist_ok=True)
     model, config, _meta = load_model(checkpoint, device="cpu")
     if config.inputs != "color":
         raise InputError(f"only color-only networks are exported to ONNX; {checkpoint} reads {config.inputs!r}")
@@ -244,9 +248,7 @@ class OrtPredictor:
 
     def predict_batch(self, colors, depths=None, *, intrinsics=None) -> list[dict[str, np.ndarray]]:
         """:meth:`predict` for (B, H, W, 3) uint8 frames in one call."""
-        colors = np.asarray(colors)
-        if colors.ndim != 4:
-            raise InputError(f"colors must be (B, H, W, 3), got shape {colors.shape}")
+        colors = check_color_batch(colors)
         B, H, W = colors.shape[:3]
         h, w = native_size(H, W, self.config)
         x = np.stack([encode_input(resize_color(check_color(c), (h, w)), None, inputs="color") for c in colors])

@@ -10,8 +10,8 @@ from ..errors import InputError
 from .bundled import BUNDLED_MODELS, DEFAULT_CHECKPOINT, resolve_checkpoint  # noqa: F401  (the API's names)
 from .checkpoint import load_model
 from .config import ModelConfig
-from .encoding import (check_color, decode_outputs, encode_input, native_size, predict_frame,  # noqa: F401
-                       raw_normal_input, resize_color, resize_depth)
+from .encoding import (check_color, check_color_batch, decode_outputs, encode_input,  # noqa: F401
+                       native_size, predict_frame, raw_normal_input, resize_color, resize_depth)
 
 
 def bf16_supported(device: str | torch.device = "cpu") -> bool:
@@ -57,7 +57,9 @@ class Predictor:
 
     def __init__(self, model: torch.nn.Module, config: ModelConfig, *, device: str | torch.device = "cpu",
                  precision: str = "auto", meta: dict | None = None) -> None:
-        self.device = torch.device(device)
+        from .device import resolve_device
+
+        self.device = resolve_device(device)  # "auto", "cpu", "cuda[:N]": an InputError where there is no such GPU
         self.bf16 = use_bf16(precision, self.device)
         self.config = config
         self.meta = dict(meta or {})
@@ -72,6 +74,9 @@ class Predictor:
     def load(cls, path=None, device: str | torch.device = "cpu", *, precision: str = "auto") -> "Predictor":
         """Load a checkpoint: a path, a bundled network's name (BUNDLED_MODELS: "compact", "fast"), or None for
         the default ("compact")."""
+        from .device import resolve_device
+
+        device = resolve_device(device)  # before torch tries it (a CPU-only build asserts)
         path = resolve_checkpoint(path)
         model, config, meta = load_model(path, device=device)
         pred = cls(model, config, device=device, precision=precision, meta=meta)
@@ -174,9 +179,7 @@ class Predictor:
         Returns:
             one dict per frame, as :meth:`predict` returns.
         """
-        colors = np.asarray(colors)
-        if colors.ndim != 4:
-            raise InputError(f"colors must be (B, H, W, 3), got shape {colors.shape}")
+        colors = check_color_batch(colors)
         B, H, W = colors.shape[:3]
         if depths is not None:
             depths = np.asarray(depths, dtype=np.float32)

@@ -146,3 +146,23 @@ def test_file_sha256_is_remembered_per_file_state_and_sees_a_rewrite(tmp_path, m
     f.write_bytes(b"second!")  # another size and time: read again
     os.utime(f, ns=(1, 1))
     assert ort.file_sha256(f) == hashlib.sha256(b"second!").hexdigest() and len(reads) == 1
+
+
+def test_both_runtimes_refuse_empty_and_mixed_batches_and_an_export_makes_its_folder(tmp_path):
+    pytest.importorskip("onnx")
+    cfg = ModelConfig(arch="compact", width=4, levels=2, native_width=32)
+    torch.manual_seed(0)
+    ckpt = save_model(tmp_path / "t.pt", build_model(cfg), cfg)
+    graph = ort.export_onnx(ckpt, tmp_path / "new" / "folder" / "t.onnx")  # the folders are created
+    assert graph.is_file()
+    for p in (Predictor.load(ckpt), ort.OrtPredictor(graph, checkpoint=ckpt, threads=1)):
+        with pytest.raises(InputError, match="empty batch"):
+            p.predict_batch(np.zeros((0, 24, 32, 3), np.uint8))
+        with pytest.raises(InputError, match="share one size"):
+            p.predict_batch([_color(0, (24, 32)), _color(1, (20, 32))])
+        with pytest.raises(InputError, match="empty"):
+            p.predict(np.zeros((0, 0, 3), np.uint8))
+    with pytest.raises(InputError, match="device 'cuda' requested|device must be"):
+        if torch.cuda.is_available():
+            raise InputError("device must be (a GPU is here: nothing to test)")
+        Predictor.load(ckpt, device="cuda")
