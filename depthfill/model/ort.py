@@ -202,6 +202,10 @@ class OrtPredictor:
             raise InputError(f"{self.path} cannot be read by ONNX Runtime: {exc}") from None
         if META_CONFIG not in meta:
             raise InputError(f"{self.path} is not a depthfill ONNX graph (no {META_CONFIG} metadata)")
+        if self.checkpoint is not None and Path(self.checkpoint).is_file() and meta.get(META_SHA256) \
+                and meta[META_SHA256] != file_sha256(self.checkpoint):  # records would name the wrong network
+            raise InputError(f"{self.path} was not exported from {self.checkpoint} (its sha256 differs): give the "
+                             "checkpoint it was exported from, or none")
         self.config = ModelConfig.from_dict(json.loads(meta[META_CONFIG]))
         self.meta: dict = {}
         self._sessions: dict[int, object] = {}
@@ -309,6 +313,12 @@ def choose_runtime(runtime: str = "auto", *, device="auto", checkpoint=None,
         raise InputError("runtime 'onnx' needs ONNX Runtime: pip install onnxruntime (or depthfill[onnx])")
     path = onnx_sibling(ckpt)
     if path is None:
+        from .checkpoint import read_checkpoint  # (torch: only on this error's way)
+
+        inputs = (read_checkpoint(ckpt).get("config") or {}).get("inputs", "color")
+        if inputs != "color":
+            raise InputError(f"runtime 'onnx' runs color-only networks; {ckpt.name} reads {inputs!r}: use runtime "
+                             "'torch'")
         raise InputError(f"runtime 'onnx' needs {ckpt.with_suffix('.onnx')} exported from {ckpt.name} "
                          "(depthfill.model.ort.export_onnx); none is there, or it is unreadable or exported from "
                          "another file")

@@ -162,6 +162,9 @@ def test_both_runtimes_refuse_empty_and_mixed_batches_and_an_export_makes_its_fo
             p.predict_batch([_color(0, (24, 32)), _color(1, (20, 32))])
         with pytest.raises(InputError, match="empty"):
             p.predict(np.zeros((0, 0, 3), np.uint8))
+    other = save_model(tmp_path / "u.pt", build_model(cfg), cfg, meta={"other": 1})
+    with pytest.raises(InputError, match="was not exported from"):
+        ort.OrtPredictor(graph, checkpoint=other)
     with pytest.raises(InputError, match="device 'cuda' requested|device must be"):
         if torch.cuda.is_available():
             raise InputError("device must be (a GPU is here: nothing to test)")
