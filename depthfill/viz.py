@@ -70,17 +70,33 @@ def panel(images: list[np.ndarray], titles: list[str], *, bar: np.ndarray | None
     import cv2
 
     H = max(im.shape[0] for im in images)
-    tiles = []
-    for im, title in zip(images, titles):
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    ims = []
+    for im in images:
         if im.ndim == 2:
             im = np.repeat(im[..., None], 3, 2)
         if im.shape[0] != H:
             im = cv2.resize(im, (int(im.shape[1] * H / im.shape[0]), H), interpolation=cv2.INTER_NEAREST)
-        strip = np.full((22, im.shape[1], 3), 255, np.uint8)
-        cv2.putText(strip, title, (4, 15), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        ims.append(im)
+
+    def fits(text: str, width: int) -> float:  # the font scale (<= 0.45) at which ``text`` fits ``width`` px
+        return min(0.45, 0.45 * (width - 8) / max(1, cv2.getTextSize(text, font, 0.45, 1)[0][0]))
+
+    # a title too wide for its tile at a legible size goes on two lines (split before its "(...)"), never cut
+    lines = []
+    for im, title in zip(ims, titles):
+        head, sep, tail = title.partition(" (")
+        two = fits(title, im.shape[1]) < 0.32 and sep
+        lines.append([head, "(" + tail] if two else [title])
+    strip_h = 22 if all(len(t) == 1 for t in lines) else 36
+    tiles = []
+    for im, text in zip(ims, lines):
+        strip = np.full((strip_h, im.shape[1], 3), 255, np.uint8)
+        for k, line in enumerate(text):
+            cv2.putText(strip, line, (4, 15 + 14 * k), font, fits(line, im.shape[1]), (0, 0, 0), 1, cv2.LINE_AA)
         tiles.append(np.concatenate([strip, im], 0))
-        tiles.append(np.full((H + 22, 4, 3), 255, np.uint8))
+        tiles.append(np.full((H + strip_h, 4, 3), 255, np.uint8))
     if bar is not None:
         bar = cv2.resize(bar, (bar.shape[1], H), interpolation=cv2.INTER_NEAREST)
-        tiles.append(np.concatenate([np.full((22, bar.shape[1], 3), 255, np.uint8), bar], 0))
+        tiles.append(np.concatenate([np.full((strip_h, bar.shape[1], 3), 255, np.uint8), bar], 0))
     return np.concatenate(tiles, 1)
