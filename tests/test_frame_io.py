@@ -259,3 +259,14 @@ def test_frame_outputs_and_check_outputs(tmp_path):
         check_outputs({"depth": tmp_path / "o.txt"}, labels={"depth": "-o"})
     with pytest.raises(InputError, match="unknown output kind"):
         check_outputs({"mesh": tmp_path / "m.obj"})
+
+
+def test_panel_titles_too_wide_for_their_tile_go_on_two_lines():
+    from depthfill.viz import panel
+
+    tiles = [np.zeros((30, 40, 3), np.uint8), np.zeros((30, 40, 3), np.uint8)]
+    assert panel(tiles, ["a", "b"]).shape[0] == 30 + 22  # short titles: one line
+    wide = panel(tiles, ["a", "confidence (66 underconstrained: red)"])
+    assert wide.shape[0] == 30 + 36  # a second line instead of a cut title
+    strip = wide[:36, 44:84]  # the second tile's title strip: ink on both lines
+    assert (strip[:18] < 128).any() and (strip[18:] < 128).any()
