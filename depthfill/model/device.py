@@ -8,6 +8,16 @@ from ..errors import InputError
 DEVICES = ("auto", "cpu", "cuda")
 
 
+def bf16_supported(device: str | torch.device = "cpu") -> bool:
+    """True when bf16 autocast is fast here (CPU with oneDNN bf16 support, or a CUDA device with bf16)."""
+    device = torch.device(device)
+    if device.type == "cpu":
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    if device.type == "cuda":
+        return torch.cuda.is_bf16_supported()
+    return False
+
+
 def resolve_device(device="auto") -> torch.device:
     """A torch.device for ``device``: "auto" = the first CUDA GPU when torch sees one, else the CPU;
     "cpu"; "cuda" or "cuda:N" (an InputError, naming the reason, where torch sees no such GPU)."""
@@ -47,7 +57,6 @@ def cpu_summary() -> dict:
     import platform
 
     from .._threads import cpuinfo_field
-    from .predictor import bf16_supported
 
     name = cpuinfo_field("model name") or platform.processor() or platform.machine()
     try:

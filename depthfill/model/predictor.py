@@ -9,19 +9,10 @@ import torch
 from ..errors import InputError
 from .bundled import BUNDLED_MODELS, DEFAULT_CHECKPOINT, resolve_checkpoint  # noqa: F401  (the API's names)
 from .checkpoint import load_model
+from .device import bf16_supported, resolve_device  # noqa: F401  (bf16_supported: the API's name)
 from .config import ModelConfig
 from .encoding import (check_color, check_color_batch, decode_outputs, encode_input,  # noqa: F401
                        native_size, predict_frame, raw_normal_input, resize_color, resize_depth)
-
-
-def bf16_supported(device: str | torch.device = "cpu") -> bool:
-    """True when bf16 autocast is fast here (CPU with oneDNN bf16 support, or a CUDA device with bf16)."""
-    device = torch.device(device)
-    if device.type == "cpu":
-        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
-    if device.type == "cuda":
-        return torch.cuda.is_bf16_supported()
-    return False
 
 
 def use_bf16(precision: str, device: str | torch.device = "cpu") -> bool:
@@ -57,8 +48,6 @@ class Predictor:
 
     def __init__(self, model: torch.nn.Module, config: ModelConfig, *, device: str | torch.device = "cpu",
                  precision: str = "auto", meta: dict | None = None) -> None:
-        from .device import resolve_device
-
         self.device = resolve_device(device)  # "auto", "cpu", "cuda[:N]": an InputError where there is no such GPU
         self.bf16 = use_bf16(precision, self.device)
         self.config = config
@@ -74,8 +63,6 @@ class Predictor:
     def load(cls, path=None, device: str | torch.device = "cpu", *, precision: str = "auto") -> "Predictor":
         """Load a checkpoint: a path, a bundled network's name (BUNDLED_MODELS: "compact", "fast"), or None for
         the default ("compact")."""
-        from .device import resolve_device
-
         device = resolve_device(device)  # before torch tries it (a CPU-only build asserts)
         path = resolve_checkpoint(path)
         model, config, meta = load_model(path, device=device)

@@ -168,11 +168,12 @@ class _CSV:
             os.fsync(fh.fileno())
 
 
-def _flatten(d: dict, prefix: str = "") -> dict:
+def _flatten(d: dict, prefix: str = "", sep: str = "_") -> dict:
+    """A nested dict as one level, the keys joined by ``sep`` ("a_b" for the CSV logs, "a.b" for configs)."""
     out = {}
     for k, v in d.items():
         if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}_"))
+            out.update(_flatten(v, f"{prefix}{k}{sep}", sep))
         else:
             out[f"{prefix}{k}"] = v
     return out
@@ -197,16 +198,6 @@ RESUMABLE_CHANGES = ("name", "out", "train.iterations", "train.threads", "train.
                      "train.log_every", "train.val_every", "train.ckpt_every", "data.cache", "data.val_max_frames")
 
 
-def _flat(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def _check_out(out: Path, cfg: dict, *, resume: bool, overwrite: bool) -> dict | None:
     """The output folder's state against what is asked: a folder holding a run is refused without ``resume`` or
     ``overwrite`` (which removes the run's files first); a resume whose config differs from the run's beyond
@@ -229,7 +220,7 @@ def _check_out(out: Path, cfg: dict, *, resume: bool, overwrite: bool) -> dict |
         old = yaml.safe_load((out / "config.yaml").read_text()) or {}
     except (OSError, yaml.YAMLError):
         return None
-    a, b = _flat(old), _flat(json.loads(json.dumps(cfg)))  # (tuples as lists, as YAML reads them back)
+    a, b = _flatten(old, sep="."), _flatten(json.loads(json.dumps(cfg)), sep=".")  # (tuples as lists, as YAML reads them back)
     diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k) and k not in RESUMABLE_CHANGES)
     if diff:
         raise InputError(f"--resume continues {out}'s run as it was configured, and these settings differ from its "

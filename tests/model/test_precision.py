@@ -12,7 +12,10 @@ from depthfill.model import ModelConfig, Predictor, build_model, predictor  # no
 
 @pytest.fixture
 def no_bf16(monkeypatch):
-    monkeypatch.setattr(predictor, "bf16_supported", lambda device="cpu": False)
+    from depthfill.model import device
+
+    for module in (predictor, device):  # the Predictor's choice and cpu_summary's report
+        monkeypatch.setattr(module, "bf16_supported", lambda device="cpu": False)
 
 
 @pytest.fixture
