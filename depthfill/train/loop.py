@@ -339,7 +339,8 @@ def train(cfg: dict, *, out=None, resume: bool = False, overwrite: bool = False,
         onnx_note = _export_onnx(out / "model.pt", mconfig)
     summary = {"name": cfg["name"], "iterations": state.step, "wall_s": round(wall, 1), "onnx": onnx_note,
                "precision": "bf16" if bf16 else "fp32", "train_frames": len(pool), "val_frames": len(val_frames),
-               "init_missing": missing, "best_val_median_all": state.best, "final_val": last_val,
+               "init_missing": missing, "best_val_median_all": state.best,
+               "best_val_criterion": best_criterion(mconfig, last_val)[0] if last_val else None, "final_val": last_val,
                "world_size": dist.world_size}
     if main:
         write_text(out / "summary.json", json.dumps(summary, indent=1))
@@ -520,10 +521,28 @@ def _validate(state: _State, val_frames, logs: _Logs, *, out: Path, bf16: bool, 
     row = {"step": state.step, **_flatten({k: res[k] for k in ("normals", "boundaries", "depth") if k in res}),
            "val_s": round(time.perf_counter() - t0, 2)}
     logs.val(row)
-    med = res["normals"]["all"]["median"]
-    if "normals" in state.mconfig.outputs and med < state.best:
-        state.best = med
-        save_model(out / "best.pt", state.model, state.mconfig,
-                   meta={"step": state.step, "val_median_all": med,
-                         "val_median_holes": res["normals"]["holes"]["median"]})
+    name, value = best_criterion(state.mconfig, res)
+    if value is not None and value < state.best:
+        state.best = value
+        meta = {"step": state.step, "criterion": name, "value": value}
+        if name == BEST_NORMALS:
+            meta.update(val_median_all=value, val_median_holes=res["normals"]["holes"]["median"])
+        save_model(out / "best.pt", state.model, state.mconfig, meta=meta)
     return res
+
+
+#: What best.pt is chosen by: the normals' median angle on all val pixels (degrees), or, for a network without a
+#: normal head (the FCN), its depth's Rel on all val pixels.
+BEST_NORMALS, BEST_DEPTH = "val normals median, all pixels (deg)", "val depth Rel, all pixels"
+
+
+def best_criterion(mconfig: ModelConfig, res: dict) -> tuple[str, float | None]:
+    """(name, value; lower is better) of a validation result for choosing best.pt; value None when the network
+    has neither head or the value is not finite."""
+    if "normals" in mconfig.outputs:
+        name, value = BEST_NORMALS, res["normals"]["all"]["median"]
+    elif "depth" in res:
+        name, value = BEST_DEPTH, res["depth"]["all"]["rel"]
+    else:
+        return "none", None
+    return name, (float(value) if value is not None and math.isfinite(value) else None)

@@ -109,3 +109,16 @@ def test_a_diverging_run_is_an_error_and_writes_no_model(tmp_path, capsys):
     assert main(["train", cfg, "--out", str(out), "--quiet", "--iterations", "3", "--threads", "1"]) == 2
     err = capsys.readouterr().err
     assert "training diverged" in err and "lower optim.lr" in err and not (out / "model.pt").exists()
+
+
+def test_a_depth_network_keeps_its_best_by_depth_rel(tmp_path, capsys):
+    """A network without a normal head (the FCN baseline's kind) chooses best.pt by its depth's Rel, and the
+    summary the command prints is its depth validation, not NaN normals."""
+    out = tmp_path / "fcn"
+    cfg = _cfg(tmp_path, "fcn", "model: {inputs: depth, outputs: [depth]}\n")
+    assert main(["train", cfg, "--out", str(out), "--quiet", "--iterations", "4", "--threads", "1"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert "val_depth" in printed and "val_normals" not in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["best_val_criterion"] == "val depth Rel, all pixels" and (out / "best.pt").is_file()
+    assert summary["best_val_median_all"] <= summary["final_val"]["depth"]["all"]["rel"]  # the best so far
