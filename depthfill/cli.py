@@ -51,11 +51,16 @@ def _join_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+def _command_parser(parser: argparse.ArgumentParser, command: str | None) -> argparse.ArgumentParser | None:
+    """The subcommand's own parser (None for no or an unknown command)."""
+    sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+    return sub.choices.get(command) if sub is not None and command else None
+
+
 def _with_flag(parser: argparse.ArgumentParser, command: str, message: str) -> str:
     """A library message that opens with an option's Python name ("adapt_threshold (degrees) must be ...") with
     the command's flag for it in front ("--adapt-threshold: adapt_threshold ..."), so the user sees what to change."""
-    sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
-    cmd = sub.choices.get(command) if sub is not None else None
+    cmd = _command_parser(parser, command)
     if cmd is None:
         return message
     head = message.split(" ", 1)[0].rstrip(":")
@@ -70,9 +75,8 @@ def main(argv=None) -> int:
     argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
     args, extra = parser.parse_known_args(argv)
     if extra:  # said by the command's own parser (its usage line, not the top level's)
-        sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
-        cmd = sub.choices.get(args.command) if sub is not None and getattr(args, "command", None) else None
-        (cmd or parser).error(f"unrecognized arguments: {' '.join(extra)}")
+        (_command_parser(parser, getattr(args, "command", None)) or parser).error(
+            f"unrecognized arguments: {' '.join(extra)}")
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

@@ -99,6 +99,27 @@ def _stream_worker_frame(color, depth):
                                    **_STREAM["options"])
 
 
+def frame_options(options: dict, *, depth_scale=None, who: str = "Completer") -> dict:
+    """The per-frame options of a :class:`Completer` (or of ``depthfill.ray.complete_dataset``), checked before
+    any frame: ``depth_trunc`` (Open3D's name) becomes ``max_range``, an unknown name is a TypeError, the values
+    and ``depth_scale`` (units per metre, or None) are checked by :func:`depthfill.core.check_options`
+    (InputError). Returns the options as the core takes them."""
+    options = dict(options)
+    if "depth_trunc" in options:  # Open3D's name for max_range
+        trunc = options.pop("depth_trunc")
+        if options.get("max_range") is not None and trunc is not None and options["max_range"] != trunc:
+            raise InputError(f"depth_trunc ({trunc}) is max_range ({options['max_range']}) under Open3D's name: "
+                             "give one")
+        if trunc is not None:
+            options["max_range"] = trunc
+    unknown = sorted(set(options) - set(OPTION_NAMES))
+    if unknown:
+        raise TypeError(f"{who} got unknown option(s) {unknown}; the options are {', '.join(OPTION_NAMES)}")
+    if depth_scale is not None:
+        check_number(depth_scale, "depth_scale (units per metre)", low=0, low_open=True)
+    return core.check_options(options)
+
+
 def _frame_size(size) -> tuple[int, int]:
     """``size=`` as (width, height) ints: InputError for anything but two whole numbers >= 1."""
     try:
@@ -147,16 +168,7 @@ class Completer:
     def __init__(self, intrinsics, size: tuple[int, int] | None = None, *, model=None, predictor=None,
                  device: str = "auto", runtime: str = "auto", threads: int | None = None,
                  depth_scale: float | None = None, solve_workers: int | None = None, **options):
-        if "depth_trunc" in options:  # Open3D's name for max_range
-            trunc = options.pop("depth_trunc")
-            if options.get("max_range") is not None and trunc is not None and options["max_range"] != trunc:
-                raise InputError(f"depth_trunc ({trunc}) is max_range ({options['max_range']}) under Open3D's "
-                                 "name: give one")
-            if trunc is not None:
-                options["max_range"] = trunc
-        unknown = sorted(set(options) - set(OPTION_NAMES))
-        if unknown:
-            raise TypeError(f"Completer got unknown option(s) {unknown}; the options are {', '.join(OPTION_NAMES)}")
+        options = frame_options(options, depth_scale=depth_scale, who="Completer")  # an InputError now
         from .io.intrinsics import CAMERA_PRESETS
 
         self.intrinsics = to_intrinsics(intrinsics, presets=CAMERA_PRESETS)
@@ -164,15 +176,13 @@ class Completer:
         if self.size is not None:
             self.intrinsics = fit_intrinsics(self.intrinsics, *self.size, what="size=")
         self.threads = None if threads is None else resolve_threads(threads)  # None: measured per call
-        if depth_scale is not None:
-            check_number(depth_scale, "depth_scale (units per metre)", low=0, low_open=True)
         self.depth_scale = depth_scale
         if solve_workers is not None and not (isinstance(solve_workers, (int, np.integer)) and solve_workers >= 1):
             raise InputError(f"solve_workers must be a whole number >= 1 (or None), got {solve_workers!r}")
         self.solve_workers = solve_workers
         self.sequence_disagreement: float | None = None  # set by adapt_to_sequence
         self.adapted_to_sequence = False
-        self.options = core.check_options(options)  # an InputError now, not at the first frame
+        self.options = options
         self.model = model
         self._predictor = predictor
         self._device = device

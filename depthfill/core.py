@@ -451,9 +451,7 @@ def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, ancho
     H, W = raw.shape
     check_fits_in_memory(*(output_size or (W, H)), what="completing the depth")
     K = fit_intrinsics(intrinsics, W, H, what="the depth")  # rescaled when stated for another size, same aspect
-    if not K.principal_point_inside(W, H):
-        raise InputError(f"the principal point ({K.cx:g}, {K.cy:g}) lies outside the {W}x{H} image: "
-                         "wrong intrinsics (or intrinsics of another resolution)")
+    K.check_principal_point(W, H)
     warn_unlikely_inputs(raw, K)
     if max_range is not None:
         uncut = raw

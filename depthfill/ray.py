@@ -114,21 +114,13 @@ def complete_dataset(ds, *, model=None, method: str = "ours", intrinsics=None, w
     """
     ray = require_ray()
     from ._inputs import to_intrinsics
-    from .completer import OPTION_NAMES
-    from .core import check_options
+    from .completer import frame_options
     from .io.intrinsics import CAMERA_PRESETS
 
     if intrinsics is not None:  # any form complete() takes, a preset's name included; checked here, not per row
         intrinsics = to_intrinsics(intrinsics, presets=CAMERA_PRESETS)
-    unknown = sorted(set(options) - set(OPTION_NAMES) - {"depth_scale", "depth_trunc"})
-    if unknown:
-        raise TypeError(f"complete_dataset got unknown option(s) {unknown}; the options are {', '.join(OPTION_NAMES)}"
-                        ", depth_scale, depth_trunc")
-    check_options({"method": method, **{k: v for k, v in options.items() if k in OPTION_NAMES}})
-    if options.get("depth_scale") is not None:
-        from ._checks import check_number
-
-        check_number(options["depth_scale"], "depth_scale (units per metre)", low=0, low_open=True)
+    rest = {k: v for k, v in options.items() if k != "depth_scale"}  # (complete()'s own keyword beside them)
+    frame_options({"method": method, **rest}, depth_scale=options.get("depth_scale"), who="complete_dataset")
     return ds.map_batches(DepthCompleter, batch_format="numpy", batch_size=int(batch_size),
                           compute=ray.data.ActorPoolStrategy(size=int(workers)), num_cpus=1, num_gpus=num_gpus,
                           fn_constructor_kwargs=dict(model=model, method=method, intrinsics=intrinsics,

@@ -96,6 +96,14 @@ class Intrinsics:
         """True when (cx, cy) lies inside a width x height image."""
         return -0.5 <= self.cx <= width - 0.5 and -0.5 <= self.cy <= height - 0.5
 
+    def check_principal_point(self, width: int, height: int) -> None:
+        """InputError unless (cx, cy) lies inside a width x height image (else: wrong intrinsics, or another
+        resolution's)."""
+        if not self.principal_point_inside(width, height):
+            raise InputError(f"the principal point ({self.cx:g}, {self.cy:g}) lies outside the {width}x{height} "
+                             "image: wrong intrinsics (or intrinsics of another resolution: "
+                             "depthfill.geometry.fit_intrinsics rescales them)")
+
 
 def as_intrinsics(value: Any, *, name: str = "intrinsics") -> Intrinsics:
     """Coerce an Intrinsics, a (3, 3) matrix, a (fx, fy, cx, cy) sequence or a mapping to Intrinsics (pixels).

@@ -355,10 +355,11 @@ def run_single(args) -> int:
     result = complete(color, raw, K, model=args.model, device=args.device, runtime=_single_runtime(args),
                       threads=args.threads, **_options(args))
     out_scale = args.out_scale if args.out_scale is not None else _out_scale(scale, args.depth_encoding)
-    write_outputs(result, outputs, color=color, raw=_raw_used(raw, args.max_range), depth_scale=out_scale,
+    used = _raw_used(raw, args.max_range)
+    write_outputs(result, outputs, color=color, raw=used, depth_scale=out_scale,
                   ply_min_confidence=args.ply_min_confidence)
     t = result.timings
-    missing = float((_raw_used(raw, args.max_range) == 0).mean())
+    missing = float((used == 0).mean())
     print(f"[complete] {depth_path.name}: {100 * missing:.1f}% missing -> {outputs['depth']} "
           f"({result.depth.shape[1]}x{result.depth.shape[0]}, {t.get('total', 0) * 1e3:.0f} ms"
           + (f"; network {t['network'] * 1e3:.0f} ms" if "network" in t else "")
@@ -388,15 +389,13 @@ def _init_worker_safe(*args):
 def _init_worker(model, threads, device="cpu", network: bool = True, runtime: str = "torch"):
     """A folder worker: its threads (kept for every frame) and, with ``network``, its network (``model``:
     a checkpoint path, None = the bundled one; ``runtime`` as --runtime), loaded once."""
-    import sys
-
-    from ..pipeline import load_predictor
-    from . import cli_warnings
-
     import multiprocessing
+    import sys
     import warnings
 
     from ..errors import InputWarning
+    from ..pipeline import load_predictor
+    from . import cli_warnings
 
     if multiprocessing.parent_process() is not None:  # a pool's worker (the main process has them already)
         cli_warnings("complete")

@@ -4,7 +4,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from ..errors import InputError
 
@@ -43,6 +42,7 @@ def run(args) -> int:
     if args.nproc is not None and "WORLD_SIZE" not in __import__("os").environ:
         return _run_torchrun(args)
     from ..train import load_config, train
+    from ..train.loop import output_folder
 
     overrides = {}
     if args.iterations is not None:
@@ -56,7 +56,7 @@ def run(args) -> int:
     cfg = load_config(args.config, overrides)
     if args.resume and args.overwrite:
         raise InputError("give --resume (continue the run in --out) or --overwrite (start it over), not both")
-    out = Path(args.out or cfg.get("out") or Path("runs/train") / cfg["name"])
+    out = output_folder(cfg, args.out)
     existed = out.is_dir()
     try:
         summary = train(cfg, out=out, resume=args.resume, overwrite=args.overwrite, quiet=args.quiet,

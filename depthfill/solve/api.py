@@ -89,10 +89,7 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
     check_fits_in_memory(d0.shape[1], d0.shape[0], what="the solve")
     if intrinsics is not None:
         intrinsics = as_intrinsics(intrinsics)
-        if not intrinsics.principal_point_inside(d0.shape[1], d0.shape[0]):
-            raise InputError(f"the principal point ({intrinsics.cx:g}, {intrinsics.cy:g}) lies outside the "
-                             f"{d0.shape[1]}x{d0.shape[0]} image: wrong intrinsics (or intrinsics of another "
-                             "resolution: depthfill.geometry.fit_intrinsics rescales them)")
+        intrinsics.check_principal_point(d0.shape[1], d0.shape[0])
     if not np.any(d0 > 0):
         what = "with a normal term present " if normals is not None else ""
         raise InputError("raw_depth has no observed pixel (all zeros): " + what +

@@ -198,6 +198,11 @@ RESUMABLE_CHANGES = ("name", "out", "train.iterations", "train.threads", "train.
                      "train.log_every", "train.val_every", "train.ckpt_every", "data.cache", "data.val_max_frames")
 
 
+def output_folder(cfg: dict, out=None) -> Path:
+    """Where a run writes: ``out``, else the config's ``out``, else runs/train/<name>."""
+    return Path(out or cfg.get("out") or Path("runs/train") / cfg["name"])
+
+
 def _check_out(out: Path, cfg: dict, *, resume: bool, overwrite: bool) -> dict | None:
     """The output folder's state against what is asked: a folder holding a run is refused without ``resume`` or
     ``overwrite`` (which removes the run's files first); a resume whose config differs from the run's beyond
@@ -220,7 +225,8 @@ def _check_out(out: Path, cfg: dict, *, resume: bool, overwrite: bool) -> dict |
         old = yaml.safe_load((out / "config.yaml").read_text()) or {}
     except (OSError, yaml.YAMLError):
         return None
-    a, b = _flatten(old, sep="."), _flatten(json.loads(json.dumps(cfg)), sep=".")  # (tuples as lists, as YAML reads them back)
+    # (the config through JSON: its tuples as lists, as YAML reads them back)
+    a, b = _flatten(old, sep="."), _flatten(json.loads(json.dumps(cfg)), sep=".")
     diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k) and k not in RESUMABLE_CHANGES)
     if diff:
         raise InputError(f"--resume continues {out}'s run as it was configured, and these settings differ from its "
@@ -255,7 +261,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, overwrite: bool = False,
         the summary dict also written to out/summary.json.
     """
     t_start = time.perf_counter()
-    out = Path(out or cfg.get("out") or Path("runs/train") / cfg["name"])
+    out = output_folder(cfg, out)
     done = _check_out(out, cfg, resume=resume, overwrite=overwrite)
     if done is not None:
         return done
