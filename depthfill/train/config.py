@@ -140,6 +140,20 @@ def _check_value(value, default, where: str) -> None:
             raise InputError(f"config {where} must be >= 0, got {value!r}")
 
 
+def _check_source(src, at: str) -> None:
+    """One data source: a mapping with the keys of its kind; a dataset source names its split."""
+    if not isinstance(src, dict):
+        raise _type_error(at, "a source mapping ({kind: dataset, path: DIR, split: train})", src)
+    kind = src.get("kind", "dataset")
+    unknown = [k for k in src if k not in SOURCE_KEYS.get(kind, ("kind",))]
+    if kind in SOURCE_KEYS and unknown:
+        raise InputError(f"unknown key(s) {', '.join(map(repr, unknown))} in {at} (a {kind} source has "
+                         f"{', '.join(SOURCE_KEYS[kind])})")
+    if kind == "dataset" and "split" not in src:
+        raise InputError(f"{at} names no split: give split: train or split: val (a dataset folder holds both, and "
+                         "without it the source reads every frame)")
+
+
 def check_values(cfg: dict, ref: dict = DEFAULTS, where: str = "") -> None:
     """The merged config's values: each of the type of its default and in its range, the data sources mappings
     with the keys of their kind, sizes [height, width] pairs of positive whole numbers; InputError naming the
@@ -150,23 +164,12 @@ def check_values(cfg: dict, ref: dict = DEFAULTS, where: str = "") -> None:
             if not isinstance(value, dict):
                 raise _type_error(key, "a mapping", value)
             check_values(value, default, key + ".")
-        elif default is not None or value is not None:
-            if default is not None:
-                _check_value(value, default, key)
-    for split in ("train", "val"):  # (lists: checked above)
-        for i, src in enumerate(cfg.get(split) or []) if where == "data." else ():
-            at = f"data.{split}[{i}]"
-            if not isinstance(src, dict):
-                raise _type_error(at, "a source mapping ({kind: dataset, path: DIR, split: train})", src)
-            kind = src.get("kind", "dataset")
-            unknown = [k for k in src if k not in SOURCE_KEYS.get(kind, ("kind",))]
-            if kind in SOURCE_KEYS and unknown:
-                raise InputError(f"unknown key(s) {', '.join(map(repr, unknown))} in {at} (a {kind} source has "
-                                 f"{', '.join(SOURCE_KEYS[kind])})")
-            if kind == "dataset" and "split" not in src:
-                raise InputError(f"{at} names no split: give split: train or split: val (a dataset folder holds "
-                                 "both, and without it the source reads every frame)")
+        elif default is not None:  # (a None default, e.g. init_from or data.size: checked below where it has rules)
+            _check_value(value, default, key)
     if where == "data.":
+        for split in ("train", "val"):  # (lists: checked above)
+            for i, src in enumerate(cfg.get(split) or []):
+                _check_source(src, f"data.{split}[{i}]")
         for k in ("size", "crop"):
             v = cfg.get(k)
             if v is not None and not (isinstance(v, list) and len(v) == 2 and all(
