@@ -38,6 +38,19 @@ def as_array(x) -> np.ndarray:
     return np.asarray(x)
 
 
+def check_pixel_pair(value, name: str) -> tuple[int, int]:
+    """``value`` as two whole numbers of pixels >= 1 (a tuple or list, e.g. a size); InputError naming ``name``."""
+    try:
+        a, b = value
+        ok = not isinstance(value, str) and all(
+            not isinstance(v, (bool, str)) and float(v) == int(v) and int(v) >= 1 for v in (a, b))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InputError(f"{name} must be two whole numbers of pixels, got {value!r}")
+    return int(a), int(b)
+
+
 def input_file(path, kind: str = "a file") -> Path:
     """``path`` as a Path when it names a file to read; else InputError "PATH: no such file", "PATH: is a
     directory, not KIND" or "PATH: not a regular file"."""

@@ -23,7 +23,7 @@ from . import core
 from ._sampling import evenly_spaced
 from ._inputs import color_from_tensor, depth_to_metres, is_rgbd_image, is_tensor, split_rgbd, to_intrinsics
 from ._threads import available_cores, resolve_threads, thread_limits
-from ._checks import check_number
+from ._checks import check_number, check_pixel_pair
 from .errors import InputError
 from .geometry import fit_intrinsics
 from .types import Cues
@@ -120,18 +120,6 @@ def frame_options(options: dict, *, depth_scale=None, who: str = "Completer") ->
     return core.check_options(options)
 
 
-def _frame_size(size) -> tuple[int, int]:
-    """``size=`` as (width, height) ints: InputError for anything but two whole numbers >= 1."""
-    try:
-        w, h = size
-        ok = all(not isinstance(v, (bool, np.bool_, str)) and float(v) == int(v) and int(v) >= 1 for v in (w, h))
-    except (TypeError, ValueError):
-        ok = False
-    if isinstance(size, str) or not ok:
-        raise InputError(f"size must be (width, height) in whole pixels, got {size!r}")
-    return int(w), int(h)
-
-
 class Completer:
     """Complete frame after frame with one camera, one network and one set of options.
 
@@ -172,7 +160,7 @@ class Completer:
         from .io.intrinsics import CAMERA_PRESETS
 
         self.intrinsics = to_intrinsics(intrinsics, presets=CAMERA_PRESETS)
-        self.size = None if size is None else _frame_size(size)
+        self.size = None if size is None else check_pixel_pair(size, "size (width, height)")
         if self.size is not None:
             self.intrinsics = fit_intrinsics(self.intrinsics, *self.size, what="size=")
         self.threads = None if threads is None else resolve_threads(threads)  # None: measured per call

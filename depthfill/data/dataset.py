@@ -9,23 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import check_pixel_pair
 from ..errors import InputError
 from ..types import Intrinsics, as_intrinsics
 from . import augment as aug
 from .format import read_manifest, read_sample
-
-
-def _pixels_pair(value, name: str) -> tuple[int, int]:
-    """Two whole numbers of pixels >= 1 (a tuple or list); InputError naming ``name`` otherwise."""
-    try:
-        a, b = value
-        ok = not isinstance(value, str) and all(
-            not isinstance(v, (bool, str)) and float(v) == int(v) and int(v) >= 1 for v in (a, b))
-    except (TypeError, ValueError):
-        ok = False
-    if not ok:
-        raise InputError(f"{name} must be two whole numbers of pixels, got {value!r}")
-    return int(a), int(b)
 
 
 class DepthCompletionDataset:
@@ -75,7 +63,7 @@ class DepthCompletionDataset:
         self.samples = samples
         self.intrinsics = as_intrinsics(self.manifest["intrinsics"])
         self.color_ext = self.manifest.get("color_ext", "jpg")
-        self.size = None if size is None else _pixels_pair(size, "size (width, height)")
+        self.size = None if size is None else check_pixel_pair(size, "size (width, height)")
         if self.size is not None:
             W0, H0 = self.intrinsics.width, self.intrinsics.height
             if W0 and H0 and abs(self.size[0] / self.size[1] - W0 / H0) > 0.1 * W0 / H0:
@@ -84,7 +72,7 @@ class DepthCompletionDataset:
                                  f"size=({self.size[1]}, {self.size[0]})?")
         aug.check_strengths(hflip=hflip, color_jitter=color_jitter, photometric=photometric, roll=roll, hue=hue)
         self.hflip = float(hflip)
-        self.crop = None if crop is None else _pixels_pair(crop, "crop")
+        self.crop = None if crop is None else check_pixel_pair(crop, "crop")
         self.color_jitter = float(color_jitter)
         self.photometric, self.roll, self.hue = float(photometric), float(roll), float(hue)
         self.seed = int(seed)
