@@ -101,9 +101,6 @@ def run(args) -> int:
     if not (np.isfinite(args.inertia_weight) and args.inertia_weight > 0):
         raise InputError(f"-inertia_weight must be > 0, got {args.inertia_weight:g} (the original binary's 0 pins one "
                          "random pixel instead of the raw depth; depthfill's default is 1000, the paper's lambda_D)")
-    for flag in ("smoothness_weight", "tangent_weight", "derivative_weight"):
-        if not (np.isfinite(getattr(args, flag)) and getattr(args, flag) >= 0):
-            raise InputError(f"-{flag} must be >= 0, got {getattr(args, flag):g}")
     if args.xres and args.yres:
         check_fits_in_memory(args.xres, args.yres, what="the -xres/-yres solve")
     raw = read_depth(args.input, scale=args.png_depth_scale)

@@ -85,3 +85,14 @@ def test_nearest_resample_rule_matches_original_formula():
     # columns: int(i * 0.5 + 0.5) -> 0,1,1,2,2,3,3,3 ; rows bottom-up the same rule
     assert list(up[-1]) == [img[-1, c] for c in (0, 1, 1, 2, 2, 3, 3, 3)]
     assert [up[r, 0] for r in range(6)][::-1] == [img[::-1][r, 0] for r in (0, 1, 1, 2, 2, 2)]
+
+
+@pytest.mark.parametrize("flags,match", [
+    (["-inertia_weight", "0"], "-inertia_weight must be > 0"),
+    (["-smoothness_weight", "-1"], "-smoothness_weight: smoothness_weight must be >= 0"),  # the flag named
+    (["-tangent_weight", "nan"], "-tangent_weight: tangent_weight must be a finite number"),
+])
+def test_bad_weights_name_their_flag_and_write_nothing(tmp_path, capsys, flags, match):
+    out = tmp_path / "out.png"
+    assert main(["depth2depth", str(D2D_SAMPLE / "input-depth.png"), str(out), *REF_ARGS, *flags]) == 2
+    assert match in capsys.readouterr().err and not out.exists()
