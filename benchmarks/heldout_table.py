@@ -1,7 +1,10 @@
 """Collect benchmarks/heldout_rooms.py JSON results into one markdown page.
 
-    .venv/bin/python benchmarks/heldout_table.py NAME=RESULT.json [NAME=RESULT.json ...] --out docs/results/heldout.md \
+    .venv/bin/python benchmarks/heldout_table.py NAME=RESULT.json [NAME=RESULT.json ...] --out out/heldout.md \
         [--chart out/heldout.png]
+
+(docs/history/heldout-log.md collects such pages, one section per session; docs/results/heldout.md is the bundled
+network's current table.)
 
 Each NAME labels a (model, room) run. Per run: the normals (median angle, all pixels / raw holes) and
 occlusion boundary precision / recall of each network variant (unadapted, adapted), then the completion of
