@@ -24,6 +24,33 @@ def _second_differences(H: int, W: int, rows: np.ndarray) -> sp.csr_matrix:
                          shape=(rows.size, H * W))
 
 
+#: Weight of the 4-neighbour smoothness term that fixes the bilinear part the observed pixels leave free.
+_FREE_WEIGHT = 1e-6
+
+
+def _pins_bilinear(known: np.ndarray) -> bool:
+    """True when the observed pixels of the (H, W) mask ``known`` determine a bilinear a + b u + c v + d u v
+    (the null space of inpaint_nans' border-dropped del^2): its 4 columns at those pixels have rank 4."""
+    H, W = known.shape
+    v, u = np.nonzero(known)
+    u = (u - (W - 1) / 2.0) / max(W, 1)  # centred and scaled: the rank test is well conditioned
+    v = (v - (H - 1) / 2.0) / max(H, 1)
+    phi = np.stack([np.ones_like(u), u, v, u * v], axis=1)
+    return bool(np.linalg.matrix_rank(phi.T @ phi, tol=1e-9) == 4)
+
+
+def _smoothness_on_missing(H: int, W: int, missing: np.ndarray, x_known: np.ndarray):
+    """(L, r): the normal equations of sum over 4-neighbour pairs (x_p - x_q)^2 in the missing pixels'
+    unknowns (row-major), the observed pixels' values moved to the right-hand side."""
+    idx = np.arange(H * W).reshape(H, W)
+    p = np.concatenate([idx[:, :-1].ravel(), idx[:-1, :].ravel()])
+    q = np.concatenate([idx[:, 1:].ravel(), idx[1:, :].ravel()])
+    D = sp.csr_matrix((np.concatenate([np.ones(p.size), -np.ones(p.size)]),
+                       (np.tile(np.arange(p.size), 2), np.concatenate([p, q]))), shape=(p.size, H * W))
+    Dm = D[:, np.flatnonzero(missing)]
+    return (Dm.T @ Dm).tocsc(), -(Dm.T @ (D @ x_known))
+
+
 def fill_pde(color, raw_depth, intrinsics=None, *, method: int = 0, backend: str = "auto") -> np.ndarray:
     """Fill holes by D'Errico's inpaint_nans: a Laplacian (del^2 = 0) on the missing pixels.
 
@@ -43,8 +70,12 @@ def fill_pde(color, raw_depth, intrinsics=None, *, method: int = 0, backend: str
         columns, each dropped at the image border of its axis, so a linear ramp is reproduced exactly by
         both methods (also in holes touching the border). Method 2 fixes the four image corners with
         ``-2 u + u_right + u_below`` as the original does. Unknowns are the missing pixels, row-major.
-        Method 0 needs the observed pixels to pin down a unique solution (more than two, not collinear,
-        when a hole spans the image); otherwise the normal equations are singular and InputError is raised.
+        The border-dropped del^2 is zero on every bilinear function a + b u + c v + d u v, so method 0's fill
+        is unique only where the observed pixels pin that down (four or more, not all on one line or on two
+        lines through a rectangle's sides; any real frame's do). Where they do not (one to three pixels, a
+        single row or column of them), the part of the fill they leave free is chosen the smoothest: a
+        1e-6-weighted 4-neighbour smoothness term, added only then, makes one observed pixel give a constant
+        and two a ramp (:func:`_pins_bilinear`).
     """
     from ..solve import solve_spd
 
@@ -71,8 +102,12 @@ def fill_pde(color, raw_depth, intrinsics=None, *, method: int = 0, backend: str
         A = A[keep]
         rhs = -(fda[keep] @ x_known)
         N = (A.T @ A).tocsc()
+        g = A.T @ rhs
+        if not _pins_bilinear(known.reshape(H, W)):
+            L, r = _smoothness_on_missing(H, W, missing, x_known)
+            N, g = (N + _FREE_WEIGHT * L).tocsc(), g + _FREE_WEIGHT * r
         try:
-            x, _ = solve_spd(N, A.T @ rhs, backend=backend)
+            x, _ = solve_spd(N, g, backend=backend)
         except SolverError as exc:
             raise InputError(f"inpaint_nans method 0: too few observed pixels for a unique fill ({exc})") from None
     else:

@@ -97,6 +97,9 @@ def fill_tgv(color, raw_depth, intrinsics=None, *, alpha1: float = 0.005, alpha0
     if init not in ("nearest", "smooth"):
         raise InputError(f"init must be 'nearest' or 'smooth', got {init!r}")
     c, d = check_inputs(color, raw_depth, needs_color=True)
+    if min(d.shape) < 2:
+        raise InputError(f"tgv needs an image of at least 2x2 pixels (its gradients and tensor), got "
+                         f"{d.shape[1]}x{d.shape[0]}")
     scale = float(d.max())
     obs = d > 0
     f = d / scale

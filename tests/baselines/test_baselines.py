@@ -52,6 +52,42 @@ def test_pde_method0_fills_a_ramp_exactly_even_at_the_border():
     assert np.abs(fill_pde(None, raw, method=2) - truth).max() > 0.01
 
 
+@pytest.mark.parametrize("backend", ["auto", "superlu"])
+def test_pde_method0_with_too_few_pixels_to_pin_a_bilinear_is_the_smoothest_fill(backend):
+    # del^2 with the border terms dropped is zero on a + b u + c v + d u v: one to three observed pixels leave
+    # part of that free (the normal equations are singular and used to return arbitrary, negative depths)
+    one = np.zeros((24, 32))
+    one[5, 7] = 3.0
+    np.testing.assert_allclose(fill_pde(None, one, backend=backend), 3.0, atol=1e-4)   # a constant
+    two = np.zeros((25, 32))
+    two[12, 7], two[12, 20] = 3.0, 3.1          # on the middle row: a ramp along u through both, flat along v
+    out = fill_pde(None, two, backend=backend)
+    assert out[12, 7] == 3.0 and out[12, 20] == np.float32(3.1)
+    np.testing.assert_allclose(out, out[[12]].repeat(25, axis=0), atol=1e-4)
+    np.testing.assert_allclose(np.diff(out[12]), 0.1 / 13, atol=1e-4)
+    corners = np.zeros((24, 32))
+    corners[0, 0] = corners[0, -1] = corners[-1, 0] = corners[-1, -1] = 3.0   # they pin it: no extra term
+    np.testing.assert_allclose(fill_pde(None, corners, backend=backend), 3.0, atol=1e-6)
+
+
+def test_pde_pins_bilinear_rule():
+    from depthfill.baselines.pde import _pins_bilinear
+
+    m = np.zeros((6, 8), bool)
+    m[1, 1] = m[1, 6] = m[4, 1] = True
+    assert not _pins_bilinear(m)        # three pixels
+    m[4, 6] = True
+    assert _pins_bilinear(m)            # a rectangle's corners
+    line = np.zeros((6, 8), bool)
+    line[2, :] = True
+    assert not _pins_bilinear(line)     # one row, however many
+
+
+def test_tgv_refuses_an_image_narrower_than_two_pixels():
+    with pytest.raises(InputError, match="at least 2x2"):
+        fill_tgv(np.zeros((1, 8, 3), np.uint8), np.array([[2.0, 0, 0, 2.0, 0, 0, 0, 2.0]]))
+
+
 def test_tgv_converges_to_the_ramp():
     truth = ramp()
     raw = with_hole(truth)
