@@ -66,6 +66,29 @@ class BenchmarkSet:
             out["normals"] = read_normals_png(paths["normals"], frame="opengl")
         return out
 
+    def fingerprint(self) -> str:
+        """A sha256 of what a method's predictions depend on: the manifest's bytes and the size and modification
+        time of every color and raw depth file of the split (all its frames, not only the evaluated ones), so a
+        dataset rebuilt or edited at the same path is told from the one the predictions were made on."""
+        import hashlib
+        import json
+
+        from ..data.format import sample_paths
+
+        h = hashlib.sha256((self.root / "manifest.json").read_bytes())
+        manifest = json.loads((self.root / "manifest.json").read_text())
+        for s in manifest.get("samples", []):
+            if s.get("split") != self.split:
+                continue
+            paths = sample_paths(self.root, s["name"], color_ext=self.color_ext)
+            for kind in ("color", "raw"):
+                try:
+                    st = paths[kind].stat()
+                    h.update(f"{s['name']}/{kind}:{st.st_size}:{st.st_mtime_ns};".encode())
+                except FileNotFoundError:
+                    h.update(f"{s['name']}/{kind}:missing;".encode())
+        return h.hexdigest()
+
     def __len__(self) -> int:
         return len(self.names)
 

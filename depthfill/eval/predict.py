@@ -60,13 +60,25 @@ def _record(spec: MethodSpec, ds: BenchmarkSet, fmt: str) -> dict:
     from .._version import __version__
 
     return {"method": spec.to_dict(), "dataset": str(ds.root), "split": ds.split, "format": fmt,
-            "depth_scale": DEPTH_SCALE if fmt == "png" else 1.0, "depthfill_version": __version__}
+            "depth_scale": DEPTH_SCALE if fmt == "png" else 1.0, "depthfill_version": __version__,
+            "dataset_fingerprint": ds.fingerprint()}
 
 
 _RECORD_KEYS = ("method", "dataset", "split", "format")
 
 
-def _check_or_write_record(mdir: Path, record: dict, *, overwrite: bool) -> None:
+def check_same_dataset(mdir: Path, old: dict, ds: BenchmarkSet) -> None:
+    """InputError when the predictions recorded in ``old`` (a method.json) were made on the dataset at
+    ``ds.root`` as it was before a rebuild or an edit (:meth:`BenchmarkSet.fingerprint`; records written before
+    fingerprints were kept are not checked)."""
+    fp = old.get("dataset_fingerprint")
+    if fp is not None and fp != ds.fingerprint():
+        raise InputError(f"{mdir}: its predictions were made on {ds.root} before it changed (its manifest or its "
+                         "frames' color / raw files were rewritten since): predict again (overwrite, "
+                         "--overwrite) or use another --out")
+
+
+def _check_or_write_record(mdir: Path, record: dict, ds: BenchmarkSet, *, overwrite: bool) -> None:
     path = mdir / "method.json"
     if path.is_file() and not overwrite:
         old = json.loads(path.read_text())
@@ -74,6 +86,7 @@ def _check_or_write_record(mdir: Path, record: dict, *, overwrite: bool) -> None
         if diff:
             raise InputError(f"{mdir} holds predictions made with other settings ({', '.join(diff)} differ: "
                              f"{ {k: old.get(k) for k in diff} }); use another --out, or overwrite")
+        check_same_dataset(mdir, old, ds)
         return
     mdir.mkdir(parents=True, exist_ok=True)
     write_text(path, json.dumps(record, indent=1))
@@ -131,7 +144,7 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
     spec = as_spec(method)
     ds = _as_set(dataset, split, frames)
     mdir = method_dir(out, spec)
-    _check_or_write_record(mdir, _record(spec, ds, fmt), overwrite=overwrite)
+    _check_or_write_record(mdir, _record(spec, ds, fmt), ds, overwrite=overwrite)
     pred_dir = mdir / "pred"
     pred_dir.mkdir(parents=True, exist_ok=True)
     todo = [n for n in ds.names if overwrite or not (pred_dir / f"{n}.{fmt}").is_file()]
@@ -182,7 +195,9 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
                                      f"expected {raw.shape + (3,)}")
                 (mdir / "normals").mkdir(exist_ok=True)
                 write_normals_png(mdir / "normals" / f"{name}.png", np.nan_to_num(normals))
-            write_depth(pred_dir / f"{name}.{fmt}", depth, scale=DEPTH_SCALE, clip=True)
+            # negative depths become 0 (missing) in both formats, as the original's uint16 files make them
+            # (eval.metrics); only "png" also caps at its 16.38 m
+            write_depth(pred_dir / f"{name}.{fmt}", np.maximum(depth, 0.0), scale=DEPTH_SCALE, clip=True)
             writer.writerow([name, f"{dt:.6f}", int(np.count_nonzero(raw)), f"{cpu:.6f}"])
             tf.flush()
             total += dt

@@ -6,7 +6,8 @@ The parts: :mod:`~depthfill.eval.methods` (specs -> callables), :mod:`~depthfill
 
 Layout of a benchmark folder ``OUT``::
 
-    OUT/METHOD/method.json      what made the predictions (method, options, dataset, split, file format)
+    OUT/METHOD/method.json      what made the predictions (method, options, dataset, split, file format, the
+                                dataset's fingerprint: BenchmarkSet.fingerprint)
     OUT/METHOD/pred/NAME.png    one prediction per frame: uint16 PNG, 4000 per metre (the original's format),
                                 or NAME.npy (float32 metres) with ``fmt="npy"``
     OUT/METHOD/normals/NAME.png the method's normals, when it predicts them (ours, net: with a normal head):
@@ -20,8 +21,10 @@ Layout of a benchmark folder ``OUT``::
     OUT/METHOD/estimation.csv   the score step of the depth-estimation setting: the alignment pixel and scale
 
 ``predict`` skips frames whose prediction file exists (resumable; files are written atomically), and refuses
-to mix predictions made with other settings in one folder. ``score`` reads only the saved predictions and
-the dataset; it never runs a method.
+to mix predictions made with other settings in one folder, or with a dataset rebuilt or edited at the same
+path since (both steps compare the fingerprint). Negative predicted depths are saved as 0 (missing) in both
+formats, as the original's uint16 files have them. ``score`` reads only the saved predictions and the dataset;
+it never runs a method.
 
 Methods are named by a *spec*: ``BASE`` or ``BASE:key=value:key=value``, where BASE is
 

@@ -20,7 +20,7 @@ from .dataset import _as_set
 from .methods import ESTIMATION_ANCHOR_M, as_spec
 from .metrics import (NORMAL_THRESHOLDS_DEG, ORIGINAL_DELTA_THRESHOLDS, SUBSETS, DepthMetricsAccumulator,
                       NormalMetricsAccumulator, subset_mask)
-from .predict import _load_prediction, method_dir
+from .predict import _load_prediction, check_same_dataset, method_dir
 
 PROTOCOL_NOTE = (
     "Paper protocol (evalDepth.m): pixels pooled over all frames; rel = median |D-G|/G; rmse_median = "
@@ -173,6 +173,7 @@ def _saved_predictions(mdir: Path, spec, ds) -> tuple[str, dict[str, Path], bool
     if record.get("dataset") != str(ds.root) or record.get("split") != ds.split:
         raise InputError(f"{mdir}: predictions were made on {record.get('dataset')} [{record.get('split')}], "
                          f"not {ds.root} [{ds.split}]")
+    check_same_dataset(mdir, record, ds)
     paths = {n: mdir / "pred" / f"{n}.{fmt}" for n in ds.names}
     missing = [n for n, p in paths.items() if not p.is_file()]
     if missing:

@@ -130,6 +130,39 @@ def test_predict_resumes_and_refuses_other_settings(dataset, tmp_path):
         runner.score(dataset, out, "smooth")
 
 
+def test_resume_and_score_refuse_a_dataset_changed_since_the_predictions(dataset, tmp_path):
+    out = tmp_path / "bench"
+    runner.predict(dataset, "smooth", out, frames=1, loaded=_hand_method, progress=False)
+    runner.predict(dataset, "smooth", out, loaded=_hand_method, progress=False)   # same dataset: resumes
+    runner.score(dataset, out, "smooth")
+    raw_file = dataset / "raw" / "f001.png"
+    import os
+
+    st = raw_file.stat()
+    os.utime(raw_file, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))   # the raw depth rewritten in place
+    with pytest.raises(InputError, match="before it changed"):
+        runner.predict(dataset, "smooth", out, loaded=_hand_method, progress=False)
+    with pytest.raises(InputError, match="before it changed"):
+        runner.score(dataset, out, "smooth")
+    rep = runner.predict(dataset, "smooth", out, loaded=_hand_method, progress=False, overwrite=True)
+    assert rep.predicted == 2
+    runner.score(dataset, out, "smooth")
+
+
+@pytest.mark.parametrize("fmt", ["png", "npy"])
+def test_negative_predictions_score_as_missing_in_both_formats(dataset, tmp_path, fmt):
+    def one_negative(color, raw, k):
+        d = _hand_method(color, raw, k)
+        d[7, 10] = -0.01            # an unobserved pixel (G = 1 or 2)
+        return d
+
+    out = tmp_path / fmt
+    runner.predict(dataset, "smooth", out, fmt=fmt, loaded=one_negative, progress=False)
+    u = runner.score(dataset, out, "smooth")["pooled"]["unobserved"]
+    assert u["n_pixels"] == 12
+    assert math.isclose(u["rel_mean"], (3 * 0.5 + 1.0 + 7 * 0.25 + 1.0) / 12, rel_tol=1e-6)   # 0 -> rel 1
+
+
 def test_png_round_trip_is_the_originals_format(dataset, tmp_path):
     out = tmp_path / "bench"
     runner.predict(dataset, "pde", out, progress=False)
