@@ -58,7 +58,7 @@ def completion_table(r: dict) -> list[str]:
     """The markdown table of one heldout_rooms.py result's completion rows (Rel, change vs Smooth, RMSE, MAE,
     frames worse than Smooth); the last two columns empty without a smooth row."""
     vs, worse = change_vs_smooth(r), frames_worse_than_smooth(r)
-    lines = ["| method | Rel | vs Smooth | RMSE | MAE | frames worse than Smooth |", "|---|---|---|---|---|---|"]
+    lines = ["| method | Rel | vs Smooth | true RMSE | MAE | frames worse than Smooth |", "|---|---|---|---|---|---|"]
     for m, c in r["completion"].items():
         v = f"{vs[m]:+.0f}%" if m in vs else ""
         w = f"{worse[m][0]} / {worse[m][1]}" if m in worse and m != "smooth" else ""

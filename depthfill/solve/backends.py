@@ -13,6 +13,8 @@
 from __future__ import annotations
 
 import collections
+import contextlib
+import threading
 import time
 import warnings
 
@@ -46,6 +48,11 @@ class _LRU(collections.OrderedDict):
 
 
 _CHOLMOD_CACHE = _LRU()
+#: Held while a cached CHOLMOD factor is refactored and solved with: one Factor per pattern is shared by every
+#: caller, so two threads solving frames of one size would overwrite each other's numbers between
+#: ``cholesky_inplace`` and the solve (wrong depths by metres, no error). scikit-sparse keeps the GIL during both,
+#: so the lock costs no parallelism.
+_CHOLMOD_LOCK = threading.Lock()
 
 #: "auto" takes the Schur path below this fraction of missing pixels. Measured on the reference frame with its holes
 #: grown (320x256 and 640x480, CHOLMOD's whole-system analysis cached): Schur 2x faster at 80% missing, even at 90%
@@ -118,16 +125,17 @@ def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern
     if name == "cholmod":
         def analyse():
             return _cholmod.analyze(A, mode="supernodal", ordering_method=ordering)
-        try:
-            if pattern_key is None:
-                factor = analyse()
-            else:
-                factor, reused = _CHOLMOD_CACHE.get_or(("cholmod", ordering, pattern_key), analyse)
-            factor.cholesky_inplace(A)
-        except _cholmod.CholmodNotPositiveDefiniteError as exc:
-            raise SolverError(f"the depth system is singular or not positive definite ({exc})") from None
-        t1 = time.perf_counter()
-        x = factor(b)
+        with _CHOLMOD_LOCK if pattern_key is not None else contextlib.nullcontext():
+            try:
+                if pattern_key is None:
+                    factor = analyse()
+                else:
+                    factor, reused = _CHOLMOD_CACHE.get_or(("cholmod", ordering, pattern_key), analyse)
+                factor.cholesky_inplace(A)
+            except _cholmod.CholmodNotPositiveDefiniteError as exc:
+                raise SolverError(f"the depth system is singular or not positive definite ({exc})") from None
+            t1 = time.perf_counter()
+            x = factor(b)
     elif name == "superlu":
         opts = dict(SymmetricMode=True)
         try:

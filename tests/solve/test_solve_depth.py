@@ -273,3 +273,27 @@ def test_auto_takes_the_schur_path_below_85_percent_missing():
     assert SCHUR_MAX_MISSING == 0.85
     assert [resolve_backend("auto", f) for f in (0.0, 0.42, 0.84)] == ["schur"] * 3
     assert [resolve_backend("auto", f) for f in (0.85, 0.99, None)] == [direct] * 3
+
+
+@pytest.mark.skipif("cholmod" not in available_backends(), reason="needs scikit-sparse (CHOLMOD)")
+def test_cholmod_solves_in_threads_equal_serial_solves():
+    # one cached Factor per image size is shared: threads used to overwrite each other's numbers between its
+    # refactorisation and its solve (depths off by 10^7 m without an error, e.g. complete_batch on sparse input)
+    from concurrent.futures import ThreadPoolExecutor
+
+    from depthfill.samples import load_d2d_reference
+    from depthfill.solve import backends
+
+    backends.clear_caches()
+    ref = load_d2d_reference()
+    rng = np.random.default_rng(0)
+    frames = [np.where(rng.random(ref["raw"].shape) < 0.3, 0, ref["raw"]).astype(np.float32) for _ in range(4)]
+
+    def solve(d):
+        return solve_depth(d, ref["normals"], ref["weight"], ref["intrinsics"], backend="cholmod")[0]
+
+    serial = [solve(d) for d in frames]
+    with ThreadPoolExecutor(4) as pool:
+        for _ in range(3):
+            for got, want in zip(pool.map(solve, frames * 2), serial * 2):
+                np.testing.assert_allclose(got, want, atol=1e-6)
