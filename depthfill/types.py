@@ -163,9 +163,14 @@ class SolverInfo:
         n_tangent: tangent (normal) residuals in the energy.
         assemble_s, factor_s, solve_s, total_s: wall times in seconds.
         residual: relative residual ||A x - b|| / ||b|| of the normal equations.
-        energy: value of the energy sum r^2 at the solution (metres^2 times squared weights).
+        energy: value of the energy sum r^2 at the solution (metres^2 times squared weights), computed as
+            x'Ax - 2 b'x + c: its rounding is about 1e-16 c (c = lambda_D^2 sum D0^2), so the near-zero energy
+            of an exactly consistent far scene reads as noise there, possibly slightly negative.
         symbolic_reused: True when a cached symbolic factorisation was used.
         iterations: conjugate-gradient iterations (the "schur" backend; 0 for direct solves).
+        n_nonpositive: pixels whose solved depth is at or below 0 m (the unbounded minimiser; see solve_depth).
+        fallback: why "auto" left the Schur path for the direct solve it names in ``backend`` (e.g. CG did not
+            converge), else None.
     """
 
     backend: str
@@ -180,6 +185,8 @@ class SolverInfo:
     energy: float
     symbolic_reused: bool = False
     iterations: int = 0
+    n_nonpositive: int = 0
+    fallback: str | None = None
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

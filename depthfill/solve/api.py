@@ -56,16 +56,23 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
             640x480; 0 = ``rtol`` alone, 1e-8: below 1e-3 mm).
 
     Raises:
-        InputError: bad arguments (shapes, NaN/inf, non-unit normals, weights out of range, a size that does
-            not fit in memory); SolverError: the solve produced non-finite depth.
+        InputError: bad arguments (shapes, inf, non-unit normals, weights out of range, a size that does not
+            fit in memory; NaN in raw_depth is missing); SolverError: the solve produced non-finite depth.
+        InputWarning: a principal point outside the image with intrinsics that do not state this image's size
+            (likely another resolution's; a crop's, with its size stated, is used silently).
 
     Returns:
         (depth, info): (H, W) float32 metres for every pixel, and a SolverInfo.
 
     Notes:
         Unknowns are ordered row-major (index = v * W + u); see depthfill.solve.assemble for the exact
-        residuals. Regions cut off by zero occlusion weights and without observed depth are constrained
-        only by the tiny smoothness term and may drift; depthfill.complete bounds them.
+        residuals. The result is the energy's minimiser, without bounds, as depth2depth's is before it writes
+        its PNG: (1) a region that zero occlusion weights cut off from every observed pixel is tied to them
+        only by the tiny smoothness term, and the tangent residuals (homogeneous in D) pull it towards 0 m
+        unless its normals fit one surface exactly; (2) a normal with n_z < 0 that still faces away along its
+        pixel's ray (grazing normals) can give negative or far depths. ``info.n_nonpositive`` counts the
+        pixels at or below 0 m. :func:`depthfill.complete` refills such regions by the smoothness term and
+        bounds every depth (its ``underconstrained`` map and ``n_clamped``).
 
     Examples:
         Without normals the energy is data + smoothness (the "Smooth" baseline): a hole between 1 m and 3 m
@@ -89,7 +96,15 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
     check_fits_in_memory(d0.shape[1], d0.shape[0], what="the solve")
     if intrinsics is not None:
         intrinsics = as_intrinsics(intrinsics)
-        intrinsics.check_principal_point(d0.shape[1], d0.shape[0])
+        H, W = d0.shape
+        if not intrinsics.principal_point_inside(W, H) and (intrinsics.width, intrinsics.height) != (W, H):
+            # a crop or tile of a larger image has it outside (crop_with_intrinsics states the size: no warning)
+            from ..errors import warn_input
+
+            warn_input(f"the principal point ({intrinsics.cx:g}, {intrinsics.cy:g}) lies outside the {W}x{H} "
+                       "image: intrinsics of another resolution? (depthfill.geometry.fit_intrinsics rescales "
+                       "them; for a crop or tile of a larger image, state its size, Intrinsics(..., width, "
+                       "height), and this is not warned)")
     if not np.any(d0 > 0):
         what = "with a normal term present " if normals is not None else ""
         raise InputError("raw_depth has no observed pixel (all zeros): " + what +
@@ -104,8 +119,9 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
                          pattern_key=system.pattern.key if reuse_symbolic else None,
                          split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol, depth_tol=depth_tol,
                          stencil=system.stencil)
-    if not np.all(np.isfinite(x)):
-        raise SolverError(f"the {sinfo['backend']} solve returned {int((~np.isfinite(x)).sum())} non-finite "
+    depth = x.reshape(d0.shape).astype(np.float32)
+    if not np.all(np.isfinite(depth)):  # after the cast: depths beyond float32's range are no answer either
+        raise SolverError(f"the {sinfo['backend']} solve returned {int((~np.isfinite(depth)).sum())} non-finite "
                           "depths (a singular or badly scaled system); try backend='spsolve'")
     bnorm = float(np.linalg.norm(system.b))
     Ax = system.matvec(x)  # one product for both the residual and the energy
@@ -115,8 +131,9 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
                       n_tangent=system.n_tangent, assemble_s=t1 - t0, factor_s=sinfo["factor_s"],
                       solve_s=sinfo["solve_s"], total_s=time.perf_counter() - t0, residual=residual,
                       energy=energy, symbolic_reused=sinfo["symbolic_reused"],
-                      iterations=int(sinfo.get("iterations", 0)))
-    return x.reshape(d0.shape).astype(np.float32), info
+                      iterations=int(sinfo.get("iterations", 0)), n_nonpositive=int(np.count_nonzero(depth <= 0)),
+                      fallback=sinfo.get("fallback"))
+    return depth, info
 
 
 def warm_up_kernels() -> bool:

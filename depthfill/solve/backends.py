@@ -116,10 +116,13 @@ def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern
         try:
             return schur_cg_solve(A, b, split, x0=x0, rtol=rtol, depth_tol=depth_tol,
                                   block_solver="cholmod" if HAVE_CHOLMOD else "superlu", stencil=stencil)
-        except SolverError:
+        except SolverError as exc:
             if backend != "auto":
                 raise
             name = resolve_backend("auto")  # fall back to the direct solve of the whole system
+            fallback = f"schur: {exc}"
+    else:
+        fallback = None
     reused = False
     t0 = time.perf_counter()
     if name == "cholmod":
@@ -156,4 +159,5 @@ def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern
     x = np.asarray(x, dtype=np.float64).ravel()
     if not np.all(np.isfinite(x)):
         raise SolverError("the solve produced non-finite depths: the system is singular")
-    return x, {"backend": name, "factor_s": t1 - t0, "solve_s": t2 - t1, "symbolic_reused": reused}
+    return x, {"backend": name, "factor_s": t1 - t0, "solve_s": t2 - t1, "symbolic_reused": reused,
+               "fallback": fallback}

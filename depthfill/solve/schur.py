@@ -7,7 +7,7 @@ S = A_OO - A_OH A_HH^-1 A_HO is well conditioned: CG preconditioned by the diago
 4-15 iterations. The expensive direct factorisation is needed only for A_HH,
 the block of the missing pixels, whose graph is the union of the holes: typically a few times smaller than
 the full grid and broken into blobs, so its factor has far less fill than the full grid's. The answer is the
-same minimiser as a direct solve of the full system, up to the CG tolerance (< 1e-4 mm at the default).
+same minimiser as a direct solve of the full system, up to the CG tolerance (within 0.005 mm at the default weights and tolerances; 1e-4 to 3e-3 mm measured).
 
 Notes:
     Unknowns keep the row-major order of depthfill.solve.assemble. ``split`` marks the pixels to eliminate
@@ -108,7 +108,8 @@ def _converged(residuals: list, bnorm: float, zmax: float, *, rtol: float, depth
         return True
     if it >= maxiter:
         raise SolverError(f"Schur-complement CG did not converge in {maxiter} iterations "
-                          f"(relative residual {residuals[-1] / bnorm:.2e})")
+                          f"(relative residual {residuals[-1] / bnorm:.2e}; a weak data term converges slowly: "
+                          "backend 'cholmod' or 'superlu' solves the system directly)")
     return False
 
 

@@ -156,7 +156,7 @@ def test_solve_depth_checks_the_principal_point_and_takes_tensors_with_grad(room
     torch = pytest.importorskip("torch")
     color, raw, K, net = room
     r = complete(color, raw, K, predictor=net)
-    with pytest.raises(InputError, match="principal point"):
+    with pytest.warns(InputWarning, match="principal point"):   # the solver warns; complete() refuses
         depthfill.solve_depth(raw, r.normals, r.weight, (K.fx, K.fy, 900.0, 900.0))
     ref, _ = depthfill.solve_depth(raw, r.normals, r.weight, K)
     out, _ = depthfill.solve_depth(torch.from_numpy(raw).requires_grad_(), r.normals, r.weight,

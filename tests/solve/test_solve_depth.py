@@ -297,3 +297,49 @@ def test_cholmod_solves_in_threads_equal_serial_solves():
         for _ in range(3):
             for got, want in zip(pool.map(solve, frames * 2), serial * 2):
                 np.testing.assert_allclose(got, want, atol=1e-6)
+
+
+def test_solve_depth_reports_nonpositive_depths_and_auto_fallback(monkeypatch):
+    from depthfill.solve import backends
+
+    depth, normals, ids, K = box_room(24, 32, f=25.0)
+    raw = np.where(blob_holes(24, 32, 0.4, 3), 0.0, depth)
+    _, info = solve_depth(raw, normals, None, K)
+    assert (info.n_nonpositive, info.fallback) == (0, None)
+    # grazing normals (n_z < 0, yet facing away along their rays) on the right half: negative depths are the
+    # energy's minimiser there, counted, not hidden
+    raw = depth.copy()
+    raw[:, 12:] = 0
+    g = np.array([0.9, 0.0, -0.436])
+    bad = normals.copy()
+    bad[:, 12:] = g / np.linalg.norm(g)
+    out, info = solve_depth(raw, bad, None, K)
+    assert info.n_nonpositive == int((out <= 0).sum()) > 0
+
+    def no_convergence(*args, **kwargs):
+        raise backends.SolverError("Schur-complement CG did not converge in 500 iterations")
+
+    monkeypatch.setattr(backends, "schur_cg_solve", no_convergence)
+    ref, _ = solve_depth(np.where(blob_holes(24, 32, 0.4, 3), 0.0, depth), normals, None, K, backend="spsolve")
+    out, info = solve_depth(np.where(blob_holes(24, 32, 0.4, 3), 0.0, depth), normals, None, K)
+    assert info.backend in ("cholmod", "superlu") and info.fallback.startswith("schur: Schur-complement CG")
+    np.testing.assert_allclose(out, ref, atol=1e-6)
+
+
+def test_solve_depth_takes_a_crops_intrinsics_and_warns_only_without_its_size():
+    import warnings
+
+    from depthfill.errors import InputWarning
+    from depthfill.geometry import crop_with_intrinsics
+
+    depth, normals, ids, K = box_room(24, 32, f=25.0)
+    raw = np.where(blob_holes(24, 32, 0.3, 3), 0.0, depth)
+    full, _ = solve_depth(raw, normals, None, K)
+    (d2, K2), (n2, _) = (crop_with_intrinsics(a, K, (22, 0, 10, 24)) for a in (raw, normals))
+    assert not K2.principal_point_inside(10, 24)          # the right-hand third: cx < 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out, _ = solve_depth(d2, n2, None, K2)             # its size stated: silent
+    assert np.isfinite(out).all() and np.abs(out - full[:, 22:]).max() < 0.05
+    with pytest.warns(InputWarning, match="principal point"):
+        solve_depth(d2, n2, None, (K2.fx, K2.fy, K2.cx, K2.cy))
