@@ -1,4 +1,4 @@
-"""`depthfill depth2depth`: a drop-in for the original release's solver binary, with its file formats.
+r"""`depthfill depth2depth`: a drop-in for the original release's solver binary, with its file formats.
 
     depthfill depth2depth IN.png OUT.png -xres W -yres H -fx FX -fy FY -cx CX -cy CY \
         -inertia_weight 1000 -smoothness_weight 0.001 -tangent_weight 1 \
@@ -8,7 +8,10 @@ Like the original: depth PNGs hold 4000 x metres; the input depth is resampled t
 nearest-neighbour rule, the tangent-weight image (1000 x W) bilinearly; normals must match the resolution;
 rows are read bottom-up, so its -cy is OpenCV's H - 1 - cy; the output is clamped to [0, 65535] and
 truncated. Unlike the original it exits with status 0 on success (the original always exits 255), and
--inertia_weight defaults to 1000 (the original's 0 pins one random pixel instead of the raw depth).
+-inertia_weight defaults to 1000 (the original's 0 pins one random pixel instead of the raw depth); a
+tangent-weight PNG value above 1000 is read as 1 (the original takes value / 1000 unclipped); -cx 0 / -cy 0
+are taken as given (the original, as far as its outputs tell, reads 0 as unset: W / 2, H / 2; leave the flag
+out for that).
 """
 from __future__ import annotations
 
@@ -156,9 +159,13 @@ def register(sub) -> None:
     p.add_argument("output", help="completed depth PNG (same encoding)")
     for name in ("xres", "yres"):
         p.add_argument(f"-{name}", type=int, default=0, help="solve resolution (default: the input's)")
+    helps = {"fx": "focal length in pixels (required with -input_normals)",
+             "fy": "focal length in pixels (required with -input_normals)",
+             "cx": "principal point, pixels from the left column (default W / 2, as the original)",
+             "cy": "principal point, pixels from the BOTTOM row: depth2depth's convention, OpenCV's H - 1 - cy "
+                   "(default H / 2, as the original)"}
     for name in ("fx", "fy", "cx", "cy"):
-        p.add_argument(f"-{name}", type=float, default=None,
-                       help="intrinsics in depth2depth's convention (cy counted from the bottom row)")
+        p.add_argument(f"-{name}", type=float, default=None, help=helps[name])
     p.add_argument("-inertia_weight", type=float, default=1000.0, help="data weight lambda_D (default 1000)")
     p.add_argument("-smoothness_weight", type=float, default=0.001, help="lambda_S (default 0.001)")
     p.add_argument("-tangent_weight", type=float, default=1.0, help="lambda_N (default 1)")
