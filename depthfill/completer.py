@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import threading
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
@@ -74,6 +75,7 @@ class _Precomputed:
 
 
 _STREAM: dict = {}
+_FIRST_FRAME_LOCK = threading.Lock()
 
 
 def _stream_worker_init(intrinsics, net, threads, options) -> None:
@@ -149,8 +151,12 @@ class Completer:
 
     Notes:
         The network is loaded on the first frame that needs it (or at construction with ``warm_up()``); the
-        solver's sparsity pattern and symbolic analyses are cached per image size, so every frame after the
-        first reuses them.
+        solver's sparsity pattern is cached per image size (and, for the direct backends, the symbolic
+        analysis of the whole system; the default Schur path orders each frame's holes anew, as they differ),
+        so every frame after the first reuses it. The solve starts from the raw depth, not from the previous
+        frame (measured no better: docs/solver.md). One Completer may be called from several threads (the
+        results equal sequential calls); ``adapt`` is fixed per Completer, so a mix of adapted and plain frames
+        takes two.
     """
 
     def __init__(self, intrinsics, size: tuple[int, int] | None = None, *, model=None, predictor=None,
@@ -170,6 +176,7 @@ class Completer:
         self.solve_workers = solve_workers
         self.sequence_disagreement: float | None = None  # set by adapt_to_sequence
         self.adapted_to_sequence = False
+        self._unadapted = None  # adapt_to_sequence: (the predictor before it, its torch form, band set by it)
         self.options = options
         self.model = model
         self._predictor = predictor
@@ -304,10 +311,16 @@ class Completer:
             if not pairs:
                 raise InputError("adapt_to_sequence needs at least one frame with observed depth")
             pairs = [pairs[int(i)] for i in evenly_spaced(len(pairs), max_frames)]
-            predictor = self._torch_predictor()
+            if self._unadapted is not None:  # a fit to an earlier sequence: every call starts from the network
+                before, predictor, band_set = self._unadapted   # given or loaded, not from that fit
+                self._predictor, self._unadapted, self.adapted_to_sequence = before, None, False
+                if band_set:
+                    self.options.pop("border_band", None)
+            else:
+                predictor = self._torch_predictor()
+                before = self._predictor  # the loaded network (ONNX Runtime's where it runs it)
             angles = [raw_normal_disagreement(predict_frame(predictor, c, d, k)["normals"], d, k) for c, d, k in pairs]
             self.sequence_disagreement = float(np.nanmedian(angles)) if np.any(np.isfinite(angles)) else float("nan")
-            self.adapted_to_sequence = False
             if threshold > 0 and not self.sequence_disagreement > threshold:
                 return self  # the network already agrees with this sequence's depth: it knows the room
             bar = None
@@ -322,9 +335,11 @@ class Completer:
             finally:
                 if bar is not None:
                     bar.close()
+        band_set = "border_band" not in self.options
+        self.options.setdefault("border_band", core.BORDER_BAND_ADAPTED)
+        self._unadapted = (before, predictor, band_set)
         self._predictor = adapted
         self.adapted_to_sequence = True
-        self.options.setdefault("border_band", core.BORDER_BAND_ADAPTED)
         return self
 
     def _check_size(self, color: np.ndarray, depth: np.ndarray) -> None:
@@ -336,9 +351,12 @@ class Completer:
                              "registered at the same size (read_frame(resize=True), the CLI's --resize, resamples "
                              "the color)")
         if self.size is None:
-            self.intrinsics = fit_intrinsics(self.intrinsics, W, H, what="the frame")
-            self.size = (W, H)
-        elif self.size != (W, H):
+            with _FIRST_FRAME_LOCK:  # two threads' first frames: one fixes the size, the other is checked
+                if self.size is None:
+                    K = fit_intrinsics(self.intrinsics, W, H, what="the frame")
+                    K.check_principal_point(W, H)  # a frame refused for its camera must not fix the size
+                    self.intrinsics, self.size = K, (W, H)
+        if self.size != (W, H):
             raise InputError(f"frame is {W}x{H} but this Completer is for {self.size[0]}x{self.size[1]} frames "
                              "(make one Completer per image size)")
 
@@ -384,6 +402,9 @@ class Completer:
         at the same thread count; an fp32 network, as on CPUs without bf16, rounds ~1e-7 m differently with
         another, and ``threads=None`` measures it per call). One worker
         (the default) completes the frames here, one after the other. A network on a GPU always runs here.
+        Spawned workers import the calling script again, so a script that streams with ``workers`` > 1 must
+        do it under ``if __name__ == "__main__":`` (Python's rule for the spawn method; without it the pool
+        breaks, and the InputError says so).
         """
         if workers < 1:
             raise InputError(f"workers must be >= 1, got {workers}")
@@ -406,21 +427,28 @@ class Completer:
             net = (predictor.config, predictor.model.state_dict(), predictor.precision)
         else:  # ONNX Runtime: each worker opens the same graph
             net = ("onnx", str(predictor.path), predictor.checkpoint)
+        from concurrent.futures.process import BrokenProcessPool
+
         init = (self.intrinsics, net, self.threads, self.options)
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                 initializer=_stream_worker_init, initargs=init) as pool:
-            pending: deque = deque()
-            for color, depth in frames:
-                color, depth, _ = self._inputs(color, depth)
-                if color.ndim != 3 or depth.ndim != 2:
-                    raise InputError(f"stream takes single frames (H, W, 3) and (H, W), got {color.shape} and "
-                                     f"{depth.shape}: use complete_batch for batches")
-                self._check_size(color, depth)
-                pending.append(pool.submit(_stream_worker_frame, color, depth))
-                if len(pending) >= 2 * workers:
+        try:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                     initializer=_stream_worker_init, initargs=init) as pool:
+                pending: deque = deque()
+                for color, depth in frames:
+                    color, depth, _ = self._inputs(color, depth)
+                    if color.ndim != 3 or depth.ndim != 2:
+                        raise InputError(f"stream takes single frames (H, W, 3) and (H, W), got {color.shape} and "
+                                         f"{depth.shape}: use complete_batch for batches")
+                    self._check_size(color, depth)
+                    pending.append(pool.submit(_stream_worker_frame, color, depth))
+                    if len(pending) >= 2 * workers:
+                        yield pending.popleft().result()
+                while pending:
                     yield pending.popleft().result()
-            while pending:
-                yield pending.popleft().result()
+        except BrokenProcessPool:
+            raise InputError(f"stream(workers={workers}): its worker processes died (spawned workers import the "
+                             "calling script again: a script must stream under `if __name__ == \"__main__\":`; "
+                             "or the machine ran out of memory); workers=1 completes the frames here") from None
 
     def complete_batch(self, colors, depths) -> BatchCompletion:
         """Complete a batch: the network runs once on the whole batch, the solves run in a thread pool.

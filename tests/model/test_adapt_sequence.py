@@ -119,6 +119,30 @@ def test_a_network_that_agrees_with_the_sequence_is_not_adapted():
     assert c.adapted_to_sequence and c.predictor is not pred
 
 
+def test_a_second_sequence_starts_from_the_network_given_not_from_the_first_fit():
+    from depthfill import Completer
+
+    (ca, ra), (cb, rb), _ = _room()
+    pred = _predictor()
+    c = Completer(K, predictor=pred, threads=1).adapt_to_sequence([(ca, ra), (cb, rb)], steps=3, threshold=0)
+    first = c.predictor
+    assert c.adapted_to_sequence and first is not pred
+    # a second sequence the network "knows": nothing fitted, and the first fit is undone (it used to stay,
+    # with adapted_to_sequence False and its border band)
+    c.adapt_to_sequence([(ca, ra), (cb, rb)], steps=3, threshold=179.0)
+    assert not c.adapted_to_sequence and c.predictor is pred and "border_band" not in c.options
+    ref = Completer(K, predictor=pred, threads=1).adapt_to_sequence([(ca, ra), (cb, rb)], steps=3, threshold=179.0)
+    assert c.sequence_disagreement == ref.sequence_disagreement   # measured on the given network
+    # fitted again: from the given network, the same as a fresh Completer's fit
+    c.adapt_to_sequence([(ca, ra), (cb, rb)], steps=3, threshold=0)
+    fresh = Completer(K, predictor=pred, threads=1).adapt_to_sequence([(ca, ra), (cb, rb)], steps=3, threshold=0)
+    for a, b in zip(c.predictor.model.parameters(), fresh.predictor.model.parameters()):
+        assert torch.equal(a, b)
+    own = Completer(K, predictor=pred, threads=1, border_band=0.07)   # the user's own band is kept
+    own.adapt_to_sequence([(ca, ra)], steps=1, threshold=0).adapt_to_sequence([(ca, ra)], steps=1, threshold=179.0)
+    assert own.options["border_band"] == 0.07 and own.predictor is pred
+
+
 def test_an_iterable_of_unknown_length_is_thinned_evenly(monkeypatch):
     import depthfill.model.adapt as adapt_mod
     from depthfill import Completer

@@ -136,6 +136,13 @@ def test_a_rejected_frame_or_warm_up_does_not_fix_the_completers_size(room):
     np.testing.assert_array_equal(c(color, raw).depth, complete(color, raw, K, predictor=net).depth)
     w = Completer(Intrinsics(2 * K.fx, 2 * K.fy, 63.5, 47.5, 128, 96), predictor=AnyNetwork()).warm_up()
     assert w.size is None and w(color, raw).depth.shape == (48, 64)  # the 128x96 camera, fitted to the frame
+    # a frame refused for its camera (its principal point outside it: the 64x48 camera's, on a 32x24 frame)
+    # leaves the size open too
+    c = Completer((K.fx, K.fy, K.cx, K.cy), predictor=net)
+    with pytest.raises(InputError, match="principal point"):
+        c(color[:24, :32], raw[:24, :32])
+    assert c.size is None
+    np.testing.assert_array_equal(c(color, raw).depth, complete(color, raw, K, predictor=net).depth)
 
 
 def test_batch_errors_name_the_frame_and_empty_or_mixed_batches_are_refused(room):
