@@ -9,6 +9,11 @@ class InputError(ValueError):
     """Bad input: wrong shape, units, range, a missing or unreadable file."""
 
 
+class MissingDependency(InputError, ImportError):
+    """An optional dependency is not installed: the message names the extra that installs it (the CLI prints it
+    on one line, as any InputError)."""
+
+
 class SolverError(RuntimeError):
     """The linear system could not be solved (e.g. it is singular)."""
 

@@ -1,4 +1,4 @@
-"""`depthfill complete`: complete one RGB-D frame or every frame of a folder.
+r"""`depthfill complete`: complete one RGB-D frame or every frame of a folder.
 
 examples:
   # one frame (16-bit PNG in millimetres, Kinect v1 factory intrinsics), with a picture and a point cloud

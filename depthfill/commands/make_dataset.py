@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import json
+import os
+from pathlib import Path
 
 from ..errors import InputError
 
@@ -37,11 +39,18 @@ def _parse_crop(text: str | None, rig) -> tuple[int, int, int, int] | None:
 
 def _fuse_options(args) -> dict:
     """build_fused_dataset's keyword options from the flags (checked), less the frame lists."""
+    import math
+
     size = _parse_size(args.size)
+    for flag, v in (("--voxel", args.voxel), ("--trunc", args.trunc), ("--depth-max", args.depth_max)):
+        if not math.isfinite(v):
+            raise InputError(f"{flag} must be a finite number, got {v}")
     if args.voxel <= 0 or args.voxel > 0.2:
         raise InputError(f"--voxel must be in (0, 0.2] metres, got {args.voxel}")
     if not 1 <= args.trunc <= 50:
         raise InputError(f"--trunc must be in [1, 50] voxels, got {args.trunc}")
+    if args.depth_max <= 0:
+        raise InputError(f"--depth-max must be > 0 metres, got {args.depth_max}")
     if args.min_frames < 1:
         raise InputError(f"--min-frames must be at least 1, got {args.min_frames}")
     return dict(size=size, voxel_size=args.voxel, depth_max=args.depth_max, min_frames=args.min_frames,
@@ -49,9 +58,44 @@ def _fuse_options(args) -> dict:
                 trunc_voxels=args.trunc, align_render=args.align_render)
 
 
+def staging_dir(out) -> Path:
+    """The folder a build writes into before it becomes ``out`` (a hidden sibling: same file system)."""
+    out = Path(out).resolve()
+    return out.parent / f".{out.name}.partial-{os.getpid()}"
+
+
+def build_then_install(out, build) -> object:
+    """Run ``build(folder)`` into :func:`staging_dir` and, once it has succeeded, put the folder in ``out``'s place
+    (an existing ``out``, checked by :func:`prepare_out_dir`, is removed only then). On any failure or Ctrl-C the
+    staging folder goes and ``out`` is as it was: a build never leaves a partial dataset, nor loses the old one."""
+    import shutil
+
+    from ..io.atomic import _alive
+
+    out = Path(out).resolve()
+    stage = staging_dir(out)
+    for old in out.parent.glob(f".{out.name}.partial-*"):  # left by a killed build (SIGKILL): its process is gone
+        pid = old.name.rsplit("-", 1)[-1]
+        if old == stage or (pid.isdigit() and not _alive(int(pid))):
+            shutil.rmtree(old, ignore_errors=True)
+    stage.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        result = build(stage)
+        if out.is_dir():
+            if any(out.iterdir()):
+                shutil.rmtree(out)
+            else:
+                out.rmdir()
+        os.replace(stage, out)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    return result
+
+
 def _fuse_sequence(job) -> tuple[str, str | None, dict | None]:
-    """One sequence: read -> fuse -> mesh -> render every view into its dataset folder. The task of both
-    engines; returns (sequence folder, error or None, stats)."""
+    """One sequence: read -> fuse -> mesh -> render every view into its dataset folder (built aside, then put
+    in place). The task of both engines; returns (sequence folder, error or None, stats)."""
     from ..data.build_fused import build_fused_dataset, parse_frame_ranges
     from ..data.sequences import read_sequence
     from ..errors import SolverError
@@ -61,39 +105,50 @@ def _fuse_sequence(job) -> tuple[str, str | None, dict | None]:
         seq = read_sequence(seq_dir)
         frames_ = parse_frame_ranges(frames, len(seq))
         val = parse_frame_ranges(val_frames, len(seq)) if val_frames else []
-        stats = build_fused_dataset(seq, out_dir, frames=frames_, val_frames=val, progress=progress, **options)
+        stats = build_then_install(out_dir, lambda folder: build_fused_dataset(
+            seq, folder, frames=frames_, val_frames=val, progress=progress, **options))
         return str(seq_dir), None, stats
     except (InputError, SolverError) as exc:
         return str(seq_dir), str(exc), None
 
 
-def prepare_out_dir(out, *, overwrite: bool, resume: bool = False) -> bool:
-    """Make a dataset's output folder ready: a non-empty folder is refused (InputError naming --overwrite and
-    --resume) unless ``resume`` (its complete parts are kept) or ``overwrite`` (a depthfill dataset, one with a
-    manifest.json, is removed first; any other folder's files are never deleted). Returns whether the folder
-    existed before, so that a failed build can remove a folder it created."""
-    import shutil
-
+def prepare_out_dir(out, *, overwrite: bool, resume: bool = False, inputs=()) -> bool:
+    """Check a dataset's output folder (nothing is deleted here): a non-empty folder is refused (InputError
+    naming --overwrite and --resume) unless ``resume`` (its complete parts are kept) or ``overwrite`` and it is a
+    depthfill dataset (one with a manifest.json: the build replaces it once it has succeeded, see
+    :func:`build_then_install`; any other folder's files are never deleted); a folder holding one of the
+    ``inputs`` is refused. Returns whether the folder existed before."""
     from ..io.atomic import check_output_folder
 
     out = check_output_folder(out, what="the output folder")
+    for src in inputs:
+        src = Path(src).resolve()
+        if src == out.resolve() or out.resolve() in src.parents:
+            raise InputError(f"{src} lies inside the output folder {out}: the build would replace its own input; "
+                             "choose an output folder outside it")
     existed = out.is_dir()
     if existed and any(out.iterdir()) and not resume:
         is_dataset = (out / "manifest.json").is_file()
         if not overwrite:
             raise InputError(f"{out} is not empty{' (a depthfill dataset)' if is_dataset else ''}: --overwrite "
-                             "replaces it, --resume keeps what is complete in it; or choose another folder")
+                             "replaces it" + (", --resume keeps what is complete in it" if _resumable(out) else "")
+                             + "; or choose another folder")
         if not is_dataset:
             raise InputError(f"{out} holds files but no manifest.json (not a depthfill dataset): --overwrite only "
                              "replaces datasets; choose another folder")
-        shutil.rmtree(out)
     return existed
+
+
+def _resumable(out: Path) -> bool:
+    """Whether --resume can continue ``out``: a synth build's folder (build.json) or a multi-sequence one."""
+    from ..data.build_synth import BUILD_RECORD
+
+    return (out / BUILD_RECORD).is_file() or not (out / "manifest.json").is_file()
 
 
 def _cleanup_failed(out, existed: bool) -> None:
     """Remove the output folder of a failed build when this run created it (nothing of it is usable)."""
     import shutil
-    from pathlib import Path
 
     if not existed and Path(out).is_dir():
         shutil.rmtree(out, ignore_errors=True)
@@ -101,16 +156,20 @@ def _cleanup_failed(out, existed: bool) -> None:
 
 def _run_fuse(args) -> int:
     import sys
-    from pathlib import Path
 
     options = _fuse_options(args)
     seqs = [Path(d) for d in args.sequence_dir]
+    if args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
     if len(seqs) == 1 and args.engine == "local":  # one sequence, here: as always, errors end the command
-        existed = prepare_out_dir(args.out_dir, overwrite=args.overwrite)
-        name, err, stats = _fuse_sequence((seqs[0], args.out_dir, args.frames, args.val_frames, options,
-                                           not args.quiet))
+        out = Path(args.out_dir)
+        if args.resume and (out / "manifest.json").is_file() and (out / "stats.json").is_file():
+            print(f"[make-dataset] {out} is complete already (its manifest and stats are there): nothing to do; "
+                  "--overwrite builds it again", file=sys.stderr)
+            return 0
+        prepare_out_dir(out, overwrite=args.overwrite, inputs=seqs)
+        name, err, stats = _fuse_sequence((seqs[0], out, args.frames, args.val_frames, options, not args.quiet))
         if err:
-            _cleanup_failed(args.out_dir, existed)
             raise InputError(err)
         print(json.dumps(stats, indent=1))
         return 0
@@ -119,10 +178,11 @@ def _run_fuse(args) -> int:
     if len(set(names)) != len(names):
         raise InputError(f"sequence folders must have distinct names (they name the outputs): {names}")
     outs = [Path(args.out_dir) / n for n in names] if len(seqs) > 1 else [Path(args.out_dir)]
+    prepare_out_dir(args.out_dir, overwrite=False, resume=True, inputs=seqs)  # the parent: inputs not inside
     jobs = [(s, o, args.frames, args.val_frames, options, False) for s, o in zip(seqs, outs)
             if not (args.resume and (o / "manifest.json").is_file() and (o / "stats.json").is_file())]
-    for job in jobs:  # each sequence's own folder (the parent holds the others)
-        prepare_out_dir(job[1], overwrite=args.overwrite)
+    for job in jobs:  # each sequence's own folder (the parent holds the others); a left-over partial one goes
+        prepare_out_dir(job[1], overwrite=args.overwrite, resume=args.resume and not (job[1] / "manifest.json").is_file())
     skipped = len(seqs) - len(jobs)
     from ..engines import map_jobs
 
@@ -133,6 +193,8 @@ def _run_fuse(args) -> int:
         if err:
             failed += 1
             print(f"[make-dataset] {name}: error: {err}", file=sys.stderr)
+        else:
+            print(f"[make-dataset] {name}: done ({len(report) + 1} of {len(jobs)})", file=sys.stderr)
         report[name] = stats if stats is not None else {"error": err}
     print(json.dumps(report, indent=1))
     print(f"[make-dataset] {len(seqs)} sequence(s): {len(jobs) - failed} done, {skipped} skipped (already done), "
@@ -141,6 +203,8 @@ def _run_fuse(args) -> int:
 
 
 def _run_synth(args) -> int:
+    import sys
+
     from ..data.build_synth import build_synth_dataset
     from ..data.sensor import SENSOR_PRESETS
 
@@ -153,23 +217,42 @@ def _run_synth(args) -> int:
         raise InputError(f"--workers must be positive, got {args.workers}")
     if not 0 <= args.val_scenes < args.scenes:
         raise InputError(f"--val-scenes must be in [0, --scenes), got {args.val_scenes}")
-    existed = prepare_out_dir(args.out_dir, overwrite=args.overwrite, resume=args.resume)
-    try:
-        stats = build_synth_dataset(args.out_dir, n_scenes=args.scenes, views_per_scene=args.views_per_scene,
-                                    seed=args.seed, size=size, sensor=args.sensor, workers=args.workers,
-                                    val_scenes=args.val_scenes, resume=args.resume, progress=not args.quiet,
-                                    engine=args.engine, address=args.address,
-                                    photo_textures=args.photo_textures.split(",") if args.photo_textures else None,
-                                    photo_fraction=args.photo_fraction, photo_patches=args.photo_patches)
-    except (InputError, KeyboardInterrupt):
-        if not args.resume:  # a --resume run keeps what it made: the next one continues from it
-            _cleanup_failed(args.out_dir, existed)
-        raise
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    if args.resume and args.overwrite:
+        raise InputError("--resume continues a build, --overwrite starts it over: give one of them")
+    out = Path(args.out_dir)
+    if args.resume and out.is_dir() and any(out.iterdir()) and not _resumable(out):
+        raise InputError(f"{out} holds files of no interrupted synth build (no build.json): --resume continues "
+                         "one; choose another folder")
+    existed = prepare_out_dir(out, overwrite=args.overwrite, resume=args.resume)
+
+    def build(folder, resume):
+        return build_synth_dataset(folder, n_scenes=args.scenes, views_per_scene=args.views_per_scene,
+                                   seed=args.seed, size=size, sensor=args.sensor, workers=args.workers,
+                                   val_scenes=args.val_scenes, resume=resume, progress=not args.quiet,
+                                   engine=args.engine, address=args.address,
+                                   photo_textures=args.photo_textures.split(",") if args.photo_textures else None,
+                                   photo_fraction=args.photo_fraction, photo_patches=args.photo_patches)
+
+    if existed and any(out.iterdir()) and not args.resume:  # --overwrite: the old dataset stays until the new one is done
+        stats = build_then_install(out, lambda folder: build(folder, False))
+    else:  # a new folder (or --resume): built in place, so that an interrupted build can be resumed
+        try:
+            stats = build(out, args.resume)
+        except KeyboardInterrupt:
+            print(f"[make-dataset] interrupted: the scenes finished so far are kept in {out}; the same command with "
+                  "--resume continues the build", file=sys.stderr)
+            raise
+        except BaseException:
+            if not args.resume:  # a failed new build removes the folder it created
+                _cleanup_failed(out, existed)
+            raise
     print(json.dumps(stats, indent=1))
     return 0
 
 
-EXAMPLES = """examples:
+EXAMPLES = r"""examples:
   # fuse a TUM sequence into a TSDF mesh and render targets at 320x240 (needs the render extra: open3d)
   depthfill make-dataset fuse ../shared/data/tum-fr1-rpy runs/data/tum-fr1-rpy --size 320x240 --align-render
   # 7-Scenes: register depth into the color camera, hold frames 500-599 out for validation
@@ -207,8 +290,10 @@ def register(subparsers) -> None:
                    help="shift each frame's render (<= 3 px, a small camera rotation) so that its occluding contours "
                         "line up with the frame's raw depth: corrects per-frame pose errors (default off)")
     f.add_argument("--depth-max", type=float, default=4.0, help="fuse raw depth up to this many metres (default 4)")
-    f.add_argument("--frames", default=None, help="frames to use: 'all' (default), '0-499', '0:600:2', '1,5,9'")
-    f.add_argument("--val-frames", default=None, help="frames of the val split (default none), same syntax")
+    f.add_argument("--frames", default=None, help="frames to use: 'all' (default), '0-499', '0:600:2', '1,5,9' "
+                   "(positions in the sequence's frame list, 0 = its first frame; not file numbers)")
+    f.add_argument("--val-frames", default=None, help="frames of the val split (default none), same syntax; they "
+                   "must be among --frames (and are fused into the mesh with the others)")
     f.add_argument("--min-frames", type=int, default=2,
                    help="keep surface seen in at least this many frames (default 2)")
     f.add_argument("--no-mesh", action="store_true", help="do not write mesh.ply")

@@ -18,24 +18,43 @@ from .sequences import Frame, Sequence
 
 
 def parse_frame_ranges(text: str | None, n: int) -> list[int]:
-    """Frame indices from "0-499", "0-99,200-299", "0:600:2" (python slice) or "all"; checked against n."""
-    if text is None or text.strip() in ("", "all"):
+    """Frame indices from "0-499", "0-99,200-299", "0:600:2" (python slice: A:B[:S], B exclusive) or "all"
+    (None too); checked against n. Indices are positions in the sequence's frame list (0 = its first frame), not
+    the numbers in its file names. An empty range, a reversed one or one reaching past the last frame is an
+    InputError."""
+    if text is None or text.strip() == "all":
         return list(range(n))
+    if not text.strip():
+        raise InputError("empty frame range: give e.g. 0-99, 0:600:2 or all")
     out: list[int] = []
     for part in text.split(","):
         part = part.strip()
         try:
             if ":" in part:
-                out.extend(range(n)[slice(*[int(x) if x else None for x in part.split(":")])])
+                bounds = [int(x) if x else None for x in part.split(":")]
+                if len(bounds) > 3 or (len(bounds) == 3 and bounds[2] is not None and bounds[2] <= 0):
+                    raise ValueError("its step must be a positive integer")
+                start, stop = bounds[0] or 0, bounds[1]
+                if start < 0 or (stop is not None and (stop < 0 or stop > n)):
+                    raise IndexError(stop if stop is not None and (stop < 0 or stop > n) else start)
+                got = list(range(n)[slice(*bounds)])
+                if not got:
+                    raise ValueError("it selects no frame")
+                out.extend(got)
             elif "-" in part:
                 a, b = (int(x) for x in part.split("-"))
                 if b < a:
-                    raise ValueError
+                    raise ValueError(f"{b} < {a}: write it {b}-{a}")
                 out.extend(range(a, b + 1))
             else:
                 out.append(int(part))
-        except ValueError:
-            raise InputError(f"frame range {part!r}: expected A-B, A:B[:S] or an integer") from None
+        except IndexError as exc:
+            raise InputError(f"frame range {part!r} reaches past the sequence's {n} frames (0-{n - 1}; "
+                             f"{exc.args[0]})") from None
+        except ValueError as exc:
+            why = str(exc) if str(exc) and not str(exc).startswith("invalid literal") else \
+                "expected A-B, A:B[:S] or an integer"
+            raise InputError(f"frame range {part!r}: {why}") from None
     bad = [i for i in out if not 0 <= i < n]
     if bad:
         raise InputError(f"frame {bad[0]} is out of range: the sequence has {n} frames (0-{n - 1})")
@@ -140,6 +159,10 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
 
     n = len(sequence)
     frames = list(range(n)) if frames is None else list(frames)
+    stray = sorted(set(val_frames or []) - set(frames))
+    if stray:
+        raise InputError(f"{sequence.root}: {len(stray)} val frame(s) are not among the frames written (first: "
+                         f"{stray[0]}): they would be left out; include them in --frames")
     fuse_idx = frames if fuse_frames is None else list(fuse_frames)
     if len(fuse_idx) < min_frames:
         raise InputError(f"{sequence.root}: {len(fuse_idx)} frame(s) to fuse, but a surface is kept only where at "
@@ -154,7 +177,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     tq = _tqdm(progress)
 
     t0 = time.perf_counter()
-    mesh, trunc_voxels = _fuse(sequence, fuse_idx, K0, voxel_size=voxel_size, depth_max=depth_max,
+    mesh, trunc_voxels, n_fused = _fuse(sequence, fuse_idx, K0, voxel_size=voxel_size, depth_max=depth_max,
                                trunc_voxels=trunc_voxels, min_frames=min_frames, tq=tq)
     t_fuse = time.perf_counter() - t0
     if save_mesh:
@@ -175,7 +198,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
                         "unobserved_fraction": round(float((make_mask(v.raw, v.depth) == 2).mean()), 5),
                         **({"render_shift_px": list(v.shift)} if align_render else {})})
     t_render = time.perf_counter() - t1
-    stats = {"frames_written": len(frames), "frames_fused": len(fuse_idx), **tally.fill_stats(),
+    stats = {"frames_written": len(frames), "frames_fused": n_fused, **tally.fill_stats(),
              "mesh_vertices": int(len(mesh.vertices)), "mesh_triangles": int(len(mesh.triangles)),
              "fuse_seconds": round(t_fuse, 2), "render_seconds": round(t_render, 2),
              "total_seconds": round(time.perf_counter() - t0, 2)}
@@ -197,18 +220,33 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
 
 def _fuse(sequence: Sequence, indices: list[int], K0, *, voxel_size: float, depth_max: float, trunc_voxels: float,
           min_frames: int, tq):
-    """The TSDF mesh of the frames ``indices`` (depth camera ``K0``), and the truncation it used (voxels);
-    InputError for an empty mesh."""
+    """(the TSDF mesh of the frames ``indices`` (depth camera ``K0``), the truncation it used (voxels), the frames
+    fused: those without an observed depth pixel are left out, with a warning); InputError for an empty mesh."""
     from ..render.fusion import TSDFFusion
 
+    from ..errors import warn_input
+
     fusion = TSDFFusion(voxel_size=voxel_size, depth_max=depth_max, trunc_voxels=trunc_voxels, block_count=40000)
+    blank = []
     for i in tq(indices, desc="fuse", unit="frame"):
-        fusion.integrate(sequence.depth(i), K0, sequence.frames[i].pose)
+        depth = sequence.depth(i)
+        if depth.shape != (K0.height, K0.width):
+            raise InputError(f"{sequence.frames[i].depth_path}: depth is {depth.shape[1]}x{depth.shape[0]} but the "
+                             f"sequence's camera is {K0.width}x{K0.height} (its first depth image): one size per "
+                             "sequence")
+        if not np.any(depth > 0):  # a sensor dropout: nothing to fuse (the view is still rendered)
+            blank.append(sequence.frames[i].depth_path.name)
+            continue
+        fusion.integrate(depth, K0, sequence.frames[i].pose)
+    if blank:
+        warn_input(f"{len(blank)} depth frame(s) without any observed pixel were not fused (first: {blank[0]})")
+    if fusion.n_frames == 0:
+        raise InputError(f"{sequence.root}: no frame to fuse has an observed depth pixel")
     mesh = fusion.extract_mesh(min_frames=min_frames)
     if len(mesh.triangles) == 0:
         raise InputError(f"{sequence.root}: fusion produced an empty mesh: no surface was seen by {min_frames} "
                          "frames (check the poses and the depth scale)")
-    return mesh, fusion.trunc_voxels
+    return mesh, fusion.trunc_voxels, fusion.n_frames
 
 
 @dataclasses.dataclass(frozen=True)

@@ -4,6 +4,7 @@ the scene index, so the output does not depend on the number of workers)."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from pathlib import Path
 
@@ -148,13 +149,38 @@ def _work(job):
     records = []
     for k, v in enumerate(vs):
         name = f"s{scene_index:05d}_v{k:03d}"
-        write_sample(out_dir, name, color=v.color, raw=v.raw, depth=v.depth, normals=v.normals,
-                     boundary=v.boundary, color_ext="png", png_compression=PNG_COMPRESSION)
+        raw, depth = write_sample(out_dir, name, color=v.color, raw=v.raw, depth=v.depth, normals=v.normals,
+                                  boundary=v.boundary, color_ext="png", png_compression=PNG_COMPRESSION)
         records.append({"name": name, "split": split, "scene": scene_index, "view": k,
                         "pose": np.round(v.pose, 9).tolist(),
-                        "hole_fraction": round(float((v.raw == 0).mean()), 5),
-                        "unobserved_fraction": round(float((make_mask(v.raw, v.depth) == 2).mean()), 5)})
+                        "hole_fraction": round(float((raw == 0).mean()), 5),
+                        "unobserved_fraction": round(float((make_mask(raw, depth) == 2).mean()), 5)})
     return scene_index, records, len(scene.triangles), len(scene.materials)
+
+
+#: What a synth build was started with (written before its first scene): a --resume with other arguments would
+#: mix the old scenes' images with the new arguments' manifest.
+BUILD_RECORD = "build.json"
+
+
+def _check_or_write_build_record(out: Path, record: dict, *, resume: bool) -> None:
+    """Write ``out/build.json``; on ``resume``, InputError when the folder was started with other arguments
+    (each named). Dead processes' temporary files are removed first (a run killed by SIGKILL)."""
+    from ..io.atomic import remove_stale_temporaries, write_text
+
+    path = out / BUILD_RECORD
+    if resume:
+        for sub in [out] + [d for d in out.iterdir() if d.is_dir()]:
+            remove_stale_temporaries(sub)
+        if path.is_file():
+            old = json.loads(path.read_text())
+            diff = [k for k in record if old.get(k) != record[k]]
+            if diff:
+                raise InputError(f"{out} was started with other arguments: "
+                                 + "; ".join(f"{k} {old.get(k)!r}, now {record[k]!r}" for k in diff)
+                                 + ": --resume continues a build with the same ones (or --overwrite starts over)")
+            return
+    write_text(path, json.dumps(record, indent=1))
 
 
 def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: int, size: tuple[int, int] = (320, 256),
@@ -185,6 +211,11 @@ def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: i
         stats: views, seconds, views per second, mean hole fraction.
     """
     out = Path(out_dir)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be a whole number >= 0 (--seed), got {seed!r}")
+    if not 0.0 <= photo_fraction <= 1.0 or photo_patches < 1:
+        raise InputError(f"--photo-fraction must be in [0, 1] and --photo-patches >= 1, got {photo_fraction}, "
+                         f"{photo_patches}")
     out.mkdir(parents=True, exist_ok=True)
     size = (int(size[0]), int(size[1]))
     photo = None
@@ -194,10 +225,12 @@ def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: i
         folders = [photo_textures] if isinstance(photo_textures, (str, Path)) else list(photo_textures)
         folders = [str(Path(f).resolve()) for f in folders]
         texture_images(folders)  # fail here, before any worker starts, on a missing or empty folder
-        if not 0.0 <= photo_fraction <= 1.0 or photo_patches < 1:
-            raise InputError(f"photo_fraction must be in [0, 1] and photo_patches >= 1, got {photo_fraction}, "
-                             f"{photo_patches}")
         photo = (tuple(folders), float(photo_fraction), int(photo_patches), int(seed))
+    _check_or_write_build_record(out, {"scenes": int(n_scenes), "views_per_scene": int(views_per_scene),
+                                       "seed": int(seed), "size": list(size), "sensor": sensor,
+                                       "val_scenes": int(val_scenes),
+                                       "photo_textures": None if photo is None else list(photo[:3])},
+                                 resume=resume)
     jobs = [(str(out), int(seed), i, int(views_per_scene), size, sensor,
              "val" if i >= n_scenes - val_scenes else "train", bool(resume), photo) for i in range(n_scenes)]
     t0 = time.perf_counter()

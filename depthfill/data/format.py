@@ -31,8 +31,10 @@ from ..types import Intrinsics, as_intrinsics
 FORMAT_NAME = "depthfill-dataset"
 FORMAT_VERSION = 1
 #: Bumped whenever the generators change what they write for a given seed.
-GENERATOR_VERSION = "3.2"
+GENERATOR_VERSION = "3.3"
 DEPTH_SCALE = 4000.0
+MAX_DEPTH_M = 65535 / DEPTH_SCALE
+"""The largest depth the dataset's uint16 PNGs hold (16.38 m); write_sample writes farther ones as missing."""
 KINDS = ("color", "raw", "depth", "normals", "boundary", "mask")
 MASK_RAW, MASK_DSTAR = 1, 2
 
@@ -50,15 +52,16 @@ def make_mask(raw: np.ndarray, depth: np.ndarray) -> np.ndarray:
 
 def write_sample(root, name: str, *, color: np.ndarray, raw: np.ndarray, depth: np.ndarray, normals: np.ndarray,
                  boundary: np.ndarray, color_ext: str = "jpg", jpeg_quality: int = 95,
-                 png_compression: int | None = None) -> None:
-    """Write one sample.
+                 png_compression: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Write one sample; return (raw, depth) as written (metres; those beyond MAX_DEPTH_M as 0).
 
     Args:
         root: dataset folder (sub-folders are created).
         name: file stem, unique in the dataset.
         color: (H, W, 3) uint8 RGB.
         raw: (H, W) float metres, 0 = missing (sensor depth).
-        depth: (H, W) float metres, 0 = missing (completed depth D*).
+        depth: (H, W) float metres, 0 = missing (completed depth D*). Depths beyond ``MAX_DEPTH_M`` (16.38 m,
+            the 16-bit files' range at DEPTH_SCALE) are written as missing (D*'s with its normal).
         normals: (H, W, 3) float unit normals, OpenCV camera frame, 0 = invalid.
         boundary: (H, W) uint8 labels 0/1/2.
         color_ext: "jpg" (quality ``jpeg_quality``) or "png".
@@ -71,6 +74,14 @@ def write_sample(root, name: str, *, color: np.ndarray, raw: np.ndarray, depth: 
     for key, arr in (("color", color), ("raw", raw), ("normals", normals), ("boundary", boundary)):
         if np.asarray(arr).shape[:2] != (H, W):
             raise InputError(f"sample {name}: {key} is {np.asarray(arr).shape[:2]} but depth is {(H, W)}")
+    # beyond the 16-bit files' range a depth is written as missing (with its normal), not clipped to a wrong one
+    far = np.asarray(depth, np.float64) > MAX_DEPTH_M
+    if far.any():
+        depth = np.where(far, 0.0, depth)
+        normals = np.where(far[..., None], 0.0, normals)
+    far_raw = np.asarray(raw, np.float64) > MAX_DEPTH_M
+    if far_raw.any():
+        raw = np.where(far_raw, 0.0, raw)
     if png_compression is not None and not 0 <= int(png_compression) <= 9:
         raise InputError(f"png_compression must be 0-9 or None, got {png_compression}")
     paths = sample_paths(root, name, color_ext=color_ext)
@@ -106,6 +117,7 @@ def write_sample(root, name: str, *, color: np.ndarray, raw: np.ndarray, depth: 
             raise InputError("boundary labels must be (H, W) in {0, 1, 2}")
         _write_png(paths["boundary"], labels.astype(np.uint8), level=png_compression, rle=True)
     _write_png(paths["mask"], make_mask(raw, depth), level=png_compression, rle=True)
+    return np.asarray(raw), np.asarray(depth)
 
 
 def _depth_uint16(depth) -> np.ndarray:

@@ -98,6 +98,14 @@ def read_7scenes(root, *, intrinsics: Intrinsics | None = None) -> Sequence:
         frames.append((stem, color, depth, _read_pose_txt(pose)))
     if not frames:
         raise InputError(f"{root}: no frame-NNNNNN.depth.png files (not a 7-Scenes sequence folder)")
+    have = {s for s, _, _, _ in frames}
+    orphans = sorted({q.name.split(".")[0] for pattern in ("frame-*.color.*", "frame-*.pose.txt")
+                      for q in root.glob(pattern)} - have)
+    if orphans:
+        from ..errors import warn_input
+
+        warn_input(f"{root}: {len(orphans)} frame(s) have no depth file and are left out (first: {orphans[0]}); "
+                   "frame numbers (--frames) count the frames that are there")
     from PIL import Image
 
     with Image.open(frames[0][2]) as im:
@@ -137,15 +145,21 @@ def read_tum(root, *, intrinsics: Intrinsics | None = None, max_dt: float = TUM_
     if not gt:
         raise InputError(f"{root}: groundtruth.txt lists no pose")
     gt_t = [t for t, _ in gt]
-    frames = []
+    frames, no_pose = [], []
     for f in tum_frames(root, max_dt=max_dt):
         j = nearest_in_time(gt_t, f.timestamp, max_dt)
         if j is None:
+            no_pose.append(f.name)
             continue
         vals = [float(v) for v in gt[j][1][:7]]
         frames.append(Frame(len(frames), f.name, f.color, f.depth, quaternion_pose(vals[:3], vals[3:7])))
     if not frames:
         raise InputError(f"{root}: no depth frame has a color image and a pose within {max_dt} s")
+    if no_pose:
+        from ..errors import warn_input
+
+        warn_input(f"{root}: {len(no_pose)} depth frame(s) have no ground-truth pose within {max_dt} s and are left "
+                   f"out (first: {no_pose[0]}); frame numbers (--frames) count the frames that are kept")
     return Sequence(root=root, layout="tum", frames=tuple(frames),
                     intrinsics=intrinsics or CAMERA_PRESETS["tum"], depth_scale=TUM_DEPTH_SCALE)
 

@@ -147,7 +147,7 @@ def run_benchmark(dataset, methods: Sequence, out, *, split: str = "val", frames
             if plot_files.have_matplotlib():
                 files += plot_files.plot_benchmark(out, [summaries[s.label] for s in specs])
             else:
-                say("[benchmark] matplotlib is not installed (pip install -e '.[bench]'): no plots")
+                say("[benchmark] matplotlib is not installed (pip install 'depthfill[bench]'): no plots")
         if panels:
             files += plot_files.write_panels(out, ds, specs, n=int(panels))
     wall = time.perf_counter() - t0

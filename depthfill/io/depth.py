@@ -86,7 +86,7 @@ def _read_exr(path) -> np.ndarray:
     try:
         import OpenEXR
     except ImportError:  # pragma: no cover - depends on the optional extra
-        raise InputError(f"{path}: reading EXR needs the 'openexr' package (pip install openexr)") from None
+        raise InputError(f"{path}: reading EXR needs the 'openexr' package (pip install 'depthfill[exr]')") from None
     try:
         with OpenEXR.File(str(path)) as f:
             channels = f.channels()
@@ -104,7 +104,7 @@ def _write_exr(path, depth: np.ndarray) -> None:
     try:
         import OpenEXR
     except ImportError:  # pragma: no cover
-        raise InputError("writing EXR needs the 'openexr' package (pip install openexr)") from None
+        raise InputError("writing EXR needs the 'openexr' package (pip install 'depthfill[exr]')") from None
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     with temporary_output(path) as tmp:
         with OpenEXR.File(header, {"Z": np.ascontiguousarray(depth, dtype=np.float32)}) as f:

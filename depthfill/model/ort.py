@@ -75,9 +75,14 @@ def export_onnx(checkpoint, out=None, *, opset: int = 17) -> Path:
     checkpoint) with a Cast to float32 that ONNX Runtime folds when the session loads, so the file is the
     checkpoint's size.
     """
-    import onnx
+    try:
+        import onnx
+        from onnx import helper, numpy_helper
+    except ImportError:
+        from ..errors import MissingDependency
+
+        raise MissingDependency("export_onnx needs the onnx package: pip install 'depthfill[onnx]'") from None
     import torch
-    from onnx import helper, numpy_helper
 
     from .checkpoint import load_model
 

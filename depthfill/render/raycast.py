@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, MissingDependency
 from ..geometry import pixel_rays
 from ..types import Intrinsics, as_intrinsics
 
@@ -22,8 +22,9 @@ def _o3d():
     try:
         import open3d as o3d
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("depthfill.render needs Open3D: pip install 'depthfill[render]' "
-                          "(and apt-get install -y libusb-1.0-0 on Debian)") from exc
+        raise MissingDependency("depthfill.render (make-dataset, TSDF fusion, ray casting) needs Open3D: pip "
+                                "install 'depthfill[render]' (and apt-get install -y libusb-1.0-0 on Debian; "
+                                f"import said: {exc})") from None
     return o3d
 
 

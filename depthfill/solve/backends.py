@@ -73,7 +73,8 @@ def resolve_backend(name: str, split_fraction: float | None = None) -> str:
             return "schur"
         return "cholmod" if HAVE_CHOLMOD else "superlu"
     if name == "cholmod" and not HAVE_CHOLMOD:
-        raise InputError("backend 'cholmod' needs scikit-sparse (and SuiteSparse); use 'superlu' or 'auto'")
+        raise InputError("backend 'cholmod' needs scikit-sparse (and SuiteSparse): pip install 'depthfill[fast]' "
+                         "(Debian: apt-get install libsuitesparse-dev first); or use 'superlu' or 'auto'")
     return name
 
 

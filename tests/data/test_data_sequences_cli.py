@@ -288,3 +288,81 @@ def test_make_dataset_refuses_a_non_empty_folder_and_overwrite_replaces_a_datase
     assert main(["make-dataset", "fuse", str(tmp_path / "seq"), str(tmp_path / "one"), "--frames", "0",
                  "--size", "128x96", "--quiet"]) == 2
     assert "--min-frames" in capsys.readouterr().err and not (tmp_path / "one").exists()
+
+
+def test_parse_frame_ranges_refuses_empty_reversed_and_overlong_ranges():
+    for text, match in (("", "empty frame range"), ("50:5", "selects no frame"), ("5:50:0", "step"),
+                        ("10-5", "5 < 10"), ("0:10000", "reaches past"), ("-3:5", "reaches past")):
+        with pytest.raises(InputError, match=match):
+            parse_frame_ranges(text, 60)
+    assert parse_frame_ranges("0:60:20", 60) == [0, 20, 40] and parse_frame_ranges("all", 3) == [0, 1, 2]
+
+
+def test_a_failed_overwrite_keeps_the_old_dataset_and_no_build_leaves_a_partial_one(tmp_path, capsys):
+    seq = tmp_path / "seq"
+    _fake_7scenes(seq)
+    out = tmp_path / "out"
+    args = ["--size", "128x96", "--voxel", "0.02", "--min-frames", "1", "--quiet"]
+    assert main(["make-dataset", "fuse", str(seq), str(out), *args]) == 0
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    # a typo'd frame range with --overwrite used to delete the finished dataset before the range was read
+    assert main(["make-dataset", "fuse", str(seq), str(out), "--frames", "7", "--overwrite", *args]) == 2
+    assert "out of range" in capsys.readouterr().err
+    assert {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    assert not list(tmp_path.glob(".out.partial-*"))   # nor a staging folder
+    # val frames outside --frames were dropped without a word
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "v"), "--frames", "0-1", "--val-frames", "2",
+                 *args]) == 2
+    assert "not among the frames written" in capsys.readouterr().err and not (tmp_path / "v").exists()
+    # an output folder holding the input would be replaced with it
+    inner = out / "myseq"
+    _fake_7scenes(inner)
+    assert main(["make-dataset", "fuse", str(inner), str(out), "--overwrite", *args]) == 2
+    assert "lies inside the output folder" in capsys.readouterr().err and (inner / "frame-000000.pose.txt").is_file()
+    # --resume on a complete dataset: nothing to do
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "r"), *args]) == 0
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "r"), "--resume", *args]) == 0
+    assert "complete already" in capsys.readouterr().err
+
+
+def test_fuse_warns_of_frames_it_leaves_out(tmp_path, capsys):
+    from depthfill.errors import InputWarning
+
+    seq = tmp_path / "seq"
+    _fake_7scenes(seq)
+    (seq / "frame-000001.depth.png").unlink()                       # its color and pose stay: left out, said so
+    with pytest.warns(InputWarning, match="1 frame.s. have no depth file .* frame-000001"):
+        assert len(read_sequence(seq)) == 2
+    write_depth(seq / "frame-000001.depth.png", np.zeros((96, 128), np.float32), scale=1000)   # a dropout
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "out"), "--size", "128x96", "--voxel",
+                 "0.02", "--min-frames", "1", "--quiet"]) == 0
+    assert ("warning: 1 depth frame(s) without any observed pixel were not fused (first: frame-000001.depth.png)"
+            in capsys.readouterr().err)
+    m = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert m["stats"]["frames_fused"] == 2 and m["stats"]["frames_written"] == 3
+
+
+def test_synth_resume_refuses_other_arguments_and_far_depths_are_written_as_missing(tmp_path, capsys):
+    pytest.importorskip("open3d")
+    args = ["--scenes", "2", "--views-per-scene", "1", "--seed", "3", "--workers", "1", "--quiet"]
+    out = tmp_path / "s"
+    assert main(["make-dataset", "synth", str(out), "--size", "64x48", *args]) == 0
+    (out / "manifest.json").unlink()                                  # as if interrupted
+    assert main(["make-dataset", "synth", str(out), "--size", "96x64", "--resume", *args]) == 2
+    assert "started with other arguments: size [64, 48], now [96, 64]" in capsys.readouterr().err
+    assert main(["make-dataset", "synth", str(out), "--size", "64x48", "--resume", *args]) == 0
+    assert main(["make-dataset", "synth", str(tmp_path / "n"), "--size", "64x48", "--scenes", "1",
+                 "--views-per-scene", "1", "--seed", "-1"]) == 2
+    assert "--seed must be >= 0" in capsys.readouterr().err and not (tmp_path / "n").exists()
+    from depthfill.data.format import MAX_DEPTH_M, read_sample, write_sample
+
+    depth = np.full((4, 5), 2.0, np.float32)
+    depth[0, 0] = 17.0                                                 # beyond the 16-bit files' 16.38 m
+    normals = np.zeros((4, 5, 3), np.float32)
+    normals[..., 2] = -1
+    write_sample(tmp_path / "w", "a", color=np.zeros((4, 5, 3), np.uint8), raw=depth, depth=depth,
+                 normals=normals, boundary=np.zeros((4, 5), np.uint8), color_ext="png")
+    s = read_sample(tmp_path / "w", "a", color_ext="png")
+    assert MAX_DEPTH_M == pytest.approx(16.38375)
+    assert s["depth"][0, 0] == 0 and s["depth_raw"][0, 0] == 0 and s["depth"][1, 1] == 2.0
+    assert np.all(s["normals"][0, 0] == 0)

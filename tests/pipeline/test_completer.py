@@ -270,13 +270,20 @@ def test_every_help_has_examples():
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert "examples:" in parser.format_help()
     assert set(sub.choices) == {name.replace("_", "-") for name in COMMANDS}
+    import re
+
+    def joined(text):  # an example's "\<newline>" in a non-raw string runs two lines together
+        return re.search(r"^ *depthfill .*\S {5,}-+\w", text, re.M)
+
     for name, command in sub.choices.items():
         text = command.format_help()
         assert "examples:" in text or "\n    depthfill " in text, f"depthfill {name} --help shows no example"
+        assert not joined(text), f"depthfill {name} --help: {joined(text).group(0)!r}"
         for action in command._actions:  # make-dataset fuse / synth / ...
             if isinstance(action, argparse._SubParsersAction):
                 for inner_name, inner in action.choices.items():
                     assert "examples:" in inner.format_help(), f"depthfill {name} {inner_name} --help"
+                    assert not joined(inner.format_help()), f"depthfill {name} {inner_name} --help"
 
 
 def test_intrinsics_of_another_resolution_follow_one_rule_in_the_api_and_the_cli(frame, capsys):
