@@ -366,3 +366,14 @@ def test_synth_resume_refuses_other_arguments_and_far_depths_are_written_as_miss
     assert MAX_DEPTH_M == pytest.approx(16.38375)
     assert s["depth"][0, 0] == 0 and s["depth_raw"][0, 0] == 0 and s["depth"][1, 1] == 2.0
     assert np.all(s["normals"][0, 0] == 0)
+
+
+def test_make_dataset_without_open3d_says_which_extra_in_one_line(tmp_path, capsys, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "open3d", None)      # import open3d raises ImportError
+    out = tmp_path / "s"
+    assert main(["make-dataset", "synth", str(out), "--scenes", "1", "--views-per-scene", "1", "--seed", "0",
+                 "--size", "64x48", "--workers", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'depthfill[render]'" in err and "Traceback" not in err and not out.exists()
