@@ -287,9 +287,11 @@ def paper_comparison_markdown(paper: str, summaries: Sequence[dict], *, subset: 
     first = summaries[0]
     lines = [f"### {cmp['title']} — paper vs depthfill on {Path(first['dataset']).name} "
              f"[{first['split']}], {first['n_frames']} frames, {subset} pixels", "",
-             "Paper protocol (pooled; RMSE = root-median squared error, metres; δ in %), then the later "
-             "protocol's true RMSE and MAE (metres) and mean Rel, which the paper does not report. "
-             "The datasets differ (Matterport3D vs ours), so compare orderings, not values.", "",
+             "Paper protocol (pooled; RMSE = root-median squared error, metres; δ in %), then the true RMSE and "
+             f"MAE (metres) and mean Rel on the same {subset} pixels, which the paper does not report (later "
+             "work, Huang et al. 2019 and after, reports true RMSE and MAE on *all* pixels: summary.md's \"all "
+             "pixels — later protocol\" table). The datasets differ (Matterport3D vs ours), so compare "
+             "orderings, not values.", "",
              "| method | source | Rel | RMSE | " + " | ".join(DELTA_HEADS) + " | true RMSE | MAE | mean Rel |",
              "|---|---|" + "---|" * (5 + len(DELTA_HEADS))]
     for name, label, pv, ov in cmp["rows"]:
