@@ -200,6 +200,9 @@ def _summary(spec, ds, fmt: str, acc: DepthMetricsAccumulator, timings: dict) ->
         "dataset": str(ds.root),
         "split": ds.split,
         "n_frames": len(ds),
+        # frames that give each subset pixels (a frame without holes gives "unobserved" none; all count in n_frames)
+        "frames_with_pixels": {s: sum(1 for _, f in acc.per_frame if s in f and f[s].n_pixels > 0)
+                               for s in SUBSETS},
         "format": fmt,
         "pooled": {s: m.to_dict() for s, m in acc.summary().items()},
         "seconds": {"frames_timed": int(secs.size),

@@ -136,7 +136,7 @@ def _paper_cells(pooled: dict) -> list[str]:
 def _seconds(summary: dict) -> str:
     """Median wall and CPU seconds per frame of the predict step."""
     t = summary.get("seconds", {})
-    return f"{_num(t.get('median'), 2)} | {_num(t.get('cpu_median'), 2)}"
+    return f"{_num(t.get('median'), 3)} | {_num(t.get('cpu_median'), 3)}"
 
 
 def _normal_cells(n: dict | None) -> list[str]:
@@ -156,7 +156,10 @@ def summary_markdown(summaries: Sequence[dict]) -> str:
     for subset in ("unobserved", "observed", "all"):
         if not all(subset in s["pooled"] for s in summaries):
             continue
-        lines += [f"## {subset} pixels — paper protocol (pooled medians; RMSE = root-median)", "",
+        counts = {s.get("frames_with_pixels", {}).get(subset) for s in summaries}
+        frames = (f" ({counts.pop()} of {first['n_frames']} frames have such pixels)"
+                  if len(counts) == 1 and None not in counts and counts != {first["n_frames"]} else "")
+        lines += [f"## {subset} pixels — paper protocol (pooled medians; RMSE = root-median){frames}", "",
                   "| method | Rel | RMSE (median) | " + " | ".join(DELTA_HEADS) + " | s/frame (wall) | CPU s/frame |",
                   "|---|" + "---|" * (4 + len(DELTA_HEADS))]
         for s in summaries:

@@ -85,6 +85,7 @@ def test_pooled_metrics_equal_hand_computation(dataset, tmp_path):
     assert o["n_pixels"] == 2 * (H * W - 1) - 12 and o["rel"] == 0 and o["rmse"] == 0
     assert s["pooled"]["all"]["n_pixels"] == 2 * (H * W - 1)
     assert s["n_frames"] == 2 and s["seconds"]["frames_timed"] == 2 and s["seconds"]["cpu_median"] >= 0
+    assert s["frames_with_pixels"] == {"all": 2, "observed": 2, "unobserved": 2}
 
 
 def test_per_frame_csv_columns_and_values(dataset, tmp_path):
@@ -295,3 +296,19 @@ def test_an_unknown_method_option_is_refused_before_anything_runs():
             check_available(spec)
     for spec in ("smooth:smoothness_weight=0.01", "ours:hole_tangent_scale=1:keep=200", "oracle:border_band=0"):
         check_available(spec)
+
+
+def test_summary_says_how_many_frames_give_a_subset_pixels(tmp_path):
+    root = _write_dataset(tmp_path / "data")
+    from depthfill.data.format import read_sample, write_sample
+
+    s = read_sample(root, "f001", color_ext="png")   # frame 1 without holes: no unobserved pixel
+    write_sample(root, "f001", color=s["color"], raw=s["depth"], depth=s["depth"], normals=s["normals"],
+                 boundary=s["boundary"].astype(np.uint8), color_ext="png")
+    out = tmp_path / "bench"
+    runner.predict(root, "smooth", out, loaded=_hand_method, progress=False)
+    summary = runner.score(root, out, "smooth")
+    assert summary["n_frames"] == 2 and summary["frames_with_pixels"]["unobserved"] == 1
+    md = tables.summary_markdown([summary])
+    assert "## unobserved pixels — paper protocol (pooled medians; RMSE = root-median) (1 of 2 frames" in md
+    assert "## all pixels — paper protocol (pooled medians; RMSE = root-median)\n" in md
