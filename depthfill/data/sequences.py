@@ -94,7 +94,9 @@ def read_7scenes(root, *, intrinsics: Intrinsics | None = None) -> Sequence:
     for stem, color, depth in seven_scenes_files(root):
         pose = root / f"{stem}.pose.txt"
         if color is None or not pose.is_file():
-            raise InputError(f"{root}: frame {stem} lacks its color image or pose.txt")
+            what = " and ".join(w for w, ok in (("its color image", color is not None), (pose.name, pose.is_file()))
+                                if not ok)
+            raise InputError(f"{root}: frame {stem} lacks {what}")
         frames.append((stem, color, depth, _read_pose_txt(pose)))
     if not frames:
         raise InputError(f"{root}: no frame-NNNNNN.depth.png files (not a 7-Scenes sequence folder)")
@@ -135,7 +137,8 @@ def read_tum(root, *, intrinsics: Intrinsics | None = None, max_dt: float = TUM_
     Each depth frame is matched to the nearest color image and the nearest ground-truth pose, both within
     ``max_dt`` seconds (``depthfill.io.layouts.TUM_MAX_DT``, the rule of ``depthfill complete --input``);
     unmatched depth frames are skipped. Depth is uint16 at 5000 per metre. Intrinsics default to the
-    TUM/PrimeSense 525 / 319.5 / 239.5 at 640x480."""
+    folder's ``camera-intrinsics.txt`` (a 3x3 matrix) when present, else, with a warning, the TUM/PrimeSense
+    525 / 319.5 / 239.5 at 640x480."""
     root = Path(root)
     need = [root / n for n in ("rgb.txt", "depth.txt", "groundtruth.txt")]
     missing = [p.name for p in need if not p.is_file()]
@@ -146,7 +149,9 @@ def read_tum(root, *, intrinsics: Intrinsics | None = None, max_dt: float = TUM_
         raise InputError(f"{root}: groundtruth.txt lists no pose")
     gt_t = [t for t, _ in gt]
     frames, no_pose = [], []
-    for f in tum_frames(root, max_dt=max_dt):
+    paired = tum_frames(root, max_dt=max_dt)
+    no_color = len(read_tum_list(need[1])) - len(paired)
+    for f in paired:
         j = nearest_in_time(gt_t, f.timestamp, max_dt)
         if j is None:
             no_pose.append(f.name)
@@ -155,13 +160,30 @@ def read_tum(root, *, intrinsics: Intrinsics | None = None, max_dt: float = TUM_
         frames.append(Frame(len(frames), f.name, f.color, f.depth, quaternion_pose(vals[:3], vals[3:7])))
     if not frames:
         raise InputError(f"{root}: no depth frame has a color image and a pose within {max_dt} s")
-    if no_pose:
+    if no_pose or no_color:
         from ..errors import warn_input
 
-        warn_input(f"{root}: {len(no_pose)} depth frame(s) have no ground-truth pose within {max_dt} s and are left "
-                   f"out (first: {no_pose[0]}); frame numbers (--frames) count the frames that are kept")
+        why = [f"{n} {what} within {max_dt} s" for n, what in ((no_color, "have no color image"),
+                                                                (len(no_pose), "have no ground-truth pose")) if n]
+        warn_input(f"{root}: depth frames left out: {' and '.join(why)}"
+                   + (f" (first without a pose: {no_pose[0]})" if no_pose else "")
+                   + "; frame numbers (--frames) count the frames that are kept")
+    if intrinsics is None:
+        txt = root / "camera-intrinsics.txt"
+        if txt.is_file():  # a folder's own calibration, as in the 7-Scenes layout
+            from ..io.intrinsics import read_intrinsics_txt
+
+            intrinsics = read_intrinsics_txt(txt)
+        else:
+            from ..errors import warn_input
+
+            intrinsics = CAMERA_PRESETS["tum"]
+            warn_input(f"{root}: no camera-intrinsics.txt: the PrimeSense defaults fx = fy = 525, (319.5, 239.5) are "
+                       "used; TUM's own calibrations differ (fr1 517.3 / 516.5 / 318.6 / 255.3, fr2 520.9 / 521.0 "
+                       "/ 325.1 / 249.7, fr3 535.4 / 539.2 / 320.1 / 247.6): put yours, as a 3x3 matrix, in "
+                       "camera-intrinsics.txt")
     return Sequence(root=root, layout="tum", frames=tuple(frames),
-                    intrinsics=intrinsics or CAMERA_PRESETS["tum"], depth_scale=TUM_DEPTH_SCALE)
+                    intrinsics=intrinsics, depth_scale=TUM_DEPTH_SCALE)
 
 
 def read_sequence(root, *, intrinsics: Intrinsics | None = None) -> Sequence:

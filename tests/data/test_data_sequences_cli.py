@@ -42,11 +42,18 @@ def test_tum_layout(tmp_path):
                                         "5.0 depth/missing.png\n")
     (tmp_path / "rgb.txt").write_text("1.005000 rgb/1.005000.png\n1.105000 rgb/1.105000.png\n")
     (tmp_path / "groundtruth.txt").write_text("# t tx ty tz qx qy qz qw\n1.001 0 0 0 0 0 0 1\n1.101 1 0 0 0 0 0 1\n")
-    seq = read_sequence(tmp_path)
-    assert seq.layout == "tum" and len(seq) == 2  # the third depth frame has no pose nearby
+    from depthfill.errors import InputWarning
+
+    with pytest.warns(InputWarning) as record:
+        seq = read_sequence(tmp_path)
+    assert seq.layout == "tum" and len(seq) == 2  # the third depth frame has no pose nearby: said so
+    assert any("depth frames left out: 1 have no color image" in str(w.message) for w in record)
     np.testing.assert_allclose(seq.depth(0), 1.5)
     np.testing.assert_allclose(seq.frames[1].pose[:3, 3], [1, 0, 0])
-    assert seq.intrinsics.fx == 525.0
+    assert seq.intrinsics.fx == 525.0 and any("PrimeSense defaults" in str(w.message) for w in record)
+    (tmp_path / "camera-intrinsics.txt").write_text("517.3 0 318.6\n0 516.5 255.3\n0 0 1\n")   # the folder's own
+    with pytest.warns(InputWarning, match="no color image"):
+        assert read_sequence(tmp_path).intrinsics.fx == pytest.approx(517.3)
 
 
 def test_unknown_layout(tmp_path):
