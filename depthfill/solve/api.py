@@ -29,7 +29,7 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
     """Complete a depth map by the paper's global optimisation (depth2depth).
 
     Args:
-        raw_depth: (H, W) float metres, 0 = missing. At least one pixel must be observed.
+        raw_depth: (H, W) float metres, 0 (or NaN) = missing; at least 2x2 pixels, at least one observed.
         normals: (H, W, 3) unit surface normals in the OpenCV camera frame (x right, y down, z forward;
             camera-facing normals have n_z < 0). None = no tangent term (the "Smooth" baseline, or the
             "DD" representation together with ``depth_derivatives``).
@@ -106,19 +106,26 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
                        "them; for a crop or tile of a larger image, state its size, Intrinsics(..., width, "
                        "height), and this is not warned)")
     if not np.any(d0 > 0):
-        what = "with a normal term present " if normals is not None else ""
-        raise InputError("raw_depth has no observed pixel (all zeros): " + what +
-                         "the system is singular, because the energy only fixes depth up to scale; give at least "
-                         "one observed depth (an anchor) or use the depth-estimation mode")
+        fixes = "up to scale (the tangent term)" if normals is not None else "up to a constant (smoothness alone)"
+        raise InputError(f"raw_depth has no observed pixel (all zeros): the system is singular, because the energy "
+                         f"fixes depth only {fixes}; give at least one observed depth, or use the depth-estimation "
+                         "mode of depthfill.complete (anchor_depth=, the CLI's --anchor-depth)")
     system = assemble_system(d0, normals, occlusion_weight, intrinsics, data_weight=data_weight,
                              smoothness_weight=smoothness_weight, tangent_weight=tangent_weight,
                              scale_tangent_by_fx=scale_tangent_by_fx, depth_derivatives=depth_derivatives,
                              derivative_weight=derivative_weight, derivative_pixel_weight=derivative_pixel_weight)
     t1 = time.perf_counter()
-    x, sinfo = solve_spd(system.A, system.b, backend=backend,
-                         pattern_key=system.pattern.key if reuse_symbolic else None,
-                         split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol, depth_tol=depth_tol,
-                         stencil=system.stencil)
+    try:
+        x, sinfo = solve_spd(system.A, system.b, backend=backend,
+                             pattern_key=system.pattern.key if reuse_symbolic else None,
+                             split=(d0 == 0).ravel(), x0=d0.ravel(), rtol=rtol, depth_tol=depth_tol,
+                             stencil=system.stencil)
+    except SolverError as exc:
+        if smoothness_weight == 0:
+            raise SolverError(f"{exc}: with smoothness_weight = 0 a missing pixel without a tangent term (no normal, "
+                              "or an occlusion weight of 0) is not constrained at all; give smoothness_weight > 0 "
+                              "(the paper's 0.001)") from None
+        raise
     depth = x.reshape(d0.shape).astype(np.float32)
     if not np.all(np.isfinite(depth)):  # after the cast: depths beyond float32's range are no answer either
         raise SolverError(f"the {sinfo['backend']} solve returned {int((~np.isfinite(depth)).sum())} non-finite "

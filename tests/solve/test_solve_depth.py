@@ -343,3 +343,14 @@ def test_solve_depth_takes_a_crops_intrinsics_and_warns_only_without_its_size():
     assert np.isfinite(out).all() and np.abs(out - full[:, 22:]).max() < 0.05
     with pytest.warns(InputWarning, match="principal point"):
         solve_depth(d2, n2, None, (K2.fx, K2.fy, K2.cx, K2.cy))
+
+
+def test_smoothness_weight_zero_with_unconstrained_holes_says_why():
+    from depthfill.errors import SolverError
+
+    depth, normals, ids, K = box_room(12, 16, f=12.0)
+    raw = np.where(blob_holes(12, 16, 0.3, 3), 0.0, depth)
+    with pytest.raises(SolverError, match="smoothness_weight = 0 a missing pixel without a tangent term"):
+        solve_depth(raw, None, None, K, smoothness_weight=0.0, backend="superlu")
+    with pytest.raises(InputError, match="up to a constant .*anchor_depth="):
+        solve_depth(np.zeros((12, 16)), None, None, K)
