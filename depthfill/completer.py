@@ -176,7 +176,8 @@ class Completer:
         self.solve_workers = solve_workers
         self.sequence_disagreement: float | None = None  # set by adapt_to_sequence
         self.adapted_to_sequence = False
-        self._unadapted = None  # adapt_to_sequence: (the predictor before it, its torch form, band set by it)
+        # adapt_to_sequence: (the predictor before it, its torch form, whether it set the border band)
+        self._unadapted: tuple | None = None
         self.options = options
         self.model = model
         self._predictor = predictor

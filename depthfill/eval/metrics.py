@@ -165,7 +165,9 @@ def depth_metrics(pred, gt, raw=None, *, subset: str = "all",
         pred: (H, W) float metres, the completed depth D (negative values are clipped to 0; NaN raises).
         gt: (H, W) float metres, ground truth G, 0 = none.
         raw: (H, W) float metres, the input depth D0, 0 = missing (needed for "observed"/"unobserved").
-        subset: "all", "observed" or "unobserved" (see the module docstring).
+        subset: "all", "observed" or "unobserved" (see the module docstring). The default is "all", also when
+            ``raw`` is given; the paper's tables (and ``DepthMetricsAccumulator.result()``'s default) are
+            "unobserved": pass it.
         thresholds: delta thresholds (default: evalDepth.m's literals).
 
     Returns:

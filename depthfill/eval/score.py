@@ -26,8 +26,8 @@ PROTOCOL_NOTE = (
     "Paper protocol (evalDepth.m): pixels pooled over all frames; rel = median |D-G|/G; rmse_median = "
     "sqrt(median (D-G)^2) (the paper's 'RMSE', a root-MEDIAN); delta_t = % of pixels with max(D/G, G/D) < t. "
     "Later protocol (Huang et al. 2019 and after, who report it on the 'all' subset): rmse = true "
-    "root-mean-square error (m), mae (m), rel_mean = mean |D-G|/G. Subsets: all = G > 0; observed = G > 0 and raw > 0; unobserved = G > 0 and "
-    "raw = 0 (the paper's tables).")
+    "root-mean-square error (m), mae (m), rel_mean = mean |D-G|/G. Subsets: all = G > 0; observed = G > 0 "
+    "and raw > 0; unobserved = G > 0 and raw = 0 (the paper's tables).")
 
 
 

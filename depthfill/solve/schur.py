@@ -7,7 +7,8 @@ S = A_OO - A_OH A_HH^-1 A_HO is well conditioned: CG preconditioned by the diago
 4-15 iterations. The expensive direct factorisation is needed only for A_HH,
 the block of the missing pixels, whose graph is the union of the holes: typically a few times smaller than
 the full grid and broken into blobs, so its factor has far less fill than the full grid's. The answer is the
-same minimiser as a direct solve of the full system, up to the CG tolerance (within 0.005 mm at the default weights and tolerances; 1e-4 to 3e-3 mm measured).
+same minimiser as a direct solve of the full system, up to the CG tolerance (within 0.005 mm at the default
+weights and tolerances; 1e-4 to 3e-3 mm measured).
 
 Notes:
     Unknowns keep the row-major order of depthfill.solve.assemble. ``split`` marks the pixels to eliminate

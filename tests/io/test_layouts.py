@@ -65,7 +65,10 @@ def test_tum_one_rule_for_folders_and_sequences(tmp_path):
     assert layout.layout == "tum" and layout.depth_scale == 5000 and layout.intrinsics == CAMERA_PRESETS["tum"]
     # 1.20 has no color within 0.02 s; 1.30 has a color image but no pose (only the sequence needs one)
     assert [f.name for f in layout.frames] == ["1.000000", "1.100000", "1.300000"]
-    seq = read_tum(root)
+    from depthfill.errors import InputWarning
+
+    with pytest.warns(InputWarning, match="left out: 1 have no color image .* and 1 have no ground-truth pose"):
+        seq = read_tum(root)
     assert [f.name for f in seq.frames] == ["1.000000", "1.100000"]
     by_name = {f.name: f for f in layout.frames}
     for f in seq.frames:
