@@ -205,11 +205,18 @@ def assemble_system(raw_depth, normals=None, occlusion_weight=None, intrinsics=N
         dd = np.asarray(depth_derivatives, dtype=np.float64)
         if dd.shape != (H, W, 8):
             raise InputError(f"depth_derivatives must be (H, W, 8) = {(H, W, 8)}, got {dd.shape}")
+        if np.any(np.isinf(dd)):
+            raise InputError(f"depth_derivatives has {int(np.isinf(dd).sum())} infinite values: NaN marks an "
+                             "unknown derivative")
+        big = np.abs(dd[np.isfinite(dd)])
+        if big.size and big.max() > 1e4:
+            raise InputError(f"depth_derivatives up to {big.max():g} m: metres between neighbouring pixels "
+                             "(a fill value or other units?); NaN marks an unknown one")
     dpw2 = None
     if derivative_pixel_weight is not None:
         dpw = np.asarray(derivative_pixel_weight, dtype=np.float64)
-        if dpw.shape != (H, W) or not np.all(np.isfinite(dpw)) or dpw.min() < 0:
-            raise InputError(f"derivative_pixel_weight must be (H, W) = {(H, W)} finite and >= 0")
+        if dpw.shape != (H, W) or not np.all(np.isfinite(dpw)) or dpw.min() < 0 or dpw.max() > 1:
+            raise InputError(f"derivative_pixel_weight must be (H, W) = {(H, W)} with values in [0, 1]")
         dpw2 = dpw ** 2
     pattern = grid_pattern(H, W, diagonals=dd is not None and derivative_weight > 0)
     eq = _Sums(diag=np.zeros((H, W)), edge={e: np.zeros((H - e[0], W - abs(e[1]))) for e in pattern.edges},

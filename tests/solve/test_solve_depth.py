@@ -354,3 +354,17 @@ def test_smoothness_weight_zero_with_unconstrained_holes_says_why():
         solve_depth(raw, None, None, K, smoothness_weight=0.0, backend="superlu")
     with pytest.raises(InputError, match="up to a constant .*anchor_depth="):
         solve_depth(np.zeros((12, 16)), None, None, K)
+
+
+def test_depth_derivatives_refuse_infinities_fill_values_and_weights_above_one():
+    depth, normals, ids, K = box_room(12, 16, f=12.0)
+    raw = np.where(blob_holes(12, 16, 0.3, 3), 0.0, depth)
+    dd = np.full((12, 16, 8), np.nan)
+    for bad, match in ((np.inf, "infinite values"), (65535.0, "a fill value")):
+        g = dd.copy()
+        g[3, 4, 0] = bad
+        with pytest.raises(InputError, match=match):
+            solve_depth(raw, None, None, K, depth_derivatives=g)
+    with pytest.raises(InputError, match=r"values in \[0, 1\]"):
+        solve_depth(raw, None, None, K, depth_derivatives=dd, derivative_pixel_weight=np.full((12, 16), 5.0))
+    solve_depth(raw, None, None, K, depth_derivatives=dd, derivative_pixel_weight=np.full((12, 16), 0.5))
