@@ -72,8 +72,12 @@ class Sequence:
 
 
 def _read_pose_txt(path: Path) -> np.ndarray:
+    import warnings
+
     try:
-        T = np.loadtxt(path, dtype=np.float64)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # numpy's "input contained no data": said below
+            T = np.loadtxt(path, dtype=np.float64)
     except (OSError, ValueError) as exc:
         raise InputError(f"{path}: unreadable pose ({exc})") from None
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
