@@ -176,7 +176,8 @@ def _intrinsics(args, width: int, height: int, default=None, rig=None):
     elif default is not None:
         K = default
     else:
-        raise InputError("intrinsics needed: --intrinsics fx,fy,cx,cy, --intrinsics-json K.json or --camera NAME")
+        raise InputError("no camera intrinsics for this depth: give --camera NAME (e.g. kinect-v1), --intrinsics "
+                         "fx,fy,cx,cy or --intrinsics-json K.json")
     return fit_intrinsics(K, width, height, what="the depth image")  # a preset's, rescaled for a resized image
 
 
@@ -690,8 +691,9 @@ def register(sub) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     src = p.add_argument_group("input")
     src.add_argument("--color", help="color image (registered to the depth)")
-    src.add_argument("--depth", help="raw depth image (16-bit PNG, EXR, PFM or NPY; 0 = missing)")
-    src.add_argument("--input", help="a folder: TUM, 7-Scenes, ScanNet, Open3D/Redwood or NAME_color/NAME_depth pairs")
+    src.add_argument("--depth", help="raw depth image (16-bit PNG, PGM or TIFF, EXR, PFM or NPY; 0 = missing)")
+    src.add_argument("--input", help="a folder: TUM, 7-Scenes, ScanNet (its own 1296x968 color: add --resize), "
+                     "Open3D/Redwood, NYU Depth v2 raw, SUN RGB-D or NAME_color/NAME_depth pairs")
     src.add_argument("--layout", default="auto", choices=LAYOUTS, help="folder layout (default: auto-detect)")
     src.add_argument("--depth-scale", default="auto",
                      help="PNG units per metre: 1000, 4000, 5000 or auto (default: the layout's, else 1000; "

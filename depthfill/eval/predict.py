@@ -111,7 +111,8 @@ class PredictReport:
 def _load_prediction(path: Path) -> np.ndarray:
     from ..io import read_depth
 
-    return read_depth(path, scale=DEPTH_SCALE if path.suffix == ".png" else None)
+    # a saved 65535 is the original's clip at 16.38 m, scored as that depth as evalDepth.m does
+    return read_depth(path, scale=DEPTH_SCALE if path.suffix == ".png" else None, invalid_value=None)
 
 
 def predict(dataset, method, out, *, split: str = "val", frames: int | None = None, fmt: str = "png",

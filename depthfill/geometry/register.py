@@ -288,6 +288,13 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
     W, H = Kc.width, Kc.height
     if rig.is_identity and (W, H) == (d.shape[1], d.shape[0]):
         return d.copy()
+    zoom = min(Kc.fx / rig.depth.fx, Kc.fy / rig.depth.fy)
+    if zoom > 1.5:
+        from ..errors import warn_input
+
+        warn_input(f"registering the depth into a {W}x{H} grid at {zoom:.1f}x the depth camera's focal length: one "
+                   "depth sample per output pixel or fewer, so most of its pixels get none (holes that are not the "
+                   "sensor's); complete at about the depth camera's resolution (resize the color to it)")
     T = rig.color_from_depth
     fn = _opencv_register() if backend != "numpy" else None
     if backend == "opencv" and fn is None:

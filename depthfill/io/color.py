@@ -13,13 +13,19 @@ from .depth import PNG_COMPRESSION
 def read_color(path) -> np.ndarray:
     """Read JPG/PNG/PPM/... as (H, W, 3) uint8 RGB. Grey images are replicated; alpha is dropped;
     16-bit color is scaled to 8 bits (a single-channel 16-bit image, more likely a depth map, with an
-    InputWarning)."""
+    InputWarning). The pixels are read as stored: an EXIF orientation other than 1 is warned, not applied."""
     path = input_file(path, "a color image file")
     from PIL import Image
 
     try:
         with Image.open(path) as im:
             im.load()
+            orientation = im.getexif().get(0x0112, 1)  # EXIF Orientation
+            if orientation not in (1, None):
+                from ..errors import warn_input
+
+                warn_input(f"{path.name} has EXIF orientation {orientation} (a camera held rotated): it is read as "
+                           "stored, unrotated, as the depth (which has none) is; rotate both, or neither")
             if im.mode in ("I;16", "I;16B", "I;16L", "I"):
                 from ..errors import warn_input
 

@@ -140,11 +140,27 @@ def _read_nyu_pgm(path) -> np.ndarray:
         raise InputError(f"{path}: malformed PGM header (size {w}x{h}, maxval {maxval})")
     if maxval <= 255:
         raise InputError(f"{path}: 8-bit PGM; NYU raw depth is 16-bit")
-    offset = len(raw) - w * h * 2
-    if offset < 0:
-        raise InputError(f"{path}: truncated PGM")
-    # NYU's raw dumps are little-endian although PGM says big-endian.
-    return np.frombuffer(raw, dtype="<u2", offset=offset).reshape(h, w)
+    # the header is four tokens separated by whitespace, then exactly one whitespace byte before the pixels
+    import re
+
+    m = re.match(rb"P5\s+\d+\s+\d+\s+\d+\s", raw)
+    if m is None:
+        raise InputError(f"{path}: malformed PGM header")
+    body = len(raw) - m.end()
+    if body != w * h * 2:
+        raise InputError(f"{path}: its pixel data is {body} bytes, a {w}x{h} 16-bit PGM holds {w * h * 2} "
+                         f"({'truncated' if body < w * h * 2 else 'trailing bytes'}): not an intact NYU raw depth file")
+    # NYU's raw dumps are little-endian although PGM says big-endian; a file re-saved as a standard PGM is
+    # big-endian: the order whose values are Kinect disparities (0-2047) is the one
+    le = np.frombuffer(raw, dtype="<u2", offset=m.end()).reshape(h, w)
+    if np.mean(le > 2047) > 0.5:
+        be = le.byteswap()
+        if np.mean(be > 2047) > 0.5:
+            raise InputError(f"{path}: most values are above 2047 in either byte order: not NYU's raw Kinect "
+                             "disparity (--depth-encoding nyu-raw); a linear 16-bit depth is read with "
+                             "--depth-encoding linear and its --depth-scale")
+        return be
+    return le
 
 
 def _read_npy(path) -> np.ndarray:
@@ -173,7 +189,7 @@ def _integer_to_metres(path, raw: np.ndarray, scale, invalid_value) -> np.ndarra
 
 
 def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
-               invalid_value: int | None = None) -> np.ndarray:
+               invalid_value: int | None = 65535) -> np.ndarray:
     """Read a depth image as (H, W) float32 metres, 0 = missing.
 
     Args:
@@ -182,7 +198,8 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
         scale: stored units per metre for integer data (1000 = mm, 4000 = the paper, 5000 = TUM), finite > 0.
             Required for integer data with the linear encoding: a guessed scale silently corrupts depth.
         encoding: "linear" (value / scale), "sun-rgbd" (bit-rotated mm) or "nyu-raw" (Kinect disparity).
-        invalid_value: a stored integer value that also means 'missing' (Kinect / 7-Scenes write 65535).
+        invalid_value: a stored integer value that also means 'missing' (default 65535, which Kinect / 7-Scenes
+            write, as everywhere in depthfill); None = every value is a depth.
 
     Returns:
         (H, W) float32 depth in metres; NaN in float files becomes 0 (missing).
@@ -197,8 +214,8 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
     suffix = _suffix(path)
     if encoding == "nyu-raw":
         raw = _read_nyu_pgm(path).astype(np.float64)
-        valid = (raw < 2047) & (raw < 1092.5)
-        depth = np.where(valid, 351.3 / np.maximum(1092.5 - raw, 1e-6), 0.0)
+        depth = np.where((raw < 2047) & (raw < 1092.5), 351.3 / np.maximum(1092.5 - raw, 1e-6), 0.0)
+        depth[depth > NYU_MAX_DEPTH_M] = 0.0  # beyond the sensor's range (NYU's toolbox clamps there): missing
         return check_depth_values(depth.astype(np.float32), name=str(path))
     if suffix == ".npy":
         data = _read_npy(path)
@@ -231,6 +248,10 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
     return check_depth_values(depth, name=f"{path} (at scale {float(scale):g} per metre)").astype(np.float32)
 
 
+#: NYU raw disparities that decode beyond this (metres) are missing: the Kinect's range (NYU's toolbox clamps its
+#: depths at 10 m; a clamped value would be a false far wall for the solve).
+NYU_MAX_DEPTH_M = 10.0
+
 #: Above this median of the observed depth (metres) an integer depth file was most likely read with the wrong
 #: scale or encoding: the Kinect / RealSense / Structure class of sensors measures up to 8-10 m.
 PLAUSIBLE_MEDIAN_M = 10.0
@@ -245,7 +266,8 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
         scale: the units per metre it was read with.
         path: the file (its suffix picks the hint: float formats hold metres, so theirs names millimetres; None =
             no file).
-        encoding: the encoding it was read with; only "linear" reads are checked (the others fix their units).
+        encoding: the encoding it was read with (another than "linear" fixes the units: a median beyond range
+            then says the file is likely not in it).
 
     Returns:
         None where the median observed depth is at most PLAUSIBLE_MEDIAN_M (10 m) or nothing is observed; else
@@ -253,8 +275,6 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
         stored values, of 8 or more distinct ones, multiples of 8, against 1/8 in a linear file; the depth then
         reads 8x too far), NYU's raw disparity PGMs, or another scale (those of 1000, 4000 and 5000 units per
         metre that bring the median within range)."""
-    if encoding != "linear":
-        return None
     d = np.asarray(depth, np.float64)
     obs = d[d > 0]
     if obs.size == 0:
@@ -263,6 +283,10 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
     if med <= PLAUSIBLE_MEDIAN_M:
         return None
     name = Path(path).name if path is not None else "the depth"
+    if encoding != "linear":  # the encoding fixes the units: a file of another encoding misread
+        return (f"{name}: the median observed depth is {med:.1f} m read as {encoding!r}, more than an RGB-D sensor "
+                f"measures: is the file in that encoding? A linear 16-bit depth is read with --depth-encoding "
+                "linear and its --depth-scale")
     suffix = _suffix(path) if path is not None else ""
     if suffix in FLOAT_SUFFIXES:  # metres as stored: no scale to fix
         return (f"{name}: the median observed depth is {med:.1f} m, more than an RGB-D sensor measures; a {suffix} "

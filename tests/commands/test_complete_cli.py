@@ -65,7 +65,7 @@ def _run(*args):
     ("pp", "principal point"),
     ("same", "also an input"),
     ("truncated", "unreadable"),
-    ("no_intrinsics", "intrinsics needed"),
+    ("no_intrinsics", "no camera intrinsics for this depth: give --camera"),
 ])
 def test_bad_input_exits_nonzero_without_output(frame, case, match):
     d, _ = frame
@@ -446,3 +446,11 @@ def test_max_range_outputs_describe_the_raw_depth_the_solve_used(frame, capsys):
     assert json.loads((d / "b.json").read_text())["hole_fraction"] == pytest.approx(want)
     assert json.loads((d / "a.json").read_text())["hole_fraction"] == pytest.approx(float((raw == 0).mean()))
     assert f"{100 * want:.1f}% missing" in capsys.readouterr().out
+
+
+def test_a_symlink_loop_is_a_one_line_error(tmp_path, capsys):
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    assert main(["complete", "--input", str(tmp_path / "a"), "--out", str(tmp_path / "o"), "--method", "smooth"]) == 2
+    err = capsys.readouterr().err
+    assert "depthfill complete: error:" in err and "Symlink loop" in err and "Traceback" not in err

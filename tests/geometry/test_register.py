@@ -315,3 +315,18 @@ def test_calibrate_rig_frames_auto_spreads_over_a_short_sequence():
     assert auto_frames(600) == auto_frames(1000) == list(range(0, 600, 20))  # the bundled 7scenes rig's frames
     assert auto_frames(58) == list(range(58))  # TUM fr3 cabinet: all of them, not the 3 that 0:600:20 leaves
     assert 30 <= len(auto_frames(358)) <= 33 and auto_frames(358)[-1] >= 348 and len(auto_frames(58)) >= MIN_GOOD_FRAMES
+
+
+def test_registering_into_a_much_finer_grid_warns_of_the_gaps():
+    import warnings
+
+    from depthfill.errors import InputWarning
+
+    d = np.full((48, 64), 2.0, np.float32)
+    fine = Intrinsics(200.0, 200.0, 63.5, 47.5, 128, 96)             # the color at twice the depth's resolution
+    with pytest.warns(InputWarning, match="2.0x the depth camera's focal length"):
+        out = register_depth(d, _shift_rig(0.0, K_color=fine))
+    assert np.mean(out == 0) > 0.5                                    # the gaps it warns of
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        register_depth(d, _shift_rig(0.1))                            # the same resolution: silent

@@ -70,6 +70,18 @@ def test_nyu_raw_disparity_little_endian(tmp_path):
     d = read_depth(tmp_path / "n.pgm", encoding="nyu-raw")
     expected = np.where(raw == 2047, 0, 351.3 / (1092.5 - raw.astype(float)))
     np.testing.assert_allclose(d, expected, rtol=1e-6)
+    # the same disparities in a standard (big-endian) PGM: the byte order whose values are disparities
+    (tmp_path / "b.pgm").write_bytes(b"P5\n2 2\n65535\n" + raw.astype(">u2").tobytes())
+    np.testing.assert_array_equal(read_depth(tmp_path / "b.pgm", encoding="nyu-raw"), d)
+    # one byte too many or too few: an error, not every pixel shifted by a byte
+    for body in (raw.tobytes() + b"\0", raw.tobytes()[:-2]):
+        (tmp_path / "x.pgm").write_bytes(b"P5\n2 2\n65535\n" + body)
+        with pytest.raises(InputError, match="not an intact NYU raw depth"):
+            read_depth(tmp_path / "x.pgm", encoding="nyu-raw")
+    # beyond the Kinect's 10 m (disparity 1058-1092 decodes to 10-700 m): missing, not a far wall
+    far = np.array([[1070, 700], [1000, 500]], "<u2")
+    (tmp_path / "f.pgm").write_bytes(b"P5\n2 2\n65535\n" + far.tobytes())
+    assert read_depth(tmp_path / "f.pgm", encoding="nyu-raw")[0, 0] == 0
 
 
 def test_depth_scale_warning_names_the_likely_fix():
@@ -85,7 +97,9 @@ def test_depth_scale_warning_names_the_likely_fix():
     assert msg.startswith("d.png: the median observed depth is 1") and "--depth-scale 5000" in msg
     assert "millimetres" in depth_scale_warning(tum_at_mm * 1000, scale=1, path="d.exr")  # float files: metres
     assert depth_scale_warning(metres, scale=1, path="d.exr") is None
-    assert depth_scale_warning(tum_at_mm, scale=1000, path="d.png", encoding="sun-rgbd") is None
+    # a file of another encoding read as sun-rgbd: the encoding fixed the units, so the file is not in it
+    assert "read as 'sun-rgbd'" in depth_scale_warning(tum_at_mm, scale=1000, path="d.png", encoding="sun-rgbd")
+    assert depth_scale_warning(metres, scale=1000, path="d.png", encoding="sun-rgbd") is None
     sun_at_mm = (np.rint(metres * 1000).astype(np.int64) << 3) / 1000  # SUN's rotation, read linearly
     assert "sun-rgbd" in depth_scale_warning(sun_at_mm, scale=1000, path="d.png")
     assert "sun-rgbd" not in depth_scale_warning(tum_at_mm, scale=1000, path="d.png")  # 1/8 multiples of 8
@@ -171,4 +185,26 @@ def test_invalid_value_is_missing(tmp_path):
     Image.fromarray(np.array([[65535, 1500], [0, 2000]], np.uint16)).save(tmp_path / "k.png")
     np.testing.assert_array_equal(read_depth(tmp_path / "k.png", scale=1000, invalid_value=65535),
                                   np.array([[0, 1.5], [0, 2.0]], np.float32))
-    assert read_depth(tmp_path / "k.png", scale=1000)[0, 0] == np.float32(65.535)
+    assert read_depth(tmp_path / "k.png", scale=1000)[0, 0] == 0              # the default, as in arrays
+    assert read_depth(tmp_path / "k.png", scale=1000, invalid_value=None)[0, 0] == np.float32(65.535)
+
+
+def test_an_exif_rotated_color_is_read_as_stored_with_a_warning(tmp_path):
+    from PIL import Image
+
+    from depthfill.errors import InputWarning
+    from depthfill.io import read_color
+
+    rgb = np.zeros((4, 6, 3), np.uint8)
+    rgb[0, 0] = 255
+    exif = Image.Exif()
+    exif[0x0112] = 6
+    Image.fromarray(rgb).save(tmp_path / "r.jpg", exif=exif, quality=100)
+    with pytest.warns(InputWarning, match="EXIF orientation 6"):
+        assert read_color(tmp_path / "r.jpg").shape == (4, 6, 3)
+    Image.fromarray(rgb).save(tmp_path / "p.jpg", quality=100)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        read_color(tmp_path / "p.jpg")
