@@ -248,7 +248,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=None, help="also write the results here")
     ap.add_argument("--sensor-calibration", default=None, metavar="DIR",
                     help="also compare real and simulated holes; figures go to DIR (e.g. docs/img)")
-    ap.add_argument("--fused", default=str(REPO / "runs" / "data" / "7scenes"),
+    ap.add_argument("--fused", default=str(REPO / "runs" / "data" / "7scenes-reg-al"),
                     help="fused 7-Scenes dataset for --sensor-calibration")
     args = ap.parse_args(argv)
     size = tuple(int(x) for x in args.size.split("x"))

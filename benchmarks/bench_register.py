@@ -58,7 +58,8 @@ def main(argv=None) -> int:
                "mask_mismatch_max": max(r["mask_mismatch"] for r in frames),
                "depth_mismatch_max": max(r["depth_mismatch"] for r in frames),
                "max_depth_diff_m": max(r["max_depth_diff_m"] for r in frames),
-               "kept_median": float(np.median([r["kept_numpy"] for r in frames])), "cpu": cpu_summary()["cpu"]}
+               "kept_median": float(np.median([r["kept_numpy"] for r in frames])),
+               "cpu": "{cpu} ({capability}, {cores} cores)".format(**cpu_summary())}
     out_dir = Path(a.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_text(out_dir / "register.json", json.dumps({"summary": summary, "frames": frames}, indent=2))

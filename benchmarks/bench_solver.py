@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import time
 from pathlib import Path
@@ -59,6 +60,7 @@ def main():
     rows = []
     for size in sizes:
         d, n, w, K = inputs_at(size)
+        assemble_system(d, n, w, K)  # warm-up: numba's kernels load (or compile) on the first call
         asm = []
         for _ in range(args.repeats):
             t0 = time.perf_counter()
@@ -97,7 +99,10 @@ def main():
         print(json.dumps(row))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    meta = {"machine": platform.processor() or platform.machine(), "cpu": cpu_summary()["cpu"], "repeats": args.repeats,
+    cpu = cpu_summary()
+    meta = {"machine": platform.processor() or platform.machine(), "cpu": cpu["cpu"], "cpu_capability":
+            cpu["capability"], "cores": cpu["cores"], "load_average": [round(v, 2) for v in os.getloadavg()],
+            "repeats": args.repeats,
             "note": "medians of interleaved runs; the solve columns exclude assembly (the same system "
                     "for every method); cells: median (speed-up vs spsolve, max |x - x_spsolve|)"}
     write_text(out / "solver.json", json.dumps({"meta": meta, "rows": rows}, indent=2))
@@ -109,7 +114,8 @@ def main():
         lines.append(f"| {r['size']} | {100 * r['missing']:.0f}% | {r['assemble_s'] * 1e3:.0f} ms | "
                      f"{r['median_s']['spsolve'] * 1e3:.0f} ms | "
                      + " | ".join(cells) + " |")
-    lines.append(f"\nCPU: {meta['cpu']}.")
+    lines.append(f"\nCPU: {meta['cpu']} ({meta['cpu_capability']}, {meta['cores']} cores); load average at the end "
+                 f"{meta['load_average'][0]:.2f}.")
     write_text(out / "solver.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 

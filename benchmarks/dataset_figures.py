@@ -1,9 +1,9 @@
 """Figures and numbers of docs/dataset.md (a script, not a test).
 
-    .venv/bin/python benchmarks/dataset_figures.py --fused runs/data/7scenes --synth runs/data/synth \
-        [--sequence ../shared/data/7scenes-redkitchen] [--out docs/img]
+    .venv/bin/python benchmarks/dataset_figures.py --fused runs/data/7scenes-reg-al --synth runs/data/synth \
+        [--sequence ../shared/data/7scenes-redkitchen] [--out out/img]     # --out docs/img: the docs' figures
 
-Writes docs/img/dataset_{synth,7scenes}_stages.png, sensor_hole_histogram.png, sensor_real_vs_sim.png and
+Writes OUT/dataset_{synth,7scenes}_stages.png, sensor_hole_histogram.png, sensor_real_vs_sim.png and
 prints the calibration numbers as JSON.
 """
 from __future__ import annotations
@@ -71,11 +71,11 @@ def stages_panel(s: dict) -> np.ndarray:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--fused", default=str(REPO / "runs/data/7scenes"))
+    ap.add_argument("--fused", default=str(REPO / "runs/data/7scenes-reg-al"))
     ap.add_argument("--synth", default=str(REPO / "runs/data/synth"))
     ap.add_argument("--sequence", default=str(REPO.parent / "shared/data/7scenes-redkitchen"))
     ap.add_argument("--samples", default=str(REPO.parent / "shared/data/rgbd-samples"))
-    ap.add_argument("--out", default=str(REPO / "docs/img"))
+    ap.add_argument("--out", default=str(REPO / "out/img"), help="folder (default out/img; the docs' are docs/img)")
     ap.add_argument("--synth-name", default="s00003_v002")
     ap.add_argument("--fused-name", default="frame-000250")
     ap.add_argument("--step", type=int, default=1, help="simulate holes on every STEP-th fused frame")

@@ -2,8 +2,8 @@
 boundary label, the share of hole pixels at each distance, and the error after shifting the predicted normals
 sideways (a test of how well the rendered targets line up with the color image), for one or more networks.
 
-    .venv/bin/python benchmarks/fig_hole_normals.py CKPT [CKPT ...] [--data runs/data/7scenes-reg] \
-        [--split val] [--every 2] [--out docs/img/hole_normals.png] [--json OUT.json]
+    .venv/bin/python benchmarks/fig_hole_normals.py CKPT [CKPT ...] [--data runs/data/7scenes-reg-al] \
+        [--split val] [--every 2] [--out out/hole_normals.png] [--json OUT.json]
 
 Distances in pixels of the dataset's frames (the L2 distance transform of the boundary labels); angles in
 degrees, pooled over the frames (every ``--every``-th one); the 4-px image border is left out of the shift
@@ -101,10 +101,11 @@ def plot(results: list[dict], labels: list[str], out: Path) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("checkpoints", nargs="+", help="network checkpoints; label = LABEL=PATH or the file name")
-    ap.add_argument("--data", default="runs/data/7scenes-reg", help="dataset folder (default runs/data/7scenes-reg)")
+    ap.add_argument("--data", default="runs/data/7scenes-reg-al", help="dataset folder (default runs/data/7scenes-reg-al)")
     ap.add_argument("--split", default="val", help="split (default val)")
     ap.add_argument("--every", type=int, default=2, help="use every N-th frame (default 2)")
-    ap.add_argument("--out", default="docs/img/hole_normals.png", help="figure (default docs/img/hole_normals.png)")
+    ap.add_argument("--out", default="out/hole_normals.png", help="figure (default out/hole_normals.png; the "
+                    "docs' is docs/img/hole_normals.png)")
     ap.add_argument("--json", default=None, help="also write the numbers here")
     a = ap.parse_args(argv)
     from depthfill.train.data import DatasetFrames

@@ -2,8 +2,9 @@
 (depth pixel = color pixel) and after registering the depth with a bundled rig: a 7-Scenes frame with the 7scenes
 rig, or the NYU Depth v2 raw sample with the nyu rig (without and with its lens distortion).
 
-    .venv/bin/python benchmarks/fig_registration.py [--frame 550] [--out docs/img/registration_7scenes.jpg]
-    .venv/bin/python benchmarks/fig_registration.py --rig nyu [--out docs/img/registration_nyu.jpg]
+    .venv/bin/python benchmarks/fig_registration.py [--frame 550] [--out out/registration_7scenes.jpg]
+    .venv/bin/python benchmarks/fig_registration.py --rig nyu [--out out/registration_nyu.jpg]
+    (the docs' figures: --out docs/img/registration_RIG.jpg)
 """
 from __future__ import annotations
 
@@ -41,10 +42,10 @@ def main() -> None:
     ap.add_argument("--data", default=None, help="default: ../shared/data/7scenes-redkitchen, or the NYU raw sample "
                                                  "in ../shared/data/rgbd-samples/other_formats")
     ap.add_argument("--frame", type=int, default=550, help="7-Scenes frame number")
-    ap.add_argument("--out", default=None, help="default: docs/img/registration_RIG.jpg")
+    ap.add_argument("--out", default=None, help="default: out/registration_RIG.jpg")
     args = ap.parse_args()
     rig = load_rig(args.rig)
-    out = args.out or str(ROOT / f"docs/img/registration_{args.rig}.jpg")
+    out = args.out or str(ROOT / f"out/registration_{args.rig}.jpg")
     if args.rig == "nyu":
         data = Path(args.data or ROOT.parent / "shared/data/rgbd-samples/other_formats")
         color = read_color(data / "NYU_color.ppm")
@@ -66,7 +67,9 @@ def main() -> None:
     else:
         panels.append(_panel(color, register_depth(raw, rig), f"registered: --rig {args.rig}"))
         scores.append(f"registered {edge_alignment_score(rig, [(color, raw)]):.2f}")
-    cv2.imwrite(out, np.concatenate(panels, 1), [cv2.IMWRITE_JPEG_QUALITY, 80])
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(out, np.concatenate(panels, 1), [cv2.IMWRITE_JPEG_QUALITY, 80]):
+        raise SystemExit(f"could not write {out} (a .jpg / .png path?)")
     print(f"wrote {out}; edge alignment on this frame: {', '.join(scores)}")
 
 

@@ -1,6 +1,6 @@
 """Long fuzz run of the readers (and the argument checks): >= 10,000 hypothesis examples per property.
 
-    python benchmarks/fuzz_readers.py [--examples 10000] [-k reader] [--seed 0]
+    .venv/bin/python benchmarks/fuzz_readers.py [--examples 10000] [-k reader] [--seed 0]
 
 Runs tests/reliability/test_fuzz.py with the "fuzz" hypothesis profile (see tests/reliability/conftest.py):
 every example must give a correct result or an InputError. Prints, per property, the number of passing /

@@ -4,35 +4,38 @@
 #
 # Usage: benchmarks/paper_experiments.sh EXPERIMENT [DATASET] [OUT]
 #   EXPERIMENT  table1 | table2 | table3 | table4 | sparse | supp | all
-#   DATASET     dataset folder (default runs/data/7scenes; e.g. runs/data/7scenes-reg); scored on its val split
-#   OUT         benchmark folder (default runs/bench); one sub-folder per experiment: OUT/<experiment>_<dataset>
+#   DATASET     dataset folder (default runs/data/7scenes-reg-al, docs/dataset.md); scored on its val split
+#   OUT         benchmark folder (default out/bench); one sub-folder per experiment: OUT/<experiment>_<dataset>
 # Environment (defaults in brackets):
 #   TRAIN   where the ablation networks are trained / looked up [runs/train/ablation-<dataset name>]
-#   DOCS    where the tables are published [docs/results]: DOCS/<experiment>_<dataset>_auto.md (the paper's
+#   DOCS    where the tables are published [out/results; DOCS=docs/results publishes them in the repository]:
+#           DOCS/<experiment>_<dataset>_auto.md (the paper's
 #           numbers beside ours, orderings, then every subset and the normal metrics), ..._auto.csv (paper
 #           comparison), ..._auto_summary.csv (all metrics), DOCS/img/<experiment>_<dataset>_auto_*.png. The
-#           hand-written pages (e.g. table3_7scenes.md) are never overwritten.
+#           hand-written pages (e.g. docs/results/7scenes-reg.md) are never overwritten.
 #   SPLIT [val]  FRAMES [all; sparse: 30]  ITERS [the configs'; e.g. 3 for a smoke test]  PY [.venv/bin/python]
 #   THREADS  torch threads of each training [the configs'; 1 when another job shares a 2-core machine]
 #   OURS_CKPT  network of the "ours" rows [the bundled depthfill/assets/models/compact.pt]
-#   SYNTH_CKPT  the synthetic-only network of `supp` [runs/train/compact_synth/model.pt, trained with
-#           configs/train/compact_synth.yaml when missing]; FINETUNED_CKPT  an extra fine-tuned row [none];
+#   SYNTH_CKPT  the synthetic-only network of `supp` [TRAIN/compact_synth/model.pt, trained with
+#           configs/train/compact_synth.yaml on runs/data/synth when missing]; FINETUNED_CKPT  an extra fine-tuned row [none];
 #           CROSS_TRAIN  on a synthetic DATASET, the ablation networks of a real one for supp's cross-dataset
 #           rows [none]
 # Every step resumes: trained networks (TRAIN/<config>/model.pt) and saved predictions are reused. To re-score
 # only: rerun with STEP=score. A network is trained on DATASET's train split with DEPTHFILL_DATA=DATASET
 # (configs/train/ablation/base.yaml reads it), so the ablation networks of two datasets never mix.
 #
-# Smoke test (2 val frames, 3 training steps, nothing outside /tmp):
+# Smoke test (3 training steps, nothing written outside /tmp; `supp` also reads runs/data/synth, docs/dataset.md):
+#   .venv/bin/depthfill make-dataset fuse ../shared/data/7scenes-redkitchen /tmp/df7s-mini --size 160x120 \
+#       --frames 0:60:6 --val-frames 48:60:6 --rig 7scenes --crop rig
 #   TRAIN=/tmp/pe/train DOCS=/tmp/pe/docs ITERS=3 benchmarks/paper_experiments.sh all /tmp/df7s-mini /tmp/pe/bench
 set -euo pipefail
 cd "$(dirname "$0")/.."
 WHAT=${1:-all}
-DATA=${2:-runs/data/7scenes}
-OUT=${3:-runs/bench}
+DATA=${2:-runs/data/7scenes-reg-al}
+OUT=${3:-out/bench}
 NAME=$(basename "$DATA")
 TRAIN=${TRAIN:-runs/train/ablation-$NAME}
-DOCS=${DOCS:-docs/results}
+DOCS=${DOCS:-out/results}
 SPLIT=${SPLIT:-val}
 STEP=${STEP:-all}
 PY=${PY:-.venv/bin/python}
@@ -147,7 +150,7 @@ if run supp; then
   # On a real dataset the real-only row is color_nb above and synthetic-then-real is trained here; on a
   # synthetic dataset both come from the ablation networks of a real dataset, CROSS_TRAIN (e.g.
   # runs/train/ablation-7scenes-reg), and are scored on the synthetic split.
-  synth=${SYNTH_CKPT:-runs/train/compact_synth/model.pt}
+  synth=${SYNTH_CKPT:-$TRAIN/compact_synth/model.pt}
   [[ -n ${SYNTH_CKPT:-} ]] || train configs/train/compact_synth.yaml "$(dirname "$synth")"
   m+=",ours:checkpoint=$synth:name=synthetic_only"
   kind=$("$PY" -c 'import json, sys; print(json.load(open(sys.argv[1])).get("kind", ""))' "$DATA/manifest.json")
