@@ -1,7 +1,8 @@
 """End-to-end speed of a completion as a user waits for it: wall time around the call, distinct real frames.
 
 Frames: 7-Scenes redkitchen frames 500-599, every 5th (20 distinct frames; each is completed ``--rounds`` times
-per condition, default 3, the passes one after the other), resampled to each size with their intrinsics. A depthfill.Completer per size, loaded and warmed
+per condition, default 3, the thread settings taking turns on every frame), resampled to each size with their
+intrinsics. A depthfill.Completer per size, loaded and warmed
 up on a frame outside the set (process start-up and the first call are excluded), batch 1.
 
 Conditions, run side by side in one process:
@@ -98,14 +99,19 @@ class Hog:
                 p.terminate()
 
 
-def time_frames(completer, frames, rounds: int = 1):
-    """Wall seconds of each call, ``rounds`` passes over the distinct ``frames``."""
-    walls = []
+def time_frames(completers: dict, frames, rounds: int = 1) -> dict:
+    """{key: wall seconds of each call}: ``rounds`` passes over the distinct ``frames``, the completers taking
+    turns on every frame (their order rotating), so that the machine's drift hits them alike."""
+    walls: dict = {k: [] for k in completers}
+    keys = list(completers)
+    n = 0
     for _ in range(rounds):
         for c, d in frames:
-            t0 = time.perf_counter()
-            completer(c, d)
-            walls.append(time.perf_counter() - t0)
+            for k in keys[n % len(keys):] + keys[:n % len(keys)]:
+                t0 = time.perf_counter()
+                completers[k](c, d)
+                walls[k].append(time.perf_counter() - t0)
+            n += 1
     return walls
 
 
@@ -136,10 +142,13 @@ def cli_wall(repeats: int = 3, model=None, runtime: str = "auto"):
             t0 = time.perf_counter()
             subprocess.run(cmd, check=True, capture_output=True, cwd=REPO)
             walls.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import torch"], check=True)
-        torch_import = time.perf_counter() - t0
-    return {"median_s": float(np.median(walls)), "runs_s": walls, "import_torch_s": torch_import}
+        imports = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-c", "import torch"], check=True)
+            imports.append(time.perf_counter() - t0)
+    return {"median_s": float(np.median(walls)), "runs_s": walls, "import_torch_s": float(np.median(imports)),
+            "import_torch_runs_s": imports}
 
 
 def main():
@@ -185,9 +194,8 @@ def main():
             if ctx:
                 ctx.__enter__()
             try:
-                for t, comp in completers.items():
-                    row["median_ms"][f"{cond}_threads{label[t]}"] = 1e3 * float(np.median(
-                        time_frames(comp, frames, args.rounds)))
+                for t, walls in time_frames(completers, frames, args.rounds).items():
+                    row["median_ms"][f"{cond}_threads{label[t]}"] = 1e3 * float(np.median(walls))
             finally:
                 if ctx:
                     ctx.__exit__(None, None, None)
