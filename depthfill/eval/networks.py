@@ -105,8 +105,11 @@ class _Heads:
 
 
 _COMPLETE_OPTIONS = ("preserve_observed", "max_range", "bound_margin", "data_weight", "smoothness_weight",
-                     "tangent_weight", "backend")
+                     "tangent_weight", "backend", "hole_tangent_scale", "border_band")
 _DD_OPTIONS = _COMPLETE_OPTIONS + ("derivative_weight",)
+#: The paper's energy, for every representation with a tangent term (N, N+DD) alike: the tangent weight at missing
+#: pixels unscaled, no image-border band (complete()'s defaults are 0.1 and 0.05).
+PAPER_HOLE_RULES = {"hole_tangent_scale": 1.0, "border_band": 0.0}
 
 
 class NetworkMethod:
@@ -121,11 +124,12 @@ class NetworkMethod:
         anchor_depth: metres; a frame without observed depth gets its centre pixel fixed at this depth (the
             depth-estimation setting, 3 m). Not used by representation D.
         **options: solve options: preserve_observed, max_range, bound_margin, data_weight, smoothness_weight,
-            tangent_weight, backend (as depthfill.pipeline.complete); for DD and N+DD also derivative_weight.
-            For D only preserve_observed and max_range.
+            tangent_weight, backend, hole_tangent_scale, border_band (as depthfill.pipeline.complete, but the
+            last two default to the paper's energy, PAPER_HOLE_RULES: 1 and 0, for N and N+DD alike); for DD and
+            N+DD also derivative_weight. For D only preserve_observed and max_range.
 
     Notes:
-        N goes through :func:`depthfill.pipeline.complete` unchanged. DD, N+DD and D call complete()'s core,
+        N goes through :func:`depthfill.pipeline.complete` with the paper's hole rules. DD, N+DD and D call complete()'s core,
         :func:`depthfill.pipeline.complete_from_cues`, with the predicted derivatives (and normals) as cues
         (the solve with ``depth_derivatives=``, then the no-drift step, preserve_observed) or, for D, the
         predicted depth (only preserve_observed and the max_range clamp). With boundary weighting the
@@ -148,6 +152,7 @@ class NetworkMethod:
         self.occlusion_weighting = bool(occlusion_weighting) and "boundaries" in self.heads.outputs
         self.anchor_depth = anchor_depth
         self.options = options
+        self.hole_rules = {k: options.get(k, v) for k, v in PAPER_HOLE_RULES.items()}
 
     @property
     def predicts_normals(self) -> bool:
@@ -157,7 +162,7 @@ class NetworkMethod:
         if self.representation is Representation.N:
             c = complete(color, raw, intrinsics, method=Method.OURS, predictor=self.heads,
                          occlusion_weighting=self.occlusion_weighting, anchor_depth=self.anchor_depth,
-                         **self.options)
+                         **{**self.options, **self.hole_rules})
             return MethodOutput(c.depth, c.normals)
         raw = np.asarray(raw, np.float32)
         if self.representation is Representation.D:
@@ -171,21 +176,27 @@ class NetworkMethod:
             return self._solve_derivatives(color, raw, intrinsics)
 
     def _solve_derivatives(self, color, raw, intrinsics) -> MethodOutput:
-        o = dict(self.options)
+        from ..core import _tangent_factors
+        from ..geometry import fit_intrinsics
+
+        o = {k: v for k, v in self.options.items() if k not in PAPER_HOLE_RULES}
         max_range = o.pop("max_range", None)
         if max_range is not None:
             raw = np.where(raw > max_range, 0, raw).astype(np.float32)
         solve_raw = anchored(raw, self.anchor_depth)
-        K = as_intrinsics(intrinsics).with_size(raw.shape[1], raw.shape[0])
+        K = fit_intrinsics(intrinsics, raw.shape[1], raw.shape[0], what="the depth")  # complete()'s rule
         pred = self.heads.predict(color, solve_raw)
         cues = Cues(normals=pred["normals"] if self.representation is Representation.N_DD else None,
                     boundary_probs=pred.get("boundary_probs"),
                     depth_derivatives=np.array(pred["derivatives"], np.float64))
+        factors = [] if cues.normals is None else _tangent_factors(  # the same hole rules as N's
+            solve_raw, cues.normals, K, hole_tangent_scale=self.hole_rules["hole_tangent_scale"],
+            hole_reliability=False, border_band=self.hole_rules["border_band"])
         bound_margin = o.pop("bound_margin", 0.5)
         preserve = o.pop("preserve_observed", False)
         c = complete_from_cues(solve_raw, cues, K, SolveOptions(**o), method="net",
-                               occlusion_weighting=self.occlusion_weighting, bound_margin=bound_margin,
-                               max_range=max_range, preserve_observed=preserve)
+                               occlusion_weighting=self.occlusion_weighting, tangent_factors=factors,
+                               bound_margin=bound_margin, max_range=max_range, preserve_observed=preserve)
         return MethodOutput(c.depth, cues.normals)
 
 

@@ -288,3 +288,40 @@ def test_benchmark_cli_runs_net_methods(dataset, tmp_path, capsys):
     assert main(["benchmark", "--dataset", str(dataset), "--methods", "fcn:ckpt=/nonexistent/f.pt",
                  "--out", str(out), "--quiet"]) == 2
     assert "FCN depth->depth network" in capsys.readouterr().err
+
+
+def test_n_and_n_plus_dd_solve_one_energy_when_the_derivatives_weigh_nothing():
+    # N went through complete() with its hole rules (scale 0.1, border band), N+DD through the core without
+    # them: 0.1 m apart in the holes on a tilted plane with exact normals. Both now solve the paper's energy.
+    import types
+
+    H, W = 48, 64
+    K = (60.0, 60.0, 31.5, 23.5)
+    v = np.arange(H)[:, None].repeat(W, 1).astype(np.float32)
+    gt = (1.5 + 0.02 * v + 0.01 * np.arange(W)[None]).astype(np.float32)
+    raw = gt.copy()
+    raw[10:30, 5:40] = 0
+    raw[:, :6] = 0
+    from depthfill.geometry import normals_from_depth
+
+    n = normals_from_depth(gt, K)
+
+    class P:
+        config = types.SimpleNamespace(outputs=("normals", "boundaries", "derivatives"), inputs="color",
+                                       uses_raw_normals=False, uses_depth=False, uses_color=True)
+
+        def predict(self, color, depth=None, **kw):
+            probs = np.zeros((H, W, 3), np.float32)
+            probs[..., 0] = 1
+            return {"normals": n, "boundary_probs": probs, "derivatives": np.full((H, W, 8), np.nan, np.float32)}
+
+    color = np.full((H, W, 3), 128, np.uint8)
+    dn = networks.NetworkMethod(P(), representation="N")(color, raw, K).depth
+    dnd = networks.NetworkMethod(P(), representation="N+DD", derivative_weight=1e-12)(color, raw, K).depth
+    assert np.abs(dn - dnd)[raw == 0].max() < 1e-4
+    assert np.abs(dn - gt)[raw == 0].max() < 2e-3            # exact normals, the paper's energy: the plane
+    # the product's rules, asked for, apply to both alike
+    opts = {"hole_tangent_scale": 0.1, "border_band": 0.05}
+    dn2 = networks.NetworkMethod(P(), representation="N", **opts)(color, raw, K).depth
+    dnd2 = networks.NetworkMethod(P(), representation="N+DD", derivative_weight=1e-12, **opts)(color, raw, K).depth
+    assert np.abs(dn2 - dnd2)[raw == 0].max() < 1e-4 and np.abs(dn2 - dn)[raw == 0].max() > 0.01
