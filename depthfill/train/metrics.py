@@ -9,13 +9,11 @@ THRESHOLDS_DEG = (11.25, 22.5, 30.0)
 
 
 def angles_deg(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """(..., 3) normal fields to per-pixel angles in degrees (NaN where either vector is zero)."""
-    a = np.asarray(pred, np.float64)
-    b = np.asarray(target, np.float64)
-    na, nb = np.linalg.norm(a, axis=-1), np.linalg.norm(b, axis=-1)
-    cos = (a * b).sum(-1) / np.maximum(na * nb, 1e-30)
-    ang = np.degrees(np.arccos(np.clip(cos, -1, 1)))
-    return np.where((na > 0) & (nb > 0), ang, np.nan)
+    """(..., 3) normal fields to per-pixel angles in degrees (NaN where either vector is zero): the one
+    definition, depthfill.geometry.angular_error_deg."""
+    from ..geometry import angular_error_deg
+
+    return angular_error_deg(pred, target)
 
 
 def normal_stats(angles: np.ndarray) -> dict:
@@ -44,7 +42,7 @@ class NormalAccumulator:
         if valid is not None:
             ang = np.where(valid, ang, np.nan)
         self._all.append(ang[np.isfinite(ang)].astype(np.float32))
-        h = ang[(np.asarray(raw_depth) <= 0) & np.isfinite(ang)]
+        h = ang[~(np.asarray(raw_depth) > 0) & np.isfinite(ang)]  # a hole: 0 or NaN (missing, as everywhere)
         self._holes.append(h.astype(np.float32))
 
     def result(self) -> dict:
@@ -82,13 +80,16 @@ class BoundaryAccumulator:
 
 def depth_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray) -> dict:
     """The original's pooled depth metrics over mask: Rel = median |D-G|/G, rmedse = sqrt(median (D-G)^2),
-    true RMSE and MAE, delta_1.25 (%)."""
-    d, g = np.asarray(pred, np.float64)[mask], np.asarray(gt, np.float64)[mask]
+    true RMSE and MAE, delta_1.25 (%). As depthfill.eval.metrics (the benchmark's): pixels without ground truth
+    (G = 0 or NaN) are left out of ``mask``, negative predictions count as 0 (the original's uint16 files)."""
+    g_all = np.asarray(gt, np.float64)
+    mask = np.asarray(mask, bool) & (g_all > 0)
+    d, g = np.maximum(np.asarray(pred, np.float64)[mask], 0.0), g_all[mask]
     if d.size == 0:
         return {"rel": float("nan"), "rmedse": float("nan"), "rmse": float("nan"), "mae": float("nan"),
                 "d125": float("nan"), "n": 0}
     e = d - g
-    ratio = np.maximum(d / g, g / np.maximum(d, 1e-9))
+    ratio = np.maximum(d / g, g / np.maximum(d, 1e-300))  # a prediction of 0 fails every threshold
     return {"rel": float(np.median(np.abs(e) / g)), "rmedse": float(np.sqrt(np.median(e ** 2))),
             "rmse": float(np.sqrt(np.mean(e ** 2))), "mae": float(np.mean(np.abs(e))),
             "d125": float(100 * np.mean(ratio < 1.25)), "n": int(d.size)}

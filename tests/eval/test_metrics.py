@@ -156,3 +156,22 @@ def test_boundary_precision_recall():
     assert math.isnan(none[1].precision) and none[1].recall == 0.0
     with pytest.raises(InputError, match="shape mismatch"):
         boundary_precision_recall(pred, gt[:, :2])
+
+
+def test_the_training_and_held_out_depth_metrics_equal_the_benchmarks():
+    # train.metrics (validation, benchmarks/heldout_rooms.py) and eval.metrics (the benchmark) are one definition:
+    # NaN raw = missing, no ground truth left out, a negative prediction counts as 0
+    from depthfill.eval.metrics import depth_metrics as bench
+    from depthfill.train.metrics import depth_metrics as train
+
+    rng = np.random.default_rng(0)
+    g = rng.uniform(1, 3, (20, 30))
+    g[0, :5] = 0
+    raw = g.copy()
+    raw[5:10, 5:20] = 0
+    raw[0, 10] = np.nan
+    p = g + rng.normal(0, 0.05, g.shape)
+    p[6, 6] = -0.5
+    a, b = bench(p, g, raw, subset="unobserved"), train(p, g, ~(raw > 0))
+    assert (a.n_pixels, a.rel, a.rmse, a.mae) == (b["n"], b["rel"], b["rmse"], b["mae"]) and b["n"] == 76
+    assert train(p, g, np.ones_like(g, bool))["n"] == int((g > 0).sum())     # pixels without D* never count
