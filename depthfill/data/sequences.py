@@ -15,9 +15,9 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import fit_intrinsics
 from ..io import read_color, read_depth
-from ..io.intrinsics import CAMERA_PRESETS
 from ..io.layouts import (SEVEN_SCENES_DEPTH_SCALE, SEVEN_SCENES_INVALID, TUM_DEPTH_SCALE, TUM_MAX_DT,
-                          nearest_in_time, read_tum_list, seven_scenes_files, seven_scenes_intrinsics, tum_frames)
+                          nearest_in_time, read_tum_list, seven_scenes_files, seven_scenes_intrinsics, tum_frames,
+                          tum_intrinsics)
 from ..types import Intrinsics
 
 
@@ -173,21 +173,16 @@ def read_tum(root, *, intrinsics: Intrinsics | None = None, max_dt: float = TUM_
                    + (f" (first without a pose: {no_pose[0]})" if no_pose else "")
                    + "; frame numbers (--frames) count the frames that are kept")
     if intrinsics is None:
-        txt = root / "camera-intrinsics.txt"
-        if txt.is_file():  # a folder's own calibration, as in the 7-Scenes layout
-            from ..io.intrinsics import read_intrinsics_txt
-
-            intrinsics = read_intrinsics_txt(txt)
-        else:
+        intrinsics = tum_intrinsics(root)  # the folder's camera-intrinsics.txt, as `complete --input` reads it
+        if not (root / "camera-intrinsics.txt").is_file():
             from ..errors import warn_input
 
-            intrinsics = CAMERA_PRESETS["tum"]
             warn_input(f"{root}: no camera-intrinsics.txt: the PrimeSense defaults fx = fy = 525, (319.5, 239.5) are "
                        "used; TUM's own calibrations differ (fr1 517.3 / 516.5 / 318.6 / 255.3, fr2 520.9 / 521.0 "
                        "/ 325.1 / 249.7, fr3 535.4 / 539.2 / 320.1 / 247.6): put yours, as a 3x3 matrix, in "
                        "camera-intrinsics.txt")
-    return Sequence(root=root, layout="tum", frames=tuple(frames),
-                    intrinsics=intrinsics, depth_scale=TUM_DEPTH_SCALE)
+    return Sequence(root=root, layout="tum", frames=tuple(frames), intrinsics=intrinsics,
+                    depth_scale=TUM_DEPTH_SCALE)
 
 
 def read_sequence(root, *, intrinsics: Intrinsics | None = None) -> Sequence:

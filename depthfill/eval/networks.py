@@ -129,7 +129,8 @@ class NetworkMethod:
             N+DD also derivative_weight. For D only preserve_observed and max_range.
 
     Notes:
-        N goes through :func:`depthfill.pipeline.complete` with the paper's hole rules. DD, N+DD and D call complete()'s core,
+        N goes through :func:`depthfill.pipeline.complete` with the paper's hole rules. DD, N+DD and D call
+        complete()'s core,
         :func:`depthfill.pipeline.complete_from_cues`, with the predicted derivatives (and normals) as cues
         (the solve with ``depth_derivatives=``, then the no-drift step, preserve_observed) or, for D, the
         predicted depth (only preserve_observed and the max_range clamp). With boundary weighting the

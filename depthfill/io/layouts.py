@@ -121,11 +121,19 @@ def tum_frames(root, *, max_dt: float = TUM_MAX_DT) -> tuple[FrameFiles, ...]:
     return tuple(frames)
 
 
+def tum_intrinsics(root) -> Intrinsics:
+    """A TUM folder's depth intrinsics: its ``camera-intrinsics.txt`` (a 3x3 matrix; no size stated) when present,
+    else the TUM / PrimeSense defaults (``CAMERA_PRESETS["tum"]``: 525 / 319.5 / 239.5 at 640x480, which TUM's own
+    per-sequence calibrations differ from by a few pixels). Fit them to the images with fit_intrinsics."""
+    txt = Path(root) / "camera-intrinsics.txt"
+    return read_intrinsics_txt(txt) if txt.is_file() else CAMERA_PRESETS["tum"]
+
+
 def _tum(root: Path) -> FolderLayout:
     frames = tum_frames(root)
     paired = {f.depth for f in frames}
     unpaired = tuple(rel for _, (rel, *_r) in read_tum_list(root / "depth.txt") if root / rel not in paired)
-    return FolderLayout("tum", frames, TUM_DEPTH_SCALE, CAMERA_PRESETS["tum"], unpaired=unpaired)
+    return FolderLayout("tum", frames, TUM_DEPTH_SCALE, tum_intrinsics(root), unpaired=unpaired)
 
 
 # ---- 7-Scenes: frame-N.color.png|jpg, frame-N.depth.png (and frame-N.pose.txt) -----------------------------------

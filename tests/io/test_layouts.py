@@ -213,3 +213,14 @@ def test_files_without_a_partner_are_listed_and_said(tmp_path, capsys):
     assert detect_layout(seven).unpaired == ("frame-000001.depth.png", "frame-000002.color.png")
     with pytest.raises(InputError, match="layout 'scannet' needs a color/ folder"):
         detect_layout(pairs, "scannet")
+
+
+def test_a_tum_folders_camera_is_read_alike_for_completion_and_for_datasets(tmp_path):
+    from depthfill.data.sequences import read_tum
+    from depthfill.errors import InputWarning
+
+    root = _tum_folder(tmp_path / "tum")
+    (root / "camera-intrinsics.txt").write_text("517.3 0 318.6\n0 516.5 255.3\n0 0 1\n")
+    with pytest.warns(InputWarning):          # its left-out frames
+        seq = read_tum(root)
+    assert detect_layout(root).intrinsics == seq.intrinsics and seq.intrinsics.fx == pytest.approx(517.3)
