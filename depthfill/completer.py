@@ -88,10 +88,11 @@ def _stream_worker_init(intrinsics, net, threads, options) -> None:
     elif net is not None:
         from .model import Predictor, build_model
 
-        config, state, precision = net
+        config, state, precision, meta, checkpoint = net
         model = build_model(config)
         model.load_state_dict(state)
-        predictor = Predictor(model, config, device="cpu", precision=precision)
+        predictor = Predictor(model, config, device="cpu", precision=precision, meta=meta)
+        predictor.checkpoint = checkpoint  # the Completion's network record says what the main process's does
     _STREAM.update(intrinsics=intrinsics, predictor=predictor, threads=threads, options=options)
 
 
@@ -425,7 +426,8 @@ class Completer:
         if predictor is None:
             net = None
         elif hasattr(predictor, "model"):
-            net = (predictor.config, predictor.model.state_dict(), predictor.precision)
+            net = (predictor.config, predictor.model.state_dict(), predictor.precision, predictor.meta,
+                   predictor.checkpoint)
         else:  # ONNX Runtime: each worker opens the same graph
             net = ("onnx", str(predictor.path), predictor.checkpoint)
         from concurrent.futures.process import BrokenProcessPool

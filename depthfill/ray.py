@@ -34,11 +34,15 @@ class DepthCompleter:
         import torch
 
         torch.set_num_threads(int(threads))
-        from .pipeline import METHODS_NETWORK, load_predictor
+        from .pipeline import FCN_CHECKPOINT, METHODS_NETWORK, load_predictor
 
         self.method, self.threads, self.options = method, int(threads), dict(options or {})
         self.intrinsics = intrinsics
-        self.predictor = load_predictor(model, device=device) if method in METHODS_NETWORK else None
+        self.predictor = None  # loaded once per actor for the methods with a network (the FCN's too)
+        if method in METHODS_NETWORK:
+            self.predictor = load_predictor(model, device=device)
+        elif method == "fcn":
+            self.predictor = load_predictor(FCN_CHECKPOINT if model is None else model, device=device)
 
     def _K(self, row_k, height: int, width: int):
         from .geometry import fit_intrinsics
@@ -119,6 +123,10 @@ def complete_dataset(ds, *, model=None, method: str = "ours", intrinsics=None, w
 
     if intrinsics is not None:  # any form complete() takes, a preset's name included; checked here, not per row
         intrinsics = to_intrinsics(intrinsics, presets=CAMERA_PRESETS)
+    if model is not None:  # a missing checkpoint: said here, not as every actor's failure to start
+        from .model.bundled import resolve_checkpoint
+
+        resolve_checkpoint(model)
     rest = {k: v for k, v in options.items() if k != "depth_scale"}  # (complete()'s own keyword beside them)
     frame_options({"method": method, **rest}, depth_scale=options.get("depth_scale"), who="complete_dataset")
     return ds.map_batches(DepthCompleter, batch_format="numpy", batch_size=int(batch_size),

@@ -187,3 +187,19 @@ def test_complete_dataset_on_a_ray_dataset(ray_cluster, tiny_model):
         depthfill.ray.complete_dataset(ds, model=tiny_model, smoothness_weight=-1)
     with pytest.raises(InputError, match="not a camera preset"):
         depthfill.ray.complete_dataset(ds, model=tiny_model, intrinsics="tumm")
+
+
+def test_ray_actors_load_the_fcn_given_and_a_missing_checkpoint_fails_upfront(monkeypatch, tmp_path):
+    import depthfill.pipeline
+    import depthfill.ray
+    from depthfill.errors import InputError
+
+    loaded = []
+    monkeypatch.setattr(depthfill.pipeline, "load_predictor", lambda path, **kw: loaded.append(path) or "net")
+    depthfill.ray.DepthCompleter(method="fcn", model="my_fcn.pt")       # the FCN given (it was dropped)
+    depthfill.ray.DepthCompleter(method="fcn")                           # else the bundled one
+    depthfill.ray.DepthCompleter(method="smooth", model="x.pt")          # no network: nothing loaded
+    assert loaded == ["my_fcn.pt", depthfill.pipeline.FCN_CHECKPOINT]
+    pytest.importorskip("ray")
+    with pytest.raises(InputError, match="does not exist"):
+        depthfill.ray.complete_dataset(None, model=tmp_path / "missing.pt", intrinsics=(60, 60, 31.5, 23.5))

@@ -499,7 +499,8 @@ def _run_ray(jobs, args, device, network) -> list[tuple[str, str]]:
     t0 = time.time_ns()
     failures = []
     results = map_jobs(_do_frame_once, [(job, t0) for job in jobs], engine="ray", workers=args.workers,
-                       initializer=_init_worker, initargs=(args.model, args.threads or 1, device, network),
+                       initializer=_init_worker, initargs=(args.model, args.threads or 1, device, network,
+                                                           _runtime(args)),  # as the local engine's workers
                        address=getattr(args, "address", None), retries=getattr(args, "retries", 3))
     for i, ok, value in tqdm(results, total=len(jobs), unit="frame"):
         if not ok:

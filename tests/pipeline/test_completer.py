@@ -177,6 +177,7 @@ def test_stream_equals_frame_by_frame_in_one_or_two_processes(runtime):
     stream = c.stream(lazy(), workers=2)
     first = next(stream)
     assert len(read) == 4  # 2 x workers frames in flight, not the whole sequence
+    assert first.network == c(*frames[0]).network      # the workers' record names the same network
     streamed = [first.depth] + [r.depth for r in stream]
     sequential = [r.depth for r in c.stream(frames)]
     assert len(streamed) == len(sequential) == len(frames)
