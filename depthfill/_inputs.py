@@ -104,8 +104,9 @@ def depth_to_metres(depth, depth_scale: float | None, *, name: str = "raw_depth"
             raise InputError(f"depth_scale must be a positive number of units per metre, got {depth_scale!r}")
         if np.issubdtype(arr.dtype, np.integer):
             metres = arr.astype(np.float32) / np.float32(depth_scale)
+            metres[arr == 65535] = 0  # the sensors' "no depth", in any integer dtype (read_depth's invalid_value)
             if np.issubdtype(arr.dtype, np.unsignedinteger):
-                metres[arr == np.iinfo(arr.dtype).max] = 0  # the sensors' "no depth" (read_depth's invalid_value)
+                metres[arr == np.iinfo(arr.dtype).max] = 0
             return metres
         if depth_scale != 1:
             raise InputError(f"{name} is float ({arr.dtype}), taken as metres; depth_scale={depth_scale} applies "

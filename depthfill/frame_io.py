@@ -162,7 +162,7 @@ def _write_panel(path: Path, f: _Frame) -> None:
 
     r = f.result
     H, W = r.depth.shape
-    raw = f.raw if f.raw.shape == (H, W) else cv2.resize(f.raw, (W, H), interpolation=cv2.INTER_NEAREST)
+    raw = f.raw if f.raw.shape == (H, W) else cv2.resize(f.raw, (W, H), interpolation=cv2.INTER_NEAREST_EXACT)
     vals = r.depth[np.isfinite(r.depth)]
     vmin, vmax = (float(v) for v in np.percentile(vals, [1, 99]))
     tiles = [f.color_at_output_size(), colorize_depth(raw, vmin=vmin, vmax=vmax),

@@ -112,10 +112,12 @@ def resize_color(color: np.ndarray, size_hw: tuple[int, int]) -> np.ndarray:
 
 
 def resize_depth(depth: np.ndarray, size_hw: tuple[int, int]) -> np.ndarray:
-    """Nearest-neighbour resize of an (H, W) depth map (holes stay holes)."""
+    """Nearest-neighbour resize of an (H, W) depth map (holes stay holes): the pixel-centre rule
+    (INTER_NEAREST_EXACT) of depthfill.geometry.resize_with_intrinsics, which made the training data, so a
+    network sees its depth where it saw it in training (OpenCV's INTER_NEAREST is half a pixel off)."""
     if depth.shape[:2] == tuple(size_hw):
         return depth
-    return cv2.resize(depth, (size_hw[1], size_hw[0]), interpolation=cv2.INTER_NEAREST)
+    return cv2.resize(depth, (size_hw[1], size_hw[0]), interpolation=cv2.INTER_NEAREST_EXACT)
 
 
 def decode_outputs(out: dict, hw: tuple[int, int], HW: tuple[int, int]) -> dict[str, np.ndarray]:

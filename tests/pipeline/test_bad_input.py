@@ -184,3 +184,13 @@ def test_a_max_range_that_drops_every_observed_pixel_says_so(room):
     color, raw, K, net = room
     with pytest.raises(InputError, match="max_range = 0.1 m drops every observed pixel"):
         complete(color, raw, K, predictor=net, max_range=0.1)
+
+
+def test_65535_is_missing_in_every_integer_dtype_as_in_files(room):
+    color, raw, K, net = room
+    mm = np.rint(raw * 1000).astype(np.int32)
+    mm[0, :5] = 65535                                               # the Kinect's "no depth", in an int32 array
+    ref = np.rint(raw * 1000).astype(np.int32)
+    ref[0, :5] = 0
+    np.testing.assert_array_equal(complete(color, mm, K, predictor=net, depth_scale=1000).depth,
+                                  complete(color, ref, K, predictor=net, depth_scale=1000).depth)
