@@ -778,9 +778,10 @@ def register(sub) -> None:
                         "any CPU (importing torch costs more than bf16 saves on one frame), else torch (default "
                         "auto); --adapt uses torch")
     p.add_argument("--threads", type=int, default=None,
-                   help="torch threads per process (default: 1 on machines with up to 4 cores, which keeps a busy "
-                        "machine from slowing 5-17x; $DEPTHFILL_THREADS sets the default; 0 = the default; in "
-                        "--input mode each worker gets N, or 1 when not given)")
+                   help="torch threads per process (default: one frame measures it, as the Python API does: every "
+                        "core of a machine with up to 4 that was idle a moment ago, else 1, which keeps a busy "
+                        "machine from slowing 5-17x; in --input mode each worker gets N, or 1 when not given; "
+                        "$DEPTHFILL_THREADS sets the default; 0 = the default)")
     p.add_argument("--limit", type=int, default=0, help="--input mode: only the first N frames")
     e = p.add_argument_group("engine (--input mode)")
     e.add_argument("--engine", default="local", choices=("local", "ray"),
