@@ -80,7 +80,9 @@ def evaluate_constant(normal_image: np.ndarray, frames, *, max_frames: int | Non
 def evaluate_solve(predictor, frames, *, max_frames: int | None = None, power: float = 3.0) -> dict:
     """Complete each frame's raw depth with the predicted normals, once with the predicted occlusion weights
     W = (1 - P_occlusion)^power and once with W = 1, and score both against the completed depth D*
-    (pooled over frames; subsets 'unobserved' (D* > 0, raw = 0) and 'all' (D* > 0))."""
+    (pooled over frames; subsets 'unobserved' (D* > 0, raw = 0) and 'all' (D* > 0)). The paper's energy solved
+    alone (depthfill.solve_depth: no hole rules, no refill or bounds, which depthfill.complete adds): a check of
+    the network's cues and of the boundary weighting, not the product's completion."""
     from ..solve import occlusion_weight_from_probabilities, solve_depth
 
     preds = {"boundary_weight": ([], [], []), "no_boundary_weight": ([], [], [])}
