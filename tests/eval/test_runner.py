@@ -185,7 +185,7 @@ def test_sparsify_is_deterministic_and_keeps_n():
     assert np.count_nonzero(a) == 37 and np.all((a == 0) | (a == raw))
     np.testing.assert_array_equal(a, runner.sparsify_raw(raw, 37, name="x", seed=0))
     assert not np.array_equal(a, runner.sparsify_raw(raw, 37, name="y", seed=0))
-    assert runner.sparsify_raw(raw, 10 ** 6, name="x") is not None
+    np.testing.assert_array_equal(runner.sparsify_raw(raw, 10 ** 6, name="x"), raw)  # more than there are: all
     np.testing.assert_array_equal(runner.sparsify_raw(raw, None, name="x"), raw)
 
 

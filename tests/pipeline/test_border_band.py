@@ -128,3 +128,21 @@ def test_cli_flag_passes_through():
     base = ["complete", "--color", "c.png", "--depth", "d.png"]
     assert _options(build_parser().parse_args(base))["border_band"] is None  # the library's default
     assert _options(build_parser().parse_args(base + ["--border-band", "0"]))["border_band"] == 0.0
+
+
+def test_every_solve_flag_reaches_complete():
+    # each complete() option the CLI sets, from its flag (hard-wiring any of them left every other test passing)
+    from depthfill.cli import build_parser
+    from depthfill.commands.complete import _options
+
+    base = ["complete", "--color", "c.png", "--depth", "d.png"]
+    default = _options(build_parser().parse_args(base))
+    flags = {"--no-occlusion-weight": ("occlusion_weighting", False), "--preserve-observed": ("preserve_observed", True),
+             "--hole-reliability": ("hole_reliability", True), "--hole-tangent-scale=0.3": ("hole_tangent_scale", 0.3),
+             "--max-range=4.5": ("max_range", 4.5), "--anchor-depth=2.5": ("anchor_depth", 2.5),
+             "--output-size=64x48": ("output_size", (64, 48)), "--adapt-threshold=12": ("adapt_threshold", 12.0),
+             "--method=smooth": ("method", "smooth")}
+    for flag, (key, value) in flags.items():
+        got = _options(build_parser().parse_args(base + [flag]))
+        assert got[key] == value != default[key], flag
+        assert {k: v for k, v in got.items() if k != key} == {k: v for k, v in default.items() if k != key}, flag

@@ -4,6 +4,7 @@ import pytest
 
 from depthfill import InputError, Intrinsics
 from depthfill.pipeline import complete, underconstrained_regions
+from tests.pipeline.test_bad_input import AnyNetwork
 from tests.solve.test_solve_depth import blob_holes, box_room, crease_weight
 
 
@@ -148,3 +149,52 @@ def test_harmonic_fill_is_exact_on_a_ramp_and_touches_only_the_mask():
     out = harmonic_fill(broken, mask)
     np.testing.assert_allclose(out, ramp, atol=1e-10)  # a linear function is harmonic
     np.testing.assert_array_equal(out[~mask], broken[~mask])
+
+
+def test_the_refill_replaces_a_drifted_region_by_the_smoothness_fill_of_its_surroundings():
+    # refill_and_bound's own job, apart from the bound: a cut-off region's solved depth (here 50 m: drifted) is
+    # replaced by the harmonic fill from the depth around it
+    from depthfill.solve.refill import harmonic_fill, refill_and_bound
+
+    depth, normals, ids, K, panel, p_occ = room_with_floating_panel()
+    raw = np.where(panel, 0.0, depth).astype(np.float32)
+    w = (1 - p_occ) ** 3
+    solved = depth.astype(np.float64).copy()
+    under = underconstrained_regions(raw, normals, w)
+    solved[under] = 50.0
+    out, got_under, n_clamped = refill_and_bound(solved, raw, normals, w, bound_margin=None)
+    np.testing.assert_array_equal(got_under, under)
+    np.testing.assert_allclose(out[under], harmonic_fill(solved, under)[under])
+    ring = depth[~panel]
+    assert n_clamped == 0 and ring.min() - 1e-6 <= out[under].min() and out[under].max() <= ring.max() + 1e-6
+
+
+def test_hole_tangent_scale_and_bound_margin_change_what_they_say():
+    from depthfill import solve_depth
+
+    depth, normals, ids, K = box_room()
+    raw = np.where(blob_holes(*depth.shape, 0.3, 2), 0.0, depth).astype(np.float32)
+    noisy = normals + np.random.default_rng(1).normal(scale=0.1, size=normals.shape)   # a network's, not exact:
+    noisy[..., 2] = -np.abs(noisy[..., 2])                                              # the hole scale matters
+    normals = (noisy / np.linalg.norm(noisy, axis=-1, keepdims=True)).astype(np.float32)
+    net = ExactNetwork(normals, 1 - crease_weight(ids))
+    color = np.zeros(depth.shape + (3,), np.uint8)
+    hole = raw == 0
+    # scale 1 and no band: the paper's energy, solve_depth's with the network's weights
+    paper = complete(color, raw, K, predictor=net, hole_tangent_scale=1.0, border_band=0.0).depth
+    ref, _ = solve_depth(raw, normals, crease_weight(ids) ** 3, K)
+    np.testing.assert_allclose(paper, ref, atol=1e-5)
+    scaled = complete(color, raw, K, predictor=net, hole_tangent_scale=0.1, border_band=0.0).depth
+    assert np.abs(scaled - paper)[hole].max() > 1e-3
+    # normals no surface has, outweighing the data, pull the solve towards 0 m, below the observed range:
+    # clamped at min_obs (1 - m), or not at all
+    import warnings
+
+    bad = dict(predictor=AnyNetwork(seed=0), data_weight=1e-12, tangent_weight=1e9)
+    lo = float(raw[raw > 0].min())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")        # (the clamped-most-pixels warning: tests/pipeline/test_bad_input.py)
+        free = complete(color, raw, K, bound_margin=None, **bad).depth
+        bounded = complete(color, raw, K, bound_margin=0.1, **bad).depth
+    assert free.min() < 0.5 * lo
+    np.testing.assert_allclose(bounded.min(), 0.9 * lo, rtol=1e-6)

@@ -200,3 +200,46 @@ def test_fuzz_intrinsics_values(value):
         complete(np.zeros((16, 20, 3), np.uint8), raw, value, method="smooth")
     except InputError:
         pass
+
+
+# ---- the same entry points on valid draws only: their answers, not just their refusals ------------------------
+# (the properties above draw an invalid field in nearly every example, so their success checks rarely run)
+
+@given(arr=hnp.arrays(st.sampled_from([np.float32, np.float64]), hnp.array_shapes(min_dims=2, max_dims=2, min_side=1,
+                                                                                     max_side=6),
+                      elements=st.one_of(st.just(0.0), st.just(np.nan), st.floats(0.125, 50.0, width=32))),
+       ints=hnp.arrays(np.uint16, (3, 4), elements=st.integers(0, 65535)))
+def test_fuzz_reader_npy_valid_depths_read_exactly(tmp_path_factory, arr, ints):
+    folder = tmp_path_factory.mktemp("v")
+    np.save(folder / "f.npy", arr)
+    d = read_depth(folder / "f.npy")
+    _check_depth_result(d)
+    np.testing.assert_array_equal(d, np.nan_to_num(arr.astype(np.float32), nan=0.0))   # metres as stored
+    np.save(folder / "u.npy", ints)
+    u = read_depth(folder / "u.npy", scale=1000.0)
+    np.testing.assert_allclose(u, np.where(ints == 65535, 0, ints / 1000.0).astype(np.float32), rtol=1e-6)
+
+
+@given(bound_margin=st.one_of(st.none(), st.floats(0.0, 2.0)), max_range=st.one_of(st.none(), st.floats(2.0, 20.0)),
+       data_weight=st.floats(10.0, 1e4), smoothness_weight=st.floats(1e-4, 1.0),
+       method=st.sampled_from(["smooth", "pde"]))
+def test_fuzz_complete_valid_options_recover_the_plane(bound_margin, max_range, data_weight, smoothness_weight, method):
+    depth, raw, K = _tiny()
+    r = complete(np.zeros((16, 20, 3), np.uint8), raw, K, method=method, bound_margin=bound_margin,
+                 max_range=max_range, data_weight=data_weight, smoothness_weight=smoothness_weight)
+    assert r.depth.shape == depth.shape and np.all(np.isfinite(r.depth))
+    assert np.abs(r.depth - depth).max() < 0.05                  # a plane: both smooth fills recover it
+
+
+@given(raw=hnp.arrays(np.float32, (6, 7), elements=st.one_of(st.just(0.0), st.floats(0.5, 5.0, width=32))),
+       rtol=st.floats(1e-12, 1e-4), backend=st.sampled_from(["auto", "superlu", "spsolve"]))
+def test_fuzz_solve_depth_valid_arguments_obey_the_maximum_principle(raw, rtol, backend):
+    from hypothesis import assume
+
+    assume(np.any(raw > 0))
+    depth, info = solve_depth(raw, None, None, Intrinsics(6.0, 6.0, 3.0, 2.5), rtol=rtol, backend=backend)
+    obs = raw[raw > 0]
+    assert depth.shape == raw.shape and info.n_observed == obs.size
+    # data + smoothness only: a harmonic fill, within the observed range (to the data term's softness)
+    assert obs.min() - 1e-3 <= depth.min() and depth.max() <= obs.max() + 1e-3
+    np.testing.assert_allclose(depth[raw > 0], raw[raw > 0], atol=1e-3)

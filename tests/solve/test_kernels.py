@@ -236,7 +236,7 @@ def test_redblack_hole_solve_is_the_whole_block_solve(pattern):
     kw = dict(x0=raw.ravel(), rtol=1e-13, stencil=S.stencil)
     x_all, info_all = schur_mod.schur_cg_solve(None, S.b, hole, redblack=False, **kw)
     x_rb, info_rb = schur_mod.schur_cg_solve(None, S.b, hole, **kw)
-    assert info_all["block_factorizer"] == "cholmod" if schur_mod.HAVE_CHOLMOD else "superlu"
+    assert info_all["block_factorizer"] == ("cholmod" if schur_mod.HAVE_CHOLMOD else "superlu")
     assert info_rb["block_factorizer"].endswith("redblack")
     assert info_rb["iterations"] == info_all["iterations"]
     assert np.abs(x_rb - x_all).max() < 1e-9  # metres

@@ -100,10 +100,13 @@ def test_without_normals_is_smoothness_only_and_exact_on_constant_depth():
 def test_backends_agree(backend):
     depth, normals, ids, K = box_room(24, 32, f=25.0)
     raw = np.where(blob_holes(24, 32, 0.4, 3), 0.0, depth)
-    ref, _ = solve_depth(raw, normals, crease_weight(ids), K, backend="spsolve")
+    from depthfill.solve import assemble_system
+
+    S = assemble_system(raw, normals, crease_weight(ids), K)
+    ref = np.linalg.solve(S.A.toarray(), S.b).reshape(raw.shape)    # a dense reference, not one of the backends
     out, info = solve_depth(raw, normals, crease_weight(ids), K, backend=backend)
     np.testing.assert_allclose(out, ref, atol=1e-6)
-    assert info.backend in ("schur", "cholmod", "superlu", "spsolve")
+    assert info.backend == ("schur" if backend == "auto" else backend)   # the one asked for (auto: 40% missing)
 
 
 def test_symbolic_analysis_is_reused_for_same_size():
@@ -333,14 +336,17 @@ def test_solve_depth_takes_a_crops_intrinsics_and_warns_only_without_its_size():
     from depthfill.geometry import crop_with_intrinsics
 
     depth, normals, ids, K = box_room(24, 32, f=25.0)
-    raw = np.where(blob_holes(24, 32, 0.3, 3), 0.0, depth)
-    full, _ = solve_depth(raw, normals, None, K)
-    (d2, K2), (n2, _) = (crop_with_intrinsics(a, K, (22, 0, 10, 24)) for a in (raw, normals))
+    raw = depth.copy()
+    raw[8:16, 25:29] = 0                                   # a hole inside the crop: the intrinsics decide its fill
+    (d2, K2), (n2, _), (g2, _) = (crop_with_intrinsics(a, K, (22, 0, 10, 24)) for a in (raw, normals, depth))
     assert not K2.principal_point_inside(10, 24)          # the right-hand third: cx < 0
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         out, _ = solve_depth(d2, n2, None, K2)             # its size stated: silent
-    assert np.isfinite(out).all() and np.abs(out - full[:, 22:]).max() < 0.05
+    hole = d2 == 0
+    assert np.abs(out - g2)[hole].max() < 1e-3             # the room's true depth, with the shifted principal point
+    wrong, _ = solve_depth(d2, n2, None, Intrinsics(K2.fx, K2.fy, K.cx, K.cy, 10, 24))
+    assert np.abs(wrong - g2)[hole].max() > 1e-2           # the uncropped cx would not give it
     with pytest.warns(InputWarning, match="principal point"):
         solve_depth(d2, n2, None, (K2.fx, K2.fy, K2.cx, K2.cy))
 

@@ -1,5 +1,6 @@
 """20 RMSprop steps on 2 toy images must cut the normal error (mean angle, training pixels) at least 2x."""
 import numpy as np
+import pytest
 import torch
 
 from depthfill.model import ModelConfig, build_model
@@ -17,9 +18,17 @@ def _mean_angle(pred, target, valid):
     return torch.rad2deg(torch.arccos(cos))[valid].mean().item()
 
 
-def test_overfit_two_images():
-    seed_everything(0)
+@pytest.fixture
+def two_threads():
+    """torch on 2 threads for the test, and back to what it was after (later fp32 tests round by it)."""
+    previous = torch.get_num_threads()
     torch.set_num_threads(2)
+    yield
+    torch.set_num_threads(previous)
+
+
+def test_overfit_two_images(two_threads):
+    seed_everything(0)
     pool = FramePool([ToyFrames(2, seed=5, height=32, width=48)])
     batch = collate([pool[0], pool[1]])
     model = build_model(ModelConfig(width=8, levels=3)).train()
