@@ -137,7 +137,8 @@ def test_every_solve_flag_reaches_complete():
 
     base = ["complete", "--color", "c.png", "--depth", "d.png"]
     default = _options(build_parser().parse_args(base))
-    flags = {"--no-occlusion-weight": ("occlusion_weighting", False), "--preserve-observed": ("preserve_observed", True),
+    flags = {"--no-occlusion-weight": ("occlusion_weighting", False),
+             "--preserve-observed": ("preserve_observed", True),
              "--hole-reliability": ("hole_reliability", True), "--hole-tangent-scale=0.3": ("hole_tangent_scale", 0.3),
              "--max-range=4.5": ("max_range", 4.5), "--anchor-depth=2.5": ("anchor_depth", 2.5),
              "--output-size=64x48": ("output_size", (64, 48)), "--adapt-threshold=12": ("adapt_threshold", 12.0),
