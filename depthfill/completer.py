@@ -423,6 +423,7 @@ class Completer:
         from collections import deque
         from concurrent.futures import ProcessPoolExecutor
 
+        net: tuple | None
         if predictor is None:
             net = None
         elif hasattr(predictor, "model"):
