@@ -15,7 +15,7 @@ import numpy as np
 from .engines import require_ray
 
 #: The columns :func:`complete_dataset` adds.
-OUTPUT_COLUMNS = ("completed_depth", "confidence")
+OUTPUT_COLUMNS = ("completed_depth", "confidence", "error")
 
 
 class DepthCompleter:

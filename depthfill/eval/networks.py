@@ -155,10 +155,6 @@ class NetworkMethod:
         self.options = options
         self.hole_rules = {k: options.get(k, v) for k, v in PAPER_HOLE_RULES.items()}
 
-    @property
-    def predicts_normals(self) -> bool:
-        return "normals" in self.heads.outputs
-
     def __call__(self, color, raw, intrinsics) -> MethodOutput:
         if self.representation is Representation.N:
             c = complete(color, raw, intrinsics, method=Method.OURS, predictor=self.heads,

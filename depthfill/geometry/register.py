@@ -359,7 +359,6 @@ def in_depth_view(depth, rig: Rig, *, size: tuple[int, int] | None = None) -> np
 
 
 # ------------------------------------------------------------------------------------------ estimation
-_PARAMS = ("fx", "fy", "cx", "cy", "tx", "ty", "rz")
 
 
 def _depth_edges(d: np.ndarray, *, rel_jump: float = 0.05):

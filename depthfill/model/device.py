@@ -5,8 +5,6 @@ import torch
 
 from ..errors import InputError
 
-DEVICES = ("auto", "cpu", "cuda")
-
 
 def bf16_supported(device: str | torch.device = "cpu") -> bool:
     """True when bf16 autocast is fast here (CPU with oneDNN bf16 support, or a CUDA device with bf16)."""

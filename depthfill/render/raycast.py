@@ -106,10 +106,6 @@ class MeshRaycaster:
         self._scene = o3d.t.geometry.RaycastingScene()
         self._scene.add_triangles(o3d.core.Tensor(V), o3d.core.Tensor(F))
 
-    @property
-    def n_triangles(self) -> int:
-        return len(self.triangles)
-
     def cast(self, origins: np.ndarray, directions: np.ndarray) -> dict:
         """Cast (N, 3) rays. Returns t_hit (N,) in units of the direction's length (inf = miss), triangle ids
         (N,) int64 (-1 = miss), barycentric uvs (N, 2) and face normals (N, 3)."""

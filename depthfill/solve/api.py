@@ -15,8 +15,6 @@ from .backends import solve_spd
 from .refill import underconstrained_regions
 from .schur import schur_cg_solve
 
-VARIANTS = ("normals", "smooth", "derivatives", "normals+derivatives")
-
 
 def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlusion_weight: np.ndarray | None = None,
                 intrinsics: IntrinsicsLike | None = None, *,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 THRESHOLDS_DEG = (11.25, 22.5, 30.0)
+"""The normal-angle thresholds (degrees) of the paper's tables: normal_stats' a11, a22, a30."""
 
 
 def angles_deg(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
