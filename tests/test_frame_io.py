@@ -192,10 +192,21 @@ def test_write_outputs_ply_min_confidence_drops_points(tmp_path, completion):
 
 
 def test_write_outputs_resamples_a_color_of_another_size(tmp_path, completion):
+    import cv2
+
+    from depthfill.io.ply import read_ply
+
     res, raw, _ = completion
-    big = np.zeros((2 * H, 2 * W, 3), np.uint8)
+    yy, xx = np.mgrid[0:2 * H, 0:2 * W]
+    big = np.stack([xx * 255 // (2 * W), yy * 255 // (2 * H), (xx + yy) % 256], -1).astype(np.uint8)
     write_outputs(res, {"panel": tmp_path / "p.png", "ply": tmp_path / "x.ply"}, color=big, raw=raw)
-    assert (tmp_path / "p.png").is_file() and (tmp_path / "x.ply").is_file()
+    assert (tmp_path / "p.png").is_file()
+    pts, cols = read_ply(tmp_path / "x.ply")
+    K = res.intrinsics                                 # each point's pixel, from its position
+    u = np.rint(K.fx * pts[:, 0] / pts[:, 2] + K.cx).astype(int)
+    v = np.rint(K.fy * pts[:, 1] / pts[:, 2] + K.cy).astype(int)
+    small = cv2.resize(big, (W, H), interpolation=cv2.INTER_AREA)   # the color resampled to the depth's size
+    np.testing.assert_array_equal(cols, small[v, u])
 
 
 def test_write_outputs_unknown_kind_writes_nothing(tmp_path, completion):
