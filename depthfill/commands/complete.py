@@ -154,6 +154,9 @@ def _check_flags(args) -> None:
     if missing and args.method != "ours":
         raise InputError(f"--method {args.method} predicts no normals, boundaries or occlusion weights: it cannot "
                          f"write {', '.join(missing)}")
+    from ..core import check_options
+
+    check_options(_options(args))  # the library's own checks of every option, now (cli names the flag)
 
 
 def _intrinsics(args, width: int, height: int, default=None, rig=None):

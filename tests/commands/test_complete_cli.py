@@ -454,3 +454,10 @@ def test_a_symlink_loop_is_a_one_line_error(tmp_path, capsys):
     assert main(["complete", "--input", str(tmp_path / "a"), "--out", str(tmp_path / "o"), "--method", "smooth"]) == 2
     err = capsys.readouterr().err
     assert "depthfill complete: error:" in err and "Symlink loop" in err and "Traceback" not in err
+
+
+def test_the_librarys_option_checks_run_before_any_file_is_read(tmp_path, capsys):
+    assert main(["complete", "--color", str(tmp_path / "none.png"), "--depth", str(tmp_path / "none2.png"),
+                 "--camera", "tum", "-o", str(tmp_path / "o.png"), "--hole-tangent-scale", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "--hole-tangent-scale" in err and "none.png" not in err
