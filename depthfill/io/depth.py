@@ -252,6 +252,11 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
 #: depths at 10 m; a clamped value would be a false far wall for the solve).
 NYU_MAX_DEPTH_M = 10.0
 
+#: Below this median (metres), an integer depth file read at 4000 or 5000 units per metre that would read as a
+#: plausible scene in millimetres is warned: millimetres read at TUM's scale (a close-range sensor's scene can be
+#: this near too, so it is a warning naming the alternative, not an error).
+NEAR_MEDIAN_M = 0.25
+
 #: Above this median of the observed depth (metres) an integer depth file was most likely read with the wrong
 #: scale or encoding: the Kinect / RealSense / Structure class of sensors measures up to 8-10 m.
 PLAUSIBLE_MEDIAN_M = 10.0
@@ -280,9 +285,14 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
     if obs.size == 0:
         return None
     med = float(np.median(obs))
+    name = Path(path).name if path is not None else "the depth"
+    if (med < NEAR_MEDIAN_M and encoding == "linear" and scale >= 4000 and _suffix(path or "") in INT_SUFFIXES
+            and 0.5 <= med * scale / 1000.0 <= PLAUSIBLE_MEDIAN_M):  # millimetres read at TUM's or the paper's scale
+        return (f"{name}: the median observed depth is {med:.2f} m at {float(scale):g} units per metre, nearer than "
+                f"most RGB-D scenes; if the file holds millimetres the median is {med * scale / 1000.0:.2f} m "
+                "(--depth-scale 1000)")
     if med <= PLAUSIBLE_MEDIAN_M:
         return None
-    name = Path(path).name if path is not None else "the depth"
     if encoding != "linear":  # the encoding fixes the units: a file of another encoding misread
         return (f"{name}: the median observed depth is {med:.1f} m read as {encoding!r}, more than an RGB-D sensor "
                 f"measures: is the file in that encoding? A linear 16-bit depth is read with --depth-encoding "

@@ -104,6 +104,10 @@ def test_depth_scale_warning_names_the_likely_fix():
     assert "sun-rgbd" in depth_scale_warning(sun_at_mm, scale=1000, path="d.png")
     assert "sun-rgbd" not in depth_scale_warning(tum_at_mm, scale=1000, path="d.png")  # 1/8 multiples of 8
     assert "nyu-raw" in depth_scale_warning(tum_at_mm, scale=1000, path="d.pgm")
+    mm_at_tum = np.rint(metres * 400) / 5000            # a desk at 0.4-1.6 m in mm read at TUM's 5000: 5x too near
+    assert "--depth-scale 1000" in depth_scale_warning(mm_at_tum, scale=5000, path="d.png")
+    assert depth_scale_warning(metres * 0.3, scale=5000, path="d.png") is None   # a near scene (0.3-1.2 m): fine
+    assert depth_scale_warning(mm_at_tum, scale=1, path="d.exr") is None          # metres as stored
     assert "check the depth scale" in depth_scale_warning(tum_at_mm * 100, scale=1000, path="d.png")
 
 
