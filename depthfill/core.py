@@ -22,9 +22,9 @@ from ._checks import as_depth, check_fits_in_memory, check_number
 from .errors import InputError
 from .geometry import fit_intrinsics, resize_with_intrinsics
 from .solve import occlusion_weight_from_probabilities, solve_depth
-from .solve.refill import confidence_map, refill_and_bound
+from .solve.refill import BOUND_MARGIN, confidence_map, refill_and_bound
 from .types import SOLVE_DEFAULTS as _D
-from .types import Cues, Intrinsics, SolveOptions, SolverInfo
+from .types import ADAPT_LR, ADAPT_STEPS, Cues, Intrinsics, SolveOptions, SolverInfo
 
 
 class Method(enum.StrEnum):
@@ -40,7 +40,7 @@ class Method(enum.StrEnum):
 #: The methods that run the normal/boundary network.
 METHODS_NETWORK = (Method.OURS,)
 #: Adam steps of scene adaptation for ``complete(adapt=True)`` (docs/model.md: its gain and cost).
-DEFAULT_ADAPT_STEPS = 20
+DEFAULT_ADAPT_STEPS = ADAPT_STEPS
 #: Scene adaptation's steps see the frame at this fraction of the network's width (224 of the bundled networks'
 #: 320 px): half the time per frame, and within 0-3 points of the completion at 320 px in the rooms the network
 #: never saw (320 / 224 px: office desk -37% / -36% vs Smooth, cabinet +8% / +8%, the kitchen -31% / -28%;
@@ -259,7 +259,7 @@ def _resample(image: np.ndarray, K: Intrinsics, output_size, interpolation: str)
 def complete_from_cues(raw_depth: np.ndarray, cues: Cues, intrinsics: Intrinsics,
                        options: SolveOptions = _D, *, method: str = "ours",
                        occlusion_weighting: bool = True, tangent_factors: Sequence[np.ndarray] = (),
-                       output_size: tuple[int, int] | None = None, bound_margin: float | None = 0.5,
+                       output_size: tuple[int, int] | None = None, bound_margin: float | None = BOUND_MARGIN,
                        max_range: float | None = None, preserve_observed: bool = False,
                        timings: dict[str, float] | None = None, t0: float | None = None) -> Completion:
     """The completion core every method shares: cues -> solve -> refill-and-bound -> preserve-observed ->
@@ -361,10 +361,10 @@ def complete_from_cues(raw_depth: np.ndarray, cues: Cues, intrinsics: Intrinsics
 def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predictor=None,
                    output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
                    preserve_observed: bool = False, max_range: float | None = None, anchor_depth: float | None = None,
-                   bound_margin: float | None = 0.5, data_weight: float = _D.data_weight,
+                   bound_margin: float | None = BOUND_MARGIN, data_weight: float = _D.data_weight,
                    smoothness_weight: float = _D.smoothness_weight, tangent_weight: float = _D.tangent_weight,
                    backend: str = _D.backend, method_options: dict | None = None,
-                   adapt: bool | int = False, adapt_lr: float = 3e-4, adapt_threshold: float = ADAPT_THRESHOLD_DEG,
+                   adapt: bool | int = False, adapt_lr: float = ADAPT_LR, adapt_threshold: float = ADAPT_THRESHOLD_DEG,
                    hole_tangent_scale: float = HOLE_TANGENT_SCALE,
                    hole_reliability: bool = False, border_band: float | None = None,
                    cues: Cues | None = None) -> Completion:

@@ -19,7 +19,8 @@ from .core import (ADAPT_BOUNDARY_WEIGHT, ADAPT_THRESHOLD_DEG, BORDER_BAND, BORD
                    FCN_CHECKPOINT, HOLE_TANGENT_SCALE, METHODS_NETWORK, Completion, Method, anchored,
                    complete_from_cues, load_predictor)
 from .errors import InputError
-from .solve.refill import confidence_map, harmonic_fill, refill_and_bound, underconstrained_regions
+from .solve.refill import BOUND_MARGIN, confidence_map, harmonic_fill, refill_and_bound, underconstrained_regions
+from .types import ADAPT_LR
 from .types import SOLVE_DEFAULTS as _D
 from .types import Cues, IntrinsicsLike, SolveOptions
 
@@ -36,10 +37,10 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
              device: str = "auto", runtime: str = "auto", threads: int | None = None, depth_scale: float | None = None,
              output_size: tuple[int, int] | None = None, occlusion_weighting: bool = True,
              preserve_observed: bool = False, max_range: float | None = None, depth_trunc: float | None = None,
-             anchor_depth: float | None = None, bound_margin: float | None = 0.5,
+             anchor_depth: float | None = None, bound_margin: float | None = BOUND_MARGIN,
              data_weight: float = _D.data_weight, smoothness_weight: float = _D.smoothness_weight,
              tangent_weight: float = _D.tangent_weight, backend: str = _D.backend,
-             method_options: dict | None = None, adapt: bool | int = False, adapt_lr: float = 3e-4,
+             method_options: dict | None = None, adapt: bool | int = False, adapt_lr: float = ADAPT_LR,
              adapt_threshold: float = ADAPT_THRESHOLD_DEG, hole_tangent_scale: float = HOLE_TANGENT_SCALE,
              hole_reliability: bool = False,
              border_band: float | None = None, cues: Cues | None = None):

@@ -234,6 +234,11 @@ class SolveOptions:
 #: The defaults, for signatures that spell the options out (``data_weight: float = SOLVE_DEFAULTS.data_weight``).
 SOLVE_DEFAULTS = SolveOptions()
 
+#: Scene adaptation's defaults (complete(adapt=True), depthfill.model.adapt.adapt_predictor): Adam steps per frame
+#: and learning rate.
+ADAPT_STEPS = 20
+ADAPT_LR = 3e-4
+
 
 @dataclasses.dataclass(frozen=True)
 class Cues:

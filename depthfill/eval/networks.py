@@ -27,6 +27,7 @@ import numpy as np
 from .._threads import one_blas_thread
 from ..errors import InputError
 from ..pipeline import Method, anchored, complete, complete_from_cues
+from ..solve.refill import BOUND_MARGIN
 from ..types import Cues, SolveOptions, as_intrinsics
 
 
@@ -189,7 +190,7 @@ class NetworkMethod:
         factors = [] if cues.normals is None else _tangent_factors(  # the same hole rules as N's
             solve_raw, cues.normals, K, hole_tangent_scale=self.hole_rules["hole_tangent_scale"],
             hole_reliability=False, border_band=self.hole_rules["border_band"])
-        bound_margin = o.pop("bound_margin", 0.5)
+        bound_margin = o.pop("bound_margin", BOUND_MARGIN)
         preserve = o.pop("preserve_observed", False)
         c = complete_from_cues(solve_raw, cues, K, SolveOptions(**o), method="net",
                                occlusion_weighting=self.occlusion_weighting, tangent_factors=factors,

@@ -21,6 +21,7 @@ import torch
 import torch.nn.functional as F
 
 from ..errors import InputError
+from ..types import ADAPT_LR, ADAPT_STEPS
 from .encoding import native_size
 from .losses import angular_normal_loss
 from .raw_targets import RawTargets, raw_depth_targets
@@ -81,7 +82,7 @@ def raw_normal_disagreement(normals, raw_depth, intrinsics) -> float:
     return float(np.degrees(np.median(np.arccos(cos))))
 
 
-def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = 20, lr: float = 3e-4,
+def adapt_predictor(predictor, color, raw_depth, intrinsics, *, steps: int = ADAPT_STEPS, lr: float = ADAPT_LR,
                     boundary_weight: float = 0.0, inplace: bool = False, optimizer: torch.optim.Optimizer | None = None,
                     targets: RawTargets | None = None, layers: str = "all", width: int | None = None):
     """Fine-tune ``predictor``'s network on one frame's raw-depth normals (and optionally edges).

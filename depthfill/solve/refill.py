@@ -93,8 +93,12 @@ def harmonic_fill(depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return out
 
 
+#: The observed-range bound's margin: depths clamped to [min_obs (1 - m), max_obs (1 + m)] (complete()'s default).
+BOUND_MARGIN = 0.5
+
+
 def refill_and_bound(depth: np.ndarray, raw_depth: np.ndarray, normals: np.ndarray | None,
-                     weight: np.ndarray | None, *, bound_margin: float | None = 0.5,
+                     weight: np.ndarray | None, *, bound_margin: float | None = BOUND_MARGIN,
                      max_range: float | None = None) -> tuple[np.ndarray, np.ndarray, int]:
     """The no-drift step after a solve: regions cut off from all observed depth (see
     :func:`underconstrained_regions`) are refilled harmonically from the depth around them, then the whole
