@@ -2,7 +2,8 @@
 
 The depth rules, the same on every path (file readers, the CLI and the Python API):
 
-- depth is metres, 0 = missing; in float arrays NaN also means missing (it is turned into 0);
+- depth is metres, 0 = missing; in float arrays NaN also means missing (it is turned into 0), in integer data
+  (files and arrays) INVALID_DEPTH (65535) does;
 - +inf / -inf and negative values are an InputError;
 - observed depth must lie in [MIN_DEPTH_M, MAX_DEPTH_M] (0.1 mm to 10 km): anything else is a unit mistake
   (millimetres or micrometres given as metres, a metres file divided by a PNG scale, a 1e30 fill value).
@@ -16,6 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+
+#: The integer depth value that also means "missing" (Kinect v1 and 7-Scenes write it), in files and arrays.
+INVALID_DEPTH = 65535
 
 #: Smallest and largest observed depth accepted, metres.
 MIN_DEPTH_M = 1e-4

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from ._checks import as_array
+from ._checks import INVALID_DEPTH, as_array
 from .errors import InputError
 from .types import Intrinsics, as_intrinsics
 
@@ -104,9 +104,10 @@ def depth_to_metres(depth, depth_scale: float | None, *, name: str = "raw_depth"
             raise InputError(f"depth_scale must be a positive number of units per metre, got {depth_scale!r}")
         if np.issubdtype(arr.dtype, np.integer):
             metres = arr.astype(np.float32) / np.float32(depth_scale)
-            metres[arr == 65535] = 0  # the sensors' "no depth", in any integer dtype (read_depth's invalid_value)
+            missing = arr == INVALID_DEPTH  # the sensors' "no depth", in any integer dtype, as in files
             if np.issubdtype(arr.dtype, np.unsignedinteger):
-                metres[arr == np.iinfo(arr.dtype).max] = 0
+                missing |= arr == np.iinfo(arr.dtype).max
+            metres[missing] = 0
             return metres
         if depth_scale != 1:
             raise InputError(f"{name} is float ({arr.dtype}), taken as metres; depth_scale={depth_scale} applies "

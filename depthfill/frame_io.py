@@ -20,7 +20,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ._checks import check_number
+from ._checks import INVALID_DEPTH, check_number
 from .errors import InputError
 from .geometry import backproject, fit_intrinsics
 from .geometry.register import load_rig, register_depth, undistort_color
@@ -30,8 +30,6 @@ from .io.atomic import check_output_path, make_parent, write_text
 from .io.depth import FLOAT_SUFFIXES
 from .io.ply import write_ply
 
-#: The integer depth value that also means "missing" unless told otherwise (Kinect v1 and 7-Scenes write it).
-INVALID_DEPTH = 65535
 
 
 def read_frame(color_path, depth_path, *, depth_scale: float | None = None,

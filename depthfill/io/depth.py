@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import check_depth_values, check_number, input_file
+from .._checks import INVALID_DEPTH, check_depth_values, check_number, input_file
 from ..errors import InputError
 from .atomic import atomic_open, temporary_output
 
@@ -189,7 +189,7 @@ def _integer_to_metres(path, raw: np.ndarray, scale, invalid_value) -> np.ndarra
 
 
 def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
-               invalid_value: int | None = 65535) -> np.ndarray:
+               invalid_value: int | None = INVALID_DEPTH) -> np.ndarray:
     """Read a depth image as (H, W) float32 metres, 0 = missing.
 
     Args:

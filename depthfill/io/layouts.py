@@ -12,6 +12,7 @@ import math
 import re
 from pathlib import Path
 
+from .._checks import INVALID_DEPTH
 from ..errors import InputError
 from ..types import Intrinsics
 from .intrinsics import CAMERA_PRESETS, read_intrinsics_txt
@@ -139,7 +140,7 @@ def _tum(root: Path) -> FolderLayout:
 # ---- 7-Scenes: frame-N.color.png|jpg, frame-N.depth.png (and frame-N.pose.txt) -----------------------------------
 #: 7-Scenes depth: uint16 millimetres, 65535 = no depth.
 SEVEN_SCENES_DEPTH_SCALE = 1000.0
-SEVEN_SCENES_INVALID = 65535
+SEVEN_SCENES_INVALID = INVALID_DEPTH
 
 
 def seven_scenes_files(root) -> list[tuple[str, Path | None, Path]]:
