@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import collections
-import contextlib
 import threading
 import time
 import warnings
@@ -48,7 +47,7 @@ class _LRU(collections.OrderedDict):
 
 
 _CHOLMOD_CACHE = _LRU()
-#: Held while a cached CHOLMOD factor is refactored and solved with: one Factor per pattern is shared by every
+#: Held while a CHOLMOD factor is refactored and solved with: a cached Factor (one per pattern) is shared by every
 #: caller, so two threads solving frames of one size would overwrite each other's numbers between
 #: ``cholesky_inplace`` and the solve (wrong depths by metres, no error). scikit-sparse keeps the GIL during both,
 #: so the lock costs no parallelism.
@@ -106,11 +105,13 @@ def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern
             (schur_cg_solve's ``stencil``).
 
     Returns:
-        (x, info) with info = {"backend", "factor_s", "solve_s", "symbolic_reused"}.
+        (x, info) with info = {"backend", "factor_s", "solve_s", "symbolic_reused", "fallback"} ("fallback":
+        why "auto" left the Schur path for the direct solve, else None; the Schur path's own info otherwise).
     """
     frac = None if split is None else float(np.mean(split))
     name = resolve_backend(backend, frac)
     b = np.asarray(b, dtype=np.float64)
+    fallback = None
     if name == "schur":
         if split is None:
             raise InputError("backend 'schur' needs split= (the unknowns to eliminate directly)")
@@ -122,14 +123,12 @@ def solve_spd(A: sp.csc_matrix, b: np.ndarray, *, backend: str = "auto", pattern
                 raise
             name = resolve_backend("auto")  # fall back to the direct solve of the whole system
             fallback = f"schur: {exc}"
-    else:
-        fallback = None
     reused = False
     t0 = time.perf_counter()
     if name == "cholmod":
         def analyse():
             return _cholmod.analyze(A, mode="supernodal", ordering_method=ordering)
-        with _CHOLMOD_LOCK if pattern_key is not None else contextlib.nullcontext():
+        with _CHOLMOD_LOCK:
             try:
                 if pattern_key is None:
                     factor = analyse()
