@@ -128,24 +128,20 @@ def read_raw_uint16(path) -> np.ndarray:
 
 
 def _read_nyu_pgm(path) -> np.ndarray:
+    import re
+
     raw = input_file(path).read_bytes()
-    parts = raw.split(maxsplit=4)
-    if len(parts) < 5 or parts[0] != b"P5":
+    if not raw.startswith(b"P5"):
         raise InputError(f"{path}: not a binary PGM (P5)")
-    try:
-        w, h, maxval = int(parts[1]), int(parts[2]), int(parts[3])
-    except ValueError:
-        raise InputError(f"{path}: malformed PGM header") from None
+    # the header: four tokens separated by whitespace, then exactly one whitespace byte before the pixels
+    m = re.match(rb"P5\s+(\d+)\s+(\d+)\s+(\d+)\s", raw)
+    if m is None:
+        raise InputError(f"{path}: malformed PGM header")
+    w, h, maxval = (int(g) for g in m.groups())
     if w <= 0 or h <= 0 or not 0 < maxval < 65536:
         raise InputError(f"{path}: malformed PGM header (size {w}x{h}, maxval {maxval})")
     if maxval <= 255:
         raise InputError(f"{path}: 8-bit PGM; NYU raw depth is 16-bit")
-    # the header is four tokens separated by whitespace, then exactly one whitespace byte before the pixels
-    import re
-
-    m = re.match(rb"P5\s+\d+\s+\d+\s+\d+\s", raw)
-    if m is None:
-        raise InputError(f"{path}: malformed PGM header")
     body = len(raw) - m.end()
     if body != w * h * 2:
         raise InputError(f"{path}: its pixel data is {body} bytes, a {w}x{h} 16-bit PGM holds {w * h * 2} "
