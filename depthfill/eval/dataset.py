@@ -75,8 +75,9 @@ class BenchmarkSet:
 
         from ..data.format import sample_paths
 
-        h = hashlib.sha256((self.root / "manifest.json").read_bytes())
-        manifest = json.loads((self.root / "manifest.json").read_text())
+        data = (self.root / "manifest.json").read_bytes()
+        h = hashlib.sha256(data)
+        manifest = json.loads(data)
         for s in manifest.get("samples", []):
             if s.get("split") != self.split:
                 continue

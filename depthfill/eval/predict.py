@@ -67,12 +67,12 @@ def _record(spec: MethodSpec, ds: BenchmarkSet, fmt: str) -> dict:
 _RECORD_KEYS = ("method", "dataset", "split", "format")
 
 
-def check_same_dataset(mdir: Path, old: dict, ds: BenchmarkSet) -> None:
+def check_same_dataset(mdir: Path, old: dict, ds: BenchmarkSet, fingerprint: str | None = None) -> None:
     """InputError when the predictions recorded in ``old`` (a method.json) were made on the dataset at
-    ``ds.root`` as it was before a rebuild or an edit (:meth:`BenchmarkSet.fingerprint`; records written before
-    fingerprints were kept are not checked)."""
+    ``ds.root`` as it was before a rebuild or an edit (``fingerprint``: its :meth:`BenchmarkSet.fingerprint` now,
+    computed when not given; records written before fingerprints were kept are not checked)."""
     fp = old.get("dataset_fingerprint")
-    if fp is not None and fp != ds.fingerprint():
+    if fp is not None and fp != (fingerprint or ds.fingerprint()):
         raise InputError(f"{mdir}: its predictions were made on {ds.root} before it changed (its manifest or its "
                          "frames' color / raw files were rewritten since): predict again (overwrite, "
                          "--overwrite) or use another --out")
@@ -86,7 +86,7 @@ def _check_or_write_record(mdir: Path, record: dict, ds: BenchmarkSet, *, overwr
         if diff:
             raise InputError(f"{mdir} holds predictions made with other settings ({', '.join(diff)} differ: "
                              f"{ {k: old.get(k) for k in diff} }); use another --out, or overwrite")
-        check_same_dataset(mdir, old, ds)
+        check_same_dataset(mdir, old, ds, record["dataset_fingerprint"])
         return
     mdir.mkdir(parents=True, exist_ok=True)
     write_text(path, json.dumps(record, indent=1))
