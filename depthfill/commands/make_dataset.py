@@ -139,6 +139,11 @@ def prepare_out_dir(out, *, overwrite: bool, resume: bool = False, inputs=()) ->
     return existed
 
 
+def _complete(out: Path) -> bool:
+    """Whether ``out`` holds a finished fuse build (its manifest and stats are written last)."""
+    return (out / "manifest.json").is_file() and (out / "stats.json").is_file()
+
+
 def _resumable(out: Path) -> bool:
     """Whether --resume can continue ``out``: a synth build's folder (build.json) or a multi-sequence one."""
     from ..data.build_synth import BUILD_RECORD
@@ -163,7 +168,7 @@ def _run_fuse(args) -> int:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     if len(seqs) == 1 and args.engine == "local":  # one sequence, here: as always, errors end the command
         out = Path(args.out_dir)
-        if args.resume and (out / "manifest.json").is_file() and (out / "stats.json").is_file():
+        if args.resume and _complete(out):
             print(f"[make-dataset] {out} is complete already (its manifest and stats are there): nothing to do; "
                   "--overwrite builds it again", file=sys.stderr)
             return 0
@@ -180,7 +185,7 @@ def _run_fuse(args) -> int:
     outs = [Path(args.out_dir) / n for n in names] if len(seqs) > 1 else [Path(args.out_dir)]
     prepare_out_dir(args.out_dir, overwrite=False, resume=True, inputs=seqs)  # the parent: inputs not inside
     jobs = [(s, o, args.frames, args.val_frames, options, False) for s, o in zip(seqs, outs)
-            if not (args.resume and (o / "manifest.json").is_file() and (o / "stats.json").is_file())]
+            if not (args.resume and _complete(o))]
     for job in jobs:  # each sequence's own folder (the parent holds the others); a left-over partial one goes
         prepare_out_dir(job[1], overwrite=args.overwrite, resume=args.resume and not (job[1] / "manifest.json").is_file())
     skipped = len(seqs) - len(jobs)

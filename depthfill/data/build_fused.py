@@ -34,9 +34,9 @@ def parse_frame_ranges(text: str | None, n: int) -> list[int]:
                 bounds = [int(x) if x else None for x in part.split(":")]
                 if len(bounds) > 3 or (len(bounds) == 3 and bounds[2] is not None and bounds[2] <= 0):
                     raise ValueError("its step must be a positive integer")
-                start, stop = bounds[0] or 0, bounds[1]
-                if start < 0 or (stop is not None and (stop < 0 or stop > n)):
-                    raise IndexError(stop if stop is not None and (stop < 0 or stop > n) else start)
+                for bound in bounds[:2]:
+                    if bound is not None and not 0 <= bound <= n:
+                        raise IndexError(bound)
                 got = list(range(n)[slice(*bounds)])
                 if not got:
                     raise ValueError("it selects no frame")
