@@ -222,9 +222,8 @@ def _fuse(sequence: Sequence, indices: list[int], K0, *, voxel_size: float, dept
           min_frames: int, tq):
     """(the TSDF mesh of the frames ``indices`` (depth camera ``K0``), the truncation it used (voxels), the frames
     fused: those without an observed depth pixel are left out, with a warning); InputError for an empty mesh."""
-    from ..render.fusion import TSDFFusion
-
     from ..errors import warn_input
+    from ..render.fusion import TSDFFusion
 
     fusion = TSDFFusion(voxel_size=voxel_size, depth_max=depth_max, trunc_voxels=trunc_voxels, block_count=40000)
     blank = []
