@@ -8,6 +8,8 @@ Prints one markdown row: frames, the median and range of the per-frame median an
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 import json
 from pathlib import Path
@@ -21,6 +23,7 @@ from depthfill.model.adapt import raw_normal_disagreement
 from depthfill.model.predictor import predict_frame
 from depthfill.pipeline import ADAPT_THRESHOLD_DEG
 from depthfill.train.data import DatasetFrames
+from _args import run_script
 
 
 def main(argv=None) -> int:
@@ -51,4 +54,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_script(main))

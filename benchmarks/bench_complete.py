@@ -42,6 +42,7 @@ from depthfill.io import camera_preset, read_color
 from depthfill.io.depth import read_raw_uint16
 from depthfill.io.atomic import write_text
 from depthfill.model.device import cpu_summary
+from _args import positive_int, run_script, sizes_arg, slice_arg
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data" / "7scenes-redkitchen"
@@ -156,9 +157,9 @@ def main():
     ap.add_argument("--model", default=None, help="checkpoint or bundled network name (default: the default network)")
     ap.add_argument("--runtime", default="auto", choices=("auto", "torch", "onnx"),
                     help="what runs the network (default auto, what complete() does)")
-    ap.add_argument("--sizes", default="320x256,640x480")
-    ap.add_argument("--frames", default="500:600:5", help="START:STOP:STEP of 7-Scenes frames (default 20 frames)")
-    ap.add_argument("--rounds", type=int, default=3,
+    ap.add_argument("--sizes", type=sizes_arg, default="320x256,640x480")
+    ap.add_argument("--frames", type=slice_arg, default="500:600:5", help="START:STOP:STEP of 7-Scenes frames (default 20 frames)")
+    ap.add_argument("--rounds", type=positive_int, default=3,
                     help="passes over the frames per condition (the median is over all calls; default 3)")
     ap.add_argument("--no-load", action="store_true", help="skip the under-load condition")
     ap.add_argument("--no-cli", action="store_true", help="skip the single-frame CLI timing")
@@ -167,16 +168,15 @@ def main():
     if not DATA.exists():
         raise SystemExit(f"needs {DATA}")
     loadavg_start = os.getloadavg()
-    start, stop, step = (int(v) for v in args.frames.split(":"))
+    start, stop, step = args.frames
     ids = list(range(start, stop, step))
     raw_frames = [read_frame(i) for i in ids]
-    warm = read_frame(ids[0] - 1)
+    warm = read_frame(ids[0] - 1 if ids[0] > 0 else stop)  # a frame outside the timed ones
     K = camera_preset("kinect-v1")
     cores = available_cores()
     thread_settings = [None] + sorted({1, cores})  # None: the default, measured per call (measured_threads)
     rows = []
-    for text in args.sizes.split(","):
-        w, h = (int(v) for v in text.split("x"))
+    for w, h in args.sizes:
         fr, K2 = frames_at(raw_frames + [warm], K, (w, h))
         frames, warm_frame = fr[:-1], fr[-1]
         completers = {t: Completer(K2, (w, h), model=args.model, device="cpu", threads=t, runtime=args.runtime)
@@ -184,7 +184,7 @@ def main():
         label = {t: "auto" if t is None else str(t) for t in thread_settings}
         for comp in completers.values():
             comp(*warm_frame)
-        row = {"size": text, "frames": len(frames), "rounds": args.rounds, "missing_mean": float(np.mean([(d == 0).mean() for _, d in frames])),
+        row = {"size": f"{w}x{h}", "frames": len(frames), "rounds": args.rounds, "missing_mean": float(np.mean([(d == 0).mean() for _, d in frames])),
                "precision": completers[thread_settings[0]].predictor.precision,
                "runtime": completers[thread_settings[0]].predictor.describe().get("engine", "torch"),
                "batch": 1, "median_ms": {}}
@@ -270,4 +270,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 from depthfill.io.atomic import write_text
+from _args import positive_int, run_script, size_arg
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -238,10 +239,10 @@ def bench_sensor_calibration(fused: Path, out_dir: Path, *, step: int = 10, sens
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenes", type=int, default=20)
-    ap.add_argument("--views", type=int, default=10, help="views per scene")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--size", default="320x256")
+    ap.add_argument("--scenes", type=positive_int, default=20)
+    ap.add_argument("--views", type=positive_int, default=10, help="views per scene")
+    ap.add_argument("--workers", type=positive_int, default=2)
+    ap.add_argument("--size", type=size_arg, default="320x256")
     ap.add_argument("--sequence", default=str(REPO.parent / "shared" / "data" / "7scenes-redkitchen"))
     ap.add_argument("--skip-fuse", action="store_true")
     ap.add_argument("--skip-synth", action="store_true")
@@ -251,7 +252,7 @@ def main(argv=None) -> int:
     ap.add_argument("--fused", default=str(REPO / "runs" / "data" / "7scenes-reg-al"),
                     help="fused 7-Scenes dataset for --sensor-calibration")
     args = ap.parse_args(argv)
-    size = tuple(int(x) for x in args.size.split("x"))
+    size = args.size
     res = {"cpu_count": os.cpu_count(), "load_average_before": os.getloadavg()}
     if not args.skip_synth:
         res["synth_stages_ms"] = bench_stages(args.views, size)
@@ -274,4 +275,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_script(main))

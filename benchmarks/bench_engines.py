@@ -23,6 +23,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from _args import positive_int, run_script
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE = REPO / "depthfill" / "assets" / "samples" / "tum"
@@ -52,12 +53,14 @@ def run(engine: str, src: Path, out: Path, workers: int, size: str) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--frames", type=int, default=16)
-    ap.add_argument("--reps", type=int, default=3)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--frames", type=positive_int, default=16)
+    ap.add_argument("--reps", type=positive_int, default=3)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--size", default="640x480", help="--output-size of the completion (default 640x480)")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
+    if a.frames < 3:  # the fixed cost is the 2-frame run's excess over the per-frame cost of the long one
+        ap.error("--frames must be at least 3 (a 2-frame run gives the fixed cost)")
     import numpy as np
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_engines_"))
@@ -90,4 +93,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

@@ -16,6 +16,8 @@ else random weights (time does not depend on the weights).
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 import json
 import statistics
@@ -26,6 +28,7 @@ import torch
 
 from depthfill.model.device import cpu_summary
 from depthfill.model import DEFAULT_CHECKPOINT, ModelConfig, Predictor, bf16_supported, build_model, count_parameters
+from _args import positive_int, run_script
 
 
 def _round_robin_ms(fns: dict, repeats: int, warmup: int = 3) -> dict:
@@ -72,8 +75,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--checkpoint", default=None, help="checkpoint to time (default: bundled compact, if any)")
     ap.add_argument("--arch", nargs="+", default=["compact"], help="architectures (default: compact)")
-    ap.add_argument("--repeats", type=int, default=20, help="timed runs (default 20)")
-    ap.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    ap.add_argument("--repeats", type=positive_int, default=20, help="timed runs (default 20)")
+    ap.add_argument("--threads", type=positive_int, default=2, help="torch threads (default 2)")
     ap.add_argument("--json", default=None, help="also write results to this file")
     a = ap.parse_args(argv)
     torch.set_num_threads(a.threads)
@@ -119,4 +122,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_script(main))

@@ -11,6 +11,8 @@ network / solve stage medians.
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 import json
 import time
@@ -24,6 +26,7 @@ from depthfill._threads import available_cores
 from depthfill.io import camera_preset
 from depthfill.io.atomic import write_text
 from depthfill.model.device import cpu_summary
+from _args import positive_int, run_script, sizes_arg
 
 K = camera_preset("kinect-v1")  # the 7-Scenes frames, as bench_complete.py reads them
 CONFIGS = "compact:torch,compact:onnx,fast:torch,fast:onnx"  # network:runtime
@@ -31,16 +34,16 @@ CONFIGS = "compact:torch,compact:onnx,fast:torch,fast:onnx"  # network:runtime
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sizes", default="320x256,640x480")
+    ap.add_argument("--sizes", type=sizes_arg, default="320x256,640x480")
     ap.add_argument("--configs", default=CONFIGS, help=f"network:runtime pairs (default {CONFIGS})")
-    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--rounds", type=positive_int, default=3)
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "out" / "bench_networks"))
     args = ap.parse_args()
     MODELS = tuple(args.configs.split(","))
     raw = [read_frame(i) for i in range(500, 600, 5)]
     rows = []
-    for size in args.sizes.split(","):
-        w, h = (int(v) for v in size.split("x"))
+    for w, h in args.sizes:
+        size = f"{w}x{h}"
         frames, K2 = frames_at(raw, K, (w, h))
         comps = {m: Completer(K2, (w, h), model=m.split(":")[0], runtime=m.split(":")[1], device="cpu")
                  for m in MODELS}
@@ -75,7 +78,7 @@ def main():
                                                  indent=2))
     by = {(r["size"], r["condition"], r["model"]): r for r in rows}
     lines = ["| size | network:runtime | idle | network / solve (idle) | under load (x idle) |", "|---|---|---|---|---|"]
-    for size in args.sizes.split(","):
+    for size in (f"{w}x{h}" for w, h in args.sizes):
         for m in MODELS:
             i, ld = by[(size, "idle", m)], by[(size, "load", m)]
             lines.append(f"| {size} | {m} | {i['median_ms']:.0f} ms | {i['network_ms']:.0f} / {i['solve_ms']:.0f} ms | "
@@ -88,4 +91,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

@@ -9,6 +9,8 @@ depths differ by more than 1 µm (and the largest difference), and the median ti
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 import json
 import time
@@ -20,6 +22,7 @@ from depthfill.geometry.register import load_rig, register_depth
 from depthfill.io import read_depth
 from depthfill.io.atomic import write_text
 from depthfill.model.device import cpu_summary
+from _args import positive_int, run_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -27,8 +30,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data" / "7scenes-redkitchen"))
-    ap.add_argument("--every", type=int, default=30, help="every N-th depth frame (default 30: 20 frames)")
-    ap.add_argument("--repeats", type=int, default=3, help="timed runs of each backend per frame (default 3)")
+    ap.add_argument("--every", type=positive_int, default=30, help="every N-th depth frame (default 30: 20 frames)")
+    ap.add_argument("--repeats", type=positive_int, default=3, help="timed runs of each backend per frame (default 3)")
     ap.add_argument("--out", default=str(ROOT / "out" / "bench_register"),
                     help="output folder (default out/bench_register)")
     a = ap.parse_args(argv)
@@ -74,4 +77,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_script(main))

@@ -10,6 +10,8 @@ same with the whole hole block factored; ``schur-blocks`` the CG on split sparse
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 import json
 import os
@@ -28,6 +30,7 @@ from depthfill.io.atomic import write_text
 from depthfill.model.device import cpu_summary
 from depthfill.solve.schur import schur_cg_solve
 from depthfill._threads import with_one_blas_thread
+from _args import positive_int, run_script, sizes_arg
 
 whole_block_schur = with_one_blas_thread(schur_cg_solve)  # what solve_spd(backend="schur") runs, as before
 
@@ -47,18 +50,17 @@ def inputs_at(size):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--sizes", default="320x256,640x480,1280x720")
+    ap.add_argument("--repeats", type=positive_int, default=5)
+    ap.add_argument("--sizes", type=sizes_arg, default="320x256,640x480,1280x720")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "out" / "bench_solver"),
                     help="output folder (default out/bench_solver; the committed tables are in benchmarks/results)")
     args = ap.parse_args()
-    sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     methods = ["spsolve"] + [m for m in ("schur", "cholmod", "superlu") if m in available_backends()]
     if "schur" in methods:  # the same backend factoring the whole hole block (no red-black split), and on the
         # split sparse blocks (no stencil: what 9-point systems get; the whole block too)
         methods[methods.index("schur") + 1:methods.index("schur") + 1] = ["schur-whole", "schur-blocks"]
     rows = []
-    for size in sizes:
+    for size in args.sizes:
         d, n, w, K = inputs_at(size)
         assemble_system(d, n, w, K)  # warm-up: numba's kernels load (or compile) on the first call
         asm = []
@@ -121,4 +123,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from _args import positive_int, run_script
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -78,7 +79,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(REPO / "out/img"), help="folder (default out/img; the docs' are docs/img)")
     ap.add_argument("--synth-name", default="s00003_v002")
     ap.add_argument("--fused-name", default="frame-000250")
-    ap.add_argument("--step", type=int, default=1, help="simulate holes on every STEP-th fused frame")
+    ap.add_argument("--step", type=positive_int, default=1, help="simulate holes on every STEP-th fused frame")
     args = ap.parse_args(argv)
     import matplotlib
 
@@ -174,4 +175,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_script(main))

@@ -5,6 +5,8 @@ color | normals of the raw depth (what adaptation trains on) | predicted normals
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 import time
 from pathlib import Path
@@ -18,13 +20,14 @@ from depthfill.model.adapt import adapt_predictor, raw_depth_targets
 from depthfill.model.encoding import native_size
 from depthfill.pipeline import ADAPT_BOUNDARY_WEIGHT, load_predictor
 from depthfill.viz import colorize_normals
+from _args import positive_int, run_script
 
 SAMPLE = Path(__file__).resolve().parents[1] / "depthfill" / "assets" / "samples" / "tum"
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--steps", type=positive_int, default=20)
     ap.add_argument("--out", default="out/adapt-tum.png")
     args = ap.parse_args(argv)
     color = read_color(SAMPLE / "color.png")
@@ -58,4 +61,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_script(main))

@@ -11,6 +11,8 @@ test so that no shifted pixel comes from outside the image.
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 import json
 from pathlib import Path
@@ -18,6 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from depthfill.io.atomic import write_text
+from _args import positive_int, run_script
 
 BINS = (0, 1, 2, 3, 4, 6, 8, 12, 16, np.inf)   # distance bins [a, b) in pixels; [0, 1) = on a boundary label
 # or a 4-neighbour of one (OpenCV's 3x3 L2 mask puts those at 0.955)
@@ -103,7 +106,7 @@ def main(argv=None) -> int:
     ap.add_argument("checkpoints", nargs="+", help="network checkpoints; label = LABEL=PATH or the file name")
     ap.add_argument("--data", default="runs/data/7scenes-reg-al", help="dataset folder (default runs/data/7scenes-reg-al)")
     ap.add_argument("--split", default="val", help="split (default val)")
-    ap.add_argument("--every", type=int, default=2, help="use every N-th frame (default 2)")
+    ap.add_argument("--every", type=positive_int, default=2, help="use every N-th frame (default 2)")
     ap.add_argument("--out", default="out/hole_normals.png", help="figure (default out/hole_normals.png; the "
                     "docs' is docs/img/hole_normals.png)")
     ap.add_argument("--json", default=None, help="also write the numbers here")
@@ -127,4 +130,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_script(main))

@@ -8,6 +8,8 @@ rig, or the NYU Depth v2 raw sample with the nyu rig (without and with its lens 
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 from pathlib import Path
 
@@ -17,6 +19,7 @@ import numpy as np
 from depthfill.geometry.register import (Rig, edge_alignment_score, load_rig, register_depth, undistort_color,
                                          undistort_depth)
 from depthfill.io import read_color, read_depth
+from _args import run_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -74,4 +77,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

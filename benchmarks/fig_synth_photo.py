@@ -6,6 +6,8 @@ then two views with photo textures cut from real frames (``--textures``, folders
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 
 import cv2
@@ -14,13 +16,14 @@ import numpy as np
 from depthfill.data.build_synth import render_scene_views
 from depthfill.io.atomic import write_bytes
 from depthfill.render.photo import load_patches
+from _args import positive_int, run_script
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--textures", default="runs/data/tum-fr1-rpy,runs/data/tum-fr3-cabinet")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--rooms", type=int, default=3)
+    ap.add_argument("--rooms", type=positive_int, default=3)
     ap.add_argument("--fraction", type=float, default=0.6)
     ap.add_argument("--out", default="out/synth-photo.jpg")
     args = ap.parse_args(argv)
@@ -39,4 +42,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_script(main))

@@ -15,13 +15,14 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from _args import positive_int, run_script
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--examples", type=int, default=10000, help="examples per property (default 10000)")
+    p.add_argument("--examples", type=positive_int, default=10000, help="examples per property (default 10000)")
     p.add_argument("-k", default="reader", help="pytest -k selection (default: the reader properties; '' = all)")
     p.add_argument("--seed", type=int, default=0, help="hypothesis seed (default 0)")
     a = p.parse_args(argv)
@@ -39,4 +40,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_script(main))

@@ -28,6 +28,8 @@ those with D* > 0 and raw depth 0 (the paper's protocol); Rel = median |D - D*| 
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 import copy
 import json
@@ -48,6 +50,7 @@ from depthfill.pipeline import complete
 from depthfill.train.data import DatasetFrames
 from depthfill.train.metrics import BoundaryAccumulator, NormalAccumulator, depth_metrics
 from heldout_table import completion_table  # benchmarks/, beside this script
+from _args import positive_int, run_script
 
 
 class Cached:
@@ -112,7 +115,7 @@ def main(argv=None) -> int:
     ap.add_argument("--model", required=True, help="checkpoint")
     ap.add_argument("--data", required=True, help="dataset folder (one room)")
     ap.add_argument("--split", default="train", help="split (default train: all frames of a held-out room)")
-    ap.add_argument("--every", type=int, default=1, help="every Nth frame (default 1)")
+    ap.add_argument("--every", type=positive_int, default=1, help="every Nth frame (default 1)")
     ap.add_argument("--methods", default="smooth,tgv,ours,ours+rel,ours+adapt20,ours+adapt20+rel")
     ap.add_argument("--lr", type=float, default=3e-4, help="per-frame adaptation learning rate")
     ap.add_argument("--adapted-boundaries", choices=("base", "adapted"), default="base",
@@ -123,7 +126,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seq-lr-final", type=lambda v: None if v == "none" else float(v), default=1e-4,
                     help="+seqS: ... at the last step, along a cosine ('none': --seq-lr throughout); the defaults "
                          "are adapt_to_sequence's")
-    ap.add_argument("--seq-max-frames", type=int, default=10 ** 6,
+    ap.add_argument("--seq-max-frames", type=positive_int, default=10 ** 6,
                     help="+seqS: fit to at most this many of the split's frames, evenly spaced (default: all; "
                          "--adapt-sequence uses 200)")
     ap.add_argument("--seq-seed", type=int, default=0,
@@ -133,7 +136,7 @@ def main(argv=None) -> int:
                          "(depthfill.core.adapt_width: 224 for the 320-wide networks), native = the network's")
     ap.add_argument("--seq-width", default="native",
                     help="+seqS: the same for the sequence fit: native (default, adapt_to_sequence's) or pixels")
-    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--threads", type=positive_int, default=1)
     ap.add_argument("--out", default=None, help="JSON output (default: print only)")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -246,4 +249,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_script(main))

@@ -14,11 +14,14 @@ the unobserved pixels for every method (Rel, change vs Smooth, true RMSE, MAE, f
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 import json
 from pathlib import Path
 
 from depthfill.io.atomic import write_text
+from _args import run_script
 
 
 def run_section(name: str, r: dict) -> list[str]:
@@ -168,4 +171,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_script(main))

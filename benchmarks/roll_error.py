@@ -12,6 +12,8 @@ TUM's motion-capture world has z up; a 7-Scenes world has no stated up axis (its
 """
 from __future__ import annotations
 
+import sys
+
 import argparse
 import json
 from pathlib import Path
@@ -27,6 +29,7 @@ from depthfill.model import Predictor
 from depthfill.model.predictor import predict_frame
 from depthfill.train.data import DatasetFrames
 from depthfill.train.metrics import angles_deg
+from _args import positive_int, run_script
 
 BUCKETS = ((0, 15), (15, 30), (30, 60), (60, 181))
 
@@ -36,11 +39,11 @@ def main(argv=None) -> int:
     ap.add_argument("--model", required=True)
     ap.add_argument("--data", required=True, help="dataset folder whose manifest has poses (make-dataset fuse)")
     ap.add_argument("--split", default="train")
-    ap.add_argument("--every", type=int, default=1)
+    ap.add_argument("--every", type=positive_int, default=1)
     ap.add_argument("--up", choices=(*UP_AXES, "first-camera"), default="z",
                     help="the world's up axis (default z: TUM)")
     ap.add_argument("--no-upright", action="store_true", help="skip the upright-first column (half the time)")
-    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--threads", type=positive_int, default=1)
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -97,4 +100,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_script(main))

@@ -51,7 +51,12 @@ def load_benchmark(name: str):
     """The script benchmarks/NAME.py imported as a module (they are scripts, not a package)."""
     import importlib.util
 
-    script = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    import sys
+
+    folder = Path(__file__).resolve().parents[1] / "benchmarks"
+    if str(folder) not in sys.path:  # as when the script runs: its folder first, for `from _args import ...`
+        sys.path.insert(0, str(folder))
+    script = folder / f"{name}.py"
     spec = importlib.util.spec_from_file_location(name, script)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

@@ -43,17 +43,13 @@ from .._threads import resolve_threads
 from ..errors import InputError
 from ..frame_io import INVALID_DEPTH, check_outputs, frame_outputs, read_frame, write_outputs
 from ..io.depth import ENCODINGS, depth_scale_warning
+from ._args import parse_size
 
 
 def _parse_size(text: str | None):
     if not text:
         return None
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise InputError(f"--output-size must be WIDTHxHEIGHT, got {text!r}") from None
-    if w < 16 or h < 16:
-        raise InputError(f"--output-size must be at least 16x16, got {text}")
+    w, h = parse_size(text, option="--output-size", minimum=16, maximum=65536)
     from .._checks import check_fits_in_memory
 
     check_fits_in_memory(w, h, what=f"--output-size {text}")

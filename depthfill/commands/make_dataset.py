@@ -6,16 +6,7 @@ import os
 from pathlib import Path
 
 from ..errors import InputError
-
-
-def _parse_size(text: str) -> tuple[int, int]:
-    try:
-        w, h = (int(x) for x in text.lower().split("x"))
-    except ValueError:
-        raise InputError(f"--size must be WIDTHxHEIGHT (e.g. 320x240), got {text!r}") from None
-    if w <= 0 or h <= 0 or w > 8192 or h > 8192:
-        raise InputError(f"--size must be positive and at most 8192x8192, got {text!r}")
-    return w, h
+from ._args import parse_size
 
 
 def _parse_crop(text: str | None, rig) -> tuple[int, int, int, int] | None:
@@ -41,7 +32,7 @@ def _fuse_options(args) -> dict:
     """build_fused_dataset's keyword options from the flags (checked), less the frame lists."""
     import math
 
-    size = _parse_size(args.size)
+    size = parse_size(args.size)
     for flag, v in (("--voxel", args.voxel), ("--trunc", args.trunc), ("--depth-max", args.depth_max)):
         if not math.isfinite(v):
             raise InputError(f"{flag} must be a finite number, got {v}")
@@ -213,7 +204,7 @@ def _run_synth(args) -> int:
     from ..data.build_synth import build_synth_dataset
     from ..data.sensor import SENSOR_PRESETS
 
-    size = _parse_size(args.size)
+    size = parse_size(args.size)
     if args.scenes <= 0 or args.views_per_scene <= 0:
         raise InputError("--scenes and --views-per-scene must be positive")
     if args.sensor not in SENSOR_PRESETS:
