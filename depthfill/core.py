@@ -24,7 +24,8 @@ from .geometry import fit_intrinsics, resize_with_intrinsics
 from .solve import occlusion_weight_from_probabilities, solve_depth
 from .solve.refill import BOUND_MARGIN, confidence_map, refill_and_bound
 from .types import SOLVE_DEFAULTS as _D
-from .types import ADAPT_LR, ADAPT_STEPS, Cues, Intrinsics, SolveOptions, SolverInfo
+from .types import ADAPT_LR, ADAPT_STEPS, ADAPT_THRESHOLD_DEG, Cues, Intrinsics, SolveOptions, SolverInfo
+from .types import SEQUENCE_ADAPT_STEPS as SEQUENCE_ADAPT_STEPS  # Completer.adapt_to_sequence's default
 
 
 class Method(enum.StrEnum):
@@ -48,14 +49,6 @@ DEFAULT_ADAPT_STEPS = ADAPT_STEPS
 ADAPT_WIDTH_FRACTION = 0.7
 #: Weight of the adaptation's boundary term (raw depth jumps = occlusion, flat observed pixels = none).
 ADAPT_BOUNDARY_WEIGHT = 0.1
-#: Adaptation runs only where the network's normals are on median more than this many degrees from the raw depth's
-#: (:func:`depthfill.model.adapt.raw_normal_disagreement`): on median 14-24 degrees in the rooms a network was trained
-#: on, where adapting costs (kitchen val Rel -63% -> -55%), 31-39 in the rooms it never saw, where it gains
-#: (docs/model.md, "Which frames are adapted"). 0 = always.
-ADAPT_THRESHOLD_DEG = 27.0
-#: Adam steps (4 frames each) of sequence adaptation (``Completer.adapt_to_sequence``, ``--adapt-sequence``):
-#: 6-11 min on one bf16 core here, whatever the sequence's length (docs/model.md: its gain and cost).
-SEQUENCE_ADAPT_STEPS = 600
 #: At most this many frames of a sequence (evenly spaced) are held in memory for sequence adaptation.
 SEQUENCE_ADAPT_MAX_FRAMES = 200
 #: Default factor on the tangent term's weight at missing pixels: 0.1 completes rooms the network never saw

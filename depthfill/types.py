@@ -238,6 +238,14 @@ SOLVE_DEFAULTS = SolveOptions()
 #: and learning rate.
 ADAPT_STEPS = 20
 ADAPT_LR = 3e-4
+#: Adaptation runs only where the network's normals are on median more than this many degrees from the raw depth's
+#: (:func:`depthfill.model.adapt.raw_normal_disagreement`): on median 14-24 degrees in the rooms a network was trained
+#: on, where adapting costs (kitchen val Rel -63% -> -55%), 31-39 in the rooms it never saw, where it gains
+#: (docs/model.md, "Which frames are adapted"). 0 = always.
+ADAPT_THRESHOLD_DEG = 27.0
+#: Adam steps (4 frames each) of sequence adaptation (``Completer.adapt_to_sequence``, ``--adapt-sequence``):
+#: 6-11 min on one bf16 core here, whatever the sequence's length (docs/model.md: its gain and cost).
+SEQUENCE_ADAPT_STEPS = 600
 
 
 @dataclasses.dataclass(frozen=True)

@@ -43,6 +43,7 @@ from .._threads import resolve_threads
 from ..errors import InputError
 from ..frame_io import INVALID_DEPTH, check_outputs, frame_outputs, read_frame, write_outputs
 from ..io.depth import ENCODINGS, depth_scale_warning
+from ..types import ADAPT_STEPS, ADAPT_THRESHOLD_DEG, SEQUENCE_ADAPT_STEPS
 from ._args import parse_size
 
 
@@ -127,7 +128,8 @@ def _check_flags(args) -> None:
     if args.adapt_sequence and args.method != "ours":
         raise InputError(f"--adapt-sequence adapts the network of --method ours, not {args.method!r}")
     if not 0 <= args.adapt <= MAX_ADAPT_STEPS:
-        raise InputError(f"--adapt takes 0 to {MAX_ADAPT_STEPS} steps a frame (20 by default, ~0.07 s a step), got "
+        raise InputError(f"--adapt takes 0 to {MAX_ADAPT_STEPS} steps a frame ({ADAPT_STEPS} by default, ~0.07 s a "
+                         f"step), got "
                          f"{args.adapt}; to fit the network longer, fit it to the whole sequence (--adapt-sequence)")
     if not (np.isfinite(args.ply_min_confidence) and 0 <= args.ply_min_confidence <= 1):
         raise InputError("--ply-min-confidence must lie in [0, 1] (0 = keep every point), got "
@@ -747,18 +749,19 @@ def register(sub) -> None:
     m.add_argument("--max-range", type=float, help="metres: farther raw depth is dropped, output clamped")
     m.add_argument("--anchor-depth", type=float, help="metres: for depth with no observed pixel, pin the centre")
     m.add_argument("--no-occlusion-weight", action="store_true", help="B = 1 (no boundary weighting)")
-    m.add_argument("--adapt", type=int, nargs="?", const=20, default=0, metavar="STEPS",
+    m.add_argument("--adapt", type=int, nargs="?", const=ADAPT_STEPS, default=0, metavar="STEPS",
                    help="scene adaptation: fine-tune the network on each frame's raw-depth normals first "
-                        "(STEPS Adam steps, default 20 when given; ~1.6 s per frame on one bf16 core)")
-    m.add_argument("--adapt-sequence", type=int, nargs="?", const=600, default=0, metavar="STEPS",
+                        f"(STEPS Adam steps, default {ADAPT_STEPS} when given; ~1.6 s per frame on one bf16 core)")
+    m.add_argument("--adapt-sequence", type=int, nargs="?", const=SEQUENCE_ADAPT_STEPS, default=0, metavar="STEPS",
                    help="--input mode: first fit the network to the whole sequence's raw depth (STEPS Adam steps "
-                        "of 4 frames, default 600 when given: 6-11 min on one bf16 core whatever the length), saved as "
-                        "OUT/adapted-model.pt and used for every frame; in rooms the network never saw as good as "
-                        "--adapt or better, and cheaper from ~250 frames on")
-    m.add_argument("--adapt-threshold", type=float, default=27.0, metavar="DEG",
+                        f"of 4 frames, default {SEQUENCE_ADAPT_STEPS} when given: 6-11 min on one bf16 core "
+                        "whatever the length), saved as OUT/adapted-model.pt and used for every frame; in rooms the "
+                        "network never saw as good as --adapt or better, and cheaper from ~250 frames on")
+    m.add_argument("--adapt-threshold", type=float, default=ADAPT_THRESHOLD_DEG, metavar="DEG",
                    help="--adapt / --adapt-sequence adapt only where the network's normals are on median more than "
                         "DEG degrees from the raw depth's (a room it does not know; on median 14-24 measured in rooms "
-                        "it was trained on, where adapting costs, 31-39 in new rooms); 0 = always (default 27)")
+                        "it was trained on, where adapting costs, 31-39 in new rooms); 0 = always (default "
+                        f"{ADAPT_THRESHOLD_DEG:g})")
     m.add_argument("--hole-tangent-scale", type=float, default=None, metavar="S",
                    help="factor on the tangent term inside holes (default 0.1, better in rooms the network never "
                         "saw; 1 = the paper's energy)")

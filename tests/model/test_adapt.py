@@ -171,6 +171,15 @@ def test_the_cli_default_threshold_is_the_library_default():
 
     args = build_parser().parse_args(["complete", "--color", "c", "--depth", "d", "-o", "o"])
     assert args.adapt_threshold == ADAPT_THRESHOLD_DEG
+    assert args.adapt == 0  # off unless asked
+
+
+def test_the_cli_default_steps_are_the_library_default():
+    from depthfill.cli import build_parser
+    from depthfill.pipeline import DEFAULT_ADAPT_STEPS
+
+    args = build_parser().parse_args(["complete", "--color", "c", "--depth", "d", "-o", "o", "--adapt"])
+    assert args.adapt == DEFAULT_ADAPT_STEPS
 
 
 def test_decoder_only_adaptation_keeps_the_encoder_and_still_fits():
