@@ -253,6 +253,11 @@ NYU_MAX_DEPTH_M = 10.0
 #: this near too, so it is a warning naming the alternative, not an error).
 NEAR_MEDIAN_M = 0.25
 
+#: An integer depth file whose stored values are (almost) all multiples of 5, read at another scale than 5000, is
+#: warned as a TUM RGB-D file (millimetres times 5) where its median at 5000 units per metre is at least this
+#: (metres) and at most PLAUSIBLE_MEDIAN_M.
+TUM_MIN_MEDIAN_M = 0.3
+
 #: Above this median of the observed depth (metres) an integer depth file was most likely read with the wrong
 #: scale or encoding: the Kinect / RealSense / Structure class of sensors measures up to 8-10 m.
 PLAUSIBLE_MEDIAN_M = 10.0
@@ -271,7 +276,10 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
             then says the file is likely not in it).
 
     Returns:
-        None where the median observed depth is at most PLAUSIBLE_MEDIAN_M (10 m) or nothing is observed; else
+        None where the median observed depth is at most PLAUSIBLE_MEDIAN_M (10 m) or nothing is observed, unless
+        an integer file's stored values say another scale: at least 90% of them (of 8 or more distinct ones)
+        multiples of 5 read at a scale other than 5000 (TUM RGB-D's files, the Kinect's millimetres times 5), or
+        a median below NEAR_MEDIAN_M read at 4000 / 5000 that is a room in millimetres; else
         a message naming the median and the likely cause: SUN RGB-D's bit-rotated PNGs (at least 90% of the
         stored values, of 8 or more distinct ones, multiples of 8, against 1/8 in a linear file; the depth then
         reads 8x too far), NYU's raw disparity PGMs, or another scale (those of 1000, 4000 and 5000 units per
@@ -287,6 +295,14 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
         return (f"{name}: the median observed depth is {med:.2f} m at {float(scale):g} units per metre, nearer than "
                 f"most RGB-D scenes; if the file holds millimetres the median is {med * scale / 1000.0:.2f} m "
                 "(--depth-scale 1000)")
+    if (encoding == "linear" and scale != 5000 and _suffix(path or "") in INT_SUFFIXES
+            and TUM_MIN_MEDIAN_M <= med * scale / 5000.0 <= PLAUSIBLE_MEDIAN_M):
+        stored = np.rint(obs * scale).astype(np.int64)
+        if np.unique(stored).size >= 8 and np.mean(stored % 5 == 0) >= 0.9:  # 1/5 in a file of any other scale
+            return (f"{name}: the median observed depth is {med:.2f} m at {float(scale):g} units per metre, but its "
+                    "stored values are multiples of 5, as in TUM RGB-D's files (the Kinect's millimetres times 5: "
+                    f"5000 units per metre); at 5000 the median is {med * scale / 5000.0:.2f} m "
+                    "(--depth-scale 5000)")
     if med <= PLAUSIBLE_MEDIAN_M:
         return None
     if encoding != "linear":  # the encoding fixes the units: a file of another encoding misread

@@ -109,6 +109,15 @@ def test_depth_scale_warning_names_the_likely_fix():
     assert depth_scale_warning(metres * 0.3, scale=5000, path="d.png") is None   # a near scene (0.3-1.2 m): fine
     assert depth_scale_warning(mm_at_tum, scale=1, path="d.exr") is None          # metres as stored
     assert "check the depth scale" in depth_scale_warning(tum_at_mm * 100, scale=1000, path="d.png")
+    # a real TUM file: the Kinect's millimetres times 5, so every stored value is a multiple of 5; read as mm it is
+    # a room 5x too far, yet within 10 m (a desk at 1-1.6 m reads 5-8 m)
+    desk = metres * 0.4
+    tum_file = 5 * np.rint(desk * 1000)                   # stored values
+    msg = depth_scale_warning(tum_file / 1000, scale=1000, path="d.png")
+    assert "multiples of 5" in msg and "--depth-scale 5000" in msg and f"{np.median(desk[desk > 0]):.2f} m" in msg
+    assert depth_scale_warning(tum_file / 5000, scale=5000, path="d.png") is None   # read right
+    assert depth_scale_warning(np.rint(desk * 1000) / 1000, scale=1000, path="d.png") is None  # mm: 1/5 multiples
+    assert depth_scale_warning(tum_file / 1000, scale=1, path="d.exr") is None      # float files hold metres
 
 
 def test_real_samples_decode_to_plausible_metres():
