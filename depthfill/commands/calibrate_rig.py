@@ -10,6 +10,12 @@ from ..errors import InputError
 #: y-baseline; all 58: 1.035, a 17 mm x-baseline).
 MIN_GOOD_FRAMES = 10
 
+#: A fit whose edge-alignment score is less than this many times the score without registration (identity) is
+#: warned as a sequence that is registered already: measured 2.32x on 7-Scenes' unregistered Kinect (every 20th
+#: of frames 0-599), 1.19x and 1.06x on TUM fr3/cabinet and fr1/rpy, whose depth the driver registered to color
+#: (the cabinet's fit would shift pixels ~6 px at 1.5 m: fy/fx 1.035, a 17 mm x-baseline).
+REGISTERED_SCORE_RATIO = 1.5
+
 
 def auto_frames(n: int) -> list[int]:
     """--frames auto for a sequence of ``n`` frames: every 20th of the first 600 (the bundled 7scenes rig's), or for
@@ -52,9 +58,12 @@ def _run(args) -> int:
                          "different viewpoints (--frames)") from None
     write_rig_json(args.output, rig, extra={"estimated_from": str(seq.root), "frames": idx, "fit": info})
     print(json.dumps({"rig": rig.to_dict(), "fit": info}, indent=1))
-    if info["score"] < info["score_identity"] * 1.05:
-        print("note: the estimated rig aligns edges barely better than no registration; the sequence may "
-              "already be registered", flush=True)
+    ratio = info["score"] / max(info["score_identity"], 1e-12)
+    if ratio < REGISTERED_SCORE_RATIO:
+        print(f"depthfill calibrate-rig: warning: the fitted rig aligns depth edges with color edges only "
+              f"{ratio:.2f}x better than no registration (an unregistered Kinect's fit: 2.3x): the sequence is "
+              f"most likely registered already; complete it without --rig (the rig was written to {args.output}, "
+              "but would misplace depth)", file=sys.stderr, flush=True)
     return 0
 
 

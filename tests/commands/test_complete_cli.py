@@ -255,7 +255,7 @@ def test_single_frame_with_a_rig_is_completed_in_the_color_camera(tmp_path):
     assert not (tmp_path / "o2.png").exists()
 
 
-def test_calibrate_rig_on_real_7scenes_frames(tmp_path):
+def test_calibrate_rig_on_real_7scenes_frames(tmp_path, capsys):
     from depthfill.geometry.register import read_rig_json
     from tests.conftest import shared_data
 
@@ -264,6 +264,18 @@ def test_calibrate_rig_on_real_7scenes_frames(tmp_path):
                  "--quiet"]) == 0
     rig = read_rig_json(tmp_path / "rig.json")
     assert 515 < rig.color.fx < 535 and 0.02 < -rig.color_from_depth[0, 3] < 0.03
+    assert "registered already" not in capsys.readouterr().err
+
+
+def test_calibrate_rig_warns_on_a_registered_sequence(tmp_path, capsys):
+    """TUM's depth is registered to color by the sensor driver: the fit barely beats identity and is warned."""
+    from tests.conftest import shared_data
+
+    src = shared_data("tum-fr1-rpy")
+    assert main(["calibrate-rig", str(src), "-o", str(tmp_path / "rig.json"), "--frames", "0:358:12",
+                 "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "most likely registered already" in err and "without --rig" in err
 
 
 def test_fcn_method_uses_the_networks_depth(frame, tmp_path):
