@@ -99,7 +99,8 @@ def fit_intrinsics(intrinsics, width: int, height: int, *, aspect_tol: float = A
         return K
     if abs(K.width / K.height - w / h) > aspect_tol:
         raise InputError(f"the intrinsics are for {K.width}x{K.height} images but {what} is {w}x{h} (another "
-                         "aspect ratio): give intrinsics for this resolution")
+                         "aspect ratio): give intrinsics for this resolution (on the command line --intrinsics "
+                         "FX,FY,CX,CY or --intrinsics-json)")
     return scale_intrinsics(K, w, h)
 
 

@@ -132,7 +132,9 @@ def _read_nyu_pgm(path) -> np.ndarray:
 
     raw = input_file(path).read_bytes()
     if not raw.startswith(b"P5"):
-        raise InputError(f"{path}: not a binary PGM (P5)")
+        raise InputError(f"{path}: not a binary PGM (P5): encoding 'nyu-raw' (--depth-encoding nyu-raw) reads NYU "
+                         "Depth v2's raw disparity PGMs; other depth files are read with encoding 'linear' "
+                         "(--depth-encoding linear) or 'sun-rgbd'")
     # the header: four tokens separated by whitespace, then exactly one whitespace byte before the pixels
     m = re.match(rb"P5\s+(\d+)\s+(\d+)\s+(\d+)\s", raw)
     if m is None:
@@ -235,8 +237,12 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
     if not np.issubdtype(data.dtype, np.integer):
         raise InputError(f"{path}: unsupported depth dtype {data.dtype} (need float metres or integer units)")
     if encoding == "sun-rgbd":
-        if data.dtype != np.uint16:
-            raise InputError(f"{path}: SUN RGB-D depth is 16-bit, got {data.dtype}")
+        if data.dtype.itemsize == 1:
+            raise InputError(f"{path}: 8-bit image; SUN RGB-D depth is 16-bit (an 8-bit file is usually a "
+                             "visualisation)")
+        if data.min() < 0 or data.max() > 65535:  # PIL reads 16-bit PGMs / TIFFs as int32: their values decide
+            raise InputError(f"{path}: SUN RGB-D depth is 16-bit, but this file holds values "
+                             f"{int(data.min())}..{int(data.max())}")
         v = data.astype(np.uint16)
         data = ((v >> 3) | (v << 13)).astype(np.uint16)
         scale = 1000.0 if scale is None else scale

@@ -62,6 +62,14 @@ def test_sun_rgbd_bit_rotation(tmp_path):
     stored = ((mm << 3) | (mm >> 13)).astype(np.uint16)  # SUN RGB-D's rotation
     Image.fromarray(stored).save(tmp_path / "s.png")
     np.testing.assert_allclose(read_depth(tmp_path / "s.png", encoding="sun-rgbd"), mm / 1000.0, rtol=1e-6)
+    # a 16-bit PGM (PIL reads it as int32) holds 16-bit values too: read as its values say, not refused by dtype
+    (tmp_path / "s.pgm").write_bytes(b"P5\n2 2\n65535\n" + stored.astype(">u2").tobytes())
+    np.testing.assert_allclose(read_depth(tmp_path / "s.pgm", encoding="sun-rgbd"), mm / 1000.0, rtol=1e-6)
+    Image.fromarray(np.full((4, 4), 100, np.uint8)).save(tmp_path / "v.png")  # a visualisation
+    with pytest.raises(InputError, match="8-bit image; SUN RGB-D depth is 16-bit"):
+        read_depth(tmp_path / "v.png", encoding="sun-rgbd")
+    with pytest.raises(InputError, match=r"not a binary PGM \(P5\): encoding 'nyu-raw' .*--depth-encoding linear"):
+        read_depth(tmp_path / "s.png", encoding="nyu-raw")
 
 
 def test_nyu_raw_disparity_little_endian(tmp_path):
