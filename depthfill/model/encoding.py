@@ -124,7 +124,8 @@ def decode_outputs(out: dict, hw: tuple[int, int], HW: tuple[int, int]) -> dict[
     """One frame's raw network outputs as the predictors return them, at the input size.
 
     Args:
-        out: {head: (C, h, w) float array} ("normals", "boundaries" = logits, "depth", "derivatives").
+        out: {head: (C, h, w) float array} ("normals", "boundaries" = logits, or "boundary_probs" = their
+            softmax over C already taken, "depth", "derivatives").
         hw: (h, w) the network ran at; HW: (H, W) of the input frame (bilinear resize when they differ).
 
     Returns:
@@ -136,9 +137,12 @@ def decode_outputs(out: dict, hw: tuple[int, int], HW: tuple[int, int]) -> dict[
     result: dict[str, np.ndarray] = {}
     for name, y in out.items():
         y = np.asarray(y, dtype=np.float32)
-        if name == "boundaries":
-            e = np.exp(y - y.max(axis=0, keepdims=True))
-            y = e / e.sum(axis=0, keepdims=True)
+        if name == "boundaries":  # softmax over the 3 planes, plane by plane (a reduction over axis 0 of a
+            # channels-last array is strided, 3-4x slower)
+            m = np.maximum(np.maximum(y[0], y[1]), y[2])
+            y = np.exp(y - m)
+            y /= y[0] + y[1] + y[2]
+            name = "boundary_probs"
         arr = np.ascontiguousarray(y.transpose(1, 2, 0), dtype=np.float32)
         if resized:
             arr = cv2.resize(arr, (W, H), interpolation=cv2.INTER_LINEAR)
@@ -149,7 +153,7 @@ def decode_outputs(out: dict, hw: tuple[int, int], HW: tuple[int, int]) -> dict[
             if resized:
                 arr /= np.maximum(np.sqrt(np.einsum("ijk,ijk->ij", arr, arr)), 1e-6)[..., None]
             result["normals"] = arr
-        elif name == "boundaries":
+        elif name == "boundary_probs":
             if resized:
                 arr /= np.maximum(arr[..., 0] + arr[..., 1] + arr[..., 2], 1e-6)[..., None]
             result["boundary_probs"] = arr
