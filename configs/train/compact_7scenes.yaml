@@ -1,5 +1,7 @@
 # Fine-tuning of the synthetic pre-trained compact model (compact_synth.yaml) on 7-Scenes frames 0-499 at
-# full resolution (320x240); validation on frames 500-599. Produces the default checkpoint (docs/model.md).
+# full resolution (320x240); validation on frames 500-599. A width-16 kitchen network on the unregistered frames;
+# the bundled compact.pt's recipe is the chain its MANIFEST.json lists (compact_7scenes_reg.yaml ...
+# compact12_kitchen_long.yaml; docs/model.md, model card).
 base: base.yaml
 name: compact_7scenes
 init_from: runs/train/compact_synth/model.pt

@@ -9,9 +9,11 @@ from ..errors import InputError
 
 
 EXAMPLES = """examples:
-  # the bundled model's recipe, on the CPU (a few hours), then a quick 50-iteration smoke run
+  # the toy-scene config end to end in seconds, then one stage of a kitchen recipe and a 50-step smoke run of it
+  depthfill train configs/train/debug.yaml --out runs/train/debug
   depthfill train configs/train/compact_7scenes.yaml
   depthfill train configs/train/compact_7scenes.yaml --iterations 50 --out runs/train/smoke
+  # the bundled compact.pt: the configs its depthfill/assets/models/MANIFEST.json lists, one after the other
   # continue an interrupted run; train on a GPU
   depthfill train configs/train/compact_7scenes.yaml --resume
   depthfill train configs/train/compact_7scenes.yaml --device cuda
@@ -27,8 +29,6 @@ def _run_torchrun(args) -> int:
 
     from ..train.distributed import torchrun_command
 
-    if args.nproc < 1:
-        raise InputError("--nproc must be >= 1")
     argv = (["train", args.config] + (["--resume"] if args.resume else []) + (["--overwrite"] if args.overwrite else [])
             + (["--quiet"] if args.quiet else []))
     for flag, value in (("--out", args.out), ("--iterations", args.iterations), ("--threads", args.threads),
@@ -39,10 +39,8 @@ def _run_torchrun(args) -> int:
 
 
 def run(args) -> int:
-    if args.nproc is not None and "WORLD_SIZE" not in __import__("os").environ:
-        return _run_torchrun(args)
     from ..train import load_config, train
-    from ..train.loop import output_folder
+    from ..train.loop import _check_out, output_folder
 
     overrides = {}
     if args.iterations is not None:
@@ -57,12 +55,33 @@ def run(args) -> int:
     if args.resume and args.overwrite:
         raise InputError("give --resume (continue the run in --out) or --overwrite (start it over), not both")
     out = output_folder(cfg, args.out)
+    if args.nproc is not None and "WORLD_SIZE" not in __import__("os").environ:
+        # what every rank would refuse, said once here before torchrun starts them
+        if args.nproc < 1:
+            raise InputError("--nproc must be >= 1")
+        if cfg["train"]["batch_size"] % args.nproc:
+            raise InputError(f"train.batch_size {cfg['train']['batch_size']} is the global batch and must split "
+                             f"evenly over --nproc {args.nproc} processes")
+        if _check_out(out, cfg, resume=args.resume, overwrite=args.overwrite) is not None:
+            return 0  # a complete run: nothing to do
+        return _run_torchrun(args)
     existed = out.is_dir()
+
+    def last_checkpoint():
+        try:
+            st = (out / "last.pt").stat()
+        except OSError:
+            return None
+        return st.st_ino, st.st_mtime_ns
+    earlier = last_checkpoint() if args.overwrite else None
     try:
         summary = train(cfg, out=out, resume=args.resume, overwrite=args.overwrite, quiet=args.quiet,
                         device=args.device)
     except KeyboardInterrupt:
-        if (out / "last.pt").is_file():
+        if earlier is not None and last_checkpoint() == earlier:
+            print(f"\n[train] interrupted before the new run's first checkpoint: {out} holds the earlier run as it "
+                  "was (--overwrite starts over again)", file=sys.stderr)
+        elif (out / "last.pt").is_file():
             print(f"\n[train] interrupted: {out}/last.pt holds the last checkpoint (one every train.ckpt_every = "
                   f"{cfg['train']['ckpt_every']} steps); the same command with --resume continues from it",
                   file=sys.stderr)

@@ -80,6 +80,9 @@ def _read_yaml(path: Path, seen: tuple) -> dict:
     bases = data.pop("base", None) or []
     if isinstance(bases, str):
         bases = [bases]
+    if not (isinstance(bases, list) and all(isinstance(b, str) for b in bases)):
+        raise InputError(f"config {path}: base must be a path or a list of paths (relative to the file), got "
+                         f"{bases!r}")
     merged: dict = {}
     for b in bases:
         merged = deep_merge(merged, _read_yaml((path.parent / b).resolve(), seen + (path,)))
@@ -101,6 +104,13 @@ SOURCE_KEYS = {"dataset": ("kind", "path", "split", "first", "last", "upright"),
 _POSITIVE = ("optim.lr", "optim.decay_factor", "optim.eps")
 _AT_LEAST_1 = ("train.iterations", "train.batch_size", "train.log_every", "train.val_every", "train.ckpt_every",
                "train.threads", "optim.decay_every", "model.width", "model.levels", "model.native_width")
+
+
+#: Text values with a fixed set of choices, by dotted key (depthfill.train.losses.PIXEL_SETS / NORMAL_LOSSES,
+#: make_optimizer, use_bf16, prepare_frame; a test holds them equal).
+CHOICES = {"optim.name": ("rmsprop", "adam"), "train.precision": ("auto", "bf16", "fp32"),
+           "data.normal_target": ("rendered", "raw"), "loss.pixels": ("observed", "unobserved", "both"),
+           "loss.normal_loss": ("cosine", "angular")}
 
 
 def _type_error(where: str, want: str, value) -> InputError:
@@ -129,6 +139,8 @@ def _check_value(value, default, where: str) -> None:
     elif isinstance(default, str):
         if not isinstance(value, str):
             raise _type_error(where, "text", value)
+        if where in CHOICES and (value.lower() if where == "optim.name" else value) not in CHOICES[where]:
+            raise InputError(f"config {where} must be one of {', '.join(CHOICES[where])}, got {value!r}")
     elif isinstance(default, list) and not isinstance(value, list):
         raise _type_error(where, "a list", value)
     if isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -140,18 +152,42 @@ def _check_value(value, default, where: str) -> None:
             raise InputError(f"config {where} must be >= 0, got {value!r}")
 
 
+def _whole(value, *, low: int | None = None) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and (low is None or value >= low)
+
+
 def _check_source(src, at: str) -> None:
-    """One data source: a mapping with the keys of its kind; a dataset source names its split."""
+    """One data source: a mapping with the keys of its kind and values of their types; a dataset source names
+    its path and split."""
     if not isinstance(src, dict):
         raise _type_error(at, "a source mapping ({kind: dataset, path: DIR, split: train})", src)
     kind = src.get("kind", "dataset")
-    unknown = [k for k in src if k not in SOURCE_KEYS.get(kind, ("kind",))]
-    if kind in SOURCE_KEYS and unknown:
+    if kind not in SOURCE_KEYS:
+        raise InputError(f"{at}.kind must be one of {', '.join(SOURCE_KEYS)}, got {kind!r}")
+    unknown = [k for k in src if k not in SOURCE_KEYS[kind]]
+    if unknown:
         raise InputError(f"unknown key(s) {', '.join(map(repr, unknown))} in {at} (a {kind} source has "
                          f"{', '.join(SOURCE_KEYS[kind])})")
-    if kind == "dataset" and "split" not in src:
-        raise InputError(f"{at} names no split: give split: train or split: val (a dataset folder holds both, and "
-                         "without it the source reads every frame)")
+    if kind == "dataset":
+        if not isinstance(src.get("path"), str):
+            raise _type_error(f"{at}.path", "a dataset folder (text)", src.get("path"))
+        if "split" not in src:
+            raise InputError(f"{at} names no split: give split: train or split: val (a dataset folder holds both, "
+                             "and without it the source reads every frame)")
+        if not isinstance(src["split"], str):
+            raise _type_error(f"{at}.split", "text (train or val)", src["split"])
+        for k in ("first", "last"):  # a Python slice of the split's frames: first included, last excluded
+            if src.get(k) is not None and not _whole(src[k]):
+                raise _type_error(f"{at}.{k}", "a whole number (a frame index; or null)", src[k])
+        up = src.get("upright")
+        if up is not None and not isinstance(up, str) and not (
+                isinstance(up, list) and len(up) == 3 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                              for x in up)):
+            raise _type_error(f"{at}.upright", "an axis (x, y, z, -z, ...) or 3 numbers (or null)", up)
+    else:  # toy
+        for k, low in (("n", 1), ("seed", 0), ("height", 16), ("width", 16)):
+            if k in src and not _whole(src[k], low=low):
+                raise _type_error(f"{at}.{k}", f"a whole number >= {low}", src[k])
 
 
 def check_values(cfg: dict, ref: dict = DEFAULTS, where: str = "") -> None:
@@ -166,7 +202,16 @@ def check_values(cfg: dict, ref: dict = DEFAULTS, where: str = "") -> None:
             check_values(value, default, key + ".")
         elif default is not None:  # (a None default, e.g. init_from or data.size: checked below where it has rules)
             _check_value(value, default, key)
+    if where == "":
+        for k in ("init_from", "out"):
+            if cfg.get(k) is not None and not isinstance(cfg[k], str):
+                raise _type_error(k, "a path (text, or null)", cfg[k])
+    if where == "optim." and not cfg["alpha"] < 1:
+        raise InputError(f"config optim.alpha (RMSprop's smoothing constant) must be in [0, 1), got {cfg['alpha']!r}")
     if where == "data.":
+        v = cfg.get("val_max_frames")
+        if v is not None and not _whole(v, low=1):
+            raise _type_error("data.val_max_frames", "a whole number >= 1 (or null: every val frame)", v)
         for split in ("train", "val"):  # (lists: checked above)
             for i, src in enumerate(cfg.get(split) or []):
                 _check_source(src, f"data.{split}[{i}]")

@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from .._sampling import evenly_spaced
+from ..errors import InputError
 from ..model.predictor import predict_frame
 from .metrics import BoundaryAccumulator, NormalAccumulator, depth_metrics
 
@@ -150,9 +151,6 @@ def format_normals(res: dict) -> str:
 
 
 def main(argv=None) -> int:
-    from ..model import Predictor
-    from .data import DatasetFrames
-
     ap = argparse.ArgumentParser(prog="python -m depthfill.train.evaluate", description=__doc__.split("\n")[0])
     ap.add_argument("checkpoint", help="model checkpoint (default: the bundled one)", nargs="?")
     ap.add_argument("--data", required=True, help="dataset folder")
@@ -164,6 +162,19 @@ def main(argv=None) -> int:
     ap.add_argument("--precision", default="auto", help="auto, bf16 or fp32 (default auto)")
     ap.add_argument("--json", default=None, help="write all results to this JSON file")
     a = ap.parse_args(argv)
+    if a.max_frames is not None and a.max_frames < 1:
+        ap.error(f"--max-frames must be at least 1, got {a.max_frames}")
+    try:
+        return _main(a)
+    except InputError as exc:  # one line, as the depthfill command prints it
+        print(f"{ap.prog}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _main(a) -> int:
+    from ..model import Predictor
+    from .data import DatasetFrames
+
     pred = Predictor.load(a.checkpoint, precision=a.precision)
     val = DatasetFrames(a.data, a.split)
     res = {"checkpoint": a.checkpoint, "data": a.data, "split": a.split, "precision": pred.precision,
@@ -187,7 +198,9 @@ def main(argv=None) -> int:
     if a.json:
         from ..io.atomic import write_text
 
-        write_text(a.json, json.dumps(res, indent=1))
+        from .loop import json_safe
+
+        write_text(a.json, json.dumps(json_safe(res), indent=1))
     return 0
 
 

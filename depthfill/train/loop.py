@@ -18,6 +18,7 @@ import json
 import math
 import os
 import random
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -34,10 +35,21 @@ from ..model.checkpoint import model_from_checkpoint, read_checkpoint
 from ..solve import OFFSETS8
 from . import distributed
 from .data import BatchSampler, FramePool, open_source
-from .evaluate import evaluate_predictor
 from .losses import MultiTaskLoss
 
 TRAIN_FORMAT = "depthfill-train-1"
+
+
+def json_safe(value):
+    """``value`` with every non-finite float (NaN: a precision with no predicted pixel; inf: no validation yet)
+    as None, so that the JSON written is JSON (null), not Python's NaN / Infinity."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
 
 
 def seed_everything(seed: int) -> None:
@@ -47,11 +59,16 @@ def seed_everything(seed: int) -> None:
 
 
 def make_optimizer(params, o: dict) -> torch.optim.Optimizer:
+    """RMSprop (lr, alpha, eps, momentum, weight_decay) or Adam (lr, eps, weight_decay; its betas are torch's:
+    optim.alpha and optim.momentum are RMSprop's, and a value other than their defaults is warned)."""
     name = o["name"].lower()
     if name == "rmsprop":
         return torch.optim.RMSprop(params, lr=o["lr"], alpha=o["alpha"], eps=o["eps"], momentum=o["momentum"],
                                    weight_decay=o["weight_decay"])
     if name == "adam":
+        if o.get("alpha", 0.99) != 0.99 or o.get("momentum", 0.0) != 0.0:
+            print("[train] warning: optim.alpha and optim.momentum are RMSprop's and do nothing with optim.name "
+                  "adam", file=sys.stderr)
         return torch.optim.Adam(params, lr=o["lr"], eps=o["eps"], weight_decay=o["weight_decay"])
     raise InputError(f"optim.name must be rmsprop or adam, got {o['name']!r}")
 
@@ -182,6 +199,8 @@ def _flatten(d: dict, prefix: str = "", sep: str = "_") -> dict:
 def validate(model: torch.nn.Module, mconfig: ModelConfig, frames, *, bf16: bool, max_frames=None,
              device: str | torch.device = "cpu") -> dict:
     """Metrics of the model on validation frames, through the same Predictor as inference."""
+    from .evaluate import evaluate_predictor  # (here: `python -m depthfill.train.evaluate` imports this package)
+
     was_training = model.training
     pred = Predictor(model, mconfig, device=device, precision="bf16" if bf16 else "fp32")
     res = evaluate_predictor(pred, frames, max_frames=max_frames)
@@ -189,8 +208,9 @@ def validate(model: torch.nn.Module, mconfig: ModelConfig, frames, *, bf16: bool
     return res
 
 
-#: The files a training run writes into its folder (``overwrite`` removes them).
+#: The files a training run writes into its folder (``overwrite`` replaces them), and its TensorBoard folder.
 RUN_FILES = ("last.pt", "best.pt", "model.pt", "model.onnx", "summary.json", "train.csv", "val.csv", "config.yaml")
+RUN_DIRS = ("tb",)
 #: Settings a resumed run may change (how it logs, validates and checkpoints, how long it runs); any other
 #: difference from the run's config.yaml would not apply to the state it resumes (the optimiser's learning rate,
 #: the data it samples), so it is refused.
@@ -203,18 +223,103 @@ def output_folder(cfg: dict, out=None) -> Path:
     return Path(out or cfg.get("out") or Path("runs/train") / cfg["name"])
 
 
+#: The hidden folder inside a run's folder that holds the earlier run's files during an ``overwrite``
+#: (:class:`_SetAside`), followed by the process id.
+_ASIDE_PREFIX = ".overwritten-"
+
+
+class _SetAside:
+    """``overwrite``: the earlier run's files (:data:`RUN_FILES`, :data:`RUN_DIRS`) moved into a hidden folder in
+    ``out`` once the new run is ready to train, so it starts clean and nothing is lost yet; :meth:`restore` puts
+    them back (the new run failed or was interrupted before its first checkpoint), :meth:`discard` deletes them
+    (it has one)."""
+
+    def __init__(self, out: Path) -> None:
+        self.out, self.folder = out, out / f"{_ASIDE_PREFIX}{os.getpid()}"
+        self.folder.mkdir(exist_ok=True)
+        self.moved = []
+        for name in RUN_FILES + RUN_DIRS:
+            if (out / name).exists():
+                os.replace(out / name, self.folder / name)
+                self.moved.append(name)
+        self.done = False
+
+    def restore(self) -> None:
+        if self.done:
+            return
+        self.done = True
+        _put_back(self.out, self.folder)
+
+    def discard(self) -> None:
+        if self.done:
+            return
+        self.done = True
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def _put_back(out: Path, folder: Path) -> None:
+    """The run files in ``folder`` (a set-aside run) back into ``out``, replacing the new run's."""
+    for name in RUN_FILES + RUN_DIRS:
+        if (folder / name).exists() or name in ("config.yaml", "train.csv", "val.csv", "tb"):
+            p = out / name
+            if p.is_dir():
+                shutil.rmtree(p)
+            elif p.exists():
+                p.unlink()
+    for p in folder.iterdir():
+        os.replace(p, out / p.name)
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+def _recover_set_aside(out: Path) -> None:
+    """A set-aside folder whose process died (an ``overwrite`` killed by SIGKILL): its run goes back where the
+    new run has no checkpoint yet, else it is deleted."""
+    from ..io.atomic import _alive
+
+    if not out.is_dir():
+        return
+    for folder in out.glob(f"{_ASIDE_PREFIX}*"):
+        pid = folder.name[len(_ASIDE_PREFIX):]
+        if not folder.is_dir() or not pid.isdigit() or _alive(int(pid)):
+            continue
+        if (out / "last.pt").is_file() or (out / "model.pt").is_file():
+            shutil.rmtree(folder, ignore_errors=True)
+        else:
+            _put_back(out, folder)
+            print(f"[train] {out}: restored the run that an interrupted --overwrite (process {pid}) had set aside",
+                  file=sys.stderr)
+
+
+def _foreign_files(out: Path) -> list[str]:
+    """The entries of ``out`` that are not a training run's (:data:`RUN_FILES`, :data:`RUN_DIRS`, the temporary
+    files of its atomic writes, the hidden folder of an ``overwrite`` in progress)."""
+    from ..io.atomic import TEMP_RE
+
+    if not out.is_dir():
+        return []
+    return sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES + RUN_DIRS
+                  and not TEMP_RE.match(p.name) and not p.name.startswith(_ASIDE_PREFIX))
+
+
 def _check_out(out: Path, cfg: dict, *, resume: bool, overwrite: bool) -> dict | None:
-    """The output folder's state against what is asked: a folder holding a run is refused without ``resume`` or
-    ``overwrite`` (which removes the run's files first); a resume whose config differs from the run's beyond
+    """The output folder's state against what is asked, before anything is written: a folder holding files that
+    are not a run's is refused (without ``overwrite``, which writes the run's files beside them); a folder
+    holding a run is refused without ``resume`` or ``overwrite`` (its files are replaced once the new run is
+    ready to train: :class:`_SetAside`); a resume whose config differs from the run's beyond
     :data:`RESUMABLE_CHANGES` is refused; a resume of a run already at ``train.iterations`` does nothing and
     returns its summary (None otherwise: train)."""
     from ..io.atomic import check_output_folder
 
     check_output_folder(out, what="the training output folder")
+    _recover_set_aside(out)
+    foreign = _foreign_files(out)
+    if foreign and not overwrite:
+        shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
+        raise InputError(f"{out} is not empty and holds files that are not a training run's ({shown}): give "
+                         "another --out (a new or empty folder), or --overwrite to write the run's files beside "
+                         "them")
     ran = (out / "last.pt").is_file() or (out / "model.pt").is_file()
     if overwrite:
-        for name in RUN_FILES:
-            (out / name).unlink(missing_ok=True)
         return None
     if ran and not resume:
         raise InputError(f"{out} holds a training run: --resume continues it, --overwrite starts over (replacing "
@@ -265,9 +370,18 @@ def train(cfg: dict, *, out=None, resume: bool = False, overwrite: bool = False,
     done = _check_out(out, cfg, resume=resume, overwrite=overwrite)
     if done is not None:
         return done
-    out.mkdir(parents=True, exist_ok=True)
+    from .._threads import thread_limits
+
+    with thread_limits(int(cfg["train"]["threads"])):  # torch, OpenCV (augmentation, validation) and BLAS,
+        # restored afterwards
+        return _train(cfg, out, resume=resume, overwrite=overwrite, quiet=quiet, device=device, t_start=t_start)
+
+
+def _train(cfg: dict, out: Path, *, resume: bool, overwrite: bool, quiet: bool, device: str,
+           t_start: float) -> dict:
+    """:func:`train` once the output folder is checked: everything that can fail on the config is built and
+    checked (the device, the network, the optimiser, the data) before the folder is written to."""
     tc, oc, lc = cfg["train"], cfg["optim"], cfg["loss"]
-    torch.set_num_threads(int(tc["threads"]))
     seed_everything(int(cfg["seed"]))
     mconfig = ModelConfig.from_dict(cfg["model"])
     model = build_model(mconfig)
@@ -291,12 +405,39 @@ def train(cfg: dict, *, out=None, resume: bool = False, overwrite: bool = False,
     state = _State(model, mconfig, opt, sched, cfg, t_start)
     if resume:
         state.resume(out / "last.pt")
-    if main:
-        write_text(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=False))
-    pool, val_frames, sampler = _training_data(cfg, mconfig)
+        if state.step > int(tc["iterations"]):
+            raise InputError(f"--resume: {out / 'last.pt'} is at step {state.step}, beyond train.iterations "
+                             f"{tc['iterations']}: give --iterations {state.step} or more, or train a new run from "
+                             f"its weights (another --out, init_from: {out / 'last.pt'})")
     loss_fn = MultiTaskLoss(lc["weights"], class_weights=lc["class_weights"], pixel_set=lc["pixels"],
                             offsets=OFFSETS8, unobserved_weight=lc["unobserved_weight"],
                             normal_loss=lc["normal_loss"])
+    pool, val_frames, sampler = _training_data(cfg, mconfig)
+    # everything is checked: the folder may change now (an earlier run's files set aside, not yet deleted)
+    aside = None
+    if main:
+        from ..io.atomic import remove_stale_temporaries
+
+        out.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(out)
+        if overwrite:
+            aside = _SetAside(out)
+    try:
+        return _loop(cfg, out, state, net, model, mconfig, loss_fn, opt, sched, pool, val_frames, sampler, dist,
+                     device=device, bf16=bf16, resume=resume, quiet=quiet, missing=missing, aside=aside)
+    except BaseException:
+        if aside is not None:
+            aside.restore()
+        raise
+
+
+def _loop(cfg, out, state, net, model, mconfig, loss_fn, opt, sched, pool, val_frames, sampler, dist, *, device,
+          bf16, resume, quiet, missing, aside) -> dict:
+    """The training steps, validations and checkpoints, then model.pt and summary.json."""
+    tc, oc = cfg["train"], cfg["optim"]
+    main = dist.is_main
+    if main:
+        write_text(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=False))
     logs = _Logs(out, main=main, keep_until=state.step if resume else None, tensorboard=bool(tc.get("tensorboard")))
     bar = None
     if tc["progress"] and not quiet and main:
@@ -306,9 +447,10 @@ def train(cfg: dict, *, out=None, resume: bool = False, overwrite: bool = False,
     last_val = None
     while state.step < tc["iterations"]:
         batch = sampler.batch(state.step, part=dist.part)
+        lr = opt.param_groups[0]["lr"]  # this step's (the scheduler moves it on after the step)
         total, parts = _train_step(net, loss_fn, opt, sched, batch, device=device, bf16=bf16, step=state.step)
         state.step += 1
-        meter.add({"loss": total, **parts})
+        meter.add({"loss": total, **parts}, lr=lr)
         if bar:
             bar.update(1)
             bar.set_postfix(loss=f"{total.item():.4f}")
@@ -316,6 +458,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, overwrite: bool = False,
         if state.step % tc["log_every"] == 0 or final:
             logs.train(meter.row(state, dist, batch_size=tc["batch_size"]))
         if state.step % tc["val_every"] == 0 or final:
+            t_val = time.perf_counter()
             last_val = None
             if val_frames and main:
                 last_val = _validate(state, val_frames, logs, out=out, bf16=bf16, device=device,
@@ -328,9 +471,12 @@ def train(cfg: dict, *, out=None, resume: bool = False, overwrite: bool = False,
                     bar.write(line)
                 else:  # train.progress: false (the recipes' setting) still says how validation goes
                     print(f"[train] {line}", file=sys.stderr, flush=True)
-            meter.restart_clock()  # validation time is not training time
+            meter.pause(time.perf_counter() - t_val)  # validation time is not training time
         if main and (state.step % tc["ckpt_every"] == 0 or final):
             state.checkpoint(out / "last.pt")
+            if aside is not None:  # the new run has its first checkpoint: the earlier run's files go
+                aside.discard()
+                aside = None
     if bar:
         bar.close()
     wall = state.elapsed()
@@ -349,7 +495,7 @@ def train(cfg: dict, *, out=None, resume: bool = False, overwrite: bool = False,
                "best_val_criterion": best_criterion(mconfig, last_val)[0] if last_val else None, "final_val": last_val,
                "world_size": dist.world_size}
     if main:
-        write_text(out / "summary.json", json.dumps(summary, indent=1))
+        write_text(out / "summary.json", json.dumps(json_safe(summary), indent=1))
     logs.close()
     distributed.barrier(dist)  # the other ranks end once rank 0 has written everything
     distributed.cleanup(dist)
@@ -428,8 +574,13 @@ def _training_data(cfg: dict, mconfig: ModelConfig) -> tuple[FramePool, list, Ba
     for s in (size, crop):
         if s and (s[0] % mconfig.multiple or s[1] % mconfig.multiple):
             raise InputError(f"data size/crop {s} must be multiples of {mconfig.multiple}")
-    pool = FramePool([open_source(s) for s in dc["train"]], size=size, normal_target=dc["normal_target"],
+    sources = [open_source(s) for s in dc["train"]]
+    _check_sizes(sources, size, crop, mconfig)
+    pool = FramePool(sources, size=size, normal_target=dc["normal_target"],
                      cache=dc["cache"], raw_normals=mconfig.uses_raw_normals)
+    if len(pool) < int(tc["batch_size"]):
+        print(f"[train] warning: {len(pool)} training frames for a batch of {tc['batch_size']}: every batch "
+              "repeats frames", file=sys.stderr)
     val_frames = []
     for s in dc["val"]:
         src = open_source(s)
@@ -438,6 +589,52 @@ def _training_data(cfg: dict, mconfig: ModelConfig) -> tuple[FramePool, list, Ba
                            flip=dc["flip"], color_jitter=dc["color_jitter"], crop=crop,
                            photometric=dc["photometric"], roll=dc["roll"], hue=dc["hue"])
     return pool, val_frames, sampler
+
+
+def _check_sizes(sources: list, size, crop, mconfig: ModelConfig) -> None:
+    """The training sources' frame sizes against ``data.size`` / ``data.crop`` and the network, before any frame
+    is loaded: sources of several sizes need a ``data.size``; the size trained at must be multiples of the
+    network's; a ``data.size`` of another aspect ratio (height and width swapped) is refused; a training width
+    other than ``model.native_width`` (the width validation and inference run the network at) is warned."""
+    sizes: dict[tuple[int, int], list[str]] = {}
+    for src in sources:
+        sizes.setdefault(frame_size(src), []).append(str(getattr(src, "path", None) or type(src).__name__))
+    if size is None and len(sizes) > 1:
+        listed = "; ".join(f"{h}x{w} (H x W): {', '.join(names)}" for (h, w), names in sizes.items())
+        raise InputError(f"the training sources have frames of several sizes ({listed}): set data.size: [H, W] "
+                         "to resize them all to one")
+    for (h, w), names in sizes.items():  # (a milder change, e.g. 240x320 -> 128x160, is the intrinsics' too)
+        if size is not None and abs(size[1] / size[0] - w / h) > 0.1 * w / h:
+            m = mconfig.multiple
+            if abs(size[0] / size[1] - w / h) <= 0.1 * w / h:
+                fix = f"(height and width swapped?): give data.size [{size[1]}, {size[0]}]"
+            else:
+                fix = (f"(W/H {w / h:.3g} stored): give a data.size of their shape, e.g. "
+                       f"[{max(m, round(size[1] * h / w / m) * m)}, {size[1]}]")
+            raise InputError(f"data.size {list(size)} (H, W) changes the aspect ratio of {names[0]}'s {h}x{w} "
+                             f"(H x W) frames {fix}")
+    h, w = tuple(size) if size is not None else next(iter(sizes))
+    m = mconfig.multiple
+    if size is None and crop is None and (h % m or w % m):
+        raise InputError(f"the training frames are {h}x{w} (H x W), and the network needs multiples of {m}: set "
+                         f"data.size (e.g. [{h // m * m}, {w // m * m}]) or data.crop")
+    if crop is not None and (crop[0] > h or crop[1] > w):
+        raise InputError(f"data.crop {list(crop)} is larger than the {h}x{w} (H x W) frames trained on")
+    if w != mconfig.native_width:
+        print(f"[train] warning: training at {w} px wide, but validation (best.pt) and inference run the network "
+              f"at model.native_width {mconfig.native_width} px: set model.native_width: {w} unless a later stage "
+              "trains at that width", file=sys.stderr)
+
+
+def frame_size(source) -> tuple[int, int]:
+    """(height, width) of a training source's frames as stored: a dataset's manifest intrinsics (else its first
+    frame), a toy source's settings."""
+    if hasattr(source, "height") and hasattr(source, "width"):
+        return int(source.height), int(source.width)
+    K = getattr(source, "intrinsics", None)
+    if K is not None and K.width and K.height:
+        return int(K.height), int(K.width)
+    return tuple(int(v) for v in source[0]["color"].shape[:2])
 
 
 def _train_step(net: torch.nn.Module, loss_fn: MultiTaskLoss, opt: torch.optim.Optimizer, sched, batch: dict, *,
@@ -468,17 +665,23 @@ class _LossMeter:
 
     def restart_clock(self) -> None:
         self.t0 = time.perf_counter()
+        self.lr = None
 
-    def add(self, losses: dict) -> None:
+    def pause(self, seconds: float) -> None:
+        """Leave ``seconds`` (a validation between two rows) out of the images/s."""
+        self.t0 += seconds
+
+    def add(self, losses: dict, *, lr: float | None = None) -> None:
         for k, v in losses.items():
             self.sums[k] = self.sums.get(k, 0.0) + float(v.detach())
         self.count += 1
+        self.lr = lr
 
     def row(self, state: _State, dist, *, batch_size: int) -> dict:
         """The train.csv row at ``state.step`` (the mean losses of the global batch); starts the next one."""
         sums = distributed.mean_over_ranks(self.sums, dist)
         now = time.perf_counter()
-        row = {"step": state.step, "lr": state.opt.param_groups[0]["lr"],
+        row = {"step": state.step, "lr": self.lr if self.lr is not None else state.opt.param_groups[0]["lr"],
                **{k: round(v / self.count, 6) for k, v in sums.items()},
                "images_per_s": round(self.count * batch_size / max(now - self.t0, 1e-9), 3),
                "elapsed_s": round(state.elapsed(now), 1)}
@@ -499,6 +702,9 @@ class _Logs:
                 from torch.utils.tensorboard import SummaryWriter
                 self.tb = SummaryWriter(str(out / "tb"))
             except ImportError:
+                print("[train] warning: train.tensorboard is on but tensorboard is not installed (pip install "
+                      "tensorboard): no events are written; train.csv and val.csv hold the same numbers",
+                      file=sys.stderr)
                 self.tb = None
 
     def train(self, row: dict) -> None:

@@ -10,6 +10,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from ..errors import InputError
 from ..model.losses import NORMAL_LOSSES, angular_normal_loss, cosine_normal_loss, masked_mean
 
 __all__ = ["PIXEL_SETS", "NORMAL_LOSSES", "pixel_set_mask", "cosine_normal_loss", "angular_normal_loss",
@@ -29,7 +30,7 @@ def pixel_set_mask(target_valid: torch.Tensor, raw_depth: torch.Tensor, pixel_se
             the paper's best).
     """
     if pixel_set not in PIXEL_SETS:
-        raise ValueError(f"pixel_set must be one of {PIXEL_SETS}, got {pixel_set!r}")
+        raise InputError(f"pixel_set must be one of {PIXEL_SETS}, got {pixel_set!r}")
     if pixel_set == "both":
         return target_valid
     observed = raw_depth > 0
@@ -104,7 +105,7 @@ class MultiTaskLoss(nn.Module):
                  offsets=None, unobserved_weight: float = 1.0, normal_loss: str = "cosine") -> None:
         super().__init__()
         if normal_loss not in NORMAL_LOSSES:
-            raise ValueError(f"normal_loss must be one of {tuple(NORMAL_LOSSES)}, got {normal_loss!r}")
+            raise InputError(f"normal_loss must be one of {tuple(NORMAL_LOSSES)}, got {normal_loss!r}")
         self.normal_loss = NORMAL_LOSSES[normal_loss]
         self.unobserved_weight = float(unobserved_weight)
         self.weights = {k: float(v) for k, v in weights.items()}

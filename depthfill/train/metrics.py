@@ -37,13 +37,19 @@ class NormalAccumulator:
         self._holes: list[np.ndarray] = []
 
     def add(self, pred: np.ndarray, target: np.ndarray, raw_depth: np.ndarray, valid: np.ndarray | None = None) -> None:
-        """pred, target: (H, W, 3); raw_depth: (H, W) metres, 0 = hole; valid: (H, W) bool (default: target
-        non-zero)."""
+        """pred, target: (H, W, 3); raw_depth: (H, W) metres, 0 = hole; valid: (H, W) bool (default: every pixel).
+
+        The pixels scored are the target's (a finite, non-zero normal) where ``valid``; a prediction there that is
+        no direction (zero or NaN) counts as 180 degrees, wrong rather than left out, so a diverging network's
+        medians cover the same pixels as any other's."""
+        target = np.asarray(target)
         ang = angles_deg(pred, target)
+        keep = np.isfinite(target).all(axis=-1) & (np.abs(target).sum(axis=-1) > 0)
         if valid is not None:
-            ang = np.where(valid, ang, np.nan)
-        self._all.append(ang[np.isfinite(ang)].astype(np.float32))
-        h = ang[~(np.asarray(raw_depth) > 0) & np.isfinite(ang)]  # a hole: 0 or NaN (missing, as everywhere)
+            keep &= np.asarray(valid, bool)
+        ang = np.where(np.isfinite(ang), ang, 180.0)
+        self._all.append(ang[keep].astype(np.float32))
+        h = ang[keep & ~(np.asarray(raw_depth) > 0)]  # a hole: 0 or NaN (missing, as everywhere)
         self._holes.append(h.astype(np.float32))
 
     def result(self) -> dict:

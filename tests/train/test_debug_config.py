@@ -52,6 +52,13 @@ def test_bad_config_is_an_input_error(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
+def test_a_base_that_is_not_a_path_is_an_input_error(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("base: [debug.yaml, 5]\n")
+    assert main(["train", str(bad), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "base must be a path or a list of paths" in capsys.readouterr().err
+
+
 def test_bad_thread_count_is_an_input_error(tmp_path, capsys):
     assert main(["train", "configs/train/debug.yaml", "--out", str(tmp_path / "o"), "--quiet",
                  "--threads", "0"]) == 2
@@ -95,7 +102,27 @@ def test_config_values_and_data_sources_are_checked_before_training(tmp_path, ca
              ("loss: {weights: {normal: 0.0}}\n", "unknown config key loss.weights.'normal'"),
              ("data: {val: [{kind: toy, n: 2, sed: 3}]}\n", "unknown key(s) 'sed' in data.val[0]"),
              ("data: {val: [{kind: dataset, path: x}]}\n", "data.val[0] names no split"),
-             ("data: {train: {kind: toy, n: 4}}\n", "data.train must be a list")]
+             ("data: {train: {kind: toy, n: 4}}\n", "data.train must be a list"),
+             ("loss: {pixels: observd}\n", "loss.pixels must be one of observed, unobserved, both"),
+             ("loss: {normal_loss: cosin}\n", "loss.normal_loss must be one of cosine, angular"),
+             ("optim: {name: sgd}\n", "optim.name must be one of rmsprop, adam"),
+             ("train: {precision: fp16}\n", "train.precision must be one of auto, bf16, fp32"),
+             ("data: {normal_target: mesh}\n", "data.normal_target must be one of rendered, raw"),
+             ("data: {val_max_frames: 0}\n", "data.val_max_frames must be a whole number >= 1"),
+             ("data: {val_max_frames: abc}\n", "data.val_max_frames must be a whole number >= 1"),
+             ("init_from: 5\n", "init_from must be a path"),
+             ("out: 5\n", "out must be a path"),
+             ("optim: {alpha: 1.5}\n", "optim.alpha (RMSprop's smoothing constant) must be in [0, 1)"),
+             ("data: {train: [{kind: dataset, path: x, split: train, first: x}]}\n",
+              "data.train[0].first must be a whole number"),
+             ("data: {train: [{kind: dataset, path: 5, split: train}]}\n", "data.train[0].path must be a dataset"),
+             ("data: {train: [{kind: dataset, path: x, split: [train]}]}\n", "data.train[0].split must be text"),
+             ("data: {train: [{kind: dataset, path: x, split: train, upright: [0, 1]}]}\n",
+              "data.train[0].upright must be an axis"),
+             ("data: {train: [{kind: toy, n: -3}]}\n", "data.train[0].n must be a whole number >= 1"),
+             ("data: {train: [{kind: toy, n: 2, seed: -1}]}\n", "data.train[0].seed must be a whole number >= 0"),
+             ("data: {train: [{kind: toy, n: 2, height: 0}]}\n", "data.train[0].height must be a whole number >= 16"),
+             ("data: {train: [{kind: mesh, n: 2}]}\n", "data.train[0].kind must be one of dataset, toy")]
     for i, (text, match) in enumerate(cases):
         assert main(["train", _cfg(tmp_path, f"c{i}", text), "--out", str(tmp_path / f"o{i}"), "--quiet"]) == 2, text
         err = capsys.readouterr().err
@@ -122,3 +149,10 @@ def test_a_depth_network_keeps_its_best_by_depth_rel(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["best_val_criterion"] == "val depth Rel, all pixels" and (out / "best.pt").is_file()
     assert summary["best_val_median_all"] <= summary["final_val"]["depth"]["all"]["rel"]  # the best so far
+
+
+def test_the_configs_choices_are_the_codes():
+    from depthfill.train.config import CHOICES
+    from depthfill.train.losses import NORMAL_LOSSES, PIXEL_SETS
+
+    assert CHOICES["loss.pixels"] == PIXEL_SETS and CHOICES["loss.normal_loss"] == tuple(NORMAL_LOSSES)

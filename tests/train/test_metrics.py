@@ -34,6 +34,24 @@ def test_normal_accumulator_separates_holes():
     assert r["holes"]["n"] == 1 and r["holes"]["median"] == pytest.approx(45, abs=1e-4)
 
 
+def test_normal_accumulator_counts_a_prediction_without_direction_as_wrong():
+    """The pixel set is the target's: a NaN or zero predicted normal is 180 degrees off, not left out."""
+    target = np.zeros((1, 4, 3), np.float32)
+    target[..., 2] = -1
+    pred = target.copy()
+    pred[0, 1] = [1, 0, 0]        # 90 degrees
+    pred[0, 2] = np.nan           # no direction
+    pred[0, 3] = 0                # no direction
+    acc = NormalAccumulator()
+    acc.add(pred, target, np.zeros((1, 4)))
+    r = acc.result()
+    assert r["all"]["n"] == 4 and r["all"]["median"] == pytest.approx(135.0)
+    assert r["holes"]["n"] == 4 and r["all"]["a11"] == pytest.approx(25.0)
+    acc = NormalAccumulator()
+    acc.add(pred, target, np.ones((1, 4)), valid=np.array([[True, True, False, False]]))
+    assert acc.result()["all"]["n"] == 2 and acc.result()["holes"]["n"] == 0
+
+
 def test_boundary_precision_recall():
     labels = np.array([[0, 1, 1, 2]])
     pred = np.array([[1, 1, 0, 2]])
