@@ -381,7 +381,12 @@ class WorkerStartError(RuntimeError):
 
 def _init_worker_safe(*args):
     """:func:`_init_worker` in a pool's worker process: a failure is kept (``_WORKER["start_error"]``) and raised
-    by :func:`_do_frame`, since a multiprocessing.Pool restarts workers whose initializer raised, for ever."""
+    by :func:`_do_frame`, since a multiprocessing.Pool restarts workers whose initializer raised, for ever.
+    Ctrl-C (SIGINT to the whole process group) is the main process's to handle: it terminates the pool and
+    prints one line, so a worker ignores it (no traceback per worker)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         _init_worker(*args)
     except Exception as exc:  # noqa: BLE001 - reported by the first frame, in the main process
@@ -568,11 +573,12 @@ def run_folder(args) -> int:
         print("[complete] note: 7-Scenes color and depth images are not registered (up to ~30 px apart at the "
               "border); pass --rig 7scenes to register the depth into the color camera", file=sys.stderr)
     options = _options(args)
-    jobs, skipped = [], 0
+    jobs, skipped, earlier = [], 0, []
     for fr in frames:
         if fr.name in unreadable:
             continue
         outputs = frame_outputs(out_dir / fr.name, args.save, args.out_ext)
+        earlier += [p for p in outputs.values() if p.exists()]
         if not args.overwrite and all(p.exists() for p in outputs.values()):
             skipped += 1
             continue
@@ -581,16 +587,28 @@ def run_folder(args) -> int:
                              outputs, args.resize, args.out_scale if args.out_scale is not None
                              else _out_scale(scale, args.depth_encoding), rig, args.ply_min_confidence,
                              args.depth_encoding, own_intrinsics=own))
+    network = _loads_network(args)
+    device = _device(args)  # (--device cuda without a GPU, --engine ray without Ray: refused before the folder
+    if getattr(args, "engine", "local") == "ray":  # changes)
+        from ..engines import require_ray
+
+        require_ray()
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"--out {out_dir}: cannot create the folder ({exc.strerror})") from None
     remove_stale_temporaries(out_dir)  # left by a run killed with SIGKILL
+    if earlier and not args.overwrite and not (out_dir / RUN_SETTINGS_NAME).is_file():
+        raise InputError(f"--out {out_dir} holds files with this run's output names that no depthfill run recorded "
+                         f"({len(earlier)}, e.g. {earlier[0].name}; a run records its settings in "
+                         f"{RUN_SETTINGS_NAME}): give another --out, or --overwrite to redo those frames")
     _check_or_write_run_settings(out_dir, _run_settings(args, K, layout), overwrite=args.overwrite)
+    if args.overwrite and earlier:  # redone, not kept: an interrupted run then resumes without mixing settings
+        for p in earlier:
+            p.unlink(missing_ok=True)
+        print(f"[complete] --overwrite: removed the earlier outputs of the frames to redo ({len(earlier)} files)")
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
-    network = _loads_network(args)
-    device = _device(args)
     if args.adapt_sequence and jobs:
         adapted = _adapt_to_folder(args, [fr for fr in frames if fr.name not in unreadable], K, rig, invalid,
                                    layout, out_dir, device)
@@ -634,8 +652,10 @@ def run_folder(args) -> int:
                         pool.terminate()
                         raise InputError(f"a worker could not start: {exc}") from None
         except KeyboardInterrupt:
+            again = ("the same command without --overwrite resumes" if args.overwrite
+                     else "the same command resumes")
             print(f"\n[complete] interrupted: {finished} of {len(jobs)} frames finished in this run, {skipped} "
-                  f"before it; the same command resumes (finished frames are skipped)", file=sys.stderr)
+                  f"before it; {again} (finished frames are skipped)", file=sys.stderr)
             raise
     for name, err in failures:
         print(f"[complete] {name}: error: {err}", file=sys.stderr)

@@ -141,3 +141,44 @@ def test_a_resume_with_other_settings_is_refused_not_mixed(frame, cli):
     assert rc == 0 and "4 done" in out and (res / "f0.depth.png").stat().st_mtime_ns != mtime
     rc, out, err = _run(cli, seq, res, "--workers", "1", "--max-range", "2")  # the new settings were recorded
     assert rc == 0 and "4 skipped" in out
+
+
+def test_an_interrupted_overwrite_resumes_without_mixing_settings(frame, cli, monkeypatch):
+    """--overwrite removes the earlier outputs of the frames it redoes before starting, so a run interrupted half
+    way and resumed without --overwrite redoes the rest instead of keeping the old settings' frames as done."""
+    import depthfill.commands.complete as cmd
+
+    d, _ = frame
+    seq, res = _seq(d), d / "res"
+    assert _run(cli, seq, res, "--workers", "1")[0] == 0
+    real, calls = cmd._do_frame, []
+
+    def interrupted_after_two(job):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(job.name)
+        return real(job)
+    monkeypatch.setattr(cmd, "_do_frame", interrupted_after_two)
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--max-range", "2", "--overwrite")
+    assert rc == 130 and "removed the earlier outputs of the frames to redo (4 files)" in out
+    assert "the same command without --overwrite resumes" in err
+    monkeypatch.setattr(cmd, "_do_frame", real)
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--max-range", "2")
+    assert rc == 0 and "4 frame(s): 2 done, 2 skipped (already done), 0 failed" in out, err
+
+
+def test_outputs_that_no_run_recorded_are_not_taken_as_done(frame, cli):
+    """An --out holding files with the outputs' names but no run record (a copy of the sequence, a deleted
+    record) is refused: those files are not known to be completions."""
+    import shutil
+
+    d, _ = frame
+    seq, res = _seq(d), d / "res"
+    res.mkdir()
+    shutil.copy(seq / "f0_depth.png", res / "f0.depth.png")  # a raw depth under an output's name
+    rc, out, err = _run(cli, seq, res, "--workers", "1")
+    assert rc == 2 and "holds files with this run's output names that no depthfill run recorded (1, e.g. " \
+                       "f0.depth.png" in err
+    assert not (res / "depthfill-run.json").exists()
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--overwrite")
+    assert rc == 0 and "4 done" in out
