@@ -4,6 +4,8 @@ from __future__ import annotations
 import json
 import sys
 
+import numpy as np
+
 from ..errors import InputError
 
 #: Fewer frames than this give an unstable rig estimate (measured: TUM fr3 cabinet, 3 frames: fy/fx 1.088, a 38 mm
@@ -15,6 +17,12 @@ MIN_GOOD_FRAMES = 10
 #: of frames 0-599), 1.19x and 1.06x on TUM fr3/cabinet and fr1/rpy, whose depth the driver registered to color
 #: (the cabinet's fit would shift pixels ~6 px at 1.5 m: fy/fx 1.035, a 17 mm x-baseline).
 REGISTERED_SCORE_RATIO = 1.5
+#: A fit whose color fx and fy differ by more than this fraction, or whose baseline is longer than this (metres),
+#: is warned as implausible (RGB-D sensors have square pixels and cameras a few cm apart; measured on 7-Scenes:
+#: every 10th of frames 0-299 gave fx / fy 604.9 / 475.5, every 30th a 1.4 m baseline; every 20th of 0-599
+#: 525.5 / 528.0 and 25 mm).
+MAX_ANISOTROPY = 0.05
+MAX_BASELINE_M = 0.10
 
 
 def auto_frames(n: int) -> list[int]:
@@ -58,8 +66,15 @@ def _run(args) -> int:
                          "different viewpoints (--frames)") from None
     write_rig_json(args.output, rig, extra={"estimated_from": str(seq.root), "frames": idx, "fit": info})
     print(json.dumps({"rig": rig.to_dict(), "fit": info}, indent=1))
+    aniso = abs(rig.color.fx / rig.color.fy - 1.0)
+    baseline = float(np.linalg.norm(rig.color_from_depth[:3, 3]))
+    if aniso > MAX_ANISOTROPY or baseline > MAX_BASELINE_M:
+        print(f"depthfill calibrate-rig: warning: the fit is not a plausible RGB-D rig (color fx / fy "
+              f"{rig.color.fx:.1f} / {rig.color.fy:.1f}, {100 * aniso:.0f}% apart; baseline {1000 * baseline:.0f} mm; "
+              f"a Kinect's: square pixels, ~25 mm): fit on more frames from more viewpoints (--frames auto, or "
+              "0:600:20 on a long sequence)", file=sys.stderr, flush=True)
     ratio = info["score"] / max(info["score_identity"], 1e-12)
-    if ratio < REGISTERED_SCORE_RATIO:
+    if ratio < REGISTERED_SCORE_RATIO and not (aniso > MAX_ANISOTROPY or baseline > MAX_BASELINE_M):
         print(f"depthfill calibrate-rig: warning: the fitted rig aligns depth edges with color edges only "
               f"{ratio:.2f}x better than no registration (an unregistered Kinect's fit: 2.3x): the sequence is "
               f"most likely registered already; complete it without --rig (the rig was written to {args.output}, "
@@ -76,7 +91,7 @@ def register(subparsers) -> None:
                "  depthfill calibrate-rig ../shared/data/7scenes-redkitchen -o runs/rig-7scenes.json\n"
                "  depthfill complete --input ../shared/data/7scenes-redkitchen --out out/kitchen "
                "--rig runs/rig-7scenes.json\n"
-               "  depthfill calibrate-rig SEQ_DIR -o rig.json --frames 0:300:10 --name my-sensor\n",
+               "  depthfill calibrate-rig SEQ_DIR -o rig.json --frames 0:600:20 --name my-sensor\n",
         help="estimate color intrinsics + baseline of an unregistered RGB-D sequence",
         description="Fit the color camera (fx, fy, cx, cy, x/y baseline, roll) of a sequence whose depth and "
                     "color images are not registered, by aligning depth discontinuities with color edges. "

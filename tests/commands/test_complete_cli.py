@@ -264,7 +264,18 @@ def test_calibrate_rig_on_real_7scenes_frames(tmp_path, capsys):
                  "--quiet"]) == 0
     rig = read_rig_json(tmp_path / "rig.json")
     assert 515 < rig.color.fx < 535 and 0.02 < -rig.color_from_depth[0, 3] < 0.03
-    assert "registered already" not in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "registered already" not in err and "not a plausible" not in err
+
+
+def test_calibrate_rig_warns_on_an_implausible_fit(tmp_path, capsys):
+    """Too few viewpoints (every 10th of 7-Scenes' first 300 frames) fit fx / fy 27% apart: warned, with the fix."""
+    from tests.conftest import shared_data
+
+    assert main(["calibrate-rig", str(shared_data("7scenes-redkitchen")), "-o", str(tmp_path / "rig.json"),
+                 "--frames", "0:300:10", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "not a plausible RGB-D rig" in err and "fit on more frames" in err and "registered already" not in err
 
 
 def test_calibrate_rig_warns_on_a_registered_sequence(tmp_path, capsys):
