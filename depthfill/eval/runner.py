@@ -86,6 +86,26 @@ __all__ = ["ESTIMATION_ANCHOR_M", "FCN", "FCN_CHECKPOINT", "FCN_TRAIN_COMMAND", 
 STEPS = ("predict", "score", "all")
 
 
+def _earlier_summaries(out: Path, ds, *, skip: set) -> dict[str, dict]:
+    """The other methods' OUT/*/summary.json scored on the same frames of the same data (their frames digest
+    equal to this run's), by label: a benchmark built up over several invocations keeps every row of its
+    summary tables; a method scored on other frames or an older dataset is left out of them."""
+    import json
+
+    from .score import frames_digest
+
+    digest, found = frames_digest(ds), {}
+    for path in sorted(Path(out).glob("*/summary.json")):
+        try:
+            s = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        label = (s.get("method") or {}).get("label")
+        if isinstance(s, dict) and label and label not in skip and s.get("frames_digest") == digest:
+            found[label] = s
+    return found
+
+
 def run_benchmark(dataset, methods: Sequence, out, *, split: str = "val", frames: int | None = None,
                   step: str = "all", fmt: str = "png", overwrite: bool = False, progress: bool = True,
                   plots: bool = True, panels: int = 0, paper: str | None = None,
@@ -139,7 +159,11 @@ def run_benchmark(dataset, methods: Sequence, out, *, split: str = "val", frames
         for spec in specs:
             summaries[spec.label] = score(ds, out, spec)
             files += [method_dir(out, spec) / "per_frame.csv", method_dir(out, spec) / "summary.json"]
-        files += tables.write_summary_tables(out, [summaries[s.label] for s in specs])
+        earlier = _earlier_summaries(out, ds, skip=set(summaries))
+        if earlier:
+            say(f"[benchmark] summary.md / summary.csv also list {', '.join(earlier)}, scored earlier in {out} on "
+                "the same frames")
+        files += tables.write_summary_tables(out, [summaries[s.label] for s in specs] + list(earlier.values()))
         if paper is not None:
             files.append(tables.write_paper_comparison(out / f"paper_{paper}.md", paper,
                                                        [summaries[s.label] for s in specs]))

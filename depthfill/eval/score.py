@@ -162,6 +162,14 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
     return summary
 
 
+def frames_digest(ds) -> str:
+    """A sha256 of the evaluated frames' names and the dataset's fingerprint: two methods' summaries with the same
+    digest were scored on the same frames of the same data."""
+    import hashlib
+
+    return hashlib.sha256((ds.fingerprint() + "\n" + "\n".join(ds.names)).encode()).hexdigest()
+
+
 def _saved_predictions(mdir: Path, spec, ds) -> tuple[str, dict[str, Path], bool]:
     """(file format, {frame: prediction path}, whether normals were saved) of a method's predict step;
     InputError when it was not run on this dataset and split, or left frames out."""
@@ -200,6 +208,7 @@ def _summary(spec, ds, fmt: str, acc: DepthMetricsAccumulator, timings: dict) ->
         "dataset": str(ds.root),
         "split": ds.split,
         "n_frames": len(ds),
+        "frames_digest": frames_digest(ds),  # which frames, and on which data (OUT/summary.md joins only equal ones)
         # frames that give each subset pixels (a frame without holes gives "unobserved" none; all count in n_frames)
         "frames_with_pixels": {s: sum(1 for _, f in acc.per_frame if s in f and f[s].n_pixels > 0)
                                for s in SUBSETS},

@@ -312,3 +312,18 @@ def test_summary_says_how_many_frames_give_a_subset_pixels(tmp_path):
     md = tables.summary_markdown([summary])
     assert "## unobserved pixels — paper protocol (pooled medians; RMSE = root-median) (1 of 2 frames" in md
     assert "## all pixels — paper protocol (pooled medians; RMSE = root-median)\n" in md
+
+
+def test_summary_tables_keep_methods_scored_earlier_on_the_same_frames(dataset, tmp_path):
+    """A benchmark built over several invocations into one OUT lists every method scored on the same frames of
+    the same data; a method scored on other frames is left out of the tables."""
+    out = tmp_path / "bench"
+    runner.run_benchmark(dataset, ["smooth", "pde"], out, progress=False, plots=False, log=None)
+    notes = []
+    runner.run_benchmark(dataset, ["pde"], out, step="score", progress=False, plots=False, log=notes.append)
+    with open(out / "summary.csv", newline="") as f:
+        labels = {r["method"] for r in csv.DictReader(f)}
+    assert labels == {"smooth", "pde"} and any("also list smooth" in n for n in notes)
+    runner.run_benchmark(dataset, ["pde"], out, step="score", frames=1, progress=False, plots=False, log=None)
+    with open(out / "summary.csv", newline="") as f:
+        assert {r["method"] for r in csv.DictReader(f)} == {"pde"}  # smooth was scored on 2 frames, not this 1
