@@ -68,7 +68,18 @@ def _depth_scale(arg: str, path: Path, default: float) -> float:
         raise InputError(f"--depth-scale must be a number or 'auto', got {arg!r}") from None
     if not np.isfinite(v) or v <= 0:
         raise InputError(f"--depth-scale must be a finite positive number (units per metre), got {arg}")
+    from ..io.depth import stores_integers
+
+    if not stores_integers(path) and "depth-scale" not in _WARNED:  # once a run
+        _WARNED.add("depth-scale")
+        print(f"depthfill complete: warning: --depth-scale applies to integer depth files; {Path(path).name} holds "
+              f"float metres, read as they are (the {v:g} sets only the written PNG's units, as --out-scale "
+              "would)", file=sys.stderr)
     return v
+
+
+#: The one-per-run warnings already printed.
+_WARNED: set[str] = set()
 
 
 def _out_scale(scale: float, encoding: str) -> float:
@@ -80,7 +91,9 @@ def _out_scale(scale: float, encoding: str) -> float:
 def _warn_depth_scale(raw, scale: float, path: Path, encoding: str) -> None:
     """Print depthfill.io.depth_scale_warning's warning (a depth no RGB-D sensor measures: a wrong
     --depth-scale or --depth-encoding, most likely) to stderr; the frame is completed all the same."""
-    msg = depth_scale_warning(raw, scale=scale, path=path, encoding=encoding)
+    from ..io.depth import stores_integers
+
+    msg = depth_scale_warning(raw, scale=scale, path=path, encoding=encoding, integer=stores_integers(path))
     if msg:
         print(f"depthfill complete: warning: {msg}", file=sys.stderr)  # the form of every CLI warning
 
@@ -676,6 +689,7 @@ def _device(args) -> str:
 
 
 def run(args) -> int:
+    _WARNED.clear()
     _check_flags(args)
     if args.device not in ("auto", "cpu"):
         _device(args)  # before any work

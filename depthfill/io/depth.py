@@ -269,7 +269,8 @@ TUM_MIN_MEDIAN_M = 0.3
 PLAUSIBLE_MEDIAN_M = 10.0
 
 
-def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding: str = "linear") -> str | None:
+def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding: str = "linear",
+                        integer: bool | None = None) -> str | None:
     """A one-line warning when a depth file's decoded depth is not what an RGB-D sensor measures, with the likely
     fix; None when it looks right.
 
@@ -278,6 +279,9 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
         scale: the units per metre it was read with.
         path: the file (its suffix picks the hint: float formats hold metres, so theirs names millimetres; None =
             no file).
+        integer: whether the file held integer units (read with ``scale``) or float metres; None = by the
+            suffix (PNG / PGM / TIFF integer, EXR / PFM / NPY float; an NPY of integers: pass True, see
+            :func:`stores_integers`).
         encoding: the encoding it was read with (another than "linear" fixes the units: a median beyond range
             then says the file is likely not in it).
 
@@ -290,18 +294,20 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
         stored values, of 8 or more distinct ones, multiples of 8, against 1/8 in a linear file; the depth then
         reads 8x too far), NYU's raw disparity PGMs, or another scale (those of 1000, 4000 and 5000 units per
         metre that bring the median within range)."""
+    if integer is None:  # (no file: the scale hints)
+        integer = path is None or _suffix(path) in INT_SUFFIXES
     d = np.asarray(depth, np.float64)
     obs = d[d > 0]
     if obs.size == 0:
         return None
     med = float(np.median(obs))
     name = Path(path).name if path is not None else "the depth"
-    if (med < NEAR_MEDIAN_M and encoding == "linear" and scale >= 4000 and _suffix(path or "") in INT_SUFFIXES
+    if (med < NEAR_MEDIAN_M and encoding == "linear" and scale >= 4000 and integer
             and 0.5 <= med * scale / 1000.0 <= PLAUSIBLE_MEDIAN_M):  # millimetres read at TUM's or the paper's scale
         return (f"{name}: the median observed depth is {med:.2f} m at {float(scale):g} units per metre, nearer than "
                 f"most RGB-D scenes; if the file holds millimetres the median is {med * scale / 1000.0:.2f} m "
                 "(--depth-scale 1000)")
-    if (encoding == "linear" and scale != 5000 and _suffix(path or "") in INT_SUFFIXES
+    if (encoding == "linear" and scale != 5000 and integer
             and TUM_MIN_MEDIAN_M <= med * scale / 5000.0 <= PLAUSIBLE_MEDIAN_M):
         stored = np.rint(obs * scale).astype(np.int64)
         if np.unique(stored).size >= 8 and np.mean(stored % 5 == 0) >= 0.9:  # 1/5 in a file of any other scale
@@ -316,7 +322,7 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
                 f"measures: is the file in that encoding? A linear 16-bit depth is read with --depth-encoding "
                 "linear and its --depth-scale")
     suffix = _suffix(path) if path is not None else ""
-    if suffix in FLOAT_SUFFIXES:  # metres as stored: no scale to fix
+    if not integer:  # metres as stored: no scale to fix
         return (f"{name}: the median observed depth is {med:.1f} m, more than an RGB-D sensor measures; a {suffix} "
                 "depth file is read as metres: does it hold millimetres? (convert it, or save uint16 mm as PNG "
                 "and use --depth-scale 1000)")
@@ -335,6 +341,17 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
         return head + "; check the depth scale (--depth-scale)"
     at = ", ".join(f"{med * scale / s:.2f} m at {s:g} ({known[s]}: --depth-scale {s:g})" for s in fits)
     return head + f"; the median would be {at}"
+
+
+def stores_integers(path) -> bool:
+    """Whether a depth file holds integer units (read with a depth scale) rather than float metres: by its
+    suffix, and for NPY by the array's dtype (read from its header only)."""
+    if _suffix(path) == ".npy":
+        try:
+            return bool(np.issubdtype(np.load(path, mmap_mode="r", allow_pickle=False).dtype, np.integer))
+        except (OSError, ValueError):
+            return False
+    return _suffix(path) in INT_SUFFIXES
 
 
 def write_depth(path, depth: np.ndarray, *, scale: float = 1000.0, clip: bool = False) -> None:

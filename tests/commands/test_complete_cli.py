@@ -484,3 +484,17 @@ def test_the_librarys_option_checks_run_before_any_file_is_read(tmp_path, capsys
                  "--camera", "tum", "-o", str(tmp_path / "o.png"), "--hole-tangent-scale", "2"]) == 2
     err = capsys.readouterr().err
     assert "--hole-tangent-scale" in err and "none.png" not in err
+
+
+def test_depth_scale_on_a_float_depth_file_is_warned(tmp_path, capsys):
+    from PIL import Image
+
+    np.save(tmp_path / "d.npy", np.full((48, 64), 1.5, np.float32))
+    Image.fromarray(np.zeros((48, 64, 3), np.uint8)).save(tmp_path / "c.png")
+    args = ["complete", "--color", str(tmp_path / "c.png"), "--depth", str(tmp_path / "d.npy"), "--intrinsics",
+            "60,60,31.5,23.5", "-o", str(tmp_path / "o.png"), "--method", "smooth"]
+    assert main(args + ["--depth-scale", "5000"]) == 0
+    assert "--depth-scale applies to integer depth files; d.npy holds float metres" in capsys.readouterr().err
+    assert read_depth(tmp_path / "o.png", scale=5000)[0, 0] == pytest.approx(1.5)  # read as metres, written at 5000
+    assert main(args) == 0
+    assert "--depth-scale" not in capsys.readouterr().err

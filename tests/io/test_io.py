@@ -92,7 +92,7 @@ def test_nyu_raw_disparity_little_endian(tmp_path):
     assert read_depth(tmp_path / "f.pgm", encoding="nyu-raw")[0, 0] == 0
 
 
-def test_depth_scale_warning_names_the_likely_fix():
+def test_depth_scale_warning_names_the_likely_fix(tmp_path):
     from depthfill.io import depth_scale_warning
 
     rng = np.random.default_rng(3)
@@ -126,6 +126,15 @@ def test_depth_scale_warning_names_the_likely_fix():
     assert depth_scale_warning(tum_file / 5000, scale=5000, path="d.png") is None   # read right
     assert depth_scale_warning(np.rint(desk * 1000) / 1000, scale=1000, path="d.png") is None  # mm: 1/5 multiples
     assert depth_scale_warning(tum_file / 1000, scale=1, path="d.exr") is None      # float files hold metres
+    # an NPY of integers was read with the scale: the scale's hints, not "read as metres"
+    np.save(tmp_path / "u16.npy", tum_file.astype(np.uint16))
+    np.save(tmp_path / "f32.npy", desk.astype(np.float32))
+    from depthfill.io.depth import stores_integers
+
+    assert stores_integers(tmp_path / "u16.npy") and not stores_integers(tmp_path / "f32.npy")
+    assert stores_integers("d.png") and not stores_integers("d.exr")
+    msg = depth_scale_warning(tum_file / 1000, scale=1000, path=tmp_path / "u16.npy", integer=True)
+    assert "--depth-scale 5000" in msg and "read as metres" not in msg
 
 
 def test_real_samples_decode_to_plausible_metres():
