@@ -16,6 +16,16 @@ out for that).
 from __future__ import annotations
 
 import argparse
+
+EXAMPLES = """examples:
+  # the original's reference frame (../shared/data/depth2depth-reference): its inputs, the solver record as JSON
+  R=../shared/data/depth2depth-reference
+  depthfill depth2depth $R/input-depth.png out/d2d.png -xres 256 -yres 144 -fx 185 -fy 185 -cx 128 -cy 72 \\
+      -inertia_weight 1000 -smoothness_weight 0.001 -tangent_weight 1 \\
+      -input_normals $R/normals.h5 -input_tangent_weight $R/occlusion-weight.png -v
+  # the Smooth baseline (no normals): only the data and smoothness terms
+  depthfill depth2depth $R/input-depth.png out/d2d-smooth.png
+"""
 import json
 import time
 from pathlib import Path
@@ -154,7 +164,7 @@ def run(args) -> int:
 def register(sub) -> None:
     p = sub.add_parser("depth2depth", help="drop-in for the original depth2depth solver binary",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
-                       prefix_chars="-")
+                       prefix_chars="-", epilog=EXAMPLES)
     p.add_argument("input", help="raw depth PNG (uint16, 4000 x metres, 0 = missing)")
     p.add_argument("output", help="completed depth PNG (same encoding)")
     for name in ("xres", "yres"):

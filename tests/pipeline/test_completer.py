@@ -278,7 +278,7 @@ def test_every_help_has_examples():
 
     for name, command in sub.choices.items():
         text = command.format_help()
-        assert "examples:" in text or "\n    depthfill " in text, f"depthfill {name} --help shows no example"
+        assert "examples:" in text, f"depthfill {name} --help shows no examples section"
         assert not joined(text), f"depthfill {name} --help: {joined(text).group(0)!r}"
         for action in command._actions:  # make-dataset fuse / synth / ...
             if isinstance(action, argparse._SubParsersAction):
