@@ -9,4 +9,4 @@ test:
 bench:
 	bash scripts/ensure-env.sh && .venv/bin/python benchmarks/bench_solver.py
 clean:
-	rm -rf .venv out
+	rm -rf .venv out build *.egg-info  # (pip install . builds in build/: a stale one can ship deleted modules)
