@@ -469,12 +469,15 @@ def warn_unlikely_inputs(raw: np.ndarray, K: Intrinsics) -> None:
     from .io.depth import PLAUSIBLE_MEDIAN_M
 
     H, W = raw.shape
-    if not (0.25 * W <= K.cx + 0.5 <= 0.75 * W and 0.25 * H <= K.cy + 0.5 <= 0.75 * H):
+    # a centred camera of a 2x smaller image: its principal point at (W / 4, H / 4), on the edge of the range below
+    half = abs(K.cx + 0.5 - 0.25 * W) <= 0.02 * W and abs(K.cy + 0.5 - 0.25 * H) <= 0.02 * H
+    if half or not (0.25 * W <= K.cx + 0.5 <= 0.75 * W and 0.25 * H <= K.cy + 0.5 <= 0.75 * H):
         double = abs(K.cx + 0.5 - W) <= 0.02 * W and abs(K.cy + 0.5 - H) <= 0.02 * H
+        state = ("; state the size they belong to (Intrinsics(..., width=, height=), an Open3D intrinsics JSON for "
+                 "--intrinsics-json) and they are rescaled")
         warn_input(f"the principal point ({K.cx:g}, {K.cy:g}) is far from the centre of the {W}x{H} image"
-                   + (": these look like the intrinsics of a 2x larger image; state the size they belong to "
-                      "(Intrinsics(..., width=, height=), an Open3D intrinsics JSON for --intrinsics-json) and they "
-                      "are rescaled" if double else
+                   + (": these look like the intrinsics of a 2x larger image" + state if double else
+                      ": these look like the intrinsics of a 2x smaller image" + state if half else
                       ": check the intrinsics (a crop of a larger image is fine)"))
     sample = raw[::4, ::4]  # a median of 1/16 of the pixels: 0.2 ms at 640x480 instead of 4
     sample = sample[sample > 0]

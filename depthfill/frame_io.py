@@ -85,6 +85,13 @@ def read_frame(color_path, depth_path, *, depth_scale: float | None = None,
             raise InputError(f"{color_path.name} is {color.shape[1]}x{color.shape[0]} but {depth_path.name} is "
                              f"{depth.shape[1]}x{depth.shape[0]}: resample the color to the depth's size with "
                              "resize=True (the command's --resize; the depth's intrinsics are kept)")
+        (h, w), (hd, wd) = color.shape[:2], depth.shape
+        if abs((w / h) / (wd / hd) - 1) > 0.02:
+            from .errors import warn_input
+
+            warn_input(f"{color_path.name} ({w}x{h}, aspect {w / h:.3f}) is resampled to {depth_path.name}'s "
+                       f"{wd}x{hd} (aspect {wd / hd:.3f}): stretched, it is not the view the depth sees (a crop "
+                       "or another camera?); resize only images of one camera's view")
         import cv2
 
         color = cv2.resize(color, (depth.shape[1], depth.shape[0]), interpolation=cv2.INTER_AREA)

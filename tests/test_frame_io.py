@@ -108,6 +108,16 @@ def test_read_frame_resize_resamples_the_color_to_the_depth(frame):
     color, raw = read_frame(d / "big.png", d / "d.png", depth_scale=1000, resize=True)
     assert color.shape == (H, W, 3) and raw.shape == (H, W)
     np.testing.assert_array_equal(color, cv2.resize(big, (W, H), interpolation=cv2.INTER_AREA))
+    import warnings
+
+    from depthfill.errors import InputWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # one camera's view at twice the size: no warning
+        read_frame(d / "big.png", d / "d.png", depth_scale=1000, resize=True)
+    write_color(d / "wide.png", big[: 2 * H * 9 // 16 * 4 // 3])  # 128x72: 16:9 onto 4:3
+    with pytest.warns(InputWarning, match=r"wide.png \(128x72, aspect 1.778\) is resampled to d.png's 64x48"):
+        read_frame(d / "wide.png", d / "d.png", depth_scale=1000, resize=True)
 
 
 def test_read_frame_missing_file_is_named(frame):

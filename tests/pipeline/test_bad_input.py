@@ -101,6 +101,9 @@ def test_intrinsics_of_a_2x_image_and_millimetres_as_metres_warn(room):
     with pytest.warns(InputWarning, match="2x larger image") as record:
         complete(color, raw, double, predictor=net)
     assert record[0].filename == __file__  # attributed to the caller's line, not depthfill's
+    half = (K.fx / 2, K.fy / 2, 15.5, 11.5)  # a centred 32x24 camera given for 64x48 frames
+    with pytest.warns(InputWarning, match="2x smaller image"):
+        complete(color, raw, half, predictor=net)
     with pytest.warns(InputWarning, match="millimetres given as metres"):
         complete(color, raw * 1000, K, predictor=net)
 
