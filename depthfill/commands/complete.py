@@ -50,7 +50,7 @@ from ._args import parse_size
 def _parse_size(text: str | None):
     if not text:
         return None
-    w, h = parse_size(text, option="--output-size", minimum=16, maximum=65536)
+    w, h = parse_size(text, option="--output-size", minimum=16, maximum=10 ** 6)
     from .._checks import check_fits_in_memory
 
     check_fits_in_memory(w, h, what=f"--output-size {text}")
@@ -131,7 +131,7 @@ def _check_flags(args) -> None:
             raise InputError(f"{flag} must be a finite positive number of metres, got {value}")
     if args.limit < 0:
         raise InputError(f"--limit must be >= 0 (0 = all frames), got {args.limit}")
-    if args.workers < 1:
+    if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     if args.adapt_sequence < 0:
         raise InputError(f"--adapt-sequence must be >= 1 steps, got {args.adapt_sequence}")
@@ -156,15 +156,20 @@ def _check_flags(args) -> None:
                              "choose them with --save (e.g. --save panel,ply,json)")
         wanted = set(args.save)
     else:
-        given = [flag for flag, v in (("--save", args.save), ("--overwrite", args.overwrite)) if v]
+        given = [flag for flag, v in (("--save", args.save), ("--overwrite", args.overwrite),
+                                      ("--workers", args.workers is not None), ("--limit", args.limit),
+                                      ("--engine ray", args.engine == "ray"), ("--address", args.address)) if v]
         if given:
-            raise InputError(f"{', '.join(given)} apply to --input folders; one frame's outputs are named by -o, "
+            verb = "applies" if len(given) == 1 else "apply"
+            raise InputError(f"{', '.join(given)} {verb} to --input folders; one frame's outputs are named by -o, "
                              "--panel, --ply, --json, --normals, --boundaries, --weight, --confidence")
         wanted = {k for k in ("normals", "boundaries", "weight") if single[f"--{k}"]}
     missing = sorted(wanted & {"normals", "boundaries", "weight"})
     if missing and args.method != "ours":
         raise InputError(f"--method {args.method} predicts no normals, boundaries or occlusion weights: it cannot "
                          f"write {', '.join(missing)}")
+    if args.workers is None:
+        args.workers = min(2, os.cpu_count() or 1)
     from ..core import check_options
 
     check_options(_options(args))  # the library's own checks of every option, now (cli names the flag)
@@ -805,7 +810,8 @@ def register(sub) -> None:
                    help="missing pixels within F x the image width of the image's edge are filled by smoothness "
                         "alone, without the network's normals (default 0.05: 16 px at 320 wide, 0.03 with "
                         "--adapt; better in rooms the network never saw; 0 = off, the paper's energy)")
-    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes in --input mode")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes in --input mode (default: 2, or 1 on a one-core machine)")
     p.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
                    help="where the network runs: auto = CUDA when torch sees a GPU, else CPU (default auto)")
     p.add_argument("--runtime", default="auto", choices=("auto", "torch", "onnx"),

@@ -16,6 +16,14 @@ out for that).
 from __future__ import annotations
 
 import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .._checks import input_file
+from ..errors import InputError
 
 EXAMPLES = """examples:
   # the original's reference frame (../shared/data/depth2depth-reference): its inputs, the solver record as JSON
@@ -26,14 +34,6 @@ EXAMPLES = """examples:
   # the Smooth baseline (no normals): only the data and smoothness terms
   depthfill depth2depth $R/input-depth.png out/d2d-smooth.png
 """
-import json
-import time
-from pathlib import Path
-
-import numpy as np
-
-from .._checks import input_file
-from ..errors import InputError
 
 
 def d2d_nearest_resample(image: np.ndarray, width: int, height: int) -> np.ndarray:

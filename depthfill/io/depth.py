@@ -263,6 +263,10 @@ NEAR_MEDIAN_M = 0.25
 #: warned as a TUM RGB-D file (millimetres times 5) where its median at 5000 units per metre is at least this
 #: (metres) and at most PLAUSIBLE_MEDIAN_M.
 TUM_MIN_MEDIAN_M = 0.3
+#: ... and whose median as read is beyond this (metres): farther than most RGB-D frames, as a TUM desk at 1-1.6 m
+#: reads at 1000 units per metre (5-8 m); a nearer reading is taken as it is (a synthetic plane in millimetres
+#: can step by 5 mm a pixel).
+TUM_HINT_MEDIAN_M = 4.0
 
 #: Above this median of the observed depth (metres) an integer depth file was most likely read with the wrong
 #: scale or encoding: the Kinect / RealSense / Structure class of sensors measures up to 8-10 m.
@@ -288,7 +292,8 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
     Returns:
         None where the median observed depth is at most PLAUSIBLE_MEDIAN_M (10 m) or nothing is observed, unless
         an integer file's stored values say another scale: at least 90% of them (of 8 or more distinct ones)
-        multiples of 5 read at a scale other than 5000 (TUM RGB-D's files, the Kinect's millimetres times 5), or
+        multiples of 5 read at a scale other than 5000 with a median beyond TUM_HINT_MEDIAN_M (TUM RGB-D's files,
+        the Kinect's millimetres times 5), or
         a median below NEAR_MEDIAN_M read at 4000 / 5000 that is a room in millimetres; else
         a message naming the median and the likely cause: SUN RGB-D's bit-rotated PNGs (at least 90% of the
         stored values, of 8 or more distinct ones, multiples of 8, against 1/8 in a linear file; the depth then
@@ -307,10 +312,11 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
         return (f"{name}: the median observed depth is {med:.2f} m at {float(scale):g} units per metre, nearer than "
                 f"most RGB-D scenes; if the file holds millimetres the median is {med * scale / 1000.0:.2f} m "
                 "(--depth-scale 1000)")
-    if (encoding == "linear" and scale != 5000 and integer
+    if (encoding == "linear" and scale != 5000 and integer and med > TUM_HINT_MEDIAN_M
             and TUM_MIN_MEDIAN_M <= med * scale / 5000.0 <= PLAUSIBLE_MEDIAN_M):
         stored = np.rint(obs * scale).astype(np.int64)
-        if np.unique(stored).size >= 8 and np.mean(stored % 5 == 0) >= 0.9:  # 1/5 in a file of any other scale
+        if (np.unique(stored).size >= 8 and np.mean(stored % 5 == 0) >= 0.9  # 1/5 in a file of any other scale
+                and np.mean(stored % 8 == 0) < 0.9):  # (SUN RGB-D's multiples of 8: its own hint below)
             return (f"{name}: the median observed depth is {med:.2f} m at {float(scale):g} units per metre, but its "
                     "stored values are multiples of 5, as in TUM RGB-D's files (the Kinect's millimetres times 5: "
                     f"5000 units per metre); at 5000 the median is {med * scale / 5000.0:.2f} m "

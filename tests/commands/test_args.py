@@ -50,7 +50,7 @@ def test_cli_size_messages(capsys, tmp_path):
     assert not (tmp_path / "out").exists()
     assert main(["complete", "--color", "c.png", "--depth", "d.png", "--camera", "kinect-v1", "-o",
                  str(tmp_path / "o.png"), "--output-size", "8x8"]) == 2
-    assert "--output-size: width and height must be 16 to 65536 pixels, got '8x8'" in capsys.readouterr().err
+    assert "--output-size: width and height must be 16 to 1000000 pixels, got '8x8'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("argv, message", [

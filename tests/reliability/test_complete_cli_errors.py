@@ -127,7 +127,9 @@ def test_depth_beyond_the_png_range_is_an_error_not_saturated(frame, cli):
     (["--adapt", "100000000"], "--adapt takes 0 to 1000 steps"),
     (["--adapt-threshold", "-3"], "--adapt-threshold: adapt_threshold (degrees) must be >= 0"),  # the flag named
     (["--threads", "-2"], "--threads: threads must be a positive integer"),
-    (["--save", "panel,ply"], "--save apply to --input folders"),
+    (["--save", "panel,ply"], "--save applies to --input folders"),
+    (["--workers", "4", "--limit", "3"], "--workers, --limit apply to --input folders"),
+    (["--engine", "ray"], "--engine ray applies to --input folders"),
     (["--method", "smooth", "--normals", "n.png"], "cannot write normals"),
 ])
 def test_bad_numeric_flags_exit_2_without_output(frame, cli, flags, match):
