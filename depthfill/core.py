@@ -197,6 +197,9 @@ def check_options(options) -> dict:
 
 def _check_color(color) -> np.ndarray:
     c = np.asarray(color)
+    if c.ndim == 3 and c.shape[0] == 3 and c.shape[2] != 3:
+        raise InputError(f"color must be (H, W, 3) RGB, got shape {c.shape}, channel-first: give "
+                         "np.moveaxis(color, 0, -1) (torch tensors (B, 3, H, W) in [0, 1]: Completer.complete_batch)")
     if c.ndim != 3 or c.shape[2] != 3:
         raise InputError(f"color must be (H, W, 3) RGB, got shape {c.shape}")
     if c.dtype != np.uint8:

@@ -252,13 +252,15 @@ def _check_kinds(kinds) -> None:
 
 def frame_outputs(base, save=(), out_ext: str = ".png") -> dict[str, Path]:
     """Output paths of one frame of a folder run: ``BASE.depth`` + ``out_ext`` plus ``BASE`` + the suffix of
-    :data:`SAVE_SUFFIXES` for each kind in ``save``.
+    :data:`SAVE_SUFFIXES` for each kind in ``save`` (kinds, or one comma-separated string as --save takes).
 
     >>> sorted(frame_outputs(Path("out/frame-000000"), ["panel", "json"]).items())  # doctest: +NORMALIZE_WHITESPACE
     [('depth', PosixPath('out/frame-000000.depth.png')), ('json', PosixPath('out/frame-000000.json')),
      ('panel', PosixPath('out/frame-000000.panel.png'))]
     """
     base = Path(base)
+    if isinstance(save, str):  # "panel,json", as --save takes it
+        save = [k.strip() for k in save.split(",") if k.strip()]
     bad = [k for k in save if k not in SAVE_SUFFIXES]
     if bad:
         raise InputError(f"unknown output(s) {bad} for a folder run (--save); choose from "
@@ -277,8 +279,12 @@ def check_outputs(paths: Mapping[str, str | Path], *, inputs=(), labels: Mapping
     for p in paths.values():
         if Path(p).resolve() in ins:
             raise InputError(f"output {p} is also an input: refusing to overwrite an input")
-    if len({Path(p).resolve() for p in paths.values()}) != len(paths):
-        raise InputError("two outputs share one path")
+    seen: dict[Path, str] = {}
+    for kind, p in paths.items():
+        name = (labels or {}).get(kind, kind)
+        if Path(p).resolve() in seen:
+            raise InputError(f"{seen[Path(p).resolve()]} and {name} are one path ({p}): give each output its own")
+        seen[Path(p).resolve()] = name
     for kind, path in paths.items():
         check_output_path(path, suffixes=WRITERS[kind].suffixes, what=(labels or {}).get(kind, kind))
 

@@ -274,8 +274,12 @@ def test_frame_outputs_and_check_outputs(tmp_path):
     check_outputs(out, inputs=[tmp_path / "in.png"])
     with pytest.raises(InputError, match="is also an input"):
         check_outputs({"depth": tmp_path / "in.png"}, inputs=[tmp_path / "in.png"])
-    with pytest.raises(InputError, match="two outputs share one path"):
+    with pytest.raises(InputError, match=r"depth and panel are one path \(.*a.png\)"):
         check_outputs({"depth": tmp_path / "a.png", "panel": tmp_path / "a.png"})
+    with pytest.raises(InputError, match=r"-o and --panel are one path"):
+        check_outputs({"depth": tmp_path / "a.png", "panel": tmp_path / "a.png"}, labels={"depth": "-o",
+                                                                                          "panel": "--panel"})
+    assert frame_outputs(tmp_path / "f0", "panel, json") == frame_outputs(tmp_path / "f0", ["panel", "json"])
     with pytest.raises(InputError, match=r"-o .*o.txt: unknown format"):
         check_outputs({"depth": tmp_path / "o.txt"}, labels={"depth": "-o"})
     with pytest.raises(InputError, match="unknown output kind"):

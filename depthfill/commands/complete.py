@@ -363,6 +363,9 @@ def run_single(args) -> int:
         raise InputError("-o/--output is required with --color/--depth")
     outputs = _single_outputs(args)
     labels = {k: "-o" if k == "depth" else f"--{k}" for k in outputs}
+    for flag, path in (("--color", color_path), ("--depth", depth_path)):
+        if not path.exists():
+            raise InputError(f"{flag} {path}: no such file")
     if color_path.resolve() == depth_path.resolve():
         raise InputError(f"--color and --depth name the same file ({color_path}): give the frame's color image")
     check_outputs(outputs, inputs=[color_path, depth_path], labels=labels)  # before anything is computed
@@ -761,6 +764,7 @@ def register(sub) -> None:
     out.add_argument("--out-scale", type=float, default=None,
                      help="PNG units per metre of the output (default: input's)")
     out.add_argument("--out-ext", default=".png", choices=(".png", ".exr", ".pfm", ".npy"),
+                     type=lambda v: v if v.startswith(".") else "." + v,
                      help="depth format in --input mode (default .png)")
     for name, what in (("normals", "predicted normals, 16-bit PNG"),
                        ("boundaries", "boundary probabilities, 16-bit PNG"),

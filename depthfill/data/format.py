@@ -216,6 +216,8 @@ def write_manifest(root, *, kind: str, intrinsics: Intrinsics, samples: list[dic
 def read_manifest(root) -> dict:
     """Read and check ``manifest.json`` of a dataset folder."""
     path = Path(root) / "manifest.json"
+    if not Path(root).exists():
+        raise InputError(f"{root}: no such dataset folder")
     if not path.is_file():
         raise InputError(f"{root}: no manifest.json (not a depthfill dataset folder: build one from a posed "
                          "RGB-D sequence with 'depthfill make-dataset fuse SEQUENCE_DIR OUT_DIR', docs/dataset.md)")

@@ -58,7 +58,7 @@ def test_cli_size_messages(capsys, tmp_path):
     (["bench_solver.py", "--repeats", "0"], "argument --repeats: must be at least 1, got 0"),
     (["bench_complete.py", "--frames", "5"], "argument --frames: must be START:STOP[:STEP]"),
     (["heldout_rooms.py", "--model", "m", "--data", "d", "--every", "0"], "argument --every: must be at least 1"),
-    (["heldout_rooms.py", "--model", "compact", "--data", "/nonexistent-dataset"], "no manifest.json"),
+    (["heldout_rooms.py", "--model", "compact", "--data", "/nonexistent-dataset"], "no such dataset folder"),
 ])
 def test_benchmark_scripts_bad_values(argv, message):
     """A benchmark script's bad flag or input is one line on stderr and status 2, not a traceback."""

@@ -134,6 +134,8 @@ def test_augmentation_is_seeded(tmp_path, rng):
 def test_manifest_errors(tmp_path):
     with pytest.raises(InputError, match="no manifest.json"):
         read_manifest(tmp_path)
+    with pytest.raises(InputError, match="no such dataset folder"):
+        read_manifest(tmp_path / "nope")
     (tmp_path / "manifest.json").write_text(json.dumps({"format": "other"}))
     with pytest.raises(InputError, match="format"):
         read_manifest(tmp_path)

@@ -197,3 +197,9 @@ def test_65535_is_missing_in_every_integer_dtype_as_in_files(room):
     ref[0, :5] = 0
     np.testing.assert_array_equal(complete(color, mm, K, predictor=net, depth_scale=1000).depth,
                                   complete(color, ref, K, predictor=net, depth_scale=1000).depth)
+
+
+def test_a_channel_first_color_is_named_as_such(room):
+    color, raw, K, net = room
+    with pytest.raises(InputError, match=r"channel-first: .*np.moveaxis"):
+        complete(np.moveaxis(color, -1, 0), raw, K, predictor=net)
