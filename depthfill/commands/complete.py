@@ -385,11 +385,18 @@ def run_single(args) -> int:
     missing = float((used == 0).mean())
     print(f"[complete] {depth_path.name}: {100 * missing:.1f}% missing -> {outputs['depth']} "
           f"({result.depth.shape[1]}x{result.depth.shape[0]}, {t.get('total', 0) * 1e3:.0f} ms"
-          + (f"; network {t['network'] * 1e3:.0f} ms" if "network" in t else "")
+          + (f"; network {t['network'] * 1e3:.0f} ms ({_engine(result)})" if "network" in t else "")
           + (f", solve {t['solve'] * 1e3:.0f} ms" if "network" in t and "solve" in t else "")
           + (f"; {int(result.underconstrained.sum())} underconstrained pixels" if result.underconstrained is not None
              and result.underconstrained.any() else "") + ")")
     return 0
+
+
+def _engine(result) -> str:
+    """The runtime and precision the network ran in ("onnx fp32", "torch bf16"): the single-frame command
+    chooses ONNX Runtime where it can and a folder run torch, and their normals differ in the last bits."""
+    net = result.network or {}
+    return " ".join(str(net[k]) for k in ("engine", "precision") if net.get(k)) or "network"
 
 
 _WORKER: dict = {}
