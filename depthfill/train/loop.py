@@ -581,10 +581,11 @@ def _training_data(cfg: dict, mconfig: ModelConfig) -> tuple[FramePool, list, Ba
     if len(pool) < int(tc["batch_size"]):
         print(f"[train] warning: {len(pool)} training frames for a batch of {tc['batch_size']}: every batch "
               "repeats frames", file=sys.stderr)
-    val_frames = []
-    for s in dc["val"]:
-        src = open_source(s)
-        val_frames += [src[i] for i in range(len(src))]
+    from .._sampling import evenly_spaced
+
+    refs = [(src, i) for src in (open_source(s) for s in dc["val"]) for i in range(len(src))]
+    # only the frames validation scores are read (data.val_max_frames of them, evenly spaced, as it picks them)
+    val_frames = [refs[k][0][refs[k][1]] for k in evenly_spaced(len(refs), dc["val_max_frames"]).tolist()]
     sampler = BatchSampler(pool, batch_size=tc["batch_size"], seed=int(cfg["seed"]), inputs=mconfig.inputs,
                            flip=dc["flip"], color_jitter=dc["color_jitter"], crop=crop,
                            photometric=dc["photometric"], roll=dc["roll"], hue=dc["hue"])

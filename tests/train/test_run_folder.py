@@ -186,3 +186,15 @@ def test_train_restores_the_thread_settings_and_writes_strict_json(tmp_path):
     text = (tmp_path / "o" / "summary.json").read_text()
     json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in summary.json"))
     assert json.loads(text)["best_val_median_all"] is None
+
+
+def test_only_the_scored_val_frames_are_read(tmp_path):
+    from depthfill.train import config_from_dict, train
+
+    cfg = config_from_dict({"name": "v", "model": {"native_width": 80},
+                            "data": {"train": [{"kind": "toy", "n": 2, "height": 64, "width": 80}],
+                                     "val": [{"kind": "toy", "n": 9, "seed": 50, "height": 64, "width": 80}],
+                                     "val_max_frames": 3},
+                            "train": {"iterations": 1, "batch_size": 1, "threads": 1, "progress": False}})
+    summary = train(cfg, out=tmp_path / "o", quiet=True)
+    assert summary["val_frames"] == 3 and summary["final_val"]["frames"] == 3
