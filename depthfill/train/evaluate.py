@@ -198,7 +198,7 @@ def _main(a) -> int:
     if a.json:
         from ..io.atomic import write_text
 
-        from .loop import json_safe
+        from ..io.atomic import json_safe
 
         write_text(a.json, json.dumps(json_safe(res), indent=1))
     return 0

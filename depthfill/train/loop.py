@@ -28,7 +28,7 @@ import torch
 import yaml
 
 from ..errors import InputError
-from ..io.atomic import atomic_open, temporary_output, write_text
+from ..io.atomic import atomic_open, json_safe, temporary_output, write_text
 from ..model import ModelConfig, Predictor, build_model, save_model
 from ..model.predictor import use_bf16
 from ..model.checkpoint import model_from_checkpoint, read_checkpoint
@@ -38,18 +38,6 @@ from .data import BatchSampler, FramePool, open_source
 from .losses import MultiTaskLoss
 
 TRAIN_FORMAT = "depthfill-train-1"
-
-
-def json_safe(value):
-    """``value`` with every non-finite float (NaN: a precision with no predicted pixel; inf: no validation yet)
-    as None, so that the JSON written is JSON (null), not Python's NaN / Infinity."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    return value
 
 
 def seed_everything(seed: int) -> None:
