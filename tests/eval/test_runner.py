@@ -276,7 +276,10 @@ def test_benchmark_cli_bad_input(dataset, tmp_path, capsys):
                  "--out", str(out)]) == 2
     assert "no frames in split 'test'" in capsys.readouterr().err
     assert main(["benchmark", "--dataset", str(tmp_path / "none"), "--methods", "pde", "--out", str(out)]) == 2
-    assert "manifest.json" in capsys.readouterr().err
+    assert "none: no such dataset folder" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
+    assert main(["benchmark", "--dataset", str(tmp_path / "empty"), "--methods", "pde", "--out", str(out)]) == 2
+    assert "no manifest.json" in capsys.readouterr().err
     assert main(["benchmark", "--dataset", str(dataset), "--methods", "pde", "--out", str(out),
                  "--sparse", "0"]) == 2
     # a missing network fails before any method runs
