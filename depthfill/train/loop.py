@@ -9,6 +9,7 @@ Output folder (``out``, default runs/train/<name>)::
     model.pt      fp16 model at the end        summary.json  iterations, wall time, final metrics
     model.onnx    model.pt as an ONNX graph (color-only networks, where the onnx package is installed), for
                   runtime="auto" / "onnx" (depthfill.model.ort)
+    data.json     the sha256 of each dataset source's manifest.json (--resume refuses a dataset changed since)
 """
 from __future__ import annotations
 
@@ -197,7 +198,8 @@ def validate(model: torch.nn.Module, mconfig: ModelConfig, frames, *, bf16: bool
 
 
 #: The files a training run writes into its folder (``overwrite`` replaces them), and its TensorBoard folder.
-RUN_FILES = ("last.pt", "best.pt", "model.pt", "model.onnx", "summary.json", "train.csv", "val.csv", "config.yaml")
+RUN_FILES = ("last.pt", "best.pt", "model.pt", "model.onnx", "summary.json", "train.csv", "val.csv", "config.yaml",
+             "data.json")
 RUN_DIRS = ("tb",)
 #: Settings a resumed run may change (how it logs, validates and checkpoints, how long it runs); any other
 #: difference from the run's config.yaml would not apply to the state it resumes (the optimiser's learning rate,
@@ -247,13 +249,12 @@ class _SetAside:
 
 def _put_back(out: Path, folder: Path) -> None:
     """The run files in ``folder`` (a set-aside run) back into ``out``, replacing the new run's."""
-    for name in RUN_FILES + RUN_DIRS:
-        if (folder / name).exists() or name in ("config.yaml", "train.csv", "val.csv", "tb"):
-            p = out / name
-            if p.is_dir():
-                shutil.rmtree(p)
-            elif p.exists():
-                p.unlink()
+    for name in RUN_FILES + RUN_DIRS:  # every run file in ``out`` is the new run's (the earlier ones are aside)
+        p = out / name
+        if p.is_dir():
+            shutil.rmtree(p)
+        elif p.exists():
+            p.unlink()
     for p in folder.iterdir():
         os.replace(p, out / p.name)
     shutil.rmtree(folder, ignore_errors=True)
@@ -401,6 +402,17 @@ def _train(cfg: dict, out: Path, *, resume: bool, overwrite: bool, quiet: bool, 
                             offsets=OFFSETS8, unobserved_weight=lc["unobserved_weight"],
                             normal_loss=lc["normal_loss"])
     pool, val_frames, sampler = _training_data(cfg, mconfig)
+    data = data_fingerprints(cfg)
+    if resume and (out / "data.json").is_file():
+        try:
+            before = json.loads((out / "data.json").read_text())
+        except (OSError, ValueError):
+            before = None
+        changed = sorted(k for k in set(before or {}) | set(data) if (before or {}).get(k) != data.get(k))
+        if before is not None and changed:
+            raise InputError(f"--resume: the dataset(s) {', '.join(changed)} changed since {out}'s run started "
+                             "(their manifest.json differs: rebuilt or edited): the run would go on with other "
+                             f"frames; train a new run (another --out, init_from: {out / 'last.pt'}) or --overwrite")
     # everything is checked: the folder may change now (an earlier run's files set aside, not yet deleted)
     aside = None
     if main:
@@ -411,6 +423,8 @@ def _train(cfg: dict, out: Path, *, resume: bool, overwrite: bool, quiet: bool, 
         if overwrite:
             aside = _SetAside(out)
     try:
+        if main:
+            write_text(out / "data.json", json.dumps(data, indent=1, sort_keys=True) + "\n")
         return _loop(cfg, out, state, net, model, mconfig, loss_fn, opt, sched, pool, val_frames, sampler, dist,
                      device=device, bf16=bf16, resume=resume, quiet=quiet, missing=missing, aside=aside)
     except BaseException:
@@ -578,6 +592,20 @@ def _training_data(cfg: dict, mconfig: ModelConfig) -> tuple[FramePool, list, Ba
                            flip=dc["flip"], color_jitter=dc["color_jitter"], crop=crop,
                            photometric=dc["photometric"], roll=dc["roll"], hue=dc["hue"])
     return pool, val_frames, sampler
+
+
+def data_fingerprints(cfg: dict) -> dict[str, str | None]:
+    """{dataset path: sha256 of its manifest.json} of every dataset source of ``cfg`` (train and val): a run keeps
+    them in OUT/data.json, and ``--resume`` refuses a dataset rebuilt or edited since (its manifest changes)."""
+    import hashlib
+
+    out: dict[str, str | None] = {}
+    for split in ("train", "val"):
+        for spec in cfg["data"][split]:
+            if spec.get("kind", "dataset") == "dataset":
+                m = Path(spec["path"]) / "manifest.json"
+                out[str(spec["path"])] = hashlib.sha256(m.read_bytes()).hexdigest() if m.is_file() else None
+    return out
 
 
 def _check_sizes(sources: list, size, crop, mconfig: ModelConfig) -> None:

@@ -198,3 +198,36 @@ def test_only_the_scored_val_frames_are_read(tmp_path):
                             "train": {"iterations": 1, "batch_size": 1, "threads": 1, "progress": False}})
     summary = train(cfg, out=tmp_path / "o", quiet=True)
     assert summary["val_frames"] == 3 and summary["final_val"]["frames"] == 3
+
+
+def test_a_resume_on_a_rebuilt_dataset_is_refused(tmp_path, capsys):
+    import numpy as np
+
+    from depthfill.data.format import write_manifest, write_sample
+    from depthfill.types import Intrinsics
+
+    ds = tmp_path / "ds"
+    K = Intrinsics(30.0, 30.0, 15.5, 7.5, 32, 16)
+    rng = np.random.default_rng(0)
+    for name in ("a", "b"):
+        depth = rng.uniform(1, 2, (16, 32)).astype(np.float32)
+        normals = np.zeros((16, 32, 3), np.float32)
+        normals[..., 2] = -1
+        write_sample(ds, name, color=rng.integers(0, 255, (16, 32, 3), dtype=np.uint8), raw=depth, depth=depth,
+                     normals=normals, boundary=np.zeros((16, 32), np.uint8), color_ext="png")
+
+    def manifest(note):
+        write_manifest(ds, kind="synth", intrinsics=K, color_ext="png", extra={"note": note},
+                       samples=[{"name": "a", "split": "train"}, {"name": "b", "split": "train"}])
+    manifest("first build")
+    cfg = _cfg(tmp_path, "ds", f"model: {{native_width: 32}}\ndata: {{train: [{{kind: dataset, path: {ds}, "
+                               "split: train}], val: []}\n")
+    out = tmp_path / "o"
+    assert main(_args(cfg, out, "--iterations", "2")) == 0
+    assert json.loads((out / "data.json").read_text()).keys() == {str(ds)}
+    (out / "model.pt").unlink()  # an interrupted run
+    manifest("rebuilt")
+    assert main(_args(cfg, out, "--iterations", "3", "--resume")) == 2
+    assert f"the dataset(s) {ds} changed since" in capsys.readouterr().err
+    manifest("first build")
+    assert main(_args(cfg, out, "--iterations", "3", "--resume")) == 0
