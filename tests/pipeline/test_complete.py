@@ -138,8 +138,14 @@ def test_bad_input(case, match):
         complete(color, raw, K, method="smooth")
 
 
-def test_harmonic_fill_is_exact_on_a_ramp_and_touches_only_the_mask():
+@pytest.mark.parametrize("cholmod", [True, False])
+def test_harmonic_fill_is_exact_on_a_ramp_and_touches_only_the_mask(cholmod, monkeypatch):
     from depthfill.pipeline import harmonic_fill
+    from depthfill.solve import backends
+
+    if cholmod and not backends.HAVE_CHOLMOD:
+        pytest.skip("scikit-sparse (CHOLMOD) is not installed: the SuperLU case runs")
+    monkeypatch.setattr(backends, "HAVE_CHOLMOD", cholmod)
 
     yy, xx = np.mgrid[0:20, 0:30]
     ramp = 1.0 + 0.02 * xx + 0.01 * yy
