@@ -8,14 +8,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import as_depth
+from .._checks import as_depth, check_pixel_pair
 from ..errors import InputError
 from ..types import Intrinsics, as_intrinsics
 
 
 def pixel_rays(height: int, width: int, intrinsics) -> np.ndarray:
-    """(H, W, 3) float64 rays ((u - cx) / fx, (v - cy) / fy, 1) in the OpenCV frame; point = depth * ray."""
-    K = as_intrinsics(intrinsics)
+    """(H, W, 3) float64 rays ((u - cx) / fx, (v - cy) / fy, 1) in the OpenCV frame; point = depth * ray.
+    Intrinsics stated for another size are fitted to (width, height) by :func:`fit_intrinsics` (rescaled, or an
+    InputError for another aspect ratio)."""
+    K = fit_intrinsics(intrinsics, int(width), int(height))
     u = (np.arange(width, dtype=np.float64) - K.cx) / K.fx
     v = (np.arange(height, dtype=np.float64) - K.cy) / K.fy
     rays = np.empty((height, width, 3))
@@ -27,7 +29,7 @@ def pixel_rays(height: int, width: int, intrinsics) -> np.ndarray:
 
 def backproject(depth, intrinsics) -> np.ndarray:
     """Back-project (H, W) z-depth in metres to (H, W, 3) float32 OpenCV camera points (metres).
-    Missing pixels (depth 0) give (0, 0, 0)."""
+    Missing pixels (depth 0) give (0, 0, 0). Intrinsics of another stated size: :func:`fit_intrinsics`."""
     d = as_depth(depth)
     return (pixel_rays(*d.shape, intrinsics) * d[..., None]).astype(np.float32)
 
@@ -113,8 +115,9 @@ def resize_with_intrinsics(image: np.ndarray, intrinsics, size: tuple[int, int],
 
     Args:
         image: (H, W) or (H, W, C) array.
-        intrinsics: for the input image (its size is taken from the image).
-        size: (width, height) of the output in pixels.
+        intrinsics: for the input image (unsized: the image's; stated for another size: rescaled to it by
+            :func:`fit_intrinsics`, or an InputError for another aspect ratio).
+        size: (width, height) of the output in pixels (a pair of whole numbers).
         interpolation: "nearest" (use for depth with holes and for labels), "bilinear" or "area".
 
     Returns:
@@ -127,10 +130,8 @@ def resize_with_intrinsics(image: np.ndarray, intrinsics, size: tuple[int, int],
         raise InputError(f"image must be (H, W) or (H, W, C), got shape {image.shape}")
     if interpolation not in _INTERP:
         raise InputError(f"interpolation must be one of {sorted(_INTERP)}, got {interpolation!r}")
-    w, h = int(size[0]), int(size[1])
-    if w <= 0 or h <= 0:
-        raise InputError(f"size must be positive (width, height), got {size}")
-    K = as_intrinsics(intrinsics).with_size(image.shape[1], image.shape[0])
+    w, h = check_pixel_pair(size, "size (width, height)")
+    K = fit_intrinsics(intrinsics, image.shape[1], image.shape[0])
     newK = scale_intrinsics(K, w, h)
     if (w, h) == (image.shape[1], image.shape[0]):
         return image.copy(), newK
@@ -149,22 +150,27 @@ def resize_with_intrinsics(image: np.ndarray, intrinsics, size: tuple[int, int],
 
 def crop_with_intrinsics(image: np.ndarray, intrinsics, box: tuple[int, int, int, int]
                          ) -> tuple[np.ndarray, Intrinsics]:
-    """Crop ``box`` = (left, top, width, height) pixels; the principal point shifts by (left, top)."""
+    """Crop ``box`` = (left, top, width, height) pixels; the principal point shifts by (left, top). Intrinsics
+    of another stated size are first fitted to the image (:func:`fit_intrinsics`)."""
     image = np.asarray(image)
-    x0, y0, w, h = (int(b) for b in box)
+    try:
+        x0, y0, w, h = (int(b) for b in box)
+    except (TypeError, ValueError):
+        raise InputError(f"crop box must be (left, top, width, height) in pixels, got {box!r}") from None
     if x0 < 0 or y0 < 0 or w <= 0 or h <= 0 or x0 + w > image.shape[1] or y0 + h > image.shape[0]:
         raise InputError(f"crop box {box} does not fit an image of {image.shape[1]}x{image.shape[0]}")
-    K = as_intrinsics(intrinsics)
+    K = fit_intrinsics(intrinsics, image.shape[1], image.shape[0])
     return image[y0:y0 + h, x0:x0 + w].copy(), Intrinsics(K.fx, K.fy, K.cx - x0, K.cy - y0, w, h)
 
 
 def flip_with_intrinsics(image: np.ndarray, intrinsics) -> tuple[np.ndarray, Intrinsics]:
     """Mirror left-right: column u -> W - 1 - u, so cx -> W - 1 - cx.
 
-    Normals in a flipped image must have their x component negated (see depthfill.geometry.normals)."""
+    Normals in a flipped image must have their x component negated (see depthfill.geometry.normals). Intrinsics
+    of another stated size are first fitted to the image (:func:`fit_intrinsics`)."""
     image = np.asarray(image)
-    K = as_intrinsics(intrinsics)
     W = image.shape[1]
+    K = fit_intrinsics(intrinsics, W, image.shape[0])
     return image[:, ::-1].copy(), Intrinsics(K.fx, K.fy, W - 1 - K.cx, K.cy, W, image.shape[0])
 
 

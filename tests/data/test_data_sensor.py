@@ -148,8 +148,9 @@ def test_edge_dropout_in_stretches_along_the_edge():
     d = np.full((400, 60), 2.0, np.float32)
     d[:, 30:] = 1.0  # a vertical occluding edge between columns 29 and 30
     base = dataclasses.replace(CLEAN, edge_px=1, edge_prob=0.5)
-    iid = simulate_raw_depth(d, K, sensor=base, rng=np.random.default_rng(1)) == 0
-    seg = simulate_raw_depth(d, K, sensor=dataclasses.replace(base, edge_segment_px=20.0),
+    K400 = Intrinsics(K.fx, K.fy, 29.5, 199.5)  # this 60x400 image's (K is of 60x40 images)
+    iid = simulate_raw_depth(d, K400, sensor=base, rng=np.random.default_rng(1)) == 0
+    seg = simulate_raw_depth(d, K400, sensor=dataclasses.replace(base, edge_segment_px=20.0),
                              rng=np.random.default_rng(1)) == 0
     assert not iid[:, :29].any() and not iid[:, 31:].any()  # only the two edge columns
     assert 0.3 < iid[:, 29].mean() < 0.7 and 0.2 < seg[:, 29].mean() < 0.8

@@ -170,3 +170,33 @@ def test_fit_intrinsics_tolerance_and_partial_sizes():
         fit_intrinsics(half, 320, 240)
     with pytest.raises(InputError, match="must be positive"):
         fit_intrinsics(KINECT, 0, 480)
+
+
+def test_grid_changes_follow_the_intrinsics_stated_size():
+    """resize / crop / flip and the rays take intrinsics stated for another size through fit_intrinsics: the
+    same answer as the unsized intrinsics of the image itself; another aspect ratio is refused; a size must be two
+    whole numbers (a string was read character by character)."""
+    from depthfill.errors import InputError
+    from depthfill.geometry import (crop_with_intrinsics, fit_intrinsics, flip_with_intrinsics,
+                                    normals_from_depth, resize_with_intrinsics)
+    from depthfill.geometry.camera import pixel_rays
+    from depthfill.types import Intrinsics
+
+    big = Intrinsics(585.0, 585.0, 319.5, 239.5, 640, 480)  # stated for 640x480
+    img = np.zeros((240, 320), np.float32)
+    own = fit_intrinsics(big, 320, 240)  # the 320x240 image's own
+    assert resize_with_intrinsics(img, big, (160, 120))[1] == resize_with_intrinsics(img, own, (160, 120))[1]
+    assert resize_with_intrinsics(img, big, (160, 120))[1].fx == pytest.approx(585.0 / 4)
+    assert crop_with_intrinsics(img, big, (10, 20, 100, 50))[1] == crop_with_intrinsics(img, own, (10, 20, 100, 50))[1]
+    assert flip_with_intrinsics(img, big)[1].cx == pytest.approx(319 - own.cx)
+    np.testing.assert_allclose(pixel_rays(240, 320, big), pixel_rays(240, 320, own))
+    d = np.full((240, 320), 2.0, np.float32)
+    np.testing.assert_allclose(normals_from_depth(d + np.arange(320) * 0.01, big),
+                               normals_from_depth(d + np.arange(320) * 0.01, own), atol=1e-6)
+    with pytest.raises(InputError, match="another aspect ratio"):
+        resize_with_intrinsics(np.zeros((200, 320)), big, (160, 100))
+    for bad in ("320x240", (320,), (320, 0), (32.5, 24)):
+        with pytest.raises(InputError, match=r"size \(width, height\) must be two whole numbers"):
+            resize_with_intrinsics(img, own, bad)
+    with pytest.raises(InputError, match="crop box must be"):
+        crop_with_intrinsics(img, own, (0, 0, 100))
