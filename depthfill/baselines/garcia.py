@@ -38,6 +38,9 @@ def fill_garcia(color, raw_depth, intrinsics=None, *, n_iter: int = 100, s_start
     if int(n_iter) != n_iter or n_iter < 1:
         raise InputError(f"n_iter must be a positive integer, got {n_iter!r}")
     positive("relaxation", relaxation)
+    for name, v in (("s_start", s_start), ("s_end", s_end)):  # log10 of s: any finite number
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
+            raise InputError(f"{name} must be a finite number (log10 of the smoothing parameter), got {v!r}")
     if int(order) != order or order < 1:
         raise InputError(f"order must be a positive integer, got {order!r}")
     _, d = check_inputs(color, raw_depth, needs_color=False)

@@ -216,8 +216,13 @@ def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: i
     if not 0.0 <= photo_fraction <= 1.0 or photo_patches < 1:
         raise InputError(f"--photo-fraction must be in [0, 1] and --photo-patches >= 1, got {photo_fraction}, "
                          f"{photo_patches}")
+    for name, v in (("n_scenes", n_scenes), ("views_per_scene", views_per_scene)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise InputError(f"{name} must be a whole number >= 1, got {v!r}")
+    from .._checks import check_pixel_pair
+
+    size = check_pixel_pair(size, "size (width, height)")
     out.mkdir(parents=True, exist_ok=True)
-    size = (int(size[0]), int(size[1]))
     photo = None
     if photo_textures:
         from ..render.photo import texture_images

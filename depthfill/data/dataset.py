@@ -75,6 +75,8 @@ class DepthCompletionDataset:
         self.crop = None if crop is None else check_pixel_pair(crop, "crop")
         self.color_jitter = float(color_jitter)
         self.photometric, self.roll, self.hue = float(photometric), float(roll), float(hue)
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InputError(f"seed must be a whole number >= 0, got {seed!r}")
         self.seed = int(seed)
         self.epoch = 0
         self.as_tensors = bool(as_tensors)

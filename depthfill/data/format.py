@@ -33,7 +33,7 @@ FORMAT_VERSION = 1
 #: Bumped whenever the generators change what they write for a given seed.
 GENERATOR_VERSION = "3.3"
 DEPTH_SCALE = 4000.0
-MAX_DEPTH_M = 65535 / DEPTH_SCALE
+MAX_DEPTH_M = 65534 / DEPTH_SCALE
 """The largest depth the dataset's uint16 PNGs hold (16.38 m); write_sample writes farther ones as missing."""
 KINDS = ("color", "raw", "depth", "normals", "boundary", "mask")
 MASK_RAW, MASK_DSTAR = 1, 2
@@ -75,11 +75,11 @@ def write_sample(root, name: str, *, color: np.ndarray, raw: np.ndarray, depth: 
         if np.asarray(arr).shape[:2] != (H, W):
             raise InputError(f"sample {name}: {key} is {np.asarray(arr).shape[:2]} but depth is {(H, W)}")
     # beyond the 16-bit files' range a depth is written as missing (with its normal), not clipped to a wrong one
-    far = np.asarray(depth, np.float64) > MAX_DEPTH_M
+    far = np.rint(np.asarray(depth, np.float64) * DEPTH_SCALE) >= 65535  # (65535 reads back as missing)
     if far.any():
         depth = np.where(far, 0.0, depth)
         normals = np.where(far[..., None], 0.0, normals)
-    far_raw = np.asarray(raw, np.float64) > MAX_DEPTH_M
+    far_raw = np.rint(np.asarray(raw, np.float64) * DEPTH_SCALE) >= 65535
     if far_raw.any():
         raw = np.where(far_raw, 0.0, raw)
     if png_compression is not None and not 0 <= int(png_compression) <= 9:

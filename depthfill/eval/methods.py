@@ -122,8 +122,8 @@ class MethodSpec:
                     raise InputError(f"method spec {spec!r}: keep must be a positive integer or 'all'")
                 keep = value
             elif key == "seed":
-                if not isinstance(value, int) or isinstance(value, bool):
-                    raise InputError(f"method spec {spec!r}: seed must be an integer")
+                if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                    raise InputError(f"method spec {spec!r}: seed must be a whole number >= 0")
                 seed = value
             elif key == "name":
                 name = text.strip()

@@ -112,7 +112,13 @@ def _load_prediction(path: Path) -> np.ndarray:
     from ..io import read_depth
 
     # a saved 65535 is the original's clip at 16.38 m, scored as that depth as evalDepth.m does
-    return read_depth(path, scale=DEPTH_SCALE if path.suffix == ".png" else None, invalid_value=None)
+    if path.suffix == ".npy":  # the predict step's own float32 metres (clipped >= 0): any finite value scores
+        # (read_depth's sensor-range check would refuse a predicted 0.05 mm or 20 km after predicting it)
+        from .._checks import input_file
+
+        return np.maximum(np.nan_to_num(np.load(input_file(path), allow_pickle=False).astype(np.float32),
+                                        nan=0.0, posinf=0.0, neginf=0.0), 0.0)
+    return read_depth(path, scale=DEPTH_SCALE, invalid_value=None)
 
 
 def predict(dataset, method, out, *, split: str = "val", frames: int | None = None, fmt: str = "png",

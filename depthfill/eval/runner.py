@@ -132,6 +132,8 @@ def run_benchmark(dataset, methods: Sequence, out, *, split: str = "val", frames
         raise InputError(f"format must be one of {FORMATS}, got {fmt!r}")
     if paper is not None and paper not in tables.PAPER_TABLES:
         raise InputError(f"paper must be one of {', '.join(tables.PAPER_TABLES)}, got {paper!r}")
+    if isinstance(methods, str):  # "smooth,pde", as the command line takes them
+        methods = [m.strip() for m in methods.split(",") if m.strip()]
     specs = [as_spec(m) for m in methods]
     if not specs:
         raise InputError("no methods given")

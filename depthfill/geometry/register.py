@@ -163,7 +163,10 @@ def write_rig_json(path, rig: Rig, *, extra: dict | None = None) -> None:
 def _color_intrinsics_for(rig: Rig, size) -> Intrinsics:
     if size is None:
         return rig.color
-    return fit_intrinsics(rig.color, int(size[0]), int(size[1]), what="the output grid")
+    from .._checks import check_pixel_pair
+
+    w, h = check_pixel_pair(size, "size (width, height)")
+    return fit_intrinsics(rig.color, w, h, what="the output grid")
 
 
 _MAPS: dict = {}
@@ -287,7 +290,7 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
     Kc = _color_intrinsics_for(rig, size)
     W, H = Kc.width, Kc.height
     if rig.is_identity and (W, H) == (d.shape[1], d.shape[0]):
-        return d.copy()
+        return d.astype(np.float32)
     zoom = min(Kc.fx / rig.depth.fx, Kc.fy / rig.depth.fy)
     if zoom > 1.5:
         from ..errors import warn_input

@@ -387,10 +387,10 @@ def write_depth(path, depth: np.ndarray, *, scale: float = 1000.0, clip: bool = 
             if not np.all(np.isfinite(d)) or np.any(d < 0):
                 raise InputError(f"{path}: depth has non-finite or negative values")
             q = np.rint(d * scale)
-            if np.any(q > 65535):
+            if np.any(q >= 65535):  # (65535 is the 16-bit files' missing marker: a depth stored so reads missing)
                 raise InputError(f"{path}: depth up to {float(d.max()):g} m does not fit a 16-bit file at "
-                                 f"{scale:g} units per metre (max {65535 / scale:g} m): use a smaller scale "
-                                 "(--out-scale) or a float format (.npy, .pfm, .exr)")
+                                 f"{scale:g} units per metre (max {65534 / scale:g} m; 65535 means missing): use a "
+                                 "smaller scale (--out-scale) or a float format (.npy, .pfm, .exr)")
             if np.any((q == 0) & (d > 0)):
                 raise InputError(f"{path}: depths down to {float(d[d > 0].min()):g} m round to 0 (= missing) at "
                                  f"{scale:g} units per metre: use a larger scale (--out-scale) or a float format")

@@ -13,8 +13,13 @@ def occlusion_weight_from_probabilities(probabilities, *, power: float = 3.0) ->
     p = np.asarray(probabilities)
     if p.ndim != 3 or p.shape[2] != 3:
         raise InputError(f"boundary probabilities must be (H, W, 3), got {p.shape}")
+    if isinstance(power, bool) or not isinstance(power, (int, float, np.floating, np.integer)) or not (
+            np.isfinite(power) and power > 0):
+        raise InputError(f"power must be a finite number > 0, got {power!r}")
     # the occlusion channel alone, in float64 (the other two channels are not read or converted)
     w = np.clip(1.0 - p[..., 1].astype(np.float64), 0.0, 1.0)
+    if np.isnan(w).any():  # (clip keeps NaN)
+        raise InputError(f"boundary probabilities hold {int(np.isnan(w).sum())} NaN occlusion values")
     if power == 3.0:
         return (w * w * w).astype(np.float32)
     return w.__pow__(power).astype(np.float32)

@@ -90,8 +90,14 @@ def depth_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray) -> dict:
     true RMSE and MAE, delta_1.25 (%). As depthfill.eval.metrics (the benchmark's): pixels without ground truth
     (G = 0 or NaN) are left out of ``mask``, negative predictions count as 0 (the original's uint16 files)."""
     g_all = np.asarray(gt, np.float64)
+    pred = np.asarray(pred, np.float64)
+    if pred.shape != g_all.shape or np.shape(mask) != g_all.shape:
+        from ..errors import InputError
+
+        raise InputError(f"depth_metrics: pred {pred.shape}, gt {g_all.shape} and mask {np.shape(mask)} must have "
+                         "one shape (an (H, W, 1) prediction would broadcast)")
     mask = np.asarray(mask, bool) & (g_all > 0)
-    d, g = np.maximum(np.asarray(pred, np.float64)[mask], 0.0), g_all[mask]
+    d, g = np.maximum(pred[mask], 0.0), g_all[mask]
     if d.size == 0:
         return {"rel": float("nan"), "rmedse": float("nan"), "rmse": float("nan"), "mae": float("nan"),
                 "d125": float("nan"), "n": 0}

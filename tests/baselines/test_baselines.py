@@ -272,3 +272,21 @@ def test_bad_options_raise():
         fill_tgv(random_color(), raw, init="zeros")
     with pytest.raises(InputError, match="backend"):
         fill_fast_bilateral(random_color(), raw, backend="cuda")
+
+
+def test_garcia_and_occlusion_weight_refuse_non_finite_parameters():
+    from depthfill.baselines.garcia import fill_garcia
+    from depthfill.errors import InputError
+    from depthfill.solve import occlusion_weight_from_probabilities
+
+    raw = np.ones((4, 4), np.float32)
+    raw[1, 1] = 0
+    for bad in (float("nan"), float("inf")):
+        with pytest.raises(InputError, match="s_start must be a finite number"):
+            fill_garcia(None, raw, s_start=bad)
+    with pytest.raises(InputError, match="power must be a finite number > 0"):
+        occlusion_weight_from_probabilities(np.zeros((2, 2, 3)), power=-1)
+    with pytest.raises(InputError, match="NaN occlusion values"):
+        occlusion_weight_from_probabilities(np.full((2, 2, 3), np.nan))
+    w = occlusion_weight_from_probabilities(np.array([[[0.5, 0.5, 0.0]]]), power=2)
+    assert w.dtype == np.float32 and w[0, 0] == pytest.approx(0.25)

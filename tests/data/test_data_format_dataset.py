@@ -192,3 +192,15 @@ def test_dataset_size_is_width_height_and_checked(tmp_path, rng):
             DepthCompletionDataset(tmp_path, "train", size=bad)
     with pytest.raises(InputError, match=r"is \(width, height\) here.*give size=\(16, 12\)"):
         DepthCompletionDataset(tmp_path, "train", size=(12, 16))  # a training config's [height, width] order
+
+
+def test_builders_and_the_dataset_refuse_counts_sizes_and_seeds_out_of_range(tmp_path):
+    from depthfill.data.build_synth import build_synth_dataset
+
+    for kw, match in ((dict(n_scenes=0), "n_scenes must be a whole number >= 1"),
+                      (dict(views_per_scene=0), "views_per_scene must be a whole number >= 1"),
+                      (dict(size="64x48"), r"size \(width, height\) must be two whole numbers")):
+        args = dict(n_scenes=1, views_per_scene=1, seed=0, size=(64, 48), progress=False, workers=1) | kw
+        with pytest.raises(InputError, match=match):
+            build_synth_dataset(tmp_path / "s", **args)
+        assert not (tmp_path / "s").exists()

@@ -370,7 +370,7 @@ def test_synth_resume_refuses_other_arguments_and_far_depths_are_written_as_miss
     write_sample(tmp_path / "w", "a", color=np.zeros((4, 5, 3), np.uint8), raw=depth, depth=depth,
                  normals=normals, boundary=np.zeros((4, 5), np.uint8), color_ext="png")
     s = read_sample(tmp_path / "w", "a", color_ext="png")
-    assert MAX_DEPTH_M == 65535 / 4000                               # the uint16 files at 4000 per metre
+    assert MAX_DEPTH_M == 65534 / 4000  # the uint16 files at 4000 per metre (65535: missing)
     assert s["depth"][0, 0] == 0 and s["depth_raw"][0, 0] == 0 and s["depth"][1, 1] == 2.0
     assert np.all(s["normals"][0, 0] == 0)
 

@@ -330,3 +330,20 @@ def test_summary_tables_keep_methods_scored_earlier_on_the_same_frames(dataset, 
     runner.run_benchmark(dataset, ["pde"], out, step="score", frames=1, progress=False, plots=False, log=None)
     with open(out / "summary.csv", newline="") as f:
         assert {r["method"] for r in csv.DictReader(f)} == {"pde"}  # smooth was scored on 2 frames, not this 1
+
+
+def test_api_edges_of_the_benchmark(dataset, tmp_path):
+    """A comma string of methods is split (it was iterated by characters), a negative seed is refused at parse
+    time, and npy predictions score whatever finite depth the predict step saved (a 0.05 mm one was refused)."""
+    out = tmp_path / "bench"
+    res = runner.run_benchmark(dataset, "smooth,pde", out, progress=False, plots=False, log=None)
+    assert set(res["summaries"]) == {"smooth", "pde"}
+    with pytest.raises(InputError, match="seed must be a whole number >= 0"):
+        runner.MethodSpec.parse("pde:seed=-1")
+    runner.predict(dataset, "smooth", tmp_path / "npy", fmt="npy", progress=False)
+    pred = tmp_path / "npy" / "smooth" / "pred" / "f000.npy"
+    d = np.load(pred)
+    d[3, 3] = 5e-5  # 0.05 mm: finite, below the sensor range read_depth checks
+    np.save(pred, d)
+    s = runner.score(dataset, tmp_path / "npy", "smooth")
+    assert s["pooled"]["all"]["n_pixels"] > 0

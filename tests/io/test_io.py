@@ -238,3 +238,21 @@ def test_an_exif_rotated_color_is_read_as_stored_with_a_warning(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         read_color(tmp_path / "p.jpg")
+
+
+def test_a_depth_that_would_be_stored_as_65535_is_never_written_as_a_value(tmp_path):
+    """65535 is the 16-bit files' missing marker: write_depth refuses a depth that rounds to it, and a dataset
+    sample writes it as missing (it would read back as missing anyway, silently)."""
+    from depthfill.data.format import DEPTH_SCALE, read_sample, write_sample
+
+    with pytest.raises(InputError, match="65535 means missing"):
+        write_depth(tmp_path / "d.png", np.array([[65.535, 1.0]], np.float32), scale=1000)
+    write_depth(tmp_path / "ok.png", np.array([[65.534, 1.0]], np.float32), scale=1000)
+    assert read_depth(tmp_path / "ok.png", scale=1000)[0, 0] == pytest.approx(65.534)
+    d = np.full((2, 2), 2.0, np.float32)
+    d[0, 0] = 65535 / DEPTH_SCALE  # 16.38375 m: rounds to 65535
+    n = np.zeros((2, 2, 3), np.float32)
+    n[..., 2] = -1
+    _, depth = write_sample(tmp_path / "ds", "a", color=np.zeros((2, 2, 3), np.uint8), raw=d, depth=d, normals=n,
+                            boundary=np.zeros((2, 2), np.uint8), color_ext="png")
+    assert depth[0, 0] == 0 and read_sample(tmp_path / "ds", "a", color_ext="png")["depth"][0, 0] == 0

@@ -68,3 +68,10 @@ def test_depth_metrics():
     m = depth_metrics(d, g, np.ones(3, bool))
     assert m["rel"] == pytest.approx(0.1) and m["mae"] == pytest.approx(1.1 / 3)
     assert m["d125"] == pytest.approx(200 / 3)  # 4 vs 3 is off by 1.33 > 1.25
+
+
+def test_depth_metrics_refuses_shapes_that_would_broadcast():
+    from depthfill.errors import InputError
+
+    with pytest.raises(InputError, match="must have one shape"):
+        depth_metrics(np.ones((2, 2, 1)), np.ones((2, 2)), np.ones((2, 2), bool))
