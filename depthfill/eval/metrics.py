@@ -307,7 +307,10 @@ def _normal_angles(pred, gt, mask) -> np.ndarray:
     if a.shape != b.shape:
         raise InputError(f"pred normals are {a.shape} but gt normals are {b.shape}: shape mismatch")
     ang = angular_error_deg(a, b)
-    ok = np.isfinite(ang)
+    # the pixels scored are the ground truth's (a non-zero normal); a predicted normal there without direction
+    # (a zero vector) is 180 degrees off, wrong rather than left out (as depthfill.train.metrics counts it)
+    ok = np.abs(b).sum(axis=-1) > 0
+    ang = np.where(np.isfinite(ang), ang, 180.0)
     if mask is not None:
         m = np.asarray(mask)
         if m.shape != a.shape[:2]:
@@ -329,7 +332,8 @@ def normal_metrics(pred, gt, mask=None, *, thresholds_deg=NORMAL_THRESHOLDS_DEG)
     """Angle-error metrics of one normal map.
 
     Args:
-        pred, gt: (H, W, 3) normals (any length; zero vectors = no normal, not evaluated), same frame.
+        pred, gt: (H, W, 3) normals, same frame (any length; a zero gt vector = no normal, not evaluated; a
+            zero predicted one counts as 180 degrees).
         mask: optional (H, W) bool, the pixels to evaluate (e.g. ``raw_depth == 0``: inside raw holes).
         thresholds_deg: angle thresholds in degrees for the "% within" values.
 

@@ -122,16 +122,16 @@ def _tilted(deg: float) -> list[float]:
 def test_normal_metrics_hand_computed():
     gt = np.array([[[0.0, 0.0, -1.0]] * 5])                              # (1, 5, 3)
     pred = np.array([[_tilted(0), _tilted(10), _tilted(20), _tilted(45), [0.0, 0.0, 0.0]]])
-    m = normal_metrics(pred, gt)                                         # the zero vector is not scored
-    assert m.n_pixels == 4
-    assert m.mean_deg == pytest.approx(18.75, abs=1e-9)
-    assert m.median_deg == pytest.approx(15.0, abs=1e-9)
-    assert m.within == (50.0, 75.0, 75.0)
-    inside = normal_metrics(pred, gt, np.array([[False, False, True, True, True]]))
+    m = normal_metrics(pred, gt)                             # the zero prediction: 180 degrees, not left out
+    assert m.n_pixels == 5
+    assert m.mean_deg == pytest.approx(51.0, abs=1e-9)                   # (0 + 10 + 20 + 45 + 180) / 5
+    assert m.median_deg == pytest.approx(20.0, abs=1e-9)
+    assert m.within == (40.0, 60.0, 60.0)
+    inside = normal_metrics(pred, gt, np.array([[False, False, True, True, False]]))
     assert inside.n_pixels == 2 and inside.mean_deg == pytest.approx(32.5, abs=1e-9)
     acc = NormalMetricsAccumulator()
     acc.add(pred[:, :2], gt[:, :2])
-    acc.add(pred[:, 2:], gt[:, 2:])
+    acc.add(pred[:, 2:4], gt[:, 2:4])
     assert acc.result().median_deg == pytest.approx(15.0, abs=1e-9)     # pooled: median of 0, 10, 20, 45
     with pytest.raises(InputError, match="shape mismatch"):
         normal_metrics(pred, gt[:, :4])
