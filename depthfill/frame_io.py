@@ -163,16 +163,15 @@ def _write_panel(path: Path, f: _Frame) -> None:
     """color | raw | completed (one depth colour scale, with its bar) | normals | confidence."""
     import cv2
 
-    from .viz import colorize_confidence, colorize_depth, colorize_normals, colour_bar, panel
+    from .viz import colorize_confidence, colorize_depth, colorize_normals, colour_bar, depth_range, panel
 
     r = f.result
     H, W = r.depth.shape
     raw = f.raw if f.raw.shape == (H, W) else cv2.resize(f.raw, (W, H), interpolation=cv2.INTER_NEAREST_EXACT)
-    vals = r.depth[np.isfinite(r.depth)]
-    vmin, vmax = (float(v) for v in np.percentile(vals, [1, 99]))
+    vmin, vmax = depth_range(r.depth)
     tiles = [f.color_at_output_size(), colorize_depth(raw, vmin=vmin, vmax=vmax),
              colorize_depth(r.depth, vmin=vmin, vmax=vmax)]
-    titles = ["color", f"raw ({100 * (raw == 0).mean():.0f}% missing)", f"completed ({r.method})"]
+    titles = ["color", f"raw ({_percent(float((raw == 0).mean()))} missing: grey)", f"completed ({r.method})"]
     if r.normals is not None:
         tiles.append(colorize_normals(r.normals))
         titles.append("predicted normals")
@@ -180,7 +179,17 @@ def _write_panel(path: Path, f: _Frame) -> None:
         tiles.append(colorize_confidence(r.confidence, r.underconstrained))
         n_under = int(r.underconstrained.sum()) if r.underconstrained is not None else 0
         titles.append(f"confidence ({n_under} underconstrained: red)" if n_under else "confidence")
-    write_color(path, panel(tiles, titles, bar=colour_bar(H, vmin, vmax)))
+    write_color(path, panel(tiles, titles, bar=colour_bar(H, vmin, vmax), bar_after=2))  # beside the depths
+
+
+def _percent(fraction: float) -> str:
+    """A share as the panels and the summary lines print it: whole percents, but never "0%" or "100%" for a
+    share that is not exactly that (a frame with a few observed pixels is "> 99%" missing)."""
+    if 0 < fraction < 0.005:
+        return "< 1%"
+    if 0.995 <= fraction < 1:
+        return "> 99%"
+    return f"{100 * fraction:.0f}%"
 
 
 def _write_ply(path: Path, f: _Frame) -> None:

@@ -4,8 +4,14 @@ from __future__ import annotations
 import numpy as np
 
 
+#: The colour of pixels without depth in the depth pictures: a mid grey, which the turbo colour map never takes
+#: (its near end is almost black: black holes beside near surfaces were hard to tell apart).
+NO_DEPTH_RGB = (128, 128, 128)
+
+
 def colorize_depth(depth: np.ndarray, *, vmin: float | None = None, vmax: float | None = None) -> np.ndarray:
-    """(H, W) metres -> (H, W, 3) uint8 RGB (turbo colour map); missing (0) pixels are black."""
+    """(H, W) metres -> (H, W, 3) uint8 RGB (turbo colour map, vmin blue ... vmax red; default the 1st and 99th
+    percentiles of the valid depth); missing (0) pixels are grey (:data:`NO_DEPTH_RGB`)."""
     import cv2
 
     d = np.asarray(depth, dtype=np.float64)
@@ -17,8 +23,24 @@ def colorize_depth(depth: np.ndarray, *, vmin: float | None = None, vmax: float 
         vmax = hi if vmax is None else vmax
     t = np.clip((d - vmin) / max(vmax - vmin, 1e-9), 0, 1)
     rgb = cv2.applyColorMap((t * 255).astype(np.uint8), cv2.COLORMAP_TURBO)[..., ::-1].copy()
-    rgb[~valid] = 0
+    rgb[~valid] = NO_DEPTH_RGB
     return rgb
+
+
+#: The depth pictures' colour scale spans at least this (metres): a flat scene's millimetre ripples are not
+#: stretched over the whole colour map.
+MIN_SPAN_M = 0.05
+
+
+def depth_range(*depths: np.ndarray) -> tuple[float, float]:
+    """(vmin, vmax) metres of one colour scale for several depth maps: the 1st and 99th percentiles of their
+    valid (finite, > 0) depths together, widened about its centre to at least :data:`MIN_SPAN_M`."""
+    vals = np.concatenate([np.asarray(d, np.float64)[np.isfinite(d) & (np.asarray(d) > 0)] for d in depths])
+    lo, hi = (float(v) for v in np.percentile(vals, [1, 99])) if vals.size else (0.0, 1.0)
+    if hi - lo < MIN_SPAN_M:
+        mid = 0.5 * (lo + hi)
+        lo, hi = max(0.0, mid - MIN_SPAN_M / 2), mid + MIN_SPAN_M / 2
+    return lo, hi
 
 
 def colorize_normals(normals: np.ndarray) -> np.ndarray:
@@ -57,16 +79,20 @@ def colour_bar(height: int, vmin: float, vmax: float, *, width: int = 60, unit: 
     bar = cv2.applyColorMap((np.repeat(t, 14, 1) * 255).astype(np.uint8), cv2.COLORMAP_TURBO)[..., ::-1]
     out = np.full((height, width, 3), 255, np.uint8)
     out[:, :14] = bar
+    span = abs(vmax - vmin)
+    digits = 2 if span >= 0.2 else 3 if span >= 0.02 else 4  # the three labels always differ
     for frac in (0.0, 0.5, 1.0):
         y = int(round((1 - frac) * (height - 1)))
         y_text = min(max(y + 4, 10), height - 3)
-        cv2.putText(out, f"{vmin + frac * (vmax - vmin):.2f}{unit}", (16, y_text), cv2.FONT_HERSHEY_SIMPLEX,
-                    0.33, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(out, f"{vmin + frac * (vmax - vmin):.{digits}f}{unit}", (16, y_text),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.33, (0, 0, 0), 1, cv2.LINE_AA)
     return out
 
 
-def panel(images: list[np.ndarray], titles: list[str], *, bar: np.ndarray | None = None) -> np.ndarray:
-    """Side-by-side (H, W, 3) uint8 images with a title strip above each; optional colour bar at the end."""
+def panel(images: list[np.ndarray], titles: list[str], *, bar: np.ndarray | None = None,
+          bar_after: int | None = None) -> np.ndarray:
+    """Side-by-side (H, W, 3) uint8 images with a title strip above each; an optional colour bar right after
+    image ``bar_after`` (0-based; default the last), i.e. beside the tiles whose colours it explains."""
     import cv2
 
     H = max(im.shape[0] for im in images)
@@ -89,14 +115,18 @@ def panel(images: list[np.ndarray], titles: list[str], *, bar: np.ndarray | None
         two = fits(title, im.shape[1]) < 0.32 and sep
         lines.append([head, "(" + tail] if two else [title])
     strip_h = 22 if all(len(t) == 1 for t in lines) else 36
+    after = len(ims) - 1 if bar_after is None else int(bar_after)
+    if not 0 <= after < len(ims):
+        raise ValueError(f"bar_after must index one of the {len(ims)} images, got {bar_after}")
     tiles = []
-    for im, text in zip(ims, lines):
+    for i, (im, text) in enumerate(zip(ims, lines)):
         strip = np.full((strip_h, im.shape[1], 3), 255, np.uint8)
         for k, line in enumerate(text):
             cv2.putText(strip, line, (4, 15 + 14 * k), font, fits(line, im.shape[1]), (0, 0, 0), 1, cv2.LINE_AA)
         tiles.append(np.concatenate([strip, im], 0))
         tiles.append(np.full((H + strip_h, 4, 3), 255, np.uint8))
-    if bar is not None:
-        bar = cv2.resize(bar, (bar.shape[1], H), interpolation=cv2.INTER_NEAREST)
-        tiles.append(np.concatenate([np.full((strip_h, bar.shape[1], 3), 255, np.uint8), bar], 0))
+        if bar is not None and i == after:
+            b = cv2.resize(bar, (bar.shape[1], H), interpolation=cv2.INTER_NEAREST)
+            tiles.append(np.concatenate([np.full((strip_h, b.shape[1], 3), 255, np.uint8), b], 0))
+            tiles.append(np.full((H + strip_h, 8, 3), 255, np.uint8))
     return np.concatenate(tiles, 1)

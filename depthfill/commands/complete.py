@@ -778,7 +778,7 @@ def register(sub) -> None:
                        ("weight", "the tangent term's weight in the solve, 16-bit PNG (1000 x W): the occlusion "
                                   "weight times the hole rules' factors"),
                        ("confidence", "confidence map, 16-bit PNG"),
-                       ("panel", "side-by-side picture: color | raw | completed | normals"),
+                       ("panel", "picture: color | raw | completed (+ depth colour bar) | normals | confidence"),
                        ("ply", "point cloud of the completed depth: colour, normals, per-point confidence"),
                        ("json", "record: time per stage, hole fraction, solver info")):
         out.add_argument(f"--{name}", metavar="PATH", help=f"write {what}")

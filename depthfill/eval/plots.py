@@ -9,7 +9,6 @@ import json
 from pathlib import Path
 from typing import Sequence
 
-import numpy as np
 
 from .methods import MethodSpec, as_spec
 from .predict import _load_prediction, method_dir
@@ -122,7 +121,7 @@ def plot_benchmark(out, summaries: Sequence[dict]) -> list[Path]:
 def write_panels(out, dataset, specs: Sequence, *, n: int = 3) -> list[Path]:
     """OUT/panels/NAME.png for the first ``n`` frames: color, raw, each method's saved prediction, truth."""
     from ..io import write_color
-    from ..viz import colorize_depth, colour_bar, panel
+    from ..viz import colorize_depth, colour_bar, depth_range, panel
 
     folder = Path(out) / "panels"
     folder.mkdir(parents=True, exist_ok=True)
@@ -130,10 +129,10 @@ def write_panels(out, dataset, specs: Sequence, *, n: int = 3) -> list[Path]:
     for name in dataset.names[:n]:
         sample = dataset.read(name)
         gt = sample["depth"]
-        vals = gt[gt > 0]
-        vmin, vmax = (np.percentile(vals, [1, 99]) if vals.size else (0.0, 1.0))
+        vmin, vmax = depth_range(gt)
         images = [sample["color"], colorize_depth(sample["depth_raw"], vmin=vmin, vmax=vmax)]
-        titles = ["color", "raw"]
+        sparse = any(as_spec(spec).keep for spec in specs)  # runs that saw only some of these pixels
+        titles = ["color", "raw (all the sensor's: keep-N runs saw N of them)" if sparse else "raw"]
         for spec in specs:
             spec = as_spec(spec)
             rec = method_dir(out, spec) / "method.json"
