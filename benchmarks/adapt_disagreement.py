@@ -8,9 +8,8 @@ Prints one markdown row: frames, the median and range of the per-frame median an
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 import json
 from pathlib import Path
 

@@ -16,9 +16,8 @@ else random weights (time does not depend on the weights).
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 import json
 import statistics
 import time

@@ -11,9 +11,8 @@ network / solve stage medians.
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 import json
 import time
 from pathlib import Path

@@ -9,9 +9,8 @@ depths differ by more than 1 µm (and the largest difference), and the median ti
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 import json
 import time
 from pathlib import Path

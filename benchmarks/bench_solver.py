@@ -10,9 +10,8 @@ same with the whole hole block factored; ``schur-blocks`` the CG on split sparse
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 import json
 import os
 import platform

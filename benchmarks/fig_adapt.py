@@ -5,9 +5,8 @@ color | normals of the raw depth (what adaptation trains on) | predicted normals
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -35,6 +34,8 @@ def main(argv=None) -> int:
     K = camera_preset("tum")
     net = load_predictor()
     before = net.predict(color)["normals"]
+    adapt_predictor(net, color, raw, K, steps=1, boundary_weight=ADAPT_BOUNDARY_WEIGHT)  # warm-up: the time shown
+    # is a running process's (the first call in a process pays the autograd and kernel set-up)
     t = time.perf_counter()
     adapted, info = adapt_predictor(net, color, raw, K, steps=args.steps, boundary_weight=ADAPT_BOUNDARY_WEIGHT)
     seconds = time.perf_counter() - t

@@ -11,9 +11,8 @@ test so that no shifted pixel comes from outside the image.
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 import json
 from pathlib import Path
 

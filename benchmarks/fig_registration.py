@@ -8,9 +8,8 @@ rig, or the NYU Depth v2 raw sample with the nyu rig (without and with its lens 
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 from pathlib import Path
 
 import cv2

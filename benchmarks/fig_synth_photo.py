@@ -6,9 +6,8 @@ then two views with photo textures cut from real frames (``--textures``, folders
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 
 import cv2
 import numpy as np

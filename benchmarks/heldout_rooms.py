@@ -28,9 +28,8 @@ those with D* > 0 and raw depth 0 (the paper's protocol); Rel = median |D - D*| 
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 import copy
 import json
 import time

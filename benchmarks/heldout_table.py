@@ -14,9 +14,8 @@ the unobserved pixels for every method (Rel, change vs Smooth, true RMSE, MAE, f
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 import json
 from pathlib import Path
 

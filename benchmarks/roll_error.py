@@ -12,9 +12,8 @@ TUM's motion-capture world has z up; a 7-Scenes world has no stated up axis (its
 """
 from __future__ import annotations
 
-import sys
-
 import argparse
+import sys
 import json
 from pathlib import Path
 
