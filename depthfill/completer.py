@@ -307,8 +307,8 @@ class Completer:
                 seen = depth > 0 if max_range is None else (depth > 0) & (depth <= max_range)
                 if not np.any(seen):  # nothing observed: no targets (a dropped frame of the sensor)
                     continue
-                raw, K, _ = core._frame_inputs(color, depth, self.intrinsics, output_size=None, max_range=max_range,
-                                               anchor_depth=None, bound_margin=None)
+                raw, K, _, _ = core._frame_inputs(color, depth, self.intrinsics, output_size=None,
+                                                  max_range=max_range, anchor_depth=None, bound_margin=None)
                 pairs.append((color, raw, K))
             if not pairs:
                 raise InputError("adapt_to_sequence needs at least one frame with observed depth")

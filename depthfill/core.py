@@ -376,8 +376,9 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
         tangent_weight=tangent_weight, backend=backend, method_options=method_options, adapt=adapt,
         adapt_lr=adapt_lr, adapt_threshold=adapt_threshold, hole_tangent_scale=hole_tangent_scale,
         hole_reliability=hole_reliability, border_band=border_band))["output_size"]
-    raw, K, bound_margin = _frame_inputs(color, raw_depth, intrinsics, output_size=output_size,
-                                         max_range=max_range, anchor_depth=anchor_depth, bound_margin=bound_margin)
+    raw, K, bound_margin, anchor_only = _frame_inputs(color, raw_depth, intrinsics, output_size=output_size,
+                                                      max_range=max_range, anchor_depth=anchor_depth,
+                                                      bound_margin=bound_margin)
     color = np.asarray(color)
     timings: dict[str, float] = {}
 
@@ -417,6 +418,8 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
     result = complete_from_cues(raw, cues, K, opts, method=Method.OURS.value, occlusion_weighting=occlusion_weighting,
                                 tangent_factors=factors, output_size=output_size, bound_margin=bound_margin,
                                 max_range=max_range, preserve_observed=preserve_observed, timings=timings, t0=t0)
+    if anchor_only and result.confidence is not None:  # no pixel was observed: the made-up anchor is not one
+        result = dataclasses.replace(result, confidence=np.zeros_like(result.confidence))
     return result if network is None else dataclasses.replace(result, network=network)
 
 
@@ -435,9 +438,10 @@ def _network_record(predictor, adapt_steps: int) -> dict:
 
 
 def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, anchor_depth, bound_margin
-                  ) -> tuple[np.ndarray, Intrinsics, float | None]:
+                  ) -> tuple[np.ndarray, Intrinsics, float | None, bool]:
     """The checked inputs of one frame: (raw (H, W) float32 metres cut at max_range and anchored, the
-    Intrinsics with the size stated, the bound margin: None in the anchored depth-estimation mode)."""
+    Intrinsics with the size stated, the bound margin: None in the anchored depth-estimation mode, whether the
+    depth was only the anchor)."""
     color = _check_color(color)
     raw = as_depth(raw_depth, name="raw_depth").astype(np.float32)
     if color.shape[:2] != raw.shape:
@@ -455,10 +459,11 @@ def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, ancho
         if anchor_depth is None and np.any(uncut > 0) and not np.any(raw > 0):
             raise InputError(f"max_range = {max_range:g} m drops every observed pixel (the nearest is "
                              f"{float(uncut[uncut > 0].min()):.3g} m away; the CLI's --max-range)")
-    if not np.any(raw > 0):
+    anchor_only = not np.any(raw > 0)
+    if anchor_only:
         raw = anchored(raw, anchor_depth)
         bound_margin = None  # one anchor pixel says nothing about the scene's depth range
-    return raw, K, bound_margin
+    return raw, K, bound_margin, anchor_only
 
 
 def warn_unlikely_inputs(raw: np.ndarray, K: Intrinsics) -> None:

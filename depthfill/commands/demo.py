@@ -77,7 +77,7 @@ def run_frames(out: Path, *, method: str | None = None) -> list[dict]:
         print(f"[demo] {name}: {raw.shape[1]}x{raw.shape[0]}, {100 * rec['hole_fraction']:.1f}% missing, "
               f"method {method}: {t['total'] * 1e3:.0f} ms"
               + (f" (network {t['network'] * 1e3:.0f} ms, solve {t['solve'] * 1e3:.0f} ms)" if "network" in t else "")
-              + f" -> {paths['depth'].name}, {paths['panel'].name}, {paths['ply'].name}")
+              + " -> " + ", ".join(p.name for p in paths.values()))
     return records
 
 

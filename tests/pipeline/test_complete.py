@@ -110,6 +110,7 @@ def test_baseline_method_and_depth_estimation_mode():
     res = complete(np.zeros((24, 32, 3), np.uint8), np.zeros((24, 32), np.float32), K,
                    predictor=ExactNetwork(normals, 1 - crease_weight(ids)), anchor_depth=3.0)
     assert res.depth[12, 16] == pytest.approx(3.0, abs=1e-3)
+    assert not res.confidence.any()  # nothing was observed: the made-up anchor is no observation
 
 
 @pytest.mark.parametrize("case,match", [
