@@ -163,7 +163,7 @@ def _write_panel(path: Path, f: _Frame) -> None:
     """color | raw | completed (one depth colour scale, with its bar) | normals | confidence."""
     import cv2
 
-    from .viz import colorize_confidence, colorize_depth, colorize_normals, colour_bar, depth_range, panel
+    from .viz import colorize_confidence, colorize_depth, colorize_normals, depth_range, panel
 
     r = f.result
     H, W = r.depth.shape
@@ -179,7 +179,7 @@ def _write_panel(path: Path, f: _Frame) -> None:
         tiles.append(colorize_confidence(r.confidence, r.underconstrained))
         n_under = int(r.underconstrained.sum()) if r.underconstrained is not None else 0
         titles.append(f"confidence ({n_under} underconstrained: red)" if n_under else "confidence")
-    write_color(path, panel(tiles, titles, bar=colour_bar(H, vmin, vmax), bar_after=2))  # beside the depths
+    write_color(path, panel(tiles, titles, bar=(vmin, vmax), bar_after=2))  # beside the depths
 
 
 def _percent(fraction: float) -> str:

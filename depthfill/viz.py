@@ -89,14 +89,23 @@ def colour_bar(height: int, vmin: float, vmax: float, *, width: int = 60, unit: 
     return out
 
 
-def panel(images: list[np.ndarray], titles: list[str], *, bar: np.ndarray | None = None,
-          bar_after: int | None = None) -> np.ndarray:
+#: Tiles lower than this (pixels) are magnified by a whole factor in :func:`panel`.
+MIN_TILE_PX = 160
+
+
+def panel(images: list[np.ndarray], titles: list[str], *, bar=None, bar_after: int | None = None) -> np.ndarray:
     """Side-by-side (H, W, 3) uint8 images with a title strip above each; an optional colour bar right after
-    image ``bar_after`` (0-based; default the last), i.e. beside the tiles whose colours it explains."""
+    image ``bar_after`` (0-based; default the last), i.e. beside the tiles whose colours it explains. ``bar``: a
+    (vmin, vmax) pair in metres (the depth colour bar, drawn at the panel's height) or a ready (h, w, 3) image."""
     import cv2
 
     H = max(im.shape[0] for im in images)
-    font = cv2.FONT_HERSHEY_SIMPLEX
+    # tiny frames are shown magnified (whole pixels, nearest) so that their titles stay legible; large ones get
+    # titles in proportion
+    zoom = -(-MIN_TILE_PX // H) if H < MIN_TILE_PX else 1
+    H *= zoom
+    text_scale = max(1.0, H / 480)
+    font, thick = cv2.FONT_HERSHEY_SIMPLEX, 1 if text_scale < 2 else 2
     ims = []
     for im in images:
         if im.ndim == 2:
@@ -104,17 +113,19 @@ def panel(images: list[np.ndarray], titles: list[str], *, bar: np.ndarray | None
         if im.shape[0] != H:
             im = cv2.resize(im, (int(im.shape[1] * H / im.shape[0]), H), interpolation=cv2.INTER_NEAREST)
         ims.append(im)
+    top = 0.45 * text_scale
 
-    def fits(text: str, width: int) -> float:  # the font scale (<= 0.45) at which ``text`` fits ``width`` px
-        return min(0.45, 0.45 * (width - 8) / max(1, cv2.getTextSize(text, font, 0.45, 1)[0][0]))
+    def fits(text: str, width: int) -> float:  # the font scale (<= top) at which ``text`` fits ``width`` px
+        return min(top, top * (width - 8) / max(1, cv2.getTextSize(text, font, top, thick)[0][0]))
 
     # a title too wide for its tile at a legible size goes on two lines (split before its "(...)"), never cut
     lines = []
     for im, title in zip(ims, titles):
         head, sep, tail = title.partition(" (")
-        two = fits(title, im.shape[1]) < 0.32 and sep
+        two = fits(title, im.shape[1]) < 0.32 * text_scale and sep
         lines.append([head, "(" + tail] if two else [title])
-    strip_h = 22 if all(len(t) == 1 for t in lines) else 36
+    line_h = int(round(14 * text_scale))
+    strip_h = int(round((22 if all(len(t) == 1 for t in lines) else 36) * text_scale))
     after = len(ims) - 1 if bar_after is None else int(bar_after)
     if not 0 <= after < len(ims):
         raise ValueError(f"bar_after must index one of the {len(ims)} images, got {bar_after}")
@@ -122,11 +133,15 @@ def panel(images: list[np.ndarray], titles: list[str], *, bar: np.ndarray | None
     for i, (im, text) in enumerate(zip(ims, lines)):
         strip = np.full((strip_h, im.shape[1], 3), 255, np.uint8)
         for k, line in enumerate(text):
-            cv2.putText(strip, line, (4, 15 + 14 * k), font, fits(line, im.shape[1]), (0, 0, 0), 1, cv2.LINE_AA)
+            cv2.putText(strip, line, (4, int(round(15 * text_scale)) + line_h * k), font, fits(line, im.shape[1]),
+                        (0, 0, 0), thick, cv2.LINE_AA)
         tiles.append(np.concatenate([strip, im], 0))
         tiles.append(np.full((H + strip_h, 4, 3), 255, np.uint8))
         if bar is not None and i == after:
-            b = cv2.resize(bar, (bar.shape[1], H), interpolation=cv2.INTER_NEAREST)
+            if isinstance(bar, tuple):
+                b = colour_bar(H, float(bar[0]), float(bar[1]))
+            else:
+                b = cv2.resize(bar, (bar.shape[1], H), interpolation=cv2.INTER_NEAREST)
             tiles.append(np.concatenate([np.full((strip_h, b.shape[1], 3), 255, np.uint8), b], 0))
             tiles.append(np.full((H + strip_h, 8, 3), 255, np.uint8))
     return np.concatenate(tiles, 1)

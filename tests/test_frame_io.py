@@ -289,9 +289,9 @@ def test_frame_outputs_and_check_outputs(tmp_path):
 def test_panel_titles_too_wide_for_their_tile_go_on_two_lines():
     from depthfill.viz import panel
 
-    tiles = [np.zeros((30, 40, 3), np.uint8), np.zeros((30, 40, 3), np.uint8)]
-    assert panel(tiles, ["a", "b"]).shape[0] == 30 + 22  # short titles: one line
-    wide = panel(tiles, ["a", "confidence (66 underconstrained: red)"])
-    assert wide.shape[0] == 30 + 36  # a second line instead of a cut title
-    strip = wide[:36, 44:84]  # the second tile's title strip: ink on both lines
+    tiles = [np.zeros((160, 120, 3), np.uint8), np.zeros((160, 120, 3), np.uint8)]  # (no magnification)
+    assert panel(tiles, ["a", "b"]).shape[0] == 160 + 22  # short titles: one line
+    wide = panel(tiles, ["a", "confidence (866 underconstrained: red)"])
+    assert wide.shape[0] == 160 + 36  # a second line instead of a cut title
+    strip = wide[:36, 124:244]  # the second tile's title strip: ink on both lines
     assert (strip[:18] < 128).any() and (strip[18:] < 128).any()

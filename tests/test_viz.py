@@ -7,11 +7,11 @@ from depthfill.viz import MIN_SPAN_M, NO_DEPTH_RGB, colorize_depth, colour_bar, 
 
 
 def test_the_colour_bar_sits_after_the_tile_it_is_asked_to_follow():
-    tiles = [np.full((20, 10, 3), v, np.uint8) for v in (10, 20, 30)]
-    bar = colour_bar(20, 1.0, 2.0)  # 60 px wide
+    tiles = [np.full((200, 10, 3), v, np.uint8) for v in (10, 20, 30)]
+    bar = colour_bar(200, 1.0, 2.0)  # 60 px wide
     pic = panel(tiles, ["a", "b", "c"], bar=bar, bar_after=0)
-    strip = pic.shape[0] - 20
-    row = pic[strip + 10]
+    strip = pic.shape[0] - 200
+    row = pic[strip + 100]
     assert (row[:10] == 10).all()                        # tile a
     x = 10 + 4                                           # its separator, then the bar
     np.testing.assert_array_equal(pic[strip:, x:x + 60], bar)
@@ -20,6 +20,13 @@ def test_the_colour_bar_sits_after_the_tile_it_is_asked_to_follow():
     np.testing.assert_array_equal(last[strip:, -8 - 60:-8], bar)
     with pytest.raises(ValueError, match="bar_after"):
         panel(tiles, ["a", "b", "c"], bar=bar, bar_after=3)
+
+
+def test_tiny_tiles_are_magnified_by_a_whole_factor():
+    tile = np.arange(48 * 64 * 3, dtype=np.uint32).reshape(48, 64, 3).astype(np.uint8)
+    pic = panel([tile], ["tiny"])
+    assert pic.shape[1] == 4 * 64 + 4 and pic.shape[0] - 4 * 48 > 0      # 48 px -> 192 (>= MIN_TILE_PX)
+    np.testing.assert_array_equal(pic[-4 * 48:, :4 * 64][::4, ::4], tile)  # nearest: every pixel kept
 
 
 def test_one_scale_for_flat_scenes_and_grey_holes():

@@ -19,7 +19,7 @@ def run_d2d_reference(out: Path) -> dict:
     from ..io import write_color, write_depth
     from ..samples import load_d2d_reference, quantize_like_depth2depth
     from ..solve import solve_depth
-    from ..viz import colorize_depth, colorize_error, colorize_normals, colour_bar, panel
+    from ..viz import colorize_depth, colorize_error, colorize_normals, panel
 
     ref = load_d2d_reference()
     raw, expected, normals, weight, K = (ref[k] for k in ("raw", "expected", "normals", "weight", "intrinsics"))
@@ -34,7 +34,7 @@ def run_d2d_reference(out: Path) -> dict:
                  (np.clip(weight, 0, 1) * 255).astype(np.uint8), colorize_depth(q, vmin=vmin, vmax=vmax),
                  colorize_error(err, vmax=0.005)],
                 ["raw depth", "normals (input)", "occlusion weight", "completed (depthfill)",
-                 "|ours - original| (0-5 mm)"], bar=colour_bar(H, vmin, vmax), bar_after=3)
+                 "|ours - original| (0-5 mm)"], bar=(vmin, vmax), bar_after=3)
     write_color(out / "d2d-reference.panel.png", pic)
     record = {"sample": "d2d-reference", "size": [W, H], "hole_fraction": float((raw == 0).mean()),
               "vs_original_mm": {"median": float(np.median(err) * 1e3), "p99": float(np.percentile(err, 99) * 1e3),

@@ -121,7 +121,7 @@ def plot_benchmark(out, summaries: Sequence[dict]) -> list[Path]:
 def write_panels(out, dataset, specs: Sequence, *, n: int = 3) -> list[Path]:
     """OUT/panels/NAME.png for the first ``n`` frames: color, raw, each method's saved prediction, truth."""
     from ..io import write_color
-    from ..viz import colorize_depth, colour_bar, depth_range, panel
+    from ..viz import colorize_depth, depth_range, panel
 
     folder = Path(out) / "panels"
     folder.mkdir(parents=True, exist_ok=True)
@@ -143,7 +143,7 @@ def write_panels(out, dataset, specs: Sequence, *, n: int = 3) -> list[Path]:
                 titles.append(spec.label)
         images.append(colorize_depth(gt, vmin=vmin, vmax=vmax))
         titles.append("truth (D*)")
-        pic = panel(images, titles, bar=colour_bar(gt.shape[0], float(vmin), float(vmax)))
+        pic = panel(images, titles, bar=(vmin, vmax))
         path = folder / f"{name}.png"
         write_color(path, pic)
         files.append(path)
