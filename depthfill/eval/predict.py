@@ -56,12 +56,31 @@ def prediction_path(out, method, name: str, fmt: str = "png") -> Path:
     return method_dir(out, method) / "pred" / f"{name}.{fmt}"
 
 
-def _record(spec: MethodSpec, ds: BenchmarkSet, fmt: str) -> dict:
+def _network_sha256(spec: MethodSpec, predictor=None) -> str | None:
+    """The sha256 of the checkpoint file a network method ("ours", "net", "fcn") loads (the bundled one by
+    default), so that a resume never keeps predictions of another network behind the same spec (a new bundled
+    model); None for the other methods, a predictor given in memory, or a checkpoint that is not a file."""
+    import hashlib
+
+    from .methods import FCN, NET, OURS, _network_checkpoint
+
+    if predictor is not None or spec.base not in (OURS, NET, FCN):
+        return None
+    if spec.base == OURS:
+        from ..model import DEFAULT_CHECKPOINT
+
+        path = Path(str(dict(spec.options).get("checkpoint") or DEFAULT_CHECKPOINT))
+    else:
+        path = _network_checkpoint(spec)
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
+
+
+def _record(spec: MethodSpec, ds: BenchmarkSet, fmt: str, predictor=None) -> dict:
     from .._version import __version__
 
     return {"method": spec.to_dict(), "dataset": str(ds.root), "split": ds.split, "format": fmt,
             "depth_scale": DEPTH_SCALE if fmt == "png" else 1.0, "depthfill_version": __version__,
-            "dataset_fingerprint": ds.fingerprint()}
+            "dataset_fingerprint": ds.fingerprint(), "network_sha256": _network_sha256(spec, predictor)}
 
 
 _RECORD_KEYS = ("method", "dataset", "split", "format")
@@ -83,6 +102,9 @@ def _check_or_write_record(mdir: Path, record: dict, ds: BenchmarkSet, *, overwr
     if path.is_file() and not overwrite:
         old = json.loads(path.read_text())
         diff = [k for k in _RECORD_KEYS if old.get(k) != record[k]]
+        if old.get("network_sha256") and record.get("network_sha256") and \
+                old["network_sha256"] != record["network_sha256"]:  # (records before it: not compared)
+            diff.append("network_sha256")  # the checkpoint file: another network
         if diff:
             raise InputError(f"{mdir} holds predictions made with other settings ({', '.join(diff)} differ: "
                              f"{ {k: old.get(k) for k in diff} }); use another --out, or overwrite")
@@ -151,7 +173,7 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
     spec = as_spec(method)
     ds = _as_set(dataset, split, frames)
     mdir = method_dir(out, spec)
-    _check_or_write_record(mdir, _record(spec, ds, fmt), ds, overwrite=overwrite)
+    _check_or_write_record(mdir, _record(spec, ds, fmt, predictor), ds, overwrite=overwrite)
     pred_dir = mdir / "pred"
     pred_dir.mkdir(parents=True, exist_ok=True)
     todo = [n for n in ds.names if overwrite or not (pred_dir / f"{n}.{fmt}").is_file()]

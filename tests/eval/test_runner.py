@@ -347,3 +347,24 @@ def test_api_edges_of_the_benchmark(dataset, tmp_path):
     np.save(pred, d)
     s = runner.score(dataset, tmp_path / "npy", "smooth")
     assert s["pooled"]["all"]["n_pixels"] > 0
+
+
+def test_a_resume_with_another_network_behind_the_same_spec_is_refused(dataset, tmp_path):
+    """method.json keeps the sha256 of the checkpoint a network method loads: the same spec over a retrained file
+    (a new bundled model, a checkpoint rewritten in place) does not keep the old network's predictions."""
+    torch = pytest.importorskip("torch")
+    from depthfill.model import ModelConfig, build_model, save_model
+
+    ckpt = tmp_path / "net.pt"
+    cfg = ModelConfig(native_width=32, width=4)
+    torch.manual_seed(0)
+    save_model(ckpt, build_model(cfg), cfg)
+    out = tmp_path / "bench"
+    spec = f"ours:checkpoint={ckpt}"
+    runner.predict(dataset, spec, out, progress=False)
+    runner.predict(dataset, spec, out, progress=False)  # the same file: resumed
+    torch.manual_seed(1)
+    save_model(ckpt, build_model(cfg), cfg)             # retrained in place
+    with pytest.raises(InputError, match="network_sha256"):
+        runner.predict(dataset, spec, out, progress=False)
+    assert runner.predict(dataset, spec, out, progress=False, overwrite=True).predicted == 2
