@@ -128,8 +128,12 @@ def test_matches_original_depth2depth_output():
     out, _ = solve_depth(ref["raw"], ref["normals"], ref["weight"], ref["intrinsics"])
     # the original writes floor(4000 * depth) into a uint16 PNG
     err_mm = np.abs(quantize_like_depth2depth(out) - ref["expected"]) * 1000
-    assert np.median(err_mm) <= 0.5
-    assert np.percentile(err_mm, 99) <= 5.0
+    # the numbers docs/solver.md states (median 0.00 mm, p99 0.75 mm, max 1.25 mm, 80% bit-identical), with the
+    # margin of one 0.25 mm PNG step where a backend's rounding can flip a pixel
+    assert np.median(err_mm) <= 0.25
+    assert np.percentile(err_mm, 99) <= 1.0
+    assert err_mm.max() <= 1.5
+    assert np.mean(err_mm < 1e-3) >= 0.75  # the same PNG value (the arrays differ by float rounding)
 
 
 def test_no_observed_pixel_is_a_clear_error():
