@@ -281,12 +281,13 @@ def _recover_set_aside(out: Path) -> None:
 
 def _foreign_files(out: Path) -> list[str]:
     """The entries of ``out`` that are not a training run's (:data:`RUN_FILES`, :data:`RUN_DIRS`, the temporary
-    files of its atomic writes, the hidden folder of an ``overwrite`` in progress)."""
+    files of its atomic writes, the hidden folder of an ``overwrite`` in progress, and ``*.log`` files: the log a
+    script sends the run's output to, e.g. benchmarks/paper_experiments.sh's train_cli.log)."""
     from ..io.atomic import TEMP_RE
 
     if not out.is_dir():
         return []
-    return sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES + RUN_DIRS
+    return sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES + RUN_DIRS and not p.name.endswith(".log")
                   and not TEMP_RE.match(p.name) and not p.name.startswith(_ASIDE_PREFIX))
 
 

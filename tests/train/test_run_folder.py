@@ -102,6 +102,10 @@ def test_a_folder_of_other_files_is_refused(tmp_path, capsys):
     assert (out / "config.yaml").read_text() == "my notes\n"
     assert main(_args(DEBUG, out, "--iterations", "2", "--overwrite")) == 0  # beside them, when asked
     assert (out / "paper.pdf").read_bytes() == b"%PDF" and (out / "model.pt").is_file()
+    logged = tmp_path / "logged"  # a script's log of the run, written before it starts, is not a foreign file
+    logged.mkdir()
+    (logged / "train_cli.log").write_text("")
+    assert main(_args(DEBUG, logged, "--iterations", "2")) == 0
 
 
 @pytest.mark.parametrize("text, match", [
