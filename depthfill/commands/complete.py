@@ -131,6 +131,8 @@ def _check_flags(args) -> None:
             raise InputError(f"{flag} must be a finite positive number of metres, got {value}")
     if args.limit < 0:
         raise InputError(f"--limit must be >= 0 (0 = all frames), got {args.limit}")
+    if getattr(args, "retries", 3) < 0:  # (Ray reads -1 as: for ever)
+        raise InputError(f"--retries must be >= 0 (times a frame is retried after its worker died), got {args.retries}")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     if args.adapt_sequence < 0:

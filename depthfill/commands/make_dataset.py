@@ -177,8 +177,10 @@ def _run_fuse(args) -> int:
     prepare_out_dir(args.out_dir, overwrite=False, resume=True, inputs=seqs)  # the parent: inputs not inside
     jobs = [(s, o, args.frames, args.val_frames, options, False) for s, o in zip(seqs, outs)
             if not (args.resume and _complete(o))]
-    for job in jobs:  # each sequence's own folder (the parent holds the others); a left-over partial one goes
-        prepare_out_dir(job[1], overwrite=args.overwrite, resume=args.resume and not (job[1] / "manifest.json").is_file())
+    for job in jobs:  # each sequence's own folder (the parent holds the others): builds go aside and are put in
+        # place whole (build_then_install), so a folder there that is not a complete build is not one of this
+        # command's: refused unless empty, replaced only by --overwrite and only when it is a dataset
+        prepare_out_dir(job[1], overwrite=args.overwrite)
     skipped = len(seqs) - len(jobs)
     from ..engines import map_jobs
 
@@ -236,7 +238,8 @@ def _run_synth(args) -> int:
     else:  # a new folder (or --resume): built in place, so that an interrupted build can be resumed
         try:
             stats = build(out, args.resume)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, SystemExit):  # Ctrl-C, or a signal a cluster sends (Ray turns SIGTERM into
+            # SystemExit): the finished scenes are kept for --resume
             print(f"[make-dataset] interrupted: the scenes finished so far are kept in {out}; the same command with "
                   "--resume continues the build", file=sys.stderr)
             raise

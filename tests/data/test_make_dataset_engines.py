@@ -5,6 +5,7 @@ triangles (Open3D's TSDF hash map; the same triangles)."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -59,6 +60,12 @@ def test_fuse_several_sequences_local_skips_done_with_resume(tmp_path, capsys):
     assert main(["make-dataset", "fuse", *seqs, str(tmp_path / "out"), *FUSE, "--resume"]) == 0
     assert "2 sequence(s): 0 done, 2 skipped (already done), 0 failed" in capsys.readouterr().err
     assert main(["make-dataset", "fuse", *seqs, str(tmp_path / "nope"), str(tmp_path / "out2"), *FUSE]) == 1
+    # a folder under a sequence's name that this command did not build is never deleted, --resume or not
+    mine = tmp_path / "out3" / "office"
+    mine.mkdir(parents=True)
+    (mine / "notes.txt").write_text("mine")
+    assert main(["make-dataset", "fuse", *seqs, str(tmp_path / "out3"), *FUSE, "--resume"]) == 2
+    assert "office is not empty" in capsys.readouterr().err and (mine / "notes.txt").read_text() == "mine"
 
 
 @pytest.mark.slow
@@ -79,3 +86,20 @@ def test_fuse_and_synth_on_ray_equal_local(tmp_path, ray_cluster):
     assert main(["make-dataset", "synth", str(tmp_path / "sa"), "--workers", "1", *args]) == 0
     assert main(["make-dataset", "synth", str(tmp_path / "sb"), "--workers", "2", "--engine", "ray", *args]) == 0
     assert _digest(tmp_path / "sa") == _digest(tmp_path / "sb")
+
+
+def test_a_signalled_synth_build_keeps_its_finished_scenes(tmp_path, monkeypatch, capsys):
+    """Ray turns SIGTERM (a cluster's preemption, `timeout`) into SystemExit: like Ctrl-C, the finished scenes stay
+    for --resume (the folder was deleted as for a failed build)."""
+    import depthfill.data.build_synth as bs
+
+    def interrupted(out_dir, **kw):
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        (Path(out_dir) / "scene-done.txt").write_text("finished")
+        raise SystemExit(1)
+    monkeypatch.setattr(bs, "build_synth_dataset", interrupted)
+    out = tmp_path / "s"
+    with pytest.raises(SystemExit):
+        main(["make-dataset", "synth", str(out), "--scenes", "2", "--views-per-scene", "1", "--seed", "0",
+              "--size", "64x48"])
+    assert (out / "scene-done.txt").is_file() and "--resume continues the build" in capsys.readouterr().err

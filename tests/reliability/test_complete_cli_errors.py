@@ -130,6 +130,7 @@ def test_depth_beyond_the_png_range_is_an_error_not_saturated(frame, cli):
     (["--save", "panel,ply"], "--save applies to --input folders"),
     (["--workers", "4", "--limit", "3"], "--workers, --limit apply to --input folders"),
     (["--engine", "ray"], "--engine ray applies to --input folders"),
+    (["--retries", "-1"], "--retries must be >= 0"),
     (["--method", "smooth", "--normals", "n.png"], "cannot write normals"),
 ])
 def test_bad_numeric_flags_exit_2_without_output(frame, cli, flags, match):
