@@ -47,7 +47,8 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, **in
     kw = dict(include_dashboard=False, log_to_driver=True, configure_logging=True, logging_level="warning")
     if address:
         kw["address"] = address
-    else:
+    elif not os.environ.get("RAY_ADDRESS"):  # (set by `ray job submit`, KubeRay: ray.init joins that cluster,
+        # where num_cpus may not be given)
         kw["num_cpus"] = num_cpus
     kw.update(init_kwargs)
     try:

@@ -203,3 +203,36 @@ def test_ray_actors_load_the_fcn_given_and_a_missing_checkpoint_fails_upfront(mo
     pytest.importorskip("ray")
     with pytest.raises(InputError, match="does not exist"):
         depthfill.ray.complete_dataset(None, model=tmp_path / "missing.pt", intrinsics=(60, 60, 31.5, 23.5))
+
+
+def test_ray_session_joins_the_cluster_ray_address_names(monkeypatch):
+    """Under `ray job submit` / KubeRay RAY_ADDRESS names the cluster and ray.init refuses num_cpus there: the
+    session passes num_cpus only for a private local cluster."""
+    import depthfill.engines as engines
+
+    calls = []
+
+    class FakeRay:
+        @staticmethod
+        def is_initialized():
+            return False
+
+        @staticmethod
+        def init(**kw):
+            calls.append(kw)
+
+        @staticmethod
+        def shutdown():
+            pass
+    monkeypatch.setattr(engines, "require_ray", lambda: FakeRay)
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    with engines.ray_session(num_cpus=2):
+        pass
+    monkeypatch.setenv("RAY_ADDRESS", "10.0.0.1:6379")
+    with engines.ray_session(num_cpus=2):
+        pass
+    with engines.ray_session(address="auto", num_cpus=2):
+        pass
+    assert calls[0]["num_cpus"] == 2 and "address" not in calls[0]
+    assert "num_cpus" not in calls[1] and "address" not in calls[1]      # ray.init reads RAY_ADDRESS itself
+    assert calls[2]["address"] == "auto" and "num_cpus" not in calls[2]
