@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 from collections.abc import Callable, Iterator, Sequence
 
 from .errors import InputError
@@ -120,7 +121,12 @@ def _map_ray(fn, jobs, *, workers, initializer, initargs, address, retries, on_s
         from ray.exceptions import RayActorError, RayTaskError
 
         Actor = ray.remote(num_cpus=1, max_restarts=-1, max_task_retries=int(retries))(_Worker)
-        actors = [Actor.remote(initializer, initargs) for _ in range(min(workers, len(jobs)))]
+        # an actor the cluster cannot place never starts, and the jobs handed to it would wait for ever: at most
+        # as many actors as the cluster has CPUs
+        cpus = int(ray.cluster_resources().get("CPU", workers) or workers)
+        if workers > cpus:
+            print(f"[ray] --workers {workers}: the cluster has {cpus} CPUs, so {cpus} workers run", file=sys.stderr)
+        actors = [Actor.remote(initializer, initargs) for _ in range(max(1, min(workers, cpus, len(jobs))))]
         if on_start is not None:
             on_start(actors)
         # two jobs in flight per actor: the next one is already there when one ends (no idle round trip)

@@ -236,3 +236,19 @@ def test_ray_session_joins_the_cluster_ray_address_names(monkeypatch):
     assert calls[0]["num_cpus"] == 2 and "address" not in calls[0]
     assert "num_cpus" not in calls[1] and "address" not in calls[1]      # ray.init reads RAY_ADDRESS itself
     assert calls[2]["address"] == "auto" and "num_cpus" not in calls[2]
+
+
+def test_more_ray_workers_than_the_cluster_has_cpus_still_finish(ray_cluster, capsys):
+    """An actor the cluster cannot place never starts, and the jobs handed to it waited for ever (a 64-worker
+    command on a smaller cluster): the actors are capped at the cluster's CPUs, with a note."""
+    from depthfill.engines import map_jobs
+
+    results = []
+    worker = threading.Thread(target=lambda: results.extend(
+        map_jobs(abs, [-1, 2, -3, 4, -5, 6], engine="ray", workers=5)), daemon=True)
+    worker.start()
+    worker.join(timeout=120)
+    assert not worker.is_alive(), "map_jobs on Ray waits for actors the cluster cannot place"
+    jobs = [-1, 2, -3, 4, -5, 6]
+    assert sorted(results) == [(i, True, abs(v)) for i, v in enumerate(jobs)]
+    assert "--workers 5: the cluster has 2 CPUs, so 2 workers run" in capsys.readouterr().err
