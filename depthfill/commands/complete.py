@@ -68,18 +68,7 @@ def _depth_scale(arg: str, path: Path, default: float) -> float:
         raise InputError(f"--depth-scale must be a number or 'auto', got {arg!r}") from None
     if not np.isfinite(v) or v <= 0:
         raise InputError(f"--depth-scale must be a finite positive number (units per metre), got {arg}")
-    from ..io.depth import stores_integers
-
-    if not stores_integers(path) and "depth-scale" not in _WARNED:  # once a run
-        _WARNED.add("depth-scale")
-        print(f"depthfill complete: warning: --depth-scale applies to integer depth files; {Path(path).name} holds "
-              f"float metres, read as they are (the {v:g} sets only the written PNG's units, as --out-scale "
-              "would)", file=sys.stderr)
     return v
-
-
-#: The one-per-run warnings already printed.
-_WARNED: set[str] = set()
 
 
 def _out_scale(scale: float, encoding: str) -> float:
@@ -88,12 +77,19 @@ def _out_scale(scale: float, encoding: str) -> float:
     return scale if encoding == "linear" else 1000.0
 
 
-def _warn_depth_scale(raw, scale: float, path: Path, encoding: str) -> None:
+def _warn_depth_scale(raw, scale: float, path: Path, encoding: str, depth_scale_arg: str = "auto") -> None:
     """Print depthfill.io.depth_scale_warning's warning (a depth no RGB-D sensor measures: a wrong
-    --depth-scale or --depth-encoding, most likely) to stderr; the frame is completed all the same."""
+    --depth-scale or --depth-encoding, most likely) to stderr, and that a --depth-scale given for a float file
+    only sets the output's units; the frame is completed all the same. Called for one frame a run (in folder
+    mode the first stands for all)."""
     from ..io.depth import stores_integers
 
-    msg = depth_scale_warning(raw, scale=scale, path=path, encoding=encoding, integer=stores_integers(path))
+    integer = stores_integers(path)
+    if depth_scale_arg != "auto" and not integer:
+        print(f"depthfill complete: warning: --depth-scale applies to integer depth files; {Path(path).name} holds "
+              f"float metres, read as they are (the {scale:g} sets only the written PNG's units, as --out-scale "
+              "would)", file=sys.stderr)
+    msg = depth_scale_warning(raw, scale=scale, path=path, encoding=encoding, integer=integer)
     if msg:
         print(f"depthfill complete: warning: {msg}", file=sys.stderr)  # the form of every CLI warning
 
@@ -375,7 +371,7 @@ def run_single(args) -> int:
     rig = _rig(args)
     color, raw = read_frame(color_path, depth_path, depth_scale=scale, rig=rig, resize=args.resize,
                             depth_encoding=args.depth_encoding)
-    _warn_depth_scale(raw, scale, depth_path, args.depth_encoding)
+    _warn_depth_scale(raw, scale, depth_path, args.depth_encoding, args.depth_scale)
     K = _intrinsics(args, raw.shape[1], raw.shape[0], rig=rig)
     result = complete(color, raw, K, model=args.model, device=args.device, runtime=_single_runtime(args),
                       threads=args.threads, **_options(args))
@@ -579,7 +575,8 @@ def run_folder(args) -> int:
             first_scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
             _, first_raw = read_frame(fr.color, fr.depth, invalid_value=invalid, rig=rig, resize=args.resize,
                                       depth_scale=first_scale, depth_encoding=args.depth_encoding)
-            _warn_depth_scale(first_raw, first_scale, fr.depth, args.depth_encoding)  # the first frame stands for all
+            _warn_depth_scale(first_raw, first_scale, fr.depth, args.depth_encoding,  # the first frame stands
+                              args.depth_scale)  # for all
             break
         except InputError as exc:
             failures.append((fr.name, str(exc)))
@@ -706,7 +703,6 @@ def _device(args) -> str:
 
 
 def run(args) -> int:
-    _WARNED.clear()
     _check_flags(args)
     if args.device not in ("auto", "cpu"):
         _device(args)  # before any work
