@@ -273,6 +273,12 @@ TUM_HINT_MEDIAN_M = 4.0
 PLAUSIBLE_MEDIAN_M = 10.0
 
 
+def _mostly_multiples(stored: np.ndarray, k: int) -> bool:
+    """Whether at least 90% of an integer file's stored values, of 8 or more distinct ones, are multiples of ``k``
+    (a file's encoding showing through: TUM's millimetres x 5, SUN RGB-D's bit rotation x 8)."""
+    return bool(np.unique(stored).size >= 8 and np.mean(stored % k == 0) >= 0.9)
+
+
 def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding: str = "linear",
                         integer: bool | None = None) -> str | None:
     """A one-line warning when a depth file's decoded depth is not what an RGB-D sensor measures, with the likely
@@ -315,8 +321,8 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
     if (encoding == "linear" and scale != 5000 and integer and med > TUM_HINT_MEDIAN_M
             and TUM_MIN_MEDIAN_M <= med * scale / 5000.0 <= PLAUSIBLE_MEDIAN_M):
         stored = np.rint(obs * scale).astype(np.int64)
-        if (np.unique(stored).size >= 8 and np.mean(stored % 5 == 0) >= 0.9  # 1/5 in a file of any other scale
-                and np.mean(stored % 8 == 0) < 0.9):  # (SUN RGB-D's multiples of 8: its own hint below)
+        # 1/5 in a file of any other scale; SUN RGB-D's multiples of 8 have their own hint below
+        if _mostly_multiples(stored, 5) and not _mostly_multiples(stored, 8):
             return (f"{name}: the median observed depth is {med:.2f} m at {float(scale):g} units per metre, but its "
                     "stored values are multiples of 5, as in TUM RGB-D's files (the Kinect's millimetres times 5: "
                     f"5000 units per metre); at 5000 the median is {med * scale / 5000.0:.2f} m "
@@ -335,7 +341,7 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
     head = (f"{name}: the median observed depth is {med:.1f} m at {float(scale):g} units per metre, more than an "
             f"RGB-D sensor measures")
     stored = np.rint(obs * scale).astype(np.int64)
-    if suffix == ".png" and np.unique(stored).size >= 8 and np.mean(stored % 8 == 0) >= 0.9:  # 1/8 if linear
+    if suffix == ".png" and _mostly_multiples(stored, 8):  # 1/8 if linear
         return head + ("; its stored values are multiples of 8, as in SUN RGB-D's bit-rotated PNGs: read it with "
                        "encoding 'sun-rgbd' (--depth-encoding sun-rgbd)")
     if suffix == ".pgm":
