@@ -290,10 +290,10 @@ def check_outputs(paths: Mapping[str, str | Path], *, inputs=(), labels: Mapping
             raise InputError(f"output {p} is also an input: refusing to overwrite an input")
     seen: dict[Path, str] = {}
     for kind, p in paths.items():
-        name = (labels or {}).get(kind, kind)
-        if Path(p).resolve() in seen:
-            raise InputError(f"{seen[Path(p).resolve()]} and {name} are one path ({p}): give each output its own")
-        seen[Path(p).resolve()] = name
+        name, resolved = (labels or {}).get(kind, kind), Path(p).resolve()
+        if resolved in seen:
+            raise InputError(f"{seen[resolved]} and {name} are one path ({p}): give each output its own")
+        seen[resolved] = name
     for kind, path in paths.items():
         check_output_path(path, suffixes=WRITERS[kind].suffixes, what=(labels or {}).get(kind, kind))
 
