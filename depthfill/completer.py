@@ -349,9 +349,7 @@ class Completer:
         size; the first frame whose color and depth agree fixes the size when none was given."""
         H, W = depth.shape[-2:]
         if color.ndim == depth.ndim + 1 and color.shape[-3] == 3 and color.shape[-1] != 3:
-            raise InputError(f"color has shape {color.shape}, channel-first: numpy colors are (H, W, 3) (or "
-                             "(B, H, W, 3)): give np.moveaxis(color, -3, -1); torch tensors (B, 3, H, W) in [0, 1] "
-                             "are read as such by Completer.complete_batch")
+            raise core.channel_first_error(color.shape)
         if color.ndim == depth.ndim + 1 and color.shape[-3:-1] != (H, W):
             raise InputError(f"color is {color.shape[-2]}x{color.shape[-3]} but depth is {W}x{H}: they must be "
                              "registered at the same size (read_frame(resize=True), the CLI's --resize, resamples "

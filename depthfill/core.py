@@ -195,11 +195,17 @@ def check_options(options) -> dict:
     return o
 
 
+def channel_first_error(shape) -> InputError:
+    """The error for a numpy color given channel-first ((3, H, W) or (B, 3, H, W))."""
+    return InputError(f"color has shape {tuple(shape)}, channel-first: numpy colors are (H, W, 3) (or "
+                      "(B, H, W, 3)): give np.moveaxis(color, -3, -1); torch tensors (B, 3, H, W) in [0, 1] are read "
+                      "as such by Completer.complete_batch")
+
+
 def _check_color(color) -> np.ndarray:
     c = np.asarray(color)
     if c.ndim == 3 and c.shape[0] == 3 and c.shape[2] != 3:
-        raise InputError(f"color must be (H, W, 3) RGB, got shape {c.shape}, channel-first: give "
-                         "np.moveaxis(color, 0, -1) (torch tensors (B, 3, H, W) in [0, 1]: Completer.complete_batch)")
+        raise channel_first_error(c.shape)
     if c.ndim != 3 or c.shape[2] != 3:
         raise InputError(f"color must be (H, W, 3) RGB, got shape {c.shape}")
     if c.dtype != np.uint8:
