@@ -614,6 +614,7 @@ def _check_sizes(sources: list, size, crop, mconfig: ModelConfig) -> None:
     is loaded: sources of several sizes need a ``data.size``; the size trained at must be multiples of the
     network's; a ``data.size`` of another aspect ratio (height and width swapped) is refused; a training width
     other than ``model.native_width`` (the width validation and inference run the network at) is warned."""
+    m = mconfig.multiple
     sizes: dict[tuple[int, int], list[str]] = {}
     for src in sources:
         sizes.setdefault(frame_size(src), []).append(str(getattr(src, "path", None) or type(src).__name__))
@@ -623,7 +624,6 @@ def _check_sizes(sources: list, size, crop, mconfig: ModelConfig) -> None:
                          "to resize them all to one")
     for (h, w), names in sizes.items():  # (a milder change, e.g. 240x320 -> 128x160, is the intrinsics' too)
         if size is not None and abs(size[1] / size[0] - w / h) > 0.1 * w / h:
-            m = mconfig.multiple
             if abs(size[0] / size[1] - w / h) <= 0.1 * w / h:
                 fix = f"(height and width swapped?): give data.size [{size[1]}, {size[0]}]"
             else:
@@ -632,7 +632,6 @@ def _check_sizes(sources: list, size, crop, mconfig: ModelConfig) -> None:
             raise InputError(f"data.size {list(size)} (H, W) changes the aspect ratio of {names[0]}'s {h}x{w} "
                              f"(H x W) frames {fix}")
     h, w = tuple(size) if size is not None else next(iter(sizes))
-    m = mconfig.multiple
     if size is None and crop is None and (h % m or w % m):
         raise InputError(f"the training frames are {h}x{w} (H x W), and the network needs multiples of {m}: set "
                          f"data.size (e.g. [{h // m * m}, {w // m * m}]) or data.crop")
