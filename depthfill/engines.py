@@ -6,18 +6,23 @@ scheduling differs. A worker is set up once (``initializer(*initargs)``: threads
 job after job::
 
     for i, ok, value in map_jobs(do_frame, jobs, engine="ray", workers=4, initializer=init, initargs=(...)):
-        ...   # i: the job's index; ok False: value is the exception (the worker died ``retries + 1`` times)
+        ...   # i: the job's index; ok False: value is the exception (WorkerDied, WorkerStartError, or fn's own)
 
 Ray is an optional extra (``pip install 'depthfill[ray]'``); without it ``engine="ray"`` raises InputError
-saying so. Fault tolerance on Ray: each worker is an actor restarted when its process dies (any number of
-times); the jobs it held are retried on the restarted actor up to ``retries`` times, then reported failed
-(ok False), so one frame that kills every worker it lands on (out of memory) cannot stall a run.
+saying so. Fault tolerance, the same on both engines: a job whose worker process dies (out of memory, a crash)
+is run again on a new worker, up to ``retries`` more times, then reported failed (``WorkerDied``), so one frame
+that kills every worker it lands on cannot stall a run. Only the job that was running when a worker died is
+charged: the jobs waiting behind it are put back without a count (the local pool, which cannot tell which of its
+jobs killed it, runs them one at a time until it knows). A worker whose initializer fails raises
+``WorkerStartError`` from every job instead of being restarted for ever.
 """
 from __future__ import annotations
 
 import contextlib
 import os
+import socket
 import sys
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 
 from .errors import InputError
@@ -25,6 +30,23 @@ from .errors import InputError
 ENGINES = ("local", "ray")
 RAY_MISSING = ("--engine ray needs Ray, an optional extra: pip install 'depthfill[ray]' "
                "(or pip install 'ray[data]>=2.40')")
+RAY_CLIENT_MISSING = ("a ray:// address needs the Ray Client: pip install 'depthfill[ray-client]' "
+                      "(or pip install 'ray[client]'); or give the cluster's GCS address HOST:6379 instead")
+CONNECT_TIMEOUT_S = 10.0
+IN_FLIGHT = 2  # jobs handed to each worker at a time: the next one is already there when one ends
+
+
+class WorkerDied(RuntimeError):
+    """A job whose worker process died each of the ``attempts`` times it ran it (out of memory, a crash)."""
+
+    def __init__(self, attempts: int) -> None:
+        super().__init__(f"its worker died {attempts} time{'s' if attempts != 1 else ''}")
+        self.attempts = attempts
+
+
+class WorkerStartError(RuntimeError):
+    """A worker's initializer failed (its network, its threads): raised by every job given to it, with the
+    reason as the message."""
 
 
 def require_ray():
@@ -36,17 +58,42 @@ def require_ray():
     return ray
 
 
+def check_address(address: str | None, *, timeout: float = CONNECT_TIMEOUT_S) -> None:
+    """Fail fast (InputError) on a Ray ``address`` nothing answers at: ``HOST:PORT`` is tried with one TCP
+    connection of at most ``timeout`` seconds (``ray.init`` retries such an address for ever); a ``ray://``
+    address needs the Ray Client package. None, "auto" and "local" are left to ``ray.init``."""
+    if not address or address in ("auto", "local"):
+        return
+    if address.startswith("ray://"):
+        try:
+            import grpc  # noqa: F401 - what ray[client] adds
+        except ImportError:
+            raise InputError(f"--address {address}: {RAY_CLIENT_MISSING}") from None
+        return
+    host, sep, port = address.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        raise InputError(f"--address must be 'auto', HOST:PORT (e.g. 10.0.0.5:6379) or ray://HOST:10001, "
+                         f"got {address!r}")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise InputError(f"--address {address}: cannot connect to a Ray cluster there ({exc}); is `ray start "
+                         "--head` running on that machine, and is the port the GCS port (6379 by default)?") from None
+
+
 @contextlib.contextmanager
 def ray_session(*, address: str | None = None, num_cpus: int | None = None, **init_kwargs):
     """A connected Ray: the one already initialised in this process (left running), else ``ray.init`` at
-    ``address`` (an existing cluster: "auto", "ray://HOST:10001", "HOST:6379") or, without one, a private
-    local cluster of ``num_cpus`` CPUs, shut down on exit."""
+    ``address`` (an existing cluster: "auto", "ray://HOST:10001", "HOST:6379"; checked first by
+    :func:`check_address`) or, without one, a private local cluster of ``num_cpus`` CPUs, shut down on exit."""
     ray = require_ray()
     if ray.is_initialized():
         yield ray
         return
     kw = dict(include_dashboard=False, log_to_driver=True, configure_logging=True, logging_level="warning")
     if address:
+        check_address(address)
         kw["address"] = address
     elif not os.environ.get("RAY_ADDRESS"):  # (set by `ray job submit`, KubeRay: ray.init joins that cluster,
         # where num_cpus may not be given)
@@ -56,10 +103,39 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, **in
         ray.init(**kw)
     except ConnectionError as exc:
         raise InputError(f"--address {address}: cannot connect to a Ray cluster ({exc})") from None
+    except ValueError as exc:
+        if "ray[client]" in str(exc):
+            raise InputError(f"--address {address}: {RAY_CLIENT_MISSING}") from None
+        raise
     try:
         yield ray
     finally:
         ray.shutdown()
+
+
+# --- the worker side (both engines) ---------------------------------------------------------------------------
+_START: dict = {}
+
+
+def _start_worker(initializer, initargs, pool_worker: bool = False) -> None:
+    """Set a worker up: ``initializer(*initargs)``, its failure kept for :func:`_run_job` to raise. A local pool's
+    worker leaves Ctrl-C (SIGINT to the whole process group) to the main process, which stops the pool and
+    prints one line (no traceback per worker)."""
+    if pool_worker:
+        import signal
+
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        if initializer is not None:
+            initializer(*initargs)
+    except Exception as exc:  # noqa: BLE001 - reported by every job, in the main process
+        _START["error"] = str(exc) if isinstance(exc, InputError) else f"{type(exc).__name__}: {exc}"
+
+
+def _run_job(fn, job):
+    if "error" in _START:
+        raise WorkerStartError(_START["error"])
+    return fn(job)
 
 
 class _Worker:
@@ -67,14 +143,13 @@ class _Worker:
 
     def __init__(self, initializer, initargs) -> None:
         os.environ.setdefault("OMP_NUM_THREADS", "1")
-        if initializer is not None:
-            initializer(*initargs)
+        _start_worker(initializer, initargs)
 
     def pid(self) -> int:
         return os.getpid()
 
     def run(self, fn, job):
-        return fn(job)
+        return _run_job(fn, job)
 
 
 def map_jobs(fn: Callable, jobs: Sequence, *, engine: str = "local", workers: int = 2,
@@ -83,20 +158,25 @@ def map_jobs(fn: Callable, jobs: Sequence, *, engine: str = "local", workers: in
     """Run ``fn(job)`` for every job; yields ``(index, ok, result or exception)`` as jobs finish.
 
     Args:
-        fn: a module-level function (it is pickled by reference); its own errors should be returned, not raised.
+        fn: a module-level function (it is pickled by reference). An exception it raises is yielded as
+            ``(index, False, exception)`` and the run goes on.
         jobs: picklable job objects.
-        engine: "local" (``workers`` processes, or this process when workers is 1; results in job order)
-            or "ray" (``workers`` actors of 1 CPU each; results in completion order).
-        initializer, initargs: run once in each worker before its first job.
+        engine: "local" (``workers`` spawned processes, or this process when workers is 1 or there is one job:
+            results in job order) or "ray" (``workers`` actors of 1 CPU each); with several workers results come
+            in completion order.
+        initializer, initargs: run once in each worker before its first job. Run in this process (one worker),
+            its exception propagates; in a worker process, every job of that worker yields WorkerStartError.
         address: Ray only: the cluster to join (default: the running one in this process, else a new local
             one with ``workers`` CPUs).
-        retries: Ray only: how many times a job is retried when its worker process dies.
+        retries: how many more times a job is run when its worker process dies (then ``WorkerDied``).
         on_start: Ray only: called with the list of actor handles once they exist (tests use it to kill one).
     """
     if engine not in ENGINES:
         raise InputError(f"--engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if workers < 1:
         raise InputError(f"--workers must be >= 1, got {workers}")
+    if retries < 0:
+        raise InputError(f"--retries must be >= 0, got {retries}")
     if engine == "ray":
         yield from _map_ray(fn, jobs, workers=workers, initializer=initializer, initargs=initargs,
                             address=address, retries=retries, on_start=on_start)
@@ -105,13 +185,88 @@ def map_jobs(fn: Callable, jobs: Sequence, *, engine: str = "local", workers: in
         if initializer is not None:
             initializer(*initargs)
         for i, job in enumerate(jobs):
-            yield i, True, fn(job)
+            try:
+                value = fn(job)
+            except Exception as exc:  # noqa: BLE001 - as a worker process's exception is reported
+                yield i, False, exc
+            else:
+                yield i, True, value
         return
-    import multiprocessing as mp
+    yield from _map_local(fn, jobs, workers=workers, initializer=initializer, initargs=initargs, retries=retries)
 
-    with mp.get_context("spawn").Pool(workers, initializer=initializer, initargs=initargs) as pool:
-        for i, res in enumerate(pool.imap(fn, jobs)):
-            yield i, True, res
+
+def _map_local(fn, jobs, *, workers, initializer, initargs, retries):
+    """A spawn process pool (concurrent.futures, which notices a worker that died: multiprocessing.Pool waits for
+    its job for ever). When one dies the pool is broken and every job in it is lost: the pool is started again
+    and those jobs run one at a time, so that a death is charged to the job that caused it."""
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    deaths = [0] * len(jobs)
+    todo = deque(range(len(jobs)))
+    suspects: deque = deque()  # in flight when a worker died: run alone until the one that kills is known
+    while todo or suspects:
+        pool = ProcessPoolExecutor(min(workers, len(todo) + len(suspects)), mp_context=mp.get_context("spawn"),
+                                   initializer=_start_worker, initargs=(initializer, initargs, True))
+        inflight: dict = {}
+        lost: list[int] = []
+        finished = False
+        try:
+            while True:
+                if suspects:
+                    if not inflight:
+                        i = suspects.popleft()
+                        inflight[pool.submit(_run_job, fn, jobs[i])] = i
+                else:
+                    while todo and len(inflight) < IN_FLIGHT * workers:
+                        i = todo.popleft()
+                        inflight[pool.submit(_run_job, fn, jobs[i])] = i
+                if not inflight:
+                    break
+                alone = len(inflight) == 1
+                done, _ = wait(inflight, return_when=FIRST_COMPLETED)
+                for f in sorted(done, key=inflight.get):
+                    i = inflight.pop(f)
+                    exc = f.exception()
+                    if isinstance(exc, BrokenProcessPool):
+                        lost.append(i)
+                    elif exc is not None:
+                        yield i, False, exc
+                    else:
+                        yield i, True, f.result()
+                if lost:  # the pool is broken: every job still in it fails the same way
+                    lost += sorted(inflight.values())
+                    inflight.clear()
+                    break
+            finished = True
+        finally:
+            _stop_pool(pool, wait=finished)
+        if len(lost) == 1 and alone:
+            i = lost[0]
+            deaths[i] += 1
+            if deaths[i] > retries:
+                yield i, False, WorkerDied(deaths[i])
+            else:
+                suspects.appendleft(i)
+        else:
+            suspects.extend(lost)
+
+
+def _stop_pool(pool, *, wait: bool) -> None:
+    """Shut a ProcessPoolExecutor down: after the last job, waiting for its workers; otherwise (Ctrl-C, the
+    consumer stopped, the pool broke) at once, its workers terminated, their queued jobs dropped."""
+    if wait:
+        pool.shutdown(wait=True)
+        return
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        with contextlib.suppress(Exception):
+            p.terminate()
+    for p in processes:
+        with contextlib.suppress(Exception):
+            p.join(5)
 
 
 def _map_ray(fn, jobs, *, workers, initializer, initargs, address, retries, on_start):
@@ -120,7 +275,9 @@ def _map_ray(fn, jobs, *, workers, initializer, initargs, address, retries, on_s
     with ray_session(address=address, num_cpus=workers) as ray:
         from ray.exceptions import RayActorError, RayTaskError
 
-        Actor = ray.remote(num_cpus=1, max_restarts=-1, max_task_retries=int(retries))(_Worker)
+        # restarted for ever; a job is not retried by Ray but by the loop below, which charges a death to the
+        # job that was running only (Ray's own retries charge every job queued on the actor)
+        Actor = ray.remote(num_cpus=1, max_restarts=-1, max_task_retries=0)(_Worker)
         # an actor the cluster cannot place never starts, and the jobs handed to it would wait for ever: at most
         # as many actors as the cluster has CPUs
         cpus = int(ray.cluster_resources().get("CPU", workers) or workers)
@@ -129,33 +286,45 @@ def _map_ray(fn, jobs, *, workers, initializer, initargs, address, retries, on_s
         actors = [Actor.remote(initializer, initargs) for _ in range(max(1, min(workers, cpus, len(jobs))))]
         if on_start is not None:
             on_start(actors)
-        # two jobs in flight per actor: the next one is already there when one ends (no idle round trip)
-        depth = 2
         pending: dict = {}
-        queue = list(range(len(jobs)))[::-1]
-        load = {k: 0 for k in range(len(actors))}
+        todo = deque(range(len(jobs)))
+        deaths = [0] * len(jobs)
+        order = {k: deque() for k in range(len(actors))}  # each actor's jobs in flight, oldest (running) first
+        draining: dict = {}  # actor -> the job charged with its death; no new jobs until its old ones are back
 
-        def submit(k: int) -> None:
-            i = queue.pop()
-            pending[actors[k].run.remote(fn, jobs[i])] = (i, k)
-            load[k] += 1
+        def feed(k: int) -> None:
+            while todo and k not in draining and len(order[k]) < IN_FLIGHT:
+                i = todo.popleft()
+                pending[actors[k].run.remote(fn, jobs[i])] = (i, k)
+                order[k].append(i)
 
-        for _ in range(depth):
-            for k in range(len(actors)):
-                if queue:
-                    submit(k)
+        for k in range(len(actors)):
+            feed(k)
         try:
             while pending:
                 done, _ = ray.wait(list(pending), num_returns=1)
                 ref = done[0]
                 i, k = pending.pop(ref)
-                load[k] -= 1
                 try:
-                    yield i, True, ray.get(ref)
-                except (RayActorError, RayTaskError) as exc:  # the worker died retries + 1 times
-                    yield i, False, exc
-                if queue:
-                    submit(k)
+                    value = ray.get(ref)
+                except RayTaskError as exc:  # the job raised: its own exception, as the local engine gives it
+                    yield i, False, getattr(exc, "cause", None) or exc
+                except RayActorError:  # the actor's process died (Ray restarts it)
+                    if k not in draining:  # the first of this death's errors: the oldest job was running
+                        draining[k] = order[k][0]
+                        deaths[order[k][0]] += 1
+                    if i == draining[k] and deaths[i] > retries:
+                        yield i, False, WorkerDied(deaths[i])
+                    else:
+                        todo.appendleft(i)
+                else:
+                    yield i, True, value
+                order[k].remove(i)
+                if not order[k]:
+                    draining.pop(k, None)
+                feed(k)
+                for k2 in range(len(actors)):  # a job put back may go to any idle actor
+                    feed(k2)
         finally:
             for a in actors:
                 ray.kill(a, no_restart=True)

@@ -252,3 +252,133 @@ def test_more_ray_workers_than_the_cluster_has_cpus_still_finish(ray_cluster, ca
     jobs = [-1, 2, -3, 4, -5, 6]
     assert sorted(results) == [(i, True, abs(v)) for i, v in enumerate(jobs)]
     assert "--workers 5: the cluster has 2 CPUs, so 2 workers run" in capsys.readouterr().err
+
+
+# --- a worker that dies, a worker that cannot start, a job that raises: the same on both engines -------------
+def _die_on_kill(v):
+    """A job: the value, except "kill", which SIGKILLs its own worker process (as the OOM killer would)."""
+    if v == "kill":
+        os.kill(os.getpid(), signal.SIGKILL)
+    if v == "raise":
+        raise ValueError("a job's own error")
+    return v
+
+
+def _bad_start():
+    raise InputError("no network here")
+
+
+def _in_thread(fn, timeout=150):
+    """fn() in a thread; fails (instead of hanging the suite) when it does not end within timeout."""
+    out = []
+    t = threading.Thread(target=lambda: out.append(fn()), daemon=True)
+    t.start()
+    t.join(timeout)
+    assert not t.is_alive(), "map_jobs did not finish: it waits for a job that will never come back"
+    return out[0]
+
+
+def _by_index(results):
+    return {i: (ok, v) for i, ok, v in results}
+
+
+def test_local_pool_a_job_that_kills_its_worker_fails_alone_and_nothing_hangs():
+    """multiprocessing.Pool waited for ever for the job of a worker killed by the OOM killer. Now the killer is
+    reported failed after retries + 1 deaths, every other job (those in the pool with it too) completes, and a
+    job's own exception is reported as such (the run goes on)."""
+    from depthfill.engines import WorkerDied, map_jobs
+
+    jobs = [0, 1, "kill", 3, 4, "raise", 6, 7]
+    got = _by_index(_in_thread(lambda: list(map_jobs(_die_on_kill, jobs, engine="local", workers=2, retries=1))))
+    assert sorted(got) == list(range(len(jobs)))
+    assert got[2][0] is False and isinstance(got[2][1], WorkerDied) and got[2][1].attempts == 2
+    assert got[5][0] is False and isinstance(got[5][1], ValueError) and "own error" in str(got[5][1])
+    assert {i: v for i, (ok, v) in got.items() if ok} == {i: v for i, v in enumerate(jobs) if i not in (2, 5)}
+    with pytest.raises(InputError, match="--retries must be >= 0"):
+        list(map_jobs(abs, [1, 2], workers=2, retries=-1))
+
+
+def test_local_pool_a_worker_that_cannot_start_raises_start_error_from_its_jobs():
+    from depthfill.engines import WorkerStartError, map_jobs
+
+    got = _in_thread(lambda: list(map_jobs(abs, [1, 2, 3], engine="local", workers=2, initializer=_bad_start)))
+    assert len(got) == 3 and all(not ok and isinstance(v, WorkerStartError) for _, ok, v in got)
+    assert str(got[0][2]) == "no network here"
+    with pytest.raises(InputError, match="no network here"):  # in this process (one worker): raised as it is
+        list(map_jobs(abs, [1], engine="local", workers=1, initializer=_bad_start))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ray_a_job_that_kills_its_worker_does_not_fail_the_jobs_queued_behind_it(ray_cluster, workers):
+    """Ray's own retries charged an actor's death to every job queued on it, so the job behind a killer failed with
+    it; the engine charges only the job that was running."""
+    from depthfill.engines import WorkerDied, WorkerStartError, map_jobs
+
+    jobs = [0, "kill", 2, 3, "raise", 5]
+    got = _by_index(_in_thread(lambda: list(map_jobs(_die_on_kill, jobs, engine="ray", workers=workers,
+                                                     retries=1))))
+    assert sorted(got) == list(range(len(jobs)))
+    assert got[1][0] is False and isinstance(got[1][1], WorkerDied) and got[1][1].attempts == 2
+    assert got[4][0] is False and isinstance(got[4][1], ValueError)
+    assert {i: v for i, (ok, v) in got.items() if ok} == {0: 0, 2: 2, 3: 3, 5: 5}
+    got = _in_thread(lambda: list(map_jobs(abs, [1, 2], engine="ray", workers=workers, initializer=_bad_start)))
+    assert all(not ok and isinstance(v, WorkerStartError) and "no network here" in str(v) for _, ok, v in got)
+
+
+def test_a_ray_address_nothing_answers_at_fails_at_once():
+    """ray.init retried HOST:PORT with nothing listening for ever (SIGTERM did not stop it); ray:// without the
+    Ray Client was a traceback."""
+    import builtins
+
+    from depthfill.engines import check_address
+
+    with socket_listening() as port:  # a port that answers: accepted
+        check_address(f"127.0.0.1:{port}")
+    t0 = time.perf_counter()
+    with pytest.raises(InputError, match="cannot connect to a Ray cluster there"):
+        check_address(f"127.0.0.1:{port}", timeout=2)  # closed again: nothing listens
+    assert time.perf_counter() - t0 < 5
+    with pytest.raises(InputError, match="HOST:PORT"):
+        check_address("10.0.0.5")
+    check_address("auto")
+    check_address(None)
+    real_import = builtins.__import__
+
+    def no_grpc(name, *a, **kw):
+        if name == "grpc":
+            raise ImportError("No module named 'grpc'")
+        return real_import(name, *a, **kw)
+
+    builtins.__import__ = no_grpc
+    try:
+        with pytest.raises(InputError, match=r"ray\[client\]"):
+            check_address("ray://10.0.0.5:10001")
+    finally:
+        builtins.__import__ = real_import
+
+
+class socket_listening:
+    """A TCP port on 127.0.0.1 that accepts connections while the block runs."""
+
+    def __enter__(self):
+        import socket
+
+        self.sock = socket.socket()
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(1)
+        return self.sock.getsockname()[1]
+
+    def __exit__(self, *exc):
+        self.sock.close()
+
+
+def test_complete_folder_refuses_an_unreachable_ray_address_before_writing(tmp_path, capsys):
+    pytest.importorskip("ray", reason="needs the ray extra: pip install 'depthfill[ray]'")
+    seq = _frames(tmp_path / "seq", n=2)
+    with socket_listening() as port:
+        pass  # closed: nothing listens there now
+    rc = main(["complete", "--input", str(seq), "--out", str(tmp_path / "o"), "--intrinsics", "70,70,39.5,29.5",
+               "--method", "smooth", "--engine", "ray", "--address", f"127.0.0.1:{port}"])
+    assert rc == 2 and "cannot connect to a Ray cluster there" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -400,25 +400,6 @@ def _engine(result) -> str:
 _WORKER: dict = {}
 
 
-class WorkerStartError(RuntimeError):
-    """A folder worker could not start (its network or threads): raised by every frame it is given, so that the
-    run stops with the reason instead of the pool restarting the worker without end."""
-
-
-def _init_worker_safe(*args):
-    """:func:`_init_worker` in a pool's worker process: a failure is kept (``_WORKER["start_error"]``) and raised
-    by :func:`_do_frame`, since a multiprocessing.Pool restarts workers whose initializer raised, for ever.
-    Ctrl-C (SIGINT to the whole process group) is the main process's to handle: it terminates the pool and
-    prints one line, so a worker ignores it (no traceback per worker)."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        _init_worker(*args)
-    except Exception as exc:  # noqa: BLE001 - reported by the first frame, in the main process
-        _WORKER["start_error"] = str(exc) if isinstance(exc, InputError) else f"{type(exc).__name__}: {exc}"
-
-
 def _init_worker(model, threads, device="cpu", network: bool = True, runtime: str = "torch"):
     """A folder worker: its threads (kept for every frame) and, with ``network``, its network (``model``:
     a checkpoint path, None = the bundled one; ``runtime`` as --runtime), loaded once."""
@@ -482,9 +463,6 @@ def _do_frame(job: FrameJob):
     from ..errors import SolverError
     from ..pipeline import complete
 
-    if "start_error" in _WORKER:
-        raise WorkerStartError(_WORKER["start_error"])
-
     K = job.intrinsics
     try:
         color, raw = read_frame(job.color_path, job.depth_path, depth_scale=job.scale, invalid_value=job.invalid,
@@ -507,7 +485,7 @@ def _do_frame(job: FrameJob):
 
 
 def _do_frame_once(job_t0):
-    """:func:`_do_frame` for a job that may run twice (a Ray worker died after writing it, its job is retried):
+    """:func:`_do_frame` for a job that may run twice (its worker died after writing it and it is retried):
     outputs already written during this run (modified after ``t0``, time.time_ns) are kept, not redone."""
     job, t0 = job_t0
     try:
@@ -518,34 +496,40 @@ def _do_frame_once(job_t0):
     return _do_frame(job)
 
 
-def _run_ray(jobs, args, device, network) -> list[tuple[str, str]]:
-    """--engine ray: the frames as jobs of ``workers`` Ray actors (network loaded once per actor); returns
-    the failures (name, reason). A frame whose worker dies is retried on the restarted worker."""
+def _run_jobs(jobs, args, device, network, threads: int, finished: list) -> list[tuple[str, str]]:
+    """The frames as jobs of ``--workers`` workers (local processes, or Ray actors with --engine ray; the network
+    loaded once per worker, ``threads`` torch threads each): returns the failures (name, reason); ``finished[0]``
+    counts the frames finished (for the interrupt message). A frame whose worker dies is run again on a new one
+    (--retries times); a worker that cannot start stops the run (InputError)."""
     import time
 
     from tqdm import tqdm
 
-    from ..engines import map_jobs, require_ray
+    from ..engines import WorkerDied, WorkerStartError, map_jobs
 
-    require_ray()
     t0 = time.time_ns()
     failures = []
-    results = map_jobs(_do_frame_once, [(job, t0) for job in jobs], engine="ray", workers=args.workers,
-                       initializer=_init_worker, initargs=(args.model, args.threads or 1, device, network,
-                                                           _runtime(args)),  # as the local engine's workers
+    results = map_jobs(_do_frame_once, [(job, t0) for job in jobs], engine=getattr(args, "engine", "local"),
+                       workers=min(args.workers, len(jobs)), initializer=_init_worker,
+                       initargs=(args.model, threads, device, network, _runtime(args)),
                        address=getattr(args, "address", None), retries=getattr(args, "retries", 3))
     for i, ok, value in tqdm(results, total=len(jobs), unit="frame"):
-        if not ok:
-            failures.append((jobs[i].name, f"its worker died {getattr(args, 'retries', 3) + 1} times "
-                                         f"({type(value).__name__})"))
-        elif value[1]:
-            failures.append((value[0], value[1]))
-    order = {job.name: k for k, job in enumerate(jobs)}
-    return sorted(failures, key=lambda f: order.get(f[0], -1))
+        finished[0] += 1
+        if ok:
+            name, err, _ = value
+        elif isinstance(value, WorkerStartError):
+            results.close()  # stops the workers
+            raise InputError(f"a worker could not start: {value}")
+        elif isinstance(value, WorkerDied):
+            name, err = jobs[i].name, f"{value} (out of memory? see --workers, --threads)"
+        else:
+            name, err = jobs[i].name, f"unexpected {type(value).__name__}: {value}"
+        if err:
+            failures.append((name, err))
+    return failures
 
 
 def run_folder(args) -> int:
-    from tqdm import tqdm
 
     from ..io.layouts import detect_layout
 
@@ -617,9 +601,10 @@ def run_folder(args) -> int:
     network = _loads_network(args)
     device = _device(args)  # (--device cuda without a GPU, --engine ray without Ray: refused before the folder
     if getattr(args, "engine", "local") == "ray":  # changes)
-        from ..engines import require_ray
+        from ..engines import check_address, require_ray
 
         require_ray()
+        check_address(getattr(args, "address", None))
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -651,37 +636,17 @@ def run_folder(args) -> int:
     worker_threads = resolve_threads(args.threads) if args.threads or os.environ.get(THREADS_ENV) else 1
     if not jobs:
         pass  # every frame done already (or unreadable): nothing to start
-    elif getattr(args, "engine", "local") == "ray":  # the same jobs and worker function on Ray actors
-        args.threads = worker_threads
-        failures += _run_ray(jobs, args, device, network)
-        remove_stale_temporaries(out_dir)  # of a worker killed mid-write (every worker is done now)
-    else:
-        finished = 0
+    else:  # the same jobs and worker function on local processes or Ray actors
+        finished = [0]
         try:
-            if args.workers <= 1 or len(jobs) <= 1:
-                _init_worker(args.model, resolve_threads(args.threads), device, network, _runtime(args))
-                for name, err, _ in tqdm(map(_do_frame, jobs), total=len(jobs), unit="frame"):
-                    finished += 1
-                    if err:
-                        failures.append((name, err))
-            else:
-                import multiprocessing as mp
-
-                ctx = mp.get_context("spawn")
-                with ctx.Pool(min(args.workers, len(jobs)), initializer=_init_worker_safe,
-                              initargs=(args.model, worker_threads, device, network, _runtime(args))) as pool:
-                    try:
-                        for name, err, _ in tqdm(pool.imap(_do_frame, jobs), total=len(jobs), unit="frame"):
-                            finished += 1
-                            if err:
-                                failures.append((name, err))
-                    except WorkerStartError as exc:
-                        pool.terminate()
-                        raise InputError(f"a worker could not start: {exc}") from None
+            if getattr(args, "engine", "local") == "local" and (args.workers <= 1 or len(jobs) <= 1):
+                worker_threads = resolve_threads(args.threads)  # in this process: measured, as a single frame
+            failures += _run_jobs(jobs, args, device, network, worker_threads, finished)
+            remove_stale_temporaries(out_dir)  # of a worker killed mid-write (every worker is done now)
         except KeyboardInterrupt:
             again = ("the same command without --overwrite resumes" if args.overwrite
                      else "the same command resumes")
-            print(f"\n[complete] interrupted: {finished} of {len(jobs)} frames finished in this run, {skipped} "
+            print(f"\n[complete] interrupted: {finished[0]} of {len(jobs)} frames finished in this run, {skipped} "
                   f"before it; {again} (finished frames are skipped)", file=sys.stderr)
             raise
     for name, err in failures:
@@ -842,5 +807,6 @@ def register(sub) -> None:
                    help="--engine ray: the Ray cluster to join ('auto', HOST:6379, ray://HOST:10001); default: "
                         "a local one with --workers CPUs")
     e.add_argument("--retries", type=int, default=3,
-                   help="--engine ray: times a frame is retried when its worker process dies (default 3)")
+                   help="times a frame is run again when its worker process dies (out of memory, a crash), on "
+                        "either engine; then it is reported failed and the run goes on (default 3)")
     p.set_defaults(func=run)

@@ -84,9 +84,11 @@ def build_then_install(out, build) -> object:
     return result
 
 
-def _fuse_sequence(job) -> tuple[str, str | None, dict | None]:
+def _fuse_sequence(job, *, report_unexpected: bool = True) -> tuple[str, str | None, dict | None]:
     """One sequence: read -> fuse -> mesh -> render every view into its dataset folder (built aside, then put
-    in place). The task of both engines; returns (sequence folder, error or None, stats)."""
+    in place). The task of both engines; returns (sequence folder, error or None, stats). An unexpected
+    exception is reported the same way (one sequence must not end the others) unless not
+    ``report_unexpected`` (one sequence: its traceback is the report)."""
     from ..data.build_fused import build_fused_dataset, parse_frame_ranges
     from ..data.sequences import read_sequence
     from ..errors import SolverError
@@ -101,6 +103,10 @@ def _fuse_sequence(job) -> tuple[str, str | None, dict | None]:
         return str(seq_dir), None, stats
     except (InputError, SolverError) as exc:
         return str(seq_dir), str(exc), None
+    except Exception as exc:  # noqa: BLE001 - one sequence's failure (a full disk, Open3D) must not end the others
+        if not report_unexpected:
+            raise
+        return str(seq_dir), f"unexpected {type(exc).__name__}: {exc}", None
 
 
 def prepare_out_dir(out, *, overwrite: bool, resume: bool = False, inputs=()) -> bool:
@@ -164,12 +170,18 @@ def _run_fuse(args) -> int:
                   "--overwrite builds it again", file=sys.stderr)
             return 0
         prepare_out_dir(out, overwrite=args.overwrite, inputs=seqs)
-        name, err, stats = _fuse_sequence((seqs[0], out, args.frames, args.val_frames, options, not args.quiet))
+        name, err, stats = _fuse_sequence((seqs[0], out, args.frames, args.val_frames, options, not args.quiet),
+                                          report_unexpected=False)
         if err:
             raise InputError(err)
         print(json.dumps(stats, indent=1))
         return 0
     # several sequences (or a cluster): one task per sequence, each into OUT_DIR/<sequence folder name>
+    if args.engine == "ray":  # before any folder changes
+        from ..engines import check_address, require_ray
+
+        require_ray()
+        check_address(args.address)
     names = [s.resolve().name for s in seqs]
     if len(set(names)) != len(names):
         raise InputError(f"sequence folders must have distinct names (they name the outputs): {names}")
@@ -187,7 +199,7 @@ def _run_fuse(args) -> int:
     report, failed = {}, 0
     for i, ok, res in map_jobs(_fuse_sequence, jobs, engine=args.engine, workers=args.workers,
                                address=args.address):
-        name, err, stats = res if ok else (str(jobs[i][0]), f"its worker died repeatedly ({res})", None)
+        name, err, stats = res if ok else (str(jobs[i][0]), f"{res} ({type(res).__name__})", None)
         if err:
             failed += 1
             print(f"[make-dataset] {name}: error: {err}", file=sys.stderr)
@@ -223,6 +235,11 @@ def _run_synth(args) -> int:
     if args.resume and out.is_dir() and any(out.iterdir()) and not _resumable(out):
         raise InputError(f"{out} holds files of no interrupted synth build (no build.json): --resume continues "
                          "one; choose another folder")
+    if args.engine == "ray":  # before any folder changes
+        from ..engines import check_address, require_ray
+
+        require_ray()
+        check_address(args.address)
     existed = prepare_out_dir(out, overwrite=args.overwrite, resume=args.resume)
 
     def build(folder, resume):

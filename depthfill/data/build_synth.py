@@ -245,31 +245,16 @@ def build_synth_dataset(out_dir, *, n_scenes: int, views_per_scene: int, seed: i
         from tqdm import tqdm
 
         bar = tqdm(total=n_scenes * views_per_scene, desc="synth", unit="view")
-    if engine == "ray":  # the same _work jobs as Ray tasks (depthfill.engines)
-        from ..engines import map_jobs
+    from ..engines import map_jobs
 
-        for _, ok, res in map_jobs(_work, jobs, engine="ray", workers=workers, address=address):
-            if not ok:
-                raise InputError(f"synth: a scene's worker died repeatedly ({type(res).__name__}: {res})")
-            idx, rec, nt, no = res
-            results[idx] = (rec, nt, no)
-            if bar:
-                bar.update(len(rec))
-    elif workers > 1:
-        import multiprocessing as mp
-
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(workers) as pool:
-            for idx, rec, nt, no in pool.imap_unordered(_work, jobs):
-                results[idx] = (rec, nt, no)
-                if bar:
-                    bar.update(len(rec))
-    else:
-        for job in jobs:
-            idx, rec, nt, no = _work(job)
-            results[idx] = (rec, nt, no)
-            if bar:
-                bar.update(len(rec))
+    # the same _work jobs on local processes or Ray actors (depthfill.engines); this process with one worker
+    for i, ok, res in map_jobs(_work, jobs, engine=engine, workers=workers, address=address):
+        if not ok:
+            raise InputError(f"synth: scene {i} failed: {res} ({type(res).__name__})")
+        idx, rec, nt, no = res
+        results[idx] = (rec, nt, no)
+        if bar:
+            bar.update(len(rec))
     if bar:
         bar.close()
     seconds = time.perf_counter() - t0
