@@ -382,3 +382,13 @@ def test_complete_folder_refuses_an_unreachable_ray_address_before_writing(tmp_p
                "--method", "smooth", "--engine", "ray", "--address", f"127.0.0.1:{port}"])
     assert rc == 2 and "cannot connect to a Ray cluster there" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.slow
+def test_engine_ray_a_worker_that_cannot_start_is_one_error(tmp_path, ray_cluster, capsys):
+    """Each Ray actor that could not load --model was reported as 'its worker died 4 times' for every frame."""
+    seq = _frames(tmp_path / "seq", n=4)
+    (tmp_path / "bad.pt").write_text("not a checkpoint")
+    assert main(_args(seq, tmp_path / "o", tmp_path / "bad.pt", "--engine", "ray")) == 2
+    err = capsys.readouterr().err
+    assert "a worker could not start: checkpoint" in err and "died" not in err
