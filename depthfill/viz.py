@@ -10,18 +10,18 @@ NO_DEPTH_RGB = (128, 128, 128)
 
 
 def colorize_depth(depth: np.ndarray, *, vmin: float | None = None, vmax: float | None = None) -> np.ndarray:
-    """(H, W) metres -> (H, W, 3) uint8 RGB (turbo colour map, vmin blue ... vmax red; default the 1st and 99th
-    percentiles of the valid depth); missing (0) pixels are grey (:data:`NO_DEPTH_RGB`)."""
+    """(H, W) metres -> (H, W, 3) uint8 RGB (turbo colour map, vmin blue ... vmax red; default
+    :func:`depth_range` of the depth: its 1st and 99th percentiles, at least :data:`MIN_SPAN_M` apart); missing
+    pixels (0, NaN, inf) are grey (:data:`NO_DEPTH_RGB`)."""
     import cv2
 
     d = np.asarray(depth, dtype=np.float64)
-    valid = d > 0
+    valid = np.isfinite(d) & (d > 0)
     if vmin is None or vmax is None:
-        vals = d[valid]
-        lo, hi = (np.percentile(vals, [1, 99]) if vals.size else (0.0, 1.0))
+        lo, hi = depth_range(d)
         vmin = lo if vmin is None else vmin
         vmax = hi if vmax is None else vmax
-    t = np.clip((d - vmin) / max(vmax - vmin, 1e-9), 0, 1)
+    t = np.clip((np.where(valid, d, vmin) - vmin) / max(vmax - vmin, 1e-9), 0, 1)
     rgb = cv2.applyColorMap((t * 255).astype(np.uint8), cv2.COLORMAP_TURBO)[..., ::-1].copy()
     rgb[~valid] = NO_DEPTH_RGB
     return rgb

@@ -39,3 +39,17 @@ def test_one_scale_for_flat_scenes_and_grey_holes():
     rgb = colorize_depth(d, vmin=1.0, vmax=3.0)
     assert tuple(rgb[0, 0]) == NO_DEPTH_RGB
     assert not (rgb[1:].reshape(-1, 3) == NO_DEPTH_RGB).all(axis=1).any()  # no depth takes the holes' colour
+
+
+def test_colorize_depth_defaults_to_depth_range_and_greys_nan():
+    """Its own default range was the plain percentiles (a flat wall's millimetres stretched over the whole colour
+    map) and inf / NaN took a colour; it is depth_range's now, and they are holes."""
+    flat = np.full((8, 8), 1.5, np.float32)
+    flat[0, 0] = 1.502
+    lo, hi = depth_range(flat)
+    np.testing.assert_array_equal(colorize_depth(flat), colorize_depth(flat, vmin=lo, vmax=hi))
+    assert len({tuple(c) for c in colorize_depth(flat).reshape(-1, 3)}) <= 2  # 2 mm apart: (nearly) one colour
+    d = np.array([[np.nan, np.inf], [2.0, 3.0]], np.float32)
+    rgb = colorize_depth(d)
+    assert tuple(rgb[0, 0]) == NO_DEPTH_RGB and tuple(rgb[0, 1]) == NO_DEPTH_RGB
+    assert tuple(rgb[1, 0]) != NO_DEPTH_RGB and tuple(rgb[1, 0]) != tuple(rgb[1, 1])
