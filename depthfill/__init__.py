@@ -18,3 +18,15 @@ from ._version import __version__
 __all__ = ["complete", "Completion", "Completer", "BatchCompletion", "solve_depth", "read_frame", "write_outputs",
            "register_depth", "load_rig", "Rig", "Intrinsics", "SolverInfo", "as_intrinsics", "InputError",
            "SolverError", "__version__"]
+
+_SUBPACKAGES = ("baselines", "data", "eval", "geometry", "io", "model", "render", "solve", "train")
+
+
+def __getattr__(name: str):
+    """The sub-packages the docstring names, imported on first use: ``depthfill.baselines.BASELINES`` works after
+    ``import depthfill`` alone (importing them all up front would import torch)."""
+    if name in _SUBPACKAGES:
+        import importlib
+
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

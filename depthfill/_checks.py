@@ -33,6 +33,8 @@ BYTES_PER_PIXEL = 500
 def as_array(x) -> np.ndarray:
     """``x`` as a numpy array; a torch tensor (on any device, with or without requires_grad) is detached and
     copied to the CPU first (torch is not imported here)."""
+    if isinstance(x, np.ma.MaskedArray):  # masked = missing (np.asarray would drop the mask, keeping the values)
+        return np.asarray(np.ma.filled(x, 0))
     if type(x).__module__.startswith("torch") and hasattr(x, "detach"):
         x = x.detach().cpu()
         try:
@@ -40,6 +42,14 @@ def as_array(x) -> np.ndarray:
         except TypeError:  # a dtype numpy lacks (bfloat16)
             return x.float().numpy()
     return np.asarray(x)
+
+
+def float_color_error(dtype) -> InputError:
+    """The error for a numpy color that is not uint8, with the conversion to make."""
+    hint = (": floats in [0, 1]? give (np.clip(color, 0, 1) * 255).round().astype(np.uint8); 0-255 values? "
+            "color.astype(np.uint8)" if np.issubdtype(dtype, np.floating) else
+            ": 16-bit? give (color // 257).astype(np.uint8)" if np.dtype(dtype) == np.uint16 else "")
+    return InputError(f"color must be uint8 RGB (0-255), got dtype {dtype}{hint}")
 
 
 def check_pixel_pair(value, name: str) -> tuple[int, int]:

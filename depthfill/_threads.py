@@ -136,11 +136,19 @@ def resolve_threads(threads, *, name: str = "threads") -> int:
         return default_threads()
     try:
         value = int(threads)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"{name} must be a positive integer, got {threads!r}") from None
-    if value != float(threads) or value < 1:
+    if isinstance(threads, bool) or value != float(threads) or value < 1:
         raise InputError(f"{name} must be a positive integer, got {threads!r}")
+    cores = os.cpu_count() or 1
+    if value > MAX_THREADS_PER_CORE * cores:
+        raise InputError(f"{name} = {value} on a machine with {cores} cores: more threads than cores only wait for "
+                         f"each other (at most {MAX_THREADS_PER_CORE * cores} here; None measures it)")
     return value
+
+
+#: resolve_threads refuses more than this many threads per core (a typo such as 1000 ran 10x slower, silently).
+MAX_THREADS_PER_CORE = 4
 
 
 _CONTROLLER: list = [None, -1]  # [threadpoolctl.ThreadpoolController, len(sys.modules) when it was built]

@@ -59,6 +59,34 @@ class BatchCompletion:
         return iter(self.frames)
 
 
+def _whole(value, name: str) -> int:
+    """InputError unless ``value`` is a whole number >= 1."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InputError(f"{name} must be a whole number >= 1, got {value!r}")
+    return int(value)
+
+
+def _pairs(frames) -> Iterator:
+    """The (color, depth) pairs of a stream, each checked to be a pair (InputError naming the frame)."""
+    for i, frame in enumerate(frames):
+        if isinstance(frame, (str, bytes)) or not hasattr(frame, "__len__") or len(frame) != 2:
+            raise InputError(f"frame {i} of the stream is not a (color, depth) pair (got "
+                             f"{type(frame).__name__}{'' if not hasattr(frame, '__len__') else f' of {len(frame)}'})")
+        yield frame
+
+
+def _check_frame_list(x, what: str) -> None:
+    """A list / tuple of frames must share one shape: InputError naming the first that differs (numpy's own
+    error on stacking them names none)."""
+    if not isinstance(x, (list, tuple)) or len(x) < 2 or not all(hasattr(f, "shape") for f in x):
+        return
+    first = tuple(x[0].shape)
+    for i, f in enumerate(x[1:], 1):
+        if tuple(f.shape) != first:
+            raise InputError(f"{what}: frame {i} of the batch has shape {tuple(f.shape)}, frame 0 {first}: a batch's "
+                             "frames must share one size (complete them one by one, or a Completer per size)")
+
+
 class _Precomputed:
     """Stands in for a Predictor whose outputs for one frame are already known (batched inference)."""
 
@@ -181,6 +209,11 @@ class Completer:
         self._unadapted: tuple | None = None
         self.options = options
         self.model = model
+        if predictor is not None and not callable(getattr(predictor, "predict", None)):
+            named = isinstance(predictor, str) or hasattr(predictor, "__fspath__")
+            raise InputError("predictor must be a loaded network (depthfill.load_predictor(...)), got "
+                             f"{type(predictor).__name__}" + (f": to name a network give model={predictor!r}"
+                                                               if named else ""))
         self._predictor = predictor
         self._device = device
         from .model.ort import RUNTIMES
@@ -275,8 +308,8 @@ class Completer:
         """
         if self.method != core.Method.OURS:
             raise InputError(f"sequence adaptation fits the normal network of method 'ours', not {self.method!r}")
-        if max_frames < 1:
-            raise InputError(f"max_frames must be >= 1, got {max_frames}")
+        _whole(steps, "steps")
+        _whole(max_frames, "max_frames")
         if threshold is not None and not threshold >= 0:
             raise InputError(f"threshold must be >= 0 degrees (0 = adapt always), got {threshold}")
         from .model.adapt import adapt_to_sequence, raw_normal_disagreement
@@ -348,6 +381,8 @@ class Completer:
         """Check a frame's (or a batch's: leading axis) color and depth against each other and this Completer's
         size; the first frame whose color and depth agree fixes the size when none was given."""
         H, W = depth.shape[-2:]
+        if H < 2 or W < 2:  # (before anything runs: the solve needs a 2x2 grid)
+            raise InputError(f"raw_depth must be at least 2x2 pixels, got {W}x{H}")
         if color.ndim == depth.ndim + 1 and color.shape[-3] == 3 and color.shape[-1] != 3:
             raise core.channel_first_error(color.shape)
         if color.ndim == depth.ndim + 1 and color.shape[-3:-1] != (H, W):
@@ -384,6 +419,8 @@ class Completer:
         depth_scale), 0 = missing; or an RGBDImage. A batch (4-D color, or any torch tensor) goes to
         :meth:`complete_batch`. ``cues``: this frame's normals and boundary probabilities, used in place of
         the network's (then no network is loaded). Returns a Completion."""
+        _check_frame_list(color, "color")
+        _check_frame_list(depth, "depth")
         if is_tensor(color) or np.ndim(color) == 4:
             if cues is not None:
                 raise InputError("cues are one frame's: complete the frames of a batch one by one")
@@ -410,12 +447,11 @@ class Completer:
         do it under ``if __name__ == "__main__":`` (Python's rule for the spawn method; without it the pool
         breaks, and the InputError says so).
         """
-        if workers < 1:
-            raise InputError(f"workers must be >= 1, got {workers}")
+        _whole(workers, "workers")
         predictor = self.predictor
         on_cpu = predictor is None or str(getattr(predictor, "device", "cpu")) == "cpu"
         if workers == 1 or not on_cpu:
-            for color, depth in frames:
+            for color, depth in _pairs(frames):
                 if is_tensor(color) or np.ndim(color) == 4:
                     raise InputError(f"stream takes single frames (H, W, 3) and (H, W), got {np.shape(color)}: "
                                      "use complete_batch for batches")
@@ -440,7 +476,7 @@ class Completer:
             with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                      initializer=_stream_worker_init, initargs=init) as pool:
                 pending: deque = deque()
-                for color, depth in frames:
+                for color, depth in _pairs(frames):
                     color, depth, _ = self._inputs(color, depth)
                     if color.ndim != 3 or depth.ndim != 2:
                         raise InputError(f"stream takes single frames (H, W, 3) and (H, W), got {color.shape} and "
@@ -467,6 +503,8 @@ class Completer:
         Returns:
             BatchCompletion: ``frames`` (one Completion each) and the stacked ``depth`` of the input's kind.
         """
+        _check_frame_list(colors, "colors")
+        _check_frame_list(depths, "depths")
         ref = colors if is_tensor(colors) else None
         with thread_limits(self.threads):
             try:

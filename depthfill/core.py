@@ -18,7 +18,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ._checks import as_depth, check_fits_in_memory, check_number
+from ._checks import as_depth, check_fits_in_memory, check_number, float_color_error
 from .errors import InputError
 from .geometry import fit_intrinsics, resize_with_intrinsics
 from .solve import occlusion_weight_from_probabilities, solve_depth
@@ -192,7 +192,58 @@ def check_options(options) -> dict:
     if o.get("method_options") is not None and not isinstance(o["method_options"], dict):
         raise InputError("method_options must be a dict of keyword arguments, got "
                          f"{type(o['method_options']).__name__}")
+    if "method" in o:
+        _check_method_options(o)
     return o
+
+
+#: complete()'s options that only method "ours" uses (its network, its solve): given to another method they would
+#: change nothing.
+OURS_ONLY_OPTIONS = ("occlusion_weighting", "bound_margin", "data_weight", "smoothness_weight", "tangent_weight",
+                     "backend", "adapt", "adapt_lr", "adapt_threshold", "hole_tangent_scale", "hole_reliability",
+                     "border_band")
+
+
+def _check_method_options(o: dict) -> None:
+    """InputError for an option the chosen method would ignore: one of :data:`OURS_ONLY_OPTIONS` away from its
+    default with a baseline or the FCN, ``method_options`` with "ours" / "fcn", or a ``method_options`` key the
+    baseline does not take (listing those it does)."""
+    import inspect
+
+    method, extra = o["method"], o.get("method_options") or {}
+    if method in (Method.OURS.value, Method.FCN.value):
+        if extra:
+            raise InputError(f"method_options are a baseline's own options; method {method!r} takes none (got "
+                             f"{sorted(extra)}): give complete()'s keywords instead")
+        if method == Method.OURS.value:
+            return
+    defaults = {k: p.default for k, p in inspect.signature(complete_frame).parameters.items()}
+    changed = [k for k in OURS_ONLY_OPTIONS if k in o and not _same(o[k], defaults[k])]
+    if method == Method.FCN.value:
+        if changed:
+            raise InputError(f"{', '.join(changed)}: method 'fcn' predicts the depth directly (no normals, no "
+                             "solve), so it uses none of them")
+        return
+    from .baselines import get_baseline
+
+    takes = [k for k, p in inspect.signature(get_baseline(method)).parameters.items()
+             if p.kind is inspect.Parameter.KEYWORD_ONLY]
+    if changed:
+        hint = [k for k in changed if k in takes]
+        raise InputError(f"{', '.join(changed)}: {'options' if len(changed) > 1 else 'an option'} of method 'ours' "
+                         f"(its network and solve), unused by method {method!r}"
+                         + (f"; give its own {', '.join(hint)} in method_options={{...}}" if hint else "")
+                         + f" (method {method!r} takes {', '.join(takes) or 'no options'})")
+    unknown = sorted(set(extra) - set(takes))
+    if unknown:
+        raise InputError(f"method_options {unknown}: method {method!r} takes {', '.join(takes) or 'no options'}")
+
+
+def _same(a, b) -> bool:
+    try:
+        return bool(a == b) or (a is None and b is None)
+    except Exception:  # noqa: BLE001 - arrays and other odd values: not the default
+        return False
 
 
 def channel_first_error(shape) -> InputError:
@@ -209,8 +260,9 @@ def _check_color(color) -> np.ndarray:
     if c.ndim != 3 or c.shape[2] != 3:
         raise InputError(f"color must be (H, W, 3) RGB, got shape {c.shape}")
     if c.dtype != np.uint8:
-        raise InputError(f"color must be uint8 RGB, got dtype {c.dtype}")
+        raise float_color_error(c.dtype)
     return c
+
 
 
 def anchored(raw_depth: np.ndarray, anchor_depth: float | None) -> np.ndarray:
@@ -408,7 +460,9 @@ def complete_frame(color, raw_depth, intrinsics, *, method: str = "ours", predic
         return direct(depth, method)
     adapting = False
     network = None  # cues passed in: no network's
-    if cues is None:
+    if cues is not None:
+        _check_cues(cues, raw.shape)
+    else:
         cues, adapting, network = _network_cues(color, raw, K, predictor=predictor, adapt=adapt, adapt_lr=adapt_lr,
                                                 adapt_threshold=adapt_threshold, timings=timings)
     if border_band is None:
@@ -455,14 +509,20 @@ def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, ancho
                          "they must be registered at the same size (read_frame(resize=True), the CLI's --resize, "
                          "resamples the color)")
     H, W = raw.shape
+    if H < 2 or W < 2:  # before the network runs (the solve needs a 2x2 grid)
+        raise InputError(f"raw_depth must be at least 2x2 pixels, got {W}x{H}")
     check_fits_in_memory(*(output_size or (W, H)), what="completing the depth")
     K = fit_intrinsics(intrinsics, W, H, what="the depth")  # rescaled when stated for another size, same aspect
     K.check_principal_point(W, H)
     warn_unlikely_inputs(raw, K)
     if max_range is not None:
+        if anchor_depth is not None and anchor_depth > max_range:
+            raise InputError(f"anchor_depth ({anchor_depth:g} m) lies beyond max_range ({max_range:g} m): every "
+                             "pixel would be clamped to max_range; give an anchor within it (the CLI's "
+                             "--anchor-depth, --max-range)")
         uncut = raw
         raw = np.where(raw > max_range, 0, raw).astype(np.float32)
-        if anchor_depth is None and np.any(uncut > 0) and not np.any(raw > 0):
+        if np.any(uncut > 0) and not np.any(raw > 0):
             raise InputError(f"max_range = {max_range:g} m drops every observed pixel (the nearest is "
                              f"{float(uncut[uncut > 0].min()):.3g} m away; the CLI's --max-range)")
     anchor_only = not np.any(raw > 0)
@@ -515,6 +575,7 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold,
         predictor = load_predictor()
     steps = DEFAULT_ADAPT_STEPS if adapt is True else int(adapt or 0)  # checked by check_options
     pred = predict_frame(predictor, color, raw, K)
+    _check_finite_predictions(pred, "the network")
     adapted = False
     if steps and pred.get("normals") is not None:
         from .model.adapt import adapt_predictor, raw_normal_disagreement
@@ -531,11 +592,37 @@ def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold,
             model, _ = adapt_predictor(predictor, color, raw, K, steps=steps, lr=adapt_lr,
                                        boundary_weight=ADAPT_BOUNDARY_WEIGHT, width=adapt_width(predictor.config))
             pred = predict_frame(model, color, raw, K)
+            _check_finite_predictions(pred, f"scene adaptation diverged ({steps} steps at adapt_lr={adapt_lr:g}: "
+                                            "lower adapt_lr, the CLI's --adapt-lr); the adapted network")
             timings["adapt"] = time.perf_counter() - t
             adapted = True
     timings["network"] = time.perf_counter() - t
     return (Cues(normals=pred.get("normals"), boundary_probs=pred.get("boundary_probs")), adapted,
             _network_record(predictor, steps if adapted else 0))
+
+
+def _check_cues(cues, shape: tuple[int, int]) -> None:
+    """InputError for ``cues=`` that is not a :class:`Cues`, or whose boundary probabilities are not (H, W, 3) at
+    the depth's size (the normals are checked by the solve)."""
+    if not isinstance(cues, Cues):
+        raise InputError("cues must be a depthfill.types.Cues(normals=..., boundary_probs=...), got "
+                         f"{type(cues).__name__}")
+    probs = cues.boundary_probs
+    if probs is not None:
+        p = np.asarray(probs)
+        if p.shape != (*shape, 3):
+            raise InputError(f"cues.boundary_probs must be (H, W, 3) = {(*shape, 3)} (none, occlusion, crease), got "
+                             f"shape {p.shape}")
+
+
+def _check_finite_predictions(pred: dict, who: str) -> None:
+    """InputError when a network's normals or boundary probabilities hold NaN / inf (a diverged adaptation, a
+    checkpoint with broken weights): named as such, not as a bad boundary input further on."""
+    for key in ("normals", "boundary_probs"):
+        v = pred.get(key)
+        if v is not None and not np.isfinite(v).all():
+            bad = int((~np.isfinite(v)).any(axis=-1).sum()) if v.ndim == 3 else int((~np.isfinite(v)).sum())
+            raise InputError(f"{who} predicted non-finite {key.replace('_', ' ')} at {bad} pixels")
 
 
 def _tangent_factors(raw, normals, K, *, hole_tangent_scale: float, hole_reliability: bool,

@@ -140,7 +140,7 @@ def _unit_to_uint16(values: np.ndarray) -> np.ndarray:
 
 def _write_depth(path: Path, f: _Frame) -> None:
     scale = f.depth_scale if path.suffix.lower() not in FLOAT_SUFFIXES else 1.0
-    write_depth(path, f.result.depth, scale=scale or 1000.0)
+    write_depth(path, f.result.depth, scale=1000.0 if scale is None else scale)
 
 
 def _write_normals(path: Path, f: _Frame) -> None:
@@ -298,6 +298,34 @@ def check_outputs(paths: Mapping[str, str | Path], *, inputs=(), labels: Mapping
         check_output_path(path, suffixes=WRITERS[kind].suffixes, what=(labels or {}).get(kind, kind))
 
 
+def _check_write_inputs(result, color, raw, depth_scale) -> tuple[np.ndarray, np.ndarray]:
+    """write_outputs' arguments checked before anything is written: InputError naming the one that is wrong."""
+    from ._checks import as_array, float_color_error
+
+    if not (hasattr(result, "method") and np.ndim(getattr(result, "depth", None)) == 2):  # (core's Completion)
+        raise InputError(f"result must be one frame's depthfill.Completion, got {type(result).__name__} (a batch's "
+                         "frames are in its .frames)")
+    c = as_array(color)
+    if c.ndim != 3 or c.shape[2] != 3:
+        raise InputError(f"color must be the frame's (H, W, 3) uint8 RGB image, got shape {c.shape}")
+    if c.dtype != np.uint8:
+        raise float_color_error(c.dtype)
+    if raw is None:
+        raise InputError("raw must be the frame's (H, W) raw depth in metres (0 = missing), got None")
+    r = as_array(raw)
+    if r.ndim != 2 or not np.issubdtype(r.dtype, np.floating):
+        raise InputError(f"raw must be the frame's (H, W) float raw depth in metres (0 = missing), got shape "
+                         f"{r.shape} {r.dtype}")
+    H, W = result.depth.shape
+    for name, (h, w) in (("color", c.shape[:2]), ("raw", r.shape)):
+        if abs(w / h - W / H) > 0.02 * W / H:
+            raise InputError(f"{name} is {w}x{h} but the completed depth {W}x{H}: another aspect ratio (it would be "
+                             "stretched); give the frame's own inputs")
+    if depth_scale is not None:
+        check_number(depth_scale, "depth_scale (units per metre of the written depth)", low=0, low_open=True)
+    return c, r
+
+
 def write_outputs(result, paths: Mapping[str, str | Path], *, color: np.ndarray, raw: np.ndarray,
                   depth_scale: float | None = None, ply_min_confidence: float = 0.0) -> None:
     """Write a completion's outputs: all of the asked-for files, or none.
@@ -324,11 +352,12 @@ def write_outputs(result, paths: Mapping[str, str | Path], *, color: np.ndarray,
     """
     _check_kinds(paths)
     check_number(ply_min_confidence, "ply_min_confidence", low=0, high=1, allow_none=True)  # > 1 drops every point
+    color, raw = _check_write_inputs(result, color, raw, depth_scale)
     for kind in paths:
         field = WRITERS[kind].needs
         if field is not None and getattr(result, field, None) is None:
             raise InputError(f"{kind} output: method {result.method!r} {_MISSING[field]}")
-    frame = _Frame(result, np.asarray(color), np.asarray(raw), depth_scale, float(ply_min_confidence or 0.0))
+    frame = _Frame(result, color, raw, depth_scale, float(ply_min_confidence or 0.0))
     written: list[Path] = []
     try:
         for kind, path in paths.items():

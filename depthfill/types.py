@@ -131,6 +131,8 @@ def as_intrinsics(value: Any, *, name: str = "intrinsics") -> Intrinsics:
 
         value = as_array(value)
     try:
+        if np.asarray(value).dtype == np.bool_:  # True / False are not focal lengths
+            raise TypeError("booleans are not numbers of pixels")
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError, OverflowError) as exc:
         kind = type(value).__module__ + "." + type(value).__qualname__

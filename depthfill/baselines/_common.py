@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import as_depth
+from .._checks import as_depth, float_color_error
 from ..errors import InputError
 
 
@@ -14,6 +14,8 @@ def check_inputs(color, raw_depth, *, needs_color: bool) -> tuple[np.ndarray | N
     raw_depth: (H, W) float metres, 0 = missing; at least one observed pixel.
     """
     d = as_depth(raw_depth, name="raw_depth")
+    if d.shape[0] < 2 or d.shape[1] < 2:  # (one pixel has no neighbour to weigh: 0/0 in the colorization fill)
+        raise InputError(f"raw_depth must be at least 2x2 pixels, got {d.shape[1]}x{d.shape[0]}")
     if not np.any(d > 0):
         raise InputError("raw_depth has no observed pixel (all zeros): there is nothing to fill from")
     if color is None:
@@ -24,7 +26,7 @@ def check_inputs(color, raw_depth, *, needs_color: bool) -> tuple[np.ndarray | N
     if c.ndim != 3 or c.shape[2] != 3:
         raise InputError(f"color must be (H, W, 3) uint8 RGB, got shape {c.shape}")
     if c.dtype != np.uint8:
-        raise InputError(f"color must be uint8 RGB (0-255), got dtype {c.dtype}")
+        raise float_color_error(c.dtype)
     if c.shape[:2] != d.shape:
         raise InputError(f"color is {c.shape[1]}x{c.shape[0]} but raw_depth is {d.shape[1]}x{d.shape[0]}: "
                          "shape mismatch; resize with depthfill.geometry.resize_with_intrinsics")

@@ -208,6 +208,9 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
     """
     if encoding not in ENCODINGS:
         raise InputError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")
+    if invalid_value is not None and (isinstance(invalid_value, (bool, np.bool_))
+                                      or not isinstance(invalid_value, (int, np.integer)) or invalid_value < 0):
+        raise InputError(f"invalid_value must be a stored integer value >= 0 (or None), got {invalid_value!r}")
     path = input_file(path)
     suffix = _suffix(path)
     if encoding == "nyu-raw":

@@ -92,15 +92,31 @@ def encode_input(color, depth=None, *, inputs: str = "color", raw_normals=None) 
     return np.ascontiguousarray(np.concatenate(chans, 0))
 
 
+#: The network's input holds at most this many times native_width² pixels: a tall, narrow image (8 x 1000) run
+#: at the native width would be 320 x 40000 (GBs of activations for 8,000 pixels); it runs narrower instead.
+#: Every image up to 1:2 (portrait) keeps the native width.
+MAX_AREA_FACTOR = 2.0
+
+
 def native_size(height: int, width: int, config: ModelConfig, *, net_width: int | None = None) -> tuple[int, int]:
     """(height, width) the network runs at for an input image of height x width: width =
     config.native_width (or ``net_width``, a multiple of 2**levels: scene adaptation's steps), height scaled to
-    keep the aspect ratio and rounded to a multiple of 2**levels."""
+    keep the aspect ratio and rounded to a multiple of 2**levels; for images taller than 2:1 the width shrinks
+    (in multiples of 2**levels) so that the area stays within :data:`MAX_AREA_FACTOR` x width².
+
+    >>> cfg = ModelConfig(native_width=320)
+    >>> native_size(240, 320, cfg), native_size(640, 320, cfg), native_size(1000, 8, cfg)
+    ((240, 320), (640, 320), (4000, 32))
+    """
     m = config.multiple
     w = config.native_width if net_width is None else int(net_width)
     if w < m or w % m:
         raise InputError(f"the network's width must be a positive multiple of {m}, got {w}")
     h = max(m, int(round(height * w / width / m)) * m)
+    limit = MAX_AREA_FACTOR * w * w
+    if h * w > limit:
+        w = max(m, int(w * (limit / (h * w)) ** 0.5) // m * m)
+        h = max(m, int(round(height * w / width / m)) * m)
     return h, w
 
 

@@ -1,4 +1,6 @@
 """The image-border band (border_band): missing pixels next to the image's edge get no tangent term."""
+import types
+
 import numpy as np
 import pytest
 
@@ -97,6 +99,9 @@ def test_wrong_normals_in_border_strips_complete_no_worse_than_smooth():
     assert _rmse(complete(color, raw, K, predictor=wrong).depth, depth, holes) < 1.1 * smooth
 
 
+_STUB = types.SimpleNamespace(predict=lambda *a, **k: None)  # a predictor never called (_network_cues is patched)
+
+
 def test_default_band_and_the_adapted_default(monkeypatch):
     depth, normals, ids, K, raw = _border_room()
     color = np.zeros(depth.shape + (3,), np.uint8)
@@ -111,12 +116,12 @@ def test_default_band_and_the_adapted_default(monkeypatch):
     def zero_cols(c):  # row 20: only the right strip is missing
         return int((c.weight[20] == 0).sum())
 
-    assert zero_cols(complete(color, raw, K, predictor=object())) == int(np.ceil(BORDER_BAND * W))  # 4 of 4
-    adapted = complete(color, raw, K, predictor=object(), adapt=True, adapt_threshold=0)
+    assert zero_cols(complete(color, raw, K, predictor=_STUB)) == int(np.ceil(BORDER_BAND * W))  # 4 of 4
+    adapted = complete(color, raw, K, predictor=_STUB, adapt=True, adapt_threshold=0)
     assert zero_cols(adapted) == int(np.ceil(BORDER_BAND_ADAPTED * W))
     # a network that knows the room is not adapted, and its frame keeps the unadapted band
-    assert zero_cols(complete(color, raw, K, predictor=object(), adapt=True)) == int(np.ceil(BORDER_BAND * W))
-    assert zero_cols(complete(color, raw, K, predictor=object(), border_band=0)) == 0
+    assert zero_cols(complete(color, raw, K, predictor=_STUB, adapt=True)) == int(np.ceil(BORDER_BAND * W))
+    assert zero_cols(complete(color, raw, K, predictor=_STUB, border_band=0)) == 0
     # the oracle's cues (no network) take the unadapted default even with adapt set
     assert zero_cols(complete(color, raw, K, cues=cues, adapt=True)) == int(np.ceil(BORDER_BAND * W))
 

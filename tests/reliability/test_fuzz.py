@@ -220,13 +220,13 @@ def test_fuzz_reader_npy_valid_depths_read_exactly(tmp_path_factory, arr, ints):
     np.testing.assert_allclose(u, np.where(ints == 65535, 0, ints / 1000.0).astype(np.float32), rtol=1e-6)
 
 
-@given(bound_margin=st.one_of(st.none(), st.floats(0.0, 2.0)), max_range=st.one_of(st.none(), st.floats(2.0, 20.0)),
+@given(max_range=st.one_of(st.none(), st.floats(2.0, 20.0)),
        data_weight=st.floats(10.0, 1e4), smoothness_weight=st.floats(1e-4, 1.0),
        method=st.sampled_from(["smooth", "pde"]))
-def test_fuzz_complete_valid_options_recover_the_plane(bound_margin, max_range, data_weight, smoothness_weight, method):
+def test_fuzz_complete_valid_options_recover_the_plane(max_range, data_weight, smoothness_weight, method):
     depth, raw, K = _tiny()
-    r = complete(np.zeros((16, 20, 3), np.uint8), raw, K, method=method, bound_margin=bound_margin,
-                 max_range=max_range, data_weight=data_weight, smoothness_weight=smoothness_weight)
+    own = dict(data_weight=data_weight, smoothness_weight=smoothness_weight) if method == "smooth" else {}
+    r = complete(np.zeros((16, 20, 3), np.uint8), raw, K, method=method, max_range=max_range, method_options=own)
     assert r.depth.shape == depth.shape and np.all(np.isfinite(r.depth))
     assert np.abs(r.depth - depth).max() < 0.05                  # a plane: both smooth fills recover it
 
