@@ -108,6 +108,9 @@ _FIRST_FRAME_LOCK = threading.Lock()
 
 def _stream_worker_init(intrinsics, net, threads, options) -> None:
     """A :meth:`Completer.stream` worker process: rebuild the network from its config and weights, once."""
+    from .engines import die_with_parent
+
+    die_with_parent()  # (a caller killed with SIGKILL must not leave it waiting for ever)
     predictor = None
     if net is not None and net[0] == "onnx":
         from .model.ort import OrtPredictor

@@ -20,7 +20,7 @@ import numpy as np
 
 from ._checks import as_depth, check_fits_in_memory, check_number, float_color_error
 from .errors import InputError
-from .geometry import fit_intrinsics, resize_with_intrinsics
+from .geometry import fit_intrinsics, resize_with_intrinsics, warn_unlikely_inputs
 from .solve import occlusion_weight_from_probabilities, solve_depth
 from .solve.refill import BOUND_MARGIN, confidence_map, refill_and_bound
 from .types import SOLVE_DEFAULTS as _D
@@ -530,37 +530,6 @@ def _frame_inputs(color, raw_depth, intrinsics, *, output_size, max_range, ancho
         raw = anchored(raw, anchor_depth)
         bound_margin = None  # one anchor pixel says nothing about the scene's depth range
     return raw, K, bound_margin, anchor_only
-
-
-def warn_unlikely_inputs(raw: np.ndarray, K: Intrinsics) -> None:
-    """An InputWarning for inputs that are used as given but are likely mistakes: a principal point outside the
-    middle half of the image (real cameras have it within a few percent of the centre; at the corner (W - 0.5,
-    H - 0.5) it is the intrinsics of an image twice the size), or a median observed depth beyond
-    depthfill.io.depth.PLAUSIBLE_MEDIAN_M (10 m, more than RGB-D sensors measure: millimetres given as metres).
-    ``raw``: (H, W) float metres, 0 = missing; ``K``: its intrinsics, pixels. The messages are the same for
-    every frame of a sequence, so Python shows each once."""
-    from .errors import warn_input
-    from .io.depth import PLAUSIBLE_MEDIAN_M
-
-    H, W = raw.shape
-    # a centred camera of a 2x smaller image: its principal point at (W / 4, H / 4), on the edge of the range below
-    half = abs(K.cx + 0.5 - 0.25 * W) <= 0.02 * W and abs(K.cy + 0.5 - 0.25 * H) <= 0.02 * H
-    if half or not (0.25 * W <= K.cx + 0.5 <= 0.75 * W and 0.25 * H <= K.cy + 0.5 <= 0.75 * H):
-        double = abs(K.cx + 0.5 - W) <= 0.02 * W and abs(K.cy + 0.5 - H) <= 0.02 * H
-        state = ("; state the size they belong to (Intrinsics(..., width=, height=), an Open3D intrinsics JSON for "
-                 "--intrinsics-json) and they are rescaled")
-        warn_input(f"the principal point ({K.cx:g}, {K.cy:g}) is far from the centre of the {W}x{H} image"
-                   + (": these look like the intrinsics of a 2x larger image" + state if double else
-                      ": these look like the intrinsics of a 2x smaller image" + state if half else
-                      ": check the intrinsics (a crop of a larger image is fine)"))
-    sample = raw[::4, ::4]  # a median of 1/16 of the pixels: 0.2 ms at 640x480 instead of 4
-    sample = sample[sample > 0]
-    if sample.size == 0:
-        sample = raw[raw > 0]
-    if sample.size and float(np.median(sample)) > PLAUSIBLE_MEDIAN_M:
-        warn_input(f"raw_depth's median observed depth is beyond {PLAUSIBLE_MEDIAN_M:g} m, more than an RGB-D "
-                   "sensor measures: millimetres given as metres? (float depth is metres; give integer units "
-                   "with depth_scale=, e.g. 1000 for uint16 millimetres)")
 
 
 def _network_cues(color, raw, K, *, predictor, adapt, adapt_lr, adapt_threshold, timings

@@ -125,11 +125,31 @@ def _start_worker(initializer, initargs, pool_worker: bool = False) -> None:
         import signal
 
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        die_with_parent()
     try:
         if initializer is not None:
             initializer(*initargs)
     except Exception as exc:  # noqa: BLE001 - reported by every job, in the main process
         _START["error"] = str(exc) if isinstance(exc, InputError) else f"{type(exc).__name__}: {exc}"
+
+
+def die_with_parent() -> None:
+    """Ask Linux to end this worker process (SIGTERM) when the process that started it dies: a main process killed
+    with SIGKILL (the OOM killer, a scheduler's hard stop) otherwise leaves its pool's workers waiting on their
+    queue for ever. Elsewhere nothing is done."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        PR_SET_PDEATHSIG = 1
+        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        if os.getppid() == 1:  # the parent died before the call: nobody will send it
+            os._exit(1)
+    except (OSError, AttributeError):
+        pass
 
 
 def _run_job(fn, job):

@@ -392,3 +392,38 @@ def test_engine_ray_a_worker_that_cannot_start_is_one_error(tmp_path, ray_cluste
     assert main(_args(seq, tmp_path / "o", tmp_path / "bad.pt", "--engine", "ray")) == 2
     err = capsys.readouterr().err
     assert "a worker could not start: checkpoint" in err and "died" not in err
+
+
+def _sleep_job(seconds):
+    time.sleep(seconds)
+    return os.getpid()
+
+
+def test_pool_workers_end_when_their_main_process_is_killed(tmp_path):
+    """A main process killed with SIGKILL (the OOM killer) left its spawn workers waiting on their queue for ever."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "main.py"
+    script.write_text(
+        "import sys, time\n"
+        "from depthfill.engines import map_jobs\n"
+        "from tests.test_engines import _sleep_job\n"
+        "if __name__ == '__main__':\n"
+        "    for i, ok, pid in map_jobs(_sleep_job, [0.1, 0.1] + [60] * 4, workers=2):\n"
+        "        print(pid, flush=True)\n")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    p = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, cwd=root,
+                         env={**os.environ, "PYTHONPATH": root})
+    pids = {int(p.stdout.readline()) for _ in range(2)}  # both workers have run a job
+    p.kill()
+    p.wait()
+    t_end = time.time() + 20
+    while time.time() < t_end and any(os.path.exists(f"/proc/{pid}") and
+                                      "Z" not in open(f"/proc/{pid}/stat").read().split()[2] for pid in pids):
+        time.sleep(0.2)
+    alive = [pid for pid in pids if os.path.exists(f"/proc/{pid}")
+             and open(f"/proc/{pid}/stat").read().split()[2] != "Z"]
+    for pid in alive:
+        os.kill(pid, signal.SIGKILL)
+    assert not alive, "pool workers outlived their killed main process"

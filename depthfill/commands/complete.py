@@ -577,7 +577,7 @@ def run_folder(args) -> int:
                          f"cameras (layout {layout.layout}): complete them without it, or adapt per frame (--adapt)")
     K = None if own else _intrinsics(args, first_raw.shape[1], first_raw.shape[0], layout.intrinsics, rig=rig)
     if K is not None:  # said here once for the folder (worker processes leave it to this one)
-        from ..core import warn_unlikely_inputs
+        from ..geometry import warn_unlikely_inputs
 
         warn_unlikely_inputs(first_raw, K)
     if layout.layout == "7scenes" and not args.rig and seven_scenes_camera(K):

@@ -125,15 +125,36 @@ def prepare_out_dir(out, *, overwrite: bool, resume: bool = False, inputs=()) ->
                              "choose an output folder outside it")
     existed = out.is_dir()
     if existed and any(out.iterdir()) and not resume:
-        is_dataset = (out / "manifest.json").is_file()
+        is_dataset = is_depthfill_dataset(out)
         if not overwrite:
             raise InputError(f"{out} is not empty{' (a depthfill dataset)' if is_dataset else ''}: --overwrite "
                              "replaces it" + (", --resume keeps what is complete in it" if _resumable(out) else "")
                              + "; or choose another folder")
         if not is_dataset:
-            raise InputError(f"{out} holds files but no manifest.json (not a depthfill dataset): --overwrite only "
-                             "replaces datasets; choose another folder")
+            raise InputError(f"{out} holds files but is not a depthfill dataset (no manifest.json of one): "
+                             "--overwrite only replaces datasets; choose another folder")
+        foreign = sorted(p.name for p in out.iterdir() if p.name not in DATASET_ENTRIES)
+        if foreign:
+            raise InputError(f"{out} is a depthfill dataset but also holds {', '.join(foreign[:5])}"
+                             f"{' ...' if len(foreign) > 5 else ''}, which --overwrite would delete with it: move "
+                             "them out first, or choose another folder")
     return existed
+
+
+#: What a dataset folder holds (depthfill.data.format): --overwrite deletes a folder holding only these.
+DATASET_ENTRIES = frozenset({"color", "raw", "depth", "normals", "boundary", "mask", "manifest.json", "stats.json",
+                             "build.json", "mesh.ply"})
+
+
+def is_depthfill_dataset(folder: Path) -> bool:
+    """Whether ``folder`` has a depthfill dataset's manifest.json (one that parses, with its format name), not
+    just a file of that name."""
+    from ..data.format import FORMAT_NAME
+
+    try:
+        return json.loads((Path(folder) / "manifest.json").read_text()).get("format") == FORMAT_NAME
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 def _complete(out: Path) -> bool:
@@ -141,11 +162,12 @@ def _complete(out: Path) -> bool:
     return (out / "manifest.json").is_file() and (out / "stats.json").is_file()
 
 
-def _resumable(out: Path) -> bool:
-    """Whether --resume can continue ``out``: a synth build's folder (build.json) or a multi-sequence one."""
+def _resumable(out: Path, *, synth: bool = False) -> bool:
+    """Whether --resume can continue ``out``: a synth build's folder (build.json), or (``synth`` False) a
+    multi-sequence fuse folder (no manifest of its own)."""
     from ..data.build_synth import BUILD_RECORD
 
-    return (out / BUILD_RECORD).is_file() or not (out / "manifest.json").is_file()
+    return (out / BUILD_RECORD).is_file() or (not synth and not (out / "manifest.json").is_file())
 
 
 def _cleanup_failed(out, existed: bool) -> None:
@@ -232,7 +254,7 @@ def _run_synth(args) -> int:
     if args.resume and args.overwrite:
         raise InputError("--resume continues a build, --overwrite starts it over: give one of them")
     out = Path(args.out_dir)
-    if args.resume and out.is_dir() and any(out.iterdir()) and not _resumable(out):
+    if args.resume and out.is_dir() and any(out.iterdir()) and not _resumable(out, synth=True):
         raise InputError(f"{out} holds files of no interrupted synth build (no build.json): --resume continues "
                          "one; choose another folder")
     if args.engine == "ray":  # before any folder changes

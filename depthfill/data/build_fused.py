@@ -204,6 +204,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
              "total_seconds": round(time.perf_counter() - t0, 2)}
     if align_render:
         stats.update(tally.alignment_stats([smp["render_shift_px"] for smp in samples]))
+    _warn_poor_agreement(sequence, stats)
     write_manifest(out, kind="fuse", intrinsics=K, samples=samples, seeds={},
                    source={"sequence": str(sequence.root), "layout": sequence.layout,
                            "native_intrinsics": intrinsics_to_dict(K0), "depth_scale": sequence.depth_scale,
@@ -216,6 +217,24 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
 
     write_text(out / "stats.json", json.dumps(stats, indent=1))
     return stats
+
+
+#: A fused build whose rendered depth D* differs from the raw depth by more than this (median over the observed
+#: pixels, metres) is warned: the real sequences here give 8-10 mm; a world-to-camera pose, another camera axis
+#: convention, a mirrored pose or intrinsics of another size gave 38-350 mm (the build itself succeeds).
+POOR_AGREEMENT_M = 0.025
+
+
+def _warn_poor_agreement(sequence, stats: dict) -> None:
+    from ..errors import warn_input
+
+    med = stats.get("median_abs_dstar_minus_raw_m")
+    if med is not None and med > POOR_AGREEMENT_M:
+        warn_input(f"{sequence.root}: the rendered targets differ from the raw depth by {med * 1000:.0f} mm (median "
+                   f"over the observed pixels; real sequences give about 10 mm) and fill "
+                   f"{stats['fill_fraction_of_raw_missing']:.0%} of its holes: the dataset is likely wrong. Usual "
+                   "causes: world-to-camera poses (camera-to-world are read), another camera axis convention "
+                   "(OpenGL's y up, z back), intrinsics of another image size, another depth scale")
 
 
 def _fuse(sequence: Sequence, indices: list[int], K0, *, voxel_size: float, depth_max: float, trunc_voxels: float,
@@ -233,12 +252,13 @@ def _fuse(sequence: Sequence, indices: list[int], K0, *, voxel_size: float, dept
             raise InputError(f"{sequence.frames[i].depth_path}: depth is {depth.shape[1]}x{depth.shape[0]} but the "
                              f"sequence's camera is {K0.width}x{K0.height} (its first depth image): one size per "
                              "sequence")
-        if not np.any(depth > 0):  # a sensor dropout: nothing to fuse (the view is still rendered)
-            blank.append(sequence.frames[i].depth_path.name)
+        if not np.any((depth > 0) & (depth <= depth_max)):  # a sensor dropout, or all beyond depth_max: nothing
+            blank.append(sequence.frames[i].depth_path.name)  # to fuse (the view is still rendered)
             continue
         fusion.integrate(depth, K0, sequence.frames[i].pose)
     if blank:
-        warn_input(f"{len(blank)} depth frame(s) without any observed pixel were not fused (first: {blank[0]})")
+        warn_input(f"{len(blank)} depth frame(s) without any observed pixel within depth_max ({depth_max:g} m) were "
+                   f"not fused (first: {blank[0]})")
     if fusion.n_frames == 0:
         raise InputError(f"{sequence.root}: no frame to fuse has an observed depth pixel")
     mesh = fusion.extract_mesh(min_frames=min_frames)
@@ -335,13 +355,33 @@ class _Tally:
                 "edge_agreement_before_after": np.nanmedian(ag, 0).tolist() if len(ag) else None}
 
 
+def _check_camera(K0, depth0, sequence) -> None:
+    """The sequence's depth camera, before any fusion: InputError for a principal point outside its image or a
+    focal length below a tenth / above ten times the image width (normalized intrinsics, a 4x4 identity: hours of
+    fusion into GBs of voxels), the warnings of complete() for the rest (intrinsics of a 2x smaller or larger
+    image, depth in other units)."""
+    from ..geometry import warn_unlikely_inputs
+
+    W, H = K0.width, K0.height
+    where = f"{sequence.root}: the depth camera {K0}"
+    if not K0.principal_point_inside(W, H):
+        raise InputError(f"{where} has its principal point outside the {W}x{H} image: wrong intrinsics, or those "
+                         "of another resolution")
+    if not (0.1 * W <= K0.fx <= 10 * W and 0.1 * W <= K0.fy <= 10 * W):
+        raise InputError(f"{where} has focal lengths {K0.fx:g}, {K0.fy:g} px for a {W}-px-wide image (RGB-D "
+                         "cameras: about 0.8-1.2 x the width): normalized intrinsics? give them in pixels")
+    if depth0.shape == (H, W):
+        warn_unlikely_inputs(depth0.astype(np.float32), K0)
+
+
 def _cameras(sequence, rig, crop):
     """(the sequence's depth camera K0 with its size, the loaded Rig or None, the crop box (left, top, width,
     height) in pixels or None, the camera of the kept native view: the color camera with a rig, cropped)."""
     K0 = sequence.intrinsics
+    d0 = sequence.depth(0)
     if not (K0.width and K0.height):
-        d0 = sequence.depth(0)
         K0 = K0.with_size(d0.shape[1], d0.shape[0])
+    _check_camera(K0, d0, sequence)
     if rig is not None:
         from ..geometry.register import load_rig
 

@@ -137,6 +137,19 @@ def _tum(root: Path) -> FolderLayout:
     return FolderLayout("tum", frames, TUM_DEPTH_SCALE, tum_intrinsics(root), unpaired=unpaired)
 
 
+def natural_key(name) -> tuple:
+    """A sort key ordering the numbers in file names by value: frame-2 before frame-10 (as a sequence was
+    recorded), where text order puts frame-10 first.
+
+    >>> sorted(["frame-10", "frame-2", "frame-1"], key=natural_key)
+    ['frame-1', 'frame-2', 'frame-10']
+    """
+    import re
+
+    text = getattr(name, "name", str(name))
+    return tuple((0, int(t), t) if t.isdigit() else (1, 0, t) for t in re.split(r"(\d+)", text))
+
+
 # ---- 7-Scenes: frame-N.color.png|jpg, frame-N.depth.png (and frame-N.pose.txt) -----------------------------------
 #: 7-Scenes depth: uint16 millimetres, 65535 = no depth.
 SEVEN_SCENES_DEPTH_SCALE = 1000.0
@@ -148,7 +161,7 @@ def seven_scenes_files(root) -> list[tuple[str, Path | None, Path]]:
     ``frame-*.depth.png``; the color image is ``STEM.color`` + .png, .jpg, .jpeg or .ppm (the first found)."""
     root = Path(root)
     out = []
-    for d in sorted(root.glob("frame-*.depth.png")):
+    for d in sorted(root.glob("frame-*.depth.png"), key=natural_key):
         stem = d.name[: -len(".depth.png")]
         color = next((root / f"{stem}.color{e}" for e in _IMG if (root / f"{stem}.color{e}").is_file()), None)
         out.append((stem, color, d))
@@ -180,8 +193,8 @@ def _paired_dirs(root: Path, color_dir: str, depth_dir: str, layout: str) -> tup
     for sub in (color_dir, depth_dir):
         if not (root / sub).is_dir():
             raise InputError(f"{root}: layout {layout!r} needs a {sub}/ folder, and there is none")
-    cs = [p for p in sorted((root / color_dir).iterdir()) if p.suffix.lower() in _IMG]
-    ds = [p for p in sorted((root / depth_dir).iterdir()) if p.suffix.lower() == ".png"]
+    cs = [p for p in sorted((root / color_dir).iterdir(), key=natural_key) if p.suffix.lower() in _IMG]
+    ds = [p for p in sorted((root / depth_dir).iterdir(), key=natural_key) if p.suffix.lower() == ".png"]
     colors = {p.stem: p for p in cs}
     frames = [FrameFiles(d.stem, colors[d.stem], d) for d in ds if d.stem in colors]
     if not frames and len(cs) == len(ds):
@@ -285,7 +298,8 @@ def _pairs(root: Path) -> FolderLayout:
         if m:
             kind = "depth" if m["kind"].lower() == "depth" else "color"
             groups.setdefault(m["stem"], {})[kind] = p
-    frames = [FrameFiles(s, g["color"], g["depth"]) for s, g in sorted(groups.items()) if len(g) == 2]
+    frames = [FrameFiles(s, g["color"], g["depth"])
+              for s, g in sorted(groups.items(), key=lambda kv: natural_key(kv[0])) if len(g) == 2]
     unpaired = tuple(p.name for g in groups.values() if len(g) == 1 for p in g.values())
     return FolderLayout("pairs", tuple(frames), 1000.0, None, unpaired=tuple(sorted(unpaired)))
 

@@ -36,6 +36,10 @@ def check_pose(cam_to_world, *, name: str = "cam_to_world") -> np.ndarray:
     R = T[:3, :3]
     if not np.allclose(R @ R.T, np.eye(3), atol=1e-3) or not np.allclose(T[3], [0, 0, 0, 1]):
         raise InputError(f"{name} is not a rigid transform (rotation not orthonormal or last row not 0 0 0 1)")
+    if np.linalg.det(R) < 0:
+        raise InputError(f"{name} mirrors (its rotation's determinant is -1): a rigid camera pose rotates; a flipped "
+                         "axis (another camera convention, e.g. OpenGL's y up / z back applied to one axis only) "
+                         "is the usual cause")
     return T
 
 

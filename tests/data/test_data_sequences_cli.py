@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -291,6 +292,16 @@ def test_make_dataset_refuses_a_non_empty_folder_and_overwrite_replaces_a_datase
     (other / "notes.txt").write_text("keep")
     assert main(["make-dataset", "synth", str(other), "--scenes", "1", "--seed", "0", "--overwrite", *args]) == 2
     assert "not a depthfill dataset" in capsys.readouterr().err and (other / "notes.txt").read_text() == "keep"
+    (other / "manifest.json").write_text('{"name": "my-web-app"}')  # a manifest.json, but not a dataset's
+    assert main(["make-dataset", "synth", str(other), "--scenes", "1", "--seed", "0", "--overwrite", *args]) == 2
+    assert "not a depthfill dataset" in capsys.readouterr().err and (other / "notes.txt").read_text() == "keep"
+    (out / "notes.txt").write_text("mine")  # a dataset with the user's files beside it: not deleted with it
+    assert main(["make-dataset", "synth", str(out), "--scenes", "2", "--seed", "2", "--overwrite", *args]) == 2
+    assert "also holds notes.txt" in capsys.readouterr().err and (out / "notes.txt").read_text() == "mine"
+    # --resume into a folder of other files (no build.json) is refused, not mixed into them
+    assert main(["make-dataset", "synth", str(other), "--scenes", "1", "--seed", "0", "--resume", *args]) == 2
+    assert "holds files of no interrupted synth build" in capsys.readouterr().err
+    assert sorted(p.name for p in other.iterdir()) == ["manifest.json", "notes.txt"]
     _fake_7scenes(tmp_path / "seq")  # one frame fused where a surface needs two: said so, no folder left behind
     assert main(["make-dataset", "fuse", str(tmp_path / "seq"), str(tmp_path / "one"), "--frames", "0",
                  "--size", "128x96", "--quiet"]) == 2
@@ -343,10 +354,16 @@ def test_fuse_warns_of_frames_it_leaves_out(tmp_path, capsys):
     write_depth(seq / "frame-000001.depth.png", np.zeros((96, 128), np.float32), scale=1000)   # a dropout
     assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "out"), "--size", "128x96", "--voxel",
                  "0.02", "--min-frames", "1", "--quiet"]) == 0
-    assert ("warning: 1 depth frame(s) without any observed pixel were not fused (first: frame-000001.depth.png)"
-            in capsys.readouterr().err)
+    assert ("warning: 1 depth frame(s) without any observed pixel within depth_max (4 m) were not fused (first: "
+            "frame-000001.depth.png)" in capsys.readouterr().err)
     m = json.loads((tmp_path / "out" / "manifest.json").read_text())
     assert m["stats"]["frames_fused"] == 2 and m["stats"]["frames_written"] == 3
+    # a frame seeing only what lies beyond depth_max (out of a window) is left out the same way (it was an Open3D
+    # traceback that ended the build)
+    write_depth(seq / "frame-000001.depth.png", np.full((96, 128), 6.0, np.float32), scale=1000)
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "out2"), "--size", "128x96", "--voxel",
+                 "0.02", "--min-frames", "1", "--quiet"]) == 0
+    assert "1 depth frame(s) without any observed pixel within depth_max" in capsys.readouterr().err
 
 
 def test_synth_resume_refuses_other_arguments_and_far_depths_are_written_as_missing(tmp_path, capsys):
@@ -384,3 +401,43 @@ def test_make_dataset_without_open3d_says_which_extra_in_one_line(tmp_path, caps
                  "--size", "64x48", "--workers", "1", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "pip install 'depthfill[render]'" in err and "Traceback" not in err and not out.exists()
+
+
+def test_fuse_refuses_or_warns_of_a_dataset_that_would_be_wrong(tmp_path, capsys):
+    """Wrong pose conventions, mirrored poses and impossible intrinsics gave a dataset (rc 0) without a word."""
+    seq = tmp_path / "seq"
+    _fake_7scenes(seq)
+    args = ["--size", "128x96", "--voxel", "0.02", "--min-frames", "1", "--quiet", "--trunc", "6"]
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "ok"), *args]) == 0
+    assert "likely wrong" not in capsys.readouterr().err
+    w2c = tmp_path / "w2c"  # world-to-camera poses where camera-to-world are read
+    shutil.copytree(seq, w2c)
+    for p in w2c.glob("*.pose.txt"):
+        np.savetxt(p, np.linalg.inv(np.loadtxt(p)))
+    assert main(["make-dataset", "fuse", str(w2c), str(tmp_path / "o_w2c"), *args]) == 0
+    assert "the dataset is likely wrong" in capsys.readouterr().err
+    mirror = tmp_path / "mirror"
+    shutil.copytree(seq, mirror)
+    p = mirror / "frame-000001.pose.txt"
+    np.savetxt(p, np.loadtxt(p) @ np.diag([1.0, -1.0, 1.0, 1.0]))
+    assert main(["make-dataset", "fuse", str(mirror), str(tmp_path / "o_mirror"), *args]) == 2
+    assert "mirrors (its rotation's determinant is -1)" in capsys.readouterr().err
+    for name, K in (("norm", "0.75 0 0.5\n0 0.75 0.5\n0 0 1\n"), ("off", "96 0 300\n0 96 47.5\n0 0 1\n")):
+        bad = tmp_path / name
+        shutil.copytree(seq, bad)
+        (bad / "camera-intrinsics.txt").write_text(K)
+        assert main(["make-dataset", "fuse", str(bad), str(tmp_path / f"o_{name}"), *args]) == 2
+        err = capsys.readouterr().err
+        assert ("normalized intrinsics?" in err) if name == "norm" else ("principal point outside" in err)
+        assert not (tmp_path / f"o_{name}").exists()
+
+
+def test_frames_numbered_without_padding_keep_their_order(tmp_path):
+    """frame-10 was sorted before frame-2, so --val-frames took frames from the middle of a sequence."""
+    from depthfill.io.layouts import seven_scenes_files
+
+    root = tmp_path / "seq"
+    root.mkdir()
+    for i in (0, 1, 2, 10, 11):
+        write_depth(root / f"frame-{i}.depth.png", np.ones((4, 4), np.float32), scale=1000)
+    assert [stem for stem, _, _ in seven_scenes_files(root)] == [f"frame-{i}" for i in (0, 1, 2, 10, 11)]
