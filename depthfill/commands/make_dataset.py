@@ -44,9 +44,11 @@ def _fuse_options(args) -> dict:
         raise InputError(f"--depth-max must be > 0 metres, got {args.depth_max}")
     if args.min_frames < 1:
         raise InputError(f"--min-frames must be at least 1, got {args.min_frames}")
+    if args.depth_scale is not None and not (math.isfinite(args.depth_scale) and args.depth_scale > 0):
+        raise InputError(f"--depth-scale must be > 0 units per metre, got {args.depth_scale}")
     return dict(size=size, voxel_size=args.voxel, depth_max=args.depth_max, min_frames=args.min_frames,
                 save_mesh=not args.no_mesh, rig=args.rig, crop=_parse_crop(args.crop, args.rig),
-                trunc_voxels=args.trunc, align_render=args.align_render)
+                trunc_voxels=args.trunc, align_render=args.align_render, depth_scale=args.depth_scale)
 
 
 def staging_dir(out) -> Path:
@@ -157,9 +159,26 @@ def is_depthfill_dataset(folder: Path) -> bool:
         return False
 
 
-def _complete(out: Path) -> bool:
-    """Whether ``out`` holds a finished fuse build (its manifest and stats are written last)."""
-    return (out / "manifest.json").is_file() and (out / "stats.json").is_file()
+def _complete(out: Path, options: dict | None = None) -> bool:
+    """Whether ``out`` holds a finished fuse build (its manifest and stats are written last); with ``options``
+    (build_fused_dataset's, as --resume would use them), one built with the same: InputError naming those that
+    differ (a resumed multi-sequence build would mix datasets of two settings)."""
+    done = (out / "manifest.json").is_file() and (out / "stats.json").is_file()
+    if not done or options is None:
+        return done
+    try:
+        extra = json.loads((out / "manifest.json").read_text()).get("options", {})
+    except (OSError, ValueError):
+        return done
+    now = {"size": list(options["size"]), "voxel_size": options["voxel_size"], "depth_max": options["depth_max"],
+           "trunc_voxels": options["trunc_voxels"], "min_frames": options["min_frames"],
+           "align_render": bool(options["align_render"]),
+           "crop": list(options["crop"]) if options["crop"] is not None else None}
+    differ = [f"{k} {extra[k]} (now {v})" for k, v in now.items() if k in extra and extra[k] != v]
+    if differ:
+        raise InputError(f"{out} was built with other settings: {', '.join(differ)}; --resume keeps only builds of "
+                         "the same settings: give those, or --overwrite to build it again")
+    return True
 
 
 def _resumable(out: Path, *, synth: bool = False) -> bool:
@@ -187,7 +206,7 @@ def _run_fuse(args) -> int:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     if len(seqs) == 1 and args.engine == "local":  # one sequence, here: as always, errors end the command
         out = Path(args.out_dir)
-        if args.resume and _complete(out):
+        if args.resume and _complete(out, options):
             print(f"[make-dataset] {out} is complete already (its manifest and stats are there): nothing to do; "
                   "--overwrite builds it again", file=sys.stderr)
             return 0
@@ -210,7 +229,7 @@ def _run_fuse(args) -> int:
     outs = [Path(args.out_dir) / n for n in names] if len(seqs) > 1 else [Path(args.out_dir)]
     prepare_out_dir(args.out_dir, overwrite=False, resume=True, inputs=seqs)  # the parent: inputs not inside
     jobs = [(s, o, args.frames, args.val_frames, options, False) for s, o in zip(seqs, outs)
-            if not (args.resume and _complete(o))]
+            if not (args.resume and _complete(o, options))]
     for job in jobs:  # each sequence's own folder (the parent holds the others): builds go aside and are put in
         # place whole (build_then_install), so a folder there that is not a complete build is not one of this
         # command's: refused unless empty, replaced only by --overwrite and only when it is a dataset
@@ -328,6 +347,10 @@ def register(subparsers) -> None:
                    help="shift each frame's render (<= 3 px, a small camera rotation) so that its occluding contours "
                         "line up with the frame's raw depth: corrects per-frame pose errors (default off)")
     f.add_argument("--depth-max", type=float, default=4.0, help="fuse raw depth up to this many metres (default 4)")
+    f.add_argument("--depth-scale", type=float, default=None,
+                   help="units per metre of the depth files (default: the layout's: 1000 for 7-Scenes' mm, 5000 "
+                        "for TUM's); a median observed depth out of an RGB-D sensor's range is warned with the "
+                        "likely scale")
     f.add_argument("--frames", default=None, help="frames to use: 'all' (default), '0-499', '0:600:2', '1,5,9' "
                    "(positions in the sequence's frame list, 0 = its first frame; not file numbers)")
     f.add_argument("--val-frames", default=None, help="frames of the val split (default none), same syntax; they "

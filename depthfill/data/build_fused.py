@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import check_number
 from ..errors import InputError
 from ..geometry import (crop_with_intrinsics, depth_jump_mask, resize_with_intrinsics, scale_intrinsics,
                         shift_intrinsics)
@@ -122,7 +123,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
                         fuse_frames: list[int] | None = None, min_frames: int = 2, progress: bool = True,
                         save_mesh: bool = True, rig=None, crop: tuple[int, int, int, int] | None = None,
                         trunc_voxels: float = 8.0,
-                        align_render: bool = False) -> dict:
+                        align_render: bool = False, depth_scale: float | None = None) -> dict:
     """Fuse a sequence and write the rendered dataset.
 
     Args:
@@ -132,6 +133,8 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
         voxel_size: TSDF voxel edge, metres.
         trunc_voxels: TSDF truncation distance in voxels (default 8: 8 cm at 1 cm voxels). A smaller band
             bleeds less past occluding contours (the silhouettes of near objects), a larger one fills more.
+        depth_scale: units per metre of the sequence's depth files, in place of its layout's (None: the
+            layout's, ``sequence.depth_scale``).
         align_render: per frame, shift the render (a small camera rotation, :func:`render_offset_to_raw`)
             so that its occluding contours line up with the frame's raw depth before writing D*, normals and
             boundaries; corrects per-frame pose errors of the sequence. The shifts go to the manifest.
@@ -157,8 +160,15 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     from ..render.fusion import write_mesh_ply
     from ..render.raycast import MeshRaycaster
 
+    if depth_scale is not None:
+        check_number(depth_scale, "depth_scale (units per metre, --depth-scale)", low=0, low_open=True)
+        sequence = dataclasses.replace(sequence, depth_scale=float(depth_scale))
     n = len(sequence)
     frames = list(range(n)) if frames is None else list(frames)
+    if val_frames and set(frames) <= set(val_frames):
+        from ..errors import warn_input
+
+        warn_input(f"{sequence.root}: every frame written is a val frame: the dataset's train split is empty")
     stray = sorted(set(val_frames or []) - set(frames))
     if stray:
         raise InputError(f"{sequence.root}: {len(stray)} val frame(s) are not among the frames written (first: "
@@ -372,6 +382,12 @@ def _check_camera(K0, depth0, sequence) -> None:
                          "cameras: about 0.8-1.2 x the width): normalized intrinsics? give them in pixels")
     if depth0.shape == (H, W):
         warn_unlikely_inputs(depth0.astype(np.float32), K0)
+    from ..errors import warn_input
+    from ..io.depth import depth_scale_warning
+
+    msg = depth_scale_warning(depth0, scale=sequence.depth_scale, path=sequence.frames[0].depth_path)
+    if msg:
+        warn_input(msg)
 
 
 def _cameras(sequence, rig, crop):

@@ -116,6 +116,11 @@ def read_7scenes(root, *, intrinsics: Intrinsics | None = None) -> Sequence:
 
     with Image.open(frames[0][2]) as im:
         width, height = im.size
+    if intrinsics is None and not (root / "camera-intrinsics.txt").is_file():
+        from ..errors import warn_input
+
+        warn_input(f"{root}: no camera-intrinsics.txt: 7-Scenes' Kinect v1 values fx = fy = 585, (320, 240) at "
+                   "640x480 are used; for another camera put its 3x3 matrix in camera-intrinsics.txt")
     K = fit_intrinsics(intrinsics if intrinsics is not None else seven_scenes_intrinsics(root), width, height,
                        what=frames[0][2].name)
     return Sequence(root=root, layout="7scenes",

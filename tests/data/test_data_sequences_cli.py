@@ -441,3 +441,44 @@ def test_frames_numbered_without_padding_keep_their_order(tmp_path):
     for i in (0, 1, 2, 10, 11):
         write_depth(root / f"frame-{i}.depth.png", np.ones((4, 4), np.float32), scale=1000)
     assert [stem for stem, _, _ in seven_scenes_files(root)] == [f"frame-{i}" for i in (0, 1, 2, 10, 11)]
+
+
+def test_fuse_warns_of_another_depth_scale_and_takes_depth_scale(tmp_path, capsys):
+    """TUM-style millimetres x 5 in a 7-Scenes folder ended in an Open3D traceback; fuse had no --depth-scale."""
+    seq = tmp_path / "seq"
+    _fake_7scenes(seq)
+    for p in seq.glob("*.depth.png"):
+        from depthfill.io import read_depth
+
+        write_depth(p, read_depth(p, scale=1000) * 5, scale=1000)  # stored: mm x 5
+    args = ["--size", "128x96", "--voxel", "0.02", "--min-frames", "1", "--quiet", "--trunc", "6"]
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "a"), *args]) == 2
+    err = capsys.readouterr().err
+    assert "multiples of 5" in err and "--depth-scale 5000" in err and "Traceback" not in err
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "b"), "--depth-scale", "5000", *args]) == 0
+    assert "multiples of 5" not in capsys.readouterr().err
+    m = json.loads((tmp_path / "b" / "manifest.json").read_text())
+    assert m["stats"]["median_abs_dstar_minus_raw_m"] < 0.01
+
+
+def test_fuse_resume_refuses_a_build_of_other_settings(tmp_path, capsys):
+    """--resume with another --size or --voxel said 'complete already' and kept the old build (a multi-sequence
+    resume mixed datasets of two settings)."""
+    seq = tmp_path / "seq"
+    _fake_7scenes(seq)
+    args = ["--voxel", "0.02", "--min-frames", "1", "--quiet", "--trunc", "6"]
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "r"), "--size", "128x96", *args]) == 0
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "r"), "--size", "128x96", "--resume", *args]) == 0
+    assert "complete already" in capsys.readouterr().err
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "r"), "--size", "64x48", "--resume", *args]) == 2
+    assert "built with other settings: size [128, 96] (now [64, 48])" in capsys.readouterr().err
+
+
+def test_a_7scenes_folder_without_intrinsics_says_which_are_used(tmp_path):
+    from depthfill.errors import InputWarning
+
+    seq = tmp_path / "seq"
+    _fake_7scenes(seq)
+    (seq / "camera-intrinsics.txt").unlink()
+    with pytest.warns(InputWarning, match="no camera-intrinsics.txt: 7-Scenes' Kinect v1 values fx = fy = 585"):
+        read_sequence(seq)
