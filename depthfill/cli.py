@@ -83,6 +83,7 @@ def main(argv=None) -> int:
     from .commands import cli_warnings
 
     cli_warnings(args.command)
+    restore = _exit_on_sigterm()
     try:
         return int(args.func(args) or 0)
     except (InputError, SolverError) as exc:
@@ -100,6 +101,26 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    finally:
+        restore()
+
+
+def _exit_on_sigterm():
+    """SIGTERM (``timeout``, ``kill``, a scheduler's stop) raises SystemExit(143) in the main thread, so that a
+    command cleans up as on Ctrl-C (its staging folders, temporary files, worker processes) instead of dying where
+    it stands; only where nobody else handles SIGTERM. Returns the function that puts the old handler back."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        return lambda: None
+
+    def on_term(signum, frame):
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, on_term)
+    return lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 if __name__ == "__main__":

@@ -82,7 +82,9 @@ def _read_pose_txt(path: Path) -> np.ndarray:
         raise InputError(f"{path}: unreadable pose ({exc})") from None
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         raise InputError(f"{path}: a pose must be a finite 4x4 matrix, got shape {T.shape}")
-    return T
+    from ..render.raycast import check_pose  # (rigid, not mirrored: named by its file, not at fusion time)
+
+    return check_pose(T, name=str(path))
 
 
 def read_7scenes(root, *, intrinsics: Intrinsics | None = None) -> Sequence:

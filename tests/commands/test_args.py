@@ -67,3 +67,33 @@ def test_benchmark_scripts_bad_values(argv, message):
     assert r.returncode == 2, r.stderr
     assert message in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_sigterm_exits_through_cleanup_and_the_old_handler_comes_back():
+    """SIGTERM (timeout, kill) killed a command where it stood, leaving e.g. make-dataset's hidden staging folder
+    beside OUT; now it raises SystemExit in the main thread, so the BaseException cleanups run."""
+    import os
+    import signal
+
+    import pytest
+
+    from depthfill.cli import _exit_on_sigterm
+
+    before = signal.signal(signal.SIGTERM, signal.SIG_DFL)  # (a library imported by another test may hold it)
+    restore = _exit_on_sigterm()
+    try:
+        with pytest.raises(SystemExit) as exc:
+            os.kill(os.getpid(), signal.SIGTERM)  # (the handler runs at the next bytecode)
+            for _ in range(1000):
+                pass
+        assert exc.value.code == 128 + signal.SIGTERM
+    finally:
+        restore()
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+        signal.signal(signal.SIGTERM, before)
+    signal.signal(signal.SIGTERM, lambda *a: None)  # someone else's handler is left alone
+    try:
+        _exit_on_sigterm()()
+        assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+    finally:
+        signal.signal(signal.SIGTERM, before)

@@ -421,7 +421,8 @@ def test_fuse_refuses_or_warns_of_a_dataset_that_would_be_wrong(tmp_path, capsys
     p = mirror / "frame-000001.pose.txt"
     np.savetxt(p, np.loadtxt(p) @ np.diag([1.0, -1.0, 1.0, 1.0]))
     assert main(["make-dataset", "fuse", str(mirror), str(tmp_path / "o_mirror"), *args]) == 2
-    assert "mirrors (its rotation's determinant is -1)" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "frame-000001.pose.txt mirrors (its rotation's determinant is -1)" in err  # named by its file
     for name, K in (("norm", "0.75 0 0.5\n0 0.75 0.5\n0 0 1\n"), ("off", "96 0 300\n0 96 47.5\n0 0 1\n")):
         bad = tmp_path / name
         shutil.copytree(seq, bad)
