@@ -41,6 +41,10 @@ class FusedMesh:
         return self.vertex_normals[self.triangles]
 
 
+#: Above this many TSDF blocks mesh extraction is warned of (see TSDFFusion._warn_if_extraction_may_crash).
+LARGE_VOLUME_BLOCKS = 30000
+
+
 class TSDFFusion:
     """Integrate depth frames one at a time, then extract a mesh.
 
@@ -103,6 +107,21 @@ class TSDFFusion:
         self.n_frames += 1
         self.seconds += time.perf_counter() - t0
 
+    def _warn_if_extraction_may_crash(self) -> None:
+        """Open3D 0.19's marching cubes died with a segmentation fault (no message, whatever the block capacity)
+        on a volume of ~35.6k blocks (the 58-frame TUM cabinet at 3 mm voxels; 5 mm and coarser were fine): above
+        LARGE_VOLUME_BLOCKS the user is told before, so that a crash has its reason."""
+        try:
+            blocks = int(self._vbg.hashmap().size())
+        except (AttributeError, RuntimeError):
+            return
+        if blocks > LARGE_VOLUME_BLOCKS:
+            from ..errors import warn_input
+
+            warn_input(f"the TSDF volume holds {blocks} blocks of {self.voxel_size * 1000:g} mm voxels: Open3D's mesh "
+                       "extraction has crashed (a segmentation fault) on volumes of about 35k blocks; if the build "
+                       "dies now, use a larger --voxel (5 mm or more) or a lower --depth-max")
+
     def extract_mesh(self, *, min_frames: int = 1) -> FusedMesh:
         """Marching cubes on the fused TSDF, keeping voxels observed in at least ``min_frames`` frames
         (Open3D keeps weights strictly above its threshold, so the threshold passed is ``min_frames - 0.5``).
@@ -110,6 +129,7 @@ class TSDFFusion:
         if self.n_frames == 0:
             raise InputError("no frames were integrated: nothing to extract")
         t0 = time.perf_counter()
+        self._warn_if_extraction_may_crash()
         try:
             mesh = self._vbg.extract_triangle_mesh(weight_threshold=float(min_frames) - 0.5)
         except RuntimeError as exc:  # Open3D raises on an empty surface

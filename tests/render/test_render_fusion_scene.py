@@ -106,3 +106,17 @@ def test_cameras_see_the_room_and_shading_has_cast_shadows():
         # shadows only remove light: the shadowed image is nowhere brighter before exposure; after the same
         # auto-exposure it differs somewhere
         assert not np.array_equal(lit, dark)
+
+
+def test_a_volume_large_enough_to_crash_extraction_is_warned_first(monkeypatch):
+    """Open3D's marching cubes died with a segmentation fault (no message) on ~35k blocks: the user is told
+    before it runs."""
+    pytest.importorskip("open3d")
+    import depthfill.render.fusion as fusion
+    from depthfill.errors import InputWarning
+
+    t = fusion.TSDFFusion(voxel_size=0.02)
+    t.integrate(np.full((48, 64), 1.5, np.float32), (50, 50, 31.5, 23.5), np.eye(4))
+    monkeypatch.setattr(fusion, "LARGE_VOLUME_BLOCKS", 10)
+    with pytest.warns(InputWarning, match="Open3D's mesh extraction has crashed"):
+        assert len(t.extract_mesh().triangles) > 0
