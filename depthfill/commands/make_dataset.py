@@ -228,7 +228,8 @@ def _run_fuse(args) -> int:
         raise InputError(f"sequence folders must have distinct names (they name the outputs): {names}")
     outs = [Path(args.out_dir) / n for n in names] if len(seqs) > 1 else [Path(args.out_dir)]
     prepare_out_dir(args.out_dir, overwrite=False, resume=True, inputs=seqs)  # the parent: inputs not inside
-    jobs = [(s, o, args.frames, args.val_frames, options, False) for s, o in zip(seqs, outs)
+    bars = not args.quiet and args.engine == "local" and args.workers == 1  # (one process: its bars stay readable)
+    jobs = [(s, o, args.frames, args.val_frames, options, bars) for s, o in zip(seqs, outs)
             if not (args.resume and _complete(o, options))]
     for job in jobs:  # each sequence's own folder (the parent holds the others): builds go aside and are put in
         # place whole (build_then_install), so a folder there that is not a complete build is not one of this

@@ -183,6 +183,12 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     val = set(val_frames or [])
     W, H = int(size[0]), int(size[1])
     K0, rig, crop, K_native = _cameras(sequence, rig, crop)
+    if abs(W / H - K_native.width / K_native.height) > 0.02 * W / H:
+        from ..errors import warn_input
+
+        warn_input(f"--size {W}x{H} has another aspect ratio than the {K_native.width}x{K_native.height} images "
+                   f"(after any --crop): every view is stretched (fx {K_native.fx * W / K_native.width:.1f}, fy "
+                   f"{K_native.fy * H / K_native.height:.1f}); a --crop of the output's aspect ratio keeps it")
     K = scale_intrinsics(K_native, W, H)
     tq = _tqdm(progress)
 

@@ -409,7 +409,10 @@ def test_fuse_refuses_or_warns_of_a_dataset_that_would_be_wrong(tmp_path, capsys
     _fake_7scenes(seq)
     args = ["--size", "128x96", "--voxel", "0.02", "--min-frames", "1", "--quiet", "--trunc", "6"]
     assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "ok"), *args]) == 0
-    assert "likely wrong" not in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "likely wrong" not in err and "aspect ratio" not in err
+    assert main(["make-dataset", "fuse", str(seq), str(tmp_path / "sq"), *args[2:], "--size", "96x96"]) == 0
+    assert "--size 96x96 has another aspect ratio than the 128x96 images" in capsys.readouterr().err
     w2c = tmp_path / "w2c"  # world-to-camera poses where camera-to-world are read
     shutil.copytree(seq, w2c)
     for p in w2c.glob("*.pose.txt"):
