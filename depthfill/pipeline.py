@@ -92,7 +92,10 @@ def complete(color: np.ndarray | Any, raw_depth: np.ndarray | Any = None, intrin
             range (m = bound_margin); None disables the bound.
         data_weight, smoothness_weight, tangent_weight: the solve's lambda_D, lambda_S, lambda_N.
         backend: linear solver (see depthfill.solve_depth).
-        method_options: extra keyword arguments for a baseline.
+        method_options: a baseline's own keyword arguments (e.g. ``{"smoothness_weight": 0.1}`` for "smooth";
+            an unknown key is an InputError listing those it takes). The solve and network options above
+            (weights, backend, bound_margin, adapt, the hole rules) are method "ours"' and an InputError with a
+            baseline or "fcn", where they would change nothing.
         adapt: scene adaptation (depthfill.model.adapt): fine-tune a copy of the network on this frame's
             raw-depth normals and depth jumps for ``adapt`` Adam steps (True = 20; False/0 = off) and predict
             with the copy. The network itself is not modified. Only frames whose raw depth the network
