@@ -302,7 +302,8 @@ def _check_write_inputs(result, color, raw, depth_scale) -> tuple[np.ndarray, np
     """write_outputs' arguments checked before anything is written: InputError naming the one that is wrong."""
     from ._checks import as_array, float_color_error
 
-    if not (hasattr(result, "method") and np.ndim(getattr(result, "depth", None)) == 2):  # (core's Completion)
+    depth = getattr(result, "depth", None)
+    if not (hasattr(result, "method") and depth is not None and np.ndim(depth) == 2):  # (core's Completion)
         raise InputError(f"result must be one frame's depthfill.Completion, got {type(result).__name__} (a batch's "
                          "frames are in its .frames)")
     c = as_array(color)
