@@ -95,6 +95,9 @@ def depth_to_metres(depth, depth_scale: float | None, *, name: str = "raw_depth"
         arr = arr[:, 0]
     elif tensor and arr.ndim == 3 and arr.shape[0] == 1:
         arr = arr[0]
+    if not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
+        raise InputError(f"{name} must hold numbers (float metres, or integer units with depth_scale), got dtype "
+                         f"{arr.dtype}")  # (before a batch's network runs on it)
     if np.issubdtype(arr.dtype, np.integer) and arr.dtype.itemsize == 1:
         raise InputError(f"{name} is 8-bit ({arr.dtype}): 255 levels are not a depth map (a color or mask image "
                          "given as depth?); give uint16 sensor units with depth_scale, or float metres")

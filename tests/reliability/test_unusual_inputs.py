@@ -186,3 +186,16 @@ def test_boolean_intrinsics_and_lazy_subpackages():
     assert "smooth" in depthfill.baselines.BASELINES  # after `import depthfill` alone
     with pytest.raises(AttributeError):
         depthfill.no_such_thing  # noqa: B018
+
+
+def test_a_depth_of_no_numbers_is_refused_before_a_batch_network_runs():
+    torch = pytest.importorskip("torch")
+
+    class Never(_Counting):
+        def predict_batch(self, colors, depths):
+            raise AssertionError("the network ran on a depth that is refused afterwards")
+
+    c = depthfill.Completer(K, predictor=Never(), threads=1)
+    for dtype in (torch.bool, torch.complex64):
+        with pytest.raises(InputError, match="must hold numbers"):
+            c.complete_batch(torch.rand(2, 3, 48, 64), torch.ones(2, 48, 64, dtype=dtype))
