@@ -289,6 +289,25 @@ def _stop_pool(pool, *, wait: bool) -> None:
             p.join(5)
 
 
+RESTART_TIMEOUT_S = 120.0
+
+
+def _wait_alive(ray, actor, actor_error, timeout: float = RESTART_TIMEOUT_S) -> bool:
+    """Whether a restarted Ray actor answers within ``timeout`` seconds (calls made while it restarts fail)."""
+    import time
+
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        try:
+            ray.get(actor.pid.remote(), timeout=max(1.0, t_end - time.monotonic()))
+            return True
+        except actor_error:
+            time.sleep(0.2)
+        except Exception:  # noqa: BLE001 - GetTimeoutError and the like: not back
+            return False
+    return False
+
+
 def _map_ray(fn, jobs, *, workers, initializer, initargs, address, retries, on_start):
     if not jobs:
         return
@@ -312,8 +331,10 @@ def _map_ray(fn, jobs, *, workers, initializer, initargs, address, retries, on_s
         order = {k: deque() for k in range(len(actors))}  # each actor's jobs in flight, oldest (running) first
         draining: dict = {}  # actor -> the job charged with its death; no new jobs until its old ones are back
 
+        dead: set = set()  # actors that did not come back after a restart
+
         def feed(k: int) -> None:
-            while todo and k not in draining and len(order[k]) < IN_FLIGHT:
+            while todo and k not in draining and k not in dead and len(order[k]) < IN_FLIGHT:
                 i = todo.popleft()
                 pending[actors[k].run.remote(fn, jobs[i])] = (i, k)
                 order[k].append(i)
@@ -340,11 +361,19 @@ def _map_ray(fn, jobs, *, workers, initializer, initargs, address, retries, on_s
                 else:
                     yield i, True, value
                 order[k].remove(i)
-                if not order[k]:
-                    draining.pop(k, None)
-                feed(k)
+                if not order[k] and k in draining:  # every job of the dead process is back: once the restarted
+                    del draining[k]  # actor answers (jobs sent while it restarts fail as well), it gets jobs again
+                    if not _wait_alive(ray, actors[k], RayActorError):
+                        dead.add(k)
+                if k not in dead:
+                    feed(k)
+                if len(dead) == len(actors):  # no actor came back: what is left cannot run
+                    while todo:
+                        i = todo.popleft()
+                        yield i, False, WorkerDied(deaths[i] + 1)
                 for k2 in range(len(actors)):  # a job put back may go to any idle actor
-                    feed(k2)
+                    if k2 not in dead:
+                        feed(k2)
         finally:
             for a in actors:
                 ray.kill(a, no_restart=True)

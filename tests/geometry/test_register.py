@@ -280,8 +280,10 @@ def test_fuse_refuses_a_rig_with_distortion():
     from depthfill.data.build_fused import _cameras
 
     rig = Rig(K, K, np.eye(4), "lens", depth_distortion=DIST)
+    seq = SimpleNamespace(intrinsics=K, root="seq", depth_scale=1000.0, frames=[SimpleNamespace(depth_path="d.png")],
+                          depth=lambda i: np.full((K.height, K.width), 1.5, np.float32))
     with pytest.raises(InputError, match="distortion"):
-        _cameras(SimpleNamespace(intrinsics=K), rig, None)
+        _cameras(seq, rig, None)
 
 
 def test_bundled_nyu_rig_aligns_the_nyu_raw_frame():
