@@ -103,6 +103,8 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
                        "image: intrinsics of another resolution? (depthfill.geometry.fit_intrinsics rescales "
                        "them; for a crop or tile of a larger image, state its size, Intrinsics(..., width, "
                        "height), and this is not warned)")
+    if not isinstance(scale_tangent_by_fx, (bool, np.bool_)):
+        raise InputError(f"scale_tangent_by_fx must be True or False, got {scale_tangent_by_fx!r}")
     if not np.any(d0 > 0):
         fixes = "up to scale (the tangent term)" if normals is not None else "up to a constant (smoothness alone)"
         raise InputError(f"raw_depth has no observed pixel (all zeros): the system is singular, because the energy "

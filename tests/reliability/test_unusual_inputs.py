@@ -199,3 +199,8 @@ def test_a_depth_of_no_numbers_is_refused_before_a_batch_network_runs():
     for dtype in (torch.bool, torch.complex64):
         with pytest.raises(InputError, match="must hold numbers"):
             c.complete_batch(torch.rand(2, 3, 48, 64), torch.ones(2, 48, 64, dtype=dtype))
+
+
+def test_solve_depth_flags_must_be_booleans():
+    with pytest.raises(InputError, match="scale_tangent_by_fx must be True or False"):
+        depthfill.solve_depth(np.ones((4, 5), np.float32), None, None, K, scale_tangent_by_fx="no")
