@@ -154,20 +154,70 @@ MAX_THREADS_PER_CORE = 4
 _CONTROLLER: list = [None, -1]  # [threadpoolctl.ThreadpoolController, len(sys.modules) when it was built]
 
 
-def one_blas_thread():
-    """A context manager limiting BLAS (numpy's, SuiteSparse's OpenBLAS, MKL) to one thread.
+_PROCESS_LOCK = threading.Lock()
+#: The process-wide settings (BLAS's thread pool, OpenCV's) are shared by every thread: the first of overlapping
+#: blocks sets them, the last one to leave restores them (saved and restored per block, two overlapping calls left
+#: them at 1 for good and put them back to the old count while the other was still solving).
+_PROCESS = {"blas_depth": 0, "blas": None, "cv2_depth": 0, "cv2_previous": None}
 
-    threadpoolctl's ``threadpool_limits`` scans the loaded libraries on every call (0.5 ms with torch
-    loaded, several times per frame); the controller is kept and rebuilt only when modules were imported
-    since (a new import may have loaded another BLAS)."""
+
+def _blas_limiter():
     try:
         from threadpoolctl import ThreadpoolController
     except ImportError:  # pragma: no cover
-        return contextlib.nullcontext()
+        return None
     if _CONTROLLER[0] is None or _CONTROLLER[1] != len(sys.modules):
         _CONTROLLER[0] = ThreadpoolController()
         _CONTROLLER[1] = len(sys.modules)
     return _CONTROLLER[0].limit(limits=1, user_api="blas")
+
+
+@contextlib.contextmanager
+def one_blas_thread():
+    """A context manager limiting BLAS (numpy's, SuiteSparse's OpenBLAS, MKL) to one thread, for this block and
+    any overlapping one in other threads (the limit is process-wide: set by the first, restored by the last).
+
+    threadpoolctl's ``threadpool_limits`` scans the loaded libraries on every call (0.5 ms with torch
+    loaded, several times per frame); the controller is kept and rebuilt only when modules were imported
+    since (a new import may have loaded another BLAS)."""
+    with _PROCESS_LOCK:
+        if _PROCESS["blas_depth"] == 0:
+            _PROCESS["blas"] = _blas_limiter()
+        _PROCESS["blas_depth"] += 1
+    try:
+        yield
+    finally:
+        with _PROCESS_LOCK:
+            _PROCESS["blas_depth"] -= 1
+            if _PROCESS["blas_depth"] == 0 and _PROCESS["blas"] is not None:
+                _PROCESS["blas"].restore_original_limits()
+                _PROCESS["blas"] = None
+
+
+@contextlib.contextmanager
+def _cv2_threads(n: int):
+    """OpenCV's (process-wide) thread count at ``n`` for the block and overlapping ones: set by the first, restored
+    by the last."""
+    try:  # every frame uses OpenCV (resizes, distance transforms); its pool stalls like torch's
+        import cv2
+    except ImportError:  # pragma: no cover
+        cv2 = None
+    if cv2 is None or not hasattr(cv2, "setNumThreads"):
+        yield
+        return
+    with _PROCESS_LOCK:
+        if _PROCESS["cv2_depth"] == 0:
+            _PROCESS["cv2_previous"] = cv2.getNumThreads()
+            if _PROCESS["cv2_previous"] != n:
+                cv2.setNumThreads(n)
+        _PROCESS["cv2_depth"] += 1
+    try:
+        yield
+    finally:
+        with _PROCESS_LOCK:
+            _PROCESS["cv2_depth"] -= 1
+            if _PROCESS["cv2_depth"] == 0 and cv2.getNumThreads() != _PROCESS["cv2_previous"]:
+                cv2.setNumThreads(_PROCESS["cv2_previous"])
 
 
 def with_one_blas_thread(func):
@@ -206,25 +256,16 @@ def thread_limits(threads=None):
             _IN_FLIGHT[me] = _IN_FLIGHT.get(me, 0) + 1
     else:
         n = resolve_threads(threads)
-    torch = sys.modules.get("torch")
+    torch = _imported_torch()
     previous = None
-    if torch is not None:
+    if torch is not None:  # (per thread: OpenMP's setting)
         previous = torch.get_num_threads()
         if previous != n:
             torch.set_num_threads(n)
-    try:  # every frame uses OpenCV (resizes, distance transforms); its pool stalls like torch's
-        import cv2
-    except ImportError:  # pragma: no cover
-        cv2 = None
-    cv2_previous = None
-    if cv2 is not None and hasattr(cv2, "setNumThreads"):
-        cv2_previous = cv2.getNumThreads()
-        if cv2_previous != n:
-            cv2.setNumThreads(n)
     outer = getattr(_CURRENT, "n", None)
     _CURRENT.n = n
     try:
-        with one_blas_thread():
+        with _cv2_threads(n), one_blas_thread():
             yield n
     finally:
         _CURRENT.n = outer
@@ -234,11 +275,20 @@ def thread_limits(threads=None):
                     _IN_FLIGHT.pop(me, None)
                 else:
                     _IN_FLIGHT[me] -= 1
-        torch = sys.modules.get("torch")
+        torch = _imported_torch()
         if torch is not None and previous is not None and torch.get_num_threads() != previous:
             torch.set_num_threads(previous)
-        if cv2_previous is not None and cv2.getNumThreads() != cv2_previous:
-            cv2.setNumThreads(cv2_previous)
+
+
+def _imported_torch():
+    """torch when some thread has imported it (None otherwise; torch is never imported here). ``import`` waits
+    for a half-done import in another thread to finish (sys.modules holds the module before it is initialised:
+    its attributes are missing until then)."""
+    if "torch" not in sys.modules:
+        return None
+    import torch
+
+    return torch
 
 
 def limit_threads(func):

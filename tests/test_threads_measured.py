@@ -103,3 +103,43 @@ def test_probe_measures_over_at_least_its_interval():
     assert abs(probe.other_cores() - 0.05 / 0.30) < 1e-9  # other processes: 0.55 - 0.50 busy seconds in 0.3 s
     assert abs(probe.other_cores() - 0.05 / 0.30) < 1e-9  # 50 ms later: the previous measurement again
     assert abs(probe.other_cores() - (0.70 - 0.70) / 0.40) < 1e-9  # measured from 0.30, not from 0.35
+
+
+def test_overlapping_thread_limits_restore_the_process_wide_settings():
+    """OpenCV's and BLAS's thread counts are process-wide: saved and restored per call, overlapping calls from
+    several threads left them at 1 for good (and put them back to 2 while another call was still solving)."""
+    import threading
+    import time
+
+    import cv2
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from depthfill._threads import thread_limits
+
+    def blas():
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    old_cv2 = cv2.getNumThreads()
+    cv2.setNumThreads(2)
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = blas()
+        barrier = threading.Barrier(3)
+        seen = []
+
+        def work(delay):
+            with thread_limits(1):
+                barrier.wait()
+                time.sleep(delay)  # the others leave meanwhile: the settings must hold for the last one
+                seen.append((cv2.getNumThreads(), blas()))
+
+        threads = [threading.Thread(target=work, args=(d,)) for d in (0.0, 0.1, 0.3)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(30)
+        after = blas()
+    try:
+        assert len(seen) == 3 and all(c == 1 for c, _ in seen), seen  # (BLAS as each thread sees it varies)
+        assert cv2.getNumThreads() == 2 and after == before
+    finally:
+        cv2.setNumThreads(old_cv2)
