@@ -203,7 +203,8 @@ class Completer:
             self.intrinsics = fit_intrinsics(self.intrinsics, *self.size, what="size=")
         self.threads = None if threads is None else resolve_threads(threads)  # None: measured per call
         self.depth_scale = depth_scale
-        if solve_workers is not None and not (isinstance(solve_workers, (int, np.integer)) and solve_workers >= 1):
+        if solve_workers is not None and (isinstance(solve_workers, (bool, np.bool_)) or not (
+                isinstance(solve_workers, (int, np.integer)) and solve_workers >= 1)):
             raise InputError(f"solve_workers must be a whole number >= 1 (or None), got {solve_workers!r}")
         self.solve_workers = solve_workers
         self.sequence_disagreement: float | None = None  # set by adapt_to_sequence
@@ -214,10 +215,11 @@ class Completer:
         self.model = model
         if predictor is not None and not callable(getattr(predictor, "predict", None)):
             named = isinstance(predictor, str) or hasattr(predictor, "__fspath__")
-            raise InputError("predictor must be a loaded network (depthfill.load_predictor(...)), got "
+            raise InputError("predictor must be a loaded network (depthfill.pipeline.load_predictor(...)), got "
                              f"{type(predictor).__name__}" + (f": to name a network give model={predictor!r}"
                                                                if named else ""))
         self._predictor = predictor
+        self._load_lock = threading.Lock()
         self._device = device
         from .model.ort import RUNTIMES
 
@@ -237,12 +239,15 @@ class Completer:
     def predictor(self):
         """The network (loaded on first use; None for methods without one)."""
         if self._predictor is None and self.method in tuple(core.Method):
-            path = self.model
-            if self.method == core.Method.FCN and path is None:
-                path = core.FCN_CHECKPOINT
-            runtime = core.network_runtime(self.runtime, method=self.method, adapt=self.options.get("adapt"))
-            with thread_limits(self.threads):
-                self._predictor = core.load_predictor(path, device=self._device, runtime=runtime)
+            with self._load_lock:  # the first calls of several threads load it once
+                if self._predictor is None:
+                    path = self.model
+                    if self.method == core.Method.FCN and path is None:
+                        path = core.FCN_CHECKPOINT
+                    runtime = core.network_runtime(self.runtime, method=self.method,
+                                                   adapt=self.options.get("adapt"))
+                    with thread_limits(self.threads):
+                        self._predictor = core.load_predictor(path, device=self._device, runtime=runtime)
         return self._predictor
 
     def _torch_predictor(self):
@@ -448,7 +453,11 @@ class Completer:
         (the default) completes the frames here, one after the other. A network on a GPU always runs here.
         Spawned workers import the calling script again, so a script that streams with ``workers`` > 1 must
         do it under ``if __name__ == "__main__":`` (Python's rule for the spawn method; without it the pool
-        breaks, and the InputError says so).
+        breaks, and the InputError says so). With workers each frame is copied when it is read (a driver may
+        refill its buffers), a result is yielded as soon as it and those before it are done, and a loop that
+        leaves the stream early does not wait for the frames queued behind; a producer that waits for each
+        result before it captures the next frame (a closed loop) must use ``workers=1``: the workers are fed
+        up to 2 x ``workers`` frames ahead.
         """
         _whole(workers, "workers")
         predictor = self.predictor
@@ -470,30 +479,38 @@ class Completer:
         elif hasattr(predictor, "model"):
             net = (predictor.config, predictor.model.state_dict(), predictor.precision, predictor.meta,
                    predictor.checkpoint)
-        else:  # ONNX Runtime: each worker opens the same graph
+        elif hasattr(predictor, "path"):  # ONNX Runtime: each worker opens the same graph
             net = ("onnx", str(predictor.path), predictor.checkpoint)
+        else:
+            raise InputError(f"stream(workers={workers}) sends the network to its worker processes, which needs a "
+                             f"depthfill Predictor (torch or ONNX), not {type(predictor).__name__}: workers=1 "
+                             "completes the frames here with any predictor")
         from concurrent.futures.process import BrokenProcessPool
 
         init = (self.intrinsics, net, self.threads, self.options)
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                   initializer=_stream_worker_init, initargs=init)
+        pending: deque = deque()
         try:
-            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                     initializer=_stream_worker_init, initargs=init) as pool:
-                pending: deque = deque()
-                for color, depth in _pairs(frames):
-                    color, depth, _ = self._inputs(color, depth)
-                    if color.ndim != 3 or depth.ndim != 2:
-                        raise InputError(f"stream takes single frames (H, W, 3) and (H, W), got {color.shape} and "
-                                         f"{depth.shape}: use complete_batch for batches")
-                    self._check_size(color, depth)
-                    pending.append(pool.submit(_stream_worker_frame, color, depth))
-                    if len(pending) >= 2 * workers:
-                        yield pending.popleft().result()
-                while pending:
-                    yield pending.popleft().result()
+            for color, depth in _pairs(frames):
+                color, depth, _ = self._inputs(color, depth)
+                if color.ndim != 3 or depth.ndim != 2:
+                    raise InputError(f"stream takes single frames (H, W, 3) and (H, W), got {color.shape} and "
+                                     f"{depth.shape}: use complete_batch for batches")
+                self._check_size(color, depth)
+                # copies: the pool pickles a frame later, in its own thread, and a camera driver refills its
+                # buffers for the next frame meanwhile (the results were other frames')
+                pending.append(pool.submit(_stream_worker_frame, np.array(color), np.array(depth)))
+                while pending and (len(pending) >= 2 * workers or pending[0].done()):
+                    yield pending.popleft().result()  # in order, each as soon as it and those before it are done
+            while pending:
+                yield pending.popleft().result()
         except BrokenProcessPool:
             raise InputError(f"stream(workers={workers}): its worker processes died (spawned workers import the "
                              "calling script again: a script must stream under `if __name__ == \"__main__\":`; "
                              "or the machine ran out of memory); workers=1 completes the frames here") from None
+        finally:  # (a consumer that stops early must not wait for the frames queued behind)
+            pool.shutdown(wait=not pending, cancel_futures=True)
 
     def complete_batch(self, colors, depths) -> BatchCompletion:
         """Complete a batch: the network runs once on the whole batch, the solves run in a thread pool.

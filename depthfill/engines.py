@@ -133,23 +133,25 @@ def _start_worker(initializer, initargs, pool_worker: bool = False) -> None:
         _START["error"] = str(exc) if isinstance(exc, InputError) else f"{type(exc).__name__}: {exc}"
 
 
-def die_with_parent() -> None:
-    """Ask Linux to end this worker process (SIGTERM) when the process that started it dies: a main process killed
-    with SIGKILL (the OOM killer, a scheduler's hard stop) otherwise leaves its pool's workers waiting on their
-    queue for ever. Elsewhere nothing is done."""
-    if not sys.platform.startswith("linux"):
-        return
-    try:
-        import ctypes
-        import signal
+def die_with_parent(poll_s: float = 1.0) -> None:
+    """End this worker process when the process that started it is gone: a main process killed with SIGKILL (the
+    OOM killer, a scheduler's hard stop) otherwise leaves its pool's workers waiting on their queue for ever. A
+    daemon thread checks the parent's pid every ``poll_s`` seconds (Linux's PR_SET_PDEATHSIG would fire when the
+    *thread* that started the worker ends: a server's request thread that opened a stream)."""
+    import threading
+    import time
 
-        libc = ctypes.CDLL(None, use_errno=True)
-        PR_SET_PDEATHSIG = 1
-        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
-        if os.getppid() == 1:  # the parent died before the call: nobody will send it
-            os._exit(1)
-    except (OSError, AttributeError):
-        pass
+    parent = os.getppid()
+    if parent == 1:  # the parent died already
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll_s)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="depthfill-parent-watch", daemon=True).start()
 
 
 def _run_job(fn, job):

@@ -1,0 +1,76 @@
+"""The Completer as a service uses it: shared by threads from the first call, streams fed from a driver's reused
+buffers, streams opened in a short-lived thread, streams left early (found by an audit of service use)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+import depthfill
+
+K = (50.0, 50.0, 31.5, 23.5)
+
+
+def _frames(n, H=48, W=64):
+    rng = np.random.default_rng(0)
+    yy, xx = np.mgrid[0:H, 0:W]
+    out = []
+    for i in range(n):
+        d = (1.5 + 0.01 * xx + 0.005 * yy + 0.1 * i).astype(np.float32)
+        d[10 + i:20 + i, 20:40] = 0
+        out.append((rng.integers(0, 255, (H, W, 3), dtype=np.uint8), d))
+    return out
+
+
+def test_stream_workers_take_a_copy_of_each_frame():
+    """A driver refilling one pair of buffers got other frames' results from stream(workers=2) (6 m off)."""
+    frames = _frames(6)
+    c = depthfill.Completer(K, method="smooth", threads=1)
+    color, depth = frames[0][0].copy(), frames[0][1].copy()
+
+    def driver():
+        for fc, fd in frames:
+            color[...] = fc
+            depth[...] = fd
+            yield color, depth
+
+    got = [r.depth for r in c.stream(driver(), workers=2)]
+    want = [c(fc, fd).depth for fc, fd in frames]
+    assert len(got) == 6 and all(np.array_equal(g, w) for g, w in zip(got, want))
+
+
+def test_a_stream_opened_in_a_thread_that_ends_goes_on():
+    """Its workers were killed with the thread that started them (PR_SET_PDEATHSIG)."""
+    frames = _frames(6)
+    c = depthfill.Completer(K, method="smooth", threads=1)
+    it = c.stream(iter(frames), workers=2)
+    first = []
+    t = threading.Thread(target=lambda: first.append(next(it)))
+    t.start()
+    t.join(120)
+    time.sleep(1.5)  # the thread is gone
+    rest = list(it)
+    assert len(first) == 1 and len(rest) == 5
+
+
+def test_concurrent_first_calls_of_a_fresh_completer(tmp_path):
+    """Threads making the first calls of a fresh process saw a half-imported torch (3 of 4 calls failed in 6 of 10
+    runs) and each loaded the network."""
+    script = tmp_path / "first.py"
+    script.write_text(
+        "import numpy as np, depthfill, threading, sys\n"
+        "from concurrent.futures import ThreadPoolExecutor\n"
+        "yy, xx = np.mgrid[0:48, 0:64]\n"
+        "d = (1.5 + 0.01 * xx).astype(np.float32); d[10:20, 20:40] = 0\n"
+        "c = np.zeros((48, 64, 3), np.uint8)\n"
+        "comp = depthfill.Completer((50, 50, 31.5, 23.5), threads=1, runtime='torch')\n"
+        "assert 'torch' not in sys.modules\n"
+        "with ThreadPoolExecutor(4) as ex:\n"
+        "    out = list(ex.map(lambda _: comp(c, d).depth, range(4)))\n"
+        "assert all(np.array_equal(o, out[0]) for o in out)\n"
+        "print('ok')\n")
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and "ok" in r.stdout, r.stderr[-2000:]
