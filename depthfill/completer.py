@@ -59,6 +59,14 @@ class BatchCompletion:
         return iter(self.frames)
 
 
+def _frame_result(future):
+    """A stream worker's Completion; its InputError names the frame (a sensor dropout in a long stream)."""
+    try:
+        return future.result()
+    except InputError as exc:
+        raise InputError(f"frame {future.frame_index} of the stream: {exc}") from None
+
+
 def _whole(value, name: str) -> int:
     """InputError unless ``value`` is a whole number >= 1."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 1:
@@ -463,11 +471,15 @@ class Completer:
         predictor = self.predictor
         on_cpu = predictor is None or str(getattr(predictor, "device", "cpu")) == "cpu"
         if workers == 1 or not on_cpu:
-            for color, depth in _pairs(frames):
+            for i, (color, depth) in enumerate(_pairs(frames)):
                 if is_tensor(color) or np.ndim(color) == 4:
                     raise InputError(f"stream takes single frames (H, W, 3) and (H, W), got {np.shape(color)}: "
                                      "use complete_batch for batches")
-                yield self(color, depth)
+                try:
+                    result = self(color, depth)
+                except InputError as exc:  # (which frame of a long stream)
+                    raise InputError(f"frame {i} of the stream: {exc}") from None
+                yield result
             return
         import multiprocessing as mp
         from collections import deque
@@ -491,6 +503,7 @@ class Completer:
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                    initializer=_stream_worker_init, initargs=init)
         pending: deque = deque()
+        n_read = 0
         try:
             for color, depth in _pairs(frames):
                 color, depth, _ = self._inputs(color, depth)
@@ -500,11 +513,14 @@ class Completer:
                 self._check_size(color, depth)
                 # copies: the pool pickles a frame later, in its own thread, and a camera driver refills its
                 # buffers for the next frame meanwhile (the results were other frames')
-                pending.append(pool.submit(_stream_worker_frame, np.array(color), np.array(depth)))
+                future = pool.submit(_stream_worker_frame, np.array(color), np.array(depth))
+                future.frame_index = n_read
+                n_read += 1
+                pending.append(future)
                 while pending and (len(pending) >= 2 * workers or pending[0].done()):
-                    yield pending.popleft().result()  # in order, each as soon as it and those before it are done
+                    yield _frame_result(pending.popleft())  # in order, each as soon as it and those before are done
             while pending:
-                yield pending.popleft().result()
+                yield _frame_result(pending.popleft())
         except BrokenProcessPool:
             raise InputError(f"stream(workers={workers}): its worker processes died (spawned workers import the "
                              "calling script again: a script must stream under `if __name__ == \"__main__\":`; "

@@ -74,3 +74,14 @@ def test_concurrent_first_calls_of_a_fresh_completer(tmp_path):
         "print('ok')\n")
     r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and "ok" in r.stdout, r.stderr[-2000:]
+
+
+def test_a_frame_that_fails_in_a_stream_is_named():
+    import pytest
+
+    frames = _frames(4)
+    frames[2] = (frames[2][0], np.zeros_like(frames[2][1]))  # a sensor dropout
+    c = depthfill.Completer(K, method="smooth", threads=1)
+    for workers in (1, 2):
+        with pytest.raises(depthfill.InputError, match="frame 2 of the stream: "):
+            list(c.stream(iter(frames), workers=workers))
