@@ -320,7 +320,9 @@ class Completer:
             progress: show a progress bar over the steps.
 
         Returns:
-            self, so that ``Completer(K).adapt_to_sequence(frames)(color, depth)`` reads in one line.
+            self, so that ``Completer(K).adapt_to_sequence(frames)(color, depth)`` reads in one line. Calls from
+            other threads while it runs are completed with the network as it was before; the adapted one takes
+            over when this returns.
         """
         if self.method != core.Method.OURS:
             raise InputError(f"sequence adaptation fits the normal network of method 'ours', not {self.method!r}")
