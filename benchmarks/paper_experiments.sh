@@ -58,7 +58,8 @@ train() {
   [[ -f $dir/last.pt ]] && resume=(--resume)
   say "training $cfg -> $dir (log: $dir/train_cli.log)"
   mkdir -p "$dir"
-  DEPTHFILL_DATA=$DATA "$PY" -m depthfill.cli train "$cfg" --out "$dir" --quiet "${resume[@]}" \
+  DEPTHFILL_DATA=$DATA DEPTHFILL_SYNTH_CKPT=${SYNTH_CKPT:-$TRAIN/compact_synth/model.pt} \
+    "$PY" -m depthfill.cli train "$cfg" --out "$dir" --quiet "${resume[@]}" \
     ${ITERS:+--iterations "$ITERS"} ${THREADS:+--threads "$THREADS"} >> "$dir/train_cli.log"
 }
 net() { echo "net:ckpt=$TRAIN/$1/model.pt${2:+:$2}"; }   # net CONFIG_NAME [OPTIONS]

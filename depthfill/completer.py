@@ -59,12 +59,14 @@ class BatchCompletion:
         return iter(self.frames)
 
 
-def _frame_result(future):
-    """A stream worker's Completion; its InputError names the frame (a sensor dropout in a long stream)."""
+def _frame_result(item):
+    """A stream worker's Completion from (frame index, future); its InputError names the frame (a sensor dropout
+    in a long stream)."""
+    index, future = item
     try:
         return future.result()
     except InputError as exc:
-        raise InputError(f"frame {future.frame_index} of the stream: {exc}") from None
+        raise InputError(f"frame {index} of the stream: {exc}") from None
 
 
 def _whole(value, name: str) -> int:
@@ -515,11 +517,9 @@ class Completer:
                 self._check_size(color, depth)
                 # copies: the pool pickles a frame later, in its own thread, and a camera driver refills its
                 # buffers for the next frame meanwhile (the results were other frames')
-                future = pool.submit(_stream_worker_frame, np.array(color), np.array(depth))
-                future.frame_index = n_read
+                pending.append((n_read, pool.submit(_stream_worker_frame, np.array(color), np.array(depth))))
                 n_read += 1
-                pending.append(future)
-                while pending and (len(pending) >= 2 * workers or pending[0].done()):
+                while pending and (len(pending) >= 2 * workers or pending[0][1].done()):
                     yield _frame_result(pending.popleft())  # in order, each as soon as it and those before are done
             while pending:
                 yield _frame_result(pending.popleft())

@@ -3,4 +3,4 @@
 # fine-tunes on rendered reconstructions. Compare with color_nb (7-Scenes only) and compact_synth (synthetic only).
 base: color_nb.yaml
 name: ablation_color_nb_from_synth
-init_from: runs/train/compact_synth/model.pt
+init_from: "${DEPTHFILL_SYNTH_CKPT:-runs/train/compact_synth/model.pt}"  # paper_experiments.sh sets it
