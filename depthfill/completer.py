@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import threading
+import time
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
@@ -40,7 +41,9 @@ class BatchCompletion:
     """The completions of a batch, in input order.
 
     Attributes:
-        frames: one Completion per input frame (numpy arrays).
+        frames: one Completion per input frame (numpy arrays); where the network ran once on the batch, each
+            frame's ``timings`` count a B-th of that call in "network" and "total", and "network_batch" is the
+            whole call (seconds).
         depth: the completed depths stacked: (B, H, W) float32 numpy for numpy input, a (B, 1, H, W) tensor
             on the input's device for torch input: float32, or float64 for a float64 color tensor (never half
             precision, which would round the depth to millimetres).
@@ -108,8 +111,9 @@ class _Precomputed:
     def predict(self, color, depth=None, **kw) -> dict:
         return self._outputs
 
-    def describe(self) -> dict:
-        return self._predictor.describe()
+    def describe(self) -> dict:  # (a duck-typed predictor without describe(): its class name, as core records it)
+        describe = getattr(self._predictor, "describe", None)
+        return describe() if callable(describe) else {"arch": type(self._predictor).__name__}
 
 
 _STREAM: dict = {}
@@ -568,14 +572,23 @@ class Completer:
                     and hasattr(predictor, "predict_batch") \
                     and not getattr(getattr(predictor, "config", None), "uses_depth", False):
                 # (networks that read the depth see it as the per-frame core prepares it: no batched call)
+                t = time.perf_counter()
                 outputs = predictor.predict_batch(c, d)
+                batch_network_s = time.perf_counter() - t
 
             def one(i):
                 p = predictor if outputs is None else _Precomputed(predictor, outputs[i])
                 try:
-                    return core.complete_frame(c[i], d[i], self.intrinsics, predictor=p, **self.options)
+                    r = core.complete_frame(c[i], d[i], self.intrinsics, predictor=p, **self.options)
                 except InputError as exc:
                     raise InputError(f"frame {i} of the batch: {exc}") from None
+                if outputs is None:
+                    return r
+                # the batched network call, a B-th of it per frame (the frame's own "network" is only its decode)
+                share = batch_network_s / B
+                timings = dict(r.timings, network=r.timings.get("network", 0.0) + share, network_batch=batch_network_s)
+                timings["total"] = timings.get("total", 0.0) + share
+                return dataclasses.replace(r, timings=timings)
 
             workers = self.solve_workers or min(B, available_cores())
             if workers <= 1 or B == 1 or outputs is None:

@@ -85,3 +85,31 @@ def test_a_frame_that_fails_in_a_stream_is_named():
     for workers in (1, 2):
         with pytest.raises(depthfill.InputError, match="frame 2 of the stream: "):
             list(c.stream(iter(frames), workers=workers))
+
+
+def test_a_batch_reports_its_network_call_in_the_frames_timings():
+    """Each frame of a batch reported ~0 s of network time: the batched call was counted nowhere."""
+
+    from depthfill.model.config import ModelConfig
+
+    class Slow:
+        config = ModelConfig()
+
+        def predict(self, color, depth=None):
+            raise AssertionError("the batch runs predict_batch")
+
+        def predict_batch(self, colors, depths):
+            time.sleep(0.2)
+            B, H, W = depths.shape
+            n = np.zeros((H, W, 3), np.float32)
+            n[..., 2] = -1
+            probs = np.zeros((H, W, 3), np.float32)
+            probs[..., 0] = 1
+            return [{"normals": n, "boundary_probs": probs} for _ in range(B)]
+
+    frames = _frames(4)
+    b = depthfill.Completer(K, predictor=Slow(), threads=1).complete_batch(np.stack([f[0] for f in frames]),
+                                                                            np.stack([f[1] for f in frames]))
+    for f in b.frames:
+        assert f.timings["network_batch"] >= 0.2 and f.timings["network"] >= 0.05
+        assert f.timings["total"] >= f.timings["network"]
