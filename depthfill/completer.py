@@ -72,10 +72,10 @@ def _frame_result(item):
         raise InputError(f"frame {index} of the stream: {exc}") from None
 
 
-def _whole(value, name: str) -> int:
-    """InputError unless ``value`` is a whole number >= 1."""
+def _whole(value, name: str, *, or_none: bool = False) -> int:
+    """InputError unless ``value`` is a whole number >= 1 (the message adds "or None" where that is allowed)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise InputError(f"{name} must be a whole number >= 1, got {value!r}")
+        raise InputError(f"{name} must be a whole number >= 1{' (or None)' if or_none else ''}, got {value!r}")
     return int(value)
 
 
@@ -217,9 +217,8 @@ class Completer:
             self.intrinsics = fit_intrinsics(self.intrinsics, *self.size, what="size=")
         self.threads = None if threads is None else resolve_threads(threads)  # None: measured per call
         self.depth_scale = depth_scale
-        if solve_workers is not None and (isinstance(solve_workers, (bool, np.bool_)) or not (
-                isinstance(solve_workers, (int, np.integer)) and solve_workers >= 1)):
-            raise InputError(f"solve_workers must be a whole number >= 1 (or None), got {solve_workers!r}")
+        if solve_workers is not None:
+            _whole(solve_workers, "solve_workers", or_none=True)
         self.solve_workers = solve_workers
         self.sequence_disagreement: float | None = None  # set by adapt_to_sequence
         self.adapted_to_sequence = False

@@ -58,6 +58,13 @@ def require_ray():
     return ray
 
 
+def check_ray(address: str | None) -> None:
+    """Before a command changes any folder for ``--engine ray``: Ray is installed (:func:`require_ray`) and
+    ``address`` answers (:func:`check_address`); InputError otherwise."""
+    require_ray()
+    check_address(address)
+
+
 def check_address(address: str | None, *, timeout: float = CONNECT_TIMEOUT_S) -> None:
     """Fail fast (InputError) on a Ray ``address`` nothing answers at: ``HOST:PORT`` is tried with one TCP
     connection of at most ``timeout`` seconds (``ray.init`` retries such an address for ever); a ``ray://``

@@ -22,7 +22,7 @@ import numpy as np
 
 from ._checks import INVALID_DEPTH, check_number
 from .errors import InputError
-from .geometry import backproject, fit_intrinsics
+from .geometry import backproject, fit_intrinsics, same_aspect
 from .geometry.register import load_rig, register_depth, undistort_color
 from .io import (read_color, read_depth, write_color, write_depth, write_normals_png, write_occlusion_weight,
                  write_uint16_png)
@@ -319,7 +319,7 @@ def _check_write_inputs(result, color, raw, depth_scale) -> tuple[np.ndarray, np
                          f"{r.shape} {r.dtype}")
     H, W = result.depth.shape
     for name, (h, w) in (("color", c.shape[:2]), ("raw", r.shape)):
-        if abs(w / h - W / H) > 0.02 * W / H:
+        if not same_aspect((w, h), (W, H)):
             raise InputError(f"{name} is {w}x{h} but the completed depth {W}x{H}: another aspect ratio (it would be "
                              "stretched); give the frame's own inputs")
     if depth_scale is not None:

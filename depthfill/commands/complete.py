@@ -601,10 +601,9 @@ def run_folder(args) -> int:
     network = _loads_network(args)
     device = _device(args)  # (--device cuda without a GPU, --engine ray without Ray: refused before the folder
     if getattr(args, "engine", "local") == "ray":  # changes)
-        from ..engines import check_address, require_ray
+        from ..engines import check_ray
 
-        require_ray()
-        check_address(getattr(args, "address", None))
+        check_ray(getattr(args, "address", None))
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -631,16 +630,15 @@ def run_folder(args) -> int:
             if args.border_band is None:
                 jobs = [dataclasses.replace(j, options=dict(j.options, border_band=BORDER_BAND_ADAPTED))
                         for j in jobs]
-    # threads per worker process: --threads or $DEPTHFILL_THREADS as given (checked here, not in each worker),
-    # else 1 (the workers share the cores)
-    worker_threads = resolve_threads(args.threads) if args.threads or os.environ.get(THREADS_ENV) else 1
-    if not jobs:
-        pass  # every frame done already (or unreadable): nothing to start
-    else:  # the same jobs and worker function on local processes or Ray actors
+    # threads per worker: in this process (one local worker) as for a single frame (measured unless given); per
+    # worker process --threads or $DEPTHFILL_THREADS as given (checked here, not in each worker), else 1 (the
+    # workers share the cores)
+    if jobs:  # (none: every frame done already, or unreadable) the same jobs and worker function on local
+        # processes or Ray actors
+        here = getattr(args, "engine", "local") == "local" and (args.workers <= 1 or len(jobs) <= 1)
+        worker_threads = resolve_threads(args.threads) if here or args.threads or os.environ.get(THREADS_ENV) else 1
         finished = [0]
         try:
-            if getattr(args, "engine", "local") == "local" and (args.workers <= 1 or len(jobs) <= 1):
-                worker_threads = resolve_threads(args.threads)  # in this process: measured, as a single frame
             failures += _run_jobs(jobs, args, device, network, worker_threads, finished)
             remove_stale_temporaries(out_dir)  # of a worker killed mid-write (every worker is done now)
         except KeyboardInterrupt:

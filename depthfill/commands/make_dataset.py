@@ -219,10 +219,9 @@ def _run_fuse(args) -> int:
         return 0
     # several sequences (or a cluster): one task per sequence, each into OUT_DIR/<sequence folder name>
     if args.engine == "ray":  # before any folder changes
-        from ..engines import check_address, require_ray
+        from ..engines import check_ray
 
-        require_ray()
-        check_address(args.address)
+        check_ray(args.address)
     names = [s.resolve().name for s in seqs]
     if len(set(names)) != len(names):
         raise InputError(f"sequence folders must have distinct names (they name the outputs): {names}")
@@ -278,10 +277,9 @@ def _run_synth(args) -> int:
         raise InputError(f"{out} holds files of no interrupted synth build (no build.json): --resume continues "
                          "one; choose another folder")
     if args.engine == "ray":  # before any folder changes
-        from ..engines import check_address, require_ray
+        from ..engines import check_ray
 
-        require_ray()
-        check_address(args.address)
+        check_ray(args.address)
     existed = prepare_out_dir(out, overwrite=args.overwrite, resume=args.resume)
 
     def build(folder, resume):

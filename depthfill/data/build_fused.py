@@ -11,7 +11,7 @@ import numpy as np
 
 from .._checks import check_number
 from ..errors import InputError
-from ..geometry import (crop_with_intrinsics, depth_jump_mask, resize_with_intrinsics, scale_intrinsics,
+from ..geometry import (crop_with_intrinsics, depth_jump_mask, resize_with_intrinsics, same_aspect, scale_intrinsics,
                         shift_intrinsics)
 from ..geometry.register import register_depth
 from .format import intrinsics_to_dict, make_mask, write_manifest, write_sample
@@ -183,7 +183,7 @@ def build_fused_dataset(sequence: Sequence, out_dir, *, size: tuple[int, int] = 
     val = set(val_frames or [])
     W, H = int(size[0]), int(size[1])
     K0, rig, crop, K_native = _cameras(sequence, rig, crop)
-    if abs(W / H - K_native.width / K_native.height) > 0.02 * W / H:
+    if not same_aspect((W, H), (K_native.width, K_native.height)):
         from ..errors import warn_input
 
         warn_input(f"--size {W}x{H} has another aspect ratio than the {K_native.width}x{K_native.height} images "

@@ -55,6 +55,16 @@ def scale_intrinsics(intrinsics, width: int, height: int) -> Intrinsics:
 ASPECT_TOLERANCE = 0.02
 
 
+def same_aspect(size_a: tuple[int, int], size_b: tuple[int, int], *, tol: float = ASPECT_TOLERANCE) -> bool:
+    """Whether two (width, height) sizes have one aspect ratio: their width / height ratios differ by at most
+    ``tol`` (absolute).
+
+    >>> same_aspect((640, 480), (320, 240)), same_aspect((640, 480), (640, 360))
+    (True, False)
+    """
+    return abs(size_a[0] / size_a[1] - size_b[0] / size_b[1]) <= tol
+
+
 def fit_intrinsics(intrinsics, width: int, height: int, *, aspect_tol: float = ASPECT_TOLERANCE,
                    what: str = "the image") -> Intrinsics:
     """The intrinsics for a ``width`` x ``height`` image: the one rule for intrinsics stated for another size.
@@ -99,7 +109,7 @@ def fit_intrinsics(intrinsics, width: int, height: int, *, aspect_tol: float = A
         return K.with_size(w, h)
     if (K.width, K.height) == (w, h):
         return K
-    if abs(K.width / K.height - w / h) > aspect_tol:
+    if not same_aspect((K.width, K.height), (w, h), tol=aspect_tol):
         raise InputError(f"the intrinsics are for {K.width}x{K.height} images but {what} is {w}x{h} (another "
                          "aspect ratio): give intrinsics for this resolution (on the command line --intrinsics "
                          "FX,FY,CX,CY or --intrinsics-json)")
