@@ -52,14 +52,15 @@ class BenchmarkSet:
         return read_sample(self.root, name, color_ext=self.color_ext)
 
     def read_truth(self, name: str, *, normals: bool = False) -> dict[str, np.ndarray]:
-        """Only what scoring needs: {"depth": D* (H, W) float32 m, "depth_raw": (H, W) float32 m} and, with
-        ``normals``, "normals": (H, W, 3) float32 OpenCV frame, 0 = invalid."""
+        """Only what scoring needs: {"depth": D* (H, W) float64 m, "depth_raw": (H, W) float64 m} (as evalDepth.m
+        reads them: depthfill.io.read_depth's float64) and, with ``normals``, "normals": (H, W, 3) float32 OpenCV frame,
+        0 = invalid."""
         from ..data.format import DEPTH_SCALE as DATA_SCALE, sample_paths
         from ..io import read_depth
 
         paths = sample_paths(self.root, name, color_ext=self.color_ext)
-        out = {"depth": read_depth(paths["depth"], scale=DATA_SCALE),
-               "depth_raw": read_depth(paths["raw"], scale=DATA_SCALE)}
+        out = {"depth": read_depth(paths["depth"], scale=DATA_SCALE, dtype=np.float64),
+               "depth_raw": read_depth(paths["raw"], scale=DATA_SCALE, dtype=np.float64)}
         if normals:
             from ..io import read_normals_png
 

@@ -33,10 +33,23 @@ class Base(enum.StrEnum):
     """Our pipeline fed the dataset's *true* normals and boundary labels instead of the network's: an upper bound
     of the method (what a perfect network would give), not a result of it. The true normals come from the same
     mesh as the ground-truth depth, so this row says nothing about how good the trained network is."""
+    FILES = "files"
+    """Predictions made elsewhere (your own method): ``files:dir=PATH`` reads one file per frame, PATH/NAME.npy
+    (float metres, or integers in ``scale=`` units per metre), .png / .pgm / .tif (16-bit, ``scale=`` units per
+    metre, default 4000: the benchmark's own files), or .exr / .pfm (float metres); see
+    :func:`read_prediction_file`."""
 
 
 RUNNER_KEYS = ("keep", "seed", "name", "estimation")
-OURS, NET, FCN, ORACLE = Base.OURS, Base.NET, Base.FCN, Base.ORACLE
+OURS, NET, FCN, ORACLE, FILES = Base.OURS, Base.NET, Base.FCN, Base.ORACLE, Base.FILES
+FILES_OPTIONS = ("dir", "scale")
+FILES_SUFFIXES = (".npy", ".png", ".pgm", ".tif", ".tiff", ".exr", ".pfm")
+FILES_DEFAULT_SCALE = 4000.0
+"""Units per metre of integer prediction files read by ``files:`` without ``scale=`` (the benchmark's own
+PNGs and the original release's)."""
+UNIT_RATIO_RANGE = (0.5, 2.0)
+"""A prediction whose median ratio to the sensor's raw depth on the observed pixels lies outside this range is
+in another unit (a millimetre file read as metres is 1000x, one read at 4000 per metre 0.25x)."""
 FCN_TRAIN_COMMAND = "depthfill train configs/train/ablation/fcn_depth.yaml"
 """How the bundled FCN (depthfill/assets/models/fcn_depth.pt, :data:`depthfill.pipeline.FCN_CHECKPOINT`) is
 trained."""
@@ -45,10 +58,10 @@ ESTIMATION_ANCHOR_M = 3.0
 
 
 def method_names() -> tuple[str, ...]:
-    """The method bases a spec may name: "ours", the baselines, "fcn", "net" and "oracle"."""
+    """The method bases a spec may name: "ours", the baselines, "fcn", "net", "oracle" and "files"."""
     from ..baselines import BASELINES
 
-    return (Base.OURS, *BASELINES, Base.FCN, Base.NET, Base.ORACLE)
+    return (Base.OURS, *BASELINES, Base.FCN, Base.NET, Base.ORACLE, Base.FILES)
 
 
 def _parse_value(text: str):
@@ -78,7 +91,7 @@ class MethodSpec:
     """A method with its options and input transform, as named on the command line.
 
     Attributes:
-        base: "ours", a baseline, "fcn", "net" or "oracle" (see :func:`method_names`).
+        base: "ours", a baseline, "fcn", "net", "oracle" or "files" (see :func:`method_names`).
         options: keyword options passed to the method (sorted tuple of (key, value) pairs).
         keep: feed only this many random raw pixels per frame (None = all raw pixels).
         seed: seed of the ``keep`` draw and of the estimation setting's alignment pixel.
@@ -137,6 +150,9 @@ class MethodSpec:
                 options[key] = value
         if base in (NET,) and "ckpt" not in options:
             raise InputError(f"method spec {spec!r}: net needs its checkpoint, net:ckpt=PATH")
+        if base == FILES and "dir" not in options:
+            raise InputError(f"method spec {spec!r}: files needs the folder of your predictions, files:dir=PATH "
+                             "(one file per frame, named as the dataset's frames)")
         return cls(base, tuple(sorted(options.items())), keep, seed, name, estimation)
 
     @property
@@ -194,6 +210,74 @@ def oracle_cues(sample: dict) -> Cues:
     labels = np.asarray(sample["boundary"])
     probs = np.stack([labels == k for k in (0, 1, 2)], axis=-1).astype(np.float32)
     return Cues(normals=normals, boundary_probs=probs)
+
+
+def check_prediction_units(depth: np.ndarray, raw: np.ndarray, *, where: str, scale: float | None = None,
+                           min_pixels: int = 100) -> None:
+    """InputError when a prediction is in another unit than the raw depth: its median ratio to the raw depth
+    over the pixels where both are positive lies outside :data:`UNIT_RATIO_RANGE` (no check with fewer than
+    ``min_pixels`` such pixels). ``scale``: the units per metre an integer file was read with (the message
+    then names the one that fits); None for float metres.
+
+    Args:
+        depth: (H, W) predicted metres; raw: (H, W) the sensor's metres, 0 = missing.
+        where: the file or frame, for the message.
+    """
+    m = (np.asarray(raw) > 0) & (np.asarray(depth) > 0)
+    if int(m.sum()) < min_pixels:
+        return
+    r = float(np.median(np.asarray(depth, np.float64)[m] / np.asarray(raw, np.float64)[m]))
+    lo, hi = UNIT_RATIO_RANGE
+    if lo <= r <= hi:
+        return
+    if scale is not None:
+        fix = f"read at {scale:g} units per metre; scale={scale * r:.4g} would fit (1000 = mm, 4000, 5000 = TUM)"
+    else:
+        fix = ("float files must hold metres" + (" (these look like millimetres: divide by 1000)"
+                                                 if 500 < r < 2000 else ""))
+    raise InputError(f"{where}: the prediction is {r:.4g}x the sensor's depth on the pixels it observed (median): "
+                     f"another unit? {fix}")
+
+
+def _prediction_path(folder: Path, name: str) -> Path:
+    """FOLDER/NAME.EXT, the one file of frame ``name`` with an extension of :data:`FILES_SUFFIXES`."""
+    found = [folder / f"{name}{s}" for s in FILES_SUFFIXES if (folder / f"{name}{s}").is_file()]
+    if not found:
+        raise InputError(f"{folder}: no prediction for frame {name} (looked for {name} with "
+                         f"{' / '.join(FILES_SUFFIXES)})")
+    if len(found) > 1:
+        raise InputError(f"{folder}: frame {name} has {len(found)} prediction files "
+                         f"({', '.join(p.name for p in found)}): keep one")
+    return found[0]
+
+
+def read_prediction_file(folder, name: str, *, scale: float = FILES_DEFAULT_SCALE) -> np.ndarray:
+    """One frame's prediction made elsewhere: FOLDER/NAME with one of :data:`FILES_SUFFIXES` (exactly one).
+
+    Args:
+        folder: the folder of your method's predictions.
+        name: the dataset frame's name (e.g. "frame-000012").
+        scale: units per metre of integer files (.png / .pgm / .tif, integer .npy); float files are metres.
+
+    Returns:
+        (H, W) float32 metres, every value finite and >= 0 (0 scores as the original's missing prediction).
+
+    Raises:
+        InputError: no file or several for the frame, an unreadable file, non-finite or negative values, depths
+            beyond [0.1 mm, 10 km] (read_depth's unit check).
+    """
+    from ..io import read_depth
+
+    path = _prediction_path(Path(folder), name)
+    if path.suffix == ".npy":
+        try:
+            data = np.load(path, allow_pickle=False)
+        except (OSError, ValueError, EOFError) as exc:
+            raise InputError(f"{path}: not a readable .npy array ({exc})") from None
+        if np.issubdtype(data.dtype, np.floating) and not np.all(np.isfinite(data)):
+            raise InputError(f"{path}: {int((~np.isfinite(data)).sum())} non-finite values (NaN / inf): a completion "
+                             "predicts every pixel (write 0 where yours has none: it scores as a miss)")
+    return read_depth(path, scale=scale, invalid_value=None)
 
 
 def _estimation_defaults(options: dict) -> dict:
@@ -286,6 +370,23 @@ def load_method(method, *, predictor=None) -> Method:
         return run_oracle
     from ..baselines import get_baseline
 
+    if spec.base == FILES:
+        folder, scale = Path(str(options["dir"])), float(options.get("scale", FILES_DEFAULT_SCALE))
+
+        def run_files(color, raw, intrinsics, *, sample):
+            depth = read_prediction_file(folder, sample["name"], scale=scale)
+            if depth.shape != np.shape(raw):
+                raise InputError(f"{folder}: frame {sample['name']}'s prediction is {depth.shape[1]}x"
+                                 f"{depth.shape[0]}, the frame {np.shape(raw)[1]}x{np.shape(raw)[0]}")
+            if not spec.estimation:  # (estimated depth has its own scale: aligned at scoring)
+                path = _prediction_path(folder, sample["name"])
+                check_prediction_units(depth, sample["depth_raw"], where=str(path),
+                                       scale=None if _holds_floats(path) else scale)
+            return depth
+
+        run_files.wants_sample = True
+        run_files.external = True  # read, not run: re-read on every predict step, no timings
+        return run_files
     fill = get_baseline(spec.base)
     anchor = ESTIMATION_ANCHOR_M if spec.estimation else None
 
@@ -297,12 +398,32 @@ def load_method(method, *, predictor=None) -> Method:
     return run_baseline
 
 
+def _holds_floats(path: Path) -> bool:
+    """Whether a prediction file holds float metres (.exr / .pfm, float .npy / .tif) rather than integer units."""
+    if path.suffix in (".exr", ".pfm"):
+        return True
+    if path.suffix == ".npy":
+        return bool(np.issubdtype(np.load(path, mmap_mode="r", allow_pickle=False).dtype, np.floating))
+    if path.suffix in (".tif", ".tiff"):
+        import cv2
+
+        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        return img is not None and bool(np.issubdtype(img.dtype, np.floating))
+    return False
+
+
 def _check_option_names(spec: MethodSpec) -> None:
     """InputError naming the valid options when a spec's option is not a keyword of what it runs (complete() for
     "ours" and "oracle", the baseline's fill function for a baseline); "net" and "fcn" check their own."""
     import inspect
 
     if spec.base in (NET, FCN) or not spec.options:
+        return
+    if spec.base == FILES:
+        unknown = sorted(k for k, _ in spec.options if k not in FILES_OPTIONS)
+        if unknown:
+            raise InputError(f"method {spec.spec!r}: unknown option(s) {', '.join(unknown)}; files' options: "
+                             f"{', '.join(FILES_OPTIONS)} (and keep, seed, name, estimation)")
         return
     if spec.base in (OURS, ORACLE):
         target, extra = complete, {"checkpoint", "device"} if spec.base == OURS else set()
@@ -327,6 +448,16 @@ def check_available(method) -> None:
     bundled FCN), or a network without the heads the method needs."""
     spec = as_spec(method)
     _check_option_names(spec)
+    if spec.base == FILES:
+        opts = dict(spec.options)
+        folder = Path(str(opts["dir"]))
+        if not folder.is_dir():
+            raise InputError(f"method {spec.label!r}: its folder of predictions {folder} does not exist")
+        scale = opts.get("scale", FILES_DEFAULT_SCALE)
+        if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not (np.isfinite(scale) and scale > 0):
+            raise InputError(f"method {spec.label!r}: scale must be the units per metre of integer files "
+                             f"(finite > 0; 1000 = mm), got {scale!r}")
+        return
     if spec.base == OURS:
         checkpoint = dict(spec.options).get("checkpoint")
         if checkpoint and not Path(checkpoint).is_file():

@@ -110,8 +110,29 @@ def _check_or_write_record(mdir: Path, record: dict, ds: BenchmarkSet, *, overwr
                              f"{ {k: old.get(k) for k in diff} }); use another --out, or overwrite")
         check_same_dataset(mdir, old, ds, record["dataset_fingerprint"])
         return
+    if overwrite:
+        clear_method_outputs(mdir)
     mdir.mkdir(parents=True, exist_ok=True)
     write_text(path, json.dumps(record, indent=1))
+
+
+METHOD_OUTPUTS = ("pred", "normals", "timings.csv", "per_frame.csv", "normals_per_frame.csv", "estimation.csv",
+                  "summary.json")
+"""What the predict and score steps write in OUT/METHOD/ besides method.json."""
+
+
+def clear_method_outputs(mdir: Path) -> None:
+    """Remove a method folder's earlier predictions and scores (:data:`METHOD_OUTPUTS`, nothing else), so that
+    predicting again with overwrite leaves no frame of the earlier run behind: a later resume would take
+    those frames as done (made with the settings or on the data before)."""
+    import shutil
+
+    for entry in METHOD_OUTPUTS:
+        path = Path(mdir) / entry
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        elif path.exists() or path.is_symlink():
+            path.unlink()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,9 +159,17 @@ def _load_prediction(path: Path) -> np.ndarray:
         # (read_depth's sensor-range check would refuse a predicted 0.05 mm or 20 km after predicting it)
         from .._checks import input_file
 
-        return np.maximum(np.nan_to_num(np.load(input_file(path), allow_pickle=False).astype(np.float32),
-                                        nan=0.0, posinf=0.0, neginf=0.0), 0.0)
-    return read_depth(path, scale=DEPTH_SCALE, invalid_value=None)
+        try:
+            data = np.load(input_file(path), allow_pickle=False)
+        except (ValueError, EOFError) as exc:
+            raise InputError(f"{path}: not a readable .npy array ({exc}); predict the frame again") from None
+        if data.dtype.kind != "f":
+            raise InputError(f"{path}: holds {data.dtype} values, not the float32 metres the predict step writes")
+        if not np.all(np.isfinite(data)):
+            raise InputError(f"{path}: {int((~np.isfinite(data)).sum())} non-finite values, which the predict step "
+                             "never writes (edited since?); predict the frame again")
+        return np.maximum(data.astype(np.float64), 0.0)
+    return read_depth(path, scale=DEPTH_SCALE, invalid_value=None, dtype=np.float64)
 
 
 def predict(dataset, method, out, *, split: str = "val", frames: int | None = None, fmt: str = "png",
@@ -176,11 +205,12 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
     _check_or_write_record(mdir, _record(spec, ds, fmt, predictor), ds, overwrite=overwrite)
     pred_dir = mdir / "pred"
     pred_dir.mkdir(parents=True, exist_ok=True)
-    todo = [n for n in ds.names if overwrite or not (pred_dir / f"{n}.{fmt}").is_file()]
+    fn = loaded if loaded is not None else load_method(spec, predictor=predictor)
+    external = getattr(fn, "external", False)  # files made elsewhere: read again every time, never timed
+    todo = [n for n in ds.names if overwrite or external or not (pred_dir / f"{n}.{fmt}").is_file()]
     skipped = len(ds) - len(todo)
     if not todo:
         return PredictReport(spec.label, 0, skipped, 0.0)
-    fn = loaded if loaded is not None else load_method(spec, predictor=predictor)
     timings = mdir / "timings.csv"
     new_file = not timings.is_file()
     total = 0.0
@@ -199,7 +229,7 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
             t0, c0 = time.perf_counter(), time.process_time()
             try:
                 if getattr(fn, "wants_sample", False):
-                    result = fn(sample["color"], raw, ds.intrinsics, sample=sample)
+                    result = fn(sample["color"], raw, ds.intrinsics, sample={**sample, "name": name})
                 else:
                     result = fn(sample["color"], raw, ds.intrinsics)
             except InputError as exc:
@@ -227,8 +257,9 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
             # negative depths become 0 (missing) in both formats, as the original's uint16 files make them
             # (eval.metrics); only "png" also caps at its 16.38 m
             write_depth(pred_dir / f"{name}.{fmt}", np.maximum(depth, 0.0), scale=DEPTH_SCALE, clip=True)
-            writer.writerow([name, f"{dt:.6f}", int(np.count_nonzero(raw)), f"{cpu:.6f}"])
-            tf.flush()
-            total += dt
+            if not external:
+                writer.writerow([name, f"{dt:.6f}", int(np.count_nonzero(raw)), f"{cpu:.6f}"])
+                tf.flush()
+                total += dt
         bar.close()
     return PredictReport(spec.label, len(todo), skipped, total)

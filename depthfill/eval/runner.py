@@ -19,6 +19,13 @@ Layout of a benchmark folder ``OUT``::
                                 normal metrics when normals were saved
     OUT/METHOD/normals_per_frame.csv  the score step: normal metrics per frame and pixel subset
     OUT/METHOD/estimation.csv   the score step of the depth-estimation setting: the alignment pixel and scale
+    OUT/summary.md, .csv        every method scored in OUT on the same frames of the same data
+    OUT/paper_TABLE.md, .csv    with ``paper=``: the paper's numbers beside those methods'
+    OUT/plots/, OUT/panels/     pictures (``plots``, ``panels``)
+    OUT/runs.jsonl              one line per run: step, methods, frames, wall time
+
+Metrics of a subset without pixels are NaN in memory and null in summary.json. ``predict`` with ``overwrite``
+first removes the method's earlier predictions and scores (no frame of another run stays behind).
 
 ``predict`` skips frames whose prediction file exists (resumable; files are written atomically), and refuses
 to mix predictions made with other settings in one folder, or with a dataset rebuilt or edited at the same
@@ -39,6 +46,9 @@ Methods are named by a *spec*: ``BASE`` or ``BASE:key=value:key=value``, where B
   the bundled network ``depthfill/assets/models/fcn_depth.pt``, the one ``depthfill complete --method fcn``
   uses; ``depthfill train configs/train/ablation/fcn_depth.yaml`` trains another);
 - ``oracle``: our pipeline fed the dataset's true normals and boundaries: an upper bound, not a result;
+- ``files``: predictions made elsewhere, ``files:dir=PATH[:scale=UNITS_PER_METRE]``, one file per frame
+  (:func:`depthfill.eval.methods.read_prediction_file`; refused when its median ratio to the raw depth says
+  another unit); read again on every predict step and not timed;
 
 and the other keys are keyword options of that method. Four keys belong to the runner: ``keep=N`` feeds the
 method only N random raw pixels of each frame (the sparse-depth experiment; the pixels are drawn from the
@@ -90,15 +100,13 @@ def _earlier_summaries(out: Path, ds, *, skip: set) -> dict[str, dict]:
     """The other methods' OUT/*/summary.json scored on the same frames of the same data (their frames digest
     equal to this run's), by label: a benchmark built up over several invocations keeps every row of its
     summary tables; a method scored on other frames or an older dataset is left out of them."""
-    import json
-
-    from .score import frames_digest
+    from .score import frames_digest, read_summary
 
     digest, found = frames_digest(ds), {}
     for path in sorted(Path(out).glob("*/summary.json")):
         try:
-            s = json.loads(path.read_text())
-        except (OSError, ValueError):
+            s = read_summary(path)
+        except (OSError, ValueError, AttributeError):
             continue
         label = (s.get("method") or {}).get("label")
         if isinstance(s, dict) and label and label not in skip and s.get("frames_digest") == digest:
@@ -140,6 +148,8 @@ def run_benchmark(dataset, methods: Sequence, out, *, split: str = "val", frames
     labels = [s.label for s in specs]
     if len(set(labels)) != len(labels):
         raise InputError(f"methods repeat: {', '.join(labels)}")
+    if isinstance(panels, bool) or not isinstance(panels, int) or panels < 0:
+        raise InputError(f"panels must be a whole number >= 0, got {panels!r}")
     if step in ("predict", "all"):
         for spec in specs:
             check_available(spec)
@@ -147,6 +157,14 @@ def run_benchmark(dataset, methods: Sequence, out, *, split: str = "val", frames
     t0 = time.perf_counter()
     ds = _as_set(dataset, split, frames)
     out = Path(out)
+    if out.resolve().is_relative_to(ds.root):
+        raise InputError(f"--out {out} is inside the dataset {ds.root}: the benchmark's files would be mixed with "
+                         "its frames; write them elsewhere")
+    if step == "score" and not out.is_dir():
+        raise InputError(f"{out}: no benchmark folder to score (run the predict step first)")
+    if frames is not None and int(frames) > len(ds):
+        say(f"[benchmark] split {ds.split!r} of {ds.root} has {len(ds)} frames: all of them are evaluated, not "
+            f"{frames}")
     out.mkdir(parents=True, exist_ok=True)
     reports: dict[str, PredictReport] = {}
     if step in ("predict", "all"):
@@ -165,13 +183,13 @@ def run_benchmark(dataset, methods: Sequence, out, *, split: str = "val", frames
         if earlier:
             say(f"[benchmark] summary.md / summary.csv also list {', '.join(earlier)}, scored earlier in {out} on "
                 "the same frames")
-        files += tables.write_summary_tables(out, [summaries[s.label] for s in specs] + list(earlier.values()))
+        every = [summaries[s.label] for s in specs] + list(earlier.values())  # the tables and plots show them all
+        files += tables.write_summary_tables(out, every)
         if paper is not None:
-            files.append(tables.write_paper_comparison(out / f"paper_{paper}.md", paper,
-                                                       [summaries[s.label] for s in specs]))
+            files.append(tables.write_paper_comparison(out / f"paper_{paper}.md", paper, every))
         if plots:
             if plot_files.have_matplotlib():
-                files += plot_files.plot_benchmark(out, [summaries[s.label] for s in specs])
+                files += plot_files.plot_benchmark(out, every)
             else:
                 say("[benchmark] matplotlib is not installed (pip install 'depthfill[bench]'): no plots")
         if panels:

@@ -15,7 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
-from ..io.atomic import atomic_open, write_text
+from ..io.atomic import atomic_open, json_safe, write_text
 from .dataset import _as_set
 from .methods import ESTIMATION_ANCHOR_M, as_spec
 from .metrics import (NORMAL_THRESHOLDS_DEG, ORIGINAL_DELTA_THRESHOLDS, SUBSETS, DepthMetricsAccumulator,
@@ -118,6 +118,7 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
     ds = _as_set(dataset, split, frames)
     mdir = method_dir(out, spec)
     fmt, paths, with_normals = _saved_predictions(mdir, spec, ds)
+    (mdir / "summary.json").unlink(missing_ok=True)  # a score that fails leaves no earlier summary looking current
     normal_dir = mdir / "normals"
     timings = read_timings(mdir)
     acc = DepthMetricsAccumulator()
@@ -127,6 +128,9 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
     for name in ds.names:
         sample = ds.read_truth(name, normals=with_normals)
         pred = _load_prediction(paths[name])
+        if pred.shape != sample["depth"].shape:
+            raise InputError(f"{paths[name]}: the prediction is {pred.shape[1]}x{pred.shape[0]}, frame {name} "
+                             f"{sample['depth'].shape[1]}x{sample['depth'].shape[0]}")
         if spec.estimation:
             pixel = alignment_pixel(sample["depth"], name=name, seed=spec.seed)
             scale = alignment_scale(pred, sample["depth"], pixel)
@@ -158,7 +162,7 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
         summary["normals"] = {s: nacc[s].result().to_dict() for s in SUBSETS}
     if spec.estimation:
         summary["estimation"] = _estimation_summary(spec, est_rows)
-    write_text(mdir / "summary.json", json.dumps(summary, indent=1, allow_nan=True))
+    write_text(mdir / "summary.json", json.dumps(json_safe(summary), indent=1))  # NaN (no pixels) as null
     return summary
 
 
@@ -244,4 +248,16 @@ def load_summary(out, method) -> dict:
     path = method_dir(out, method) / "summary.json"
     if not path.is_file():
         raise InputError(f"{path.parent}: not scored yet (run the score step)")
-    return json.loads(path.read_text())
+    return read_summary(path)
+
+
+def read_summary(path) -> dict:
+    """A summary.json as :func:`score` returned it: the metrics its JSON holds as null (a subset without
+    pixels) are NaN again."""
+    summary = json.loads(Path(path).read_text())
+    for part in ("pooled", "normals"):
+        block = summary.get(part)
+        if isinstance(block, dict):
+            summary[part] = {k: ({m: (float("nan") if v is None else v) for m, v in d.items()}
+                                 if isinstance(d, dict) else d) for k, d in block.items()}
+    return summary

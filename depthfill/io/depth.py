@@ -187,8 +187,8 @@ def _integer_to_metres(path, raw: np.ndarray, scale, invalid_value) -> np.ndarra
 
 
 def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
-               invalid_value: int | None = INVALID_DEPTH) -> np.ndarray:
-    """Read a depth image as (H, W) float32 metres, 0 = missing.
+               invalid_value: int | None = INVALID_DEPTH, dtype=np.float32) -> np.ndarray:
+    """Read a depth image as (H, W) float32 (or ``dtype``) metres, 0 = missing.
 
     Args:
         path: .png/.pgm/.tif 16-bit or integer .npy (raw units, need ``scale``); .exr/.pfm, float .npy and float
@@ -198,9 +198,12 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
         encoding: "linear" (value / scale), "sun-rgbd" (bit-rotated mm) or "nyu-raw" (Kinect disparity).
         invalid_value: a stored integer value that also means 'missing' (default 65535, which Kinect / 7-Scenes
             write, as everywhere in depthfill); None = every value is a depth.
+        dtype: float32 (default) or float64: integer units are divided by ``scale`` in float64 either way, so
+            float64 keeps the quotient exact to a double, as Matlab's ``double(imread(f)) / scale`` has it (the
+            benchmark's scoring: a ratio at a delta threshold, 4200 / 4000 = 1.05, ties as in evalDepth.m).
 
     Returns:
-        (H, W) float32 depth in metres; NaN in float files becomes 0 (missing).
+        (H, W) depth in metres of ``dtype``; NaN in float files becomes 0 (missing).
 
     Raises:
         InputError: unreadable/truncated/malformed files, 8-bit images, a missing or non-positive scale,
@@ -208,6 +211,9 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
     """
     if encoding not in ENCODINGS:
         raise InputError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")
+    dtype = np.dtype(dtype)
+    if dtype not in (np.dtype(np.float32), np.dtype(np.float64)):
+        raise InputError(f"dtype must be float32 or float64, got {dtype}")
     if invalid_value is not None and (isinstance(invalid_value, (bool, np.bool_))
                                       or not isinstance(invalid_value, (int, np.integer)) or invalid_value < 0):
         raise InputError(f"invalid_value must be a stored integer value >= 0 (or None), got {invalid_value!r}")
@@ -217,7 +223,7 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
         raw = _read_nyu_pgm(path).astype(np.float64)
         depth = np.where((raw < 2047) & (raw < 1092.5), 351.3 / np.maximum(1092.5 - raw, 1e-6), 0.0)
         depth[depth > NYU_MAX_DEPTH_M] = 0.0  # beyond the sensor's range (NYU's toolbox clamps there): missing
-        return check_depth_values(depth.astype(np.float32), name=str(path))
+        return check_depth_values(depth.astype(dtype), name=str(path))
     if suffix == ".npy":
         data = _read_npy(path)
     elif suffix == ".pfm":
@@ -236,7 +242,7 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
         if encoding != "linear":
             raise InputError(f"{path}: encoding {encoding!r} is for integer files, this one holds floats")
         # checked in float64: a 1e300 is "above 10 km", not an overflow to inf
-        return check_depth_values(data.astype(np.float64, copy=False), name=str(path)).astype(np.float32)
+        return check_depth_values(data.astype(np.float64, copy=False), name=str(path)).astype(dtype)
     if not np.issubdtype(data.dtype, np.integer):
         raise InputError(f"{path}: unsupported depth dtype {data.dtype} (need float metres or integer units)")
     if encoding == "sun-rgbd":
@@ -250,7 +256,7 @@ def read_depth(path, *, scale: float | None = None, encoding: str = "linear",
         data = ((v >> 3) | (v << 13)).astype(np.uint16)
         scale = 1000.0 if scale is None else scale
     depth = _integer_to_metres(path, data, scale, invalid_value)
-    return check_depth_values(depth, name=f"{path} (at scale {float(scale):g} per metre)").astype(np.float32)
+    return check_depth_values(depth, name=f"{path} (at scale {float(scale):g} per metre)").astype(dtype)
 
 
 #: NYU raw disparities that decode beyond this (metres) are missing: the Kinect's range (NYU's toolbox clamps its

@@ -368,3 +368,176 @@ def test_a_resume_with_another_network_behind_the_same_spec_is_refused(dataset, 
     with pytest.raises(InputError, match="network_sha256"):
         runner.predict(dataset, spec, out, progress=False)
     assert runner.predict(dataset, spec, out, progress=False, overwrite=True).predicted == 2
+
+
+def test_overwrite_leaves_no_frame_of_the_earlier_run(dataset, tmp_path):
+    """predict(overwrite=True) on fewer frames removed nothing: a later resume took the earlier run's other frames
+    as done, made with the other method (or on the data before) behind the same label."""
+    out = tmp_path / "bench"
+    runner.predict(dataset, "smooth:name=m", out, loaded=_hand_method, progress=False)
+
+    def exact(color, raw, k):
+        return np.where(raw > 0, raw, 7.0).astype(np.float32)
+
+    runner.predict(dataset, "pde:name=m", out, frames=1, loaded=exact, progress=False, overwrite=True)
+    assert sorted(p.name for p in (out / "m" / "pred").iterdir()) == ["f000.png"]
+    rep = runner.predict(dataset, "pde:name=m", out, loaded=exact, progress=False)
+    assert (rep.predicted, rep.skipped) == (1, 1)  # f001 predicted again, by this method
+    s = runner.score(dataset, out, "pde:name=m")
+    assert s["pooled"]["unobserved"]["rmse"] > 4.9  # 7 m in every hole, no 0.5 m error of the earlier method
+
+
+def _own_predictions(dataset, folder, *, unit=1.0, fmt="npy", nan=False):
+    """The hand method's predictions of the val frames, saved as a researcher's own files."""
+    from depthfill.data.format import read_sample
+
+    folder.mkdir(parents=True)
+    for name in ("f000", "f001"):
+        d = _hand_method(None, read_sample(dataset, name, color_ext="png")["depth_raw"], K) * unit
+        if nan:
+            d[0, 1] = np.nan
+        if fmt == "npy":
+            np.save(folder / f"{name}.npy", d)
+        else:
+            import cv2
+
+            cv2.imwrite(str(folder / f"{name}.png"), np.round(d).astype(np.uint16))
+    return folder
+
+
+def test_files_scores_predictions_made_elsewhere_as_the_benchmarks_own(dataset, tmp_path):
+    """files:dir=PATH reads one file per frame: float metres in .npy, integer PNGs at scale= units per metre;
+    the same numbers as the method run by the benchmark; files are read again on every run, never timed."""
+    out = tmp_path / "bench"
+    mine = _own_predictions(dataset, tmp_path / "mine")
+    s = runner.run_benchmark(dataset, [f"files:dir={mine}:name=mine"], out, progress=False, plots=False,
+                             log=None)["summaries"]["mine"]
+    u = s["pooled"]["unobserved"]
+    assert (u["n_pixels"], u["rel"], u["rmse"]) == (12, 0.25, 0.5)
+    assert s["seconds"]["frames_timed"] == 0
+    mm = _own_predictions(dataset, tmp_path / "mm", unit=1000.0, fmt="png")
+    s = runner.run_benchmark(dataset, [f"files:dir={mm}:scale=1000:name=mm"], out, progress=False, plots=False,
+                             log=None)["summaries"]["mm"]
+    assert s["pooled"]["unobserved"]["rel"] == 0.25
+    np.save(mine / "f000.npy", np.load(mine / "f000.npy") + 1.0)  # edited: read again
+    s = runner.run_benchmark(dataset, [f"files:dir={mine}:name=mine"], out, progress=False, plots=False,
+                             log=None)["summaries"]["mine"]
+    assert s["pooled"]["observed"]["rel"] > 0.4
+
+
+@pytest.mark.parametrize("case, match", [
+    ("mm_npy", r"1000x the sensor's depth.*look like millimetres"),
+    ("mm_png_default_scale", r"0\.25x the sensor's depth.*scale=1000 would fit"),
+    ("nan", "1 non-finite values"),
+    ("missing", "no prediction for frame f001"),
+    ("two_files", "has 2 prediction files"),
+    ("wrong_size", "the frame 32x16"),
+])
+def test_files_refuses_predictions_it_cannot_score_as_they_are(dataset, tmp_path, case, match):
+    folder = tmp_path / "mine"
+    if case == "mm_npy":
+        _own_predictions(dataset, folder, unit=1000.0)
+    elif case == "mm_png_default_scale":
+        _own_predictions(dataset, folder, unit=1000.0, fmt="png")
+    elif case == "nan":
+        _own_predictions(dataset, folder, nan=True)
+    else:
+        _own_predictions(dataset, folder)
+        if case == "missing":
+            (folder / "f001.npy").unlink()
+        elif case == "two_files":
+            (folder / "f000.png").write_bytes(b"")
+        else:
+            np.save(folder / "f000.npy", np.ones((H, W + 1), np.float32))
+    with pytest.raises(InputError, match=match):
+        runner.run_benchmark(dataset, [f"files:dir={folder}"], tmp_path / "bench", progress=False, plots=False,
+                             log=None)
+
+
+def test_files_spec_checks(tmp_path):
+    with pytest.raises(InputError, match="files:dir=PATH"):
+        runner.MethodSpec.parse("files")
+    with pytest.raises(InputError, match="does not exist"):
+        runner.check_available(f"files:dir={tmp_path / 'nope'}")
+    with pytest.raises(InputError, match="unknown option"):
+        runner.check_available(f"files:dir={tmp_path}:scael=1000")
+    with pytest.raises(InputError, match="scale must be"):
+        runner.check_available(f"files:dir={tmp_path}:scale=-1")
+
+
+def test_score_names_a_broken_prediction_and_leaves_no_stale_summary(dataset, tmp_path):
+    out = tmp_path / "bench"
+    runner.predict(dataset, "smooth", out, fmt="npy", loaded=_hand_method, progress=False)
+    runner.score(dataset, out, "smooth")
+    pred = out / "smooth" / "pred" / "f001.npy"
+    pred.write_bytes(b"")
+    with pytest.raises(InputError, match="f001.npy: not a readable .npy"):
+        runner.score(dataset, out, "smooth")
+    assert not (out / "smooth" / "summary.json").exists()
+    np.save(pred, np.ones((H + 1, W), np.float32))
+    with pytest.raises(InputError, match=r"f001.npy: the prediction is 32x17, frame f001 32x16"):
+        runner.score(dataset, out, "smooth")
+    d = np.ones((H, W), np.float32)
+    d[1, 1] = np.inf
+    np.save(pred, d)
+    with pytest.raises(InputError, match="1 non-finite values"):
+        runner.score(dataset, out, "smooth")
+
+
+def test_summary_json_is_json_and_reads_back_nan(tmp_path):
+    """A subset without pixels (a frame without holes) is null in summary.json, NaN again when read."""
+    root = tmp_path / "data"
+    gt = np.full((H, W), 1.0, np.float32)
+    normals = np.zeros((H, W, 3), np.float32)
+    normals[..., 2] = -1
+    write_sample(root, "f000", color=np.zeros((H, W, 3), np.uint8), raw=gt, depth=gt, normals=normals,
+                 boundary=np.zeros((H, W), np.uint8), color_ext="png")
+    write_manifest(root, kind="synth", intrinsics=K, samples=[{"name": "f000", "split": "val"}], color_ext="png")
+    out = tmp_path / "bench"
+    runner.predict(root, "smooth", out, loaded=_hand_method, progress=False)
+    runner.score(root, out, "smooth")
+    text = (out / "smooth" / "summary.json").read_text()
+    assert "NaN" not in text and json.loads(text)["pooled"]["unobserved"]["rel"] is None
+    assert math.isnan(runner.load_summary(out, "smooth")["pooled"]["unobserved"]["rel"])
+
+
+def test_paper_table_and_plots_keep_methods_scored_earlier(dataset, tmp_path):
+    out = tmp_path / "bench"
+    runner.run_benchmark(dataset, ["smooth", "pde"], out, progress=False, plots=False, log=None, paper="table3")
+    runner.run_benchmark(dataset, ["tgv"], out, progress=False, plots=False, log=None, paper="table3")
+    rows = {line.split("|")[1].strip(): line for line in (out / "paper_table3.md").read_text().splitlines()
+            if line.startswith("| Smooth") or line.startswith("| TGV")}
+    assert "not run" not in rows["Smooth"] and "not run" not in rows["TGV"]
+
+
+def test_run_benchmark_argument_checks(dataset, tmp_path):
+    notes = []
+    with pytest.raises(InputError, match="panels must be"):
+        runner.run_benchmark(dataset, ["smooth"], tmp_path / "b", panels=-1, log=None)
+    with pytest.raises(InputError, match="inside the dataset"):
+        runner.run_benchmark(dataset, ["smooth"], dataset / "bench", progress=False, plots=False, log=None)
+    with pytest.raises(InputError, match="no benchmark folder to score"):
+        runner.run_benchmark(dataset, ["smooth"], tmp_path / "new", step="score", log=None)
+    assert not (tmp_path / "new").exists()
+    runner.run_benchmark(dataset, ["smooth"], tmp_path / "b", frames=50, progress=False, plots=False,
+                         log=notes.append)
+    assert any("has 2 frames: all of them are evaluated, not 50" in n for n in notes)
+
+
+def test_a_ratio_exactly_at_a_delta_threshold_fails_it_as_in_evalDepth(tmp_path):
+    """Depths are read in float64 (Matlab's double(png) / 4000): a prediction of 4200 against a truth of 4000
+    units is exactly 1.05, not < 1.05 (read in float32, 1.05 became 1.0499999 and passed)."""
+    root = tmp_path / "data"
+    gt = np.full((H, W), 1.0, np.float32)
+    raw = gt.copy()
+    raw[2:4, 2:4] = 0
+    normals = np.zeros((H, W, 3), np.float32)
+    normals[..., 2] = -1
+    write_sample(root, "f000", color=np.zeros((H, W, 3), np.uint8), raw=raw, depth=gt, normals=normals,
+                 boundary=np.zeros((H, W), np.uint8), color_ext="png")
+    write_manifest(root, kind="synth", intrinsics=K, samples=[{"name": "f000", "split": "val"}], color_ext="png")
+    out = tmp_path / "bench"
+    runner.predict(root, "smooth", out, loaded=lambda c, r, k: np.where(r > 0, r, 1.05).astype(np.float32),
+                   progress=False)
+    u = runner.score(root, out, "smooth")["pooled"]["unobserved"]
+    assert u["n_pixels"] == 4 and u["delta_1.05"] == 0 and u["delta_1.1"] == 100
