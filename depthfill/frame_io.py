@@ -207,10 +207,14 @@ def _write_ply(path: Path, f: _Frame) -> None:
 
 
 def _write_json(path: Path, f: _Frame) -> None:
-    """The Completion's record (sizes, intrinsics, timings, solver) and the raw depth's hole fraction."""
+    """The Completion's record (sizes, intrinsics, timings, solver), the raw depth's hole fraction and the units
+    per metre of the integer depth files written beside it (``depth_file_scale``; float files hold metres)."""
+    from .io.atomic import json_safe
+
     rec = f.result.record()
     rec["hole_fraction"] = float((f.raw == 0).mean())
-    write_text(path, json.dumps(rec, indent=2))
+    rec["depth_file_scale"] = 1000.0 if f.depth_scale is None else float(f.depth_scale)
+    write_text(path, json.dumps(json_safe(rec), indent=2))
 
 
 @dataclasses.dataclass(frozen=True)

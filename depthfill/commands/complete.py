@@ -156,7 +156,8 @@ def _check_flags(args) -> None:
     else:
         given = [flag for flag, v in (("--save", args.save), ("--overwrite", args.overwrite),
                                       ("--workers", args.workers is not None), ("--limit", args.limit),
-                                      ("--engine ray", args.engine == "ray"), ("--address", args.address)) if v]
+                                      ("--quiet", args.quiet), ("--engine ray", args.engine == "ray"),
+                                      ("--address", args.address)) if v]
         if given:
             verb = "applies" if len(given) == 1 else "apply"
             raise InputError(f"{', '.join(given)} {verb} to --input folders; one frame's outputs are named by -o, "
@@ -241,43 +242,116 @@ ADAPTED_MODEL_NAME = "adapted-model.pt"
 RUN_SETTINGS_NAME = "depthfill-run.json"
 
 
-def _run_settings(args, K, layout) -> dict:
-    """What a folder run's outputs depend on besides each frame's files (JSON-serialisable): the method and its
-    options, the network, the camera, how depth is read and written."""
+def _model_digest(args) -> str | None:
+    """sha256 of the network file the run loads (--model, a bundled network's name, or the bundled default);
+    None for a baseline, or a file that is not there (its error comes later)."""
+    if not (_loads_network(args) or args.method == "fcn"):
+        return None
+    import hashlib
+
+    from ..model.bundled import resolve_checkpoint
+    from ..pipeline import FCN_CHECKPOINT
+
+    try:
+        path = FCN_CHECKPOINT if args.method == "fcn" and not args.model else resolve_checkpoint(args.model)
+    except InputError:
+        return None
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest() if Path(path).is_file() else None
+
+
+def _run_settings(args, K, layout, device: str) -> dict:
+    """What a folder run's outputs depend on besides each frame's files (JSON-serialisable): the input folder, the
+    method and its options, the network (its file's sha256) and where and how it runs, the camera, how depth is
+    read and written (units per metre, resolved), which PLY points are kept."""
+    from .._version import __version__
+
     model = None
     if _loads_network(args) or args.method == "fcn":
         path = Path(args.model) if args.model else None
         model = str(path.resolve()) if path is not None and path.exists() else args.model  # None: the bundled one
-    return {"options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in _options(args).items()},
-            "model": model, "adapt_sequence": args.adapt_sequence,
+    scale = _depth_scale(args.depth_scale, Path(), layout.depth_scale)
+    return {"input": str(Path(args.input).resolve()),
+            "options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in _options(args).items()},
+            "model": model, "model_sha256": _model_digest(args), "adapt_sequence": args.adapt_sequence,
+            "runtime": _runtime(args) if _loads_network(args) else None, "device": device,
             "intrinsics": dataclasses.asdict(K) if K is not None else "per frame",
-            "depth_scale": args.depth_scale if args.depth_scale is not None else layout.depth_scale,
-            "depth_encoding": args.depth_encoding, "rig": args.rig, "resize": bool(args.resize),
-            "out_scale": args.out_scale, "out_ext": args.out_ext}
+            "depth_scale": scale, "depth_encoding": args.depth_encoding, "rig": args.rig, "resize": bool(args.resize),
+            "out_scale": args.out_scale if args.out_scale is not None else _out_scale(scale, args.depth_encoding),
+            "out_ext": args.out_ext, "ply_min_confidence": args.ply_min_confidence,
+            "depthfill_version": __version__}
 
 
-def _check_or_write_run_settings(out_dir: Path, settings: dict, *, overwrite: bool) -> None:
-    """A resumed run (finished frames are skipped) only with the settings that made them: InputError naming
-    those that differ, unless --overwrite (which redoes every frame). Writes the settings for the next run."""
+#: Recorded in depthfill-run.json but not compared on a resume: a newer depthfill resumes an older one's run.
+UNCOMPARED_SETTINGS = ("depthfill_version", "frames")
+
+
+def _settings_diff(out_dir: Path, settings: dict) -> list[str] | None:
+    """The settings of the run recorded in ``out_dir`` that differ from ``settings`` (names; options as
+    ``options.NAME``), [] when they all agree, None when no run is recorded. Keys an older record lacks are not
+    compared. InputError when the record is unreadable."""
+    import json
+
+    path = out_dir / RUN_SETTINGS_NAME
+    if not path.is_file():
+        return None
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, ValueError):
+        old = None
+    if not isinstance(old, dict):
+        raise InputError(f"{path} is unreadable: remove it, or --overwrite to redo every frame")
+    if old.get("depth_scale") == "auto":  # (records before the scale was resolved)
+        old["depth_scale"] = settings["depth_scale"]
+    keys = set(settings) & set(old) - {"options", *UNCOMPARED_SETTINGS}
+    return sorted({k for k in keys if old[k] != settings[k]}
+                  | {f"options.{k}" for k in settings["options"]
+                     if (old.get("options") or {}).get(k) != settings["options"][k]})
+
+
+def _recorded_inputs(out_dir: Path) -> dict:
+    """{frame: fingerprint of its input files} of the frames an earlier run into ``out_dir`` finished."""
+    import json
+
+    try:
+        frames = json.loads((out_dir / RUN_SETTINGS_NAME).read_text()).get("frames")
+    except (OSError, ValueError, AttributeError):
+        return {}
+    return frames if isinstance(frames, dict) else {}
+
+
+def _input_fingerprint(fr) -> list:
+    """The size and modification time (ns) of a frame's color and depth files: a frame whose inputs were
+    replaced or edited after it was completed is told from one completed from them."""
+    out = []
+    for path in (fr.color, fr.depth):
+        try:
+            st = Path(path).stat()
+            out += [st.st_size, st.st_mtime_ns]
+        except OSError:
+            out += [None, None]
+    return out
+
+
+def _write_run_settings(out_dir: Path, settings: dict, frames: dict) -> None:
+    """depthfill-run.json: the run's settings and ``frames``, {name: input fingerprint} of the frames done."""
     import json
 
     from ..io.atomic import write_text
 
-    path = out_dir / RUN_SETTINGS_NAME
-    if path.is_file() and not overwrite:
-        try:
-            old = json.loads(path.read_text())
-        except (OSError, ValueError):
-            old = None
-        if not isinstance(old, dict):
-            raise InputError(f"{path} is unreadable: remove it, or --overwrite to redo every frame")
-        diff = sorted(({k for k in settings if old.get(k) != settings[k]} - {"options"})
-                      | {f"options.{k}" for k in settings["options"]
-                         if (old.get("options") or {}).get(k) != settings["options"][k]})
-        if diff:
-            raise InputError(f"--out {out_dir} holds frames completed with other settings ({', '.join(diff)} "
-                             "differ): use another --out, or --overwrite to redo them all")
-    write_text(path, json.dumps(settings, indent=1, sort_keys=True) + "\n")
+    write_text(out_dir / RUN_SETTINGS_NAME, json.dumps({**settings, "frames": frames}, indent=1, sort_keys=True)
+               + "\n")
+
+
+def _all_outputs(out_dir: Path, name: str) -> list[Path]:
+    """Every file a folder run may write for frame ``name`` (any --save kind, any --out-ext)."""
+    from ..frame_io import SAVE_SUFFIXES
+
+    return ([out_dir / f"{name}.depth{ext}" for ext in OUT_EXTS]
+            + [out_dir / f"{name}{suffix}" for suffix in SAVE_SUFFIXES.values()])
+
+
+#: --out-ext choices: the formats of a folder run's completed depth.
+OUT_EXTS = (".png", ".exr", ".pfm", ".npy")
 
 
 def _adapt_to_folder(args, frames, K, rig, invalid, layout, out_dir: Path, device: str) -> Path | None:
@@ -496,11 +570,12 @@ def _do_frame_once(job_t0):
     return _do_frame(job)
 
 
-def _run_jobs(jobs, args, device, network, threads: int, finished: list) -> list[tuple[str, str]]:
+def _run_jobs(jobs, args, device, network, threads: int, finished: list, done: list) -> list[tuple[str, str]]:
     """The frames as jobs of ``--workers`` workers (local processes, or Ray actors with --engine ray; the network
-    loaded once per worker, ``threads`` torch threads each): returns the failures (name, reason); ``finished[0]``
-    counts the frames finished (for the interrupt message). A frame whose worker dies is run again on a new one
-    (--retries times); a worker that cannot start stops the run (InputError)."""
+    loaded once per worker, ``threads`` torch threads each): returns the failures (name, reason), each also printed
+    when it happens; ``finished[0]`` counts the frames finished (for the interrupt message), ``done`` gets the
+    names of those completed. A frame whose worker dies is run again on a new one (--retries times); a worker
+    that cannot start stops the run (InputError)."""
     import time
 
     from tqdm import tqdm
@@ -513,7 +588,8 @@ def _run_jobs(jobs, args, device, network, threads: int, finished: list) -> list
                        workers=min(args.workers, len(jobs)), initializer=_init_worker,
                        initargs=(args.model, threads, device, network, _runtime(args)),
                        address=getattr(args, "address", None), retries=getattr(args, "retries", 3))
-    for i, ok, value in tqdm(results, total=len(jobs), unit="frame"):
+    bar = tqdm(results, total=len(jobs), unit="frame", disable=True if args.quiet else None)  # (None: off a TTY)
+    for i, ok, value in bar:
         finished[0] += 1
         if ok:
             name, err, _ = value
@@ -526,7 +602,32 @@ def _run_jobs(jobs, args, device, network, threads: int, finished: list) -> list
             name, err = jobs[i].name, f"unexpected {type(value).__name__}: {value}"
         if err:
             failures.append((name, err))
+            bar.write(f"[complete] {name}: error: {err}", file=sys.stderr)
+        else:
+            done.append(name)
     return failures
+
+
+def _check_unique_names(root: Path, frames) -> None:
+    """InputError when two frames of a folder would write the same output names (SUN RGB-D's a__b/f and
+    a/b__f, a listing that names one timestamp twice)."""
+    seen: dict[str, object] = {}
+    for fr in frames:
+        if fr.name in seen:
+            raise InputError(f"{root}: two frames are both named {fr.name!r} ({seen[fr.name]} and {fr.depth}); their "
+                             "outputs would overwrite each other: rename one, or complete them separately")
+        seen[fr.name] = fr.depth
+
+
+def _check_out_holds_no_input(out_dir: Path, frames) -> None:
+    """InputError when --out is a folder the inputs are read from (e.g. a Redwood sequence's depth/): the
+    outputs would be mixed into it and read as inputs by the next run."""
+    out = out_dir.resolve()
+    for fr in frames:
+        for path in (fr.color, fr.depth):
+            if Path(path).resolve().parent == out:
+                raise InputError(f"--out {out_dir} holds input files ({Path(path).name}): the outputs would be mixed "
+                                 "with them; write them to a folder of their own")
 
 
 def run_folder(args) -> int:
@@ -549,6 +650,8 @@ def run_folder(args) -> int:
         print(f"[complete] note: {len(layout.unpaired)} file(s) of {root} have no partner (layout {layout.layout}) "
               f"and are not completed: {names}", file=sys.stderr)
     frames = list(layout.frames)[: args.limit or None]
+    _check_unique_names(root, layout.frames)
+    _check_out_holds_no_input(out_dir, layout.frames)
     rig = _rig(args)  # read once; the jobs carry the Rig itself
     invalid = layout.invalid_value if layout.invalid_value is not None else INVALID_DEPTH
     # the first frame that reads fixes the size (and the intrinsics); unreadable ones are reported, not fatal
@@ -584,22 +687,30 @@ def run_folder(args) -> int:
         print("[complete] note: 7-Scenes color and depth images are not registered (up to ~30 px apart at the "
               "border); pass --rig 7scenes to register the depth into the color camera", file=sys.stderr)
     options = _options(args)
-    jobs, skipped, earlier = [], 0, []
+    network = _loads_network(args)
+    device = _device(args)  # (--device cuda without a GPU, --engine ray without Ray: refused before the folder
+    settings = _run_settings(args, K, layout, device)
+    diff = _settings_diff(out_dir, settings)
+    if diff and not args.overwrite:
+        raise InputError(f"--out {out_dir} holds frames completed with other settings ({', '.join(diff)} "
+                         "differ): use another --out, or --overwrite to redo them all")
+    recorded = {} if args.overwrite else _recorded_inputs(out_dir)
+    jobs, skipped, earlier, changed = [], 0, [], []
     for fr in frames:
         if fr.name in unreadable:
             continue
         outputs = frame_outputs(out_dir / fr.name, args.save, args.out_ext)
         earlier += [p for p in outputs.values() if p.exists()]
         if not args.overwrite and all(p.exists() for p in outputs.values()):
-            skipped += 1
-            continue
+            if fr.name not in recorded or recorded[fr.name] == _input_fingerprint(fr):
+                skipped += 1
+                continue
+            changed.append(fr.name)  # its input files were replaced or edited since: done again
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
         jobs.append(FrameJob(fr.name, fr.color, fr.depth, scale, invalid, fr.intrinsics if own else K, options,
                              outputs, args.resize, args.out_scale if args.out_scale is not None
                              else _out_scale(scale, args.depth_encoding), rig, args.ply_min_confidence,
                              args.depth_encoding, own_intrinsics=own))
-    network = _loads_network(args)
-    device = _device(args)  # (--device cuda without a GPU, --engine ray without Ray: refused before the folder
     if getattr(args, "engine", "local") == "ray":  # changes)
         from ..engines import check_ray
 
@@ -613,11 +724,23 @@ def run_folder(args) -> int:
         raise InputError(f"--out {out_dir} holds files with this run's output names that no depthfill run recorded "
                          f"({len(earlier)}, e.g. {earlier[0].name}; a run records its settings in "
                          f"{RUN_SETTINGS_NAME}): give another --out, or --overwrite to redo those frames")
-    _check_or_write_run_settings(out_dir, _run_settings(args, K, layout), overwrite=args.overwrite)
-    if args.overwrite and earlier:  # redone, not kept: an interrupted run then resumes without mixing settings
-        for p in earlier:
+    if args.overwrite:  # redone, not kept: an interrupted run then resumes without mixing settings
+        # every kind of output of the frames to redo, and with other settings every frame's (a resume would take
+        # those made before as done under the new record)
+        names = [fr.name for fr in (layout.frames if diff or diff is None else frames)]
+        stale = {name: [p for p in _all_outputs(out_dir, name) if p.exists()] for name in names}
+        stale = {name: paths for name, paths in stale.items() if paths}
+        for p in (p for paths in stale.values() for p in paths):
             p.unlink(missing_ok=True)
-        print(f"[complete] --overwrite: removed the earlier outputs of the frames to redo ({len(earlier)} files)")
+        if stale:
+            print(f"[complete] --overwrite: removed the earlier outputs of {len(stale)} frame(s) "
+                  f"({sum(map(len, stale.values()))} files)")
+        recorded = {}
+    if changed:
+        print(f"[complete] {len(changed)} frame(s) whose input files changed since they were completed are completed "
+              f"again (e.g. {changed[0]})", file=sys.stderr)
+    done_inputs = {k: v for k, v in recorded.items() if k not in set(changed)}
+    _write_run_settings(out_dir, settings, done_inputs)
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
     if args.adapt_sequence and jobs:
@@ -638,20 +761,32 @@ def run_folder(args) -> int:
         here = getattr(args, "engine", "local") == "local" and (args.workers <= 1 or len(jobs) <= 1)
         worker_threads = resolve_threads(args.threads) if here or args.threads or os.environ.get(THREADS_ENV) else 1
         finished = [0]
+        by_name = {fr.name: fr for fr in frames}
+        done: list[str] = []
         try:
-            failures += _run_jobs(jobs, args, device, network, worker_threads, finished)
-            remove_stale_temporaries(out_dir)  # of a worker killed mid-write (every worker is done now)
-        except KeyboardInterrupt:
+            failures += _run_jobs(jobs, args, device, network, worker_threads, finished, done)
+        except (KeyboardInterrupt, SystemExit) as exc:  # Ctrl-C, or SIGTERM (cli: SystemExit 143)
             again = ("the same command without --overwrite resumes" if args.overwrite
                      else "the same command resumes")
-            print(f"\n[complete] interrupted: {finished[0]} of {len(jobs)} frames finished in this run, {skipped} "
+            how = "interrupted" if isinstance(exc, KeyboardInterrupt) else "stopped"
+            print(f"\n[complete] {how}: {finished[0]} of {len(jobs)} frames finished in this run, {skipped} "
                   f"before it; {again} (finished frames are skipped)", file=sys.stderr)
             raise
+        finally:  # the workers have stopped: what a killed one left half-written goes, the finished are recorded
+            remove_stale_temporaries(out_dir)
+            done_inputs.update({name: _input_fingerprint(by_name[name]) for name in done})
+            _write_run_settings(out_dir, settings, done_inputs)
     for name, err in failures:
-        print(f"[complete] {name}: error: {err}", file=sys.stderr)
-    done = len(jobs) - (len(failures) - len(unreadable))
-    print(f"[complete] {len(frames)} frame(s): {done} done, {skipped} skipped (already done), "
-          f"{len(failures)} failed; outputs in {out_dir}")
+        if name in unreadable:  # (the others were said as they happened)
+            print(f"[complete] {name}: error: {err}", file=sys.stderr)
+    if failures:
+        print(f"[complete] failed: {', '.join(name for name, _ in failures[:10])}"
+              + (f" and {len(failures) - 10} more" if len(failures) > 10 else ""), file=sys.stderr)
+    n_done = len(jobs) - (len(failures) - len(unreadable))
+    limited = len(layout.frames) - len(frames)
+    print(f"[complete] {len(frames)} frame(s): {n_done} done, {skipped} skipped (already done), "
+          f"{len(failures)} failed; outputs in {out_dir}"
+          + (f" ({limited} more in {root} left out by --limit)" if limited else ""))
     return 1 if failures else 0
 
 
@@ -731,7 +866,7 @@ def register(sub) -> None:
     out.add_argument("--out", help="output folder (--input mode)")
     out.add_argument("--out-scale", type=float, default=None,
                      help="PNG units per metre of the output (default: input's)")
-    out.add_argument("--out-ext", default=".png", choices=(".png", ".exr", ".pfm", ".npy"),
+    out.add_argument("--out-ext", default=".png", choices=OUT_EXTS,
                      type=lambda v: v if v.startswith(".") else "." + v,
                      help="depth format in --input mode (default .png)")
     for name, what in (("normals", "predicted normals, 16-bit PNG"),
@@ -743,7 +878,7 @@ def register(sub) -> None:
                        ("ply", "point cloud of the completed depth: colour, normals, per-point confidence"),
                        ("json", "record: time per stage, hole fraction, solver info")):
         out.add_argument(f"--{name}", metavar="PATH", help=f"write {what}")
-    out.add_argument("--save", default="", type=lambda s: [x for x in s.split(",") if x],
+    out.add_argument("--save", default="", type=lambda s: [x.strip() for x in s.split(",") if x.strip()],
                      help="--input mode: extra outputs per frame, comma-separated from "
                           "normals,boundaries,weight,confidence,panel,ply,json")
     out.add_argument("--overwrite", action="store_true", help="--input mode: redo frames whose outputs exist")
@@ -797,6 +932,8 @@ def register(sub) -> None:
                         "machine from slowing 5-17x; in --input mode each worker gets N, or 1 when not given; "
                         "$DEPTHFILL_THREADS sets the default; 0 = the default)")
     p.add_argument("--limit", type=int, default=0, help="--input mode: only the first N frames")
+    p.add_argument("--quiet", action="store_true", help="--input mode: no progress bar (it is off anyway where "
+                                                       "stderr is not a terminal, e.g. a log file)")
     e = p.add_argument_group("engine (--input mode)")
     e.add_argument("--engine", default="local", choices=("local", "ray"),
                    help="local: --workers processes on this machine (default); ray: --workers Ray actors, on "

@@ -286,22 +286,30 @@ def _sunrgbd(root: Path) -> FolderLayout:
     return FolderLayout("sunrgbd", sun_rgbd_frames(root), 1000.0, None, encoding="sun-rgbd")
 
 
-_PAIR = re.compile(r"^(?P<stem>.+?)[._-](?P<kind>color|rgb|depth)$", re.IGNORECASE)
+_PAIR = re.compile(r"^(?:(?P<stem>.+?)[._-])?(?P<kind>color|rgb|depth)$", re.IGNORECASE)
 
 
 def _pairs(root: Path) -> FolderLayout:
+    """NAME_color.EXT + NAME_depth.EXT (or NAME.color / NAME-rgb ...), and a folder's bare color.EXT + depth.EXT
+    (one frame, named as the folder). A second file for one frame's color or depth (x_color.png beside
+    x_color.jpg) is listed among the unpaired files, not used."""
     groups: dict[str, dict[str, Path]] = {}
+    extra: list[str] = []
     for p in sorted(root.iterdir()):
-        if p.suffix.lower() not in _IMG + (".exr", ".pfm", ".npy", ".pgm"):
+        if p.name.startswith(".") or p.suffix.lower() not in _IMG + (".exr", ".pfm", ".npy", ".pgm"):
             continue
         m = _PAIR.match(p.stem)
         if m:
             kind = "depth" if m["kind"].lower() == "depth" else "color"
-            groups.setdefault(m["stem"], {})[kind] = p
+            group = groups.setdefault(m["stem"] if m["stem"] is not None else root.name, {})
+            if kind in group:
+                extra.append(f"{p.name} (a second {kind} file for {group[kind].name}'s frame)")
+                continue
+            group[kind] = p
     frames = [FrameFiles(s, g["color"], g["depth"])
               for s, g in sorted(groups.items(), key=lambda kv: natural_key(kv[0])) if len(g) == 2]
     unpaired = tuple(p.name for g in groups.values() if len(g) == 1 for p in g.values())
-    return FolderLayout("pairs", tuple(frames), 1000.0, None, unpaired=tuple(sorted(unpaired)))
+    return FolderLayout("pairs", tuple(frames), 1000.0, None, unpaired=tuple(sorted(unpaired)) + tuple(extra))
 
 
 def detect_layout(root, layout: str = "auto") -> FolderLayout:
@@ -330,8 +338,11 @@ def detect_layout(root, layout: str = "auto") -> FolderLayout:
     found = {"tum": _tum, "7scenes": _7scenes, "scannet": _scannet, "redwood": _redwood, "nyu": _nyu,
              "sunrgbd": _sunrgbd, "pairs": _pairs}[layout](root)
     if not found.frames:
+        files = sorted(p.name for p in root.iterdir() if not p.name.startswith("."))
+        what = (f"; it holds {', '.join(files[:6])}" + (f" and {len(files) - 6} more" if len(files) > 6 else "")
+                if files else "; it is empty")
         raise InputError(f"{root}: no color/depth frame pairs found for layout {layout!r} (TUM rgb.txt/depth.txt, "
                          "7-Scenes frame-N.color.jpg/.depth.png, ScanNet color/ depth/ intrinsic/, Redwood "
                          "color/ depth/, NYU raw d-*.pgm + r-*.ppm, SUN RGB-D image/ depth/ intrinsics.txt, or pairs "
-                         "NAME_color.png + NAME_depth.png)")
+                         f"NAME_color.png + NAME_depth.png, or one color.png + depth.png){what}")
     return found

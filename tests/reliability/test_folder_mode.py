@@ -160,7 +160,7 @@ def test_an_interrupted_overwrite_resumes_without_mixing_settings(frame, cli, mo
         return real(job)
     monkeypatch.setattr(cmd, "_do_frame", interrupted_after_two)
     rc, out, err = _run(cli, seq, res, "--workers", "1", "--max-range", "2", "--overwrite")
-    assert rc == 130 and "removed the earlier outputs of the frames to redo (4 files)" in out
+    assert rc == 130 and "removed the earlier outputs of 4 frame(s) (4 files)" in out
     assert "the same command without --overwrite resumes" in err
     monkeypatch.setattr(cmd, "_do_frame", real)
     rc, out, err = _run(cli, seq, res, "--workers", "1", "--max-range", "2")
@@ -182,3 +182,89 @@ def test_outputs_that_no_run_recorded_are_not_taken_as_done(frame, cli):
     assert not (res / "depthfill-run.json").exists()
     rc, out, err = _run(cli, seq, res, "--workers", "1", "--overwrite")
     assert rc == 0 and "4 done" in out
+
+
+def test_overwrite_with_other_settings_leaves_no_frame_of_the_earlier_run(frame, cli):
+    """--overwrite removed only the files the new run writes (its --save kinds, its --limit frames) and then recorded
+    the new settings: the earlier run's other files were taken as done by the next resume."""
+    d, _ = frame
+    seq, res = _seq(d), d / "res"
+    assert _run(cli, seq, res, "--workers", "1", "--save", "json")[0] == 0
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--max-range", "2", "--overwrite", "--limit", "1")
+    assert rc == 0 and "removed the earlier outputs of 4 frame(s) (8 files)" in out, err
+    assert sorted(p.name for p in res.glob("f*")) == ["f0.depth.png"]
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--max-range", "2", "--save", "json")
+    assert rc == 0 and "4 frame(s): 4 done, 0 skipped" in out, err  # f0 again too: its json was not there
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--max-range", "2", "--save", "json", "--overwrite",
+                        "--limit", "1")  # the same settings: only the frame to redo
+    assert rc == 0 and "removed the earlier outputs of 1 frame(s) (2 files)" in out
+    assert len(list(res.glob("f*.json"))) == 4
+
+
+def test_a_resume_from_another_input_or_edited_frames_is_not_taken_as_done(frame, cli):
+    """The run record names the input folder (another sequence with the same frame names was 'already done') and
+    each finished frame's input files (size and time): a frame whose inputs changed is completed again."""
+    import shutil
+
+    d, _ = frame
+    seq, res = _seq(d, 3), d / "res"
+    assert _run(cli, seq, res, "--workers", "1")[0] == 0
+    other = d / "other"
+    shutil.copytree(seq, other)
+    rc, out, err = _run(cli, other, res, "--workers", "1")
+    assert rc == 2 and "(input differ)" in err
+    st = (seq / "f1_depth.png").stat()
+    os.utime(seq / "f1_depth.png", ns=(st.st_atime_ns, st.st_mtime_ns + 10 ** 9))
+    rc, out, err = _run(cli, seq, res, "--workers", "1")
+    assert rc == 0 and "1 frame(s) whose input files changed since they were completed are completed again" in err
+    assert "3 frame(s): 1 done, 2 skipped" in out
+    rc, out, err = _run(cli, seq, res, "--workers", "1")
+    assert rc == 0 and "0 done, 3 skipped" in out  # recorded again
+
+
+def test_two_frames_of_one_name_and_out_among_the_inputs_are_refused(frame, cli, tmp_path):
+    d, _ = frame
+    seq = _seq(d, 2)
+    rc, out, err = _run(cli, seq, seq / "sub", "--workers", "1")  # a subfolder of its own: fine
+    assert rc == 0, err
+    rw = tmp_path / "rw"
+    for sub in ("color", "depth"):
+        (rw / sub).mkdir(parents=True)
+    (rw / "color" / "000000.png").write_bytes((d / "c.png").read_bytes())
+    (rw / "depth" / "000000.png").write_bytes((d / "d.png").read_bytes())
+    rc, out, err = _run(cli, rw, rw / "depth", "--workers", "1")
+    assert rc == 2 and "holds input files (000000.png)" in err
+    from depthfill.commands.complete import _check_unique_names
+    from depthfill.errors import InputError
+    from depthfill.io.layouts import FrameFiles
+
+    with pytest.raises(InputError, match="two frames are both named 'a__b__f'"):
+        _check_unique_names(rw, [FrameFiles("a__b__f", rw / "1.png", rw / "1d.png"),
+                                 FrameFiles("a__b__f", rw / "2.png", rw / "2d.png")])
+
+
+def test_a_folder_of_one_color_and_one_depth_is_one_frame_and_second_files_are_named(frame, cli, tmp_path):
+    """The README's own sample folder (color.png + depth.png) is one frame named as the folder; x_color.jpg beside
+    x_color.png is listed as not used, not silently dropped."""
+    d, _ = frame
+    one = tmp_path / "scene"
+    one.mkdir()
+    (one / "color.png").write_bytes((d / "c.png").read_bytes())
+    (one / "depth.png").write_bytes((d / "d.png").read_bytes())
+    rc, out, err = _run(cli, one, tmp_path / "o1", "--workers", "1")
+    assert rc == 0 and (tmp_path / "o1" / "scene.depth.png").is_file(), err
+    seq = _seq(d, 2)
+    (seq / "f0_color.jpg").write_bytes((d / "c.png").read_bytes())
+    rc, out, err = _run(cli, seq, tmp_path / "o2", "--workers", "1")
+    assert rc == 0 and "f0_color.png (a second color file for f0_color.jpg's frame)" in err
+
+
+def test_the_run_record_and_frame_json_say_the_depth_files_units(frame, cli):
+    import json
+
+    d, _ = frame
+    seq, res = _seq(d, 1), d / "res"
+    assert _run(cli, seq, res, "--workers", "1", "--save", " json, panel")[0] == 0  # spaces in --save
+    rec = json.loads((res / "depthfill-run.json").read_text())
+    assert rec["out_scale"] == 1000.0 and rec["depth_scale"] == 1000.0 and rec["input"] == str(seq.resolve())
+    assert json.loads((res / "f0.json").read_text())["depth_file_scale"] == 1000.0
