@@ -28,7 +28,7 @@ from collections.abc import Callable, Iterator, Sequence
 from .errors import InputError
 
 ENGINES = ("local", "ray")
-RAY_MISSING = ("--engine ray needs Ray, an optional extra: pip install 'depthfill[ray]' "
+RAY_MISSING = ("{what} needs Ray, an optional extra: pip install 'depthfill[ray]' "
                "(or pip install 'ray[data]>=2.40')")
 RAY_CLIENT_MISSING = ("a ray:// address needs the Ray Client: pip install 'depthfill[ray-client]' "
                       "(or pip install 'ray[client]'); or give the cluster's GCS address HOST:6379 instead")
@@ -49,12 +49,13 @@ class WorkerStartError(RuntimeError):
     reason as the message."""
 
 
-def require_ray():
-    """The ``ray`` module; InputError with the install command when it is not installed."""
+def require_ray(what: str = "--engine ray"):
+    """The ``ray`` module; InputError with the install command when it is not installed (``what`` needs it: the
+    command's flag, or the Python function called)."""
     try:
         import ray
     except ImportError:
-        raise InputError(RAY_MISSING) from None
+        raise InputError(RAY_MISSING.format(what=what)) from None
     return ray
 
 

@@ -300,6 +300,10 @@ def check_outputs(paths: Mapping[str, str | Path], *, inputs=(), labels: Mapping
         seen[resolved] = name
     for kind, path in paths.items():
         check_output_path(path, suffixes=WRITERS[kind].suffixes, what=(labels or {}).get(kind, kind))
+        if kind == "depth" and Path(path).suffix.lower() == ".exr":
+            from .io.depth import check_exr_writer
+
+            check_exr_writer()  # before the frame is completed, not after
 
 
 def _check_write_inputs(result, color, raw, depth_scale) -> tuple[np.ndarray, np.ndarray]:

@@ -116,7 +116,7 @@ def complete_dataset(ds, *, model=None, method: str = "ours", intrinsics=None, w
         in another order (Ray Data's default): key them by an id column, or set
         ``ray.data.DataContext.get_current().execution_options.preserve_order = True`` first.
     """
-    ray = require_ray()
+    ray = require_ray("depthfill.ray.complete_dataset")
     from ._inputs import to_intrinsics
     from .completer import frame_options
     from .io.intrinsics import CAMERA_PRESETS

@@ -173,6 +173,9 @@ class SolverInfo:
         n_nonpositive: pixels whose solved depth is at or below 0 m (the unbounded minimiser; see solve_depth).
         fallback: why "auto" left the Schur path for the direct solve it names in ``backend`` (e.g. CG did not
             converge), else None.
+        factorizer: the "schur" backend's factorisation of the missing pixels' block ("cholmod+redblack" with the
+            fast extra, "superlu+redblack" without it, about 2x slower; see docs/solver.md), else None.
+        kernels: whether the compiled solve kernels ran (numba, the jit extra), None where not recorded.
     """
 
     backend: str
@@ -189,6 +192,8 @@ class SolverInfo:
     iterations: int = 0
     n_nonpositive: int = 0
     fallback: str | None = None
+    factorizer: str | None = None
+    kernels: bool | None = None
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

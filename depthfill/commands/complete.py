@@ -642,6 +642,10 @@ def run_folder(args) -> int:
     from ..io.atomic import check_output_folder
 
     check_output_folder(out_dir, what="--out")
+    if args.out_ext == ".exr":
+        from ..io.depth import check_exr_writer
+
+        check_exr_writer()
     layout = detect_layout(root, args.layout)
     _layout_defaults(args, layout)
     if layout.unpaired:

@@ -27,8 +27,8 @@ from .._checks import input_file
 from ..errors import InputError
 
 EXAMPLES = """examples:
-  # the original's reference frame (../shared/data/depth2depth-reference): its inputs, the solver record as JSON
-  R=../shared/data/depth2depth-reference
+  # the original's reference frame (bundled with the package): its inputs, the solver record as JSON
+  R=$(python -c "from depthfill.samples import SAMPLES; print(SAMPLES / 'd2d-reference')")
   depthfill depth2depth $R/input-depth.png out/d2d.png -xres 256 -yres 144 -fx 185 -fy 185 -cx 128 -cy 72 \\
       -inertia_weight 1000 -smoothness_weight 0.001 -tangent_weight 1 \\
       -input_normals $R/normals.h5 -input_tangent_weight $R/occlusion-weight.png -v

@@ -197,9 +197,17 @@ def _cleanup_failed(out, existed: bool) -> None:
         shutil.rmtree(out, ignore_errors=True)
 
 
+def _require_open3d() -> None:
+    """MissingDependency (one line, naming the render extra) before any folder is made or a worker started."""
+    from ..render.raycast import _o3d
+
+    _o3d()
+
+
 def _run_fuse(args) -> int:
     import sys
 
+    _require_open3d()
     options = _fuse_options(args)
     seqs = [Path(d) for d in args.sequence_dir]
     if args.workers < 1:
@@ -259,6 +267,7 @@ def _run_synth(args) -> int:
     from ..data.build_synth import build_synth_dataset
     from ..data.sensor import SENSOR_PRESETS
 
+    _require_open3d()
     size = parse_size(args.size)
     if args.scenes <= 0 or args.views_per_scene <= 0:
         raise InputError("--scenes and --views-per-scene must be positive")

@@ -100,11 +100,22 @@ def _read_exr(path) -> np.ndarray:
     return first[..., 0] if first.ndim == 3 else first
 
 
+def check_exr_writer() -> None:
+    """InputError when EXR files cannot be written here (the 'openexr' package, the exr extra, is missing): for
+    commands to say so before they compute anything."""
+    import importlib.util
+
+    if importlib.util.find_spec("OpenEXR") is None:
+        raise InputError("writing EXR needs the 'openexr' package (pip install 'depthfill[exr]'), or write .pfm / "
+                         ".npy (float metres) or .png")
+
+
 def _write_exr(path, depth: np.ndarray) -> None:
     try:
         import OpenEXR
     except ImportError:  # pragma: no cover
-        raise InputError("writing EXR needs the 'openexr' package (pip install 'depthfill[exr]')") from None
+        check_exr_writer()
+        raise
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     with temporary_output(path) as tmp:
         with OpenEXR.File(header, {"Z": np.ascontiguousarray(depth, dtype=np.float32)}) as f:

@@ -139,8 +139,16 @@ def solve_depth(raw_depth: np.ndarray, normals: np.ndarray | None = None, occlus
                       solve_s=sinfo["solve_s"], total_s=time.perf_counter() - t0, residual=residual,
                       energy=energy, symbolic_reused=sinfo["symbolic_reused"],
                       iterations=int(sinfo.get("iterations", 0)), n_nonpositive=int(np.count_nonzero(depth <= 0)),
-                      fallback=sinfo.get("fallback"))
+                      fallback=sinfo.get("fallback"), factorizer=sinfo.get("block_factorizer"),
+                      kernels=_kernels_on())
     return depth, info
+
+
+def _kernels_on() -> bool:
+    """Whether the compiled solve kernels are in use (numba installed and not switched off)."""
+    from . import _kernels
+
+    return bool(_kernels.HAVE_NUMBA)
 
 
 def warm_up_kernels() -> bool:

@@ -70,7 +70,10 @@ def _read_yaml(path: Path, seen: tuple) -> dict:
         raise InputError(f"config {path} is a folder, not a YAML file")
     if not path.is_file():
         via = f" (the base: of {seen[-1]})" if seen else ""
-        raise InputError(f"config {path}{via} does not exist")
+        hint = ("; the training configs (configs/train/) ship with depthfill's source repository, not with the pip "
+                "package: run from a checkout, or write your own (docs/model.md)"
+                if "configs" in path.parts and not seen else "")
+        raise InputError(f"config {path}{via} does not exist{hint}")
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as exc:
