@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -26,7 +27,7 @@ from .geometry import backproject, fit_intrinsics, same_aspect
 from .geometry.register import load_rig, register_depth, undistort_color
 from .io import (read_color, read_depth, write_color, write_depth, write_normals_png, write_occlusion_weight,
                  write_uint16_png)
-from .io.atomic import check_output_path, make_parent, write_text
+from .io.atomic import check_output_path, make_parent, temporary_path, write_text
 from .io.depth import FLOAT_SUFFIXES
 from .io.ply import write_ply
 
@@ -355,9 +356,10 @@ def write_outputs(result, paths: Mapping[str, str | Path], *, color: np.ndarray,
 
     Raises:
         InputError, before anything is written, for an unknown kind or an output the method does not produce
-        (normals of a baseline, ...); and for a write that fails. The files are written in the order of
-        ``paths``, each atomically (a temporary file renamed into place); when one fails, those this call wrote
-        already are removed: no partial output is left.
+        (normals of a baseline, ...); and for a write that fails. Every file is first written under a temporary
+        name beside its path (:func:`depthfill.io.atomic.temporary_path`), in the order of ``paths``, then all are
+        renamed into place: when a write fails, the temporaries go and the files already at those paths (an
+        earlier run's) are left as they were; no partial output is left.
     """
     _check_kinds(paths)
     check_number(ply_min_confidence, "ply_min_confidence", low=0, high=1, allow_none=True)  # > 1 drops every point
@@ -367,14 +369,22 @@ def write_outputs(result, paths: Mapping[str, str | Path], *, color: np.ndarray,
         if field is not None and getattr(result, field, None) is None:
             raise InputError(f"{kind} output: method {result.method!r} {_MISSING[field]}")
     frame = _Frame(result, color, raw, depth_scale, float(ply_min_confidence or 0.0))
-    written: list[Path] = []
+    staged: list[tuple[Path, Path]] = []  # (temporary, final)
     try:
         for kind, path in paths.items():
             path = Path(path)
             make_parent(path)
-            WRITERS[kind].write(path, frame)
-            written.append(path)
+            stage = temporary_path(path)
+            WRITERS[kind].write(stage, frame)
+            staged.append((stage, path))
+        for i, (stage, path) in enumerate(staged):
+            try:
+                os.replace(stage, path)
+            except OSError as exc:
+                for done_path in (final for _, final in staged[:i]):  # no partial set of this frame
+                    done_path.unlink(missing_ok=True)
+                raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
     except BaseException:
-        for p in written:  # no partial output
-            p.unlink(missing_ok=True)
+        for stage, _ in staged:  # the temporaries of this call; files already in place are kept
+            stage.unlink(missing_ok=True)
         raise

@@ -264,6 +264,26 @@ def test_write_outputs_failure_of_a_writer_removes_the_others(tmp_path, completi
     assert not any(tmp_path.iterdir())
 
 
+def test_write_outputs_failure_keeps_the_files_an_earlier_run_left(tmp_path, completion, monkeypatch):
+    """A frame redone (a --save kind added) whose new write fails kept none of its complete earlier files: each
+    was replaced first, then removed with the new set. Now the new set is staged and renamed only when whole."""
+    import dataclasses
+
+    import depthfill.frame_io as fio
+
+    res, raw, color = completion
+    paths = {"depth": tmp_path / "f.depth.png", "json": tmp_path / "f.json"}
+    write_outputs(res, paths, color=color, raw=raw)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+
+    def broken(path, frame):
+        raise RuntimeError("disk on fire")
+    monkeypatch.setitem(fio.WRITERS, "ply", dataclasses.replace(fio.WRITERS["ply"], write=broken))
+    with pytest.raises(RuntimeError, match="disk on fire"):
+        write_outputs(res, {**paths, "ply": tmp_path / "f.ply"}, color=color, raw=raw, depth_scale=5000)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before  # as they were, no temporary left
+
+
 def test_frame_outputs_and_check_outputs(tmp_path):
     out = frame_outputs(tmp_path / "f0", ["normals", "ply"], ".npy")
     assert out == {"depth": tmp_path / "f0.depth.npy", "normals": tmp_path / "f0.normals.png",

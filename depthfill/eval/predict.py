@@ -193,15 +193,30 @@ def predict(dataset, method, out, *, split: str = "val", frames: int | None = No
     Returns:
         PredictReport.
     """
-    from tqdm import tqdm
-
-    from ..io import write_depth
-
     if fmt not in FORMATS:
         raise InputError(f"fmt must be one of {FORMATS}, got {fmt!r}")
     spec = as_spec(method)
     ds = _as_set(dataset, split, frames)
     mdir = method_dir(out, spec)
+    new_folder = not mdir.exists()
+    try:
+        return _predict(spec, ds, mdir, fmt, overwrite=overwrite, progress=progress, predictor=predictor,
+                        loaded=loaded)
+    except InputError:  # (a bad option value, refused at the first frame): no empty method folder left behind
+        if new_folder and mdir.is_dir() and not any((mdir / "pred").glob("*")):
+            import shutil
+
+            shutil.rmtree(mdir, ignore_errors=True)
+        raise
+
+
+def _predict(spec: MethodSpec, ds: BenchmarkSet, mdir: Path, fmt: str, *, overwrite: bool, progress: bool,
+             predictor, loaded) -> PredictReport:
+    """:func:`predict` after its argument checks."""
+    from tqdm import tqdm
+
+    from ..io import write_depth
+
     _check_or_write_record(mdir, _record(spec, ds, fmt, predictor), ds, overwrite=overwrite)
     pred_dir = mdir / "pred"
     pred_dir.mkdir(parents=True, exist_ok=True)

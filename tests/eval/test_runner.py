@@ -484,15 +484,23 @@ def test_score_names_a_broken_prediction_and_leaves_no_stale_summary(dataset, tm
         runner.score(dataset, out, "smooth")
 
 
-def test_summary_json_is_json_and_reads_back_nan(tmp_path):
-    """A subset without pixels (a frame without holes) is null in summary.json, NaN again when read."""
-    root = tmp_path / "data"
+def _one_frame_dataset(root, *, hole: bool):
+    """One val frame f000: D* = 1 m everywhere, raw = D* (with a 2x2 hole when ``hole``)."""
     gt = np.full((H, W), 1.0, np.float32)
+    raw = gt.copy()
+    if hole:
+        raw[2:4, 2:4] = 0
     normals = np.zeros((H, W, 3), np.float32)
     normals[..., 2] = -1
-    write_sample(root, "f000", color=np.zeros((H, W, 3), np.uint8), raw=gt, depth=gt, normals=normals,
+    write_sample(root, "f000", color=np.zeros((H, W, 3), np.uint8), raw=raw, depth=gt, normals=normals,
                  boundary=np.zeros((H, W), np.uint8), color_ext="png")
     write_manifest(root, kind="synth", intrinsics=K, samples=[{"name": "f000", "split": "val"}], color_ext="png")
+    return root
+
+
+def test_summary_json_is_json_and_reads_back_nan(tmp_path):
+    """A subset without pixels (a frame without holes) is null in summary.json, NaN again when read."""
+    root = _one_frame_dataset(tmp_path / "data", hole=False)
     out = tmp_path / "bench"
     runner.predict(root, "smooth", out, loaded=_hand_method, progress=False)
     runner.score(root, out, "smooth")
@@ -527,17 +535,18 @@ def test_run_benchmark_argument_checks(dataset, tmp_path):
 def test_a_ratio_exactly_at_a_delta_threshold_fails_it_as_in_evalDepth(tmp_path):
     """Depths are read in float64 (Matlab's double(png) / 4000): a prediction of 4200 against a truth of 4000
     units is exactly 1.05, not < 1.05 (read in float32, 1.05 became 1.0499999 and passed)."""
-    root = tmp_path / "data"
-    gt = np.full((H, W), 1.0, np.float32)
-    raw = gt.copy()
-    raw[2:4, 2:4] = 0
-    normals = np.zeros((H, W, 3), np.float32)
-    normals[..., 2] = -1
-    write_sample(root, "f000", color=np.zeros((H, W, 3), np.uint8), raw=raw, depth=gt, normals=normals,
-                 boundary=np.zeros((H, W), np.uint8), color_ext="png")
-    write_manifest(root, kind="synth", intrinsics=K, samples=[{"name": "f000", "split": "val"}], color_ext="png")
+    root = _one_frame_dataset(tmp_path / "data", hole=True)
     out = tmp_path / "bench"
     runner.predict(root, "smooth", out, loaded=lambda c, r, k: np.where(r > 0, r, 1.05).astype(np.float32),
                    progress=False)
     u = runner.score(root, out, "smooth")["pooled"]["unobserved"]
     assert u["n_pixels"] == 4 and u["delta_1.05"] == 0 and u["delta_1.1"] == 100
+
+
+def test_a_method_refused_at_its_first_frame_leaves_no_folder(dataset, tmp_path):
+    """smooth:smoothness_weight=-1 is refused by the method at the first frame: its folder (method.json, an empty
+    pred/) stayed behind."""
+    out = tmp_path / "bench"
+    with pytest.raises(InputError, match="smoothness_weight"):
+        runner.run_benchmark(dataset, ["smooth:smoothness_weight=-1"], out, progress=False, plots=False, log=None)
+    assert not (out / "smooth_smoothness_weight--1").exists()
