@@ -167,11 +167,24 @@ def score(dataset, out, method, *, split: str = "val", frames: int | None = None
 
 
 def frames_digest(ds) -> str:
-    """A sha256 of the evaluated frames' names and the dataset's fingerprint: two methods' summaries with the same
-    digest were scored on the same frames of the same data."""
+    """A sha256 of the evaluated frames' names, the dataset's fingerprint and the size and time of their ground
+    truth files (D*, normals): two methods' summaries with the same digest were scored on the same frames of the
+    same data against the same truth (a D* rebuilt or edited leaves the earlier scores out of the tables)."""
     import hashlib
 
-    return hashlib.sha256((ds.fingerprint() + "\n" + "\n".join(ds.names)).encode()).hexdigest()
+    from ..data.format import sample_paths
+
+    truth = []
+    for name in ds.names:
+        paths = sample_paths(ds.root, name, color_ext=ds.color_ext)
+        for kind in ("depth", "normals"):
+            try:
+                st = paths[kind].stat()
+                truth.append(f"{name}/{kind}:{st.st_size}:{st.st_mtime_ns}")
+            except (KeyError, FileNotFoundError):
+                truth.append(f"{name}/{kind}:missing")
+    text = ds.fingerprint() + "\n" + "\n".join(ds.names) + "\n" + ";".join(truth)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _saved_predictions(mdir: Path, spec, ds) -> tuple[str, dict[str, Path], bool]:

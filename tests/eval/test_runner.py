@@ -550,3 +550,16 @@ def test_a_method_refused_at_its_first_frame_leaves_no_folder(dataset, tmp_path)
     with pytest.raises(InputError, match="smoothness_weight"):
         runner.run_benchmark(dataset, ["smooth:smoothness_weight=-1"], out, progress=False, plots=False, log=None)
     assert not (out / "smooth_smoothness_weight--1").exists()
+
+
+def test_scores_against_a_truth_edited_since_are_left_out_of_the_tables(dataset, tmp_path):
+    import os
+
+    out = tmp_path / "bench"
+    runner.run_benchmark(dataset, ["smooth"], out, progress=False, plots=False, log=None)
+    gt = dataset / "depth" / "f000.png"
+    st = gt.stat()
+    os.utime(gt, ns=(st.st_atime_ns, st.st_mtime_ns + 10 ** 9))  # D* rebuilt in place
+    runner.run_benchmark(dataset, ["pde"], out, progress=False, plots=False, log=None)
+    with open(out / "summary.csv", newline="") as f:
+        assert {r["method"] for r in csv.DictReader(f)} == {"pde"}  # smooth was scored against the old D*
