@@ -543,10 +543,11 @@ def _do_frame(job: FrameJob):
                                 rig=job.rig, resize=job.resize, depth_encoding=job.encoding)
         if job.own_intrinsics:
             K = K.with_size(raw.shape[1], raw.shape[0]) if not (K.width and K.height) else K
-        if (K.width, K.height) != (raw.shape[1], raw.shape[0]):
-            raise InputError(f"{job.depth_path.name} is {raw.shape[1]}x{raw.shape[0]} but the folder's first frame "
-                             f"(and its intrinsics) is {K.width}x{K.height}: complete differently sized frames "
-                             "separately")
+        if (K.width, K.height) != (raw.shape[1], raw.shape[0]):  # another size than the first frame's: rescaled
+            from ..geometry import fit_intrinsics  # where the aspect is the same, as for one frame; else refused
+
+            K = fit_intrinsics(K, raw.shape[1], raw.shape[0],
+                               what=f"{job.depth_path.name} (the folder's first frame: {K.width}x{K.height})")
         result = complete(color, raw, K, predictor=_WORKER.get("predictor"), threads=_WORKER.get("threads"),
                           **job.options)
         write_outputs(result, job.outputs, color=color, raw=_raw_used(raw, job.options.get("max_range")),

@@ -268,3 +268,21 @@ def test_the_run_record_and_frame_json_say_the_depth_files_units(frame, cli):
     rec = json.loads((res / "depthfill-run.json").read_text())
     assert rec["out_scale"] == 1000.0 and rec["depth_scale"] == 1000.0 and rec["input"] == str(seq.resolve())
     assert json.loads((res / "f0.json").read_text())["depth_file_scale"] == 1000.0
+
+
+def test_a_frame_of_another_size_is_completed_with_the_intrinsics_fitted_to_it(frame, cli):
+    """As one frame or complete() takes intrinsics stated for another size of the same aspect (rescaled), so does
+    a folder whose frames are not all of the first one's size; another aspect is refused for that frame only."""
+    import cv2
+
+    d, _ = frame
+    seq = _seq(d, 3)
+    c, dep = cv2.imread(str(d / "c.png")), cv2.imread(str(d / "d.png"), cv2.IMREAD_UNCHANGED)
+    h, w = dep.shape
+    cv2.imwrite(str(seq / "f1_color.png"), cv2.resize(c, (w // 2, h // 2), interpolation=cv2.INTER_AREA))
+    cv2.imwrite(str(seq / "f1_depth.png"), cv2.resize(dep, (w // 2, h // 2), interpolation=cv2.INTER_NEAREST))
+    cv2.imwrite(str(seq / "f2_color.png"), c[:, : w // 2])
+    cv2.imwrite(str(seq / "f2_depth.png"), dep[:, : w // 2])
+    rc, out, err = _run(cli, seq, d / "res", "--workers", "1")
+    assert rc == 1 and "3 frame(s): 2 done" in out and "f2: error:" in err and "another" in err, err
+    assert cv2.imread(str(d / "res" / "f1.depth.png"), cv2.IMREAD_UNCHANGED).shape == (h // 2, w // 2)
