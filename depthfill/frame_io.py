@@ -27,7 +27,7 @@ from .geometry import backproject, fit_intrinsics, same_aspect
 from .geometry.register import load_rig, register_depth, undistort_color
 from .io import (read_color, read_depth, write_color, write_depth, write_normals_png, write_occlusion_weight,
                  write_uint16_png)
-from .io.atomic import check_output_path, make_parent, temporary_path, write_text
+from .io.atomic import check_output_path, make_parent, temporary_path, why_not_written, write_text
 from .io.depth import FLOAT_SUFFIXES
 from .io.ply import write_ply
 
@@ -359,7 +359,8 @@ def write_outputs(result, paths: Mapping[str, str | Path], *, color: np.ndarray,
         (normals of a baseline, ...); and for a write that fails. Every file is first written under a temporary
         name beside its path (:func:`depthfill.io.atomic.temporary_path`), in the order of ``paths``, then all are
         renamed into place: when a write fails, the temporaries go and the files already at those paths (an
-        earlier run's) are left as they were; no partial output is left.
+        earlier run's) are left as they were; when a rename fails (rare: the folder changed meanwhile), the files
+        of this set renamed already are removed. No partial set is left.
     """
     _check_kinds(paths)
     check_number(ply_min_confidence, "ply_min_confidence", low=0, high=1, allow_none=True)  # > 1 drops every point
@@ -375,15 +376,18 @@ def write_outputs(result, paths: Mapping[str, str | Path], *, color: np.ndarray,
             path = Path(path)
             make_parent(path)
             stage = temporary_path(path)
-            WRITERS[kind].write(stage, frame)
             staged.append((stage, path))
+            try:
+                WRITERS[kind].write(stage, frame)
+            except InputError as exc:  # its message names the file the user asked for, not the temporary
+                raise InputError(str(exc).replace(str(stage), str(path))) from None
         for i, (stage, path) in enumerate(staged):
             try:
                 os.replace(stage, path)
             except OSError as exc:
                 for done_path in (final for _, final in staged[:i]):  # no partial set of this frame
                     done_path.unlink(missing_ok=True)
-                raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
+                raise InputError(f"cannot write {path}: {why_not_written(exc)}") from None
     except BaseException:
         for stage, _ in staged:  # the temporaries of this call; files already in place are kept
             stage.unlink(missing_ok=True)

@@ -71,10 +71,12 @@ def _depth_scale(arg: str, path: Path, default: float) -> float:
     return v
 
 
-def _out_scale(scale: float, encoding: str) -> float:
-    """The written depth's units per metre when --out-scale is not given: the input's, or mm where the input's
+def _out_scale(args, scale: float) -> float:
+    """The written depth's units per metre: --out-scale, else the input's (``scale``), or mm where the input's
     encoding is not linear (the output is always linear)."""
-    return scale if encoding == "linear" else 1000.0
+    if args.out_scale is not None:
+        return args.out_scale
+    return scale if args.depth_encoding == "linear" else 1000.0
 
 
 def _warn_depth_scale(raw, scale: float, path: Path, encoding: str, depth_scale_arg: str = "auto") -> None:
@@ -216,6 +218,11 @@ def _loads_network(args) -> bool:
     return args.method == Method.OURS or (args.method == Method.FCN and bool(args.model))
 
 
+def _reads_network_file(args) -> bool:
+    """Whether the run reads a network checkpoint: "ours" always, "fcn" (its bundled network or --model)."""
+    return _loads_network(args) or args.method == "fcn"
+
+
 def _runtime(args) -> str:
     """--runtime for the folder workers (core.network_runtime: torch where they adapt or run the FCN)."""
     from ..core import network_runtime
@@ -245,7 +252,7 @@ RUN_SETTINGS_NAME = "depthfill-run.json"
 def _model_digest(args) -> str | None:
     """sha256 of the network file the run loads (--model, a bundled network's name, or the bundled default);
     None for a baseline, or a file that is not there (its error comes later)."""
-    if not (_loads_network(args) or args.method == "fcn"):
+    if not _reads_network_file(args):
         return None
     import hashlib
 
@@ -266,7 +273,7 @@ def _run_settings(args, K, layout, device: str) -> dict:
     from .._version import __version__
 
     model = None
-    if _loads_network(args) or args.method == "fcn":
+    if _reads_network_file(args):
         path = Path(args.model) if args.model else None
         model = str(path.resolve()) if path is not None and path.exists() else args.model  # None: the bundled one
     scale = _depth_scale(args.depth_scale, Path(), layout.depth_scale)
@@ -276,7 +283,7 @@ def _run_settings(args, K, layout, device: str) -> dict:
             "runtime": _runtime(args) if _loads_network(args) else None, "device": device,
             "intrinsics": dataclasses.asdict(K) if K is not None else "per frame",
             "depth_scale": scale, "depth_encoding": args.depth_encoding, "rig": args.rig, "resize": bool(args.resize),
-            "out_scale": args.out_scale if args.out_scale is not None else _out_scale(scale, args.depth_encoding),
+            "out_scale": _out_scale(args, scale),
             "out_ext": args.out_ext, "ply_min_confidence": args.ply_min_confidence,
             "depthfill_version": __version__}
 
@@ -285,10 +292,9 @@ def _run_settings(args, K, layout, device: str) -> dict:
 UNCOMPARED_SETTINGS = ("depthfill_version", "frames")
 
 
-def _settings_diff(out_dir: Path, settings: dict) -> list[str] | None:
-    """The settings of the run recorded in ``out_dir`` that differ from ``settings`` (names; options as
-    ``options.NAME``), [] when they all agree, None when no run is recorded. Keys an older record lacks are not
-    compared. InputError when the record is unreadable."""
+def _read_run_record(out_dir: Path, *, overwrite: bool) -> dict | None:
+    """The run recorded in ``out_dir`` (depthfill-run.json), None when there is none, or when it cannot be read
+    and ``overwrite`` (which replaces it); InputError for an unreadable one otherwise."""
     import json
 
     path = out_dir / RUN_SETTINGS_NAME
@@ -299,23 +305,39 @@ def _settings_diff(out_dir: Path, settings: dict) -> list[str] | None:
     except (OSError, ValueError):
         old = None
     if not isinstance(old, dict):
+        if overwrite:
+            return None
         raise InputError(f"{path} is unreadable: remove it, or --overwrite to redo every frame")
-    if old.get("depth_scale") == "auto":  # (records before the scale was resolved)
+    return old
+
+
+def _settings_diff(old: dict | None, settings: dict) -> list[str] | None:
+    """The settings of the recorded run ``old`` that differ from ``settings`` (names; options as
+    ``options.NAME``), [] when they all agree, None when no run is recorded. What an older record lacks (a key,
+    an option) is not compared, and its forms of the same values are taken as such: depth_scale "auto" or a
+    number as text, out_scale null (the input's)."""
+    if old is None:
+        return None
+    old = dict(old)
+    if old.get("depth_scale") == "auto":
         old["depth_scale"] = settings["depth_scale"]
+    elif isinstance(old.get("depth_scale"), str):
+        try:
+            old["depth_scale"] = float(old["depth_scale"])
+        except ValueError:
+            pass
+    if "out_scale" in old and old["out_scale"] is None:
+        old["out_scale"] = settings["out_scale"]
     keys = set(settings) & set(old) - {"options", *UNCOMPARED_SETTINGS}
+    old_options = old.get("options") or {}
     return sorted({k for k in keys if old[k] != settings[k]}
                   | {f"options.{k}" for k in settings["options"]
-                     if (old.get("options") or {}).get(k) != settings["options"][k]})
+                     if k in old_options and old_options[k] != settings["options"][k]})
 
 
-def _recorded_inputs(out_dir: Path) -> dict:
-    """{frame: fingerprint of its input files} of the frames an earlier run into ``out_dir`` finished."""
-    import json
-
-    try:
-        frames = json.loads((out_dir / RUN_SETTINGS_NAME).read_text()).get("frames")
-    except (OSError, ValueError, AttributeError):
-        return {}
+def _recorded_inputs(old: dict | None) -> dict:
+    """{frame: fingerprint of its input files} of the frames the recorded run ``old`` finished."""
+    frames = (old or {}).get("frames")
     return frames if isinstance(frames, dict) else {}
 
 
@@ -343,11 +365,11 @@ def _write_run_settings(out_dir: Path, settings: dict, frames: dict) -> None:
 
 
 def _all_outputs(out_dir: Path, name: str) -> list[Path]:
-    """Every file a folder run may write for frame ``name`` (any --save kind, any --out-ext)."""
+    """Every file a folder run may write for frame ``name`` (any --save kind, any --out-ext): frame_outputs'
+    names."""
     from ..frame_io import SAVE_SUFFIXES
 
-    return ([out_dir / f"{name}.depth{ext}" for ext in OUT_EXTS]
-            + [out_dir / f"{name}{suffix}" for suffix in SAVE_SUFFIXES.values()])
+    return sorted({p for ext in OUT_EXTS for p in frame_outputs(out_dir / name, list(SAVE_SUFFIXES), ext).values()})
 
 
 #: --out-ext choices: the formats of a folder run's completed depth.
@@ -449,7 +471,7 @@ def run_single(args) -> int:
     K = _intrinsics(args, raw.shape[1], raw.shape[0], rig=rig)
     result = complete(color, raw, K, model=args.model, device=args.device, runtime=_single_runtime(args),
                       threads=args.threads, **_options(args))
-    out_scale = args.out_scale if args.out_scale is not None else _out_scale(scale, args.depth_encoding)
+    out_scale = _out_scale(args, scale)
     used = _raw_used(raw, args.max_range)
     write_outputs(result, outputs, color=color, raw=used, depth_scale=out_scale,
                   ply_min_confidence=args.ply_min_confidence)
@@ -625,8 +647,8 @@ def _check_out_holds_no_input(out_dir: Path, frames) -> None:
     outputs would be mixed into it and read as inputs by the next run."""
     out = out_dir.resolve()
     for fr in frames:
-        for path in (fr.color, fr.depth):
-            if Path(path).resolve().parent == out:
+        for path in (fr.color, fr.depth):  # the folder it is listed in (a symlink's), and its target's
+            if out in (Path(path).absolute().parent.resolve(), Path(path).resolve().parent):
                 raise InputError(f"--out {out_dir} holds input files ({Path(path).name}): the outputs would be mixed "
                                  "with them; write them to a folder of their own")
 
@@ -695,26 +717,28 @@ def run_folder(args) -> int:
     network = _loads_network(args)
     device = _device(args)  # (--device cuda without a GPU, --engine ray without Ray: refused before the folder
     settings = _run_settings(args, K, layout, device)
-    diff = _settings_diff(out_dir, settings)
+    record = _read_run_record(out_dir, overwrite=args.overwrite)
+    diff = _settings_diff(record, settings)
     if diff and not args.overwrite:
         raise InputError(f"--out {out_dir} holds frames completed with other settings ({', '.join(diff)} "
                          "differ): use another --out, or --overwrite to redo them all")
-    recorded = {} if args.overwrite else _recorded_inputs(out_dir)
+    recorded = {} if args.overwrite else _recorded_inputs(record)
     jobs, skipped, earlier, changed = [], 0, [], []
+    stamps = {}  # each frame's input files as they are before it is completed (what its outputs were made from)
     for fr in frames:
         if fr.name in unreadable:
             continue
         outputs = frame_outputs(out_dir / fr.name, args.save, args.out_ext)
         earlier += [p for p in outputs.values() if p.exists()]
+        stamps[fr.name] = _input_fingerprint(fr)
         if not args.overwrite and all(p.exists() for p in outputs.values()):
-            if fr.name not in recorded or recorded[fr.name] == _input_fingerprint(fr):
+            if fr.name not in recorded or recorded[fr.name] == stamps[fr.name]:  # (not in it: an older run's)
                 skipped += 1
                 continue
             changed.append(fr.name)  # its input files were replaced or edited since: done again
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
         jobs.append(FrameJob(fr.name, fr.color, fr.depth, scale, invalid, fr.intrinsics if own else K, options,
-                             outputs, args.resize, args.out_scale if args.out_scale is not None
-                             else _out_scale(scale, args.depth_encoding), rig, args.ply_min_confidence,
+                             outputs, args.resize, _out_scale(args, scale), rig, args.ply_min_confidence,
                              args.depth_encoding, own_intrinsics=own))
     if getattr(args, "engine", "local") == "ray":  # changes)
         from ..engines import check_ray
@@ -732,8 +756,13 @@ def run_folder(args) -> int:
     if args.overwrite:  # redone, not kept: an interrupted run then resumes without mixing settings
         # every kind of output of the frames to redo, and with other settings every frame's (a resume would take
         # those made before as done under the new record)
-        names = [fr.name for fr in (layout.frames if diff or diff is None else frames)]
-        stale = {name: [p for p in _all_outputs(out_dir, name) if p.exists()] for name in names}
+        if diff:
+            stale = {fr.name: [p for p in _all_outputs(out_dir, fr.name) if p.exists()] for fr in layout.frames}
+        elif diff == []:
+            stale = {fr.name: [p for p in _all_outputs(out_dir, fr.name) if p.exists()] for fr in frames}
+        else:  # no run recorded: only the files this run writes (others named alike are not known to be ours)
+            stale = {fr.name: [p for p in frame_outputs(out_dir / fr.name, args.save, args.out_ext).values()
+                               if p.exists()] for fr in frames}
         stale = {name: paths for name, paths in stale.items() if paths}
         for p in (p for paths in stale.values() for p in paths):
             p.unlink(missing_ok=True)
@@ -744,7 +773,8 @@ def run_folder(args) -> int:
     if changed:
         print(f"[complete] {len(changed)} frame(s) whose input files changed since they were completed are completed "
               f"again (e.g. {changed[0]})", file=sys.stderr)
-    done_inputs = {k: v for k, v in recorded.items() if k not in set(changed)}
+    # a changed frame stays recorded as changed until it is done again (a failed redo is not "done")
+    done_inputs = {**recorded, **{name: "changed since completed" for name in changed}}
     _write_run_settings(out_dir, settings, done_inputs)
     print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
           f"{len(jobs)} to do, {args.workers} worker(s)")
@@ -766,7 +796,6 @@ def run_folder(args) -> int:
         here = getattr(args, "engine", "local") == "local" and (args.workers <= 1 or len(jobs) <= 1)
         worker_threads = resolve_threads(args.threads) if here or args.threads or os.environ.get(THREADS_ENV) else 1
         finished = [0]
-        by_name = {fr.name: fr for fr in frames}
         done: list[str] = []
         try:
             failures += _run_jobs(jobs, args, device, network, worker_threads, finished, done)
@@ -779,7 +808,7 @@ def run_folder(args) -> int:
             raise
         finally:  # the workers have stopped: what a killed one left half-written goes, the finished are recorded
             remove_stale_temporaries(out_dir)
-            done_inputs.update({name: _input_fingerprint(by_name[name]) for name in done})
+            done_inputs.update({name: stamps[name] for name in done})
             _write_run_settings(out_dir, settings, done_inputs)
     for name, err in failures:
         if name in unreadable:  # (the others were said as they happened)
@@ -798,7 +827,7 @@ def run_folder(args) -> int:
 def _device(args) -> str:
     """--device as a torch device name; fails clearly (InputError) for cuda without a GPU. Imports torch only
     when a network runs."""
-    if not _loads_network(args) and args.method != "fcn":
+    if not _reads_network_file(args):
         return "cpu"
     from ..model.device import resolve_device
 

@@ -125,7 +125,7 @@ NO_OP_FLAGS = {"csparse": "the original's default solver, which depthfill's solv
                "maximum_depth": "the original's depth bounds apply to its Ceres path only",
                "true_depth": "the original reads it only for its debug output",
                "output_plot": "the original's plot (which makes it exit with 255) is not drawn"}
-QUIET_NO_OP_FLAGS = ("csparse", "minimum_depth", "maximum_depth")  # what the original's default run does anyway
+QUIET_NO_OP_FLAGS = ("csparse", "minimum_depth", "maximum_depth", "true_depth")  # the original's run does no more
 UNSUPPORTED_FLAGS = {
     "ceres": "a non-linear solve with depth bounds", "splm": "a non-linear solve",
     "normalize_tangent_vectors": "normalised tangents make the energy non-linear",

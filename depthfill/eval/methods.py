@@ -43,13 +43,16 @@ class Base(enum.StrEnum):
 RUNNER_KEYS = ("keep", "seed", "name", "estimation")
 OURS, NET, FCN, ORACLE, FILES = Base.OURS, Base.NET, Base.FCN, Base.ORACLE, Base.FILES
 FILES_OPTIONS = ("dir", "scale")
+PATH_OPTIONS = ("dir", "ckpt", "checkpoint", "boundary_ckpt")
+"""Options that name files or folders: kept as text (not read as numbers or booleans)."""
 FILES_SUFFIXES = (".npy", ".png", ".pgm", ".tif", ".tiff", ".exr", ".pfm")
 FILES_DEFAULT_SCALE = 4000.0
 """Units per metre of integer prediction files read by ``files:`` without ``scale=`` (the benchmark's own
 PNGs and the original release's)."""
-UNIT_RATIO_RANGE = (0.5, 2.0)
+UNIT_RATIO_RANGE = (0.85, 1.15)
 """A prediction whose median ratio to the sensor's raw depth on the observed pixels lies outside this range is
-in another unit (a millimetre file read as metres is 1000x, one read at 4000 per metre 0.25x)."""
+in another unit or scale (a millimetre file read as metres is 1000x, one read at 4000 per metre 0.25x, a TUM
+file at 5000 per metre read at 4000 1.25x); a completion keeps the observed depth within a few percent."""
 FCN_TRAIN_COMMAND = "depthfill train configs/train/ablation/fcn_depth.yaml"
 """How the bundled FCN (depthfill/assets/models/fcn_depth.pt, :data:`depthfill.pipeline.FCN_CHECKPOINT`) is
 trained."""
@@ -126,7 +129,7 @@ class MethodSpec:
             key = key.strip()
             if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", key):
                 raise InputError(f"method spec {spec!r}: bad option name {key!r}")
-            value = _parse_value(text)
+            value = text.strip() if key in PATH_OPTIONS else _parse_value(text)  # (dir=001 is a folder)
             if key == "keep":
                 if text.strip().lower() == "all":
                     keep = None
@@ -150,6 +153,9 @@ class MethodSpec:
                 options[key] = value
         if base in (NET,) and "ckpt" not in options:
             raise InputError(f"method spec {spec!r}: net needs its checkpoint, net:ckpt=PATH")
+        if base == FILES and keep is not None:
+            raise InputError(f"method spec {spec!r}: keep= feeds a method N raw pixels; files were made elsewhere "
+                             "(make them from N pixels yourself and name the run, e.g. name=mine_keep-200)")
         if base == FILES and "dir" not in options:
             raise InputError(f"method spec {spec!r}: files needs the folder of your predictions, files:dir=PATH "
                              "(one file per frame, named as the dataset's frames)")

@@ -222,6 +222,9 @@ def _predict(spec: MethodSpec, ds: BenchmarkSet, mdir: Path, fmt: str, *, overwr
     pred_dir.mkdir(parents=True, exist_ok=True)
     fn = loaded if loaded is not None else load_method(spec, predictor=predictor)
     external = getattr(fn, "external", False)  # files made elsewhere: read again every time, never timed
+    if external:  # all of them anew: a read that fails half way leaves no mix of the folder's old and new files
+        clear_method_outputs(mdir)
+        pred_dir.mkdir(parents=True, exist_ok=True)
     todo = [n for n in ds.names if overwrite or external or not (pred_dir / f"{n}.{fmt}").is_file()]
     skipped = len(ds) - len(todo)
     if not todo:

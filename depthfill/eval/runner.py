@@ -96,21 +96,28 @@ __all__ = ["ESTIMATION_ANCHOR_M", "FCN", "FCN_CHECKPOINT", "FCN_TRAIN_COMMAND", 
 STEPS = ("predict", "score", "all")
 
 
-def _earlier_summaries(out: Path, ds, *, skip: set) -> dict[str, dict]:
+def _earlier_summaries(out: Path, ds, *, skip: set, log=None) -> dict[str, dict]:
     """The other methods' OUT/*/summary.json scored on the same frames of the same data (their frames digest
     equal to this run's), by label: a benchmark built up over several invocations keeps every row of its
     summary tables; a method scored on other frames or an older dataset is left out of them."""
     from .score import frames_digest, read_summary
 
-    digest, found = frames_digest(ds), {}
+    digest, found, other = frames_digest(ds), {}, []
     for path in sorted(Path(out).glob("*/summary.json")):
         try:
             s = read_summary(path)
         except (OSError, ValueError, AttributeError):
             continue
         label = (s.get("method") or {}).get("label")
-        if isinstance(s, dict) and label and label not in skip and s.get("frames_digest") == digest:
+        if not (isinstance(s, dict) and label) or label in skip:
+            continue
+        if s.get("frames_digest") == digest:
             found[label] = s
+        else:
+            other.append(label)
+    if other and log is not None:
+        log(f"[benchmark] not in the tables: {', '.join(other)}, scored in {out} on other frames, other data or "
+            "another ground truth (or by an older depthfill); score them again (--step score) to list them")
     return found
 
 
@@ -179,7 +186,7 @@ def run_benchmark(dataset, methods: Sequence, out, *, split: str = "val", frames
         for spec in specs:
             summaries[spec.label] = score(ds, out, spec)
             files += [method_dir(out, spec) / "per_frame.csv", method_dir(out, spec) / "summary.json"]
-        earlier = _earlier_summaries(out, ds, skip=set(summaries))
+        earlier = _earlier_summaries(out, ds, skip=set(summaries), log=say)
         if earlier:
             say(f"[benchmark] summary.md / summary.csv also list {', '.join(earlier)}, scored earlier in {out} on "
                 "the same frames")

@@ -31,6 +31,11 @@ def temporary_path(path) -> Path:
     return path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix}")
 
 
+def why_not_written(exc: OSError) -> str:
+    """The reason an OSError gives, in the words of depthfill's messages ("permission denied", ...)."""
+    return _why(exc)
+
+
 def _why(exc: OSError) -> str:
     if exc.errno == errno.EROFS:
         return "read-only file system"

@@ -113,9 +113,10 @@ def check_exr_writer() -> None:
 def _write_exr(path, depth: np.ndarray) -> None:
     try:
         import OpenEXR
-    except ImportError:  # pragma: no cover
+    except ImportError as exc:  # pragma: no cover
         check_exr_writer()
-        raise
+        raise InputError(f"writing EXR needs the 'openexr' package, which is installed but does not import ({exc}): "
+                         "reinstall it (pip install 'depthfill[exr]')") from None
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     with temporary_output(path) as tmp:
         with OpenEXR.File(header, {"Z": np.ascontiguousarray(depth, dtype=np.float32)}) as f:

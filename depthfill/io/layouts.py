@@ -295,13 +295,14 @@ def _pairs(root: Path) -> FolderLayout:
     x_color.jpg) is listed among the unpaired files, not used."""
     groups: dict[str, dict[str, Path]] = {}
     extra: list[str] = []
-    for p in sorted(root.iterdir()):
+    # lossless files first: of x_color.png and x_color.jpg the PNG is used (the JPEG listed as not used)
+    for p in sorted(root.iterdir(), key=lambda q: (q.suffix.lower() not in (".png", ".pfm", ".exr", ".npy"), q.name)):
         if p.name.startswith(".") or p.suffix.lower() not in _IMG + (".exr", ".pfm", ".npy", ".pgm"):
             continue
         m = _PAIR.match(p.stem)
         if m:
             kind = "depth" if m["kind"].lower() == "depth" else "color"
-            group = groups.setdefault(m["stem"] if m["stem"] is not None else root.name, {})
+            group = groups.setdefault(m["stem"] if m["stem"] is not None else root.resolve().name, {})
             if kind in group:
                 extra.append(f"{p.name} (a second {kind} file for {group[kind].name}'s frame)")
                 continue

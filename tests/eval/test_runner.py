@@ -419,15 +419,16 @@ def test_files_scores_predictions_made_elsewhere_as_the_benchmarks_own(dataset, 
     s = runner.run_benchmark(dataset, [f"files:dir={mm}:scale=1000:name=mm"], out, progress=False, plots=False,
                              log=None)["summaries"]["mm"]
     assert s["pooled"]["unobserved"]["rel"] == 0.25
-    np.save(mine / "f000.npy", np.load(mine / "f000.npy") + 1.0)  # edited: read again
+    np.save(mine / "f000.npy", np.load(mine / "f000.npy") + 0.05)  # edited: read again
     s = runner.run_benchmark(dataset, [f"files:dir={mine}:name=mine"], out, progress=False, plots=False,
                              log=None)["summaries"]["mine"]
-    assert s["pooled"]["observed"]["rel"] > 0.4
+    assert s["pooled"]["observed"]["rel"] > 0.02  # frame 0 (1 m) now 5% off where it was exact
 
 
 @pytest.mark.parametrize("case, match", [
     ("mm_npy", r"1000x the sensor's depth.*look like millimetres"),
     ("mm_png_default_scale", r"0\.25x the sensor's depth.*scale=1000 would fit"),
+    ("tum_png_default_scale", r"1\.25x the sensor's depth.*scale=5000 would fit"),
     ("nan", "1 non-finite values"),
     ("missing", "no prediction for frame f001"),
     ("two_files", "has 2 prediction files"),
@@ -439,6 +440,8 @@ def test_files_refuses_predictions_it_cannot_score_as_they_are(dataset, tmp_path
         _own_predictions(dataset, folder, unit=1000.0)
     elif case == "mm_png_default_scale":
         _own_predictions(dataset, folder, unit=1000.0, fmt="png")
+    elif case == "tum_png_default_scale":
+        _own_predictions(dataset, folder, unit=5000.0, fmt="png")
     elif case == "nan":
         _own_predictions(dataset, folder, nan=True)
     else:
@@ -563,3 +566,9 @@ def test_scores_against_a_truth_edited_since_are_left_out_of_the_tables(dataset,
     runner.run_benchmark(dataset, ["pde"], out, progress=False, plots=False, log=None)
     with open(out / "summary.csv", newline="") as f:
         assert {r["method"] for r in csv.DictReader(f)} == {"pde"}  # smooth was scored against the old D*
+
+
+def test_files_spec_keeps_paths_as_text_and_refuses_keep():
+    assert dict(runner.MethodSpec.parse("files:dir=001").options)["dir"] == "001"  # not the number 1
+    with pytest.raises(InputError, match="keep= feeds a method N raw pixels"):
+        runner.MethodSpec.parse("files:dir=x:keep=200")

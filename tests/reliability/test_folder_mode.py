@@ -256,7 +256,7 @@ def test_a_folder_of_one_color_and_one_depth_is_one_frame_and_second_files_are_n
     seq = _seq(d, 2)
     (seq / "f0_color.jpg").write_bytes((d / "c.png").read_bytes())
     rc, out, err = _run(cli, seq, tmp_path / "o2", "--workers", "1")
-    assert rc == 0 and "f0_color.png (a second color file for f0_color.jpg's frame)" in err
+    assert rc == 0 and "f0_color.jpg (a second color file for f0_color.png's frame)" in err  # the PNG is used
 
 
 def test_the_run_record_and_frame_json_say_the_depth_files_units(frame, cli):
@@ -286,3 +286,85 @@ def test_a_frame_of_another_size_is_completed_with_the_intrinsics_fitted_to_it(f
     rc, out, err = _run(cli, seq, d / "res", "--workers", "1")
     assert rc == 1 and "3 frame(s): 2 done" in out and "f2: error:" in err and "another" in err, err
     assert cv2.imread(str(d / "res" / "f1.depth.png"), cv2.IMREAD_UNCHANGED).shape == (h // 2, w // 2)
+
+
+def test_a_run_recorded_by_an_older_depthfill_resumes(frame, cli):
+    """Records written before the input folder, the resolved units and the network's digest were kept (depth_scale
+    "auto", out_scale null, fewer options) resume as before instead of 'out_scale differ'."""
+    import json
+
+    d, _ = frame
+    seq, res = _seq(d, 2), d / "res"
+    assert _run(cli, seq, res, "--workers", "1")[0] == 0
+    rec = json.loads((res / "depthfill-run.json").read_text())
+    old = {k: rec[k] for k in ("options", "model", "adapt_sequence", "intrinsics", "depth_encoding", "rig",
+                               "resize", "out_ext")}
+    old.update(depth_scale="auto", out_scale=None)
+    old["options"] = {k: v for k, v in old["options"].items() if k != "border_band"}
+    (res / "depthfill-run.json").write_text(json.dumps(old))
+    rc, out, err = _run(cli, seq, res, "--workers", "1")
+    assert rc == 0 and "0 done, 2 skipped" in out, err
+    (res / "depthfill-run.json").write_text("{not json")
+    rc, out, err = _run(cli, seq, res, "--workers", "1")
+    assert rc == 2 and "is unreadable" in err
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--overwrite")  # replaces it
+    assert rc == 0 and "2 done" in out, err
+
+
+def test_a_changed_frame_whose_redo_fails_is_not_taken_as_done(frame, cli, monkeypatch):
+    import depthfill.commands.complete as cmd
+
+    d, _ = frame
+    seq, res = _seq(d, 2), d / "res"
+    assert _run(cli, seq, res, "--workers", "1")[0] == 0
+    st = (seq / "f1_depth.png").stat()
+    os.utime(seq / "f1_depth.png", ns=(st.st_atime_ns, st.st_mtime_ns + 10 ** 9))
+    real = cmd._do_frame
+    monkeypatch.setattr(cmd, "_do_frame", lambda job: (job.name, "disk on fire", 0.0))
+    rc, out, err = _run(cli, seq, res, "--workers", "1")
+    assert rc == 1 and "f1: error: disk on fire" in err
+    monkeypatch.setattr(cmd, "_do_frame", real)
+    rc, out, err = _run(cli, seq, res, "--workers", "1")  # f1's old outputs are still there: done again
+    assert rc == 0 and "2 frame(s): 1 done, 1 skipped" in out, err
+
+
+def test_sigterm_says_it_stopped_and_cleans_up(frame, cli, monkeypatch):
+    import depthfill.commands.complete as cmd
+
+    d, _ = frame
+    seq, res = _seq(d, 3), d / "res"
+    real, calls = cmd._do_frame, []
+
+    def stopped_after_one(job):
+        if calls:
+            raise SystemExit(143)  # what cli._exit_on_sigterm raises
+        calls.append(job.name)
+        return real(job)
+    monkeypatch.setattr(cmd, "_do_frame", stopped_after_one)
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--quiet")
+    assert rc == 143 and "[complete] stopped: 1 of 3 frames finished in this run" in err
+    assert not list(res.glob(".*")) and "%|" not in err  # no temporaries; no progress bar with --quiet
+    monkeypatch.setattr(cmd, "_do_frame", real)
+    rc, out, err = _run(cli, seq, res, "--workers", "1")
+    assert rc == 0 and "2 done, 1 skipped" in out
+
+
+def test_input_dot_and_symlinked_inputs(frame, cli, tmp_path, monkeypatch):
+    """`--input .` on a folder of one color.png + depth.png names the frame after the folder (it was '', written as
+    OUT.depth.png beside OUT); an --out holding symlinks to the inputs is refused like one holding the files."""
+    d, _ = frame
+    one = tmp_path / "scene"
+    one.mkdir()
+    (one / "color.png").write_bytes((d / "c.png").read_bytes())
+    (one / "depth.png").write_bytes((d / "d.png").read_bytes())
+    monkeypatch.chdir(one)
+    rc, out, err = _run(cli, ".", tmp_path / "o", "--workers", "1")
+    assert rc == 0 and (tmp_path / "o" / "scene.depth.png").is_file(), err
+    rw = tmp_path / "rw"  # a Redwood-style sequence of symlinks
+    for sub, name in (("color", "color.png"), ("depth", "depth.png")):
+        (rw / sub).mkdir(parents=True)
+        (rw / sub / "000000.png").symlink_to(one / name)
+    rc, out, err = _run(cli, rw, rw / "depth", "--workers", "1")  # the folder the links are listed in
+    assert rc == 2 and "holds input files (000000.png)" in err
+    rc, out, err = _run(cli, rw, one, "--workers", "1")  # the links' targets' folder
+    assert rc == 2 and "holds input files" in err

@@ -61,4 +61,6 @@ def test_the_solver_record_says_which_factorisation_and_kernels_ran():
     _, info = depthfill.solve_depth(d, n, None, (12.0, 12.0, 7.5, 5.5))
     assert info.backend == "schur" and info.factorizer in ("cholmod+redblack", "superlu+redblack")
     pytest.importorskip("sksparse", reason="the fast extra (scikit-sparse) decides the factoriser")
-    assert info.factorizer == "cholmod+redblack" and info.to_dict()["kernels"] is not None
+    from depthfill.solve import _kernels
+
+    assert info.factorizer == "cholmod+redblack" and info.to_dict()["kernels"] == _kernels.HAVE_NUMBA
