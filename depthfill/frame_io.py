@@ -53,6 +53,9 @@ def read_frame(color_path, depth_path, *, depth_scale: float | None = None,
             distortion ("nyu") undistorts both images: the color returned is the undistorted color camera's.
         resize: when the color and depth sizes differ, resample the color to the depth's size (area
             interpolation); the depth, and so its intrinsics, are kept. False: a size mismatch is an InputError.
+            With a rig whose color image is wider than the depth image (a high-resolution color camera), the
+            depth is registered into a grid of the depth image's width at the color's aspect ratio and the color
+            resampled to it, instead of into the full color grid, where most pixels would get no depth sample.
         depth_encoding: how integer depth stores metres (:func:`depthfill.io.read_depth`'s ``encoding``):
             "linear" (value / ``depth_scale``), "sun-rgbd" (SUN RGB-D's bit-rotated mm) or "nyu-raw" (NYU Depth
             v2's raw Kinect disparity PGM, in the depth camera: ``depth_scale`` is not used).
@@ -79,8 +82,14 @@ def read_frame(color_path, depth_path, *, depth_scale: float | None = None,
     depth = read_depth(depth_path, scale=depth_scale, invalid_value=invalid_value, encoding=depth_encoding)
     if rig is not None:
         rig = load_rig(rig)
-        depth = _register(color, depth, rig, color_path.name, depth_path.name)
+        h, w = color.shape[:2]
+        grid = (depth.shape[1], max(1, round(depth.shape[1] * h / w))) if resize and w > depth.shape[1] else None
+        depth = _register(color, depth, rig, color_path.name, depth_path.name, size=grid)
         color = undistort_color(color, rig)  # the depth is in the undistorted color camera (a no-op without)
+        if grid is not None:
+            import cv2
+
+            color = cv2.resize(color, grid, interpolation=cv2.INTER_AREA)
     if color.shape[:2] != depth.shape:
         if not resize:
             raise InputError(f"{color_path.name} is {color.shape[1]}x{color.shape[0]} but {depth_path.name} is "
@@ -99,8 +108,10 @@ def read_frame(color_path, depth_path, *, depth_scale: float | None = None,
     return color, depth
 
 
-def _register(color: np.ndarray, depth: np.ndarray, rig, color_name: str, depth_name: str) -> np.ndarray:
-    """The depth registered into the rig's color camera at the color image's size (the checks name the files)."""
+def _register(color: np.ndarray, depth: np.ndarray, rig, color_name: str, depth_name: str,
+              size: tuple[int, int] | None = None) -> np.ndarray:
+    """The depth registered into the rig's color camera at the color image's size, or at ``size`` (width, height;
+    the same aspect), the checks naming the files."""
     if (depth.shape[1], depth.shape[0]) != (rig.depth.width, rig.depth.height):
         raise InputError(f"{depth_name} is {depth.shape[1]}x{depth.shape[0]} but the rig's depth camera "
                          f"is {rig.depth.width}x{rig.depth.height}")
@@ -110,7 +121,7 @@ def _register(color: np.ndarray, depth: np.ndarray, rig, color_name: str, depth_
     except InputError:
         raise InputError(f"{color_name} is {w}x{h}, another aspect ratio than the rig's color camera "
                          f"({rig.color.width}x{rig.color.height})") from None
-    return register_depth(depth, rig, size=(w, h))
+    return register_depth(depth, rig, size=size or (w, h))
 
 
 # ---- outputs ---------------------------------------------------------------------------------------------------

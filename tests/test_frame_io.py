@@ -315,3 +315,26 @@ def test_panel_titles_too_wide_for_their_tile_go_on_two_lines():
     assert wide.shape[0] == 160 + 36  # a second line instead of a cut title
     strip = wide[:36, 124:244]  # the second tile's title strip: ink on both lines
     assert (strip[:18] < 128).any() and (strip[18:] < 128).any()
+
+
+def test_a_high_resolution_color_is_registered_at_the_depths_resolution_with_resize(tmp_path):
+    """A 1280x960 color with the 7-Scenes rig: the depth was registered into the full 1280x960 grid (76% of its
+    pixels without a sample, 8x the solve); with resize=True it is registered at 640x480 and the color resampled
+    to it, the holes those of 640x480."""
+    import cv2
+
+    from depthfill.samples import SAMPLES
+
+    s = SAMPLES / "7scenes"
+    big = cv2.resize(cv2.imread(str(s / "color.jpg")), (1280, 960), interpolation=cv2.INTER_CUBIC)
+    cv2.imwrite(str(tmp_path / "big.png"), big)
+    _, native = read_frame(s / "color.jpg", s / "depth.png", depth_scale=1000, rig="7scenes")
+    color, depth = read_frame(tmp_path / "big.png", s / "depth.png", depth_scale=1000, rig="7scenes", resize=True)
+    assert color.shape == (480, 640, 3) and depth.shape == (480, 640)
+    assert abs(float((depth == 0).mean()) - float((native == 0).mean())) < 0.01
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        _, full = read_frame(tmp_path / "big.png", s / "depth.png", depth_scale=1000, rig="7scenes")
+    assert full.shape == (960, 1280) and (full == 0).mean() > 0.5  # without resize: as before

@@ -40,6 +40,10 @@ def _run(args) -> int:
     from ..io.atomic import check_output_path
 
     check_output_path(args.output, suffixes=(".json",), what="-o")
+    from pathlib import Path
+
+    if Path(args.output).exists() and not args.overwrite:
+        raise InputError(f"-o {args.output} exists (a rig of yours?): give another name, or --overwrite to replace it")
     if args.frames == "auto":
         idx = auto_frames(len(seq))
     else:
@@ -64,15 +68,22 @@ def _run(args) -> int:
             raise
         raise InputError(f"the rig fit diverged on these {len(idx)} frames ({exc}): use more frames, from "
                          "different viewpoints (--frames)") from None
-    write_rig_json(args.output, rig, extra={"estimated_from": str(seq.root), "frames": idx, "fit": info})
+    if not info["score_identity"] > 0:
+        raise InputError(f"the color images of these {len(idx)} frames have no edges at the depth's edges (untextured "
+                         "or blank images?): nothing to align, no rig written")
     print(json.dumps({"rig": rig.to_dict(), "fit": info}, indent=1))
     aniso = abs(rig.color.fx / rig.color.fy - 1.0)
     baseline = float(np.linalg.norm(rig.color_from_depth[:3, 3]))
     if aniso > MAX_ANISOTROPY or baseline > MAX_BASELINE_M:
-        print(f"depthfill calibrate-rig: warning: the fit is not a plausible RGB-D rig (color fx / fy "
-              f"{rig.color.fx:.1f} / {rig.color.fy:.1f}, {100 * aniso:.0f}% apart; baseline {1000 * baseline:.0f} mm; "
-              f"a Kinect's: square pixels, ~25 mm): fit on more frames from more viewpoints (--frames auto, or "
-              "0:600:20 on a long sequence)", file=sys.stderr, flush=True)
+        msg = (f"the fit is not a plausible RGB-D rig (color fx / fy {rig.color.fx:.1f} / {rig.color.fy:.1f}, "
+               f"{100 * aniso:.0f}% apart; baseline {1000 * baseline:.0f} mm; a Kinect's: square pixels, ~25 mm): "
+               "fit on more frames from more viewpoints (--frames auto, or 0:600:20 on a long sequence)")
+        if not args.force:
+            print(f"depthfill calibrate-rig: error: {msg}; not written (--force writes it anyway)", file=sys.stderr,
+                  flush=True)
+            return 1
+        print(f"depthfill calibrate-rig: warning: {msg}", file=sys.stderr, flush=True)
+    write_rig_json(args.output, rig, extra={"estimated_from": str(seq.root), "frames": idx, "fit": info})
     ratio = info["score"] / max(info["score_identity"], 1e-12)
     if ratio < REGISTERED_SCORE_RATIO and not (aniso > MAX_ANISOTROPY or baseline > MAX_BASELINE_M):
         print(f"depthfill calibrate-rig: warning: the fitted rig aligns depth edges with color edges only "
@@ -103,4 +114,8 @@ def register(subparsers) -> None:
                         "shorter sequence), or ranges as '0:600:20', '0-99', '1,5,9'")
     p.add_argument("--name", default="estimated", help="label stored in the rig")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing -o file")
+    p.add_argument("--force", action="store_true",
+                   help="write a fit that is not a plausible RGB-D rig (fx / fy more than 5%% apart or a baseline "
+                        "over 10 cm; refused with exit status 1 otherwise)")
     p.set_defaults(func=_run)

@@ -282,7 +282,9 @@ def _run_settings(args, K, layout, device: str) -> dict:
             "model": model, "model_sha256": _model_digest(args), "adapt_sequence": args.adapt_sequence,
             "runtime": _runtime(args) if _loads_network(args) else None, "device": device,
             "intrinsics": dataclasses.asdict(K) if K is not None else "per frame",
-            "depth_scale": scale, "depth_encoding": args.depth_encoding, "rig": args.rig, "resize": bool(args.resize),
+            "depth_scale": scale, "depth_encoding": args.depth_encoding, "rig": args.rig,
+            "rig_record": _rig(args).to_dict() if args.rig else None,  # what the rig file holds (edited: refused)
+            "resize": bool(args.resize),
             "out_scale": _out_scale(args, scale),
             "out_ext": args.out_ext, "ply_min_confidence": args.ply_min_confidence,
             "depthfill_version": __version__}
@@ -329,6 +331,8 @@ def _settings_diff(old: dict | None, settings: dict) -> list[str] | None:
     if "out_scale" in old and old["out_scale"] is None:
         old["out_scale"] = settings["out_scale"]
     keys = set(settings) & set(old) - {"options", *UNCOMPARED_SETTINGS}
+    if "rig_record" in old:  # the rig's content decides, not the path it was named by
+        keys.discard("rig")
     old_options = old.get("options") or {}
     return sorted({k for k in keys if old[k] != settings[k]}
                   | {f"options.{k}" for k in settings["options"]
@@ -894,7 +898,9 @@ def register(sub) -> None:
                                    "is registered into the color camera and everything is output in the color "
                                    "camera's frame; NYU raw folders get --rig nyu unless intrinsics are given "
                                    "or --rig none")
-    src.add_argument("--resize", action="store_true", help="resample color to the depth's size when they differ")
+    src.add_argument("--resize", action="store_true",
+                     help="resample color to the depth's size when they differ; with --rig and a color image wider "
+                          "than the depth, register at the depth's resolution")
     out = p.add_argument_group("output")
     out.add_argument("-o", "--output", help="completed depth (one frame); same format/scale as the input")
     out.add_argument("--out", help="output folder (--input mode)")

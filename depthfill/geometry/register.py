@@ -19,18 +19,48 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import as_depth
-from ..errors import InputError
+from ..errors import InputError, warn_input
 from ..types import Intrinsics, as_intrinsics
 from .camera import backproject, fit_intrinsics, scale_intrinsics
 
 
+#: A rotation whose R Rᵀ is this close to the identity (largest entry) is taken as one printed with few decimals
+#: and made orthonormal again (SVD); farther is not a rotation.
+ROTATION_TOL = 1e-3
+#: Rig baselines (|translation| of color_from_depth): above WARN a note (RGB-D sensors have 2-8 cm), above
+#: MAX refused as another unit (millimetres, as OpenCV's stereoCalibrate gives with a board measured in mm).
+BASELINE_WARN_M = 0.1
+BASELINE_MAX_M = 0.3
+
+
 def _rigid(T, *, name: str = "color_from_depth") -> np.ndarray:
-    T = np.asarray(T, dtype=np.float64)
+    """A rigid (4, 4) transform in metres from a 4x4 or a 3x4 [R | t]; a rotation rounded to a few decimals is
+    made orthonormal again."""
+    try:
+        T = np.asarray(T, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a 4x4 (or 3x4 [R | t]) matrix of numbers, got {T!r}"[:300]) from None
+    if T.shape == (3, 4):
+        T = np.vstack([T, [0.0, 0.0, 0.0, 1.0]])
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise InputError(f"{name} must be a finite 4x4 matrix, got shape {T.shape}")
+        raise InputError(f"{name} must be a finite 4x4 (or 3x4 [R | t]) matrix, got shape {T.shape}")
     R = T[:3, :3]
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-5) or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
-        raise InputError(f"{name} is not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)")
+    dev = float(np.max(np.abs(R @ R.T - np.eye(3))))
+    if dev > ROTATION_TOL or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
+        raise InputError(f"{name} is not a rigid transform: its rotation is {dev:.1e} from orthonormal (at most "
+                         f"{ROTATION_TOL:g}), determinant {np.linalg.det(R):.3f} (must be +1), last row "
+                         f"{T[3].tolist()} (must be 0 0 0 1)")
+    if dev > 1e-9:
+        U, _, Vt = np.linalg.svd(R)
+        T = T.copy()
+        T[:3, :3] = U @ Vt
+    t = float(np.linalg.norm(T[:3, 3]))
+    if t > BASELINE_MAX_M:
+        raise InputError(f"{name}'s translation is {t:g}: metres expected, and an RGB-D sensor's color and depth "
+                         f"cameras are 2-8 cm apart (a Kinect's 0.025); millimetres? divide it by 1000")
+    if t > BASELINE_WARN_M:
+        warn_input(f"{name}'s translation is {t:.3f} m: more than an RGB-D sensor's 2-8 cm baseline (metres "
+                   "expected; centimetres?)")
     return T
 
 
@@ -38,10 +68,13 @@ def _distortion(coeffs, side: str) -> tuple | None:
     """OpenCV distortion coefficients as a tuple of floats (None for none or all zero)."""
     if coeffs is None:
         return None
-    c = np.asarray(coeffs, dtype=np.float64).reshape(-1)
+    try:
+        c = np.asarray(coeffs, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        c = np.array([np.nan])
     if c.size not in (4, 5, 8) or not np.all(np.isfinite(c)):
         raise InputError(f"rig {side}_distortion must be 4, 5 or 8 finite OpenCV coefficients "
-                         f"(k1, k2, p1, p2[, k3[, k4, k5, k6]]), got {np.asarray(coeffs).tolist()}")
+                         f"(k1, k2, p1, p2[, k3[, k4, k5, k6]]), got {coeffs!r}")
     return None if not np.any(c) else tuple(float(x) for x in c)
 
 
@@ -86,7 +119,11 @@ class Rig:
             object.__setattr__(self, side, K)
         object.__setattr__(self, "color_from_depth", _rigid(self.color_from_depth))
         if self.common_view is not None:
-            box = tuple(int(b) for b in self.common_view)
+            try:
+                box = tuple(int(b) for b in self.common_view)
+            except (TypeError, ValueError):
+                raise InputError(f"rig common_view must be 4 whole numbers (left, top, width, height), got "
+                                 f"{self.common_view!r}") from None
             x0, y0, w, h = box if len(box) == 4 else (-1, -1, 0, 0)
             if x0 < 0 or y0 < 0 or w <= 0 or h <= 0 or x0 + w > self.color.width or y0 + h > self.color.height:
                 raise InputError(f"rig common_view {self.common_view} is not a box inside the "
@@ -124,12 +161,36 @@ class Rig:
 
     @classmethod
     def from_dict(cls, data: dict) -> "Rig":
+        """A rig from its JSON record (:data:`RIG_KEYS`; docs/registration.md, "Rig JSON"); InputError for a
+        record that is not one, or that holds a key of no rig (a misspelt ``colour_distortion`` would drop the
+        lens model without a word)."""
+        import difflib
+
+        if not isinstance(data, dict):
+            raise InputError(f"not a rig record (a JSON object with depth, color, color_from_depth), got "
+                             f"{type(data).__name__}")
+        unknown = sorted(set(data) - set(RIG_KEYS) - set(RIG_INFO_KEYS))
+        if unknown:
+            hints = [f"{k} (did you mean {m[0]}?)" if (m := difflib.get_close_matches(k, RIG_KEYS, n=1)) else k
+                     for k in unknown]
+            raise InputError(f"rig record: unknown key(s) {', '.join(hints)}; a rig has {', '.join(RIG_KEYS)} "
+                             "(docs/registration.md, \"Rig JSON\")")
+        missing = [k for k in ("depth", "color", "color_from_depth") if k not in data]
+        if missing:
+            raise InputError(f"not a rig record: it lacks {', '.join(missing)} (needs depth, color, color_from_depth)")
         try:
-            return cls(Intrinsics(**data["depth"]), Intrinsics(**data["color"]),
-                       np.asarray(data["color_from_depth"], np.float64), str(data.get("name", "")),
-                       data.get("common_view"), data.get("depth_distortion"), data.get("color_distortion"))
-        except (KeyError, TypeError) as exc:
-            raise InputError(f"not a rig record (needs depth, color, color_from_depth): {exc}") from None
+            return cls(Intrinsics(**data["depth"]), Intrinsics(**data["color"]), data["color_from_depth"],
+                       str(data.get("name", "")), data.get("common_view"), data.get("depth_distortion"),
+                       data.get("color_distortion"))
+        except TypeError as exc:
+            raise InputError(f"rig record: depth and color must be intrinsics (fx, fy, cx, cy, width, height): "
+                             f"{exc}") from None
+
+
+#: The keys of a rig's JSON record.
+RIG_KEYS = ("name", "depth", "color", "color_from_depth", "common_view", "depth_distortion", "color_distortion")
+#: Keys a record may carry for people and provenance, not read (calibrate-rig writes the last three).
+RIG_INFO_KEYS = ("note", "source", "comment", "estimated_from", "frames", "fit")
 
 
 def identity_rig(intrinsics) -> Rig:
@@ -142,11 +203,13 @@ def read_rig_json(path) -> Rig:
     """Read a rig written by :func:`write_rig_json` (or ``depthfill calibrate-rig``)."""
     path = Path(path)
     try:
-        return Rig.from_dict(json.loads(path.read_text()))
+        return Rig.from_dict(json.loads(path.read_text(encoding="utf-8")))
     except FileNotFoundError:
         raise InputError(f"{path}: no such file") from None
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: not a JSON rig file ({exc})") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
 
@@ -284,6 +347,7 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
     """
     if backend not in ("auto", "opencv", "numpy"):
         raise InputError(f"backend must be 'auto', 'opencv' or 'numpy', got {backend!r}")
+    rig = load_rig(rig)  # (a bundled rig's name or a JSON path too, as undistort_color takes)
     d = as_depth(depth)
     rig.depth.check_image(d.shape, name="depth")
     d = undistort_depth(d, rig)
@@ -297,7 +361,8 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
 
         warn_input(f"registering the depth into a {W}x{H} grid at {zoom:.1f}x the depth camera's focal length: one "
                    "depth sample per output pixel or fewer, so most of its pixels get none (holes that are not the "
-                   "sensor's); complete at about the depth camera's resolution (resize the color to it)")
+                   "sensor's); complete at about the depth camera's resolution: resize=True in read_frame (the "
+                   "command's --resize) registers there and resamples the color to it")
     T = rig.color_from_depth
     fn = _opencv_register() if backend != "numpy" else None
     if backend == "opencv" and fn is None:
@@ -490,9 +555,15 @@ def rig_presets() -> tuple[str, ...]:
 
 
 def load_rig(spec) -> Rig:
-    """A :class:`Rig` from a bundled preset name (see :func:`rig_presets`), a JSON path, or a Rig."""
+    """A :class:`Rig` from a bundled preset name (see :func:`rig_presets`), a JSON path, its record (a dict), or a
+    Rig."""
     if isinstance(spec, Rig):
         return spec
+    if isinstance(spec, dict):
+        return Rig.from_dict(spec)
+    if not isinstance(spec, (str, Path)):
+        raise InputError(f"rig must be a bundled rig's name, a rig JSON path, a dict or a Rig, got "
+                         f"{type(spec).__name__}")
     text = str(spec)
     preset = _preset_dir() / f"{text}.json"
     if "/" not in text and not text.endswith(".json"):

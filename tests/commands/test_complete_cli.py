@@ -268,14 +268,21 @@ def test_calibrate_rig_on_real_7scenes_frames(tmp_path, capsys):
     assert "registered already" not in err and "not a plausible" not in err
 
 
-def test_calibrate_rig_warns_on_an_implausible_fit(tmp_path, capsys):
-    """Too few viewpoints (every 10th of 7-Scenes' first 300 frames) fit fx / fy 27% apart: warned, with the fix."""
+def test_calibrate_rig_refuses_an_implausible_fit_and_an_existing_file(tmp_path, capsys):
+    """Too few viewpoints (every 10th of 7-Scenes' first 300 frames) fit fx / fy 27% apart: not written (exit 1; it
+    was written with exit 0, and --rig never checks again), unless --force; an existing -o is not replaced
+    without --overwrite."""
     from tests.conftest import shared_data
 
-    assert main(["calibrate-rig", str(shared_data("7scenes-redkitchen")), "-o", str(tmp_path / "rig.json"),
-                 "--frames", "0:300:10", "--quiet"]) == 0
+    src, out = str(shared_data("7scenes-redkitchen")), tmp_path / "rig.json"
+    assert main(["calibrate-rig", src, "-o", str(out), "--frames", "0:300:10", "--quiet"]) == 1
     err = capsys.readouterr().err
-    assert "not a plausible RGB-D rig" in err and "fit on more frames" in err and "registered already" not in err
+    assert "not a plausible RGB-D rig" in err and "fit on more frames" in err and "not written" in err
+    assert not out.exists()
+    assert main(["calibrate-rig", src, "-o", str(out), "--frames", "0:300:10", "--quiet", "--force"]) == 0
+    assert "warning: the fit is not a plausible" in capsys.readouterr().err and out.is_file()
+    assert main(["calibrate-rig", src, "-o", str(out), "--frames", "0:300:10", "--quiet", "--force"]) == 2
+    assert "exists (a rig of yours?)" in capsys.readouterr().err
 
 
 def test_calibrate_rig_warns_on_a_registered_sequence(tmp_path, capsys):

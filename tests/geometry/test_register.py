@@ -194,10 +194,10 @@ def test_output_smaller_than_the_depth_image_does_not_use_opencv():
 
 def test_points_behind_the_color_camera_are_dropped_with_either_backend():
     T = np.eye(4)
-    T[2, 3] = -3.0  # the color camera 3 m in front of the depth camera
+    T[2, 3] = -0.08  # the color camera 8 cm in front of the depth camera
     rig = Rig(K, K, T, "ahead")
-    d = np.full((48, 64), 2.0, np.float32)
-    d[:, 32:] = 5.0  # the right half 2 m in front of the color camera, the left half 1 m behind it
+    d = np.full((48, 64), 0.05, np.float32)
+    d[:, 32:] = 2.08  # the right half 2 m in front of the color camera, the left half 3 cm behind it
     for backend in ("auto", "numpy"):
         out = register_depth(d, rig, backend=backend)
         assert np.all(out[:, :32] == 0) and np.any(out > 0)
@@ -332,3 +332,51 @@ def test_registering_into_a_much_finer_grid_warns_of_the_gaps():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         register_depth(d, _shift_rig(0.1))                            # the same resolution: silent
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda r: r.update(color_from_depth=[[1, 0, 0, -24.8], [0, 1, 0, -1.0], [0, 0, 1, 0], [0, 0, 0, 1]]),
+     "translation is 24.8.*millimetres"),
+    (lambda r: r.update(color_from_depth=[[1, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), "matrix of numbers"),
+    (lambda r: r.update(common_view=["a", 28, 560, 420]), "common_view must be 4 whole numbers"),
+    (lambda r: r.update(color_distortion=[0.2, "x", 0, 0, 0.5]), "color_distortion must be"),
+    (lambda r: r.update(colour_distortion=[0.2, -0.5, 0, 0, 0.5]), r"colour_distortion \(did you mean color_dist"),
+    (lambda r: r.pop("color"), "lacks color"),
+])
+def test_a_hand_written_rig_in_another_unit_or_form_is_one_clear_error(edit, match):
+    """A baseline in mm loaded and then 'the depth has no observed pixel'; ragged matrices, text in common_view or
+    distortion were tracebacks; a misspelt key dropped the lens model silently."""
+    from depthfill.geometry.register import load_rig
+
+    rec = load_rig("7scenes").to_dict()
+    edit(rec)
+    with pytest.raises(InputError, match=match):
+        load_rig(rec)
+
+
+def test_rig_forms_users_have():
+    """A 3x4 [R | t], a rotation printed with 4 decimals (made orthonormal again), a bundled rig's name in
+    register_depth; a centimetre-ish baseline of 0.2 m is warned."""
+    import warnings
+
+    from depthfill.errors import InputWarning
+    from depthfill.geometry.register import load_rig
+
+    rec = load_rig("7scenes").to_dict()
+    T = np.asarray(rec["color_from_depth"])
+    rig34 = load_rig({**rec, "color_from_depth": T[:3].tolist()})
+    np.testing.assert_allclose(rig34.color_from_depth, T, atol=1e-12)
+    R = np.array([[np.cos(0.01), -np.sin(0.01), 0], [np.sin(0.01), np.cos(0.01), 0], [0, 0, 1]])
+    T4 = T.copy()
+    T4[:3, :3] = np.round(R, 4)
+    fixed = load_rig({**rec, "color_from_depth": T4.tolist()}).color_from_depth[:3, :3]
+    np.testing.assert_allclose(fixed @ fixed.T, np.eye(3), atol=1e-12)
+    d = np.zeros((480, 640), np.float32)
+    d[200:280, 300:340] = 1.5
+    assert register_depth(d, "7scenes").shape == (480, 640)
+    T2 = T.copy()
+    T2[0, 3] = -0.2
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        load_rig({**rec, "color_from_depth": T2.tolist()})
+    assert any(issubclass(x.category, InputWarning) and "0.200 m" in str(x.message) for x in w)

@@ -368,3 +368,29 @@ def test_input_dot_and_symlinked_inputs(frame, cli, tmp_path, monkeypatch):
     assert rc == 2 and "holds input files (000000.png)" in err
     rc, out, err = _run(cli, rw, one, "--workers", "1")  # the links' targets' folder
     assert rc == 2 and "holds input files" in err
+
+
+def test_a_resume_over_an_edited_rig_file_is_refused(frame, cli, tmp_path):
+    """The run record kept only the rig's path: a re-calibrated rig file resumed over frames of the old rig."""
+    import json
+
+    import numpy as np
+
+    from depthfill.geometry.register import Rig, write_rig_json
+    from depthfill.types import Intrinsics
+
+    d, _ = frame
+    seq, res = _seq(d, 2), d / "res"
+    K = Intrinsics(60.0, 60.0, 31.5, 23.5, 64, 48)
+    T = np.eye(4)
+    T[0, 3] = -0.001
+    write_rig_json(tmp_path / "rig.json", Rig(K, K, T, "mine"))
+    rc, out, err = cli("complete", "--input", seq, "--out", res, "--method", "smooth", "--rig", tmp_path / "rig.json",
+                       "--workers", "1")
+    assert rc == 0, err
+    rec = json.loads((tmp_path / "rig.json").read_text())
+    rec["color_from_depth"][0][3] = -0.002
+    (tmp_path / "rig.json").write_text(json.dumps(rec))
+    rc, out, err = cli("complete", "--input", seq, "--out", res, "--method", "smooth", "--rig", tmp_path / "rig.json",
+                       "--workers", "1")
+    assert rc == 2 and "rig_record differ" in err
