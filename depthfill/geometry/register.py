@@ -323,7 +323,8 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
     Each observed depth pixel is back-projected, moved into the color camera and splatted to the nearest
     color pixel; where several land on one pixel the nearest surface wins. Color pixels that no depth pixel
     reaches (outside the depth camera's view, behind foreground edges: parallax shadows, or between
-    samples) stay missing: nothing is invented.
+    samples) stay missing: nothing is invented. Into a grid finer than the depth camera's (zoom > 1), a far
+    surface's samples that land in the gaps between a near surface's are dropped (:func:`drop_show_through`).
 
     Args:
         depth: (H_d, W_d) float32 metres, 0 = missing, at the rig's depth image size.
@@ -382,7 +383,7 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
                  np.ascontiguousarray(d, dtype=np.float32), (W, H))
         out = np.asarray(out, dtype=np.float32)
         out[~np.isfinite(out) | (out < 0)] = 0.0
-        return out
+        return drop_show_through(out) if zoom > 1.0 else out
     v, u = np.nonzero(d > 0)
     pts = backproject(d, rig.depth)[v, u].astype(np.float64)
     pc = pts @ T[:3, :3].T + T[:3, 3]
@@ -396,7 +397,45 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
     out = np.full(H * W, np.inf)
     np.minimum.at(out, idx, z)
     out[~np.isfinite(out)] = 0.0
-    return out.reshape(H, W).astype(np.float32)
+    out = out.reshape(H, W).astype(np.float32)
+    return drop_show_through(out) if zoom > 1.0 else out
+
+
+#: A registered pixel with a nearer surface on both sides of it (left and right, or above and below) by more
+#: than this fraction is a far surface seen through a gap between a near surface's samples.
+SHOW_THROUGH_REL = 0.05
+
+
+def drop_show_through(depth: np.ndarray, *, rel: float = SHOW_THROUGH_REL) -> np.ndarray:
+    """Remove the far surface seen through the gaps of a nearer one after a forward warp into a finer grid.
+
+    Splatting one sample per depth pixel into a color camera of a longer focal length (zoom > 1) leaves 1-pixel
+    gaps between a near surface's samples, and the points of the surface behind it that the depth camera saw
+    beside the near one land in them: "observed" far depth inside the near surface, against the z-buffer's
+    nearest-surface-wins rule. Such a pixel has a nearer sample on both of its sides (left and right, or above
+    and below); at an occluding edge the nearer samples are on one side only, so edges are kept.
+
+    Args:
+        depth: (H, W) float32 metres, 0 = missing (a registered depth).
+        rel: relative depth margin (default :data:`SHOW_THROUGH_REL`).
+
+    Returns:
+        (H, W) float32 metres, those pixels set to 0 (missing: the solve fills them from the near surface).
+    """
+    d = np.asarray(depth, np.float32)
+    pad = np.pad(d, 1)
+    limit = d * np.float32(1.0 - rel)
+
+    def nearer(n):
+        return (n > 0) & (n < limit)
+
+    through = (d > 0) & ((nearer(pad[1:-1, :-2]) & nearer(pad[1:-1, 2:]))
+                         | (nearer(pad[:-2, 1:-1]) & nearer(pad[2:, 1:-1])))
+    if not through.any():
+        return d
+    out = d.copy()
+    out[through] = 0.0
+    return out
 
 
 def in_depth_view(depth, rig: Rig, *, size: tuple[int, int] | None = None) -> np.ndarray:

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from depthfill.errors import InputError
-from depthfill.geometry.register import (Rig, edge_alignment_score, estimate_rig, identity_rig, load_rig,
-                                         read_rig_json, register_depth, rig_presets, rotation_z, undistort_color,
-                                         undistort_depth, write_rig_json)
+from depthfill.geometry.register import (Rig, drop_show_through, edge_alignment_score, estimate_rig, identity_rig,
+                                         load_rig, read_rig_json, register_depth, rig_presets, rotation_z,
+                                         undistort_color, undistort_depth, write_rig_json)
 from depthfill.types import Intrinsics
 
 K = Intrinsics(100.0, 100.0, 31.5, 23.5, 64, 48)
@@ -380,3 +380,29 @@ def test_rig_forms_users_have():
         warnings.simplefilter("always")
         load_rig({**rec, "color_from_depth": T2.tolist()})
     assert any(issubclass(x.category, InputWarning) and "0.200 m" in str(x.message) for x in w)
+
+
+@pytest.mark.parametrize("backend", ["opencv", "numpy"])
+def test_a_far_surface_does_not_show_through_a_near_one_into_a_finer_grid(backend):
+    """A color camera of a longer focal length than the depth's (zoom 1.2, as RealSense and Azure Kinect have):
+    one splat per depth sample leaves gaps in the near square, and the wall behind it landed in 76 of them as
+    'observed' 3 m depth; now none, and the square's edges keep the wall beside them."""
+    import warnings
+
+    Kd = Intrinsics(585.0, 585.0, 320.0, 240.0, 640, 480)
+    T = np.eye(4)
+    T[0, 3] = -0.025
+    z = np.full((480, 640), 3.0, np.float32)
+    z[200:280, 300:380] = 1.0
+    f = 700.0
+    rig = Rig(Kd, Intrinsics(f, f, 320.0, 240.0, 640, 480), T, "zoom")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        out = register_depth(z, rig, backend=backend)
+    c0, c1 = int(np.ceil(f * ((300 - 320) / 585 - 0.025) + 320)), int(np.floor(f * ((379 - 320) / 585 - 0.025) + 320))
+    r0, r1 = int(np.ceil(f * (200 - 240) / 585 + 240)), int(np.floor(f * (279 - 240) / 585 + 240))
+    inside = out[r0 + 2:r1 - 1, c0 + 2:c1 - 1]
+    assert np.count_nonzero(np.abs(inside - 3.0) < 0.01) == 0 and np.count_nonzero(np.abs(inside - 1.0) < 0.01) > 5000
+    beside = out[r0 + 10:r1 - 10, c0 - 4:c0 - 1]  # the wall left of the square (its parallax shadow is right)
+    assert np.count_nonzero(np.abs(beside - 3.0) < 0.01) > 0.8 * beside.size  # the edge is kept
+    assert np.array_equal(drop_show_through(out), out)  # nothing more to drop
