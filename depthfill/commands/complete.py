@@ -79,6 +79,37 @@ def _out_scale(args, scale: float) -> float:
     return scale if args.depth_encoding == "linear" else 1000.0
 
 
+def _warn_rig(rig, pairs, scale: float, encoding: str, invalid: int | None = INVALID_DEPTH) -> None:
+    """Print geometry.register.rig_alignment_warning's warning for frames as recorded (``pairs`` of color and
+    depth paths; a rig that misaligns them: a registered sequence, another sensor's rig). Called once a run."""
+    if rig is None:
+        return
+    from ..geometry.register import rig_alignment_warning
+
+    frames = []
+    for color_path, depth_path in pairs:
+        if _same_size(color_path, depth_path):
+            try:
+                frames.append(read_frame(color_path, depth_path, depth_scale=scale, invalid_value=invalid,
+                                         depth_encoding=encoding))
+            except InputError:  # (said by the frame's own run)
+                continue
+    msg = rig_alignment_warning(rig, frames) if frames else None
+    if msg:
+        print(f"depthfill complete: warning: {msg}", file=sys.stderr)
+
+
+def _same_size(color_path: Path, depth_path: Path) -> bool:
+    """Whether the two images have one size (read from their headers)."""
+    from PIL import Image
+
+    try:
+        with Image.open(color_path) as a, Image.open(depth_path) as b:
+            return a.size == b.size
+    except Exception:  # a format PIL does not read (EXR, NPY): not compared
+        return False
+
+
 def _warn_depth_scale(raw, scale: float, path: Path, encoding: str, depth_scale_arg: str = "auto") -> None:
     """Print depthfill.io.depth_scale_warning's warning (a depth no RGB-D sensor measures: a wrong
     --depth-scale or --depth-encoding, most likely) to stderr, and that a --depth-scale given for a float file
@@ -471,6 +502,7 @@ def run_single(args) -> int:
     rig = _rig(args)
     color, raw = read_frame(color_path, depth_path, depth_scale=scale, rig=rig, resize=args.resize,
                             depth_encoding=args.depth_encoding)
+    _warn_rig(rig, [(color_path, depth_path)], scale, args.depth_encoding)
     _warn_depth_scale(raw, scale, depth_path, args.depth_encoding, args.depth_scale)
     K = _intrinsics(args, raw.shape[1], raw.shape[0], rig=rig)
     result = complete(color, raw, K, model=args.model, device=args.device, runtime=_single_runtime(args),
@@ -695,6 +727,9 @@ def run_folder(args) -> int:
                                       depth_scale=first_scale, depth_encoding=args.depth_encoding)
             _warn_depth_scale(first_raw, first_scale, fr.depth, args.depth_encoding,  # the first frame stands
                               args.depth_scale)  # for all
+            every = layout.frames  # (not only the --limit ones: a few frames from all of the sequence)
+            _warn_rig(rig, [(f.color, f.depth) for f in (every[int(i)] for i in evenly_spaced(len(every), 5))],
+                      first_scale, args.depth_encoding, invalid)
             break
         except InputError as exc:
             failures.append((fr.name, str(exc)))

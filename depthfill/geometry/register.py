@@ -514,6 +514,34 @@ def edge_alignment_score(rig: Rig, frames) -> float:
     return -_objective_from(list(_prepare(frames)), rig)
 
 
+def rig_alignment_warning(rig: Rig, frames) -> str | None:
+    """A one-line warning when ``rig`` aligns the frames' depth edges with their color edges worse than no
+    registration does (:func:`edge_alignment_score` over all of them): a sequence registered already (TUM's),
+    another sensor's rig, or color_from_depth given the wrong way round. None when it aligns better, or the frames
+    cannot tell (color and depth of different sizes, no depth edges). Measured with the bundled 7scenes rig: on
+    7-Scenes frames 1.4-3.7x better than none, on TUM fr1 (registered) worse in 4 of 6 frames: use a few frames.
+
+    Args:
+        rig: the :class:`Rig`.
+        frames: (color (H, W, 3) uint8 RGB, depth (H, W) float32 metres) pairs as recorded (not registered).
+    """
+    pairs = [(np.asarray(c), as_depth(d)) for c, d in frames]
+    pairs = [(c, d) for c, d in pairs
+             if c.shape[:2] == d.shape and (d.shape[1], d.shape[0]) == (rig.depth.width, rig.depth.height)]
+    if not pairs:
+        return None
+    try:
+        with_rig = edge_alignment_score(rig, pairs)
+        without = edge_alignment_score(identity_rig(rig.depth), pairs)
+    except (InputError, ValueError, ZeroDivisionError):
+        return None
+    if not (np.isfinite(with_rig) and np.isfinite(without) and without > 0) or with_rig >= without:
+        return None
+    return (f"rig {rig.name or '(unnamed)'} aligns the depth edges of {len(pairs)} frame(s) with their color edges "
+            f"worse than no registration ({with_rig:.2f} vs {without:.2f}): a sequence registered already (complete "
+            "it without --rig / rig=), another sensor's rig, or color_from_depth inverted (depth -> color, metres)?")
+
+
 def _prepare(frames):
     for color, depth in frames:
         u, v, z = _depth_edges(as_depth(depth))

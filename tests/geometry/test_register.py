@@ -406,3 +406,21 @@ def test_a_far_surface_does_not_show_through_a_near_one_into_a_finer_grid(backen
     beside = out[r0 + 10:r1 - 10, c0 - 4:c0 - 1]  # the wall left of the square (its parallax shadow is right)
     assert np.count_nonzero(np.abs(beside - 3.0) < 0.01) > 0.8 * beside.size  # the edge is kept
     assert np.array_equal(drop_show_through(out), out)  # nothing more to drop
+
+
+def test_a_rig_that_misaligns_a_sequence_is_warned():
+    """The 7scenes rig on TUM's frames, which the driver registered already: it aligns their depth edges with the
+    color edges worse than no registration (it was applied without a word); on 7-Scenes' own frames it does not."""
+    from depthfill.frame_io import read_frame
+    from depthfill.geometry.register import rig_alignment_warning
+    from tests.conftest import shared_data
+
+    rig = load_rig("7scenes")
+
+    def frames(seq, idx):
+        root = shared_data(seq)
+        return [read_frame(root / f"frame-{i:06d}.color.jpg", root / f"frame-{i:06d}.depth.png", depth_scale=1000)
+                for i in idx]
+    msg = rig_alignment_warning(rig, frames("tum-fr1-rpy", (0, 50, 150, 200, 300)))
+    assert msg is not None and "registered already" in msg
+    assert rig_alignment_warning(rig, frames("7scenes-redkitchen", (0, 100, 250, 400, 550))) is None
