@@ -46,8 +46,9 @@ def _fuse_options(args) -> dict:
         raise InputError(f"--min-frames must be at least 1, got {args.min_frames}")
     if args.depth_scale is not None and not (math.isfinite(args.depth_scale) and args.depth_scale > 0):
         raise InputError(f"--depth-scale must be > 0 units per metre, got {args.depth_scale}")
+    rig = None if args.rig == "none" else args.rig  # (as complete's --rig none: the images as they are)
     return dict(size=size, voxel_size=args.voxel, depth_max=args.depth_max, min_frames=args.min_frames,
-                save_mesh=not args.no_mesh, rig=args.rig, crop=_parse_crop(args.crop, args.rig),
+                save_mesh=not args.no_mesh, rig=rig, crop=_parse_crop(args.crop, rig),
                 trunc_voxels=args.trunc, align_render=args.align_render, depth_scale=args.depth_scale)
 
 
@@ -368,7 +369,8 @@ def register(subparsers) -> None:
     f.add_argument("--no-mesh", action="store_true", help="do not write mesh.ply")
     f.add_argument("--rig", default=None,
                    help="color/depth rig for unregistered sequences: a bundled name (7scenes) or a rig JSON from "
-                        "`depthfill calibrate-rig`; outputs are then rendered in the color camera's frame")
+                        "`depthfill calibrate-rig`; outputs are then rendered in the color camera's frame ('none': "
+                        "no rig, as without the flag)")
     f.add_argument("--crop", default=None,
                    help="LEFT,TOP,WIDTH,HEIGHT box of the native (color) image to keep before resizing, or 'rig' "
                         "for the rig's common view (the part the depth camera sees)")
