@@ -31,12 +31,41 @@ def auto_frames(n: int) -> list[int]:
     return list(range(0, 600, 20)) if n >= 600 else list(range(0, n, max(1, n // 30)))
 
 
+def _frames(args):
+    """The folder's frames (any layout `complete --input` reads; no poses needed), the depth camera's intrinsics
+    (the flags', else the layout's), and a reader of frame i: (color as recorded, depth in metres)."""
+    from pathlib import Path
+
+    from ..io import camera_preset, parse_intrinsics, read_color, read_depth, read_intrinsics_json
+    from ..io.layouts import detect_layout
+
+    layout = detect_layout(Path(args.sequence_dir), args.layout)
+    given = [a for a in (args.intrinsics, args.intrinsics_json, args.camera) if a]
+    if len(given) > 1:
+        raise InputError("give only one of --intrinsics, --intrinsics-json, --camera")
+    K = (parse_intrinsics(args.intrinsics) if args.intrinsics else read_intrinsics_json(args.intrinsics_json)
+         if args.intrinsics_json else camera_preset(args.camera) if args.camera else layout.intrinsics)
+    if K is None:
+        raise InputError(f"{args.sequence_dir}: no camera intrinsics in this folder (layout {layout.layout}): give the "
+                         "depth camera's with --camera NAME, --intrinsics fx,fy,cx,cy or --intrinsics-json K.json")
+    scale = args.depth_scale if args.depth_scale is not None else layout.depth_scale
+    if not (np.isfinite(scale) and scale > 0):
+        raise InputError(f"--depth-scale must be > 0 units per metre, got {scale}")
+    encoding = args.depth_encoding or layout.encoding
+    invalid = layout.invalid_value if layout.invalid_value is not None else 65535
+
+    def read(i: int):
+        fr = layout.frames[i]
+        return read_color(fr.color), read_depth(fr.depth, scale=scale, invalid_value=invalid, encoding=encoding)
+    return layout, K, read
+
+
 def _run(args) -> int:
     from ..data.build_fused import parse_frame_ranges
-    from ..data.sequences import read_sequence
+    from ..geometry import fit_intrinsics
     from ..geometry.register import estimate_rig, write_rig_json
 
-    seq = read_sequence(args.sequence_dir)
+    layout, K_flags, read = _frames(args)
     from ..io.atomic import check_output_path
 
     check_output_path(args.output, suffixes=(".json",), what="-o")
@@ -44,19 +73,19 @@ def _run(args) -> int:
 
     if Path(args.output).exists() and not args.overwrite:
         raise InputError(f"-o {args.output} exists (a rig of yours?): give another name, or --overwrite to replace it")
+    n = len(layout.frames)
     if args.frames == "auto":
-        idx = auto_frames(len(seq))
+        idx = auto_frames(n)
     else:
-        idx = parse_frame_ranges(args.frames, len(seq))
+        idx = parse_frame_ranges(args.frames, n)
     if len(idx) < 3:
         raise InputError(f"--frames selects {len(idx)} frames; use at least 3 from different viewpoints")
     if len(idx) < MIN_GOOD_FRAMES:
         print(f"[calibrate-rig] warning: fitting on {len(idx)} frames; with fewer than {MIN_GOOD_FRAMES} the "
               "estimate is unstable (give more with --frames)", file=sys.stderr)
-    c0 = seq.color(idx[0])
-    d0 = seq.depth(idx[0])
-    K = seq.intrinsics if seq.intrinsics.width else seq.intrinsics.with_size(d0.shape[1], d0.shape[0])
-    frames = ((seq.color(i), seq.depth(i)) for i in idx)
+    c0, d0 = read(idx[0])
+    K = fit_intrinsics(K_flags, d0.shape[1], d0.shape[0], what="the depth image")
+    frames = (read(i) for i in idx)
     if not args.quiet:
         from tqdm import tqdm
 
@@ -83,7 +112,10 @@ def _run(args) -> int:
                   flush=True)
             return 1
         print(f"depthfill calibrate-rig: warning: {msg}", file=sys.stderr, flush=True)
-    write_rig_json(args.output, rig, extra={"estimated_from": str(seq.root), "frames": idx, "fit": info})
+    from pathlib import Path
+
+    write_rig_json(args.output, rig, extra={"estimated_from": str(Path(args.sequence_dir).resolve()), "frames": idx,
+                                            "fit": info})
     ratio = info["score"] / max(info["score_identity"], 1e-12)
     if ratio < REGISTERED_SCORE_RATIO and not (aniso > MAX_ANISOTROPY or baseline > MAX_BASELINE_M):
         print(f"depthfill calibrate-rig: warning: the fitted rig aligns depth edges with color edges only "
@@ -102,12 +134,27 @@ def register(subparsers) -> None:
                "  depthfill calibrate-rig ../shared/data/7scenes-redkitchen -o runs/rig-7scenes.json\n"
                "  depthfill complete --input ../shared/data/7scenes-redkitchen --out out/kitchen "
                "--rig runs/rig-7scenes.json\n"
-               "  depthfill calibrate-rig SEQ_DIR -o rig.json --frames 0:600:20 --name my-sensor\n",
+               "  depthfill calibrate-rig SEQ_DIR -o rig.json --frames 0:600:20 --name my-sensor\n"
+               "  depthfill calibrate-rig MY_PAIRS_DIR -o rig.json --camera kinect-v1 --depth-scale 1000\n",
         help="estimate color intrinsics + baseline of an unregistered RGB-D sequence",
         description="Fit the color camera (fx, fy, cx, cy, x/y baseline, roll) of a sequence whose depth and "
                     "color images are not registered, by aligning depth discontinuities with color edges. "
                     "Writes a rig JSON for `complete --rig` and `make-dataset fuse --rig`.")
-    p.add_argument("sequence_dir", help="sequence folder (7-Scenes or TUM layout)")
+    from ..io.depth import ENCODINGS
+    from ..io.intrinsics import CAMERA_PRESETS
+    from ..io.layouts import LAYOUTS
+
+    p.add_argument("sequence_dir", help="sequence folder, in any layout `complete --input` reads (7-Scenes, TUM, "
+                                        "ScanNet, Redwood, NYU raw, pairs NAME_color / NAME_depth); no poses needed")
+    p.add_argument("--layout", default="auto", choices=LAYOUTS, help="folder layout (default: auto-detect)")
+    p.add_argument("--intrinsics", help="the DEPTH camera's fx,fy,cx,cy (default: the folder's, e.g. its "
+                                        "camera-intrinsics.txt)")
+    p.add_argument("--intrinsics-json", help="the depth camera's intrinsics as Open3D JSON")
+    p.add_argument("--camera", choices=sorted(CAMERA_PRESETS), help="the depth camera's factory intrinsics")
+    p.add_argument("--depth-scale", type=float, default=None,
+                   help="depth units per metre (default: the layout's: 1000, TUM 5000)")
+    p.add_argument("--depth-encoding", default=None, choices=ENCODINGS, help="how the depth files store metres "
+                                                                             "(default: the layout's)")
     p.add_argument("-o", "--output", required=True, help="rig JSON to write")
     p.add_argument("--frames", default="auto",
                    help="frames to fit on: 'auto' (default: every 20th of the first 600, or ~30 spread over a "

@@ -505,3 +505,24 @@ def test_depth_scale_on_a_float_depth_file_is_warned(tmp_path, capsys):
     assert read_depth(tmp_path / "o.png", scale=5000)[0, 0] == pytest.approx(1.5)  # read as metres, written at 5000
     assert main(args) == 0
     assert "--depth-scale" not in capsys.readouterr().err
+
+
+def test_calibrate_rig_reads_a_folder_without_poses(tmp_path, capsys):
+    """It read only 7-Scenes (poses required, though the fit never uses them) and TUM folders: a user's own
+    recording as NAME_color / NAME_depth pairs, with the depth camera's --camera, fits the same rig."""
+    import shutil
+
+    from depthfill.geometry.register import read_rig_json
+    from tests.conftest import shared_data
+
+    src, seq = shared_data("7scenes-redkitchen"), tmp_path / "mine"
+    seq.mkdir()
+    for i in range(0, 600, 30):
+        shutil.copy(src / f"frame-{i:06d}.color.jpg", seq / f"f{i:06d}_color.jpg")
+        shutil.copy(src / f"frame-{i:06d}.depth.png", seq / f"f{i:06d}_depth.png")
+    assert main(["calibrate-rig", str(seq), "-o", str(tmp_path / "rig.json"), "--quiet"]) == 2
+    assert "no camera intrinsics in this folder (layout pairs)" in capsys.readouterr().err
+    assert main(["calibrate-rig", str(seq), "-o", str(tmp_path / "rig.json"), "--camera", "kinect-v1",
+                 "--quiet"]) == 0
+    rig = read_rig_json(tmp_path / "rig.json")
+    assert 515 < rig.color.fx < 535 and 0.02 < -rig.color_from_depth[0, 3] < 0.03
