@@ -173,8 +173,9 @@ class SolverInfo:
         n_nonpositive: pixels whose solved depth is at or below 0 m (the unbounded minimiser; see solve_depth).
         fallback: why "auto" left the Schur path for the direct solve it names in ``backend`` (e.g. CG did not
             converge), else None.
-        factorizer: the "schur" backend's factorisation of the missing pixels' block ("cholmod+redblack" with the
-            fast extra, "superlu+redblack" without it, about 2x slower; see docs/solver.md), else None.
+        factorizer: the "schur" backend's factorisation of the missing pixels' block: "cholmod" (the fast extra)
+            or "superlu" (about 2x slower), "+redblack" where the compiled kernels ran the red-black split
+            (docs/solver.md); None for the other backends.
         kernels: whether the compiled solve kernels ran (numba, the jit extra), None where not recorded.
     """
 

@@ -55,7 +55,9 @@ def register(subparsers) -> None:
                "  depthfill benchmark --dataset runs/data/kitchen --methods ours,smooth --out out/bench\n"
                "  depthfill benchmark --dataset runs/data/kitchen --methods ours,ours:occlusion_weighting=false "
                "--out out/ablation --panels 4\n"
-               "  depthfill benchmark --dataset runs/data/kitchen --methods ours --out out/bench --step score\n",
+               "  depthfill benchmark --dataset runs/data/kitchen --methods ours --out out/bench --step score\n"
+               "  depthfill benchmark --dataset runs/data/kitchen --out out/bench "
+               "--methods smooth,files:dir=MY_PREDS:scale=1000:name=mine   # your own method's predictions\n",
         help="score depth-completion methods on a dataset split as the paper does",
         description="Run METHODS over a depthfill dataset split, save one prediction per frame "
                     "(OUT/METHOD/pred/), and score them (per-frame CSV, pooled summary with the paper's "
@@ -67,8 +69,10 @@ def register(subparsers) -> None:
                    help=f"comma-separated method specs, METHOD[:key=value]...; METHOD one of "
                         f"{', '.join(method_names())} (e.g. ours,ours:occlusion_weighting=false,smooth; "
                         "net:ckpt=PATH[:representation=auto|N|DD|N+DD|D][:occlusion_weighting=false] any "
-                        "checkpoint; fcn[:ckpt=PATH] the FCN depth->depth baseline; runner keys keep=N, seed=S, "
-                        "name=LABEL, estimation=true (the depth-estimation setting of Table 4))")
+                        "checkpoint; fcn[:ckpt=PATH] the FCN depth->depth baseline; files:dir=PATH[:scale=U] your own "
+                        "predictions, one file per frame (PATH/NAME.npy metres, .png/.pgm/.tif 16-bit at scale= units "
+                        "per metre, default 4000, .exr/.pfm metres; refused in another unit); runner keys keep=N (not "
+                        "with files), seed=S, name=LABEL, estimation=true (the depth-estimation setting of Table 4))")
     p.add_argument("--out", required=True, help="benchmark folder (one sub-folder per method)")
     p.add_argument("--frames", type=int, default=None, help="only the first N frames of the split (default all)")
     p.add_argument("--step", choices=STEPS, default="all", help="predict, score, or all (default all)")
@@ -80,7 +84,9 @@ def register(subparsers) -> None:
     p.add_argument("--paper", choices=sorted(PAPER_TABLES), default=None,
                    help="also write OUT/paper_TABLE.md/.csv with the paper's numbers beside ours (default none)")
     p.add_argument("--panels", type=int, default=0, help="example pictures for the first N frames (default 0)")
-    p.add_argument("--overwrite", action="store_true", help="predict every frame again (default: resume)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="remove the methods' earlier predictions and scores in OUT and predict again (also with other "
+                        "settings or a rebuilt dataset; default: resume)")
     p.add_argument("--no-plots", action="store_true", help="skip the matplotlib plots (default: plot if installed)")
     p.add_argument("--quiet", action="store_true", help="no progress bars or notes (default: show them)")
     p.set_defaults(func=run)

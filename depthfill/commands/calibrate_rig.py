@@ -18,9 +18,9 @@ MIN_GOOD_FRAMES = 10
 #: (the cabinet's fit would shift pixels ~6 px at 1.5 m: fy/fx 1.035, a 17 mm x-baseline).
 REGISTERED_SCORE_RATIO = 1.5
 #: A fit whose color fx and fy differ by more than this fraction, or whose baseline is longer than this (metres),
-#: is warned as implausible (RGB-D sensors have square pixels and cameras a few cm apart; measured on 7-Scenes:
-#: every 10th of frames 0-299 gave fx / fy 604.9 / 475.5, every 30th a 1.4 m baseline; every 20th of 0-599
-#: 525.5 / 528.0 and 25 mm).
+#: is refused as implausible (not written; --force writes it): RGB-D sensors have square pixels and cameras a few
+#: cm apart; measured on 7-Scenes: every 10th of frames 0-299 gave fx / fy 604.9 / 475.5, every 30th a 1.4 m
+#: baseline; every 20th of 0-599 525.5 / 528.0 and 25 mm.
 MAX_ANISOTROPY = 0.05
 MAX_BASELINE_M = 0.10
 

@@ -956,7 +956,9 @@ def register(sub) -> None:
     out.add_argument("--save", default="", type=lambda s: [x.strip() for x in s.split(",") if x.strip()],
                      help="--input mode: extra outputs per frame, comma-separated from "
                           "normals,boundaries,weight,confidence,panel,ply,json")
-    out.add_argument("--overwrite", action="store_true", help="--input mode: redo frames whose outputs exist")
+    out.add_argument("--overwrite", action="store_true",
+                     help="--input mode: redo every selected frame, first removing its earlier outputs (needed to "
+                          "reuse an --out completed with other settings or from another input; docs/usage.md)")
     out.add_argument("--ply-min-confidence", type=float, default=0.0, metavar="C",
                      help="drop PLY points with confidence below C (0..1; underconstrained pixels have 0, so any "
                           "C > 0 drops them; default 0 = keep every point)")

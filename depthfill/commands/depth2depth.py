@@ -6,7 +6,8 @@ r"""`depthfill depth2depth`: a drop-in for the original release's solver binary,
 
 Like the original: depth PNGs hold 4000 x metres; the input depth is resampled to -xres/-yres with its
 nearest-neighbour rule, the tangent-weight image (1000 x W) bilinearly (corner-aligned, R2Grid::Resample);
-normals (the HDF5, or -input_nx/-input_ny/-input_nz PNGs, resampled nearest) must match the resolution;
+the HDF5 normals must match the solve's resolution (the -input_nx/-input_ny/-input_nz PNGs are resampled nearest,
+as the depth);
 rows are read bottom-up, so its -cy is OpenCV's H - 1 - cy; the output is clamped to [0, 65535] and
 truncated. Unlike the original it exits with status 0 on success (the original always exits 255), and
 -inertia_weight defaults to 1000 (the original's 0 pins one random pixel instead of the raw depth); a
@@ -289,7 +290,8 @@ def register(sub) -> None:
     p.add_argument("-v", action="store_true", help="print the solver record as JSON")
     original = p.add_argument_group("the original's other flags", "accepted and without effect here: "
                                     + ", ".join(f"-{f}" for f in NO_OP_FLAGS) + "; refused with the reason: "
-                                    + ", ".join(f"-{f}" for f in (*UNSUPPORTED_FLAGS, *NONZERO_UNSUPPORTED)))
+                                    + ", ".join(f"-{f}" for f in UNSUPPORTED_FLAGS) + ", and "
+                                    + " / ".join(f"-{f}" for f in NONZERO_UNSUPPORTED) + " other than 0")
     for flag in ("csparse", "debug", "ceres", "splm", "normalize_tangent_vectors"):
         original.add_argument(f"-{flag}", action="store_true", help=argparse.SUPPRESS)
     for flag in ("minimum_depth", "maximum_depth", "normal_weight", "range_weight"):
