@@ -203,6 +203,50 @@ def _alive(pid: int) -> bool:
     return True
 
 
+LOCK_NAME = ".depthfill.lock"
+
+
+@contextlib.contextmanager
+def folder_lock(folder, *, what: str = "a depthfill run"):
+    """Hold ``folder``'s lock file (FOLDER/.depthfill.lock, holding this process's pid and host) while the block
+    runs: a second run writing into the same folder meanwhile is refused (InputError naming the holder) instead of
+    completing the same frames twice or deleting the other's files with --overwrite. A lock left by a process
+    that died (SIGKILL) on this host is taken over."""
+    import socket
+
+    folder = Path(folder)
+    path = folder / LOCK_NAME
+    me = f"{os.getpid()} {socket.gethostname()}"
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            try:
+                pid_text, _, host = path.read_text().partition(" ")
+                pid = int(pid_text)
+            except (OSError, ValueError):
+                pid, host = -1, ""
+            if pid > 0 and host.strip() == socket.gethostname() and not _alive(pid):
+                path.unlink(missing_ok=True)  # its holder died: taken over
+                continue
+            where = f"process {pid} on {host.strip() or 'another host'}" if pid > 0 else "another process"
+            raise InputError(f"{folder} is in use by {what} ({where}; {path}): wait for it, or give another "
+                             "folder (remove the lock file only if no such run is alive)") from None
+        except OSError as exc:
+            raise InputError(f"cannot lock {folder}: {_why(exc)}") from None
+        with os.fdopen(fd, "w") as f:
+            f.write(me)
+        break
+    try:
+        yield path
+    finally:
+        try:
+            if path.read_text() == me:
+                path.unlink()
+        except OSError:
+            pass
+
+
 def json_safe(value):
     """``value`` with every non-finite float (NaN: a precision with no predicted pixel; inf: no validation yet)
     as None, so that the JSON written is JSON (null), not Python's NaN / Infinity."""

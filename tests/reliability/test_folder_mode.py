@@ -394,3 +394,23 @@ def test_a_resume_over_an_edited_rig_file_is_refused(frame, cli, tmp_path):
     rc, out, err = cli("complete", "--input", seq, "--out", res, "--method", "smooth", "--rig", tmp_path / "rig.json",
                        "--workers", "1")
     assert rc == 2 and "rig_record differ" in err
+
+
+def test_a_second_run_into_the_same_out_is_refused_while_the_first_runs(frame, cli):
+    """Nothing stopped two runs writing into one --out (both completed the same frames; an --overwrite of one could
+    delete the other's files): OUT/.depthfill.lock names the live holder; a dead holder's lock is taken over."""
+    import socket
+
+    d, _ = frame
+    seq, res = _seq(d, 2), d / "res"
+    res.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (res / ".depthfill.lock").write_text(f"{holder.pid} {socket.gethostname()}")
+        rc, out, err = _run(cli, seq, res, "--workers", "1")
+        assert rc == 2 and f"is in use by depthfill complete --input (process {holder.pid}" in err
+    finally:
+        holder.kill()
+        holder.wait()
+    rc, out, err = _run(cli, seq, res, "--workers", "1")  # its holder is gone
+    assert rc == 0 and "2 done" in out and not (res / ".depthfill.lock").exists()
