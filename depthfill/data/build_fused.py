@@ -410,10 +410,11 @@ def _cameras(sequence, rig, crop):
         rig = load_rig(rig)
         if (rig.depth.width, rig.depth.height) != (K0.width, K0.height) or not np.allclose(
                 rig.depth.K, K0.K, atol=1e-6):
-            raise InputError(f"rig {rig.name!r}: its depth camera {rig.depth} is not the sequence's {K0}")
+            raise InputError(f"rig {rig.name or '(unnamed)'!r}: its depth camera {rig.depth} is not the sequence's "
+                             f"{K0}")
         if rig.has_distortion:
-            raise InputError(f"rig {rig.name!r} states lens distortion, which make-dataset fuse does not model "
-                             "(its fusion and renders are pinhole): give a rig without distortion")
+            raise InputError(f"rig {rig.name or '(unnamed)'!r} states lens distortion, which make-dataset fuse does "
+                             "not model (its fusion and renders are pinhole): give a rig without distortion")
     K_native = rig.color if rig is not None else K0
     if crop is not None:
         if isinstance(crop, str) or np.shape(crop) != (4,):

@@ -652,5 +652,6 @@ def common_view_crop(rig) -> tuple[int, int, int, int]:
     """
     rig = load_rig(rig)
     if rig.common_view is None:
-        raise InputError(f"rig {rig.name!r} states no common_view box: give the crop as LEFT,TOP,WIDTH,HEIGHT")
+        raise InputError(f"rig {rig.name or '(unnamed)'!r} states no common_view box: give the crop as "
+                         "LEFT,TOP,WIDTH,HEIGHT")
     return rig.common_view
