@@ -371,7 +371,8 @@ def write_outputs(result, paths: Mapping[str, str | Path], *, color: np.ndarray,
         name beside its path (:func:`depthfill.io.atomic.temporary_path`), in the order of ``paths``, then all are
         renamed into place: when a write fails, the temporaries go and the files already at those paths (an
         earlier run's) are left as they were; when a rename fails (rare: the folder changed meanwhile), the files
-        of this set renamed already are removed. No partial set is left.
+        of this set renamed already are removed, so the frame is incomplete (an earlier run's files of the kinds
+        not yet renamed stay) and a folder run's resume does it again.
     """
     _check_kinds(paths)
     check_number(ply_min_confidence, "ply_min_confidence", low=0, high=1, allow_none=True)  # > 1 drops every point

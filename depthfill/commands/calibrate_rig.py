@@ -98,8 +98,9 @@ def _run(args) -> int:
         raise InputError(f"the rig fit diverged on these {len(idx)} frames ({exc}): use more frames, from "
                          "different viewpoints (--frames)") from None
     if not info["score_identity"] > 0:
-        raise InputError(f"the color images of these {len(idx)} frames have no edges at the depth's edges (untextured "
-                         "or blank images?): nothing to align, no rig written")
+        raise InputError(f"nothing to align on these {len(idx)} frames: no color edges at the depth's discontinuities "
+                         "(depth without discontinuities, e.g. a flat wall or a wrong --depth-scale, or blank / "
+                         "untextured color images); no rig written")
     print(json.dumps({"rig": rig.to_dict(), "fit": info}, indent=1))
     aniso = abs(rig.color.fx / rig.color.fy - 1.0)
     baseline = float(np.linalg.norm(rig.color_from_depth[:3, 3]))
@@ -164,5 +165,5 @@ def register(subparsers) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace an existing -o file")
     p.add_argument("--force", action="store_true",
                    help="write a fit that is not a plausible RGB-D rig (fx / fy more than 5%% apart or a baseline "
-                        "over 10 cm; refused with exit status 1 otherwise)")
+                        "over 10 cm; refused with exit status 1 otherwise); over 30 cm --rig refuses it all the same")
     p.set_defaults(func=_run)

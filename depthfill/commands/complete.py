@@ -689,8 +689,26 @@ def _check_out_holds_no_input(out_dir: Path, frames) -> None:
                                  "with them; write them to a folder of their own")
 
 
-def run_folder(args) -> int:
+def _lock_out(out_dir: Path, lock) -> None:
+    """Take --out's folder lock into the ExitStack ``lock`` (once: where the folder exists already, before its run
+    record is read, so that a run finishing meanwhile is seen)."""
+    if getattr(lock, "held", False) or not out_dir.is_dir():
+        return
+    from ..io.atomic import folder_lock
 
+    lock.enter_context(folder_lock(out_dir, what="depthfill complete --input"))
+    lock.held = True
+
+
+def run_folder(args) -> int:
+    """`complete --input`: one run writes into an --out at a time (its lock held throughout)."""
+    import contextlib
+
+    with contextlib.ExitStack() as lock:
+        return _run_folder(args, lock)
+
+
+def _run_folder(args, lock) -> int:
     from ..io.layouts import detect_layout
 
     from ..io.atomic import remove_stale_temporaries
@@ -701,6 +719,7 @@ def run_folder(args) -> int:
     from ..io.atomic import check_output_folder
 
     check_output_folder(out_dir, what="--out")
+    _lock_out(out_dir, lock)
     if args.out_ext == ".exr":
         from ..io.depth import check_exr_writer
 
@@ -761,7 +780,10 @@ def run_folder(args) -> int:
     if diff and not args.overwrite:
         raise InputError(f"--out {out_dir} holds frames completed with other settings ({', '.join(diff)} "
                          "differ): use another --out, or --overwrite to redo them all")
-    recorded = {} if args.overwrite else _recorded_inputs(record)
+    recorded = _recorded_inputs(record)
+    # a record that lists its finished frames (this version's) vouches for those alone; an older one for every
+    # frame whose outputs are there
+    listed = isinstance((record or {}).get("frames"), dict)
     jobs, skipped, earlier, changed = [], 0, [], []
     stamps = {}  # each frame's input files as they are before it is completed (what its outputs were made from)
     for fr in frames:
@@ -771,10 +793,11 @@ def run_folder(args) -> int:
         earlier += [p for p in outputs.values() if p.exists()]
         stamps[fr.name] = _input_fingerprint(fr)
         if not args.overwrite and all(p.exists() for p in outputs.values()):
-            if fr.name not in recorded or recorded[fr.name] == stamps[fr.name]:  # (not in it: an older run's)
+            if (fr.name in recorded and recorded[fr.name] == stamps[fr.name]) or (not listed and
+                                                                                 fr.name not in recorded):
                 skipped += 1
                 continue
-            changed.append(fr.name)  # its input files were replaced or edited since: done again
+            changed.append(fr.name)  # inputs replaced or edited since, or not recorded as finished: done again
         scale = _depth_scale(args.depth_scale, fr.depth, layout.depth_scale)
         jobs.append(FrameJob(fr.name, fr.color, fr.depth, scale, invalid, fr.intrinsics if own else K, options,
                              outputs, args.resize, _out_scale(args, scale), rig, args.ply_min_confidence,
@@ -787,83 +810,83 @@ def run_folder(args) -> int:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"--out {out_dir}: cannot create the folder ({exc.strerror})") from None
-    from ..io.atomic import folder_lock
+    _lock_out(out_dir, lock)  # (now that the folder exists, if it did not before)
+    remove_stale_temporaries(out_dir)  # left by a run killed with SIGKILL
+    if earlier and not args.overwrite and not (out_dir / RUN_SETTINGS_NAME).is_file():
+        raise InputError(f"--out {out_dir} holds files with this run's output names that no depthfill run recorded "
+                         f"({len(earlier)}, e.g. {earlier[0].name}; a run records its settings in "
+                         f"{RUN_SETTINGS_NAME}): give another --out, or --overwrite to redo those frames")
+    if args.overwrite:  # redone, not kept: an interrupted run then resumes without mixing settings
+        # every kind of output of the frames to redo, and with other settings every frame's (a resume would take
+        # those made before as done under the new record)
+        if diff:
+            stale = {fr.name: [p for p in _all_outputs(out_dir, fr.name) if p.exists()] for fr in layout.frames}
+        elif diff == []:
+            stale = {fr.name: [p for p in _all_outputs(out_dir, fr.name) if p.exists()] for fr in frames}
+        else:  # no run recorded: only the files this run writes (others named alike are not known to be ours)
+            stale = {fr.name: [p for p in frame_outputs(out_dir / fr.name, args.save, args.out_ext).values()
+                               if p.exists()] for fr in frames}
+        stale = {name: paths for name, paths in stale.items() if paths}
+        for p in (p for paths in stale.values() for p in paths):
+            p.unlink(missing_ok=True)
+        if stale:
+            print(f"[complete] --overwrite: removed the earlier outputs of {len(stale)} frame(s) "
+                  f"({sum(map(len, stale.values()))} files)")
+        # the record keeps the frames it vouched for that were not cleared (same settings, outside --limit)
+        cleared = set(stale) | {fr.name for fr in frames}
+        recorded = {} if diff or diff is None else {k: v for k, v in recorded.items() if k not in cleared}
+    if changed:
+        print(f"[complete] {len(changed)} frame(s) whose input files changed since they were completed, or that the "
+              f"run record does not list as finished, are completed again (e.g. {changed[0]})", file=sys.stderr)
+    # a changed frame stays recorded as changed until it is done again (a failed redo is not "done")
+    done_inputs = {**recorded, **{name: "changed since completed" for name in changed}}
+    _write_run_settings(out_dir, settings, done_inputs)
+    print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
+          f"{len(jobs)} to do, {args.workers} worker(s)")
+    if args.adapt_sequence and jobs:
+        adapted = _adapt_to_folder(args, [fr for fr in frames if fr.name not in unreadable], K, rig, invalid,
+                                   layout, out_dir, device)
+        if adapted is not None:
+            from ..pipeline import BORDER_BAND_ADAPTED
 
-    with folder_lock(out_dir, what="depthfill complete --input"):  # one run writes into a folder at a time
-        remove_stale_temporaries(out_dir)  # left by a run killed with SIGKILL
-        if earlier and not args.overwrite and not (out_dir / RUN_SETTINGS_NAME).is_file():
-            raise InputError(f"--out {out_dir} holds files with this run's output names that no depthfill run recorded "
-                             f"({len(earlier)}, e.g. {earlier[0].name}; a run records its settings in "
-                             f"{RUN_SETTINGS_NAME}): give another --out, or --overwrite to redo those frames")
-        if args.overwrite:  # redone, not kept: an interrupted run then resumes without mixing settings
-            # every kind of output of the frames to redo, and with other settings every frame's (a resume would take
-            # those made before as done under the new record)
-            if diff:
-                stale = {fr.name: [p for p in _all_outputs(out_dir, fr.name) if p.exists()] for fr in layout.frames}
-            elif diff == []:
-                stale = {fr.name: [p for p in _all_outputs(out_dir, fr.name) if p.exists()] for fr in frames}
-            else:  # no run recorded: only the files this run writes (others named alike are not known to be ours)
-                stale = {fr.name: [p for p in frame_outputs(out_dir / fr.name, args.save, args.out_ext).values()
-                                   if p.exists()] for fr in frames}
-            stale = {name: paths for name, paths in stale.items() if paths}
-            for p in (p for paths in stale.values() for p in paths):
-                p.unlink(missing_ok=True)
-            if stale:
-                print(f"[complete] --overwrite: removed the earlier outputs of {len(stale)} frame(s) "
-                      f"({sum(map(len, stale.values()))} files)")
-            recorded = {}
-        if changed:
-            print(f"[complete] {len(changed)} frame(s) whose input files changed since they were completed are "
-                  f"completed again (e.g. {changed[0]})", file=sys.stderr)
-        # a changed frame stays recorded as changed until it is done again (a failed redo is not "done")
-        done_inputs = {**recorded, **{name: "changed since completed" for name in changed}}
-        _write_run_settings(out_dir, settings, done_inputs)
-        print(f"[complete] {root}: layout {layout.layout}, {len(frames)} frames, {skipped} already done, "
-              f"{len(jobs)} to do, {args.workers} worker(s)")
-        if args.adapt_sequence and jobs:
-            adapted = _adapt_to_folder(args, [fr for fr in frames if fr.name not in unreadable], K, rig, invalid,
-                                       layout, out_dir, device)
-            if adapted is not None:
-                from ..pipeline import BORDER_BAND_ADAPTED
-
-                args.model = str(adapted)  # the workers load the adapted network
-                if args.border_band is None:
-                    jobs = [dataclasses.replace(j, options=dict(j.options, border_band=BORDER_BAND_ADAPTED))
-                            for j in jobs]
-        # threads per worker: in this process (one local worker) as for a single frame (measured unless given); per
-        # worker process --threads or $DEPTHFILL_THREADS as given (checked here, not in each worker), else 1 (the
-        # workers share the cores)
-        if jobs:  # (none: every frame done already, or unreadable) the same jobs and worker function on local
-            # processes or Ray actors
-            here = getattr(args, "engine", "local") == "local" and (args.workers <= 1 or len(jobs) <= 1)
-            worker_threads = resolve_threads(args.threads) if here or args.threads or os.environ.get(THREADS_ENV) else 1
-            finished = [0]
-            done: list[str] = []
-            try:
-                failures += _run_jobs(jobs, args, device, network, worker_threads, finished, done)
-            except (KeyboardInterrupt, SystemExit) as exc:  # Ctrl-C, or SIGTERM (cli: SystemExit 143)
-                again = ("the same command without --overwrite resumes" if args.overwrite
-                         else "the same command resumes")
-                how = "interrupted" if isinstance(exc, KeyboardInterrupt) else "stopped"
-                print(f"\n[complete] {how}: {finished[0]} of {len(jobs)} frames finished in this run, {skipped} "
-                      f"before it; {again} (finished frames are skipped)", file=sys.stderr)
-                raise
-            finally:  # the workers have stopped: what a killed one left half-written goes, the finished are recorded
-                remove_stale_temporaries(out_dir)
-                done_inputs.update({name: stamps[name] for name in done})
-                _write_run_settings(out_dir, settings, done_inputs)
-        for name, err in failures:
-            if name in unreadable:  # (the others were said as they happened)
-                print(f"[complete] {name}: error: {err}", file=sys.stderr)
-        if failures:
-            print(f"[complete] failed: {', '.join(name for name, _ in failures[:10])}"
-                  + (f" and {len(failures) - 10} more" if len(failures) > 10 else ""), file=sys.stderr)
-        n_done = len(jobs) - (len(failures) - len(unreadable))
-        limited = len(layout.frames) - len(frames)
-        print(f"[complete] {len(frames)} frame(s): {n_done} done, {skipped} skipped (already done), "
-              f"{len(failures)} failed; outputs in {out_dir}"
-              + (f" ({limited} more in {root} left out by --limit)" if limited else ""))
-        return 1 if failures else 0
+            args.model = str(adapted)  # the workers load the adapted network
+            if args.border_band is None:
+                jobs = [dataclasses.replace(j, options=dict(j.options, border_band=BORDER_BAND_ADAPTED))
+                        for j in jobs]
+    # threads per worker: in this process (one local worker) as for a single frame (measured unless given); per
+    # worker process --threads or $DEPTHFILL_THREADS as given (checked here, not in each worker), else 1 (the
+    # workers share the cores)
+    if jobs:  # (none: every frame done already, or unreadable) the same jobs and worker function on local
+        # processes or Ray actors
+        here = getattr(args, "engine", "local") == "local" and (args.workers <= 1 or len(jobs) <= 1)
+        worker_threads = resolve_threads(args.threads) if here or args.threads or os.environ.get(THREADS_ENV) else 1
+        finished = [0]
+        done: list[str] = []
+        try:
+            failures += _run_jobs(jobs, args, device, network, worker_threads, finished, done)
+        except (KeyboardInterrupt, SystemExit) as exc:  # Ctrl-C, or SIGTERM (cli: SystemExit 143)
+            again = ("the same command without --overwrite resumes" if args.overwrite
+                     else "the same command resumes")
+            how = "interrupted" if isinstance(exc, KeyboardInterrupt) else "stopped"
+            print(f"\n[complete] {how}: {finished[0]} of {len(jobs)} frames finished in this run, {skipped} "
+                  f"before it; {again} (finished frames are skipped)", file=sys.stderr)
+            raise
+        finally:  # the workers have stopped: what a killed one left half-written goes, the finished are recorded
+            remove_stale_temporaries(out_dir)
+            done_inputs.update({name: stamps[name] for name in done})
+            _write_run_settings(out_dir, settings, done_inputs)
+    for name, err in failures:
+        if name in unreadable:  # (the others were said as they happened)
+            print(f"[complete] {name}: error: {err}", file=sys.stderr)
+    if failures:
+        print(f"[complete] failed: {', '.join(name for name, _ in failures[:10])}"
+              + (f" and {len(failures) - 10} more" if len(failures) > 10 else ""), file=sys.stderr)
+    n_done = len(jobs) - (len(failures) - len(unreadable))
+    limited = len(layout.frames) - len(frames)
+    print(f"[complete] {len(frames)} frame(s): {n_done} done, {skipped} skipped (already done), "
+          f"{len(failures)} failed; outputs in {out_dir}"
+          + (f" ({limited} more in {root} left out by --limit)" if limited else ""))
+    return 1 if failures else 0
 
 
 def _device(args) -> str:

@@ -448,10 +448,11 @@ def _check_option_names(spec: MethodSpec) -> None:
                          f"{', '.join(valid) or 'none'} (and keep, seed, name, estimation)")
 
 
-def check_available(method) -> None:
+def check_available(method, *, out=None) -> None:
     """Fail early (InputError) when a method cannot run here: "ours", "net" or "fcn" given a network file
     that does not exist (the message of "fcn" names the command that trains one; without ``ckpt=`` it uses the
-    bundled FCN), or a network without the heads the method needs."""
+    bundled FCN), or a network without the heads the method needs; "files" given a folder that is not there, or
+    that lies in its own folder of the benchmark ``out`` (which the predict step rewrites)."""
     spec = as_spec(method)
     _check_option_names(spec)
     if spec.base == FILES:
@@ -459,6 +460,13 @@ def check_available(method) -> None:
         folder = Path(str(opts["dir"]))
         if not folder.is_dir():
             raise InputError(f"method {spec.label!r}: its folder of predictions {folder} does not exist")
+        if out is not None:
+            from .predict import method_dir
+
+            mdir = method_dir(out, spec).resolve()
+            if folder.resolve() == mdir or folder.resolve().is_relative_to(mdir):
+                raise InputError(f"method {spec.label!r}: dir={folder} is inside its own benchmark folder {mdir}, "
+                                 "which the predict step rewrites: copy the files elsewhere first")
         scale = opts.get("scale", FILES_DEFAULT_SCALE)
         if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not (np.isfinite(scale) and scale > 0):
             raise InputError(f"method {spec.label!r}: scale must be the units per metre of integer files "

@@ -108,8 +108,9 @@ def _earlier_summaries(out: Path, ds, *, skip: set, log=None) -> dict[str, dict]
             s = read_summary(path)
         except (OSError, ValueError, AttributeError):
             continue
-        label = (s.get("method") or {}).get("label")
-        if not (isinstance(s, dict) and label) or label in skip:
+        method = s.get("method") if isinstance(s, dict) else None
+        label = method.get("label") if isinstance(method, dict) else None
+        if not label or label in skip:
             continue
         if s.get("frames_digest") == digest:
             found[label] = s
@@ -159,7 +160,7 @@ def run_benchmark(dataset, methods: Sequence, out, *, split: str = "val", frames
         raise InputError(f"panels must be a whole number >= 0, got {panels!r}")
     if step in ("predict", "all"):
         for spec in specs:
-            check_available(spec)
+            check_available(spec, out=out)
     say = log or (lambda _msg: None)
     t0 = time.perf_counter()
     ds = _as_set(dataset, split, frames)

@@ -51,17 +51,26 @@ def _rigid(T, *, name: str = "color_from_depth") -> np.ndarray:
                          f"{ROTATION_TOL:g}), determinant {np.linalg.det(R):.3f} (must be +1), last row "
                          f"{T[3].tolist()} (must be 0 0 0 1)")
     if dev > 1e-9:
+        if dev > 1e-6:
+            warn_input(f"{name}'s rotation is {dev:.1e} from orthonormal (printed with few decimals?): the nearest "
+                       "rotation is used")
         U, _, Vt = np.linalg.svd(R)
         T = T.copy()
         T[:3, :3] = U @ Vt
-    t = float(np.linalg.norm(T[:3, 3]))
+    return T
+
+
+def _check_baseline(T: np.ndarray, *, name: str = "color_from_depth") -> None:
+    """A rig read from a user's record: a translation beyond an RGB-D sensor's is another unit (InputError above
+    BASELINE_MAX_M) or a doubtful one (a warning above BASELINE_WARN_M). Not applied to the rigs calibrate-rig's
+    optimiser tries (it judges its fit itself)."""
+    t = float(np.linalg.norm(np.asarray(T)[:3, 3]))
     if t > BASELINE_MAX_M:
         raise InputError(f"{name}'s translation is {t:g}: metres expected, and an RGB-D sensor's color and depth "
                          f"cameras are 2-8 cm apart (a Kinect's 0.025); millimetres? divide it by 1000")
     if t > BASELINE_WARN_M:
         warn_input(f"{name}'s translation is {t:.3f} m: more than an RGB-D sensor's 2-8 cm baseline (metres "
                    "expected; centimetres?)")
-    return T
 
 
 def _distortion(coeffs, side: str) -> tuple | None:
@@ -170,21 +179,25 @@ class Rig:
             raise InputError(f"not a rig record (a JSON object with depth, color, color_from_depth), got "
                              f"{type(data).__name__}")
         unknown = sorted(set(data) - set(RIG_KEYS) - set(RIG_INFO_KEYS))
-        if unknown:
-            hints = [f"{k} (did you mean {m[0]}?)" if (m := difflib.get_close_matches(k, RIG_KEYS, n=1)) else k
-                     for k in unknown]
-            raise InputError(f"rig record: unknown key(s) {', '.join(hints)}; a rig has {', '.join(RIG_KEYS)} "
+        near = {k: m[0] for k in unknown if (m := difflib.get_close_matches(k, RIG_KEYS, n=1, cutoff=0.8))}
+        if near:  # a misspelt key of a rig: refused (it would be dropped without a word)
+            hints = ", ".join(f"{k} (did you mean {m}?)" for k, m in near.items())
+            raise InputError(f"rig record: unknown key(s) {hints}; a rig has {', '.join(RIG_KEYS)} "
                              "(docs/registration.md, \"Rig JSON\")")
+        if unknown:  # others (a date, a serial number): not read, said
+            warn_input(f"rig record: key(s) {', '.join(unknown)} are not read (a rig has {', '.join(RIG_KEYS)})")
         missing = [k for k in ("depth", "color", "color_from_depth") if k not in data]
         if missing:
             raise InputError(f"not a rig record: it lacks {', '.join(missing)} (needs depth, color, color_from_depth)")
         try:
-            return cls(Intrinsics(**data["depth"]), Intrinsics(**data["color"]), data["color_from_depth"],
-                       str(data.get("name", "")), data.get("common_view"), data.get("depth_distortion"),
-                       data.get("color_distortion"))
+            rig = cls(Intrinsics(**data["depth"]), Intrinsics(**data["color"]), data["color_from_depth"],
+                      str(data.get("name", "")), data.get("common_view"), data.get("depth_distortion"),
+                      data.get("color_distortion"))
         except TypeError as exc:
             raise InputError(f"rig record: depth and color must be intrinsics (fx, fy, cx, cy, width, height): "
                              f"{exc}") from None
+        _check_baseline(rig.color_from_depth)
+        return rig
 
 
 #: The keys of a rig's JSON record.
@@ -378,27 +391,55 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
     if backend == "opencv" and not in_front:
         raise InputError("backend='opencv': some depth pixels land behind the color camera, which OpenCV's "
                          "registerDepth does not drop; use backend='auto' or 'numpy'")
-    if fn is not None and fits and in_front:
-        out = fn(rig.depth.K, Kc.K, None, np.ascontiguousarray(T, dtype=np.float64),
-                 np.ascontiguousarray(d, dtype=np.float32), (W, H))
-        out = np.asarray(out, dtype=np.float32)
-        out[~np.isfinite(out) | (out < 0)] = 0.0
-        return drop_show_through(out) if zoom > 1.0 else out
-    v, u = np.nonzero(d > 0)
-    pts = backproject(d, rig.depth)[v, u].astype(np.float64)
-    pc = pts @ T[:3, :3].T + T[:3, 3]
-    z = pc[:, 2]
-    front = z > 1e-6
-    pc, z = pc[front], z[front]
-    uc = np.rint(Kc.fx * pc[:, 0] / z + Kc.cx).astype(np.int64)
-    vc = np.rint(Kc.fy * pc[:, 1] / z + Kc.cy).astype(np.int64)
-    inside = (uc >= 0) & (uc < W) & (vc >= 0) & (vc < H)
-    idx, z = vc[inside] * W + uc[inside], z[inside]
-    out = np.full(H * W, np.inf)
-    np.minimum.at(out, idx, z)
-    out[~np.isfinite(out)] = 0.0
-    out = out.reshape(H, W).astype(np.float32)
-    return drop_show_through(out) if zoom > 1.0 else out
+    use_opencv = fn is not None and fits and in_front
+
+    def warp(dd: np.ndarray) -> np.ndarray:
+        """Forward-warp the (undistorted) depth ``dd`` into the (W, H) color grid, nearest surface winning."""
+        if use_opencv:
+            o = fn(rig.depth.K, Kc.K, None, np.ascontiguousarray(T, dtype=np.float64),
+                   np.ascontiguousarray(dd, dtype=np.float32), (W, H))
+            o = np.asarray(o, dtype=np.float32)
+            o[~np.isfinite(o) | (o < 0)] = 0.0
+            return o
+        v, u = np.nonzero(dd > 0)
+        pts = backproject(dd, rig.depth)[v, u].astype(np.float64)
+        pc = pts @ T[:3, :3].T + T[:3, 3]
+        z = pc[:, 2]
+        front = z > 1e-6
+        pc, z = pc[front], z[front]
+        uc = np.rint(Kc.fx * pc[:, 0] / z + Kc.cx).astype(np.int64)
+        vc = np.rint(Kc.fy * pc[:, 1] / z + Kc.cy).astype(np.int64)
+        inside = (uc >= 0) & (uc < W) & (vc >= 0) & (vc < H)
+        idx, z = vc[inside] * W + uc[inside], z[inside]
+        o = np.full(H * W, np.inf)
+        np.minimum.at(o, idx, z)
+        o[~np.isfinite(o)] = 0.0
+        return o.reshape(H, W).astype(np.float32)
+
+    out = warp(d)
+    if zoom <= 1.0:  # no gaps between the samples of a surface
+        return out
+    # into a finer grid: a far sample in a gap of a near surface is dropped, unless it was a gap of its own in
+    # the depth image already (a real one-pixel opening: a wall between two chair slats), which is kept
+    slits = np.where(_nearer_on_both_sides(d), d, 0).astype(np.float32)
+    if not slits.any():
+        return drop_show_through(out)
+    src = warp(slits)
+    return drop_show_through(out, keep=(src > 0) & (np.abs(src - out) <= 1e-6 * np.maximum(out, 1.0)))
+
+
+def _nearer_on_both_sides(d: np.ndarray, rel: float | None = None) -> np.ndarray:
+    """Pixels of ``d`` (metres, 0 = missing) with a sample more than ``rel`` nearer on both of their sides (left and
+    right, or above and below)."""
+    rel = SHOW_THROUGH_REL if rel is None else rel
+    pad = np.pad(d, 1)
+    limit = d * np.float32(1.0 - rel)
+
+    def nearer(n):
+        return (n > 0) & (n < limit)
+
+    return (d > 0) & ((nearer(pad[1:-1, :-2]) & nearer(pad[1:-1, 2:]))
+                      | (nearer(pad[:-2, 1:-1]) & nearer(pad[2:, 1:-1])))
 
 
 #: A registered pixel with a nearer surface on both sides of it (left and right, or above and below) by more
@@ -406,7 +447,8 @@ def register_depth(depth, rig: Rig, *, size: tuple[int, int] | None = None, back
 SHOW_THROUGH_REL = 0.05
 
 
-def drop_show_through(depth: np.ndarray, *, rel: float = SHOW_THROUGH_REL) -> np.ndarray:
+def drop_show_through(depth: np.ndarray, *, rel: float = SHOW_THROUGH_REL,
+                      keep: np.ndarray | None = None) -> np.ndarray:
     """Remove the far surface seen through the gaps of a nearer one after a forward warp into a finer grid.
 
     Splatting one sample per depth pixel into a color camera of a longer focal length (zoom > 1) leaves 1-pixel
@@ -418,19 +460,16 @@ def drop_show_through(depth: np.ndarray, *, rel: float = SHOW_THROUGH_REL) -> np
     Args:
         depth: (H, W) float32 metres, 0 = missing (a registered depth).
         rel: relative depth margin (default :data:`SHOW_THROUGH_REL`).
+        keep: (H, W) bool, pixels never dropped (:func:`register_depth` passes the samples that were such a gap in
+            the depth image itself: a real opening, not a splatting gap).
 
     Returns:
         (H, W) float32 metres, those pixels set to 0 (missing: the solve fills them from the near surface).
     """
     d = np.asarray(depth, np.float32)
-    pad = np.pad(d, 1)
-    limit = d * np.float32(1.0 - rel)
-
-    def nearer(n):
-        return (n > 0) & (n < limit)
-
-    through = (d > 0) & ((nearer(pad[1:-1, :-2]) & nearer(pad[1:-1, 2:]))
-                         | (nearer(pad[:-2, 1:-1]) & nearer(pad[2:, 1:-1])))
+    through = _nearer_on_both_sides(d, rel)
+    if keep is not None:
+        through &= ~np.asarray(keep, bool)
     if not through.any():
         return d
     out = d.copy()

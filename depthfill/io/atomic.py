@@ -208,43 +208,46 @@ LOCK_NAME = ".depthfill.lock"
 
 @contextlib.contextmanager
 def folder_lock(folder, *, what: str = "a depthfill run"):
-    """Hold ``folder``'s lock file (FOLDER/.depthfill.lock, holding this process's pid and host) while the block
-    runs: a second run writing into the same folder meanwhile is refused (InputError naming the holder) instead of
-    completing the same frames twice or deleting the other's files with --overwrite. A lock left by a process
-    that died (SIGKILL) on this host is taken over."""
+    """Hold ``folder``'s lock (an exclusive ``flock`` on FOLDER/.depthfill.lock, which names the holder: pid and
+    host) while the block runs: a second run writing into the same folder meanwhile is refused (InputError naming
+    the holder) instead of completing the same frames twice or deleting the other's files with --overwrite. The
+    kernel releases the lock when its process ends, however it ends, so there is nothing stale to take over; the
+    file stays (empty when free). Where ``fcntl`` is missing (Windows) the block runs unlocked."""
     import socket
 
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield None
+        return
     folder = Path(folder)
     path = folder / LOCK_NAME
-    me = f"{os.getpid()} {socket.gethostname()}"
-    for _ in range(2):
-        try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            try:
-                pid_text, _, host = path.read_text().partition(" ")
-                pid = int(pid_text)
-            except (OSError, ValueError):
-                pid, host = -1, ""
-            if pid > 0 and host.strip() == socket.gethostname() and not _alive(pid):
-                path.unlink(missing_ok=True)  # its holder died: taken over
-                continue
-            where = f"process {pid} on {host.strip() or 'another host'}" if pid > 0 else "another process"
-            raise InputError(f"{folder} is in use by {what} ({where}; {path}): wait for it, or give another "
-                             "folder (remove the lock file only if no such run is alive)") from None
-        except OSError as exc:
-            raise InputError(f"cannot lock {folder}: {_why(exc)}") from None
-        with os.fdopen(fd, "w") as f:
-            f.write(me)
-        break
     try:
-        yield path
-    finally:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise InputError(f"cannot lock {folder}: {_why(exc)}") from None
+    try:
         try:
-            if path.read_text() == me:
-                path.unlink()
-        except OSError:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 200, 0).decode("utf-8", "replace").strip() or "another process"
+            raise InputError(f"{folder} is in use by {what} ({holder}; {path}): wait for it, or give another "
+                             "folder") from None
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"process {os.getpid()} on {socket.gethostname()}".encode(), 0)
+        except OSError:  # (only information for the next one)
             pass
+        try:
+            yield path
+        finally:
+            try:
+                os.ftruncate(fd, 0)
+            except OSError:
+                pass
+            fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)
 
 
 def json_safe(value):

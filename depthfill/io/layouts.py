@@ -296,7 +296,8 @@ def _pairs(root: Path) -> FolderLayout:
     groups: dict[str, dict[str, Path]] = {}
     extra: list[str] = []
     # lossless files first: of x_color.png and x_color.jpg the PNG is used (the JPEG listed as not used)
-    for p in sorted(root.iterdir(), key=lambda q: (q.suffix.lower() not in (".png", ".pfm", ".exr", ".npy"), q.name)):
+    lossless = (".png", ".ppm", ".pgm", ".pfm", ".exr", ".npy", ".tif", ".tiff")
+    for p in sorted(root.iterdir(), key=lambda q: (q.suffix.lower() not in lossless, q.name)):
         if p.name.startswith(".") or p.suffix.lower() not in _IMG + (".exr", ".pfm", ".npy", ".pgm"):
             continue
         m = _PAIR.match(p.stem)

@@ -103,7 +103,7 @@ def test_folder_mode_pairs_resumable(frame):
     assert main(args) == 0
     outs = sorted(p.name for p in (d / "res").iterdir())
     assert outs == sorted([f"f{i}.{k}" for i in range(3) for k in ("depth.png", "panel.png", "json")]
-                          + ["depthfill-run.json"])  # the run's settings, for a resume
+                          + ["depthfill-run.json", ".depthfill.lock"])  # the run's settings, for a resume; its lock
     mtime = (d / "res" / "f0.depth.png").stat().st_mtime_ns
     assert main(args) == 0  # resumed: nothing redone
     assert (d / "res" / "f0.depth.png").stat().st_mtime_ns == mtime
@@ -283,6 +283,9 @@ def test_calibrate_rig_refuses_an_implausible_fit_and_an_existing_file(tmp_path,
     assert "warning: the fit is not a plausible" in capsys.readouterr().err and out.is_file()
     assert main(["calibrate-rig", src, "-o", str(out), "--frames", "0:300:10", "--quiet", "--force"]) == 2
     assert "exists (a rig of yours?)" in capsys.readouterr().err
+    # every 30th: the optimiser tries baselines over 0.3 m on the way (they ended the fit as 'millimetres?')
+    assert main(["calibrate-rig", src, "-o", str(tmp_path / "r30.json"), "--frames", "0:300:30", "--quiet"]) == 1
+    assert "not a plausible RGB-D rig" in capsys.readouterr().err
 
 
 def test_calibrate_rig_warns_on_a_registered_sequence(tmp_path, capsys):

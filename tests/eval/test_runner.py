@@ -572,3 +572,14 @@ def test_files_spec_keeps_paths_as_text_and_refuses_keep():
     assert dict(runner.MethodSpec.parse("files:dir=001").options)["dir"] == "001"  # not the number 1
     with pytest.raises(InputError, match="keep= feeds a method N raw pixels"):
         runner.MethodSpec.parse("files:dir=x:keep=200")
+
+
+def test_files_refuses_a_folder_inside_its_own_benchmark_folder(dataset, tmp_path):
+    """files:dir=OUT/LABEL/pred (re-scoring the benchmark's own PNGs under the same row, with --overwrite) deleted the
+    folder it was about to read."""
+    out = tmp_path / "bench"
+    runner.run_benchmark(dataset, ["smooth:name=again"], out, progress=False, plots=False, log=None)
+    with pytest.raises(InputError, match="inside its own benchmark folder"):
+        runner.run_benchmark(dataset, [f"files:dir={out / 'again' / 'pred'}:name=again"], out, overwrite=True,
+                             progress=False, plots=False, log=None)
+    assert len(list((out / "again" / "pred").iterdir())) == 2

@@ -371,6 +371,7 @@ def test_rig_forms_users_have():
     T4[:3, :3] = np.round(R, 4)
     fixed = load_rig({**rec, "color_from_depth": T4.tolist()}).color_from_depth[:3, :3]
     np.testing.assert_allclose(fixed @ fixed.T, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(fixed, R, atol=1e-4)  # the nearest rotation, not any
     d = np.zeros((480, 640), np.float32)
     d[200:280, 300:340] = 1.5
     assert register_depth(d, "7scenes").shape == (480, 640)
@@ -424,3 +425,31 @@ def test_a_rig_that_misaligns_a_sequence_is_warned():
     msg = rig_alignment_warning(rig, frames("tum-fr1-rpy", (0, 50, 150, 200, 300)))
     assert msg is not None and "registered already" in msg
     assert rig_alignment_warning(rig, frames("7scenes-redkitchen", (0, 100, 250, 400, 550))) is None
+
+
+@pytest.mark.parametrize("zoom", [1.001, 1.05])
+def test_a_real_one_pixel_opening_is_kept_into_a_finer_grid(zoom):
+    """A wall seen through a 1-px slit between two boards has a nearer sample on both sides in the color grid too:
+    the show-through rule dropped all 180 of its pixels at zoom 1.001 (kept at 0.999). A sample that was such a gap
+    in the depth image already is kept."""
+    Kd = Intrinsics(100.0, 100.0, 59.5, 59.5, 120, 120)
+    d = np.full((120, 120), 1.0, np.float32)
+    d[:, 60] = 3.0
+    d[30:90, 20] = 3.0
+    Kc = Intrinsics(100.0 * zoom, 100.0 * zoom, 59.5, 59.5, 120, 120)
+    out = register_depth(d, Rig(Kd, Kc, np.eye(4)), backend="numpy")
+    assert np.count_nonzero(out > 2) >= 0.95 * np.count_nonzero(d > 2)
+
+
+def test_a_rig_with_informational_keys_reads_back_with_a_warning(tmp_path):
+    """write_rig_json(extra=...) wrote keys its own reader then refused; only a near miss of a rig key is refused."""
+    import warnings
+
+    from depthfill.errors import InputWarning
+
+    write_rig_json(tmp_path / "r.json", load_rig("7scenes"), extra={"date": "2024-05-01", "rms_px": 0.3})
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        rig = read_rig_json(tmp_path / "r.json")
+    assert rig.name == "7scenes" and any(issubclass(x.category, InputWarning) and "date, rms_px" in str(x.message)
+                                          for x in w)

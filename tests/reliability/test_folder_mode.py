@@ -86,7 +86,8 @@ def test_stale_temporary_of_a_killed_run_is_removed(frame, cli):
     rc, out, err = _run(cli, seq, res, "--workers", "1")
     assert rc == 0, err
     assert not stale.exists() and keep.exists()
-    assert sorted(p.name for p in res.iterdir()) == ["depthfill-run.json", "f0.depth.png", "f1.depth.png", "notes.txt"]
+    assert sorted(p.name for p in res.iterdir()) == [".depthfill.lock", "depthfill-run.json", "f0.depth.png",
+                                                     "f1.depth.png", "notes.txt"]
 
 
 def test_resumed_run_counts_skipped_frames(frame, cli):
@@ -216,7 +217,7 @@ def test_a_resume_from_another_input_or_edited_frames_is_not_taken_as_done(frame
     st = (seq / "f1_depth.png").stat()
     os.utime(seq / "f1_depth.png", ns=(st.st_atime_ns, st.st_mtime_ns + 10 ** 9))
     rc, out, err = _run(cli, seq, res, "--workers", "1")
-    assert rc == 0 and "1 frame(s) whose input files changed since they were completed are completed again" in err
+    assert rc == 0 and "1 frame(s) whose input files changed since they were completed, or that the run" in err
     assert "3 frame(s): 1 done, 2 skipped" in out
     rc, out, err = _run(cli, seq, res, "--workers", "1")
     assert rc == 0 and "0 done, 3 skipped" in out  # recorded again
@@ -343,7 +344,8 @@ def test_sigterm_says_it_stopped_and_cleans_up(frame, cli, monkeypatch):
     monkeypatch.setattr(cmd, "_do_frame", stopped_after_one)
     rc, out, err = _run(cli, seq, res, "--workers", "1", "--quiet")
     assert rc == 143 and "[complete] stopped: 1 of 3 frames finished in this run" in err
-    assert not list(res.glob(".*")) and "%|" not in err  # no temporaries; no progress bar with --quiet
+    assert not [p for p in res.glob(".*") if p.name != ".depthfill.lock"] and "%|" not in err  # no temporaries;
+    # no progress bar with --quiet
     monkeypatch.setattr(cmd, "_do_frame", real)
     rc, out, err = _run(cli, seq, res, "--workers", "1")
     assert rc == 0 and "2 done, 1 skipped" in out
@@ -398,19 +400,42 @@ def test_a_resume_over_an_edited_rig_file_is_refused(frame, cli, tmp_path):
 
 def test_a_second_run_into_the_same_out_is_refused_while_the_first_runs(frame, cli):
     """Nothing stopped two runs writing into one --out (both completed the same frames; an --overwrite of one could
-    delete the other's files): OUT/.depthfill.lock names the live holder; a dead holder's lock is taken over."""
-    import socket
-
+    delete the other's files): the first holds a flock on OUT/.depthfill.lock, which names it; the kernel frees it
+    when that process ends, however it ends."""
     d, _ = frame
     seq, res = _seq(d, 2), d / "res"
     res.mkdir()
-    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    code = ("import fcntl, os, sys, time; fd = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT); "
+            "fcntl.flock(fd, fcntl.LOCK_EX); os.write(fd, b'process 4242 on elsewhere'); print('held', flush=True); "
+            "time.sleep(60)")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(res / ".depthfill.lock")], stdout=subprocess.PIPE,
+                              text=True)
     try:
-        (res / ".depthfill.lock").write_text(f"{holder.pid} {socket.gethostname()}")
+        assert holder.stdout.readline().strip() == "held"
         rc, out, err = _run(cli, seq, res, "--workers", "1")
-        assert rc == 2 and f"is in use by depthfill complete --input (process {holder.pid}" in err
+        assert rc == 2 and "is in use by depthfill complete --input (process 4242 on elsewhere" in err
+        assert not list(res.glob("f*"))
     finally:
-        holder.kill()
+        holder.kill()  # SIGKILL: no cleanup of its own, the kernel releases the lock
         holder.wait()
-    rc, out, err = _run(cli, seq, res, "--workers", "1")  # its holder is gone
-    assert rc == 0 and "2 done" in out and not (res / ".depthfill.lock").exists()
+    rc, out, err = _run(cli, seq, res, "--workers", "1")
+    assert rc == 0 and "2 done" in out and (res / ".depthfill.lock").read_text() == ""  # free again
+
+
+def test_overwrite_with_limit_keeps_the_record_honest(frame, cli):
+    """--overwrite --limit 1 with the same settings dropped the other frames' stamps (their later edits were never
+    seen); with an unreadable record and another method, the other frames' old outputs were later skipped as done.
+    A record lists the frames it vouches for; a frame it does not list is completed again."""
+    d, _ = frame
+    seq, res = _seq(d, 3), d / "res"
+    assert _run(cli, seq, res, "--workers", "1")[0] == 0
+    assert _run(cli, seq, res, "--workers", "1", "--overwrite", "--limit", "1")[0] == 0
+    st = (seq / "f2_depth.png").stat()
+    os.utime(seq / "f2_depth.png", ns=(st.st_atime_ns, st.st_mtime_ns + 10 ** 9))
+    rc, out, err = _run(cli, seq, res, "--workers", "1")
+    assert rc == 0 and "3 frame(s): 1 done, 2 skipped" in out, err  # f2's edit seen
+    (res / "depthfill-run.json").write_text("{broken")
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--overwrite", "--limit", "1", "--method", "tgv")
+    assert rc == 0, err
+    rc, out, err = _run(cli, seq, res, "--workers", "1", "--method", "tgv")
+    assert rc == 0 and "3 frame(s): 2 done, 1 skipped" in out, err  # f1, f2 were smooth's: done again with tgv
