@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -34,8 +35,6 @@ def auto_frames(n: int) -> list[int]:
 def _frames(args):
     """The folder's frames (any layout `complete --input` reads; no poses needed), the depth camera's intrinsics
     (the flags', else the layout's), and a reader of frame i: (color as recorded, depth in metres)."""
-    from pathlib import Path
-
     from ..io import camera_preset, parse_intrinsics, read_color, read_depth, read_intrinsics_json
     from ..io.layouts import detect_layout
 
@@ -69,8 +68,6 @@ def _run(args) -> int:
     from ..io.atomic import check_output_path
 
     check_output_path(args.output, suffixes=(".json",), what="-o")
-    from pathlib import Path
-
     if Path(args.output).exists() and not args.overwrite:
         raise InputError(f"-o {args.output} exists (a rig of yours?): give another name, or --overwrite to replace it")
     n = len(layout.frames)
@@ -113,8 +110,14 @@ def _run(args) -> int:
                   flush=True)
             return 1
         print(f"depthfill calibrate-rig: warning: {msg}", file=sys.stderr, flush=True)
-    from pathlib import Path
+    import dataclasses
 
+    from ..geometry.register import common_view_box
+
+    try:  # the box make-dataset fuse --crop rig keeps, as the bundled rigs state it
+        rig = dataclasses.replace(rig, common_view=common_view_box(rig))
+    except InputError as exc:
+        print(f"depthfill calibrate-rig: warning: {exc}: no common_view written", file=sys.stderr)
     write_rig_json(args.output, rig, extra={"estimated_from": str(Path(args.sequence_dir).resolve()), "frames": idx,
                                             "fit": info})
     ratio = info["score"] / max(info["score_identity"], 1e-12)

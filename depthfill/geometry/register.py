@@ -504,6 +504,39 @@ def in_depth_view(depth, rig: Rig, *, size: tuple[int, int] | None = None) -> np
     return (ok & (d.reshape(-1) > 0)).reshape(d.shape)
 
 
+def common_view_box(rig: Rig, *, depths=(1.0, 1.5, 2.0, 3.0, 5.0, 10.0)) -> tuple[int, int, int, int]:
+    """The largest box of the color image's aspect ratio that the depth camera sees at every one of ``depths``
+    (metres; a plane at each): (left, top, width, height) in color pixels, the one nearest the image's centre
+    among the largest; what a rig's ``common_view`` states (``make-dataset fuse --crop rig``). For the bundled
+    7scenes rig: (33, 30, 560, 420), against the (32, 28, 560, 420) it states.
+
+    InputError when the depth camera sees no such box (a rig that does not look where the color camera does)."""
+    W, H = rig.color.width, rig.color.height
+    seen = np.ones((H, W), bool)
+    for z in depths:
+        seen &= in_depth_view(np.full((H, W), float(z), np.float32), rig)
+    S = np.zeros((H + 1, W + 1), np.int64)  # summed-area table: a box is inside when it sums to its area
+    S[1:, 1:] = np.cumsum(np.cumsum(seen, 0), 1)
+    best, lo, hi = None, 1, H
+    while lo <= hi:
+        h = (lo + hi) // 2
+        w = int(round(h * W / H))
+        if not 1 <= w <= W:
+            hi = h - 1
+            continue
+        inside = (S[h:, w:] - S[:-h, w:] - S[h:, :-w] + S[:-h, :-w]) == h * w
+        if inside.any():
+            ys, xs = np.nonzero(inside)
+            k = int(np.argmin((ys - (H - h) / 2) ** 2 + (xs - (W - w) / 2) ** 2))
+            best, lo = (int(xs[k]), int(ys[k]), w, h), h + 1
+        else:
+            hi = h - 1
+    if best is None:
+        raise InputError(f"rig {rig.name or '(unnamed)'!r}: its depth camera sees no part of the color image at "
+                         f"{', '.join(f'{z:g}' for z in depths)} m")
+    return best
+
+
 # ------------------------------------------------------------------------------------------ estimation
 
 

@@ -264,6 +264,8 @@ def test_calibrate_rig_on_real_7scenes_frames(tmp_path, capsys):
                  "--quiet"]) == 0
     rig = read_rig_json(tmp_path / "rig.json")
     assert 515 < rig.color.fx < 535 and 0.02 < -rig.color_from_depth[0, 3] < 0.03
+    x0, y0, w, h = rig.common_view  # written, so that make-dataset fuse --crop rig takes the fitted rig
+    assert w / h == 4 / 3 and 500 < w < 600 and 10 < x0 < 60 and 10 < y0 < 50
     err = capsys.readouterr().err
     assert "registered already" not in err and "not a plausible" not in err
 

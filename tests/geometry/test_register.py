@@ -453,3 +453,17 @@ def test_a_rig_with_informational_keys_reads_back_with_a_warning(tmp_path):
         rig = read_rig_json(tmp_path / "r.json")
     assert rig.name == "7scenes" and any(issubclass(x.category, InputWarning) and "date, rms_px" in str(x.message)
                                           for x in w)
+
+
+def test_the_common_view_box_of_the_bundled_rig():
+    """The box a rig's common_view states, from the rig alone: for the bundled 7scenes rig its stated 560x420, within
+    2 px of its stated corner."""
+    from depthfill.geometry.register import common_view_box
+
+    rig = load_rig("7scenes")
+    x0, y0, w, h = common_view_box(rig)
+    assert (w, h) == (560, 420) and abs(x0 - rig.common_view[0]) <= 2 and abs(y0 - rig.common_view[1]) <= 2
+    T = np.eye(4)
+    T[0, 3] = -8.0  # (built in Python, not read from a record: no baseline check) a color camera 8 m to the side
+    with pytest.raises(InputError, match="sees no part of the color image"):
+        common_view_box(Rig(rig.depth, rig.color, T, "away"))
