@@ -103,7 +103,8 @@ def test_engine_ray_equals_local_and_resumes(tmp_path, tiny_model, ray_cluster, 
     assert main(_args(seq, tmp_path / "ray", tiny_model, "--engine", "ray")) == 0
     assert f"{N_FRAMES} done, 0 skipped (already done), 0 failed" in capsys.readouterr().out
     local, ray_files = _files(tmp_path / "local"), _files(tmp_path / "ray")
-    assert len(local) == 3 * N_FRAMES + 1 and local == ray_files  # byte for byte (json: less the timings), + settings
+    assert len(local) == 3 * N_FRAMES + 2 and local == ray_files  # byte for byte (json: less the timings), + settings
+    # and the (free) folder lock
     # resumable: remove two frames' outputs, run again: only those are redone
     for p in (tmp_path / "ray").glob("f0[37].*"):
         p.unlink()

@@ -461,9 +461,7 @@ def check_available(method, *, out=None) -> None:
         if not folder.is_dir():
             raise InputError(f"method {spec.label!r}: its folder of predictions {folder} does not exist")
         if out is not None:
-            from .predict import method_dir
-
-            mdir = method_dir(out, spec).resolve()
+            mdir = (Path(out) / spec.label).resolve()  # (predict.method_dir; not imported: predict imports this)
             if folder.resolve() == mdir or folder.resolve().is_relative_to(mdir):
                 raise InputError(f"method {spec.label!r}: dir={folder} is inside its own benchmark folder {mdir}, "
                                  "which the predict step rewrites: copy the files elsewhere first")
