@@ -439,3 +439,33 @@ def test_overwrite_with_limit_keeps_the_record_honest(frame, cli):
     assert rc == 0, err
     rc, out, err = _run(cli, seq, res, "--workers", "1", "--method", "tgv")
     assert rc == 0 and "3 frame(s): 2 done, 1 skipped" in out, err  # f1, f2 were smooth's: done again with tgv
+
+
+def test_a_dataset_folder_completes_its_raw_depth_with_its_own_camera(tmp_path, cli):
+    """A folder make-dataset built has color/ and depth/: it was read as a Redwood sequence, so its *targets*
+    (depth/, 4000 per metre) were completed as millimetres (4x too far) with a preset camera. Its raw depth (raw/)
+    is what is completed, at 4000 per metre, with the manifest's intrinsics."""
+    import json
+
+    import numpy as np
+
+    from depthfill.data.format import write_manifest, write_sample
+    from depthfill.io import read_depth
+    from depthfill.types import Intrinsics
+
+    H, W = 24, 32
+    K = Intrinsics(30.0, 30.0, 15.5, 11.5, W, H)
+    gt = np.full((H, W), 1.5, np.float32)
+    raw = gt.copy()
+    raw[8:12, 10:14] = 0
+    normals = np.zeros((H, W, 3), np.float32)
+    normals[..., 2] = -1
+    root = tmp_path / "ds"
+    write_sample(root, "f000", color=np.full((H, W, 3), 90, np.uint8), raw=raw, depth=gt, normals=normals,
+                 boundary=np.zeros((H, W), np.uint8), color_ext="png")
+    write_manifest(root, kind="synth", intrinsics=K, samples=[{"name": "f000", "split": "val"}], color_ext="png")
+    rc, out, err = cli("complete", "--input", root, "--out", tmp_path / "o", "--method", "smooth", "--workers", "1")
+    assert rc == 0 and "layout dataset" in out, err
+    done = read_depth(tmp_path / "o" / "f000.depth.png", scale=4000)
+    np.testing.assert_allclose(done, 1.5, atol=1e-3)
+    assert json.loads((tmp_path / "o" / "depthfill-run.json").read_text())["intrinsics"]["fx"] == 30.0
