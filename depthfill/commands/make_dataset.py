@@ -9,6 +9,25 @@ from ..errors import InputError
 from ._args import parse_size
 
 
+#: The networks' stride: `depthfill train` takes frames whose sides are multiples of it (or crops / resizes them).
+TRAIN_MULTIPLE = 16
+
+
+def _warn_untrainable_size(size: tuple[int, int]) -> None:
+    """A --size whose sides are not multiples of TRAIN_MULTIPLE builds a dataset that `depthfill train` needs a
+    data.crop or data.size for: said at build time, with sizes that train as they are."""
+    import sys
+
+    w, h = size
+    m = TRAIN_MULTIPLE
+    if w % m or h % m:
+        same = [(a, a * h // w) for a in range(m, 4 * w + 1, m) if (a * h) % w == 0 and (a * h // w) % m == 0]
+        near = sorted(sorted(same, key=lambda s: abs(s[0] - w))[:2]) or [(max(m, w // m * m), max(m, h // m * m))]
+        print(f"[make-dataset] note: --size {w}x{h}: `depthfill train` needs sides that are multiples of {m} and will "
+              f"ask for a data.crop or data.size; sizes of its aspect ratio that train as they are: "
+              f"{', '.join(f'{a}x{b}' for a, b in near)} (320x240 is the docs')", file=sys.stderr)
+
+
 def _parse_crop(text: str | None, rig) -> tuple[int, int, int, int] | None:
     """--crop: LEFT,TOP,WIDTH,HEIGHT, or "rig" for the common view of --rig; None = no crop."""
     if text is None:
@@ -47,6 +66,7 @@ def _fuse_options(args) -> dict:
     if args.depth_scale is not None and not (math.isfinite(args.depth_scale) and args.depth_scale > 0):
         raise InputError(f"--depth-scale must be > 0 units per metre, got {args.depth_scale}")
     rig = None if args.rig == "none" else args.rig  # (as complete's --rig none: the images as they are)
+    _warn_untrainable_size(size)
     return dict(size=size, voxel_size=args.voxel, depth_max=args.depth_max, min_frames=args.min_frames,
                 save_mesh=not args.no_mesh, rig=rig, crop=_parse_crop(args.crop, rig),
                 trunc_voxels=args.trunc, align_render=args.align_render, depth_scale=args.depth_scale)

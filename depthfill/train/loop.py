@@ -634,7 +634,8 @@ def _check_sizes(sources: list, size, crop, mconfig: ModelConfig) -> None:
     h, w = tuple(size) if size is not None else next(iter(sizes))
     if size is None and crop is None and (h % m or w % m):
         raise InputError(f"the training frames are {h}x{w} (H x W), and the network needs multiples of {m}: set "
-                         f"data.size (e.g. [{h // m * m}, {w // m * m}]) or data.crop")
+                         f"data.crop [{h // m * m}, {w // m * m}] (random crops of that size: the geometry is kept), "
+                         f"or data.size (resizes them, changing the aspect ratio a little)")
     if crop is not None and (crop[0] > h or crop[1] > w):
         raise InputError(f"data.crop {list(crop)} is larger than the {h}x{w} (H x W) frames trained on")
     if w != mconfig.native_width:

@@ -486,3 +486,14 @@ def test_a_7scenes_folder_without_intrinsics_says_which_are_used(tmp_path):
     (seq / "camera-intrinsics.txt").unlink()
     with pytest.warns(InputWarning, match="no camera-intrinsics.txt: 7-Scenes' Kinect v1 values fx = fy = 585"):
         read_sequence(seq)
+
+
+def test_a_size_train_cannot_take_as_it_is_is_said_at_build_time(capsys):
+    """--size 160x120 built a dataset that `depthfill train` refused at its first step (120 is not a multiple of 16):
+    said when building, with sizes of the same aspect that train as they are."""
+    from depthfill.commands.make_dataset import _warn_untrainable_size
+
+    _warn_untrainable_size((160, 120))
+    assert "sizes of its aspect ratio that train as they are: 128x96, 192x144" in capsys.readouterr().err
+    _warn_untrainable_size((320, 240))
+    assert capsys.readouterr().err == ""
