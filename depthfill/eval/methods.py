@@ -43,7 +43,7 @@ class Base(enum.StrEnum):
 RUNNER_KEYS = ("keep", "seed", "name", "estimation")
 OURS, NET, FCN, ORACLE, FILES = Base.OURS, Base.NET, Base.FCN, Base.ORACLE, Base.FILES
 FILES_OPTIONS = ("dir", "scale")
-PATH_OPTIONS = ("dir", "ckpt", "checkpoint", "boundary_ckpt")
+PATH_OPTIONS = ("dir", "ckpt", "checkpoint", "model", "boundary_ckpt")
 """Options that name files or folders: kept as text (not read as numbers or booleans)."""
 FILES_SUFFIXES = (".npy", ".png", ".pgm", ".tif", ".tiff", ".exr", ".pfm")
 FILES_DEFAULT_SCALE = 4000.0
@@ -294,6 +294,22 @@ def _estimation_defaults(options: dict) -> dict:
     return out
 
 
+def ours_checkpoint(spec: MethodSpec) -> Path:
+    """The network file an "ours" spec loads: ``checkpoint=`` (or ``model=``, complete()'s name for it; a path or a
+    bundled network's name, "compact" / "fast"), else the bundled default; InputError for both, or a folder."""
+    from ..model.bundled import resolve_checkpoint
+
+    opts = dict(spec.options)
+    if "checkpoint" in opts and "model" in opts:
+        raise InputError(f"method {spec.spec!r}: checkpoint= and model= name the same thing: give one")
+    name = opts.get("checkpoint", opts.get("model"))
+    path = resolve_checkpoint(None if name is None else str(name))
+    if Path(path).is_dir():
+        raise InputError(f"method {spec.label!r}: its network {path} is a folder, not a checkpoint file (a training "
+                         "run's folder holds model.pt)")
+    return Path(path)
+
+
 def _network_checkpoint(spec: MethodSpec) -> Path:
     opts = dict(spec.options)
     if spec.base == FCN:
@@ -351,10 +367,11 @@ def load_method(method, *, predictor=None) -> Method:
     spec = as_spec(method)
     options = dict(spec.options)
     if spec.base == OURS:
-        checkpoint = options.pop("checkpoint", None)
+        options.pop("checkpoint", None)
+        options.pop("model", None)
         device = options.pop("device", "cpu")
         if predictor is None:
-            predictor = load_predictor(checkpoint, device=str(device))
+            predictor = load_predictor(str(ours_checkpoint(spec)), device=str(device))
         if spec.estimation:
             options = _estimation_defaults(options)
 
@@ -432,7 +449,7 @@ def _check_option_names(spec: MethodSpec) -> None:
                              f"{', '.join(FILES_OPTIONS)} (and keep, seed, name, estimation)")
         return
     if spec.base in (OURS, ORACLE):
-        target, extra = complete, {"checkpoint", "device"} if spec.base == OURS else set()
+        target, extra = complete, {"checkpoint", "model", "device"} if spec.base == OURS else set()
         skip = {"color", "raw_depth", "intrinsics", "method", "predictor", "cues", "model"}
     else:
         from ..baselines import get_baseline
@@ -471,9 +488,7 @@ def check_available(method, *, out=None) -> None:
                              f"(finite > 0; 1000 = mm), got {scale!r}")
         return
     if spec.base == OURS:
-        checkpoint = dict(spec.options).get("checkpoint")
-        if checkpoint and not Path(checkpoint).is_file():
-            raise InputError(f"method {spec.label!r} needs its network {checkpoint}, which does not exist")
+        ours_checkpoint(spec)  # (a missing file, a folder, both names: one line)
         return
     if spec.base not in (NET, FCN):
         return

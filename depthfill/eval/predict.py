@@ -62,14 +62,12 @@ def _network_sha256(spec: MethodSpec, predictor=None) -> str | None:
     model); None for the other methods, a predictor given in memory, or a checkpoint that is not a file."""
     import hashlib
 
-    from .methods import FCN, NET, OURS, _network_checkpoint
+    from .methods import FCN, NET, OURS, _network_checkpoint, ours_checkpoint
 
     if predictor is not None or spec.base not in (OURS, NET, FCN):
         return None
     if spec.base == OURS:
-        from ..model import DEFAULT_CHECKPOINT
-
-        path = Path(str(dict(spec.options).get("checkpoint") or DEFAULT_CHECKPOINT))
+        path = ours_checkpoint(spec)
     else:
         path = _network_checkpoint(spec)
     return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None

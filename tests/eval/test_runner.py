@@ -285,7 +285,7 @@ def test_benchmark_cli_bad_input(dataset, tmp_path, capsys):
     # a missing network fails before any method runs
     assert main(["benchmark", "--dataset", str(dataset), "--methods", f"pde,ours:checkpoint={tmp_path}/no.pt",
                  "--out", str(out)]) == 2
-    assert "no.pt, which does not exist" in capsys.readouterr().err
+    assert "no.pt does not exist" in capsys.readouterr().err
     assert not (out / "pde").exists()
 
 
@@ -583,3 +583,16 @@ def test_files_refuses_a_folder_inside_its_own_benchmark_folder(dataset, tmp_pat
         runner.run_benchmark(dataset, [f"files:dir={out / 'again' / 'pred'}:name=again"], out, overwrite=True,
                              progress=False, plots=False, log=None)
     assert len(list((out / "again" / "pred").iterdir())) == 2
+
+
+def test_ours_takes_its_network_as_complete_does(dataset, tmp_path):
+    """ours:checkpoint= took only a file path: a bundled network's name ("fast", as complete --model takes it) was
+    "does not exist", and so was a folder; model= (complete()'s name) was an unknown option."""
+    runner.check_available("ours:checkpoint=fast")
+    runner.check_available("ours:model=fast")
+    with pytest.raises(InputError, match="is a folder, not a checkpoint file"):
+        runner.check_available(f"ours:checkpoint={tmp_path}")
+    with pytest.raises(InputError, match="does not exist"):
+        runner.check_available(f"ours:checkpoint={tmp_path / 'nope.pt'}")
+    with pytest.raises(InputError, match="name the same thing"):
+        runner.check_available("ours:checkpoint=fast:model=compact")
