@@ -104,8 +104,10 @@ def _check_or_write_record(mdir: Path, record: dict, ds: BenchmarkSet, *, overwr
                 old["network_sha256"] != record["network_sha256"]:  # (records before it: not compared)
             diff.append("network_sha256")  # the checkpoint file: another network
         if diff:
-            raise InputError(f"{mdir} holds predictions made with other settings ({', '.join(diff)} differ: "
-                             f"{ {k: old.get(k) for k in diff} }); use another --out, or overwrite")
+            was = {k: old.get(k) for k in diff}
+            now = {k: record.get(k) for k in diff}
+            raise InputError(f"{mdir} holds predictions made with other settings ({', '.join(diff)} differ: {was} "
+                             f"then, {now} now); use another --out, or --overwrite (overwrite=True) to predict again")
         check_same_dataset(mdir, old, ds, record["dataset_fingerprint"])
         return
     if overwrite:

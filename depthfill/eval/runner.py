@@ -102,7 +102,7 @@ def _earlier_summaries(out: Path, ds, *, skip: set, log=None) -> dict[str, dict]
     summary tables; a method scored on other frames or an older dataset is left out of them."""
     from .score import frames_digest, read_summary
 
-    digest, found, other = frames_digest(ds), {}, []
+    digest, found, other, renetted = frames_digest(ds), {}, [], []
     for path in sorted(Path(out).glob("*/summary.json")):
         try:
             s = read_summary(path)
@@ -112,14 +112,36 @@ def _earlier_summaries(out: Path, ds, *, skip: set, log=None) -> dict[str, dict]
         label = method.get("label") if isinstance(method, dict) else None
         if not label or label in skip:
             continue
-        if s.get("frames_digest") == digest:
-            found[label] = s
-        else:
+        if s.get("frames_digest") != digest:
             other.append(label)
+        elif _network_changed(path.parent):
+            renetted.append(label)
+        else:
+            found[label] = s
     if other and log is not None:
         log(f"[benchmark] not in the tables: {', '.join(other)}, scored in {out} on other frames, other data or "
             "another ground truth (or by an older depthfill); score them again (--step score) to list them")
+    if renetted and log is not None:
+        log(f"[benchmark] not in the tables: {', '.join(renetted)}, whose network file changed since its predictions "
+            "were made (retrained in place?); predict it again with --overwrite to list it")
     return found
+
+
+def _network_changed(mdir: Path) -> bool:
+    """Whether the network file a method folder's predictions were made with (method.json's network_sha256) is
+    another one now (rewritten, or gone)."""
+    import json
+
+    from .predict import _network_sha256
+
+    try:
+        record = json.loads((mdir / "method.json").read_text())
+        made_with = record.get("network_sha256")
+        if not made_with:
+            return False
+        return _network_sha256(as_spec(record["method"]["spec"])) != made_with
+    except (OSError, ValueError, KeyError, TypeError, InputError):
+        return True
 
 
 def run_benchmark(dataset, methods: Sequence, out, *, split: str = "val", frames: int | None = None,

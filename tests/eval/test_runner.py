@@ -596,3 +596,24 @@ def test_ours_takes_its_network_as_complete_does(dataset, tmp_path):
         runner.check_available(f"ours:checkpoint={tmp_path / 'nope.pt'}")
     with pytest.raises(InputError, match="name the same thing"):
         runner.check_available("ours:checkpoint=fast:model=compact")
+
+
+def test_scores_of_a_network_retrained_in_place_are_left_out_of_the_tables(dataset, tmp_path):
+    """After `train --resume` rewrote model.pt, the old network's row stayed in summary.md under the same name."""
+    torch = pytest.importorskip("torch")
+    from depthfill.model import ModelConfig, build_model, save_model
+
+    ckpt = tmp_path / "net.pt"
+    cfg = ModelConfig(native_width=32, width=4)
+    torch.manual_seed(0)
+    save_model(ckpt, build_model(cfg), cfg)
+    out = tmp_path / "bench"
+    runner.run_benchmark(dataset, [f"ours:checkpoint={ckpt}:name=mine", "smooth"], out, progress=False, plots=False,
+                         log=None)
+    torch.manual_seed(1)
+    save_model(ckpt, build_model(cfg), cfg)  # retrained in place
+    notes = []
+    runner.run_benchmark(dataset, ["pde"], out, progress=False, plots=False, log=notes.append)
+    with open(out / "summary.csv", newline="") as f:
+        assert {r["method"] for r in csv.DictReader(f)} == {"pde", "smooth"}
+    assert any("mine, whose network file changed" in n for n in notes)
