@@ -98,6 +98,11 @@ def run(args) -> int:
              if final.get(k) and (final[k].get("all") or {}).get("n", 1)}  # (a depth network scores no normals)
     print(json.dumps({"name": summary["name"], "iterations": summary["iterations"], "wall_s": summary["wall_s"],
                       **(heads or {"val_normals": None})}, indent=1))
+    model = out / "model.pt"
+    if model.is_file():  # what to do with it (docs/model.md, "Training on your own recording")
+        print(f"[train] the network: {model} (best validation: {out / 'best.pt'}); judge it in a room it never saw: "
+              f"depthfill benchmark --dataset OTHER_ROOM --split train --methods smooth,ours:checkpoint={model} --out "
+              f"OUT; use it: depthfill complete --model {model} ...", file=sys.stderr)
     return 0
 
 
