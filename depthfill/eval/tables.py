@@ -129,7 +129,7 @@ def _num(v, digits: int) -> str:
 
 
 def _paper_cells(pooled: dict) -> list[str]:
-    return ([_num(pooled.get("rel"), 3), _num(pooled.get("rmse_median"), 3)] +
+    return ([_num(pooled.get("rel"), 4), _num(pooled.get("rmse_median"), 4)] +
             [_num(pooled.get(k), 2) for k in DELTA_KEYS])
 
 
