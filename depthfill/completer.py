@@ -420,7 +420,7 @@ class Completer:
                     self.intrinsics, self.size = K, (W, H)
         if self.size != (W, H):
             raise InputError(f"frame is {W}x{H} but this Completer is for {self.size[0]}x{self.size[1]} frames "
-                             "(make one Completer per image size)")
+                             "(make one Completer per image size; its size is (width, height))")
 
     def _inputs(self, color, depth):
         """(color uint8 (..., H, W, 3), depth float metres (..., H, W), was_tensor)."""

@@ -36,7 +36,7 @@ def _frames(args):
     """The folder's frames (any layout `complete --input` reads; no poses needed), the depth camera's intrinsics
     (the flags', else the layout's), and a reader of frame i: (color as recorded, depth in metres)."""
     from ..io import camera_preset, parse_intrinsics, read_color, read_depth, read_intrinsics_json
-    from ..io.layouts import detect_layout
+    from ..data.folders import detect_layout
 
     layout = detect_layout(Path(args.sequence_dir), args.layout)
     given = [a for a in (args.intrinsics, args.intrinsics_json, args.camera) if a]
@@ -146,7 +146,7 @@ def register(subparsers) -> None:
                     "Writes a rig JSON for `complete --rig` and `make-dataset fuse --rig`.")
     from ..io.depth import ENCODINGS
     from ..io.intrinsics import CAMERA_PRESETS
-    from ..io.layouts import LAYOUTS
+    from ..data.folders import LAYOUTS
 
     p.add_argument("sequence_dir", help="sequence folder, in any layout `complete --input` reads (7-Scenes, TUM, "
                                         "ScanNet, Redwood, NYU raw, pairs NAME_color / NAME_depth); no poses needed")

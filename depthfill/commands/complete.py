@@ -709,7 +709,7 @@ def run_folder(args) -> int:
 
 
 def _run_folder(args, lock) -> int:
-    from ..io.layouts import detect_layout
+    from ..data.folders import detect_layout
 
     from ..io.atomic import remove_stale_temporaries
 
@@ -931,7 +931,7 @@ def _layout_defaults(args, layout=None) -> None:
 def register(sub) -> None:
     from ..baselines import BASELINES
     from ..io.intrinsics import CAMERA_PRESETS
-    from ..io.layouts import LAYOUTS
+    from ..data.folders import LAYOUTS
 
     p = sub.add_parser("complete", help="complete the depth of one RGB-D frame or a folder of frames",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

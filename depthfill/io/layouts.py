@@ -17,7 +17,7 @@ from ..errors import InputError
 from ..types import Intrinsics
 from .intrinsics import CAMERA_PRESETS, read_intrinsics_txt
 
-LAYOUTS = ("auto", "tum", "7scenes", "scannet", "redwood", "nyu", "sunrgbd", "pairs", "dataset")
+LAYOUTS = ("auto", "tum", "7scenes", "scannet", "redwood", "nyu", "sunrgbd", "pairs")
 _IMG = (".png", ".jpg", ".jpeg", ".ppm")
 
 
@@ -314,35 +314,6 @@ def _pairs(root: Path) -> FolderLayout:
     return FolderLayout("pairs", tuple(frames), 1000.0, None, unpaired=tuple(sorted(unpaired)) + tuple(extra))
 
 
-def _dataset(root: Path) -> FolderLayout:
-    """A folder `depthfill make-dataset` built: its frames' color and *raw* depth (raw/, 4000 per metre; depth/
-    holds the completed targets, which would be completed again) with the manifest's intrinsics, every split in
-    manifest order."""
-    from ..data.format import DEPTH_SCALE, read_manifest, sample_paths
-    from ..types import as_intrinsics
-
-    m = read_manifest(root)
-    ext = m.get("color_ext", "jpg")
-    frames = []
-    for sample in m.get("samples", []):
-        paths = sample_paths(root, sample["name"], color_ext=ext)
-        frames.append(FrameFiles(sample["name"], paths["color"], paths["raw"]))
-    K = as_intrinsics(m["intrinsics"]) if m.get("intrinsics") else None
-    return FolderLayout("dataset", tuple(frames), DEPTH_SCALE, K, invalid_value=None)
-
-
-def _is_dataset(root: Path) -> bool:
-    """Whether ``root`` is a depthfill dataset (its manifest.json says so)."""
-    import json
-
-    from ..data.format import FORMAT_NAME
-
-    try:
-        return json.loads((root / "manifest.json").read_text()).get("format") == FORMAT_NAME and (root / "raw").is_dir()
-    except (OSError, ValueError, AttributeError):
-        return False
-
-
 def detect_layout(root, layout: str = "auto") -> FolderLayout:
     """Detect (or force) the layout of ``root`` and list its frames; InputError if none is found."""
     root = Path(root)
@@ -351,9 +322,7 @@ def detect_layout(root, layout: str = "auto") -> FolderLayout:
     if layout not in LAYOUTS:
         raise InputError(f"layout must be one of {LAYOUTS}, got {layout!r}")
     if layout == "auto":
-        if _is_dataset(root):  # (before redwood: it has color/ and depth/, but depth/ is the targets)
-            layout = "dataset"
-        elif (root / "rgb.txt").is_file() and (root / "depth.txt").is_file():
+        if (root / "rgb.txt").is_file() and (root / "depth.txt").is_file():
             layout = "tum"
         elif any(root.glob("frame-*.depth.png")):
             layout = "7scenes"
@@ -369,7 +338,7 @@ def detect_layout(root, layout: str = "auto") -> FolderLayout:
         else:
             layout = "pairs"
     found = {"tum": _tum, "7scenes": _7scenes, "scannet": _scannet, "redwood": _redwood, "nyu": _nyu,
-             "sunrgbd": _sunrgbd, "pairs": _pairs, "dataset": _dataset}[layout](root)
+             "sunrgbd": _sunrgbd, "pairs": _pairs}[layout](root)
     if not found.frames:
         files = sorted(p.name for p in root.iterdir() if not p.name.startswith("."))
         what = (f"; it holds {', '.join(files[:6])}" + (f" and {len(files) - 6} more" if len(files) > 6 else "")

@@ -40,7 +40,9 @@ class DatasetFrames:
         names = [s["name"] for s in samples if split is None or s.get("split") == split]
         self.names = names[first:last]
         if not self.names:
-            raise InputError(f"dataset {path}: no samples in split {split!r}")
+            have = sorted({s.get("split") for s in samples} - {None})
+            raise InputError(f"dataset {path}: no samples in split {split!r} (splits: {', '.join(have) or 'none'}; "
+                             "make-dataset fuse --val-frames makes a val split)")
         self.rolls: dict[str, float] | None = None
         if upright is not None:
             from ..geometry import camera_roll_deg, up_vector

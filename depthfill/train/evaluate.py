@@ -180,7 +180,9 @@ def _main(a) -> int:
     res = {"checkpoint": a.checkpoint, "data": a.data, "split": a.split, "precision": pred.precision,
            "model": evaluate_predictor(pred, val, max_frames=a.max_frames)}
     print(f"model ({len(val)} frames of {a.data}:{a.split}):\n" + format_normals(res["model"]["normals"]))
-    print("boundaries:", json.dumps(res["model"]["boundaries"]))
+    from ..io.atomic import json_safe, write_text
+
+    print("boundaries:", json.dumps(json_safe(res["model"]["boundaries"])))  # (JSON: no NaN)
     if a.train_split:
         train = DatasetFrames(a.data, a.train_split)
         res["mean_normal_baseline"] = evaluate_constant(mean_normal_image(train), val, max_frames=a.max_frames)
@@ -196,10 +198,6 @@ def _main(a) -> int:
         for k, v in res["holes_breakdown"].items():
             print(f"holes {k}: median {v['median']:.2f} mean {v['mean']:.2f} (n={v['n']})")
     if a.json:
-        from ..io.atomic import write_text
-
-        from ..io.atomic import json_safe
-
         write_text(a.json, json.dumps(json_safe(res), indent=1))
     return 0
 
