@@ -200,9 +200,9 @@ def run(args) -> int:
         if np.any(stored == 65535):
             notes.append(f"{int((stored == 65535).sum())} input pixels hold 65535, read as missing (the sensors' "
                          "invalid marker; the original reads them as 16.38 m at 4000 per metre)")
-    hint = depth_scale_warning(raw, scale=args.png_depth_scale, path=args.input)
+    hint = depth_scale_warning(raw, scale=args.png_depth_scale, path=args.input, flag="-png_depth_scale")
     if hint:
-        notes.append(hint.replace("--depth-scale", "-png_depth_scale"))
+        notes.append(hint)
     W = args.xres or raw.shape[1]
     H = args.yres or raw.shape[0]
     check_fits_in_memory(W, H, what="the -xres/-yres solve")

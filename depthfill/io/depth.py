@@ -301,9 +301,9 @@ def _mostly_multiples(stored: np.ndarray, k: int) -> bool:
 
 
 def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding: str = "linear",
-                        integer: bool | None = None) -> str | None:
+                        integer: bool | None = None, flag: str = "--depth-scale") -> str | None:
     """A one-line warning when a depth file's decoded depth is not what an RGB-D sensor measures, with the likely
-    fix; None when it looks right.
+    fix (naming the scale option ``flag``: depth2depth's is -png_depth_scale); None when it looks right.
 
     Args:
         depth: (H, W) float metres as read (0 = missing), from an integer file read with ``scale``.
@@ -326,6 +326,12 @@ def depth_scale_warning(depth: np.ndarray, *, scale: float, path=None, encoding:
         stored values, of 8 or more distinct ones, multiples of 8, against 1/8 in a linear file; the depth then
         reads 8x too far), NYU's raw disparity PGMs, or another scale (those of 1000, 4000 and 5000 units per
         metre that bring the median within range)."""
+    msg = _depth_scale_message(depth, scale=scale, path=path, encoding=encoding, integer=integer)
+    return None if msg is None else msg.replace("--depth-scale", flag)
+
+
+def _depth_scale_message(depth: np.ndarray, *, scale: float, path, encoding: str, integer: bool | None) -> str | None:
+    """:func:`depth_scale_warning`'s message, naming --depth-scale."""
     if integer is None:  # (no file: the scale hints)
         integer = path is None or _suffix(path) in INT_SUFFIXES
     d = np.asarray(depth, np.float64)
