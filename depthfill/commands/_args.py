@@ -49,3 +49,22 @@ def parse_count(text: str, *, option: str, minimum: int = 1) -> int:
     if v < minimum:
         raise InputError(f"{option} must be at least {minimum}, got {v}")
     return v
+
+
+def flag_intrinsics(args, *, width: int = 0, height: int = 0, also: tuple = ()):
+    """The camera the flags --intrinsics fx,fy,cx,cy (stated for ``width`` x ``height`` when given), --intrinsics-json
+    or --camera give, None when none is; InputError when more than one of them, or of ``also`` ((flag, value)
+    pairs of other ways to give it, e.g. --rig), is given."""
+    from ..io import camera_preset, parse_intrinsics, read_intrinsics_json
+
+    names = ["--intrinsics", "--intrinsics-json", "--camera", *(flag for flag, _ in also)]
+    given = [v for v in (args.intrinsics, args.intrinsics_json, args.camera, *(v for _, v in also)) if v]
+    if len(given) > 1:
+        raise InputError(f"give only one of {', '.join(names)}")
+    if args.intrinsics:
+        return parse_intrinsics(args.intrinsics, width=width, height=height)
+    if args.intrinsics_json:
+        return read_intrinsics_json(args.intrinsics_json)
+    if args.camera:
+        return camera_preset(args.camera)
+    return None

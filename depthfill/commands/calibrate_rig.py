@@ -35,15 +35,13 @@ def auto_frames(n: int) -> list[int]:
 def _frames(args):
     """The folder's frames (any layout `complete --input` reads; no poses needed), the depth camera's intrinsics
     (the flags', else the layout's), and a reader of frame i: (color as recorded, depth in metres)."""
-    from ..io import camera_preset, parse_intrinsics, read_color, read_depth, read_intrinsics_json
     from ..data.folders import detect_layout
+    from ..io import read_color, read_depth
+    from ._args import flag_intrinsics
 
     layout = detect_layout(Path(args.sequence_dir), args.layout)
-    given = [a for a in (args.intrinsics, args.intrinsics_json, args.camera) if a]
-    if len(given) > 1:
-        raise InputError("give only one of --intrinsics, --intrinsics-json, --camera")
-    K = (parse_intrinsics(args.intrinsics) if args.intrinsics else read_intrinsics_json(args.intrinsics_json)
-         if args.intrinsics_json else camera_preset(args.camera) if args.camera else layout.intrinsics)
+    K = flag_intrinsics(args)
+    K = K if K is not None else layout.intrinsics
     if K is None:
         raise InputError(f"{args.sequence_dir}: no camera intrinsics in this folder (layout {layout.layout}): give the "
                          "depth camera's with --camera NAME, --intrinsics fx,fy,cx,cy or --intrinsics-json K.json")

@@ -211,22 +211,14 @@ def _intrinsics(args, width: int, height: int, default=None, rig=None):
     """The intrinsics the flags give (or ``default``, the folder layout's), fitted to a width x height depth;
     ``rig``: the --rig already loaded (``_rig(args)``), so that its file is read once."""
     from ..geometry import fit_intrinsics
-    from ..io import camera_preset, parse_intrinsics, read_intrinsics_json
+    from ._args import flag_intrinsics
 
-    given = [a for a in (args.intrinsics, args.intrinsics_json, args.camera, getattr(args, "rig", None)) if a]
-    if len(given) > 1:
-        raise InputError("give only one of --intrinsics, --intrinsics-json, --camera, --rig")
+    K = flag_intrinsics(args, width=width, height=height, also=(("--rig", getattr(args, "rig", None)),))
     if getattr(args, "rig", None):
         K = (rig if rig is not None else _rig(args)).color  # the depth is registered into the color camera
-    elif args.intrinsics:
-        K = parse_intrinsics(args.intrinsics, width=width, height=height)
-    elif args.intrinsics_json:
-        K = read_intrinsics_json(args.intrinsics_json)
-    elif args.camera:
-        K = camera_preset(args.camera)
-    elif default is not None:
+    elif K is None and default is not None:
         K = default
-    else:
+    elif K is None:
         raise InputError("no camera intrinsics for this depth: give --camera NAME (e.g. kinect-v1), --intrinsics "
                          "fx,fy,cx,cy or --intrinsics-json K.json")
     return fit_intrinsics(K, width, height, what="the depth image")  # a preset's, rescaled for a resized image
