@@ -276,14 +276,21 @@ def read_prediction_file(folder, name: str, *, scale: float = FILES_DEFAULT_SCAL
 
     path = _prediction_path(Path(folder), name)
     if path.suffix == ".npy":
-        try:
-            data = np.load(path, allow_pickle=False)
-        except (OSError, ValueError, EOFError) as exc:
-            raise InputError(f"{path}: not a readable .npy array ({exc})") from None
-        if np.issubdtype(data.dtype, np.floating) and not np.all(np.isfinite(data)):
-            raise InputError(f"{path}: {int((~np.isfinite(data)).sum())} non-finite values (NaN / inf): a completion "
-                             "predicts every pixel (write 0 where yours has none: it scores as a miss)")
+        load_finite_npy(path, nonfinite=" (NaN / inf): a completion predicts every pixel (write 0 where yours has "
+                                        "none: it scores as a miss)")
     return read_depth(path, scale=scale, invalid_value=None)
+
+
+def load_finite_npy(path, *, unreadable: str = "", nonfinite: str = "") -> np.ndarray:
+    """A prediction .npy as stored (no pickles), InputError naming the file when it cannot be read or holds NaN / inf
+    floats; ``unreadable`` / ``nonfinite`` end those messages (what to do about it)."""
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError) as exc:
+        raise InputError(f"{path}: not a readable .npy array ({exc}){unreadable}") from None
+    if data.dtype.kind == "f" and not np.all(np.isfinite(data)):
+        raise InputError(f"{path}: {int((~np.isfinite(data)).sum())} non-finite values{nonfinite}")
+    return data
 
 
 def _estimation_defaults(options: dict) -> dict:

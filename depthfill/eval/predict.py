@@ -158,16 +158,13 @@ def _load_prediction(path: Path) -> np.ndarray:
     if path.suffix == ".npy":  # the predict step's own float32 metres (clipped >= 0): any finite value scores
         # (read_depth's sensor-range check would refuse a predicted 0.05 mm or 20 km after predicting it)
         from .._checks import input_file
+        from .methods import load_finite_npy
 
-        try:
-            data = np.load(input_file(path), allow_pickle=False)
-        except (ValueError, EOFError) as exc:
-            raise InputError(f"{path}: not a readable .npy array ({exc}); predict the frame again") from None
+        data = load_finite_npy(input_file(path), unreadable="; predict the frame again",
+                               nonfinite=", which the predict step never writes (edited since?); predict the frame "
+                                         "again")
         if data.dtype.kind != "f":
             raise InputError(f"{path}: holds {data.dtype} values, not the float32 metres the predict step writes")
-        if not np.all(np.isfinite(data)):
-            raise InputError(f"{path}: {int((~np.isfinite(data)).sum())} non-finite values, which the predict step "
-                             "never writes (edited since?); predict the frame again")
         return np.maximum(data.astype(np.float64), 0.0)
     return read_depth(path, scale=DEPTH_SCALE, invalid_value=None, dtype=np.float64)
 

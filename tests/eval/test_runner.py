@@ -349,22 +349,26 @@ def test_api_edges_of_the_benchmark(dataset, tmp_path):
     assert s["pooled"]["all"]["n_pixels"] > 0
 
 
-def test_a_resume_with_another_network_behind_the_same_spec_is_refused(dataset, tmp_path):
-    """method.json keeps the sha256 of the checkpoint a network method loads: the same spec over a retrained file
-    (a new bundled model, a checkpoint rewritten in place) does not keep the old network's predictions."""
+def _tiny_network(path, *, seed: int):
+    """A tiny untrained normal/boundary network saved at ``path`` (its weights drawn with ``seed``)."""
     torch = pytest.importorskip("torch")
     from depthfill.model import ModelConfig, build_model, save_model
 
-    ckpt = tmp_path / "net.pt"
     cfg = ModelConfig(native_width=32, width=4)
-    torch.manual_seed(0)
-    save_model(ckpt, build_model(cfg), cfg)
+    torch.manual_seed(seed)
+    save_model(path, build_model(cfg), cfg)
+    return path
+
+
+def test_a_resume_with_another_network_behind_the_same_spec_is_refused(dataset, tmp_path):
+    """method.json keeps the sha256 of the checkpoint a network method loads: the same spec over a retrained file
+    (a new bundled model, a checkpoint rewritten in place) does not keep the old network's predictions."""
+    ckpt = _tiny_network(tmp_path / "net.pt", seed=0)
     out = tmp_path / "bench"
     spec = f"ours:checkpoint={ckpt}"
     runner.predict(dataset, spec, out, progress=False)
     runner.predict(dataset, spec, out, progress=False)  # the same file: resumed
-    torch.manual_seed(1)
-    save_model(ckpt, build_model(cfg), cfg)             # retrained in place
+    _tiny_network(ckpt, seed=1)                         # retrained in place
     with pytest.raises(InputError, match="network_sha256"):
         runner.predict(dataset, spec, out, progress=False)
     assert runner.predict(dataset, spec, out, progress=False, overwrite=True).predicted == 2
@@ -600,18 +604,11 @@ def test_ours_takes_its_network_as_complete_does(dataset, tmp_path):
 
 def test_scores_of_a_network_retrained_in_place_are_left_out_of_the_tables(dataset, tmp_path):
     """After `train --resume` rewrote model.pt, the old network's row stayed in summary.md under the same name."""
-    torch = pytest.importorskip("torch")
-    from depthfill.model import ModelConfig, build_model, save_model
-
-    ckpt = tmp_path / "net.pt"
-    cfg = ModelConfig(native_width=32, width=4)
-    torch.manual_seed(0)
-    save_model(ckpt, build_model(cfg), cfg)
+    ckpt = _tiny_network(tmp_path / "net.pt", seed=0)
     out = tmp_path / "bench"
     runner.run_benchmark(dataset, [f"ours:checkpoint={ckpt}:name=mine", "smooth"], out, progress=False, plots=False,
                          log=None)
-    torch.manual_seed(1)
-    save_model(ckpt, build_model(cfg), cfg)  # retrained in place
+    _tiny_network(ckpt, seed=1)  # retrained in place
     notes = []
     runner.run_benchmark(dataset, ["pde"], out, progress=False, plots=False, log=notes.append)
     with open(out / "summary.csv", newline="") as f:
