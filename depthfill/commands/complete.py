@@ -811,14 +811,11 @@ def _run_folder(args, lock) -> int:
     if args.overwrite:  # redone, not kept: an interrupted run then resumes without mixing settings
         # every kind of output of the frames to redo, and with other settings every frame's (a resume would take
         # those made before as done under the new record)
-        if diff:
-            stale = {fr.name: [p for p in _all_outputs(out_dir, fr.name) if p.exists()] for fr in layout.frames}
-        elif diff == []:
-            stale = {fr.name: [p for p in _all_outputs(out_dir, fr.name) if p.exists()] for fr in frames}
-        else:  # no run recorded: only the files this run writes (others named alike are not known to be ours)
-            stale = {fr.name: [p for p in frame_outputs(out_dir / fr.name, args.save, args.out_ext).values()
-                               if p.exists()] for fr in frames}
-        stale = {name: paths for name, paths in stale.items() if paths}
+        # (no run recorded: only the files this run writes; others named alike are not known to be ours)
+        outputs_of = ((lambda name: _all_outputs(out_dir, name)) if diff is not None else
+                      (lambda name: list(frame_outputs(out_dir / name, args.save, args.out_ext).values())))
+        stale = {fr.name: found for fr in (layout.frames if diff else frames)
+                 if (found := [p for p in outputs_of(fr.name) if p.exists()])}
         for p in (p for paths in stale.values() for p in paths):
             p.unlink(missing_ok=True)
         if stale:
